@@ -1,0 +1,5 @@
+"""The one exception type for bad input: the CLI prints it as a single line and exits 2."""
+
+
+class InputError(ValueError):
+    """Input that names what is wrong and what is allowed (a file, a key, a range)."""

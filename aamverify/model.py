@@ -1,0 +1,683 @@
+"""The declarative model: a model file (TOML) loaded and validated into frozen dataclasses.
+
+A model file holds every parameter of one study; the paper's is ``models/paper.toml`` and a user
+studies a variant by copying it and editing the copy. The rules a value must obey (type, range,
+choices, unit) live in each dataclass field's ``metadata`` and one generic validator walks
+``dataclasses.fields``, so the schema is stated once and every bad input gets one message naming
+the file, the ``[table] key``, the value and what is allowed. Units in files are the ones named in
+their keys (nmi, ft, deg); the properties here convert to SI (m, s, rad).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import re
+import tomllib
+import types
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TypeVar
+
+from aamverify.errors import InputError
+
+__all__ = [
+    "DEFAULT_MODEL",
+    "FT_M",
+    "MODELS_ENV",
+    "NMI_M",
+    "Aircraft",
+    "Airspace",
+    "Daa",
+    "Intruder",
+    "Model",
+    "ScenarioSet",
+    "Simulation",
+    "default_models_dir",
+    "load_model",
+    "parse_model",
+]
+
+NMI_M = 1852.0
+"""Metres in one nautical mile (exact)."""
+FT_M = 0.3048
+"""Metres in one foot (exact)."""
+MODELS_ENV = "AAMVERIFY_MODELS"
+"""Environment variable naming the models folder, overriding the packaged one."""
+DEFAULT_MODEL = "paper.toml"
+"""The model file loaded when none is named."""
+
+_T = TypeVar("_T")
+
+
+def _rule(
+    unit: str = "",
+    *,
+    gt: float | None = None,
+    ge: float | None = None,
+    lt: float | None = None,
+    le: float | None = None,
+    choices: tuple[str, ...] | None = None,
+    length: int | None = None,
+    min_length: int | None = None,
+    distinct: bool = False,
+    optional: bool = False,
+) -> Any:
+    """A dataclass field whose metadata states what the validator allows for it."""
+    md: dict[str, Any] = {"unit": unit}
+    if gt is not None or ge is not None:
+        md["min"] = gt if gt is not None else ge
+        md["min_exclusive"] = gt is not None
+    if lt is not None or le is not None:
+        md["max"] = lt if lt is not None else le
+        md["max_exclusive"] = lt is not None
+    if choices is not None:
+        md["choices"] = choices
+    if length is not None:
+        md["length"] = length
+    if min_length is not None:
+        md["min_length"] = min_length
+    if distinct:
+        md["distinct"] = True
+    if optional:
+        return field(default=None, metadata=md)
+    return field(metadata=md)
+
+
+# --------------------------------------------------------------------------------------------
+# The schema: one frozen dataclass per table.
+
+
+@dataclass(frozen=True)
+class Airspace:
+    """The hexagonal-cell lattice and the disc beyond which an aircraft has left the airspace."""
+
+    radius: int = _rule("rings", ge=1, le=6)
+    cell_spacing_m: float = _rule("m", gt=0)
+    excursion_factor: float = _rule("cell spacings", gt=0, le=10)
+    min_mission_distance: int = _rule("cells of hex distance", ge=1)
+
+    @property
+    def excursion_radius_m(self) -> float:
+        """Radius of the excursion disc about the centre (2.6 x 4000 m = 10,400 m in the paper)."""
+        return self.excursion_factor * self.cell_spacing_m
+
+
+@dataclass(frozen=True)
+class Aircraft:
+    """The aircraft of every scenario: how many, how fast, how sharply they turn."""
+
+    count: int = _rule("aircraft", ge=1, le=8)
+    ground_speed_mps: float = _rule("m/s", gt=0, le=200)
+    turn_rate_deg_s: float = _rule("deg/s", gt=0, le=90)
+
+    @property
+    def turn_rate_rad_s(self) -> float:
+        """Turn rate limit in rad/s."""
+        return math.radians(self.turn_rate_deg_s)
+
+    @property
+    def turn_radius_m(self) -> float:
+        """Radius of a turn at the rate limit (about 391 m in the paper)."""
+        return self.ground_speed_mps / self.turn_rate_rad_s
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """Clocks of the continuous simulator."""
+
+    sample_period_s: float = _rule("s", gt=0)
+    decision_period_s: float = _rule("s", gt=0)
+    timeout_s: float = _rule("s", gt=0)
+
+
+@dataclass(frozen=True)
+class Daa:
+    """DAIDALUS-compatible DAA parameters (DO-365B Phase I, horizontal plane); see daa-spec.md."""
+
+    dthr_nmi: tuple[float, ...] = _rule("nmi", gt=0, le=5, min_length=1, distinct=True)
+    tthr_s: float = _rule("s", ge=0, le=300)
+    lookahead_s: float = _rule("s", gt=0, le=3600)
+    alert_time_level2_s: float = _rule("s", gt=0, le=3600)
+    alert_time_level3_s: float = _rule("s", gt=0, le=3600)
+    early_alert_time_level2_s: float = _rule("s", gt=0, le=3600)
+    early_alert_time_level3_s: float = _rule("s", gt=0, le=3600)
+    step_deg: float = _rule("deg", gt=0, le=30)
+    recovery_stability_s: float = _rule("s", ge=0, le=60)
+    nmac_ft: float = _rule("ft", gt=0, le=10000)
+    hmd_violation_nmi: float = _rule("nmi", gt=0, le=5)
+    astm_ft: float = _rule("ft", gt=0, le=10000)
+    m_of_n: tuple[int, int] = _rule("counts", ge=1, le=20)
+    persistence_s: float = _rule("s", ge=0, le=60)
+    hysteresis_reset_s: float = _rule("s", ge=0, le=60)
+
+    @property
+    def dthr_m(self) -> tuple[float, ...]:
+        """The DTHR variants in metres (1222.32 m and 1852 m in the paper)."""
+        return tuple(d * NMI_M for d in self.dthr_nmi)
+
+    @property
+    def nmac_m(self) -> float:
+        """NMAC distance in metres."""
+        return self.nmac_ft * FT_M
+
+    @property
+    def astm_m(self) -> float:
+        """ASTM F3442 well-clear distance in metres."""
+        return self.astm_ft * FT_M
+
+    @property
+    def hmd_violation_m(self) -> float:
+        """HMD violation threshold in metres."""
+        return self.hmd_violation_nmi * NMI_M
+
+
+@dataclass(frozen=True)
+class Intruder:
+    """The 4th aircraft of the recovery sets, which disturbs the strategic plans."""
+
+    appear_time_s: float = _rule("s", ge=0)
+    retry_wait_s: float = _rule("s", ge=0)
+    rule: str = _rule(choices=("opposite", "any-other-origin"))
+
+
+@dataclass(frozen=True)
+class ScenarioSet:
+    """One scenario set of the paper (or a variant): its method, family and DAA variant."""
+
+    name: str
+    method: str = _rule(choices=("daa", "strategic", "collaborative"))
+    family: str = _rule(choices=("uniform", "recovery"))
+    description: str = _rule()
+    dthr_nmi: float | None = _rule("nmi", gt=0, le=5, optional=True)
+    paper_count: int | None = _rule("configurations", ge=0, optional=True)
+
+    @property
+    def dthr_m(self) -> float | None:
+        """This set's DTHR in metres, or None when the set does not fly DAA."""
+        return None if self.dthr_nmi is None else self.dthr_nmi * NMI_M
+
+
+@dataclass(frozen=True)
+class Model:
+    """A whole validated model file. ``sets`` is an immutable name -> ScenarioSet mapping."""
+
+    airspace: Airspace
+    aircraft: Aircraft
+    simulation: Simulation
+    daa: Daa
+    intruder: Intruder
+    sets: Mapping[str, ScenarioSet]
+    source: str = field(default="", compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "sets", types.MappingProxyType(dict(self.sets)))
+
+    def __hash__(self) -> int:
+        return hash(
+            (
+                self.airspace,
+                self.aircraft,
+                self.simulation,
+                self.daa,
+                self.intruder,
+                tuple(self.sets.items()),
+            )
+        )
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # A mappingproxy does not pickle; rebuild from a plain dict (for worker processes).
+        return (
+            Model,
+            (
+                self.airspace,
+                self.aircraft,
+                self.simulation,
+                self.daa,
+                self.intruder,
+                dict(self.sets),
+                self.source,
+            ),
+        )
+
+    @property
+    def cell_time_s(self) -> float:
+        """Time to fly one cell spacing at ground speed, T = S / v (about 90.09 s in the paper)."""
+        return self.airspace.cell_spacing_m / self.aircraft.ground_speed_mps
+
+    def set(self, name: str) -> ScenarioSet:
+        """The scenario set called ``name``; InputError listing the known names if none is."""
+        try:
+            return self.sets[name]
+        except KeyError:
+            known = ", ".join(self.sets)
+            where = f"{self.source}: " if self.source else ""
+            raise InputError(
+                f"{where}unknown scenario set {_show(name)}: known sets are {known}"
+            ) from None
+
+
+_TABLES: dict[str, type] = {
+    "airspace": Airspace,
+    "aircraft": Aircraft,
+    "simulation": Simulation,
+    "daa": Daa,
+    "intruder": Intruder,
+}
+_SET_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.\-]*")
+_BARE_KEY = re.compile(r"[A-Za-z0-9_\-]+")
+
+
+# --------------------------------------------------------------------------------------------
+# Public API.
+
+
+def default_models_dir() -> Path:
+    """The models folder: $AAMVERIFY_MODELS, else the packaged ``aamverify/_models``, else the
+    source checkout's ``models/``. InputError when none exists (or the variable names no folder).
+    """
+    env = os.environ.get(MODELS_ENV)
+    if env:
+        path = Path(env).expanduser()
+        if not path.is_dir():
+            raise InputError(f"{MODELS_ENV}={env}: no such models folder")
+        return path
+    package = Path(__file__).parent
+    candidates = (package / "_models", package.parent / "models")
+    for path in candidates:
+        if path.is_dir():
+            return path
+    tried = ", ".join(str(p) for p in candidates)
+    raise InputError(f"no models folder found: set {MODELS_ENV} (tried {tried})")
+
+
+def load_model(path: str | Path | None = None) -> Model:
+    """Load and validate a model file; None loads ``paper.toml`` from the models folder.
+
+    Every problem (missing or unreadable file, TOML syntax, an unknown, missing, mistyped or
+    out-of-range key, a broken cross-field rule) raises one InputError naming file, key and rule.
+    """
+    file = default_models_dir() / DEFAULT_MODEL if path is None else Path(path)
+    source = str(file)
+    try:
+        raw = file.read_bytes()
+    except FileNotFoundError:
+        raise InputError(f"{source}: no such model file") from None
+    except IsADirectoryError:
+        raise InputError(f"{source}: is a folder, not a model file") from None
+    except OSError as exc:
+        raise InputError(f"{source}: cannot read the model file ({exc.strerror})") from None
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise InputError(
+            f"{source}: not UTF-8 text (bad byte at offset {exc.start}); TOML files are UTF-8"
+        ) from None
+    return parse_model(text, source)
+
+
+def parse_model(text: str, source: str = "<string>") -> Model:
+    """Validate model-file text (TOML); ``source`` names it in error messages."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{source}: TOML syntax error: {exc}") from None
+    return _model_from_data(data, source)
+
+
+# --------------------------------------------------------------------------------------------
+# The generic validator.
+
+
+def _model_from_data(data: dict[str, Any], src: str) -> Model:
+    """Build a Model from parsed TOML: each table through _build, then the cross-field rules."""
+    allowed = [*_TABLES, "sets"]
+    for key, value in data.items():
+        if key not in allowed:
+            what = f"table [{_key(key)}]" if isinstance(value, dict) else f"key {_key(key)}"
+            tables = ", ".join(f"[{t}]" for t in allowed)
+            _fail(src, f"unknown {what} at the top level: allowed tables are {tables}")
+    for key in allowed:
+        if key not in data:
+            hint = ": define at least one [sets.NAME] table" if key == "sets" else ""
+            _fail(src, f"missing table [{key}]{hint}")
+    tables = {key: _build(cls, data[key], (key,), src) for key, cls in _TABLES.items()}
+
+    raw_sets = data["sets"]
+    if not isinstance(raw_sets, dict):
+        _fail(src, f"[sets] must be a table of [sets.NAME] tables, got {_kind(raw_sets)}")
+    if not raw_sets:
+        _fail(src, "[sets] is empty: define at least one [sets.NAME] table")
+    sets: dict[str, ScenarioSet] = {}
+    for name, raw in raw_sets.items():
+        if not _SET_NAME.fullmatch(name):
+            _fail(
+                src,
+                f"[sets] set name {_show(name)} is not allowed: use letters, digits, "
+                f"'_', '.' and '-', starting with a letter or digit",
+            )
+        if not isinstance(raw, dict):
+            _fail(
+                src,
+                f"[sets] {_key(name)} = {_show(raw)} must be a table "
+                f"[sets.{_key(name)}], got {_kind(raw)}",
+            )
+        sets[name] = _build(ScenarioSet, raw, ("sets", name), src, name=name)
+
+    model = Model(sets=sets, source=src, **tables)
+    _check_cross_fields(model, src)
+    return model
+
+
+def _build(cls: type[_T], data: Any, path: tuple[str, ...], src: str, **given: Any) -> _T:
+    """Check one table against ``cls``'s fields and their metadata; return the instance."""
+    where = _where(path)
+    if not isinstance(data, dict):
+        _fail(src, f"{where} must be a table, got {_show(data)} ({_kind(data)})")
+    hints = _hints(cls)
+    fields = [f for f in dataclasses.fields(cls) if f.name not in given]  # type: ignore[arg-type]
+    names = [f.name for f in fields]
+    for key in data:
+        if key not in names:
+            _fail(src, f"{where} unknown key {_key(key)}: allowed keys are {', '.join(names)}")
+    values = dict(given)
+    for f in fields:
+        if f.name in data:
+            values[f.name] = _value(f, hints[f.name], data[f.name], where, src)
+        elif f.default is not dataclasses.MISSING:
+            values[f.name] = f.default
+        else:
+            expected = _expected(hints[f.name], f.metadata)
+            _fail(src, f"{where} missing key {f.name}: expected {expected}")
+    return cls(**values)
+
+
+def _value(f: dataclasses.Field[Any], tp: Any, raw: Any, where: str, src: str) -> Any:
+    """Check and convert one value (a scalar or a list of scalars)."""
+    md = f.metadata
+    tp = _unwrap_optional(tp)
+    if typing.get_origin(tp) is not tuple:
+        return _scalar(tp, raw, md, f.name, where, src)
+    args = typing.get_args(tp)
+    elem = args[0]
+    fixed = None if args[-1] is Ellipsis else len(args)
+    if not isinstance(raw, list):
+        _fail(
+            src,
+            f"{where} {f.name} = {_show(raw)} has the wrong type: expected "
+            f"{_expected(tp, md)}, got {_kind(raw)}",
+        )
+    length = md.get("length", fixed)
+    if length is not None and len(raw) != length:
+        _fail(
+            src,
+            f"{where} {f.name} = {_show(raw)} has the wrong length: expected "
+            f"{_expected(tp, md)}, got {len(raw)} value(s)",
+        )
+    min_length = md.get("min_length")
+    if min_length is not None and len(raw) < min_length:
+        _fail(
+            src,
+            f"{where} {f.name} = {_show(raw)} has too few values: expected "
+            f"{_expected(tp, md)}, got {len(raw)}",
+        )
+    items = tuple(_scalar(elem, x, md, f"{f.name}[{i}]", where, src) for i, x in enumerate(raw))
+    if md.get("distinct") and len(set(items)) < len(items):
+        _fail(src, f"{where} {f.name} = {_show(raw)} repeats a value: allowed distinct values")
+    return items
+
+
+def _scalar(tp: Any, raw: Any, md: Mapping[str, Any], key: str, where: str, src: str) -> Any:
+    """Check one scalar's type, choices and range; ints are accepted where floats are."""
+    head = f"{where} {key} = {_show(raw)}"
+    ok_type = not isinstance(raw, bool) and (
+        isinstance(raw, int | float) if tp is float else isinstance(raw, tp)
+    )
+    if not ok_type:
+        _fail(src, f"{head} has the wrong type: expected {_expected(tp, md)}, got {_kind(raw)}")
+    value = raw
+    if tp is float:
+        try:
+            value = float(raw)
+        except OverflowError:
+            _fail(src, f"{head} is out of range: allowed {_allowed(md)}")
+        if not math.isfinite(value):
+            _fail(src, f"{head} is not a finite number: allowed {_allowed(md)}")
+    choices = md.get("choices")
+    if choices is not None and value not in choices:
+        _fail(src, f"{head} is not one of the allowed choices: allowed {_allowed(md)}")
+    if not _in_range(value, md):
+        _fail(src, f"{head} is out of range: allowed {_allowed(md)}")
+    return value
+
+
+def _in_range(value: Any, md: Mapping[str, Any]) -> bool:
+    """Whether a number obeys the metadata's bounds (written so that NaN never passes)."""
+    if not isinstance(value, int | float):
+        return True
+    lo, hi = md.get("min"), md.get("max")
+    if lo is not None and not (value > lo if md["min_exclusive"] else value >= lo):
+        return False
+    return hi is None or bool(value < hi if md["max_exclusive"] else value <= hi)
+
+
+def _check_cross_fields(m: Model, src: str) -> None:
+    """Rules between fields, each reported like a range error of the key that breaks it."""
+    a, c, s, d, i = m.airspace, m.aircraft, m.simulation, m.daa, m.intruder
+
+    def need(ok: bool, where: str, key: str, value: Any, allowed: str) -> None:
+        if not ok:
+            _fail(src, f"{where} {key} = {_show(value)} is out of range: allowed {allowed}")
+
+    need(
+        a.min_mission_distance <= 2 * a.radius,
+        "[airspace]",
+        "min_mission_distance",
+        a.min_mission_distance,
+        f">= 1 and <= 2 * radius = {2 * a.radius} (cells of hex distance; no two cells are "
+        f"farther apart)",
+    )
+    need(
+        a.excursion_factor > a.radius,
+        "[airspace]",
+        "excursion_factor",
+        a.excursion_factor,
+        f"> radius = {a.radius} and <= 10 (cell spacings; the disc must cover every centroid)",
+    )
+    need(
+        c.count <= 6 * a.radius,
+        "[aircraft]",
+        "count",
+        c.count,
+        f">= 1 and <= 6 * radius = {6 * a.radius} (aircraft; origins are distinct outer cells)",
+    )
+    for key in ("sample_period_s", "decision_period_s"):
+        need(
+            getattr(s, key) <= s.timeout_s,
+            "[simulation]",
+            key,
+            getattr(s, key),
+            f"> 0 and <= timeout_s = {_show(s.timeout_s)} (s)",
+        )
+
+    need(
+        d.alert_time_level2_s <= d.lookahead_s,
+        "[daa]",
+        "alert_time_level2_s",
+        d.alert_time_level2_s,
+        f"> 0 and <= lookahead_s = {_show(d.lookahead_s)} (s)",
+    )
+    need(
+        d.alert_time_level3_s <= d.alert_time_level2_s,
+        "[daa]",
+        "alert_time_level3_s",
+        d.alert_time_level3_s,
+        f"> 0 and <= alert_time_level2_s = {_show(d.alert_time_level2_s)} (s)",
+    )
+    for level in (2, 3):
+        key = f"early_alert_time_level{level}_s"
+        alert = getattr(d, f"alert_time_level{level}_s")
+        need(
+            alert <= getattr(d, key) <= d.lookahead_s,
+            "[daa]",
+            key,
+            getattr(d, key),
+            f">= alert_time_level{level}_s = {_show(alert)} and <= lookahead_s = "
+            f"{_show(d.lookahead_s)} (s)",
+        )
+    need(
+        d.m_of_n[0] <= d.m_of_n[1],
+        "[daa]",
+        "m_of_n",
+        list(d.m_of_n),
+        "[M, N] with 1 <= M <= N <= 20 (counts)",
+    )
+
+    need(
+        i.appear_time_s < s.timeout_s,
+        "[intruder]",
+        "appear_time_s",
+        i.appear_time_s,
+        f">= 0 and < [simulation] timeout_s = {_show(s.timeout_s)} (s)",
+    )
+
+    for name, st in m.sets.items():
+        where = _where(("sets", name))
+        if st.method == "daa" and st.dthr_nmi is None:
+            _fail(
+                src,
+                f'{where} missing key dthr_nmi: required when method = "daa"; '
+                f"expected one of [daa] dthr_nmi = {_show(list(d.dthr_nmi))} (nmi)",
+            )
+        if st.method != "daa" and st.dthr_nmi is not None:
+            _fail(
+                src,
+                f"{where} dthr_nmi = {_show(st.dthr_nmi)} is not allowed: only sets "
+                f'with method = "daa" take a dthr_nmi (this one has method = '
+                f"{_show(st.method)})",
+            )
+        if st.dthr_nmi is not None and st.dthr_nmi not in d.dthr_nmi:
+            _fail(
+                src,
+                f"{where} dthr_nmi = {_show(st.dthr_nmi)} is not one of the allowed "
+                f"choices: allowed one of [daa] dthr_nmi = {_show(list(d.dthr_nmi))} "
+                f"(nmi)",
+            )
+        need(
+            st.family != "recovery" or c.count >= 2,
+            "[aircraft]",
+            "count",
+            c.count,
+            f'>= 2 (aircraft) because set {_show(name)} has family = "recovery" '
+            f"(regular aircraft plus the intruder)",
+        )
+
+
+# --------------------------------------------------------------------------------------------
+# Message helpers.
+
+
+def _fail(src: str, message: str) -> typing.NoReturn:
+    raise InputError(f"{src}: {message}")
+
+
+def _hints(cls: type) -> dict[str, Any]:
+    return typing.get_type_hints(cls)
+
+
+def _unwrap_optional(tp: Any) -> Any:
+    """``X | None`` -> ``X``; other types unchanged."""
+    if typing.get_origin(tp) in (typing.Union, types.UnionType):
+        args = [t for t in typing.get_args(tp) if t is not type(None)]
+        if len(args) == 1:
+            return args[0]
+    return tp
+
+
+def _allowed(md: Mapping[str, Any]) -> str:
+    """What the metadata allows, e.g. ``> 0 and <= 200 (m/s)`` or ``one of "a", "b"``."""
+    parts: list[str] = []
+    if "choices" in md:
+        parts.append("one of " + ", ".join(_show(c) for c in md["choices"]))
+    if "min" in md:
+        parts.append(f"{'>' if md['min_exclusive'] else '>='} {md['min']}")
+    if "max" in md:
+        parts.append(f"{'<' if md['max_exclusive'] else '<='} {md['max']}")
+    text = " and ".join(parts)
+    unit = f"({md['unit']})" if md.get("unit") else ""
+    return " ".join(t for t in (text, unit) if t) or "any value"
+
+
+def _expected(tp: Any, md: Mapping[str, Any]) -> str:
+    """The expected type and rule, e.g. ``a number, > 0 and <= 200 (m/s)``."""
+    tp = _unwrap_optional(tp)
+    if typing.get_origin(tp) is tuple:
+        args = typing.get_args(tp)
+        length = md.get("length", None if args[-1] is Ellipsis else len(args))
+        if length is not None:
+            count = f"{length} "
+        elif md.get("min_length") == 1:
+            count = "one or more "
+        elif md.get("min_length"):
+            count = f"at least {md['min_length']} "
+        else:
+            count = ""
+        return f"a list of {count}{_TYPE_NAMES[args[0]][1]}, each {_allowed(md)}"
+    kind = _TYPE_NAMES[tp][0]
+    allowed = _allowed(md)
+    return kind if allowed == "any value" else f"{kind}, {allowed}"
+
+
+_TYPE_NAMES: dict[type, tuple[str, str]] = {
+    int: ("an integer", "integers"),
+    float: ("a number", "numbers"),
+    str: ("a string", "strings"),
+}
+
+
+def _kind(value: Any) -> str:
+    """The TOML kind of a parsed value, as a noun phrase."""
+    if isinstance(value, bool):
+        return "a boolean"
+    if isinstance(value, int):
+        return "an integer"
+    if isinstance(value, float):
+        return "a float"
+    if isinstance(value, str):
+        return "a string"
+    if isinstance(value, list):
+        return "a list"
+    if isinstance(value, dict):
+        return "a table"
+    return "a date/time"
+
+
+def _show(value: Any, limit: int = 60) -> str:
+    """A value as TOML would write it, on one line, shortened past ``limit`` characters."""
+    if isinstance(value, bool):
+        text = "true" if value else "false"
+    elif isinstance(value, str):
+        text = json.dumps(value, ensure_ascii=False)
+    elif isinstance(value, list | tuple):
+        text = "[" + ", ".join(_show(v, limit) for v in value) + "]"
+    elif isinstance(value, dict):
+        text = "{" + ", ".join(f"{_key(k)} = {_show(v, limit)}" for k, v in value.items()) + "}"
+    elif hasattr(value, "isoformat"):
+        text = value.isoformat()
+    else:
+        text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _key(key: str) -> str:
+    """A key as TOML would write it: bare when it can be, quoted otherwise."""
+    return key if _BARE_KEY.fullmatch(key) else json.dumps(key, ensure_ascii=False)
+
+
+def _where(path: tuple[str, ...]) -> str:
+    """A table's header, e.g. ``[aircraft]`` or ``[sets."daa_u0.66nmi"]``."""
+    return "[" + ".".join(_key(p) for p in path) + "]"

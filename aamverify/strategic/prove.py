@@ -1,0 +1,237 @@
+"""Plan every scenario of a set and prove each plan feasible, exclusive and optimal.
+
+Per orbit representative (the lattice's 12 dihedral symmetries map plans onto plans and keep
+``Σ F_i``, since the Strategic model has no handedness):
+
+1. a conflict-free choice of shortest paths meets the lower bound ``Σ dist`` — optimal by itself;
+2. otherwise CP-SAT minimises over horizons ``d_i + k`` with ``Σ F_i ≤ LB + k`` for
+   ``k = 2, 4, 8, 16`` — those horizons hold every plan within the budget, so OPTIMAL there is
+   optimal outright — and Z3 must answer UNSAT to "a plan with ``Σ F_i ≤ OPT − 1``" (a query whose
+   horizons cover every such plan), and the Z3 encoding must accept the plan itself.
+
+Every scenario's own plan — the representative's plan mapped through the symmetry — is then
+re-checked by the plain-Python checker. Verdicts: PROVED, COUNTEREXAMPLE (a plan the checker or
+Z3 rejects, or Z3 finding a plan better than CP-SAT's optimum), UNKNOWN (a solver limit).
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import time
+from collections import Counter
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from aamverify.airspace import HexLattice
+from aamverify.scenarios import Scenario, UniformFamily
+from aamverify.strategic.encodings import (
+    solve_cpsat,
+    time_expansion,
+    z3_check_plan,
+    z3_no_plan_within,
+)
+from aamverify.strategic.plan import Plan, check_plan, lower_bound
+from aamverify.strategic.shortest import ShortestPathTable
+
+PROVED, COUNTEREXAMPLE, UNKNOWN = "PROVED", "COUNTEREXAMPLE", "UNKNOWN"
+BUDGET_STEPS = (2, 4, 8, 16)
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """How one scenario's plan was obtained and what was established about it."""
+
+    verdict: str
+    plan: Plan | None
+    lower_bound: int
+    method: str  # "lower-bound" or "cpsat+z3"
+    detail: str = ""
+    solver_s: float = 0.0
+
+    @property
+    def objective(self) -> int | None:
+        return None if self.plan is None else self.plan.objective
+
+
+def plan_scenario(lattice: HexLattice, scenario: Scenario, table: ShortestPathTable | None = None,
+                  time_limit_s: float = 30.0) -> Outcome:
+    """Plan one scenario and establish optimality as the module docstring describes."""
+    table = table or ShortestPathTable(lattice, tuple(scenario.missions))
+    lb = lower_bound(lattice, scenario)
+    plan = table.find(scenario)
+    if plan is not None:
+        bad = check_plan(lattice, scenario, plan)
+        if bad:
+            return Outcome(COUNTEREXAMPLE, plan, lb, "lower-bound", f"checker: {bad[0].detail}")
+        return Outcome(PROVED, plan, lb, "lower-bound", "objective equals the lower bound")
+    start = time.perf_counter()
+    dists = [lattice.distance(m.origin, m.destination) for m in scenario.missions]
+    for k in BUDGET_STEPS:
+        tx = time_expansion(lattice, scenario, tuple(d + k for d in dists))
+        status, plan = solve_cpsat(lattice, scenario, tx, budget=lb + k, time_limit_s=time_limit_s)
+        if status == "INFEASIBLE":
+            continue
+        if status != "OPTIMAL" or plan is None:
+            return Outcome(UNKNOWN, plan, lb, "cpsat+z3", f"CP-SAT {status} at budget LB+{k}",
+                           time.perf_counter() - start)
+        return _cross_check(lattice, scenario, plan, lb, start)
+    return Outcome(UNKNOWN, None, lb, "cpsat+z3",
+                   f"no plan within LB+{BUDGET_STEPS[-1]}", time.perf_counter() - start)
+
+
+def _cross_check(lattice: HexLattice, scenario: Scenario, plan: Plan, lb: int,
+                 start: float) -> Outcome:
+    def done(verdict: str, detail: str) -> Outcome:
+        return Outcome(verdict, plan, lb, "cpsat+z3", detail, time.perf_counter() - start)
+
+    bad = check_plan(lattice, scenario, plan)
+    if bad:
+        return done(COUNTEREXAMPLE, f"checker rejects the CP-SAT plan: {bad[0].detail}")
+    broken = z3_check_plan(lattice, scenario, plan)
+    if broken:
+        return done(COUNTEREXAMPLE, f"Z3 rejects the CP-SAT plan: {broken[0]}")
+    answer = z3_no_plan_within(lattice, scenario, plan.objective - 1)
+    if answer == "sat":
+        return done(COUNTEREXAMPLE, f"Z3 finds a plan with objective < {plan.objective}")
+    if answer != "unsat":
+        return done(UNKNOWN, f"Z3 {answer} below objective {plan.objective}")
+    return done(PROVED, f"CP-SAT OPTIMAL {plan.objective}; Z3 UNSAT at {plan.objective - 1}")
+
+
+def map_plan(plan: Plan, cell_map: np.ndarray) -> Plan:
+    """Image of a plan under a cell map, aircraft re-sorted into fixed id order (by origin)."""
+    cmap = cell_map.tolist()
+    paths = sorted((tuple(cmap[c] for c in p) for p in plan.paths), key=lambda p: p[0])
+    return Plan(tuple(paths))
+
+
+@dataclass(frozen=True)
+class ScenarioRecord:
+    """One covered scenario's result: what the summary and ``--json`` report."""
+
+    scenario_id: int
+    representative: int
+    verdict: str
+    objective: int | None
+    lower_bound: int
+    method: str
+    detail: str
+
+
+@dataclass(frozen=True)
+class ProofReport:
+    """The verdict over a set and what it covers."""
+
+    set_name: str
+    records: tuple[ScenarioRecord, ...]
+    representatives: int
+    solver_representatives: int
+    wall_s: float
+    workers: int
+    symmetry: str = "dihedral group of 12 lattice symmetries"
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def verdict(self) -> str:
+        verdicts = {r.verdict for r in self.records}
+        if COUNTEREXAMPLE in verdicts:
+            return COUNTEREXAMPLE
+        if UNKNOWN in verdicts or not self.records:
+            return UNKNOWN
+        return PROVED
+
+    def summary(self) -> dict:
+        recs = self.records
+        return {
+            "set": self.set_name,
+            "verdict": self.verdict,
+            "scenarios": len(recs),
+            "verdicts": dict(Counter(r.verdict for r in recs)),
+            "objective_histogram_slots": dict(sorted(Counter(
+                r.objective for r in recs if r.objective is not None).items())),
+            "excess_over_lower_bound_histogram": dict(sorted(Counter(
+                r.objective - r.lower_bound for r in recs if r.objective is not None).items())),
+            "optimality": dict(Counter(r.method for r in recs)),
+            "orbit_representatives": self.representatives,
+            "representatives_needing_solver": self.solver_representatives,
+            "symmetry": self.symmetry,
+            "workers": self.workers,
+            "wall_time_s": round(self.wall_s, 2),
+            "not_proved": [
+                {"scenario": r.scenario_id, "verdict": r.verdict, "detail": r.detail}
+                for r in recs if r.verdict != PROVED
+            ][:20],
+        }
+
+
+# --- parallel driver ---------------------------------------------------------------------------
+
+_WORKER: dict = {}
+
+
+def _init_worker(radius: int, spacing: float, n_aircraft: int, min_distance: int) -> None:
+    lattice = HexLattice(radius, spacing, excursion_factor=radius + 0.6)
+    family = UniformFamily(lattice, n_aircraft, min_distance)
+    _WORKER.update(lattice=lattice, family=family,
+                   table=ShortestPathTable(lattice, family.missions),
+                   inverse=np.argsort(lattice.symmetry_table, axis=1))
+
+
+def _solve_orbit(job: tuple[int, list[tuple[int, int]]]) -> tuple[list[ScenarioRecord], bool]:
+    """Solve a representative, then map and re-check the plan of each covered member."""
+    rep_id, members = job
+    lattice, family = _WORKER["lattice"], _WORKER["family"]
+    outcome = plan_scenario(lattice, family.unrank(rep_id), _WORKER["table"])
+    records = []
+    for sid, g in members:
+        verdict, detail = outcome.verdict, outcome.detail
+        objective = outcome.objective
+        if outcome.plan is not None:
+            plan = map_plan(outcome.plan, _WORKER["inverse"][g])
+            scenario = family.unrank(sid)
+            bad = check_plan(lattice, scenario, plan)
+            if bad:
+                verdict, detail = COUNTEREXAMPLE, f"mapped plan fails the checker: {bad[0].detail}"
+            objective = plan.objective
+        records.append(ScenarioRecord(sid, rep_id, verdict, objective,
+                                      outcome.lower_bound, outcome.method, detail))
+    return records, outcome.method == "cpsat+z3"
+
+
+def prove_set(family: UniformFamily, ids: Iterable[int] | None = None, workers: int = 1,
+              set_name: str = "strategic_u",
+              progress: Callable[[int], None] | None = None) -> ProofReport:
+    """Plan and prove the scenarios ``ids`` (default: all) of a uniform family."""
+    start = time.perf_counter()
+    lattice = family.lattice
+    sel = np.arange(family.count) if ids is None else np.asarray(sorted(set(ids)), dtype=np.int64)
+    reps, gs = family.orbit_table(lattice.symmetry_table, sel)
+    orbits: dict[int, list[tuple[int, int]]] = {}
+    for sid, rep, g in zip(sel.tolist(), reps.tolist(), gs.tolist(), strict=True):
+        orbits.setdefault(rep, []).append((sid, g))
+    jobs = sorted(orbits.items())
+    init = (lattice.radius, lattice.spacing, family.n_aircraft, family.min_distance)
+    records: list[ScenarioRecord] = []
+    solver_reps = 0
+
+    def collect(result: tuple[list[ScenarioRecord], bool]) -> None:
+        nonlocal solver_reps
+        recs, used_solver = result
+        records.extend(recs)
+        solver_reps += used_solver
+        if progress:
+            progress(len(recs))
+
+    if workers <= 1:
+        _init_worker(*init)
+        for job in jobs:
+            collect(_solve_orbit(job))
+    else:
+        with mp.get_context("fork").Pool(workers, _init_worker, init) as pool:
+            for result in pool.imap_unordered(_solve_orbit, jobs, chunksize=8):
+                collect(result)
+    records.sort(key=lambda r: r.scenario_id)
+    return ProofReport(set_name, tuple(records), len(jobs), solver_reps,
+                       time.perf_counter() - start, workers)
