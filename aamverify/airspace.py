@@ -13,7 +13,7 @@ so the six neighbour steps in clockwise order from North are
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 
 import networkx as nx
@@ -79,9 +79,11 @@ class HexLattice:
 
     radius: int = 2
     spacing: float = 4000.0
-    excursion_factor: float = field(default=2.6)
+    excursion_factor: float | None = None  # default R + 0.6: 2.6 for the paper's R = 2
 
     def __post_init__(self) -> None:
+        if self.excursion_factor is None:
+            object.__setattr__(self, "excursion_factor", self.radius + 0.6)
         if not isinstance(self.radius, int) or isinstance(self.radius, bool) or self.radius < 1:
             raise InputError(f"lattice radius = {self.radius!r}: allowed an integer >= 1")
         if not (isinstance(self.spacing, (int, float)) and math.isfinite(self.spacing)
@@ -194,7 +196,11 @@ class HexLattice:
 
     @property
     def excursion_radius(self) -> float:
-        """Radius in metres of the airspace disc beyond which an aircraft has made an excursion."""
+        """Radius in metres of the airspace disc beyond which an aircraft has made an excursion.
+
+        ``(R + 0.6)·S`` by default: a disc that covers every cell (their far corners reach
+        ``(R + 1/√3)·S``) "and a little more", as the paper's 2.6·S does for R = 2.
+        """
         return self.excursion_factor * self.spacing
 
     def cell_of_points(self, points: np.ndarray) -> np.ndarray:

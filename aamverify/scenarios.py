@@ -21,6 +21,7 @@ import numpy as np
 
 from aamverify.airspace import HexLattice
 from aamverify.errors import InputError
+from aamverify.model import Model
 
 PAPER_UNIFORM_COUNT = 122_415
 PAPER_RECOVERY_COUNT = 373_680
@@ -386,3 +387,16 @@ def family_for(lattice: HexLattice, kind: str, n_aircraft: int = 4, min_distance
     if kind == "recovery":
         return RecoveryFamily(lattice, rule, n_aircraft - 1, min_distance)
     raise InputError(f"scenario family {kind!r}: allowed 'uniform', 'recovery'")
+
+
+def lattice_of(model: Model) -> HexLattice:
+    """The lattice a model file describes."""
+    a = model.airspace
+    return HexLattice(a.radius, a.cell_spacing_m, a.excursion_factor)
+
+
+def family_of(model: Model, set_name: str) -> Family:
+    """The scenario family of one of a model file's sets."""
+    spec = model.set(set_name)
+    return family_for(lattice_of(model), spec.family, model.aircraft.count,
+                      model.airspace.min_mission_distance, model.intruder.rule)

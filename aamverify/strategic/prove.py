@@ -172,7 +172,7 @@ _WORKER: dict = {}
 
 
 def _init_worker(radius: int, spacing: float, n_aircraft: int, min_distance: int) -> None:
-    lattice = HexLattice(radius, spacing, excursion_factor=radius + 0.6)
+    lattice = HexLattice(radius, spacing)
     family = UniformFamily(lattice, n_aircraft, min_distance)
     _WORKER.update(lattice=lattice, family=family,
                    table=ShortestPathTable(lattice, family.missions),

@@ -1,0 +1,280 @@
+"""The ``aamverify`` command line: it parses arguments and prints; the library decides.
+
+Exit codes: 0 success (PROVED), 1 COUNTEREXAMPLE, 2 bad input or usage, 3 UNKNOWN.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import random
+import sys
+from collections.abc import Sequence
+
+from aamverify.errors import InputError
+
+EXIT_OK, EXIT_COUNTEREXAMPLE, EXIT_INPUT, EXIT_UNKNOWN = 0, 1, 2, 3
+VERDICT_EXIT = {"PROVED": EXIT_OK, "COUNTEREXAMPLE": EXIT_COUNTEREXAMPLE, "UNKNOWN": EXIT_UNKNOWN}
+
+EPILOG = """exit codes: 0 success / PROVED, 1 COUNTEREXAMPLE, 2 bad input or usage, 3 UNKNOWN
+(a solver limit; never reported as PROVED)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports a usage error as one line and exit code 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise InputError(f"{self.prog}: {message} (see --help)")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} is out of range: allowed >= 1")
+    return value
+
+
+def _scenario_id(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"scenario id {text!r} is not an integer") from None
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The whole command tree."""
+    parser = _Parser(prog="aamverify", description=__doc__.splitlines()[0], epilog=EPILOG,
+                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=_version())
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    def common(p: argparse.ArgumentParser, set_default: str | None = "strategic_u") -> None:
+        p.add_argument("--model", metavar="FILE", help="model file (default: models/paper.toml)")
+        p.add_argument("--json", action="store_true", help="print JSON instead of text")
+        if set_default is not None:
+            p.add_argument("--set", default=set_default, metavar="NAME",
+                           help=f"scenario set of the model file (default: {set_default})")
+
+    sc = sub.add_parser("scenarios", help="count, show and list scenario sets")
+    sc_sub = sc.add_subparsers(dest="action", required=True, parser_class=_Parser)
+    p = sc_sub.add_parser("count", help="number of scenarios in a set")
+    common(p)
+    p = sc_sub.add_parser("show", help="one scenario's missions")
+    p.add_argument("id", type=_scenario_id)
+    common(p)
+    p = sc_sub.add_parser("list", help="scenarios in id order")
+    p.add_argument("--offset", type=int, default=0)
+    p.add_argument("--limit", type=_positive_int, default=20)
+    common(p)
+    p = sc_sub.add_parser("sets", help="the scenario sets of a model file")
+    common(p, None)
+
+    pl = sub.add_parser("plan", help="plan one scenario")
+    pl_sub = pl.add_subparsers(dest="method", required=True, parser_class=_Parser)
+    p = pl_sub.add_parser("strategic", help="an optimal strategic plan with its proof",
+                          epilog=EPILOG)
+    p.add_argument("--scenario", type=_scenario_id, required=True, metavar="ID")
+    common(p)
+
+    pr = sub.add_parser("prove", help="prove properties over a whole scenario set")
+    pr_sub = pr.add_subparsers(dest="method", required=True, parser_class=_Parser)
+    p = pr_sub.add_parser("strategic", epilog=EPILOG,
+                          help="every scenario planned feasible, exclusive and optimal")
+    cover = p.add_mutually_exclusive_group()
+    cover.add_argument("--all", action="store_true", help="cover every scenario (the default)")
+    cover.add_argument("--sample", type=_positive_int, metavar="N",
+                       help="cover N scenarios drawn with --seed")
+    p.add_argument("--seed", type=int, default=0, help="seed of --sample (default 0)")
+    p.add_argument("--workers", type=_positive_int, default=None, metavar="K",
+                   help="worker processes (default: all cores)")
+    p.add_argument("--out", metavar="FILE", help="write per-scenario results as JSON lines")
+    common(p)
+    return parser
+
+
+def _version() -> str:
+    from aamverify import __version__
+
+    return f"aamverify {__version__}"
+
+
+def _print_json(data: object) -> None:
+    print(json.dumps(data, indent=2))
+
+
+# --- commands ----------------------------------------------------------------------------------
+
+
+def _load(args: argparse.Namespace):
+    from aamverify.model import load_model
+
+    return load_model(args.model)
+
+
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    from aamverify.scenarios import family_of
+
+    model = _load(args)
+    if args.action == "sets":
+        rows = {name: {"method": s.method, "family": s.family, "description": s.description,
+                       "paper_count": s.paper_count} for name, s in model.sets.items()}
+        if args.json:
+            _print_json(rows)
+        else:
+            for name, row in rows.items():
+                print(f"{name:16} {row['method']:14} {row['family']:9} {row['description']}")
+        return EXIT_OK
+    family = family_of(model, args.set)
+    spec = model.set(args.set)
+    if args.action == "count":
+        if args.json:
+            _print_json({"set": args.set, "count": family.count, "paper_count": spec.paper_count,
+                         "rule": getattr(family, "rule", None)})
+        else:
+            print(family.count)
+            if spec.paper_count is not None and spec.paper_count != family.count:
+                print(f"(the paper reports {spec.paper_count})", file=sys.stderr)
+        return EXIT_OK
+    if args.action == "show":
+        scenario = family.unrank(args.id)
+        data = {"set": args.set, "id": args.id, **scenario.to_json()}
+        if args.json:
+            _print_json(data)
+        else:
+            for a in data["aircraft"]:
+                print(f"{a['id']}: {a['origin']:>3} -> {a['destination']:<3} {a['role']}")
+        return EXIT_OK
+    if not 0 <= args.offset < family.count:
+        raise InputError(f"--offset {args.offset} is out of range: allowed 0..{family.count - 1}")
+    ids = range(args.offset, min(family.count, args.offset + args.limit))
+    rows = [{"id": i, **family.unrank(i).to_json()} for i in ids]
+    if args.json:
+        _print_json(rows)
+    else:
+        for row in rows:
+            missions = "  ".join(f"{a['id']} {a['origin']}->{a['destination']}"
+                                 for a in row["aircraft"])
+            print(f"{row['id']:>7}  {missions}")
+    return EXIT_OK
+
+
+def _strategic_family(args: argparse.Namespace):
+    from aamverify.scenarios import UniformFamily, family_of
+
+    model = _load(args)
+    spec = model.set(args.set)
+    family = family_of(model, args.set)
+    if spec.method != "strategic" or not isinstance(family, UniformFamily):
+        strategic = [n for n, s in model.sets.items() if s.method == "strategic"]
+        raise InputError(f"set {args.set!r} is a {spec.method} {spec.family} set: allowed "
+                         f"strategic uniform sets ({', '.join(strategic)})")
+    return model, family
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    from aamverify.strategic.prove import plan_scenario
+
+    model, family = _strategic_family(args)
+    scenario = family.unrank(args.scenario)
+    outcome = plan_scenario(family.lattice, scenario)
+    cell_s = model.cell_time_s
+    aircraft = []
+    for i, m in enumerate(scenario.missions):
+        path = outcome.plan.paths[i] if outcome.plan else ()
+        aircraft.append({
+            "id": f"V{i}", "origin": m.origin, "destination": m.destination,
+            "hex_distance": family.lattice.distance(m.origin, m.destination),
+            "path": [{"slot": t, "time_s": round(t * cell_s, 3), "cell": c}
+                     for t, c in enumerate(path)],
+            "flight_slots": len(path) - 1, "flight_time_s": round((len(path) - 1) * cell_s, 3),
+        })
+    data = {"set": args.set, "scenario": args.scenario, "verdict": outcome.verdict,
+            "objective_slots": outcome.objective, "lower_bound_slots": outcome.lower_bound,
+            "objective_s": None if outcome.objective is None
+            else round(outcome.objective * cell_s, 3),
+            "cell_time_s": round(cell_s, 4), "optimality": outcome.method,
+            "evidence": outcome.detail, "aircraft": aircraft}
+    if args.json:
+        _print_json(data)
+    else:
+        print(f"scenario {args.scenario} of {args.set}: {outcome.verdict}")
+        for a in aircraft:
+            cells = " ".join(f"{p['cell']}@{p['time_s']:.0f}s" for p in a["path"])
+            print(f"  {a['id']} {a['origin']}->{a['destination']} "
+                  f"({a['flight_slots']} cells, {a['flight_time_s']:.1f} s): {cells}")
+        print(f"objective {outcome.objective} cell times ({data['objective_s']} s), "
+              f"lower bound {outcome.lower_bound}")
+        print(f"optimality: {outcome.method} — {outcome.detail}")
+    return VERDICT_EXIT[outcome.verdict]
+
+
+def cmd_prove(args: argparse.Namespace) -> int:
+    import os
+
+    from tqdm import tqdm
+
+    from aamverify.strategic.prove import prove_set
+
+    _, family = _strategic_family(args)
+    ids = None
+    if args.sample is not None:
+        if args.sample > family.count:
+            raise InputError(f"--sample {args.sample} is out of range: allowed 1..{family.count}")
+        ids = random.Random(args.seed).sample(range(family.count), args.sample)
+    workers = args.workers or os.cpu_count() or 1
+    total = family.count if ids is None else len(ids)
+    with tqdm(total=total, unit="scn", desc=f"prove strategic {args.set}", file=sys.stderr,
+              disable=None, smoothing=0.05) as bar:
+        report = prove_set(family, ids, workers=workers, set_name=args.set, progress=bar.update)
+    summary = report.summary()
+    summary["coverage"] = ("all scenarios" if ids is None
+                           else f"sample of {len(ids)} (seed {args.seed})")
+    if args.out:
+        with open(args.out, "w") as fh:
+            for r in report.records:
+                fh.write(json.dumps(r.__dict__) + "\n")
+        summary["out"] = args.out
+    if args.json:
+        _print_json(summary)
+    else:
+        _print_prove(summary)
+    return VERDICT_EXIT[report.verdict]
+
+
+def _print_prove(s: dict) -> None:
+    print(f"prove strategic --set {s['set']}: {s['verdict']}")
+    print(f"  covers      {s['scenarios']} scenarios ({s['coverage']}); feasible + exclusive "
+          f"+ optimal (min sum of flight times)")
+    print(f"  verdicts    {s['verdicts']}")
+    print(f"  optimality  {s['optimality']}  (lower-bound: objective = sum of hex distances; "
+          f"cpsat+z3: CP-SAT OPTIMAL and Z3 UNSAT below)")
+    print(f"  objective   {s['objective_histogram_slots']}  (cell times)")
+    print(f"  excess      {s['excess_over_lower_bound_histogram']}  (over the lower bound)")
+    print(f"  solver      {s['representatives_needing_solver']} of "
+          f"{s['orbit_representatives']} orbit representatives ({s['symmetry']})")
+    print(f"  wall time   {s['wall_time_s']} s on {s['workers']} workers")
+    for r in s["not_proved"]:
+        print(f"  ! scenario {r['scenario']}: {r['verdict']} — {r['detail']}")
+
+
+COMMANDS = {"scenarios": cmd_scenarios, "plan": cmd_plan, "prove": cmd_prove}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the console script; returns the exit code."""
+    try:
+        args = build_parser().parse_args(argv)
+        return COMMANDS[args.command](args)
+    except InputError as err:
+        print(f"aamverify: error: {err}", file=sys.stderr)
+        return EXIT_INPUT
+    except KeyboardInterrupt:
+        print("aamverify: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
