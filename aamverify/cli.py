@@ -16,6 +16,8 @@ from aamverify.errors import InputError
 EXIT_OK, EXIT_COUNTEREXAMPLE, EXIT_INPUT, EXIT_UNKNOWN = 0, 1, 2, 3
 VERDICT_EXIT = {"PROVED": EXIT_OK, "COUNTEREXAMPLE": EXIT_COUNTEREXAMPLE, "UNKNOWN": EXIT_UNKNOWN}
 
+DESCRIPTION = ("Proofs, simulation and search for traffic coordination in hexagonal-cell "
+               "low-altitude airspace.")
 EPILOG = """exit codes: 0 success / PROVED, 1 COUNTEREXAMPLE, 2 bad input or usage, 3 UNKNOWN
 (a solver limit; never reported as PROVED)."""
 
@@ -46,7 +48,7 @@ def _scenario_id(text: str) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The whole command tree."""
-    parser = _Parser(prog="aamverify", description=__doc__.splitlines()[0], epilog=EPILOG,
+    parser = _Parser(prog="aamverify", description=DESCRIPTION, epilog=EPILOG,
                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=_version())
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -115,7 +117,7 @@ def _load(args: argparse.Namespace):
 
 
 def cmd_scenarios(args: argparse.Namespace) -> int:
-    from aamverify.scenarios import family_of
+    from aamverify.scenarios import RECOVERY_RULES, family_for, family_of
 
     model = _load(args)
     if args.action == "sets":
@@ -130,13 +132,21 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
     family = family_of(model, args.set)
     spec = model.set(args.set)
     if args.action == "count":
+        rule = getattr(family, "rule", None)
         if args.json:
             _print_json({"set": args.set, "count": family.count, "paper_count": spec.paper_count,
-                         "rule": getattr(family, "rule", None)})
-        else:
-            print(family.count)
-            if spec.paper_count is not None and spec.paper_count != family.count:
-                print(f"(the paper reports {spec.paper_count})", file=sys.stderr)
+                         "rule": rule})
+            return EXIT_OK
+        print(family.count)
+        if rule is not None:
+            others = {r: family_for(family.lattice, "recovery", family.n_aircraft,
+                                    family.min_distance, r).count for r in RECOVERY_RULES}
+            told = ", ".join(f"{r!r} {n:,}" for r, n in others.items())
+            paper = f"{spec.paper_count:,}" if spec.paper_count is not None else "no figure"
+            print(f"recovery rule {rule!r}; the paper reports {paper}; rules: {told}",
+                  file=sys.stderr)
+        elif spec.paper_count is not None and spec.paper_count != family.count:
+            print(f"(the paper reports {spec.paper_count:,})", file=sys.stderr)
         return EXIT_OK
     if args.action == "show":
         scenario = family.unrank(args.id)

@@ -224,11 +224,33 @@ class UniformFamily(_Symmetric):
 
         yield from extend((), 0, self.n_aircraft)
 
-    def mission_array(self) -> np.ndarray:
-        """``(count, n_aircraft)`` mission indices (into :attr:`missions`) of every scenario."""
+    def mission_array(self, ids: np.ndarray | None = None) -> np.ndarray:
+        """``(k, n_aircraft)`` mission indices (into :attr:`missions`) of the scenarios ``ids``
+        (default: all, by iteration; a selection is unranked, so nothing else is materialised)."""
         index = {m: k for k, m in enumerate(self.missions)}
-        return np.array([[index[m] for m in s.missions] for s in self], dtype=np.int64).reshape(
-            self.count, self.n_aircraft)
+        rows = self if ids is None else (self.unrank(int(i)) for i in ids)
+        out = np.array([[index[m] for m in s.missions] for s in rows], dtype=np.int64)
+        return out.reshape(-1, self.n_aircraft)
+
+    def rank_array(self, rows: np.ndarray) -> np.ndarray:
+        """Vectorised :meth:`rank` of ``(..., n_aircraft)`` mission indices in fixed id order."""
+        groups, ways = self._by_origin, self._ways
+        opos = np.array([self._origin_pos[m.origin] for m in self.missions], dtype=np.int64)
+        gpos = np.array([groups[self._origin_pos[m.origin]][1].index(m) for m in self.missions],
+                        dtype=np.int64)
+        sizes = np.array([len(ms) for _, ms in groups], dtype=np.int64)
+        ways_arr = np.array(ways, dtype=np.int64)
+        rank = np.zeros(rows.shape[:-1], dtype=np.int64)
+        start = np.zeros(rows.shape[:-1], dtype=np.int64)
+        for col in range(self.n_aircraft):
+            k = self.n_aircraft - col
+            block = sizes * ways_arr[k - 1, 1:]  # scenarios skipped per origin passed over
+            skipped = np.concatenate([[0], np.cumsum(block)])
+            target = opos[rows[..., col]]
+            rank += skipped[target] - skipped[start]
+            rank += gpos[rows[..., col]] * ways_arr[k - 1, target + 1]
+            start = target + 1
+        return rank
 
     def orbit_table(self, cell_maps: np.ndarray,
                     ids: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -237,18 +259,13 @@ class UniformFamily(_Symmetric):
         ``cell_maps`` is ``(G, n_cells)`` (e.g. :attr:`HexLattice.symmetry_table`, row 0 the
         identity). Returns ``(rep, g)`` for the scenarios ``ids`` (default all): ``rep[k]`` is
         the smallest id in the orbit and ``g[k]`` the row that maps scenario ``ids[k]`` onto it.
-        Vectorised: missions are keyed as base-M integers, which increase with the id.
         """
-        table = self.mission_array()
-        sel = table if ids is None else table[np.asarray(ids)]
-        n_m = len(self.missions)
+        sel = self.mission_array(ids)
         m_index = {m: k for k, m in enumerate(self.missions)}
         images = np.array([[m_index[Mission(int(cmap[m.origin]), int(cmap[m.destination]))]
                             for m in self.missions] for cmap in cell_maps], dtype=np.int64)
-        weights = n_m ** np.arange(self.n_aircraft - 1, -1, -1, dtype=np.int64)
-        keys = table @ weights
         mapped = np.sort(images[:, sel], axis=2)  # (G, k, n); sorted index = fixed id order
-        ranks = np.searchsorted(keys, mapped @ weights)
+        ranks = self.rank_array(mapped)
         g = np.argmin(ranks, axis=0)
         return ranks[g, np.arange(len(sel))], g
 

@@ -55,7 +55,7 @@ def optimal_plan(lattice: HexLattice, scenario: Scenario,
 def _successors(lattice: HexLattice, state: tuple[int, ...], dest: tuple[int, ...]):
     options = []
     for c, d in zip(state, dest, strict=True):
-        if c == GONE or c == d:
+        if c in (GONE, d):
             options.append((GONE,))
         else:
             options.append(lattice.neighbours(c))

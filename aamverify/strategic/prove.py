@@ -3,7 +3,8 @@
 Per orbit representative (the lattice's 12 dihedral symmetries map plans onto plans and keep
 ``Σ F_i``, since the Strategic model has no handedness):
 
-1. a conflict-free choice of shortest paths meets the lower bound ``Σ dist`` — optimal by itself;
+1. a conflict-free choice of shortest paths meets the lower bound ``Σ dist`` — optimal by itself
+   (the plain-Python checker and the Z3 encoding must both accept the plan);
 2. otherwise CP-SAT minimises over horizons ``d_i + k`` with ``Σ F_i ≤ LB + k`` for
    ``k = 2, 4, 8, 16`` — those horizons hold every plan within the budget, so OPTIMAL there is
    optimal outright — and Z3 must answer UNSAT to "a plan with ``Σ F_i ≤ OPT − 1``" (a query whose
@@ -65,7 +66,11 @@ def plan_scenario(lattice: HexLattice, scenario: Scenario, table: ShortestPathTa
         bad = check_plan(lattice, scenario, plan)
         if bad:
             return Outcome(COUNTEREXAMPLE, plan, lb, "lower-bound", f"checker: {bad[0].detail}")
-        return Outcome(PROVED, plan, lb, "lower-bound", "objective equals the lower bound")
+        broken = z3_check_plan(lattice, scenario, plan)
+        if broken:
+            return Outcome(COUNTEREXAMPLE, plan, lb, "lower-bound", f"Z3 rejects: {broken[0]}")
+        return Outcome(PROVED, plan, lb, "lower-bound",
+                       "objective equals the lower bound; checker and Z3 accept the plan")
     start = time.perf_counter()
     dists = [lattice.distance(m.origin, m.destination) for m in scenario.missions]
     for k in BUDGET_STEPS:
@@ -207,7 +212,7 @@ def prove_set(family: UniformFamily, ids: Iterable[int] | None = None, workers: 
     start = time.perf_counter()
     lattice = family.lattice
     sel = np.arange(family.count) if ids is None else np.asarray(sorted(set(ids)), dtype=np.int64)
-    reps, gs = family.orbit_table(lattice.symmetry_table, sel)
+    reps, gs = family.orbit_table(lattice.symmetry_table, None if ids is None else sel)
     orbits: dict[int, list[tuple[int, int]]] = {}
     for sid, rep, g in zip(sel.tolist(), reps.tolist(), gs.tolist(), strict=True):
         orbits.setdefault(rep, []).append((sid, g))

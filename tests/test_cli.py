@@ -1,0 +1,104 @@
+"""The command line: outputs a script can parse, exit codes, and one-line errors for bad input."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from aamverify.cli import main
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_scenarios_count_prints_122415(capsys):
+    code, out, _ = run(capsys, "scenarios", "count", "--set", "strategic_u")
+    assert code == 0 and out.strip() == "122415"
+
+
+def test_recovery_count_is_printed_beside_the_papers(capsys):
+    code, out, err = run(capsys, "scenarios", "count", "--set", "collab_rec")
+    assert code == 0 and out.strip() == "373680"
+    assert "373,680" in err and "489,660" in err
+    code, out, _ = run(capsys, "scenarios", "count", "--set", "collab_rec", "--json")
+    data = json.loads(out)
+    assert data["count"] == 373_680 and data["paper_count"] == 373_680
+    assert data["rule"] == "opposite"
+
+
+def test_scenarios_show_and_list_json(capsys):
+    code, out, _ = run(capsys, "scenarios", "show", "0", "--set", "daa_u1.00nmi", "--json")
+    data = json.loads(out)
+    assert code == 0 and [a["id"] for a in data["aircraft"]] == ["V0", "V1", "V2", "V3"]
+    assert [a["origin"] for a in data["aircraft"]] == [7, 8, 9, 10]
+    code, out, _ = run(capsys, "scenarios", "list", "--set", "strategic_u", "--offset",
+                       "122410", "--limit", "10", "--json")
+    assert [r["id"] for r in json.loads(out)] == list(range(122410, 122415))
+
+
+def test_plan_strategic_json_reports_paths_times_and_evidence(capsys):
+    code, out, _ = run(capsys, "plan", "strategic", "--scenario", "1", "--json")
+    data = json.loads(out)
+    assert code == 0 and data["verdict"] == "PROVED"
+    assert data["objective_slots"] == sum(a["flight_slots"] for a in data["aircraft"])
+    assert data["optimality"] == "cpsat+z3" and "Z3 UNSAT" in data["evidence"]
+    first = data["aircraft"][0]["path"]
+    assert first[0]["cell"] == 7 and first[1]["time_s"] == pytest.approx(4000 / 44.4, abs=1e-3)
+
+
+def test_prove_strategic_sample_json(capsys):
+    code, out, _ = run(capsys, "prove", "strategic", "--sample", "30", "--seed", "3",
+                       "--workers", "1", "--json")
+    data = json.loads(out)
+    assert code == 0 and data["verdict"] == "PROVED" and data["scenarios"] == 30
+    assert sum(data["optimality"].values()) == 30
+    assert data["coverage"] == "sample of 30 (seed 3)"
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["scenarios", "count", "--set", "nope"], "known sets are"),
+    (["scenarios", "show", "122415", "--set", "strategic_u"], "allowed 0..122414"),
+    (["scenarios", "show", "x1"], "is not an integer"),
+    (["plan", "strategic", "--scenario", "3", "--set", "daa_u0.66nmi"], "allowed strategic"),
+    (["prove", "strategic", "--sample", "0"], "allowed >= 1"),
+    (["prove", "strategic", "--sample", "5", "--all"], "not allowed with"),
+    (["prove", "strategic", "--workers", "-2"], "allowed >= 1"),
+    (["prove", "strategic", "--model", "no/such.toml"], "no such model file"),
+    (["frobnicate"], "invalid choice"),
+])
+def test_bad_input_is_one_clear_line_and_exit_2(capsys, argv, needle):
+    code, out, err = run(capsys, *argv)
+    assert code == 2 and out == ""
+    assert needle in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_bad_model_file_names_file_key_and_range(capsys, tmp_path):
+    from aamverify.model import default_models_dir
+
+    text = (default_models_dir() / "paper.toml").read_text()
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace("ground_speed_mps = 44.4", "ground_speed_mps = -3.0"))
+    code, out, err = run(capsys, "scenarios", "count", "--model", str(bad))
+    assert code == 2 and out == ""
+    assert "bad.toml" in err and "ground_speed_mps" in err and "> 0" in err
+
+
+def test_out_file_holds_one_json_line_per_scenario(capsys, tmp_path):
+    out_file = tmp_path / "r.jsonl"
+    code, _, _ = run(capsys, "prove", "strategic", "--sample", "5", "--workers", "1",
+                     "--out", str(out_file))
+    rows = [json.loads(line) for line in out_file.read_text().splitlines()]
+    assert code == 0 and len(rows) == 5 and all(r["verdict"] == "PROVED" for r in rows)
+
+
+def test_module_entry_point_and_help():
+    done = subprocess.run([sys.executable, "-m", "aamverify", "--help"], capture_output=True,
+                          text=True, check=False)
+    assert done.returncode == 0 and "exit codes" in done.stdout
+    done = subprocess.run([sys.executable, "-m", "aamverify", "prove", "strategic", "--sample",
+                           "oops"], capture_output=True, text=True, check=False)
+    assert done.returncode == 2 and "Traceback" not in done.stderr
