@@ -263,6 +263,10 @@ def _print_prove(s: dict) -> None:
           f"cpsat+z3: CP-SAT OPTIMAL and Z3 UNSAT below)")
     print(f"  objective   {s['objective_histogram_slots']}  (cell times)")
     print(f"  excess      {s['excess_over_lower_bound_histogram']}  (over the lower bound)")
+    if "mean_extra_cells_per_aircraft" in s:
+        print(f"  cost        {s['mean_extra_cells_per_aircraft']} extra cells per aircraft "
+              f"(mean), {s['mean_std_extra_cells']} mean std across aircraft, worst "
+              f"{s['max_extra_cells_one_aircraft']}")
     print(f"  solver      {s['representatives_needing_solver']} of "
           f"{s['orbit_representatives']} orbit representatives ({s['symmetry']})")
     print(f"  wall time   {s['wall_time_s']} s on {s['workers']} workers")

@@ -123,6 +123,7 @@ class ScenarioRecord:
     lower_bound: int
     method: str
     detail: str
+    extra_cells: tuple[int, ...] = ()  # per aircraft: cells flown beyond its hex distance
 
 
 @dataclass(frozen=True)
@@ -159,6 +160,7 @@ class ProofReport:
             "excess_over_lower_bound_histogram": dict(sorted(Counter(
                 r.objective - r.lower_bound for r in recs if r.objective is not None).items())),
             "optimality": dict(Counter(r.method for r in recs)),
+            **_equity(recs),
             "orbit_representatives": self.representatives,
             "representatives_needing_solver": self.solver_representatives,
             "symmetry": self.symmetry,
@@ -169,6 +171,17 @@ class ProofReport:
                 for r in recs if r.verdict != PROVED
             ][:20],
         }
+
+
+def _equity(recs: tuple[ScenarioRecord, ...]) -> dict:
+    """The paper's efficiency and equity figures in cells: the mean over scenarios of the mean
+    extra cells per aircraft, and of their sample standard deviation across aircraft."""
+    extra = np.array([r.extra_cells for r in recs if len(r.extra_cells) > 1], dtype=float)
+    if extra.size == 0:
+        return {}
+    return {"mean_extra_cells_per_aircraft": round(float(extra.mean()), 4),
+            "mean_std_extra_cells": round(float(extra.std(axis=1, ddof=1).mean()), 4),
+            "max_extra_cells_one_aircraft": int(extra.max())}
 
 
 # --- parallel driver ---------------------------------------------------------------------------
@@ -192,7 +205,7 @@ def _solve_orbit(job: tuple[int, list[tuple[int, int]]]) -> tuple[list[ScenarioR
     records = []
     for sid, g in members:
         verdict, detail = outcome.verdict, outcome.detail
-        objective = outcome.objective
+        objective, extra = outcome.objective, ()
         if outcome.plan is not None:
             plan = map_plan(outcome.plan, _WORKER["inverse"][g])
             scenario = family.unrank(sid)
@@ -200,8 +213,10 @@ def _solve_orbit(job: tuple[int, list[tuple[int, int]]]) -> tuple[list[ScenarioR
             if bad:
                 verdict, detail = COUNTEREXAMPLE, f"mapped plan fails the checker: {bad[0].detail}"
             objective = plan.objective
+            extra = tuple(f - lattice.distance(m.origin, m.destination)
+                          for f, m in zip(plan.flight_slots, scenario.missions, strict=True))
         records.append(ScenarioRecord(sid, rep_id, verdict, objective,
-                                      outcome.lower_bound, outcome.method, detail))
+                                      outcome.lower_bound, outcome.method, detail, extra))
     return records, outcome.method == "cpsat+z3"
 
 
