@@ -12,9 +12,11 @@ import sys
 from collections.abc import Sequence
 
 from aamverify.errors import InputError
+from aamverify.verdict import Verdict
 
 EXIT_OK, EXIT_COUNTEREXAMPLE, EXIT_INPUT, EXIT_UNKNOWN = 0, 1, 2, 3
-VERDICT_EXIT = {"PROVED": EXIT_OK, "COUNTEREXAMPLE": EXIT_COUNTEREXAMPLE, "UNKNOWN": EXIT_UNKNOWN}
+VERDICT_EXIT = {Verdict.PROVED: EXIT_OK, Verdict.COUNTEREXAMPLE: EXIT_COUNTEREXAMPLE,
+                Verdict.UNKNOWN: EXIT_UNKNOWN}
 
 DESCRIPTION = ("Proofs, simulation and search for traffic coordination in hexagonal-cell "
                "low-altitude airspace.")
@@ -92,6 +94,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="seed of --sample (default 0)")
     p.add_argument("--workers", type=_positive_int, default=None, metavar="K",
                    help="worker processes (default: all cores)")
+    p.add_argument("--time-limit", type=float, default=30.0, metavar="S",
+                   help="CP-SAT limit per solve in seconds; hitting it is UNKNOWN (default 30)")
     p.add_argument("--out", metavar="FILE", help="write per-scenario results as JSON lines")
     common(p)
     return parser
@@ -235,10 +239,13 @@ def cmd_prove(args: argparse.Namespace) -> int:
             raise InputError(f"--sample {args.sample} is out of range: allowed 1..{family.count}")
         ids = random.Random(args.seed).sample(range(family.count), args.sample)
     workers = args.workers or os.cpu_count() or 1
+    if not args.time_limit > 0:
+        raise InputError(f"--time-limit {args.time_limit} is out of range: allowed > 0 seconds")
     total = family.count if ids is None else len(ids)
     with tqdm(total=total, unit="scn", desc=f"prove strategic {args.set}", file=sys.stderr,
               disable=None, smoothing=0.05) as bar:
-        report = prove_set(family, ids, workers=workers, set_name=args.set, progress=bar.update)
+        report = prove_set(family, ids, workers=workers, set_name=args.set,
+                           progress=bar.update, time_limit_s=args.time_limit)
     summary = report.summary()
     summary["coverage"] = ("all scenarios" if ids is None
                            else f"sample of {len(ids)} (seed {args.seed})")

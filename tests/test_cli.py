@@ -102,3 +102,19 @@ def test_module_entry_point_and_help():
     done = subprocess.run([sys.executable, "-m", "aamverify", "prove", "strategic", "--sample",
                            "oops"], capture_output=True, text=True, check=False)
     assert done.returncode == 2 and "Traceback" not in done.stderr
+
+
+def test_unknown_and_counterexample_have_distinct_exit_codes(capsys, monkeypatch):
+    import aamverify.strategic.prove as prove_mod
+    from aamverify.strategic.plan import Plan
+
+    monkeypatch.setattr(prove_mod, "solve_cpsat", lambda *a, **k: ("UNKNOWN", None))
+    code, out, _ = run(capsys, "prove", "strategic", "--sample", "40", "--workers", "1",
+                       "--json")
+    data = json.loads(out)
+    assert code == 3 and data["verdict"] == "UNKNOWN" and data["verdicts"].get("UNKNOWN")
+    monkeypatch.setattr(prove_mod, "solve_cpsat", lambda *a, **k: (
+        "OPTIMAL", Plan(((7, 1, 0, 4, 13),) * 4)))
+    code, out, _ = run(capsys, "prove", "strategic", "--sample", "40", "--workers", "1",
+                       "--json")
+    assert code == 1 and json.loads(out)["verdict"] == "COUNTEREXAMPLE"

@@ -124,3 +124,14 @@ def test_bad_ids_and_scenarios_raise_one_clear_error():
         PAPER.rank(Scenario(tuple(reversed(PAPER.unrank(0).missions))))
     with pytest.raises(InputError, match="aircraft count"):
         UniformFamily(HexLattice(1), 7)
+
+
+@given(st.integers(2, 4), st.sampled_from(["opposite", "any-other-origin"]), st.data())
+def test_recovery_families_across_radii(radius, rule, data):
+    fam = RecoveryFamily(HexLattice(radius), rule)
+    i = data.draw(st.integers(0, fam.count - 1))
+    s = fam.unrank(i)
+    assert fam.rank(s) == i and s.intruder
+    assert s.missions[-1].origin not in s.origins[:-1]
+    assert all(fam.lattice.distance(m.origin, m.destination) >= 4 for m in s.missions)
+    assert fam.canonical(i) == min(fam.orbit(i))

@@ -158,3 +158,58 @@ def test_seeded_broken_symmetry_mapping_is_caught_per_scenario(monkeypatch):
     report = prove_set(PAPER, [rep, *members], workers=1)
     assert report.verdict == "COUNTEREXAMPLE"
     assert {r.verdict for r in report.records if r.scenario_id != rep} == {"COUNTEREXAMPLE"}
+
+
+# --- more differential checks -----------------------------------------------------------------
+
+
+@st.composite
+def mutated_plans(draw):
+    """A proven plan of a paper scenario with one random edit (or none)."""
+    scenario = PAPER.unrank(draw(st.integers(0, PAPER.count - 1)))
+    paths = [list(p) for p in plan_scenario(LAT, scenario).plan.paths]
+    i = draw(st.integers(0, len(paths) - 1))
+    edit = draw(st.sampled_from(["none", "cell", "drop", "append", "swap-aircraft"]))
+    if edit == "cell":
+        t = draw(st.integers(0, len(paths[i]) - 1))
+        paths[i][t] = draw(st.integers(0, LAT.n_cells - 1))
+    elif edit == "drop" and len(paths[i]) > 2:
+        del paths[i][draw(st.integers(1, len(paths[i]) - 2))]
+    elif edit == "append":
+        paths[i].append(draw(st.sampled_from(LAT.neighbours(paths[i][-1]))))
+    elif edit == "swap-aircraft":
+        j = (i + 1) % len(paths)
+        paths[i], paths[j] = paths[j], paths[i]
+    return scenario, Plan(tuple(tuple(p) for p in paths))
+
+
+@SLOW
+@given(mutated_plans())
+def test_checker_and_z3_agree_on_edited_plans(case):
+    scenario, plan = case
+    assert (check_plan(LAT, scenario, plan) == []) == (z3_check_plan(LAT, scenario, plan) == [])
+
+
+@SLOW
+@given(st.integers(0, PAPER.count - 1))
+def test_pruning_removes_no_better_plan(i):
+    scenario = PAPER.unrank(i)
+    d = max(LAT.distance(m.origin, m.destination) for m in scenario.missions)
+    horizons = (d + 3,) * scenario.n_aircraft
+    pruned = solve_cpsat(LAT, scenario, time_expansion(LAT, scenario, horizons))
+    full = solve_cpsat(LAT, scenario, time_expansion(LAT, scenario, horizons, prune=False))
+    assert pruned[0] == full[0] == "OPTIMAL" and pruned[1].objective == full[1].objective
+
+
+def test_results_do_not_depend_on_the_number_of_workers():
+    ids = list(range(0, PAPER.count, 2999))
+    one, two = prove_set(PAPER, ids, workers=1), prove_set(PAPER, ids, workers=2)
+    assert one.records == two.records and one.verdict == "PROVED"
+
+
+def test_other_aircraft_counts_and_radii():
+    for radius, n in [(2, 2), (2, 3), (3, 4)]:
+        fam = UniformFamily(HexLattice(radius), n)
+        ids = sorted({0, fam.count // 2, fam.count - 1})
+        report = prove_set(fam, ids, workers=1)
+        assert report.verdict == "PROVED" and len(report.records) == len(ids)

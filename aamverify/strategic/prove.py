@@ -35,8 +35,9 @@ from aamverify.strategic.encodings import (
 )
 from aamverify.strategic.plan import Plan, check_plan, lower_bound
 from aamverify.strategic.shortest import ShortestPathTable
+from aamverify.verdict import Verdict
 
-PROVED, COUNTEREXAMPLE, UNKNOWN = "PROVED", "COUNTEREXAMPLE", "UNKNOWN"
+PROVED, COUNTEREXAMPLE, UNKNOWN = Verdict.PROVED, Verdict.COUNTEREXAMPLE, Verdict.UNKNOWN
 BUDGET_STEPS = (2, 4, 8, 16)
 
 
@@ -44,7 +45,7 @@ BUDGET_STEPS = (2, 4, 8, 16)
 class Outcome:
     """How one scenario's plan was obtained and what was established about it."""
 
-    verdict: str
+    verdict: Verdict
     plan: Plan | None
     lower_bound: int
     method: str  # "lower-bound" or "cpsat+z3"
@@ -118,7 +119,7 @@ class ScenarioRecord:
 
     scenario_id: int
     representative: int
-    verdict: str
+    verdict: Verdict
     objective: int | None
     lower_bound: int
     method: str
@@ -140,13 +141,8 @@ class ProofReport:
     extra: dict = field(default_factory=dict)
 
     @property
-    def verdict(self) -> str:
-        verdicts = {r.verdict for r in self.records}
-        if COUNTEREXAMPLE in verdicts:
-            return COUNTEREXAMPLE
-        if UNKNOWN in verdicts or not self.records:
-            return UNKNOWN
-        return PROVED
+    def verdict(self) -> Verdict:
+        return Verdict.combine(r.verdict for r in self.records)
 
     def summary(self) -> dict:
         recs = self.records
@@ -189,10 +185,11 @@ def _equity(recs: tuple[ScenarioRecord, ...]) -> dict:
 _WORKER: dict = {}
 
 
-def _init_worker(radius: int, spacing: float, n_aircraft: int, min_distance: int) -> None:
+def _init_worker(radius: int, spacing: float, n_aircraft: int, min_distance: int,
+                 time_limit_s: float) -> None:
     lattice = HexLattice(radius, spacing)
     family = UniformFamily(lattice, n_aircraft, min_distance)
-    _WORKER.update(lattice=lattice, family=family,
+    _WORKER.update(lattice=lattice, family=family, time_limit_s=time_limit_s,
                    table=ShortestPathTable(lattice, family.missions),
                    inverse=np.argsort(lattice.symmetry_table, axis=1))
 
@@ -201,7 +198,8 @@ def _solve_orbit(job: tuple[int, list[tuple[int, int]]]) -> tuple[list[ScenarioR
     """Solve a representative, then map and re-check the plan of each covered member."""
     rep_id, members = job
     lattice, family = _WORKER["lattice"], _WORKER["family"]
-    outcome = plan_scenario(lattice, family.unrank(rep_id), _WORKER["table"])
+    outcome = plan_scenario(lattice, family.unrank(rep_id), _WORKER["table"],
+                            _WORKER["time_limit_s"])
     records = []
     for sid, g in members:
         verdict, detail = outcome.verdict, outcome.detail
@@ -221,8 +219,8 @@ def _solve_orbit(job: tuple[int, list[tuple[int, int]]]) -> tuple[list[ScenarioR
 
 
 def prove_set(family: UniformFamily, ids: Iterable[int] | None = None, workers: int = 1,
-              set_name: str = "strategic_u",
-              progress: Callable[[int], None] | None = None) -> ProofReport:
+              set_name: str = "strategic_u", progress: Callable[[int], None] | None = None,
+              time_limit_s: float = 30.0) -> ProofReport:
     """Plan and prove the scenarios ``ids`` (default: all) of a uniform family."""
     start = time.perf_counter()
     lattice = family.lattice
@@ -232,7 +230,7 @@ def prove_set(family: UniformFamily, ids: Iterable[int] | None = None, workers: 
     for sid, rep, g in zip(sel.tolist(), reps.tolist(), gs.tolist(), strict=True):
         orbits.setdefault(rep, []).append((sid, g))
     jobs = sorted(orbits.items())
-    init = (lattice.radius, lattice.spacing, family.n_aircraft, family.min_distance)
+    init = (lattice.radius, lattice.spacing, family.n_aircraft, family.min_distance, time_limit_s)
     records: list[ScenarioRecord] = []
     solver_reps = 0
 
