@@ -6,6 +6,7 @@ Exit codes: 0 success (PROVED), 1 COUNTEREXAMPLE, 2 bad input or usage, 3 UNKNOW
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import random
 import sys
@@ -96,7 +97,19 @@ def build_parser() -> argparse.ArgumentParser:
                    help="worker processes (default: all cores)")
     p.add_argument("--time-limit", type=float, default=30.0, metavar="S",
                    help="CP-SAT limit per solve in seconds; hitting it is UNKNOWN (default 30)")
-    p.add_argument("--out", metavar="FILE", help="write per-scenario results as JSON lines")
+    p.add_argument("--out", metavar="FILE",
+                   help="write one JSON line per scenario: verdict, objective, evidence, plan")
+    common(p)
+
+    ck = sub.add_parser("check", help="re-check exported results without trusting the prover")
+    ck_sub = ck.add_subparsers(dest="method", required=True, parser_class=_Parser)
+    p = ck_sub.add_parser("strategic", epilog=EPILOG,
+                          help="audit a plan file written by prove strategic --out")
+    p.add_argument("--plans", required=True, metavar="FILE", help="JSON lines file of plans")
+    p.add_argument("--validity-only", action="store_true",
+                   help="audit only that each plan is valid with its claimed objective "
+                        "(skips the Z3 re-proofs of optimality)")
+    p.add_argument("--workers", type=_positive_int, default=None, metavar="K")
     common(p)
     return parser
 
@@ -252,7 +265,7 @@ def cmd_prove(args: argparse.Namespace) -> int:
     if args.out:
         with open(args.out, "w") as fh:
             for r in report.records:
-                fh.write(json.dumps(r.__dict__) + "\n")
+                fh.write(json.dumps(dataclasses.asdict(r)) + "\n")
         summary["out"] = args.out
     if args.json:
         _print_json(summary)
@@ -281,7 +294,34 @@ def _print_prove(s: dict) -> None:
         print(f"  ! scenario {r['scenario']}: {r['verdict']} — {r['detail']}")
 
 
-COMMANDS = {"scenarios": cmd_scenarios, "plan": cmd_plan, "prove": cmd_prove}
+def cmd_check(args: argparse.Namespace) -> int:
+    import os
+
+    from tqdm import tqdm
+
+    from aamverify.strategic.audit import audit, audit_summary, read_plan_file
+
+    _, family = _strategic_family(args)
+    claims = read_plan_file(args.plans, family)
+    z3 = not args.validity_only
+    with tqdm(total=len(claims), unit="plan", desc="check strategic", file=sys.stderr,
+              disable=None) as bar:
+        findings = audit(claims, family, z3=z3, workers=args.workers or os.cpu_count() or 1,
+                         progress=bar.update)
+    summary = audit_summary(findings, z3)
+    if args.json:
+        _print_json(summary)
+    else:
+        print(f"check strategic {args.plans}: {summary['verdict']} ({summary['property']})")
+        print(f"  plans       {summary['plans']}")
+        print(f"  verdicts    {summary['verdicts']}")
+        print(f"  by          {summary['established_by']}")
+        for r in summary["not_proved"]:
+            print(f"  ! line {r['line']} scenario {r['scenario']}: {r['verdict']} — {r['detail']}")
+    return VERDICT_EXIT[Verdict(summary["verdict"])]
+
+
+COMMANDS = {"scenarios": cmd_scenarios, "plan": cmd_plan, "prove": cmd_prove, "check": cmd_check}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -6,7 +6,9 @@ import sys
 
 import pytest
 
+from aamverify.airspace import HexLattice
 from aamverify.cli import main
+from aamverify.scenarios import UniformFamily
 
 
 def run(capsys, *argv):
@@ -118,3 +120,71 @@ def test_unknown_and_counterexample_have_distinct_exit_codes(capsys, monkeypatch
     code, out, _ = run(capsys, "prove", "strategic", "--sample", "40", "--workers", "1",
                        "--json")
     assert code == 1 and json.loads(out)["verdict"] == "COUNTEREXAMPLE"
+
+
+def _export(capsys, tmp_path, n=12):
+    out_file = tmp_path / "plans.jsonl"
+    code, _, _ = run(capsys, "prove", "strategic", "--sample", str(n), "--seed", "7",
+                     "--workers", "1", "--out", str(out_file))
+    assert code == 0
+    return out_file, [json.loads(line) for line in out_file.read_text().splitlines()]
+
+
+def _write(path, rows):
+    path.write_text("".join(json.dumps(r) + "\n" for r in rows))
+
+
+def test_check_strategic_replays_an_export(capsys, tmp_path):
+    out_file, rows = _export(capsys, tmp_path)
+    code, out, _ = run(capsys, "check", "strategic", "--plans", str(out_file), "--workers", "1",
+                       "--json")
+    data = json.loads(out)
+    assert code == 0 and data["verdict"] == "PROVED" and data["plans"] == len(rows)
+    assert data["property"] == "valid and optimal"
+    assert set(data["established_by"]) <= {"lower-bound", "z3-unsat"}
+
+
+def test_check_strategic_catches_tampered_plans(capsys, tmp_path):
+    out_file, rows = _export(capsys, tmp_path)
+    above = next(r for r in rows if r["objective"] > r["lower_bound"])
+    k = rows.index(above)
+    # 1. a broken plan: one aircraft jumps straight to its destination
+    broken = json.loads(json.dumps(rows))
+    broken[k]["paths"][0] = [broken[k]["paths"][0][0], broken[k]["paths"][0][-1]]
+    broken[k]["objective"] = sum(len(p) - 1 for p in broken[k]["paths"])
+    _write(out_file, broken)
+    code, out, _ = run(capsys, "check", "strategic", "--plans", str(out_file), "--workers", "1",
+                       "--validity-only", "--json")
+    data = json.loads(out)
+    assert code == 1 and data["not_proved"][0]["line"] == k + 1
+    # 2. a wrong claimed objective
+    wrong = json.loads(json.dumps(rows))
+    wrong[k]["objective"] -= 1
+    _write(out_file, wrong)
+    code, out, _ = run(capsys, "check", "strategic", "--plans", str(out_file), "--workers", "1")
+    assert code == 1 and "claimed objective" in out
+
+
+def test_check_strategic_catches_a_valid_but_suboptimal_plan(capsys, tmp_path):
+    from aamverify.scenarios import Mission, Scenario
+    from aamverify.strategic.audit import PlanClaim, audit_claim
+
+    family = UniformFamily(HexLattice(2), 2)
+    sid = family.rank(Scenario((Mission(7, 13), Mission(13, 7))))
+    worse = PlanClaim(1, sid, ((7, 8, 1, 0, 4, 13), (13, 14, 5, 6, 18, 7)), 10)
+    assert audit_claim(worse, family, z3=False).verdict == "PROVED"  # valid, as claimed
+    finding = audit_claim(worse, family, z3=True)
+    assert finding.verdict == "COUNTEREXAMPLE" and "Z3 finds a plan" in finding.detail
+
+
+@pytest.mark.parametrize("line,needle", [
+    ("not json", "not JSON"),
+    ('{"scenario_id": 999999, "paths": [[7, 1]], "objective": 1}', "allowed 0..122414"),
+    ('{"scenario_id": 3, "paths": [], "objective": 1}', "paths must be"),
+    ('{"scenario_id": 3, "paths": [[7, 1]], "objective": "1"}', "objective"),
+])
+def test_check_strategic_bad_plan_file_names_the_line(capsys, tmp_path, line, needle):
+    bad = tmp_path / "bad.jsonl"
+    bad.write_text('{"scenario_id": 0, "paths": [[7, 8]], "objective": 1}\n' + line + "\n")
+    code, out, err = run(capsys, "check", "strategic", "--plans", str(bad))
+    assert code == 2 and out == "" and "bad.jsonl:2: " in err and needle in err

@@ -125,6 +125,7 @@ class ScenarioRecord:
     method: str
     detail: str
     extra_cells: tuple[int, ...] = ()  # per aircraft: cells flown beyond its hex distance
+    paths: tuple[tuple[int, ...], ...] = ()  # the scenario's own plan: cell per slot, V0 first
 
 
 @dataclass(frozen=True)
@@ -150,7 +151,7 @@ class ProofReport:
             "set": self.set_name,
             "verdict": self.verdict,
             "scenarios": len(recs),
-            "verdicts": dict(Counter(r.verdict for r in recs)),
+            "verdicts": {str(k): n for k, n in Counter(r.verdict for r in recs).items()},
             "objective_histogram_slots": dict(sorted(Counter(
                 r.objective for r in recs if r.objective is not None).items())),
             "excess_over_lower_bound_histogram": dict(sorted(Counter(
@@ -203,18 +204,18 @@ def _solve_orbit(job: tuple[int, list[tuple[int, int]]]) -> tuple[list[ScenarioR
     records = []
     for sid, g in members:
         verdict, detail = outcome.verdict, outcome.detail
-        objective, extra = outcome.objective, ()
+        objective, extra, paths = outcome.objective, (), ()
         if outcome.plan is not None:
             plan = map_plan(outcome.plan, _WORKER["inverse"][g])
             scenario = family.unrank(sid)
             bad = check_plan(lattice, scenario, plan)
             if bad:
                 verdict, detail = COUNTEREXAMPLE, f"mapped plan fails the checker: {bad[0].detail}"
-            objective = plan.objective
+            objective, paths = plan.objective, plan.paths
             extra = tuple(f - lattice.distance(m.origin, m.destination)
                           for f, m in zip(plan.flight_slots, scenario.missions, strict=True))
         records.append(ScenarioRecord(sid, rep_id, verdict, objective,
-                                      outcome.lower_bound, outcome.method, detail, extra))
+                                      outcome.lower_bound, outcome.method, detail, extra, paths))
     return records, outcome.method == "cpsat+z3"
 
 
