@@ -50,7 +50,6 @@ class Outcome:
     lower_bound: int
     method: str  # "lower-bound" or "cpsat+z3"
     detail: str = ""
-    solver_s: float = 0.0
 
     @property
     def objective(self) -> int | None:
@@ -64,15 +63,11 @@ def plan_scenario(lattice: HexLattice, scenario: Scenario, table: ShortestPathTa
     lb = lower_bound(lattice, scenario)
     plan = table.find(scenario)
     if plan is not None:
-        bad = check_plan(lattice, scenario, plan)
-        if bad:
-            return Outcome(COUNTEREXAMPLE, plan, lb, "lower-bound", f"checker: {bad[0].detail}")
-        broken = z3_check_plan(lattice, scenario, plan)
-        if broken:
-            return Outcome(COUNTEREXAMPLE, plan, lb, "lower-bound", f"Z3 rejects: {broken[0]}")
+        problem = _rejection(lattice, scenario, plan)
+        if problem:
+            return Outcome(COUNTEREXAMPLE, plan, lb, "lower-bound", problem)
         return Outcome(PROVED, plan, lb, "lower-bound",
                        "objective equals the lower bound; checker and Z3 accept the plan")
-    start = time.perf_counter()
     dists = [lattice.distance(m.origin, m.destination) for m in scenario.missions]
     for k in BUDGET_STEPS:
         tx = time_expansion(lattice, scenario, tuple(d + k for d in dists))
@@ -80,25 +75,30 @@ def plan_scenario(lattice: HexLattice, scenario: Scenario, table: ShortestPathTa
         if status == "INFEASIBLE":
             continue
         if status != "OPTIMAL" or plan is None:
-            return Outcome(UNKNOWN, plan, lb, "cpsat+z3", f"CP-SAT {status} at budget LB+{k}",
-                           time.perf_counter() - start)
-        return _cross_check(lattice, scenario, plan, lb, start)
-    return Outcome(UNKNOWN, None, lb, "cpsat+z3",
-                   f"no plan within LB+{BUDGET_STEPS[-1]}", time.perf_counter() - start)
+            return Outcome(UNKNOWN, plan, lb, "cpsat+z3", f"CP-SAT {status} at budget LB+{k}")
+        return _cross_check(lattice, scenario, plan, lb, time_limit_s)
+    return Outcome(UNKNOWN, None, lb, "cpsat+z3", f"no plan within LB+{BUDGET_STEPS[-1]}")
+
+
+def _rejection(lattice: HexLattice, scenario: Scenario, plan: Plan) -> str | None:
+    """Why the checker or the Z3 encoding rejects a plan, or None when both accept it."""
+    bad = check_plan(lattice, scenario, plan)
+    if bad:
+        return f"checker rejects the plan: {bad[0].detail}"
+    broken = z3_check_plan(lattice, scenario, plan)
+    return f"Z3 rejects the plan: {broken[0]}" if broken else None
 
 
 def _cross_check(lattice: HexLattice, scenario: Scenario, plan: Plan, lb: int,
-                 start: float) -> Outcome:
-    def done(verdict: str, detail: str) -> Outcome:
-        return Outcome(verdict, plan, lb, "cpsat+z3", detail, time.perf_counter() - start)
+                 time_limit_s: float) -> Outcome:
+    def done(verdict: Verdict, detail: str) -> Outcome:
+        return Outcome(verdict, plan, lb, "cpsat+z3", detail)
 
-    bad = check_plan(lattice, scenario, plan)
-    if bad:
-        return done(COUNTEREXAMPLE, f"checker rejects the CP-SAT plan: {bad[0].detail}")
-    broken = z3_check_plan(lattice, scenario, plan)
-    if broken:
-        return done(COUNTEREXAMPLE, f"Z3 rejects the CP-SAT plan: {broken[0]}")
-    answer = z3_no_plan_within(lattice, scenario, plan.objective - 1)
+    problem = _rejection(lattice, scenario, plan)
+    if problem:
+        return done(COUNTEREXAMPLE, problem)
+    answer = z3_no_plan_within(lattice, scenario, plan.objective - 1,
+                               timeout_ms=int(time_limit_s * 1000))
     if answer == "sat":
         return done(COUNTEREXAMPLE, f"Z3 finds a plan with objective < {plan.objective}")
     if answer != "unsat":

@@ -8,7 +8,7 @@ search over it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 
 import networkx as nx
@@ -25,18 +25,22 @@ class ShortestPathTable:
 
     lattice: HexLattice
     missions: tuple[Mission, ...]
-    _index: dict = field(init=False, repr=False, compare=False, default_factory=dict)
 
     @cached_property
+    def _tabulated(self) -> tuple[tuple[tuple[int, ...], ...], dict[Mission, np.ndarray]]:
+        paths: list[tuple[int, ...]] = []
+        index: dict[Mission, np.ndarray] = {}
+        for m in self.missions:
+            start = len(paths)
+            paths.extend(tuple(p) for p in sorted(
+                nx.all_shortest_paths(self.lattice.graph, m.origin, m.destination)))
+            index[m] = np.arange(start, len(paths))
+        return tuple(paths), index
+
+    @property
     def paths(self) -> tuple[tuple[int, ...], ...]:
         """Every shortest path of every mission, grouped by mission."""
-        out: list[tuple[int, ...]] = []
-        g = self.lattice.graph
-        for m in self.missions:
-            start = len(out)
-            out.extend(tuple(p) for p in sorted(nx.all_shortest_paths(g, m.origin, m.destination)))
-            self._index[m] = np.arange(start, len(out))
-        return tuple(out)
+        return self._tabulated[0]
 
     @cached_property
     def compatible(self) -> np.ndarray:
@@ -57,8 +61,7 @@ class ShortestPathTable:
 
     def candidates(self, mission: Mission) -> np.ndarray:
         """Indices into :attr:`paths` of the mission's shortest paths."""
-        _ = self.paths
-        return self._index[mission]
+        return self._tabulated[1][mission]
 
     def find(self, scenario: Scenario) -> Plan | None:
         """A lower-bound plan for the scenario, or None when every choice conflicts."""
