@@ -124,6 +124,29 @@ def _print_json(data: object) -> None:
     print(json.dumps(data, indent=2))
 
 
+def _check_writable(path: str) -> None:
+    """Fail before any work when ``path`` cannot be written."""
+    import os
+    from pathlib import Path
+
+    target = Path(path)
+    parent = target.parent if str(target.parent) else Path(".")
+    if target.is_dir() or not parent.is_dir() or not os.access(parent, os.W_OK):
+        raise InputError(f"--out {path}: cannot write there: allowed a file in an existing, "
+                         "writable folder")
+
+
+def _write_lines(path: str, lines) -> None:
+    """Write whole or not at all: to a temporary file beside ``path``, then rename."""
+    import os
+
+    tmp = f"{path}.partial"
+    with open(tmp, "w", encoding="utf-8") as fh:
+        for line in lines:
+            fh.write(line + "\n")
+    os.replace(tmp, path)
+
+
 # --- commands ----------------------------------------------------------------------------------
 
 
@@ -252,6 +275,8 @@ def cmd_prove(args: argparse.Namespace) -> int:
             raise InputError(f"--sample {args.sample} is out of range: allowed 1..{family.count}")
         ids = random.Random(args.seed).sample(range(family.count), args.sample)
     workers = args.workers or os.cpu_count() or 1
+    if args.out:
+        _check_writable(args.out)
     if not args.time_limit > 0:
         raise InputError(f"--time-limit {args.time_limit} is out of range: allowed > 0 seconds")
     total = family.count if ids is None else len(ids)
@@ -263,9 +288,7 @@ def cmd_prove(args: argparse.Namespace) -> int:
     summary["coverage"] = ("all scenarios" if ids is None
                            else f"sample of {len(ids)} (seed {args.seed})")
     if args.out:
-        with open(args.out, "w") as fh:
-            for r in report.records:
-                fh.write(json.dumps(dataclasses.asdict(r)) + "\n")
+        _write_lines(args.out, (json.dumps(dataclasses.asdict(r)) for r in report.records))
         summary["out"] = args.out
     if args.json:
         _print_json(summary)

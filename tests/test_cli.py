@@ -188,3 +188,11 @@ def test_check_strategic_bad_plan_file_names_the_line(capsys, tmp_path, line, ne
     bad.write_text('{"scenario_id": 0, "paths": [[7, 8]], "objective": 1}\n' + line + "\n")
     code, out, err = run(capsys, "check", "strategic", "--plans", str(bad))
     assert code == 2 and out == "" and "bad.jsonl:2: " in err and needle in err
+
+
+def test_unwritable_out_fails_before_any_work(capsys, tmp_path):
+    code, out, err = run(capsys, "prove", "strategic", "--sample", "3", "--out",
+                         str(tmp_path / "missing" / "x.jsonl"))
+    assert code == 2 and out == "" and "cannot write there" in err
+    code, _, err = run(capsys, "prove", "strategic", "--sample", "3", "--out", str(tmp_path))
+    assert code == 2 and "cannot write there" in err
