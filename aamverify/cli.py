@@ -299,8 +299,9 @@ def cmd_prove(args: argparse.Namespace) -> int:
 
 def _print_prove(s: dict) -> None:
     print(f"prove strategic --set {s['set']}: {s['verdict']}")
-    print(f"  covers      {s['scenarios']} scenarios ({s['coverage']}); feasible + exclusive "
-          f"+ optimal (min sum of flight times)")
+    print(f"  property    {s['property']}")
+    print(f"  covers      {s['scenarios']} scenarios ({s['coverage']}); horizon {s['horizon']}")
+    print(f"  engines     {'; '.join(f'{k}: {v}' for k, v in s['engines'].items())}")
     print(f"  verdicts    {s['verdicts']}")
     print(f"  optimality  {s['optimality']}  (lower-bound: objective = sum of hex distances; "
           f"cpsat+z3: CP-SAT OPTIMAL and Z3 UNSAT below)")

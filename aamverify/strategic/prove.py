@@ -150,6 +150,9 @@ class ProofReport:
         return {
             "set": self.set_name,
             "verdict": self.verdict,
+            "property": "feasible + exclusive (cell, edge) + optimal (minimum sum of flight times)",
+            "horizon": "unbounded: the solver horizons hold every plan within each budget",
+            "engines": _engines(),
             "scenarios": len(recs),
             "verdicts": {str(k): n for k, n in Counter(r.verdict for r in recs).items()},
             "objective_histogram_slots": dict(sorted(Counter(
@@ -168,6 +171,17 @@ class ProofReport:
                 for r in recs if r.verdict != PROVED
             ][:20],
         }
+
+
+def _engines() -> dict:
+    """What established the verdicts, with versions, so a run can be reproduced."""
+    import ortools
+    import z3
+
+    return {"planner": f"OR-Tools CP-SAT {ortools.__version__}",
+            "optimality": f"Z3 {z3.get_version_string()} UNSAT below the optimum, or the "
+                          "lower bound",
+            "plan checks": "plain-Python checker on every scenario; Z3 on every representative"}
 
 
 def _equity(recs: tuple[ScenarioRecord, ...]) -> dict:
