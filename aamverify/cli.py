@@ -62,6 +62,9 @@ def build_parser() -> argparse.ArgumentParser:
         if set_default is not None:
             p.add_argument("--set", default=set_default, metavar="NAME",
                            help=f"scenario set of the model file (default: {set_default})")
+            p.add_argument("--aircraft", type=_positive_int, metavar="N",
+                           help="aircraft per scenario, overriding the model file's count "
+                                "(a recovery set has N-1 regular aircraft and an intruder)")
 
     sc = sub.add_parser("scenarios", help="count, show and list scenario sets")
     sc_sub = sc.add_subparsers(dest="action", required=True, parser_class=_Parser)
@@ -169,8 +172,10 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
             for name, row in rows.items():
                 print(f"{name:16} {row['method']:14} {row['family']:9} {row['description']}")
         return EXIT_OK
-    family = family_of(model, args.set)
+    family = family_of(model, args.set, args.aircraft)
     spec = model.set(args.set)
+    if args.aircraft not in (None, model.aircraft.count):  # the paper's figure is for its count
+        spec = dataclasses.replace(spec, paper_count=None)
     if args.action == "count":
         rule = getattr(family, "rule", None)
         if args.json:
@@ -216,7 +221,7 @@ def _strategic_family(args: argparse.Namespace):
 
     model = _load(args)
     spec = model.set(args.set)
-    family = family_of(model, args.set)
+    family = family_of(model, args.set, args.aircraft)
     if spec.method != "strategic" or not isinstance(family, UniformFamily):
         strategic = [n for n, s in model.sets.items() if s.method == "strategic"]
         raise InputError(f"set {args.set!r} is a {spec.method} {spec.family} set: allowed "

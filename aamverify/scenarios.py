@@ -412,8 +412,12 @@ def lattice_of(model: Model) -> HexLattice:
     return HexLattice(a.radius, a.cell_spacing_m, a.excursion_factor)
 
 
-def family_of(model: Model, set_name: str) -> Family:
-    """The scenario family of one of a model file's sets."""
+def family_of(model: Model, set_name: str, n_aircraft: int | None = None) -> Family:
+    """The scenario family of one of a model file's sets (``n_aircraft`` overrides its count)."""
     spec = model.set(set_name)
-    return family_for(lattice_of(model), spec.family, model.aircraft.count,
+    n = model.aircraft.count if n_aircraft is None else n_aircraft
+    if spec.family == "recovery" and n < 2:
+        raise InputError(f"aircraft count {n} for recovery set {set_name!r}: allowed >= 2 "
+                         "(regular aircraft and an intruder)")
+    return family_for(lattice_of(model), spec.family, n,
                       model.airspace.min_mission_distance, model.intruder.rule)

@@ -196,3 +196,13 @@ def test_unwritable_out_fails_before_any_work(capsys, tmp_path):
     assert code == 2 and out == "" and "cannot write there" in err
     code, _, err = run(capsys, "prove", "strategic", "--sample", "3", "--out", str(tmp_path))
     assert code == 2 and "cannot write there" in err
+
+
+def test_aircraft_override(capsys):
+    code, out, err = run(capsys, "scenarios", "count", "--set", "strategic_u", "--aircraft", "3")
+    assert code == 0 and out.strip() == "13840" and "paper" not in err
+    code, out, _ = run(capsys, "prove", "strategic", "--aircraft", "2", "--sample", "10",
+                       "--workers", "1", "--json")
+    assert code == 0 and json.loads(out)["verdict"] == "PROVED"
+    code, _, err = run(capsys, "scenarios", "count", "--set", "strategic_u", "--aircraft", "9")
+    assert code == 2 and "allowed 1..8" in err
