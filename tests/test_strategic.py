@@ -213,3 +213,30 @@ def test_other_aircraft_counts_and_radii():
         ids = sorted({0, fam.count // 2, fam.count - 1})
         report = prove_set(fam, ids, workers=1)
         assert report.verdict == "PROVED" and len(report.records) == len(ids)
+
+
+# --- seeded faults in the encodings: a dropped rule must be caught by the other engines -------
+
+# Paper scenario whose optimum (17) exceeds the optimum without the no-swap rule (16).
+SWAP_MATTERS = 6881
+
+
+@pytest.mark.parametrize("scenario_id,rule", [(SWAP_MATTERS, "no-swap"), (None, "exclusive")])
+def test_cpsat_encoding_missing_a_rule_is_caught(monkeypatch, scenario_id, rule):
+    from functools import partial
+
+    scenario = HEAD_ON if scenario_id is None else PAPER.unrank(scenario_id)
+    monkeypatch.setattr(prove_mod, "solve_cpsat", partial(solve_cpsat, omit=frozenset({rule})))
+    outcome = plan_scenario(LAT, scenario)
+    assert outcome.verdict == "COUNTEREXAMPLE" and "checker rejects" in outcome.detail
+
+
+def test_z3_encoding_missing_no_swap_is_caught(monkeypatch):
+    from functools import partial
+
+    scenario = PAPER.unrank(SWAP_MATTERS)
+    assert plan_scenario(LAT, scenario).verdict == "PROVED"
+    monkeypatch.setattr(prove_mod, "z3_no_plan_within",
+                        partial(z3_no_plan_within, omit=frozenset({"no-swap"})))
+    outcome = plan_scenario(LAT, scenario)
+    assert outcome.verdict == "COUNTEREXAMPLE" and "Z3 finds a plan" in outcome.detail

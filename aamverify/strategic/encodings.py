@@ -74,8 +74,12 @@ def _edges(lattice: HexLattice) -> list[tuple[int, int]]:
 
 
 def cpsat_model(lattice: HexLattice, scenario: Scenario, tx: TimeExpansion,
-                budget: int | None = None):
-    """CP-SAT model minimising ``Σ F_i`` (``≤ budget`` if given); returns ``(model, x)``."""
+                budget: int | None = None, omit: frozenset[str] = frozenset()):
+    """CP-SAT model minimising ``Σ F_i`` (``≤ budget`` if given); returns ``(model, x)``.
+
+    ``omit`` leaves out ``"exclusive"`` or ``"no-swap"``: seeded faults for the tests that show
+    the cross-checks catch a broken encoding. Never set in production.
+    """
     model = cp_model.CpModel()
     x = {(i, t, c): model.NewBoolVar(f"x_{i}_{t}_{c}") for i, t, c in tx.triples()}
     g = lattice.graph
@@ -98,13 +102,13 @@ def cpsat_model(lattice: HexLattice, scenario: Scenario, tx: TimeExpansion,
                 model.AddBoolOr(nxt).OnlyEnforceIf(x[i, t, c])
         arrival_terms.extend(t * v for t, v in arrivals)
     horizon = max(tx.horizons)
-    for t in range(horizon + 1):  # (exclusive)
+    for t in range(horizon + 1 if "exclusive" not in omit else 0):  # (exclusive)
         for c in g.nodes:
             vs = [x[i, t, c] for i in range(scenario.n_aircraft) if (i, t, c) in x]
             if len(vs) > 1:
                 model.AddAtMostOne(vs)
     for i, j in combinations(range(scenario.n_aircraft), 2):  # (no-swap)
-        for t in range(horizon):
+        for t in range(horizon if "no-swap" not in omit else 0):
             for c, n in _edges(lattice):
                 quad = [(i, t, c), (i, t + 1, n), (j, t, n), (j, t + 1, c)]
                 if all(k in x for k in quad):
@@ -116,10 +120,10 @@ def cpsat_model(lattice: HexLattice, scenario: Scenario, tx: TimeExpansion,
 
 
 def solve_cpsat(lattice: HexLattice, scenario: Scenario, tx: TimeExpansion,
-                budget: int | None = None, time_limit_s: float = 30.0,
-                workers: int = 1) -> tuple[str, Plan | None]:
+                budget: int | None = None, time_limit_s: float = 30.0, workers: int = 1,
+                omit: frozenset[str] = frozenset()) -> tuple[str, Plan | None]:
     """Solve with CP-SAT: ``("OPTIMAL" | "FEASIBLE" | "INFEASIBLE" | "UNKNOWN", plan)``."""
-    model, x = cpsat_model(lattice, scenario, tx, budget)
+    model, x = cpsat_model(lattice, scenario, tx, budget, omit)
     solver = cp_model.CpSolver()
     solver.parameters.num_workers = workers
     solver.parameters.max_time_in_seconds = time_limit_s
@@ -146,11 +150,13 @@ def solve_cpsat(lattice: HexLattice, scenario: Scenario, tx: TimeExpansion,
 # ----------------------------------------------------------------------------------------------
 
 
-def z3_constraints(lattice: HexLattice, scenario: Scenario, tx: TimeExpansion):
+def z3_constraints(lattice: HexLattice, scenario: Scenario, tx: TimeExpansion,
+                   omit: frozenset[str] = frozenset()):
     """The same rules as :func:`cpsat_model` as named Z3 formulas.
 
     Returns ``(x, named, objective)``: ``named`` is a list of ``(label, formula)`` so a failed
     check can say which rule (and which aircraft and slot) broke; ``objective`` is ``Σ F_i``.
+    ``omit`` drops the rules whose label starts with one of its words (seeded faults only).
     """
     x = {(i, t, c): z3.Bool(f"x_{i}_{t}_{c}") for i, t, c in tx.triples()}
     g = lattice.graph
@@ -189,11 +195,12 @@ def z3_constraints(lattice: HexLattice, scenario: Scenario, tx: TimeExpansion):
                 if all(k in x for k in quad):
                     named.append((f"no-swap V{i} V{j} {c}<->{n} slot {t}",
                                   z3.Not(z3.And([x[k] for k in quad]))))
+    named = [(label, f) for label, f in named if label.split()[0] not in omit]
     return x, named, objective_terms
 
 
 def z3_no_plan_within(lattice: HexLattice, scenario: Scenario, budget: int,
-                      timeout_ms: int = 60_000) -> str:
+                      timeout_ms: int = 60_000, omit: frozenset[str] = frozenset()) -> str:
     """Ask Z3 for a plan with ``Σ F_i ≤ budget``: ``"unsat"`` proves none exists at all.
 
     Horizons are ``H_i = budget − Σ_{j≠i} dist_j``: a plan within budget cannot fly aircraft i
@@ -205,7 +212,7 @@ def z3_no_plan_within(lattice: HexLattice, scenario: Scenario, budget: int,
     if any(h < d for h, d in zip(horizons, dists, strict=True)):
         return "unsat"  # the budget is below the lower bound
     tx = time_expansion(lattice, scenario, horizons)
-    _, named, objective = z3_constraints(lattice, scenario, tx)
+    _, named, objective = z3_constraints(lattice, scenario, tx, omit)
     solver = z3.SolverFor("QF_FD")
     solver.set("timeout", timeout_ms)
     solver.add([f for _, f in named])
