@@ -195,12 +195,17 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
         return EXIT_OK
     if args.action == "show":
         scenario = family.unrank(args.id)
-        data = {"set": args.set, "id": args.id, **scenario.to_json()}
+        orbit = family.orbit(args.id)
+        data = {"set": args.set, "id": args.id, **scenario.to_json(),
+                "rotations": {f"{60 * k}deg": sid for k, sid in enumerate(orbit)},
+                "canonical": min(orbit)}
         if args.json:
             _print_json(data)
         else:
             for a in data["aircraft"]:
                 print(f"{a['id']}: {a['origin']:>3} -> {a['destination']:<3} {a['role']}")
+            print(f"rotations (0, 60, ..., 300 deg clockwise): {list(orbit)}; canonical "
+                  f"{data['canonical']}")
         return EXIT_OK
     if not 0 <= args.offset < family.count:
         raise InputError(f"--offset {args.offset} is out of range: allowed 0..{family.count - 1}")

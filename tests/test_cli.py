@@ -37,6 +37,12 @@ def test_scenarios_show_and_list_json(capsys):
     data = json.loads(out)
     assert code == 0 and [a["id"] for a in data["aircraft"]] == ["V0", "V1", "V2", "V3"]
     assert [a["origin"] for a in data["aircraft"]] == [7, 8, 9, 10]
+    assert data["rotations"]["0deg"] == 0 and data["canonical"] == 0
+    rotated = data["rotations"]["60deg"]
+    code, out, _ = run(capsys, "scenarios", "show", str(rotated), "--set", "daa_u1.00nmi", "--json")
+    again = json.loads(out)
+    assert again["canonical"] == 0 and again["rotations"]["300deg"] == 0
+    assert [a["origin"] for a in again["aircraft"]] == [9, 10, 11, 12]  # each origin + 2 ids
     code, out, _ = run(capsys, "scenarios", "list", "--set", "strategic_u", "--offset",
                        "122410", "--limit", "10", "--json")
     assert [r["id"] for r in json.loads(out)] == list(range(122410, 122415))
