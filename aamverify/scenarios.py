@@ -80,6 +80,15 @@ def rotate_mission(lattice: HexLattice, mission: Mission, steps: int) -> Mission
     return Mission(rot(mission.origin, steps), rot(mission.destination, steps))
 
 
+def _fixed_order(missions: list[Mission]) -> tuple[tuple[Mission, ...], tuple[int, ...]]:
+    """Missions sorted into fixed id order (by origin) and ``perm[i]`` = the new id of the i-th."""
+    order = sorted(range(len(missions)), key=lambda i: missions[i].origin)
+    perm = [0] * len(order)
+    for new, old in enumerate(order):
+        perm[old] = new
+    return tuple(missions[i] for i in order), tuple(perm)
+
+
 class _Symmetric:
     """Id checks and rotation orbits shared by every family (each defines count, rank, unrank,
     rotate)."""
@@ -274,13 +283,9 @@ class UniformFamily(_Symmetric):
 
         Returns the rotated scenario and ``perm`` with ``perm[i]`` = the new id of aircraft i.
         """
-        rotated = [rotate_mission(self.lattice, m, steps) for m in scenario.missions]
-        order = sorted(range(len(rotated)), key=lambda i: rotated[i].origin)
-        perm = [0] * len(order)
-        for new, old in enumerate(order):
-            perm[old] = new
-        return Scenario(tuple(rotated[i] for i in order), scenario.intruder), tuple(perm)
-
+        rotated, perm = _fixed_order([rotate_mission(self.lattice, m, steps)
+                                      for m in scenario.missions])
+        return Scenario(rotated, scenario.intruder), perm
 
 
 @dataclass(frozen=True)
@@ -385,12 +390,8 @@ class RecoveryFamily(_Symmetric):
     def rotate(self, scenario: Scenario, steps: int) -> tuple[Scenario, tuple[int, ...]]:
         """Rotate; regulars re-sorted into fixed id order, the intruder stays last."""
         *regs, intruder = [rotate_mission(self.lattice, m, steps) for m in scenario.missions]
-        order = sorted(range(len(regs)), key=lambda i: regs[i].origin)
-        perm = [0] * (len(regs) + 1)
-        for new, old in enumerate(order):
-            perm[old] = new
-        perm[-1] = len(regs)
-        return Scenario((*(regs[i] for i in order), intruder), intruder=True), tuple(perm)
+        regular, perm = _fixed_order(regs)
+        return Scenario((*regular, intruder), intruder=True), (*perm, len(regs))
 
 
 Family = UniformFamily | RecoveryFamily
