@@ -20,6 +20,7 @@ it removes no plan.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 from itertools import combinations
 
@@ -39,7 +40,8 @@ class TimeExpansion:
     horizons: tuple[int, ...]
     cells: tuple[tuple[tuple[int, ...], ...], ...]  # cells[i][t]: allowed cells of i in slot t
 
-    def triples(self):
+    def triples(self) -> Iterator[tuple[int, int, int]]:
+        """Every kept ``(aircraft, slot, cell)``."""
         for i, per_slot in enumerate(self.cells):
             for t, cs in enumerate(per_slot):
                 for c in cs:
