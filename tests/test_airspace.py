@@ -28,6 +28,7 @@ def test_paper_lattice_numbers():
     assert lat.centroid(1) == pytest.approx((0.0, 4000.0))  # first cell of ring 1 due North
     assert lat.centroid(2)[0] > 0 and lat.centroid(2)[1] > 0  # clockwise: next is NE
     assert lat.neighbours(0) == (1, 2, 3, 4, 5, 6)
+    assert lat.are_neighbours(7, 8) and not lat.are_neighbours(7, 9)
     assert lat.graph.number_of_nodes() == 19 and lat.graph.number_of_edges() == 42
 
 

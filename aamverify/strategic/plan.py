@@ -24,17 +24,6 @@ class Plan:
         """Sum of flight times in slots."""
         return sum(self.flight_slots)
 
-    def permuted(self, perm: tuple[int, ...]) -> Plan:
-        """The plan with aircraft i renumbered ``perm[i]``."""
-        out: list[tuple[int, ...]] = [()] * len(self.paths)
-        for i, p in enumerate(self.paths):
-            out[perm[i]] = p
-        return Plan(tuple(out))
-
-    def mapped(self, cell_map: list[int] | tuple[int, ...]) -> Plan:
-        """The plan with every cell c replaced by ``cell_map[c]`` (e.g. a rotation)."""
-        return Plan(tuple(tuple(cell_map[c] for c in p) for p in self.paths))
-
 
 @dataclass(frozen=True)
 class Violation:

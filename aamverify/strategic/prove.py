@@ -21,7 +21,7 @@ import multiprocessing as mp
 import time
 from collections import Counter
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -139,7 +139,6 @@ class ProofReport:
     wall_s: float
     workers: int
     symmetry: str = "dihedral group of 12 lattice symmetries"
-    extra: dict = field(default_factory=dict)
 
     @property
     def verdict(self) -> Verdict:
