@@ -85,6 +85,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = pl_sub.add_parser("strategic", help="an optimal strategic plan with its proof",
                           epilog=EPILOG)
     p.add_argument("--scenario", type=_scenario_id, required=True, metavar="ID")
+    p.add_argument("--plot", metavar="OUT.png", help="draw the plan over the cell lattice")
     common(p)
 
     pr = sub.add_parser("prove", help="prove properties over a whole scenario set")
@@ -127,7 +128,7 @@ def _print_json(data: object) -> None:
     print(json.dumps(data, indent=2))
 
 
-def _check_writable(path: str) -> None:
+def _check_writable(path: str, flag: str = "--out") -> None:
     """Fail before any work when ``path`` cannot be written."""
     import os
     from pathlib import Path
@@ -135,7 +136,7 @@ def _check_writable(path: str) -> None:
     target = Path(path)
     parent = target.parent if str(target.parent) else Path(".")
     if target.is_dir() or not parent.is_dir() or not os.access(parent, os.W_OK):
-        raise InputError(f"--out {path}: cannot write there: allowed a file in an existing, "
+        raise InputError(f"{flag} {path}: cannot write there: allowed a file in an existing, "
                          "writable folder")
 
 
@@ -239,6 +240,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
     model, family = _strategic_family(args)
     scenario = family.unrank(args.scenario)
+    if args.plot:
+        _check_writable(args.plot, "--plot")
     outcome = plan_scenario(family.lattice, scenario)
     cell_s = model.cell_time_s
     aircraft = []
@@ -257,6 +260,13 @@ def cmd_plan(args: argparse.Namespace) -> int:
             else round(outcome.objective * cell_s, 3),
             "cell_time_s": round(cell_s, 4), "optimality": outcome.method,
             "evidence": outcome.detail, "aircraft": aircraft}
+    if args.plot and outcome.plan is not None:
+        from aamverify.report import plot_plan
+
+        plot_plan(family.lattice, scenario, outcome.plan, args.plot, cell_time_s=cell_s,
+                  title=f"{args.set} scenario {args.scenario}: objective {outcome.objective} "
+                        f"cell times ({outcome.method})")
+        data["plot"] = args.plot
     if args.json:
         _print_json(data)
     else:

@@ -212,3 +212,14 @@ def test_aircraft_override(capsys):
     assert code == 0 and json.loads(out)["verdict"] == "PROVED"
     code, _, err = run(capsys, "scenarios", "count", "--set", "strategic_u", "--aircraft", "9")
     assert code == 2 and "allowed 1..8" in err
+
+
+def test_plan_plot_writes_a_png(capsys, tmp_path):
+    out_png = tmp_path / "plan.png"
+    code, out, _ = run(capsys, "plan", "strategic", "--scenario", "6881", "--plot", str(out_png),
+                       "--json")
+    assert code == 0 and json.loads(out)["plot"] == str(out_png)
+    assert out_png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out_png.stat().st_size > 20_000
+    code, _, err = run(capsys, "plan", "strategic", "--scenario", "1", "--plot",
+                       str(tmp_path / "no" / "x.png"))
+    assert code == 2 and "--plot" in err

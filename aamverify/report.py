@@ -1,0 +1,72 @@
+"""Figures: the cell lattice and a strategic plan over it, in the style of the paper's Fig. 6.
+
+matplotlib with the non-interactive Agg backend, so figures render on a machine with no screen.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.patches import Polygon  # noqa: E402
+
+from aamverify.airspace import HexLattice  # noqa: E402
+from aamverify.scenarios import Scenario  # noqa: E402
+from aamverify.strategic.plan import Plan  # noqa: E402
+
+#: The paper's aircraft colours: V0 red, V1 green, V2 blue, V3 magenta, then more.
+AIRCRAFT_COLOURS = ("tab:red", "tab:green", "tab:blue", "m", "tab:orange", "tab:cyan",
+                    "tab:brown", "tab:olive")
+
+
+def draw_lattice(ax, lattice: HexLattice, label_cells: bool = True) -> None:
+    """Cell hexagons with their ids, and the excursion disc, on a matplotlib axis (metres)."""
+    for c in range(lattice.n_cells):
+        ax.add_patch(Polygon(lattice.polygon(c), closed=True, fill=False, lw=0.6,
+                             ec="0.6", zorder=1))
+        if label_cells:
+            x, y = lattice.centroid(c)
+            ax.text(x + 0.18 * lattice.spacing, y - 0.3 * lattice.spacing, str(c), fontsize=7,
+                    color="0.45", ha="center", va="center", zorder=2)
+    ax.add_patch(plt.Circle((0, 0), lattice.excursion_radius, fill=False, ls=":", lw=0.8,
+                            ec="0.5", zorder=1))
+    r = lattice.excursion_radius * 1.05
+    ax.set_xlim(-r, r)
+    ax.set_ylim(-r, r)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x East (m)")
+    ax.set_ylabel("y North (m)")
+
+
+def plot_plan(lattice: HexLattice, scenario: Scenario, plan: Plan, out: str | Path,
+              title: str = "", cell_time_s: float | None = None) -> Path:
+    """Draw each aircraft's cell path through the centroids, origins as circles, destinations
+    as crosses, and write a PNG."""
+    fig, ax = plt.subplots(figsize=(7.5, 7.5), dpi=110)
+    draw_lattice(ax, lattice)
+    for i, (path, m) in enumerate(zip(plan.paths, scenario.missions, strict=True)):
+        colour = AIRCRAFT_COLOURS[i % len(AIRCRAFT_COLOURS)]
+        pts = lattice.centroids[list(path)]
+        flight = f"{len(path) - 1} cells"
+        if cell_time_s is not None:
+            flight += f", {(len(path) - 1) * cell_time_s:.0f} s"
+        ax.plot(pts[:, 0], pts[:, 1], "-", color=colour, lw=2, alpha=0.85, zorder=3,
+                label=f"V{i} {m.origin}→{m.destination} ({flight})")
+        ax.plot(*pts[0], "o", ms=9, mfc="none", mec=colour, mew=2, zorder=4)
+        ax.plot(*pts[-1], "x", ms=10, color=colour, mew=2.5, zorder=4)
+        # slot numbers beside the centroids, each aircraft on its own side so they never overlap
+        dx, dy = np.sin(np.radians(90 * i + 45)), np.cos(np.radians(90 * i + 45))
+        for t, (x, y) in enumerate(pts[1:-1], start=1):
+            ax.text(x + 0.14 * lattice.spacing * dx, y + 0.14 * lattice.spacing * dy, f"{t}",
+                    color=colour, fontsize=7, ha="center", va="center", zorder=5)
+    ax.legend(loc="lower left", fontsize=8, framealpha=0.9)
+    ax.set_title(title or "strategic plan", fontsize=10)
+    out = Path(out)
+    fig.savefig(out, bbox_inches="tight")
+    plt.close(fig)
+    return out
