@@ -142,6 +142,15 @@ def test_seeded_broken_shortest_path_table_is_caught(monkeypatch):
     assert plan_scenario(LAT, HEAD_ON).verdict == "COUNTEREXAMPLE"
 
 
+def test_seeded_longer_lower_bound_plan_is_not_proved_optimal(monkeypatch):
+    from aamverify.strategic import shortest
+
+    longer = Plan(((7, 8, 1, 0, 4, 13), DETOUR))  # valid, but not at the lower bound
+    monkeypatch.setattr(shortest.ShortestPathTable, "find", lambda self, s: longer)
+    outcome = plan_scenario(LAT, HEAD_ON)
+    assert outcome.verdict == "COUNTEREXAMPLE" and "not the bound" in outcome.detail
+
+
 def test_solver_limits_are_unknown_never_proved(monkeypatch):
     monkeypatch.setattr(prove_mod, "solve_cpsat", lambda *a, **k: ("UNKNOWN", None))
     assert plan_scenario(LAT, HEAD_ON).verdict == "UNKNOWN"

@@ -64,6 +64,8 @@ def plan_scenario(lattice: HexLattice, scenario: Scenario, table: ShortestPathTa
     plan = table.find(scenario)
     if plan is not None:
         problem = _rejection(lattice, scenario, plan)
+        if plan.objective != lb:
+            problem = f"shortest-path plan has objective {plan.objective}, not the bound {lb}"
         if problem:
             return Outcome(COUNTEREXAMPLE, plan, lb, "lower-bound", problem)
         return Outcome(PROVED, plan, lb, "lower-bound",
