@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import resource
 import statistics
 import sys
 import time
@@ -95,6 +96,9 @@ def main() -> None:
         report = prove_set(family, workers=args.workers)
         print(f"measured full set: {report.wall_s:.1f} s, verdict {report.verdict}, "
               f"{family.count / report.wall_s:.0f} scenarios proven per second")
+    own = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    workers = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    print(f"peak memory: {own:.0f} MiB (driver), {workers:.0f} MiB (largest worker)")
 
 
 if __name__ == "__main__":
