@@ -10,12 +10,13 @@ without the symmetry reduction the prover used — an independent replay of the 
 from __future__ import annotations
 
 import json
-import multiprocessing as mp
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 from aamverify.errors import InputError
+from aamverify.parallel import pool_map
 from aamverify.scenarios import UniformFamily
 from aamverify.strategic.encodings import z3_check_plan, z3_no_plan_within
 from aamverify.strategic.plan import Plan, check_plan, lower_bound
@@ -120,22 +121,13 @@ def audit_claim(claim: PlanClaim, family: UniformFamily | None = None,
 
 
 def audit(claims: list[PlanClaim], family: UniformFamily, z3: bool = False, workers: int = 1,
-          progress=None) -> list[AuditFinding]:
+          progress: Callable[[int], None] | None = None) -> list[AuditFinding]:
     """Audit every claim, in parallel when ``workers > 1``; findings in file order."""
-    if workers <= 1:
-        _init(family, z3)
-        findings = []
-        for c in claims:
-            findings.append(audit_claim(c))
-            if progress:
-                progress(1)
-        return findings
     findings = []
-    with mp.get_context("fork").Pool(workers, _init, (family, z3)) as pool:
-        for f in pool.imap(audit_claim, claims, chunksize=64):
-            findings.append(f)
-            if progress:
-                progress(1)
+    for finding in pool_map(audit_claim, claims, workers, _init, (family, z3), chunksize=64):
+        findings.append(finding)
+        if progress:
+            progress(1)
     return findings
 
 

@@ -17,7 +17,6 @@ Z3 rejects, or Z3 finding a plan better than CP-SAT's optimum), UNKNOWN (a solve
 
 from __future__ import annotations
 
-import multiprocessing as mp
 import time
 from collections import Counter
 from collections.abc import Callable, Iterable
@@ -26,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from aamverify.airspace import HexLattice
+from aamverify.parallel import pool_map
 from aamverify.scenarios import Scenario, UniformFamily
 from aamverify.strategic.encodings import (
     solve_cpsat,
@@ -63,9 +63,8 @@ def plan_scenario(lattice: HexLattice, scenario: Scenario, table: ShortestPathTa
     lb = lower_bound(lattice, scenario)
     plan = table.find(scenario)
     if plan is not None:
-        problem = _rejection(lattice, scenario, plan)
-        if plan.objective != lb:
-            problem = f"shortest-path plan has objective {plan.objective}, not the bound {lb}"
+        problem = (f"shortest-path plan has objective {plan.objective}, not the bound {lb}"
+                   if plan.objective != lb else _rejection(lattice, scenario, plan))
         if problem:
             return Outcome(COUNTEREXAMPLE, plan, lb, "lower-bound", problem)
         return Outcome(PROVED, plan, lb, "lower-bound",
@@ -201,10 +200,8 @@ def _equity(recs: tuple[ScenarioRecord, ...]) -> dict:
 _WORKER: dict = {}
 
 
-def _init_worker(radius: int, spacing: float, n_aircraft: int, min_distance: int,
-                 time_limit_s: float) -> None:
-    lattice = HexLattice(radius, spacing)
-    family = UniformFamily(lattice, n_aircraft, min_distance)
+def _init_worker(family: UniformFamily, time_limit_s: float) -> None:
+    lattice = family.lattice
     _WORKER.update(lattice=lattice, family=family, time_limit_s=time_limit_s,
                    table=ShortestPathTable(lattice, family.missions),
                    inverse=np.argsort(lattice.symmetry_table, axis=1))
@@ -246,26 +243,14 @@ def prove_set(family: UniformFamily, ids: Iterable[int] | None = None, workers: 
     for sid, rep, g in zip(sel.tolist(), reps.tolist(), gs.tolist(), strict=True):
         orbits.setdefault(rep, []).append((sid, g))
     jobs = sorted(orbits.items())
-    init = (lattice.radius, lattice.spacing, family.n_aircraft, family.min_distance, time_limit_s)
     records: list[ScenarioRecord] = []
     solver_reps = 0
-
-    def collect(result: tuple[list[ScenarioRecord], bool]) -> None:
-        nonlocal solver_reps
-        recs, used_solver = result
+    for recs, used_solver in pool_map(_solve_orbit, jobs, workers, _init_worker,
+                                      (family, time_limit_s), chunksize=8, ordered=False):
         records.extend(recs)
         solver_reps += used_solver
         if progress:
             progress(len(recs))
-
-    if workers <= 1:
-        _init_worker(*init)
-        for job in jobs:
-            collect(_solve_orbit(job))
-    else:
-        with mp.get_context("fork").Pool(workers, _init_worker, init) as pool:
-            for result in pool.imap_unordered(_solve_orbit, jobs, chunksize=8):
-                collect(result)
     records.sort(key=lambda r: r.scenario_id)
     return ProofReport(set_name, tuple(records), len(jobs), solver_reps,
                        time.perf_counter() - start, workers)
