@@ -146,8 +146,9 @@ class UniformFamily(_Symmetric):
         return missions(self.lattice, self.min_distance)
 
     @cached_property
-    def _mission_set(self) -> frozenset[Mission]:
-        return frozenset(self.missions)
+    def _mission_index(self) -> dict[Mission, int]:
+        """Position of each mission in :attr:`missions`."""
+        return {m: k for k, m in enumerate(self.missions)}
 
     @cached_property
     def _by_origin(self) -> tuple[tuple[int, tuple[Mission, ...]], ...]:
@@ -200,7 +201,7 @@ class UniformFamily(_Symmetric):
     def rank(self, scenario: Scenario) -> int:
         """The id of a scenario; InputError when it is not in the family."""
         ms = scenario.missions
-        if len(ms) != self.n_aircraft or any(m not in self._mission_set for m in ms):
+        if len(ms) != self.n_aircraft or any(m not in self._mission_index for m in ms):
             raise InputError(
                 f"scenario {scenario.missions} is not in the family: allowed {self.n_aircraft} "
                 f"missions between outer cells at hex distance >= {self.min_distance}"
@@ -209,15 +210,7 @@ class UniformFamily(_Symmetric):
             raise InputError(
                 "scenario origins must be distinct and in increasing id order (V0 lowest)"
             )
-        groups, ways, pos = self._by_origin, self._ways, self._origin_pos
-        rank, k, p = 0, self.n_aircraft, 0
-        for m in ms:
-            target = pos[m.origin]
-            for q in range(p, target):
-                rank += len(groups[q][1]) * ways[k - 1][q + 1]
-            rank += groups[target][1].index(m) * ways[k - 1][target + 1]
-            k, p = k - 1, target + 1
-        return rank
+        return int(self.rank_array(np.array([self._mission_index[m] for m in ms]))[()])
 
     def __iter__(self) -> Iterator[Scenario]:
         """All scenarios in id order (lexicographic in (o0, d0, o1, d1, …))."""
@@ -236,28 +229,37 @@ class UniformFamily(_Symmetric):
     def mission_array(self, ids: np.ndarray | None = None) -> np.ndarray:
         """``(k, n_aircraft)`` mission indices (into :attr:`missions`) of the scenarios ``ids``
         (default: all, by iteration; a selection is unranked, so nothing else is materialised)."""
-        index = {m: k for k, m in enumerate(self.missions)}
+        index = self._mission_index
         rows = self if ids is None else (self.unrank(int(i)) for i in ids)
         out = np.array([[index[m] for m in s.missions] for s in rows], dtype=np.int64)
         return out.reshape(-1, self.n_aircraft)
 
-    def rank_array(self, rows: np.ndarray) -> np.ndarray:
-        """Vectorised :meth:`rank` of ``(..., n_aircraft)`` mission indices in fixed id order."""
-        groups, ways = self._by_origin, self._ways
-        opos = np.array([self._origin_pos[m.origin] for m in self.missions], dtype=np.int64)
-        gpos = np.array([groups[self._origin_pos[m.origin]][1].index(m) for m in self.missions],
+    @cached_property
+    def _rank_tables(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Per mission its origin's position and its place among that origin's missions; per
+        remaining count k the scenarios skipped by passing over origins, and the completions."""
+        groups, pos = self._by_origin, self._origin_pos
+        opos = np.array([pos[m.origin] for m in self.missions], dtype=np.int64)
+        gpos = np.array([groups[pos[m.origin]][1].index(m) for m in self.missions],
                         dtype=np.int64)
         sizes = np.array([len(ms) for _, ms in groups], dtype=np.int64)
-        ways_arr = np.array(ways, dtype=np.int64)
+        ways = np.array(self._ways, dtype=np.int64)
+        skipped = np.zeros((self.n_aircraft + 1, len(groups) + 1), dtype=np.int64)
+        for k in range(1, self.n_aircraft + 1):
+            skipped[k, 1:] = np.cumsum(sizes * ways[k - 1, 1:])
+        return opos, gpos, skipped, ways
+
+    def rank_array(self, rows: np.ndarray) -> np.ndarray:
+        """Ranks of ``(..., n_aircraft)`` mission indices in fixed id order (no validation;
+        :meth:`rank` validates and calls this)."""
+        opos, gpos, skipped, ways = self._rank_tables
         rank = np.zeros(rows.shape[:-1], dtype=np.int64)
         start = np.zeros(rows.shape[:-1], dtype=np.int64)
         for col in range(self.n_aircraft):
             k = self.n_aircraft - col
-            block = sizes * ways_arr[k - 1, 1:]  # scenarios skipped per origin passed over
-            skipped = np.concatenate([[0], np.cumsum(block)])
             target = opos[rows[..., col]]
-            rank += skipped[target] - skipped[start]
-            rank += gpos[rows[..., col]] * ways_arr[k - 1, target + 1]
+            rank += skipped[k, target] - skipped[k, start]
+            rank += gpos[rows[..., col]] * ways[k - 1, target + 1]
             start = target + 1
         return rank
 
@@ -270,7 +272,7 @@ class UniformFamily(_Symmetric):
         the smallest id in the orbit and ``g[k]`` the row that maps scenario ``ids[k]`` onto it.
         """
         sel = self.mission_array(ids)
-        m_index = {m: k for k, m in enumerate(self.missions)}
+        m_index = self._mission_index
         images = np.array([[m_index[Mission(int(cmap[m.origin]), int(cmap[m.destination]))]
                             for m in self.missions] for cmap in cell_maps], dtype=np.int64)
         mapped = np.sort(images[:, sel], axis=2)  # (G, k, n); sorted index = fixed id order
