@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import random
 import sys
 from collections.abc import Sequence
@@ -128,9 +129,20 @@ def _print_json(data: object) -> None:
     print(json.dumps(data, indent=2))
 
 
+def _workers(args: argparse.Namespace) -> int:
+    """``--workers``, or every core."""
+    return args.workers or os.cpu_count() or 1
+
+
+def _progress(total: int, unit: str, desc: str):
+    """A progress bar with ETA on stderr, shown only on a terminal."""
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit=unit, desc=desc, file=sys.stderr, disable=None, smoothing=0.05)
+
+
 def _check_writable(path: str, flag: str = "--out") -> None:
     """Fail before any work when ``path`` cannot be written."""
-    import os
     from pathlib import Path
 
     target = Path(path)
@@ -142,8 +154,6 @@ def _check_writable(path: str, flag: str = "--out") -> None:
 
 def _write_lines(path: str, lines) -> None:
     """Write whole or not at all: to a temporary file beside ``path``, then rename."""
-    import os
-
     tmp = f"{path}.partial"
     with open(tmp, "w", encoding="utf-8") as fh:
         for line in lines:
@@ -282,10 +292,6 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 
 def cmd_prove(args: argparse.Namespace) -> int:
-    import os
-
-    from tqdm import tqdm
-
     from aamverify.strategic.prove import prove_set
 
     _, family = _strategic_family(args)
@@ -294,14 +300,13 @@ def cmd_prove(args: argparse.Namespace) -> int:
         if args.sample > family.count:
             raise InputError(f"--sample {args.sample} is out of range: allowed 1..{family.count}")
         ids = random.Random(args.seed).sample(range(family.count), args.sample)
-    workers = args.workers or os.cpu_count() or 1
+    workers = _workers(args)
     if args.out:
         _check_writable(args.out)
     if not args.time_limit > 0:
         raise InputError(f"--time-limit {args.time_limit} is out of range: allowed > 0 seconds")
     total = family.count if ids is None else len(ids)
-    with tqdm(total=total, unit="scn", desc=f"prove strategic {args.set}", file=sys.stderr,
-              disable=None, smoothing=0.05) as bar:
+    with _progress(total, "scn", f"prove strategic {args.set}") as bar:
         report = prove_set(family, ids, workers=workers, set_name=args.set,
                            progress=bar.update, time_limit_s=args.time_limit)
     summary = report.summary()
@@ -339,19 +344,13 @@ def _print_prove(s: dict) -> None:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    import os
-
-    from tqdm import tqdm
-
     from aamverify.strategic.audit import audit, audit_summary, read_plan_file
 
     _, family = _strategic_family(args)
     claims = read_plan_file(args.plans, family)
     z3 = not args.validity_only
-    with tqdm(total=len(claims), unit="plan", desc="check strategic", file=sys.stderr,
-              disable=None) as bar:
-        findings = audit(claims, family, z3=z3, workers=args.workers or os.cpu_count() or 1,
-                         progress=bar.update)
+    with _progress(len(claims), "plan", "check strategic") as bar:
+        findings = audit(claims, family, z3=z3, workers=_workers(args), progress=bar.update)
     summary = audit_summary(findings, z3)
     if args.json:
         _print_json(summary)
