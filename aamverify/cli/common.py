@@ -1,0 +1,107 @@
+"""What every command module of the CLI shares: the parser class, argument types, exit codes,
+output helpers."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+from aamverify.errors import InputError
+from aamverify.verdict import Verdict
+
+EXIT_OK, EXIT_COUNTEREXAMPLE, EXIT_INPUT, EXIT_UNKNOWN = 0, 1, 2, 3
+VERDICT_EXIT = {Verdict.PROVED: EXIT_OK, Verdict.COUNTEREXAMPLE: EXIT_COUNTEREXAMPLE,
+                Verdict.UNKNOWN: EXIT_UNKNOWN}
+
+DESCRIPTION = ("Proofs, simulation and search for traffic coordination in hexagonal-cell "
+               "low-altitude airspace.")
+EPILOG = """exit codes: 0 success / PROVED, 1 COUNTEREXAMPLE, 2 bad input or usage, 3 UNKNOWN
+(a solver limit; never reported as PROVED)."""
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse that reports a usage error as one line and exit code 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise InputError(f"{self.prog}: {message} (see --help)")
+
+
+def positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} is out of range: allowed >= 1")
+    return value
+
+
+def scenario_id(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"scenario id {text!r} is not an integer") from None
+
+
+def add_common(p: argparse.ArgumentParser, set_default: str | None = "strategic_u") -> None:
+    """The flags every command shares: --model, --json and, for set commands, --set/--aircraft."""
+    p.add_argument("--model", metavar="FILE", help="model file (default: models/paper.toml)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of text")
+    if set_default is not None:
+        p.add_argument("--set", default=set_default, metavar="NAME",
+                       help=f"scenario set of the model file (default: {set_default})")
+        p.add_argument("--aircraft", type=positive_int, metavar="N",
+                       help="aircraft per scenario, overriding the model file's count "
+                            "(a recovery set has N-1 regular aircraft and an intruder)")
+
+
+def version_text() -> str:
+    from aamverify import __version__
+
+    return f"aamverify {__version__}"
+
+
+def print_json(data: object) -> None:
+    print(json.dumps(data, indent=2))
+
+
+def workers_of(args: argparse.Namespace) -> int:
+    """``--workers``, or every core."""
+    return args.workers or os.cpu_count() or 1
+
+
+def progress_bar(total: int, unit: str, desc: str):
+    """A progress bar with ETA on stderr, shown only on a terminal."""
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit=unit, desc=desc, file=sys.stderr, disable=None, smoothing=0.05)
+
+
+def check_writable(path: str, flag: str = "--out") -> None:
+    """Fail before any work when ``path`` cannot be written."""
+    from pathlib import Path
+
+    target = Path(path)
+    parent = target.parent if str(target.parent) else Path(".")
+    if target.is_dir() or not parent.is_dir() or not os.access(parent, os.W_OK):
+        raise InputError(f"{flag} {path}: cannot write there: allowed a file in an existing, "
+                         "writable folder")
+
+
+def write_lines(path: str, lines) -> None:
+    """Write whole or not at all: to a temporary file beside ``path``, then rename."""
+    tmp = f"{path}.partial"
+    with open(tmp, "w", encoding="utf-8") as fh:
+        for line in lines:
+            fh.write(line + "\n")
+    os.replace(tmp, path)
+
+
+def load_model_arg(args: argparse.Namespace):
+    from aamverify.model import load_model
+
+    return load_model(args.model)
+
+

@@ -1,0 +1,1 @@
+"""Collaborative cell allocation: the negotiated protocol, its executable semantics and provers."""
