@@ -19,6 +19,9 @@ GROUPS = {
     "plan": "plan one scenario",
     "prove": "prove properties over a whole scenario set",
     "check": "re-check exported results without trusting the prover",
+    "simulate": "simulate one scenario and print its trace or trajectories",
+    "campaign": "batch runs over a whole scenario set",
+    "daa": "DAIDALUS-compatible DAA computations on encounter files",
 }
 MODULES = (scenarios, strategic)
 
