@@ -434,9 +434,12 @@ def _value(f: dataclasses.Field[Any], tp: Any, raw: Any, where: str, src: str) -
 def _scalar(tp: Any, raw: Any, md: Mapping[str, Any], key: str, where: str, src: str) -> Any:
     """Check one scalar's type, choices and range; ints are accepted where floats are."""
     head = f"{where} {key} = {_show(raw)}"
-    ok_type = not isinstance(raw, bool) and (
-        isinstance(raw, int | float) if tp is float else isinstance(raw, tp)
-    )
+    if tp is bool:
+        ok_type = isinstance(raw, bool)
+    else:
+        ok_type = not isinstance(raw, bool) and (
+            isinstance(raw, int | float) if tp is float else isinstance(raw, tp)
+        )
     if not ok_type:
         _fail(src, f"{head} has the wrong type: expected {_expected(tp, md)}, got {_kind(raw)}")
     value = raw
@@ -636,6 +639,7 @@ _TYPE_NAMES: dict[type, tuple[str, str]] = {
     int: ("an integer", "integers"),
     float: ("a number", "numbers"),
     str: ("a string", "strings"),
+    bool: ("true or false", "booleans"),
 }
 
 

@@ -1,0 +1,337 @@
+"""Executable semantics of the Collaborative protocol: a deterministic step over explicit state.
+
+``docs/protocols/collaborative.md`` is the text this code implements, rule by rule (the rule
+names in comments, R1…R9, are the document's). Time is in integer ticks, ``Q`` per cell time;
+aircraft ``i`` holds the cell it entered at tick ``t`` over ``[t, t + Q)``. One call of
+:func:`run` plays one configuration under one timing to the end and returns the first violated
+property, if any, together with the event log — the discrete trace.
+
+The kernel is written over small integer arrays and compiled by numba; the exhaustive engine,
+``simulate collaborative`` and the tests all call this one kernel, so there is one executable
+semantics, not two. The monitor (:func:`_enter`) checks exclusivity and
+legality independently of how the protocol chose its moves.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cache
+
+import numba
+import numpy as np
+
+from aamverify.airspace import DIRECTIONS, HexLattice
+
+# Event kinds of the log (one row: tick, aircraft, kind, cell, other).
+APPEAR, ENTER, RESERVE, PREEMPTED, WAIT, ARRIVE = 0, 1, 2, 3, 4, 5
+STUCK, LATE, CELL_CLASH, EDGE_CLASH, ILLEGAL_MOVE, LEFT_LATTICE = 6, 7, 8, 9, 10, 11
+EVENT_NAMES = ("appear", "enter", "reserve", "pre-empted", "wait", "arrive", "stuck", "late",
+               "cell-clash", "edge-clash", "illegal-move", "left-lattice")
+#: Which property each failing event violates.
+PROPERTY_OF = {STUCK: "termination", LATE: "termination", CELL_CLASH: "exclusivity",
+               EDGE_CLASH: "exclusivity", ILLEGAL_MOVE: "legality", LEFT_LATTICE: "legality"}
+OK = -1
+
+# Parameter vector layout.
+P_Q, P_H, P_PREEMPT, P_NOTIFY, P_EDGE, P_EARLY, P_LEAVE, P_HOVER, P_WAITS, P_ESCAPE = range(10)
+N_PARAMS = 10
+
+_NOT_APPEARED, _FLYING, _ARRIVED, _FAILED = 0, 1, 2, 3
+
+
+@dataclass(frozen=True)
+class Tables:
+    """Lattice tables the kernel reads: the lattice plus one ring, so leaving it is expressible."""
+
+    radius: int
+    candidates: np.ndarray  # (cells, K) candidate next cells, -1 padded
+    headings: np.ndarray  # (cells, K) track in degrees of the move to each candidate
+    distance: np.ndarray  # (cells, cells) hex distance
+    inside: np.ndarray  # (cells,) 1 when the cell belongs to the airspace
+    centroids: np.ndarray  # (cells, 2)
+
+
+@cache
+def tables(radius: int, candidates: str = "neighbours") -> Tables:
+    """Tables for a lattice of ``radius`` rings; ``candidates`` is the protocol's rule."""
+    big = HexLattice(radius + 1)
+    n = big.n_cells
+    inside = np.array([big.ring_index(c)[0] <= radius for c in range(n)], dtype=np.int64)
+    dist = big.distance_table.astype(np.int64)
+    reach = 1 if candidates == "neighbours" else 2
+    rows, heads = [], []
+    for c in range(n):
+        if reach == 1:
+            cells = [int(x) for x in big.neighbour_table[c]]
+            hs = [60.0 * d for d in range(6)]
+        else:
+            cells = [x for x in range(n) if 1 <= dist[c, x] <= 2]
+            hs = [bearing(big.centroids[c], big.centroids[x]) for x in cells]
+        rows.append(cells)
+        heads.append(hs)
+    k = max(len(r) for r in rows)
+    cand = np.full((n, k), -1, dtype=np.int64)
+    head = np.zeros((n, k), dtype=np.float64)
+    for c, (r, h) in enumerate(zip(rows, heads, strict=True)):
+        cand[c, :len(r)] = r
+        head[c, :len(h)] = h
+    return Tables(radius, cand, head, dist, inside, big.centroids.copy())
+
+
+def bearing(a: np.ndarray, b: np.ndarray) -> float:
+    """Track from ``a`` to ``b`` in degrees [0, 360), rounded to 1e-6° so that rotated
+    configurations compare exactly."""
+    deg = math.degrees(math.atan2(b[0] - a[0], b[1] - a[1])) % 360.0
+    return round(deg, 6) % 360.0
+
+
+@numba.njit(cache=True, nogil=True)
+def _turn(heading: float, track: float) -> float:
+    """Signed turn from ``heading`` to ``track`` in (-180, 180]; positive is clockwise."""
+    return 180.0 - ((180.0 - (track - heading)) % 360.0)
+
+
+@numba.njit(cache=True, nogil=True)
+def _overlap(a0: int, a1: int, b0: int, b1: int) -> bool:
+    return a0 < b1 and b0 < a1
+
+
+@numba.njit(cache=True, nogil=True)
+def _decide(i, now, t_req, cur, prev, pend, pend_head, cur_t, phase, origin, dest, head, rank,
+            on_plan, step, plan, first_attempt, is_intruder, tb_cand, tb_head, tb_dist,
+            tb_inside, p, displaced):
+    """R4–R6: aircraft ``i`` reserves its next cell for ``[t_req, t_req + Q)``.
+
+    Returns the chosen cell or -1 (stuck). Lower-priority aircraft whose reservations it takes
+    are marked in ``displaced`` (R5).
+    """
+    q = p[P_Q]
+    early = p[P_EARLY]
+    n = cur.shape[0]
+    c = cur[i]
+    best = -1
+    best_key = 1e18
+    best_head = 0.0
+    planned = -1
+    if on_plan[i] == 1 and step[i] + 1 < plan.shape[1]:
+        planned = plan[i, step[i] + 1]
+    for k in range(tb_cand.shape[1] + 1):
+        if k < tb_cand.shape[1]:
+            x = tb_cand[c, k]
+            track = tb_head[c, k]
+        else:  # R6 mutant: hovering is the last resort
+            if p[P_HOVER] == 0:
+                break
+            x = c
+            track = head[i]
+        if x < 0:
+            continue
+        if tb_inside[x] == 0 and p[P_LEAVE] == 0:
+            continue
+        blocked = False
+        for j in range(n):
+            if j == i:
+                continue
+            if phase[j] == _NOT_APPEARED:
+                # R3: a regular aircraft that has not appeared holds its origin from its
+                # departure tick (an intruder holds nothing until it enters).
+                if is_intruder[j] == 0 and origin[j] == x and _overlap(
+                        t_req, t_req + q, first_attempt[j], first_attempt[j] + q - early):
+                    blocked = True
+                continue
+            if cur[j] == x and _overlap(t_req, t_req + q, cur_t[j], cur_t[j] + q - early):
+                blocked = True
+                continue
+            if pend[j] < 0:
+                continue
+            hit = pend[j] == x and _overlap(t_req, t_req + q, cur_t[j] + q,
+                                            cur_t[j] + 2 * q - early)
+            swap = (p[P_EDGE] == 1 and pend[j] == c and cur[j] == x
+                    and cur_t[j] + q == t_req)
+            if hit or swap:
+                if p[P_PREEMPT] == 1 and rank[j] > rank[i] and cur_t[j] + q > now:
+                    continue  # pre-emptable (lower, not yet started); resolved once x is chosen
+                blocked = True
+        if blocked:
+            continue
+        if x == planned:
+            key = -1.0  # R4: a regular of collab_rec keeps to its strategic plan when it can
+        else:
+            turn = _turn(head[i], track)
+            key = tb_dist[x, dest[i]] * 1000.0 + abs(turn) * 2.0 + (1.0 if turn < 0 else 0.0)
+            if x == c:
+                key += 1e6
+        if key < best_key:
+            best_key = key
+            best = x
+            best_head = track
+    if best < 0:
+        return -1
+    if best != planned:
+        on_plan[i] = 0
+    for j in range(n):  # R5: take the cell from lower-priority aircraft
+        if j == i or phase[j] != _FLYING or pend[j] < 0:
+            continue
+        hit = pend[j] == best and _overlap(t_req, t_req + q, cur_t[j] + q,
+                                           cur_t[j] + 2 * q - early)
+        swap = p[P_EDGE] == 1 and pend[j] == c and cur[j] == best and cur_t[j] + q == t_req
+        if (hit or swap) and cur_t[j] + q > now:
+            displaced[j] = 1
+    pend[i] = best
+    pend_head[i] = best_head
+    return best
+
+
+@numba.njit(cache=True, nogil=True)
+def run(tb_cand, tb_head, tb_dist, tb_inside, origin, dest, head0, rank, attempts, is_intruder,
+        plan, p, log):
+    """Play one configuration to the end (R1–R9); returns ``(status, n_events)``.
+
+    ``attempts[i]`` lists the ticks at which aircraft ``i`` tries to enter (one entry for a
+    regular aircraft, the retry schedule for the intruder, -1 padded); ``plan[i]`` is a
+    strategic plan to keep to (-1 padded; all -1 for none). ``status`` is ``OK`` (-1) or the
+    kind of the first violation; the log holds the trace up to it.
+    """
+    n = origin.shape[0]
+    q = p[P_Q]
+    horizon = p[P_H] * q
+    phase = np.zeros(n, dtype=np.int64)
+    cur = np.full(n, -1, dtype=np.int64)
+    prev = np.full(n, -1, dtype=np.int64)
+    pend = np.full(n, -1, dtype=np.int64)
+    cur_t = np.zeros(n, dtype=np.int64)
+    head = head0.copy()
+    pend_head = np.zeros(n, dtype=np.float64)
+    attempt_k = np.zeros(n, dtype=np.int64)
+    first_attempt = attempts[:, 0].copy()
+    on_plan = np.zeros(n, dtype=np.int64)
+    step = np.zeros(n, dtype=np.int64)
+    displaced = np.zeros(n, dtype=np.int64)
+    for i in range(n):
+        if plan[i, 0] >= 0:
+            on_plan[i] = 1
+    m = 0
+    while True:
+        # R2: the next event is the earliest; ties go to the higher priority.
+        who = -1
+        when = 0
+        for i in range(n):
+            if phase[i] == _NOT_APPEARED:
+                t = attempts[i, attempt_k[i]]
+            elif phase[i] == _FLYING:
+                t = cur_t[i] + q
+            else:
+                continue
+            if who < 0 or t < when or (t == when and rank[i] < rank[who]):
+                who = i
+                when = t
+        if who < 0:
+            return OK, m
+        i = who
+        if phase[i] == _NOT_APPEARED:
+            # R8: entry, the intruder waiting while its entry cell is taken.
+            taken = False
+            for j in range(n):
+                if j != i and (phase[j] == _FLYING or phase[j] == _ARRIVED) and (
+                        (cur[j] == origin[i] and _overlap(when, when + q, cur_t[j],
+                                                          cur_t[j] + q - p[P_EARLY]))
+                        or (pend[j] == origin[i] and _overlap(
+                            when, when + q, cur_t[j] + q, cur_t[j] + 2 * q - p[P_EARLY]))):
+                    taken = True
+            if taken and p[P_WAITS] == 1 and is_intruder[i] == 1:
+                m = _log(log, m, when, i, WAIT, origin[i], -1)
+                attempt_k[i] += 1
+                if attempt_k[i] >= attempts.shape[1] or attempts[i, attempt_k[i]] < 0:
+                    m = _log(log, m, when, i, LATE, origin[i], -1)
+                    return LATE, m
+                continue
+            phase[i] = _FLYING
+            m = _log(log, m, when, i, APPEAR, origin[i], -1)
+            status = _enter(i, origin[i], -1, when, q, cur, prev, cur_t, tb_dist, tb_inside,
+                            n, log, m)
+            m = status[1]
+            if status[0] != OK:
+                return status[0], m
+        else:
+            nxt = pend[i]
+            pend[i] = -1
+            head[i] = pend_head[i]
+            step[i] += 1
+            status = _enter(i, nxt, cur[i], when, q, cur, prev, cur_t, tb_dist, tb_inside,
+                            n, log, m)
+            m = status[1]
+            if status[0] != OK:
+                return status[0], m
+            if nxt == dest[i]:
+                phase[i] = _ARRIVED
+                m = _log(log, m, when, i, ARRIVE, nxt, -1)
+                continue
+        if when - first_attempt[i] >= horizon:  # R9: the termination bound H
+            m = _log(log, m, when, i, LATE, cur[i], -1)
+            return LATE, m
+        # R4-R5: reserve the next cell; then let every displaced aircraft re-negotiate,
+        # highest priority first.
+        got = _decide(i, when, when + q, cur, prev, pend, pend_head, cur_t, phase, origin, dest, head,
+                      rank, on_plan, step, plan, first_attempt, is_intruder, tb_cand, tb_head,
+                      tb_dist, tb_inside, p, displaced)
+        if got < 0:
+            m = _log(log, m, when, i, STUCK, cur[i], -1)
+            return STUCK, m
+        m = _log(log, m, when, i, RESERVE, got, -1)
+        while True:
+            j = -1
+            for a in range(n):
+                if displaced[a] == 1 and (j < 0 or rank[a] < rank[j]):
+                    j = a
+            if j < 0:
+                break
+            displaced[j] = 0
+            m = _log(log, m, when, j, PREEMPTED, pend[j], i)
+            if p[P_NOTIFY] == 0:
+                continue  # mutant: the displaced aircraft is never told
+            pend[j] = -1
+            got = _decide(j, when, cur_t[j] + q, cur, prev, pend, pend_head, cur_t, phase, origin,
+                          dest, head, rank, on_plan, step, plan, first_attempt, is_intruder,
+                          tb_cand, tb_head, tb_dist, tb_inside, p, displaced)
+            if got < 0:
+                m = _log(log, m, when, j, STUCK, cur[j], -1)
+                return STUCK, m
+            m = _log(log, m, when, j, RESERVE, got, -1)
+
+
+@numba.njit(cache=True, nogil=True)
+def _enter(i, cell, from_cell, when, q, cur, prev, cur_t, tb_dist, tb_inside, n, log, m):
+    """The monitor, at aircraft ``i`` entering ``cell`` at tick ``when`` (R1, R7)."""
+    if from_cell >= 0 and tb_dist[from_cell, cell] != 1:
+        m = _log(log, m, when, i, ILLEGAL_MOVE, cell, from_cell)
+        return ILLEGAL_MOVE, m
+    if tb_inside[cell] == 0:
+        m = _log(log, m, when, i, LEFT_LATTICE, cell, from_cell)
+        return LEFT_LATTICE, m
+    for j in range(n):
+        if j == i or cur[j] < 0:
+            continue
+        # j holds cur[j] over [cur_t[j], cur_t[j] + Q), whatever the protocol believed.
+        if cur[j] == cell and when < cur_t[j] + q:
+            m = _log(log, m, when, i, CELL_CLASH, cell, j)
+            return CELL_CLASH, m
+        if (from_cell >= 0 and cur_t[j] == when and cur[j] == from_cell and prev[j] == cell):
+            m = _log(log, m, when, i, EDGE_CLASH, cell, j)
+            return EDGE_CLASH, m
+    prev[i] = from_cell
+    cur[i] = cell
+    cur_t[i] = when
+    m = _log(log, m, when, i, ENTER, cell, from_cell)
+    return OK, m
+
+
+@numba.njit(cache=True, nogil=True)
+def _log(log, m, tick, aircraft, kind, cell, other):
+    if m < log.shape[0]:
+        log[m, 0] = tick
+        log[m, 1] = aircraft
+        log[m, 2] = kind
+        log[m, 3] = cell
+        log[m, 4] = other
+    return m + 1

@@ -1,0 +1,77 @@
+"""The timing families a Collaborative proof covers, and why they are finite.
+
+Every aircraft holds each cell for one cell time ``T`` and decides only at its own cell
+boundaries ``o_i + kT``. Two reservations of length ``T`` starting at ``o_i + aT`` and
+``o_j + bT`` overlap exactly when ``a = b``, or ``a = b + 1`` and ``o_i < o_j``, or
+``a = b − 1`` and ``o_i > o_j`` (for offsets in ``[0, T)``), and two boundaries coincide exactly
+when ``a = b`` and ``o_i = o_j``. So the protocol sees the offsets only through their *weak
+order* (which are equal, which smaller): every real offset vector in ``[0, T)^n`` behaves like
+the integer vector of its ranks, and the 75 weak orders of four offsets (ordered set
+partitions) cover all of them. ``tests/test_collaborative.py`` checks this on random real
+offsets.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from functools import cache
+
+import numpy as np
+
+
+@cache
+def weak_orders(n: int) -> tuple[tuple[int, ...], ...]:
+    """Every weak order of ``n`` offsets as the rank of each (ranks 0..m-1, all used)."""
+    out = []
+    for ranks in itertools.product(range(n), repeat=n):
+        used = set(ranks)
+        if used == set(range(len(used))):
+            out.append(ranks)
+    return tuple(sorted(out))
+
+
+def uniform_offsets(family: str, n: int) -> tuple[tuple[int, ...], ...]:
+    """Departure ticks of ``collab_u``: every weak order, or everyone at 0."""
+    if family == "synchronous":
+        return ((0,) * n,)
+    return weak_orders(n)
+
+
+def intruder_attempts(appear_s: float, wait_s: float, cell_time_s: float, ticks: int,
+                      phase: str, horizon_cells: int) -> np.ndarray:
+    """Ticks of the intruder's entry attempts up to the horizon.
+
+    The regulars' boundaries are at multiples of ``T``. An attempt at real time ``s`` that is not
+    on a boundary sees the same reservations as any other time strictly between the same two
+    boundaries, so it is played at tick ``Q·⌊s/T⌋ + 1`` ("interleaved"; the paper's 30 s with
+    40 s retries never lands on a boundary). The "aligned" phase plays the attempt on the
+    boundary itself (tick ``Q·⌊s/T⌋``), the other class of real appearance times. Repeated
+    attempts between the same two boundaries are identical and kept once.
+    """
+    ticks_out: list[int] = []
+    s = appear_s
+    limit = horizon_cells * cell_time_s
+    while s <= limit:
+        k = math.floor(s / cell_time_s)
+        tick = ticks * k + (1 if phase == "interleaved" else 0)
+        if not ticks_out or ticks_out[-1] != tick:
+            ticks_out.append(tick)
+        if wait_s <= 0:
+            break
+        s += wait_s
+    return np.array(ticks_out, dtype=np.int64)
+
+
+def describe_uniform(family: str, n: int) -> str:
+    if family == "synchronous":
+        return "all departures at t = 0"
+    return (f"every real departure-offset vector in [0, T)^{n}: its {len(weak_orders(n))} weak "
+            "orders (ties included), which is all the protocol can distinguish")
+
+
+def describe_intruder(phases: tuple[str, ...], appear_s: float, wait_s: float) -> str:
+    names = {"interleaved": f"the paper's timing (regulars at 0, intruder at {appear_s:g} s, "
+                            f"retry every {wait_s:g} s) = every attempt time off a cell boundary",
+             "aligned": "attempts on cell boundaries"}
+    return "; ".join(names[p] for p in phases)
