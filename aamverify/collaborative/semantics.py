@@ -34,8 +34,9 @@ PROPERTY_OF = {STUCK: "termination", LATE: "termination", CELL_CLASH: "exclusivi
 OK = -1
 
 # Parameter vector layout.
-P_Q, P_H, P_PREEMPT, P_NOTIFY, P_EDGE, P_EARLY, P_LEAVE, P_HOVER, P_WAITS, P_ESCAPE = range(10)
-N_PARAMS = 10
+P_Q, P_H, P_PREEMPT, P_NOTIFY, P_EDGE, P_EARLY, P_LEAVE, P_HOVER, P_WAITS, P_GROUND = range(10)
+P_THROUGH, P_RESCUE = 10, 11
+N_PARAMS = 12
 
 _NOT_APPEARED, _FLYING, _ARRIVED, _FAILED = 0, 1, 2, 3
 
@@ -49,6 +50,7 @@ class Tables:
     headings: np.ndarray  # (cells, K) track in degrees of the move to each candidate
     distance: np.ndarray  # (cells, cells) hex distance
     inside: np.ndarray  # (cells,) 1 when the cell belongs to the airspace
+    degree: np.ndarray  # (cells,) neighbours inside the airspace
     centroids: np.ndarray  # (cells, 2)
 
 
@@ -76,7 +78,9 @@ def tables(radius: int, candidates: str = "neighbours") -> Tables:
     for c, (r, h) in enumerate(zip(rows, heads, strict=True)):
         cand[c, :len(r)] = r
         head[c, :len(h)] = h
-    return Tables(radius, cand, head, dist, inside, big.centroids.copy())
+    degree = np.array([sum(1 for x in big.neighbour_table[c] if x >= 0 and inside[x])
+                       for c in range(n)], dtype=np.int64)
+    return Tables(radius, cand, head, dist, inside, degree, big.centroids.copy())
 
 
 def bearing(a: np.ndarray, b: np.ndarray) -> float:
@@ -99,8 +103,8 @@ def _overlap(a0: int, a1: int, b0: int, b1: int) -> bool:
 
 @numba.njit(cache=True, nogil=True)
 def _decide(i, now, t_req, cur, prev, pend, pend_head, cur_t, phase, origin, dest, head, rank,
-            on_plan, step, plan, first_attempt, is_intruder, tb_cand, tb_head, tb_dist,
-            tb_inside, p, displaced):
+            on_plan, step, plan, next_try, is_intruder, tb_cand, tb_head, tb_dist,
+            tb_inside, tb_degree, p, displaced, locked):
     """R4–R6: aircraft ``i`` reserves its next cell for ``[t_req, t_req + Q)``.
 
     Returns the chosen cell or -1 (stuck). Lower-priority aircraft whose reservations it takes
@@ -113,70 +117,81 @@ def _decide(i, now, t_req, cur, prev, pend, pend_head, cur_t, phase, origin, des
     best = -1
     best_key = 1e18
     best_head = 0.0
+    best_mode = 0
     planned = -1
     if on_plan[i] == 1 and step[i] + 1 < plan.shape[1]:
         planned = plan[i, step[i] + 1]
-    for k in range(tb_cand.shape[1] + 1):
-        if k < tb_cand.shape[1]:
-            x = tb_cand[c, k]
-            track = tb_head[c, k]
-        else:  # R6 mutant: hovering is the last resort
-            if p[P_HOVER] == 0:
-                break
-            x = c
-            track = head[i]
-        if x < 0:
-            continue
-        if tb_inside[x] == 0 and p[P_LEAVE] == 0:
-            continue
-        blocked = False
-        for j in range(n):
-            if j == i:
+    for mode in range(2):
+        if mode == 1 and (best >= 0 or p[P_RESCUE] == 0):
+            break
+        for k in range(tb_cand.shape[1] + 1):
+            if k < tb_cand.shape[1]:
+                x = tb_cand[c, k]
+                track = tb_head[c, k]
+            else:  # R6 mutant: hovering is the last resort
+                if p[P_HOVER] == 0:
+                    break
+                x = c
+                track = head[i]
+            if x < 0:
                 continue
-            if phase[j] == _NOT_APPEARED:
-                # R3: a regular aircraft that has not appeared holds its origin from its
-                # departure tick (an intruder holds nothing until it enters).
-                if is_intruder[j] == 0 and origin[j] == x and _overlap(
-                        t_req, t_req + q, first_attempt[j], first_attempt[j] + q - early):
+            if tb_inside[x] == 0 and p[P_LEAVE] == 0:
+                continue
+            if x != dest[i] and x != c and tb_degree[x] < p[P_THROUGH]:
+                continue  # R4': a trap cell (too few neighbours) is entered only as destination
+            blocked = False
+            for j in range(n):
+                if j == i:
+                    continue
+                if phase[j] == _NOT_APPEARED:
+                    # R3: a regular aircraft that has not appeared holds its origin from its
+                    # departure tick (an intruder holds nothing until it enters).
+                    if is_intruder[j] == 0 and origin[j] == x and _overlap(
+                            t_req, t_req + q, next_try[j], next_try[j] + q - early):
+                        blocked = True
+                    continue
+                if cur[j] == x and _overlap(t_req, t_req + q, cur_t[j], cur_t[j] + q - early):
                     blocked = True
+                    continue
+                if pend[j] < 0:
+                    continue
+                hit = pend[j] == x and _overlap(t_req, t_req + q, cur_t[j] + q,
+                                                cur_t[j] + 2 * q - early)
+                swap = (p[P_EDGE] == 1 and pend[j] == c and cur[j] == x
+                        and cur_t[j] + q == t_req)
+                if hit or swap:
+                    if (p[P_PREEMPT] == 1 and rank[j] > rank[i] and cur_t[j] + q > now
+                            and locked[j] == 0):
+                        continue  # pre-emptable (lower, not yet started); resolved once x is chosen
+                    if mode == 1 and cur_t[j] + q > now and locked[j] == 0:
+                        continue  # R6': rescue: any not-yet-started, unlocked reservation
+                    blocked = True
+            if blocked:
                 continue
-            if cur[j] == x and _overlap(t_req, t_req + q, cur_t[j], cur_t[j] + q - early):
-                blocked = True
-                continue
-            if pend[j] < 0:
-                continue
-            hit = pend[j] == x and _overlap(t_req, t_req + q, cur_t[j] + q,
-                                            cur_t[j] + 2 * q - early)
-            swap = (p[P_EDGE] == 1 and pend[j] == c and cur[j] == x
-                    and cur_t[j] + q == t_req)
-            if hit or swap:
-                if p[P_PREEMPT] == 1 and rank[j] > rank[i] and cur_t[j] + q > now:
-                    continue  # pre-emptable (lower, not yet started); resolved once x is chosen
-                blocked = True
-        if blocked:
-            continue
-        if x == planned:
-            key = -1.0  # R4: a regular of collab_rec keeps to its strategic plan when it can
-        else:
-            turn = _turn(head[i], track)
-            key = tb_dist[x, dest[i]] * 1000.0 + abs(turn) * 2.0 + (1.0 if turn < 0 else 0.0)
-            if x == c:
-                key += 1e6
-        if key < best_key:
-            best_key = key
-            best = x
-            best_head = track
+            if x == planned:
+                key = -1.0  # R4: a regular of collab_rec keeps to its strategic plan when it can
+            else:
+                turn = _turn(head[i], track)
+                key = tb_dist[x, dest[i]] * 1000.0 + abs(turn) * 2.0 + (1.0 if turn < 0 else 0.0)
+                if x == c:
+                    key += 1e6
+            if key < best_key:
+                best_key = key
+                best = x
+                best_head = track
+                best_mode = mode
     if best < 0:
         return -1
     if best != planned:
         on_plan[i] = 0
-    for j in range(n):  # R5: take the cell from lower-priority aircraft
+    locked[i] = 1  # one decision per aircraft per negotiation round: rounds terminate
+    for j in range(n):  # R5: take the cell from lower-priority aircraft (or any, by R6')
         if j == i or phase[j] != _FLYING or pend[j] < 0:
             continue
         hit = pend[j] == best and _overlap(t_req, t_req + q, cur_t[j] + q,
                                            cur_t[j] + 2 * q - early)
         swap = p[P_EDGE] == 1 and pend[j] == c and cur[j] == best and cur_t[j] + q == t_req
-        if (hit or swap) and cur_t[j] + q > now:
+        if (hit or swap) and cur_t[j] + q > now and locked[j] == 0:
             displaced[j] = 1
     pend[i] = best
     pend_head[i] = best_head
@@ -184,7 +199,7 @@ def _decide(i, now, t_req, cur, prev, pend, pend_head, cur_t, phase, origin, des
 
 
 @numba.njit(cache=True, nogil=True)
-def run(tb_cand, tb_head, tb_dist, tb_inside, origin, dest, head0, rank, attempts, is_intruder,
+def run(tb_cand, tb_head, tb_dist, tb_inside, tb_degree, origin, dest, head0, rank, attempts, is_intruder,
         plan, p, log):
     """Play one configuration to the end (R1–R9); returns ``(status, n_events)``.
 
@@ -205,9 +220,11 @@ def run(tb_cand, tb_head, tb_dist, tb_inside, origin, dest, head0, rank, attempt
     pend_head = np.zeros(n, dtype=np.float64)
     attempt_k = np.zeros(n, dtype=np.int64)
     first_attempt = attempts[:, 0].copy()
+    next_try = attempts[:, 0].copy()
     on_plan = np.zeros(n, dtype=np.int64)
     step = np.zeros(n, dtype=np.int64)
     displaced = np.zeros(n, dtype=np.int64)
+    locked = np.zeros(n, dtype=np.int64)
     for i in range(n):
         if plan[i, 0] >= 0:
             on_plan[i] = 1
@@ -218,7 +235,7 @@ def run(tb_cand, tb_head, tb_dist, tb_inside, origin, dest, head0, rank, attempt
         when = 0
         for i in range(n):
             if phase[i] == _NOT_APPEARED:
-                t = attempts[i, attempt_k[i]]
+                t = next_try[i]
             elif phase[i] == _FLYING:
                 t = cur_t[i] + q
             else:
@@ -229,6 +246,8 @@ def run(tb_cand, tb_head, tb_dist, tb_inside, origin, dest, head0, rank, attempt
         if who < 0:
             return OK, m
         i = who
+        locked[:] = 0
+        decided = -1
         if phase[i] == _NOT_APPEARED:
             # R8: entry, the intruder waiting while its entry cell is taken.
             taken = False
@@ -239,10 +258,30 @@ def run(tb_cand, tb_head, tb_dist, tb_inside, origin, dest, head0, rank, attempt
                         or (pend[j] == origin[i] and _overlap(
                             when, when + q, cur_t[j] + q, cur_t[j] + 2 * q - p[P_EARLY]))):
                     taken = True
-            if taken and p[P_WAITS] == 1 and is_intruder[i] == 1:
+            if taken and (p[P_WAITS] == 0 or is_intruder[i] == 0):
+                taken = False  # mutant, or a regular's filed origin: it enters regardless
+            if not taken and p[P_GROUND] == 1:
+                # R8': ground hold: leave the ground only with a first cell reserved too.
+                cur[i] = origin[i]
+                cur_t[i] = when
+                decided = _decide(i, when, when + q, cur, prev, pend, pend_head, cur_t, phase,
+                                  origin, dest, head, rank, on_plan, step, plan, next_try,
+                                  is_intruder, tb_cand, tb_head, tb_dist, tb_inside, tb_degree, p,
+                                  displaced, locked)
+                if decided < 0:
+                    cur[i] = -1
+                    taken = True
+            if taken:
                 m = _log(log, m, when, i, WAIT, origin[i], -1)
-                attempt_k[i] += 1
-                if attempt_k[i] >= attempts.shape[1] or attempts[i, attempt_k[i]] < 0:
+                if is_intruder[i] == 1:
+                    attempt_k[i] += 1
+                    if attempt_k[i] >= attempts.shape[1] or attempts[i, attempt_k[i]] < 0:
+                        m = _log(log, m, when, i, LATE, origin[i], -1)
+                        return LATE, m
+                    next_try[i] = attempts[i, attempt_k[i]]
+                else:
+                    next_try[i] = when + q
+                if next_try[i] - first_attempt[i] >= horizon:
                     m = _log(log, m, when, i, LATE, origin[i], -1)
                     return LATE, m
                 continue
@@ -272,9 +311,12 @@ def run(tb_cand, tb_head, tb_dist, tb_inside, origin, dest, head0, rank, attempt
             return LATE, m
         # R4-R5: reserve the next cell; then let every displaced aircraft re-negotiate,
         # highest priority first.
-        got = _decide(i, when, when + q, cur, prev, pend, pend_head, cur_t, phase, origin, dest, head,
-                      rank, on_plan, step, plan, first_attempt, is_intruder, tb_cand, tb_head,
-                      tb_dist, tb_inside, p, displaced)
+        if decided >= 0:
+            got = decided
+        else:
+            got = _decide(i, when, when + q, cur, prev, pend, pend_head, cur_t, phase, origin,
+                          dest, head, rank, on_plan, step, plan, next_try, is_intruder,
+                          tb_cand, tb_head, tb_dist, tb_inside, tb_degree, p, displaced, locked)
         if got < 0:
             m = _log(log, m, when, i, STUCK, cur[i], -1)
             return STUCK, m
@@ -292,8 +334,8 @@ def run(tb_cand, tb_head, tb_dist, tb_inside, origin, dest, head0, rank, attempt
                 continue  # mutant: the displaced aircraft is never told
             pend[j] = -1
             got = _decide(j, when, cur_t[j] + q, cur, prev, pend, pend_head, cur_t, phase, origin,
-                          dest, head, rank, on_plan, step, plan, first_attempt, is_intruder,
-                          tb_cand, tb_head, tb_dist, tb_inside, p, displaced)
+                          dest, head, rank, on_plan, step, plan, next_try, is_intruder,
+                          tb_cand, tb_head, tb_dist, tb_inside, tb_degree, p, displaced, locked)
             if got < 0:
                 m = _log(log, m, when, j, STUCK, cur[j], -1)
                 return STUCK, m
