@@ -11,7 +11,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numba
-
 import numpy as np
 
 from aamverify.collaborative import semantics as sem
@@ -35,8 +34,6 @@ def params(protocol: Protocol) -> np.ndarray:
     p[sem.P_LEAVE] = int(r.may_leave_lattice)
     p[sem.P_HOVER] = int(r.may_hover)
     p[sem.P_WAITS] = int(r.intruder_waits)
-    p[sem.P_GROUND] = int(r.departure == "ground-hold")
-    p[sem.P_THROUGH] = r.min_through_degree
     p[sem.P_RESCUE] = int(r.rescue)
     return p
 
@@ -109,7 +106,7 @@ def play(protocol: Protocol, inst: Instance) -> tuple[int, np.ndarray]:
     """Play one instance; returns ``(status, log rows)``."""
     tb = tables_of(protocol)
     log = np.zeros((MAX_EVENTS, 5), dtype=np.int64)
-    status, m = sem.run(tb.candidates, tb.headings, tb.distance, tb.inside, tb.degree, inst.origin, inst.dest,
+    status, m = sem.run(tb.candidates, tb.headings, tb.distance, tb.inside, inst.origin, inst.dest,
                    inst.head0, inst.rank, inst.attempts, inst.is_intruder, inst.plan,
                    params(protocol), log)
     return int(status), log[:min(m, MAX_EVENTS)].copy()
@@ -120,7 +117,7 @@ def offsets_table(protocol: Protocol, n: int) -> np.ndarray:
 
 
 @numba.njit(parallel=True)  # not cached: numba cannot see edits to the kernel it inlines
-def _explore(cand, heads, dist, inside, degree, bearing, missions, plans, attempts, is_intruder, ranks,
+def _explore(cand, heads, dist, inside, bearing, missions, plans, attempts, is_intruder, ranks,
              p, status, extra, worst):
     """Play every (configuration s, timing w, priority order r); write status and cost."""
     n_s, n = missions.shape[0], missions.shape[1]
@@ -135,7 +132,7 @@ def _explore(cand, heads, dist, inside, degree, bearing, missions, plans, attemp
         plan = plans[s]
         for w in range(attempts.shape[0]):
             for r in range(ranks.shape[0]):
-                st, m = sem.run(cand, heads, dist, inside, degree, origin, dest, head0, ranks[r],
+                st, m = sem.run(cand, heads, dist, inside, origin, dest, head0, ranks[r],
                                 attempts[w], is_intruder, plan, p, log)
                 status[s, w, r] = st
                 if st == sem.OK:
@@ -182,7 +179,7 @@ def explore(protocol: Protocol, missions: np.ndarray, attempts: np.ndarray,
     status = np.empty(shape, dtype=np.int8)
     extra = np.zeros(shape, dtype=np.int16)
     worst = np.zeros(shape, dtype=np.int16)
-    _explore(tb.candidates, tb.headings, tb.distance, tb.inside, tb.degree, _bearings(protocol),
+    _explore(tb.candidates, tb.headings, tb.distance, tb.inside, _bearings(protocol),
              np.ascontiguousarray(missions, dtype=np.int64), np.ascontiguousarray(plans),
              np.ascontiguousarray(attempts, dtype=np.int64), is_intruder.astype(np.int64),
              np.ascontiguousarray(ranks, dtype=np.int64), params(protocol), status, extra,

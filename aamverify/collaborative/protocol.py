@@ -21,7 +21,6 @@ DEFAULT_PROTOCOL = "collaborative.toml"
 PRIORITY_RULES = ("by-id", "order")
 CANDIDATE_RULES = ("neighbours", "within-2")
 RELEASE_RULES = ("on-exit", "early")
-DEPARTURE_RULES = ("immediate", "ground-hold")
 OFFSET_FAMILIES = ("synchronous", "weak-orders")
 INTRUDER_PHASES = ("interleaved", "aligned")
 
@@ -40,8 +39,6 @@ class Rules:
     may_leave_lattice: bool = _rule("flag")
     may_hover: bool = _rule("flag")
     intruder_waits: bool = _rule("flag")
-    departure: str = _rule("rule", choices=DEPARTURE_RULES)
-    min_through_degree: int = _rule("neighbours inside the airspace", ge=0, le=6)
     rescue: bool = _rule("flag")
     horizon_cells: int = _rule("cell times", ge=1, le=200)
     order: tuple[int, ...] | None = _rule("aircraft ids, highest priority first", ge=0, le=7,

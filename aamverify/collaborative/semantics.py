@@ -21,7 +21,7 @@ from functools import cache
 import numba
 import numpy as np
 
-from aamverify.airspace import DIRECTIONS, HexLattice
+from aamverify.airspace import HexLattice
 
 # Event kinds of the log (one row: tick, aircraft, kind, cell, other).
 APPEAR, ENTER, RESERVE, PREEMPTED, WAIT, ARRIVE = 0, 1, 2, 3, 4, 5
@@ -34,9 +34,8 @@ PROPERTY_OF = {STUCK: "termination", LATE: "termination", CELL_CLASH: "exclusivi
 OK = -1
 
 # Parameter vector layout.
-P_Q, P_H, P_PREEMPT, P_NOTIFY, P_EDGE, P_EARLY, P_LEAVE, P_HOVER, P_WAITS, P_GROUND = range(10)
-P_THROUGH, P_RESCUE = 10, 11
-N_PARAMS = 12
+P_Q, P_H, P_PREEMPT, P_NOTIFY, P_EDGE, P_EARLY, P_LEAVE, P_HOVER, P_WAITS, P_RESCUE = range(10)
+N_PARAMS = 10
 
 _NOT_APPEARED, _FLYING, _ARRIVED, _FAILED = 0, 1, 2, 3
 
@@ -50,7 +49,6 @@ class Tables:
     headings: np.ndarray  # (cells, K) track in degrees of the move to each candidate
     distance: np.ndarray  # (cells, cells) hex distance
     inside: np.ndarray  # (cells,) 1 when the cell belongs to the airspace
-    degree: np.ndarray  # (cells,) neighbours inside the airspace
     centroids: np.ndarray  # (cells, 2)
 
 
@@ -78,9 +76,7 @@ def tables(radius: int, candidates: str = "neighbours") -> Tables:
     for c, (r, h) in enumerate(zip(rows, heads, strict=True)):
         cand[c, :len(r)] = r
         head[c, :len(h)] = h
-    degree = np.array([sum(1 for x in big.neighbour_table[c] if x >= 0 and inside[x])
-                       for c in range(n)], dtype=np.int64)
-    return Tables(radius, cand, head, dist, inside, degree, big.centroids.copy())
+    return Tables(radius, cand, head, dist, inside, big.centroids.copy())
 
 
 def bearing(a: np.ndarray, b: np.ndarray) -> float:
@@ -104,7 +100,7 @@ def _overlap(a0: int, a1: int, b0: int, b1: int) -> bool:
 @numba.njit(cache=True, nogil=True)
 def _decide(i, now, t_req, cur, prev, pend, pend_head, cur_t, phase, origin, dest, head, rank,
             on_plan, step, plan, next_try, is_intruder, tb_cand, tb_head, tb_dist,
-            tb_inside, tb_degree, p, displaced, locked):
+            tb_inside, p, displaced, locked):
     """R4–R6: aircraft ``i`` reserves its next cell for ``[t_req, t_req + Q)``.
 
     Returns the chosen cell or -1 (stuck). Lower-priority aircraft whose reservations it takes
@@ -117,7 +113,6 @@ def _decide(i, now, t_req, cur, prev, pend, pend_head, cur_t, phase, origin, des
     best = -1
     best_key = 1e18
     best_head = 0.0
-    best_mode = 0
     planned = -1
     if on_plan[i] == 1 and step[i] + 1 < plan.shape[1]:
         planned = plan[i, step[i] + 1]
@@ -137,8 +132,6 @@ def _decide(i, now, t_req, cur, prev, pend, pend_head, cur_t, phase, origin, des
                 continue
             if tb_inside[x] == 0 and p[P_LEAVE] == 0:
                 continue
-            if x != dest[i] and x != c and tb_degree[x] < p[P_THROUGH]:
-                continue  # R4': a trap cell (too few neighbours) is entered only as destination
             blocked = False
             for j in range(n):
                 if j == i:
@@ -173,13 +166,12 @@ def _decide(i, now, t_req, cur, prev, pend, pend_head, cur_t, phase, origin, des
             else:
                 turn = _turn(head[i], track)
                 key = tb_dist[x, dest[i]] * 1000.0 + abs(turn) * 2.0 + (1.0 if turn < 0 else 0.0)
-                if x == c:
-                    key += 1e6
+                if x == c:  # a hover ranks after every move that does not lead away
+                    key = tb_dist[x, dest[i]] * 1000.0 + 999.0
             if key < best_key:
                 best_key = key
                 best = x
                 best_head = track
-                best_mode = mode
     if best < 0:
         return -1
     if best != planned:
@@ -199,7 +191,7 @@ def _decide(i, now, t_req, cur, prev, pend, pend_head, cur_t, phase, origin, des
 
 
 @numba.njit(cache=True, nogil=True)
-def run(tb_cand, tb_head, tb_dist, tb_inside, tb_degree, origin, dest, head0, rank, attempts, is_intruder,
+def run(tb_cand, tb_head, tb_dist, tb_inside, origin, dest, head0, rank, attempts, is_intruder,
         plan, p, log):
     """Play one configuration to the end (R1–R9); returns ``(status, n_events)``.
 
@@ -247,7 +239,6 @@ def run(tb_cand, tb_head, tb_dist, tb_inside, tb_degree, origin, dest, head0, ra
             return OK, m
         i = who
         locked[:] = 0
-        decided = -1
         if phase[i] == _NOT_APPEARED:
             # R8: entry, the intruder waiting while its entry cell is taken.
             taken = False
@@ -260,17 +251,6 @@ def run(tb_cand, tb_head, tb_dist, tb_inside, tb_degree, origin, dest, head0, ra
                     taken = True
             if taken and (p[P_WAITS] == 0 or is_intruder[i] == 0):
                 taken = False  # mutant, or a regular's filed origin: it enters regardless
-            if not taken and p[P_GROUND] == 1:
-                # R8': ground hold: leave the ground only with a first cell reserved too.
-                cur[i] = origin[i]
-                cur_t[i] = when
-                decided = _decide(i, when, when + q, cur, prev, pend, pend_head, cur_t, phase,
-                                  origin, dest, head, rank, on_plan, step, plan, next_try,
-                                  is_intruder, tb_cand, tb_head, tb_dist, tb_inside, tb_degree, p,
-                                  displaced, locked)
-                if decided < 0:
-                    cur[i] = -1
-                    taken = True
             if taken:
                 m = _log(log, m, when, i, WAIT, origin[i], -1)
                 if is_intruder[i] == 1:
@@ -279,8 +259,6 @@ def run(tb_cand, tb_head, tb_dist, tb_inside, tb_degree, origin, dest, head0, ra
                         m = _log(log, m, when, i, LATE, origin[i], -1)
                         return LATE, m
                     next_try[i] = attempts[i, attempt_k[i]]
-                else:
-                    next_try[i] = when + q
                 if next_try[i] - first_attempt[i] >= horizon:
                     m = _log(log, m, when, i, LATE, origin[i], -1)
                     return LATE, m
@@ -311,12 +289,9 @@ def run(tb_cand, tb_head, tb_dist, tb_inside, tb_degree, origin, dest, head0, ra
             return LATE, m
         # R4-R5: reserve the next cell; then let every displaced aircraft re-negotiate,
         # highest priority first.
-        if decided >= 0:
-            got = decided
-        else:
-            got = _decide(i, when, when + q, cur, prev, pend, pend_head, cur_t, phase, origin,
-                          dest, head, rank, on_plan, step, plan, next_try, is_intruder,
-                          tb_cand, tb_head, tb_dist, tb_inside, tb_degree, p, displaced, locked)
+        got = _decide(i, when, when + q, cur, prev, pend, pend_head, cur_t, phase, origin,
+                      dest, head, rank, on_plan, step, plan, next_try, is_intruder,
+                      tb_cand, tb_head, tb_dist, tb_inside, p, displaced, locked)
         if got < 0:
             m = _log(log, m, when, i, STUCK, cur[i], -1)
             return STUCK, m
@@ -335,7 +310,7 @@ def run(tb_cand, tb_head, tb_dist, tb_inside, tb_degree, origin, dest, head0, ra
             pend[j] = -1
             got = _decide(j, when, cur_t[j] + q, cur, prev, pend, pend_head, cur_t, phase, origin,
                           dest, head, rank, on_plan, step, plan, next_try, is_intruder,
-                          tb_cand, tb_head, tb_dist, tb_inside, tb_degree, p, displaced, locked)
+                          tb_cand, tb_head, tb_dist, tb_inside, p, displaced, locked)
             if got < 0:
                 m = _log(log, m, when, j, STUCK, cur[j], -1)
                 return STUCK, m
