@@ -154,6 +154,7 @@ class Daa:
     m_of_n: tuple[int, int] = _rule("counts", ge=1, le=20)
     persistence_s: float = _rule("s", ge=0, le=60)
     hysteresis_reset_s: float = _rule("s", ge=0, le=60)
+    recovery_shrink_factor: float = _rule("fraction per round", gt=0, lt=1)
 
     @property
     def dthr_m(self) -> tuple[float, ...]:

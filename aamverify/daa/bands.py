@@ -1,0 +1,570 @@
+"""Kinematic direction (track) bands, recovery bands and resolutions, as numba kernels.
+
+The semantics are DAIDALUS v2.0.4's (DaidalusIntegerBands, DaidalusRealBands, DaidalusDirBands,
+ColorValue, BandsRange, BandsHysteresis) in the horizontal plane, see daa-spec.md:
+
+* Tracks are examined on a *lattice* relative to the current track: offsets ``o = -maxk ... maxk``
+  steps (negative = left, counter-clockwise), ``maxk = 180`` for 1 deg steps, so that offset
+  +-180 is the same track. Offset ``o`` is reached after ``|o| * step / omega`` seconds of a
+  constant-radius turn (radius ``gs / omega``), then flown straight.
+* For one intruder a lattice track is *free* when the straight continuation has no conflict over
+  ``[t_k, min(lookahead, T_h + t_k)]`` and it lies before the first lattice step whose
+  continuation is already in loss of well-clear. A free interval of one lattice point is dropped,
+  so what matters is which *gaps* between neighbouring lattice points are free: a gap is free
+  when both of its ends are. A region's free gaps are those free for all of its aircraft.
+* The result is one region per gap (``NONE``, ``MID``, ``NEAR``, ``RECOVERY``), turned into
+  ranges over [0, 2 pi) and the resolutions right/left.
+
+Region codes follow DAIDALUS' order: ``NONE`` 0, ``FAR`` 1, ``MID`` 2, ``NEAR`` 3,
+``RECOVERY`` 4.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from aamverify.daa.alerting import conflict_intervals
+from aamverify.daa.params import (
+    P_ALERT2,
+    P_ALERT3,
+    P_CA_FACTOR,
+    P_DTHR,
+    P_LOOKAHEAD,
+    P_MAX_RIGHT,
+    P_MIN_H_RECOVERY,
+    P_MIN_V_RECOVERY,
+    P_NMAC,
+    P_NMAC_V,
+    P_REC_RESOLUTION,
+    P_REC_STABILITY,
+    P_STEP,
+    P_TTHR,
+    P_TURN_RATE,
+)
+from aamverify.daa.wellclear import (
+    almost_equals,
+    almost_less,
+    conflict,
+    conflict_before,
+    cylinder_interval,
+    wcv_interval,
+)
+
+__all__ = [
+    "FAR",
+    "MID",
+    "NEAR",
+    "NONE",
+    "RECOVERY",
+    "REGION_NAMES",
+    "band_gaps",
+    "bands_core",
+    "ranges_from_gaps",
+    "resolutions_from_ranges",
+]
+
+NONE, FAR, MID, NEAR, RECOVERY = 0, 1, 2, 3, 4
+REGION_NAMES = ("NONE", "FAR", "MID", "NEAR", "RECOVERY")
+_WCV, _CYL = 0, 1
+TWO_PI = 2.0 * math.pi
+
+
+# ------------------------------------------------------------------------------------------
+# The lattice of candidate tracks and the relative states along it.
+
+
+@njit(cache=True)
+def _track(vx: float, vy: float) -> float:
+    """Track angle in [0, 2 pi), clockwise from North."""
+    a = math.atan2(vx, vy)
+    if a < 0.0:
+        a += TWO_PI
+    if a >= TWO_PI:
+        a -= TWO_PI
+    return a
+
+
+@njit(cache=True)
+def _maxk(p: np.ndarray) -> int:
+    """Lattice steps on each side (DaidalusRealBands.maxup for circular bands)."""
+    step = p[P_STEP]
+    k = int(math.ceil(p[P_MAX_RIGHT] / step))
+    if k * step > math.pi and not almost_equals(k * step, math.pi):
+        k -= 1
+    return k
+
+
+@njit(cache=True)
+def _lattice(own: np.ndarray, p: np.ndarray, maxk: int) -> tuple[np.ndarray, np.ndarray]:
+    """Ownship states along the lattice: rows ``[x0, y0, vx, vy]`` of the straight continuation
+    from each turn point, projected back to time 0 (``s - t_k v``), and the turn times t_k."""
+    n = 2 * maxk + 1
+    out = np.empty((n, 4), dtype=np.float64)
+    tsk = np.empty(n, dtype=np.float64)
+    x0, y0, vx0, vy0 = own[0], own[1], own[2], own[3]
+    gs = math.sqrt(vx0 * vx0 + vy0 * vy0)
+    trk = _track(vx0, vy0)
+    step = p[P_STEP]
+    omega = p[P_TURN_RATE]
+    radius = gs / omega
+    tstep = step / omega
+    for i in range(n):
+        o = i - maxk
+        if o == 0:
+            out[i, 0], out[i, 1], out[i, 2], out[i, 3] = x0, y0, vx0, vy0
+            tsk[i] = 0.0
+            continue
+        side = 1.0 if o > 0 else -1.0
+        k = abs(o)
+        t = k * tstep
+        th = trk + side * k * step
+        x = x0 + side * radius * (math.cos(trk) - math.cos(th))
+        y = y0 + side * radius * (math.sin(th) - math.sin(trk))
+        vx = gs * math.sin(th)
+        vy = gs * math.cos(th)
+        out[i, 0] = x - t * vx
+        out[i, 1] = y - t * vy
+        out[i, 2] = vx
+        out[i, 3] = vy
+        tsk[i] = t
+    return out, tsk
+
+
+@njit(cache=True)
+def _relative(lat: np.ndarray, traffic: np.ndarray) -> np.ndarray:
+    """Relative states ``own(lattice) - intruder`` of shape (intruders, lattice, 4)."""
+    n = traffic.shape[0]
+    m = lat.shape[0]
+    rel = np.empty((n, m, 4), dtype=np.float64)
+    for a in range(n):
+        for i in range(m):
+            for c in range(4):
+                rel[a, i, c] = lat[i, c] - traffic[a, c]
+    return rel
+
+
+# ------------------------------------------------------------------------------------------
+# One intruder: which lattice gaps are free.
+
+
+@njit(cache=True)
+def _los_at(kind: int, r: np.ndarray, tsk: float, tstep: float, d: float, tthr: float,
+            lookahead: float) -> bool:
+    """The straight continuation from turn point k is in loss during the next step, i.e. its
+    conflict interval meets [t_k, t_k + step time] (DAIDALUS v2.0.4 LOS_at)."""
+    if tsk >= lookahead:
+        return False
+    if kind == _WCV:
+        tin, tout = wcv_interval(r[0], r[1], r[2], r[3], d, tthr, tsk, tsk + tstep)
+    else:
+        tin, tout = cylinder_interval(r[0], r[1], r[2], r[3], d, tsk, tsk + tstep)
+    return conflict(tin, tout)
+
+
+@njit(cache=True)
+def _cd_future(kind: int, r: np.ndarray, d: float, tthr: float, b: float, t: float,
+               tsk: float, lookahead: float) -> bool:
+    """Conflict of the straight continuation over [max(b, t_k), min(lookahead, t)]
+    (DaidalusIntegerBands.CD_future_traj)."""
+    t = min(lookahead, t)
+    if tsk > t or b > t:
+        return False
+    lo = max(b, tsk)
+    if kind == _WCV:
+        tin, tout = wcv_interval(r[0], r[1], r[2], r[3], d, tthr, lo, t)
+    else:
+        tin, tout = cylinder_interval(r[0], r[1], r[2], r[3], d, lo, t)
+    return conflict(tin, tout)
+
+
+@njit(cache=True)
+def _free_points(free: np.ndarray, rel: np.ndarray, tsk: np.ndarray, maxk: int, tstep: float,
+                 kind: int, d: float, tthr: float, rec_d: float, b: float, th: float,
+                 lookahead: float) -> None:
+    """Free lattice points for one intruder (kinematic_bands_combine before interval
+    conversion). ``rec_d > 0`` adds the recovery cylinder of that radius over [0, b]."""
+    free[:] = False
+    first_k = int(math.ceil(b / tstep))
+    last_k = min(int(math.floor(lookahead / tstep)), maxk)
+    last_k2 = min(int(math.floor(b / tstep)), maxk)
+    for side in (1, -1):
+        los_init = maxk + 1
+        if rec_d > 0.0:
+            for k in range(0, last_k2 + 1):
+                i = maxk + side * k
+                if _los_at(_CYL, rel[i], tsk[i], tstep, rec_d, tthr, lookahead):
+                    los_init = k
+                    break
+        los = maxk + 1
+        for k in range(first_k, last_k + 1):
+            i = maxk + side * k
+            if _los_at(kind, rel[i], tsk[i], tstep, d, tthr, lookahead):
+                los = k
+                break
+        bsi = min(los_init, los)
+        for k in range(0, bsi):
+            i = maxk + side * k
+            t = tsk[i]
+            ok = not _cd_future(kind, rel[i], d, tthr, b, th + t, t, lookahead)
+            if ok and rec_d > 0.0:
+                ok = not _cd_future(_CYL, rel[i], rec_d, tthr, 0.0, b, t, lookahead)
+            free[i] = ok
+
+
+@njit(cache=True)
+def _and_gaps(gaps: np.ndarray, free: np.ndarray) -> bool:
+    """gaps &= (free[g] and free[g+1]); the back gap of an open lattice is never free.
+    Returns whether any gap stays free."""
+    any_free = False
+    m = free.shape[0] - 1
+    for g in range(m):
+        gaps[g] = gaps[g] and free[g] and free[g + 1]
+        any_free = any_free or gaps[g]
+    for g in range(m, gaps.shape[0]):
+        gaps[g] = False
+    return any_free
+
+
+@njit(cache=True)
+def _region_gaps(gaps: np.ndarray, members: np.ndarray, horizons: np.ndarray, count: int,
+                 rel: np.ndarray, tsk: np.ndarray, maxk: int, tstep: float, kind: int, d: float,
+                 tthr: float, rec_d: float, b: float, lookahead: float,
+                 work: np.ndarray) -> bool:
+    """Free gaps of a region: the intersection over its aircraft (compute_none_bands).
+    Returns whether the region has any free gap (its none set is not empty)."""
+    gaps[:] = True
+    any_free = True
+    for j in range(count):
+        a = members[j]
+        th = horizons[j]
+        if b > th:
+            # Recovery time beyond this aircraft's horizon: only the cylinder counts.
+            if rec_d > 0.0:
+                _free_points(work, rel[a], tsk, maxk, tstep, _CYL, rec_d, tthr, 0.0, 0.0, th,
+                             lookahead)
+            else:
+                continue
+        else:
+            _free_points(work, rel[a], tsk, maxk, tstep, kind, d, tthr, rec_d, b, th,
+                         lookahead)
+        any_free = _and_gaps(gaps, work)
+        if not any_free:
+            break
+    if count == 0:
+        any_free = gaps.shape[0] > 0
+    return any_free
+
+
+@njit(cache=True)
+def _kinematic_conflict(rel: np.ndarray, tsk: np.ndarray, d: float, tthr: float,
+                        alert_time: float, lookahead: float) -> bool:
+    """Some lattice track is in conflict before the alerting time (peripheral aircraft test)."""
+    for i in range(rel.shape[0]):
+        t = tsk[i]
+        if _cd_future(_WCV, rel[i], d, tthr, 0.0, alert_time + t, t, lookahead):
+            return True
+    return False
+
+
+# ------------------------------------------------------------------------------------------
+# Recovery bands.
+
+
+@njit(cache=True)
+def _recovery(gaps: np.ndarray, members: np.ndarray, horizons: np.ndarray, count: int,
+              rel: np.ndarray, tsk: np.ndarray, maxk: int, tstep: float, p: np.ndarray,
+              work: np.ndarray) -> tuple[float, float, int]:
+    """Recovery gaps for the corrective region's aircraft (compute_recovery_bands).
+
+    Returns (recovery time, horizontal cylinder radius, n_factor); time and radius are -inf
+    when recovery is impossible (and then no gap is free)."""
+    lookahead = p[P_LOOKAHEAD]
+    dthr = p[P_DTHR]
+    tthr = p[P_TTHR]
+    nmac = p[P_NMAC]
+    nmac_v = p[P_NMAC_V]
+    nfactor = 0
+    if not _region_gaps(gaps, members, horizons, count, rel, tsk, maxk, tstep, _CYL, nmac,
+                        tthr, 0.0, 0.0, lookahead, work):
+        return -math.inf, -math.inf, nfactor
+    h = p[P_MIN_H_RECOVERY]
+    v = p[P_MIN_V_RECOVERY]
+    factor = 1.0 - p[P_CA_FACTOR]
+    while h > nmac or v > nmac_v:
+        if _region_gaps(gaps, members, horizons, count, rel, tsk, maxk, tstep, _CYL, h, tthr,
+                        0.0, 0.0, lookahead, work):
+            red = 0.0
+            green = lookahead + 1.0
+            pivot = green - 1.0
+            while green - red > p[P_REC_RESOLUTION]:
+                if _region_gaps(gaps, members, horizons, count, rel, tsk, maxk, tstep, _WCV,
+                                dthr, tthr, h, pivot, lookahead, work):
+                    green = pivot
+                else:
+                    red = pivot
+                pivot = (red + green) / 2.0
+            rtime = min(lookahead, green + p[P_REC_STABILITY]) if green <= lookahead else red
+            if _region_gaps(gaps, members, horizons, count, rel, tsk, maxk, tstep, _WCV, dthr,
+                            tthr, h, rtime, lookahead, work):
+                return rtime, h, nfactor
+        nfactor += 1
+        h = max(nmac, h * factor)
+        v = max(nmac_v, v * factor)
+    gaps[:] = False
+    return -math.inf, -math.inf, nfactor
+
+
+# ------------------------------------------------------------------------------------------
+# The whole computation.
+
+
+@njit(cache=True)
+def _members(levels: np.ndarray, iv: np.ndarray, rel: np.ndarray, tsk: np.ndarray, level: int,
+             alert_time: float, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+    """Aircraft of the region of ``level``: conflict aircraft (horizon = lookahead) then
+    peripheral aircraft (horizon = alerting time)."""
+    n = levels.shape[0]
+    members = np.empty(n, dtype=np.int64)
+    horizons = np.empty(n, dtype=np.float64)
+    count = 0
+    lookahead = p[P_LOOKAHEAD]
+    for a in range(n):
+        if levels[a] >= level or conflict_before(iv[a, 0], iv[a, 1], alert_time):
+            members[count] = a
+            horizons[count] = lookahead
+            count += 1
+    for a in range(n):
+        if levels[a] >= level or conflict_before(iv[a, 0], iv[a, 1], alert_time):
+            continue
+        if _kinematic_conflict(rel[a], tsk, p[P_DTHR], p[P_TTHR], alert_time, lookahead):
+            members[count] = a
+            horizons[count] = alert_time
+            count += 1
+    return members, horizons, count
+
+
+@njit(cache=True)
+def band_gaps(own: np.ndarray, traffic: np.ndarray, levels: np.ndarray,
+              p: np.ndarray) -> tuple[np.ndarray, int, bool, bool, float, float, int]:
+    """Region of every lattice gap.
+
+    Returns ``(gap_regions, maxk, closed, recovery, recovery_time, recovery_distance,
+    n_factor)``. Gap ``g < 2 maxk`` spans offsets ``g - maxk`` to ``g - maxk + 1`` steps from
+    the current track; an open lattice (step not dividing 180 deg) has one more, the back gap.
+    ``recovery`` tells whether recovery bands were computed (then the time and distance are
+    set, -inf when impossible; otherwise NaN)."""
+    maxk = _maxk(p)
+    step = p[P_STEP]
+    closed = almost_equals(2 * maxk * step, TWO_PI)
+    ng = 2 * maxk if closed else 2 * maxk + 1
+    tstep = step / p[P_TURN_RATE]
+    lat, tsk = _lattice(own, p, maxk)
+    rel = _relative(lat, traffic)
+    iv = conflict_intervals(own, traffic, p)
+    lookahead = p[P_LOOKAHEAD]
+    work = np.empty(2 * maxk + 1, dtype=np.bool_)
+    near = np.empty(ng, dtype=np.bool_)
+    mid = np.empty(ng, dtype=np.bool_)
+    rec = np.zeros(ng, dtype=np.bool_)
+    regions = np.zeros(ng, dtype=np.int64)
+
+    m3, h3, c3 = _members(levels, iv, rel, tsk, 3, p[P_ALERT3], p)
+    near_ok = _region_gaps(near, m3, h3, c3, rel, tsk, maxk, tstep, _WCV, p[P_DTHR], p[P_TTHR],
+                           0.0, 0.0, lookahead, work)
+    m2, h2, c2 = _members(levels, iv, rel, tsk, 2, p[P_ALERT2], p)
+    recovery = False
+    rtime, rdist, nfactor = math.nan, math.nan, -1
+    if not near_ok:
+        recovery = True
+        rtime, rdist, nfactor = _recovery(rec, m2, h2, c2, rel, tsk, maxk, tstep, p, work)
+        for g in range(ng):
+            regions[g] = RECOVERY if rec[g] else NEAR
+        return regions, maxk, closed, recovery, rtime, rdist, nfactor
+    mid_ok = _region_gaps(mid, m2, h2, c2, rel, tsk, maxk, tstep, _WCV, p[P_DTHR], p[P_TTHR],
+                          0.0, 0.0, lookahead, work)
+    if not mid_ok:
+        recovery = True
+        rtime, rdist, nfactor = _recovery(rec, m2, h2, c2, rel, tsk, maxk, tstep, p, work)
+    for g in range(ng):
+        if recovery and rec[g]:
+            regions[g] = RECOVERY
+        elif not near[g]:
+            regions[g] = NEAR
+        elif not mid[g] or recovery:
+            regions[g] = MID
+        else:
+            regions[g] = NONE
+    return regions, maxk, closed, recovery, rtime, rdist, nfactor
+
+
+@njit(cache=True)
+def ranges_from_gaps(regions: np.ndarray, trk: float, step: float, maxk: int,
+                     closed: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Bands as ranges ``(low, high, region)`` covering [0, 2 pi) in increasing order, split
+    at 0 as DAIDALUS does (BandsRange.makeRangesFromColorValues)."""
+    ng = regions.shape[0]
+    lo = np.empty(ng + 2, dtype=np.float64)
+    hi = np.empty(ng + 2, dtype=np.float64)
+    rg = np.empty(ng + 2, dtype=np.int64)
+    start = -1
+    for g in range(ng):
+        if regions[g] != regions[g - 1]:
+            start = g
+            break
+    if start < 0:
+        lo[0], hi[0], rg[0] = 0.0, TWO_PI, regions[0]
+        return lo[:1], hi[:1], rg[:1]
+    # Arcs of equal region in unwrapped angles, starting at a region change.
+    n = 0
+    g = start
+    arc_lo = np.empty(ng, dtype=np.float64)
+    arc_hi = np.empty(ng, dtype=np.float64)
+    arc_rg = np.empty(ng, dtype=np.int64)
+    done = 0
+    while done < ng:
+        r = regions[g]
+        a0 = _gap_start(g, trk, step, maxk)
+        length = 0.0
+        while done < ng and regions[g] == r:
+            length += _gap_length(g, step, maxk, closed)
+            g = (g + 1) % ng
+            done += 1
+        arc_lo[n] = a0
+        arc_hi[n] = a0 + length
+        arc_rg[n] = r
+        n += 1
+    # Wrap into [0, 2 pi), splitting the arc that crosses 0.
+    count = 0
+    for j in range(n):
+        a = arc_lo[j] % TWO_PI
+        b = a + (arc_hi[j] - arc_lo[j])
+        if b > TWO_PI and not almost_equals(b, TWO_PI):
+            lo[count], hi[count], rg[count] = a, TWO_PI, arc_rg[j]
+            count += 1
+            lo[count], hi[count], rg[count] = 0.0, b - TWO_PI, arc_rg[j]
+            count += 1
+        else:
+            lo[count], hi[count], rg[count] = a, min(b, TWO_PI), arc_rg[j]
+            count += 1
+    order = np.argsort(lo[:count])
+    olo = lo[:count][order]
+    ohi = hi[:count][order]
+    org = rg[:count][order]
+    # Drop slivers, close the seams exactly and pin the ends at 0 and 2 pi.
+    keep = 0
+    for j in range(count):
+        if ohi[j] - olo[j] > 1e-9:
+            olo[keep], ohi[keep], org[keep] = olo[j], ohi[j], org[j]
+            keep += 1
+    olo[0] = 0.0
+    ohi[keep - 1] = TWO_PI
+    for j in range(1, keep):
+        olo[j] = ohi[j - 1]
+    return olo[:keep], ohi[:keep], org[:keep]
+
+
+@njit(cache=True)
+def _gap_start(g: int, trk: float, step: float, maxk: int) -> float:
+    return trk + (g - maxk) * step
+
+
+@njit(cache=True)
+def _gap_length(g: int, step: float, maxk: int, closed: bool) -> float:
+    if g < 2 * maxk:
+        return step
+    return TWO_PI - 2 * maxk * step
+
+
+# ------------------------------------------------------------------------------------------
+# Resolutions from the ranges (BandsRange.index_of, BandsHysteresis.bandsHysteresis, raw).
+
+
+@njit(cache=True)
+def _conflict_order(r: int) -> int:
+    """BandsRegion.orderOfConflictRegion: NONE and RECOVERY 0, FAR 1, MID 2, NEAR 3."""
+    if r in (NONE, RECOVERY):
+        return 0
+    return r
+
+
+@njit(cache=True)
+def _almost_leq(a: float, b: float) -> bool:
+    return a < b or almost_equals(a, b)
+
+
+@njit(cache=True)
+def _index_of(lo: np.ndarray, hi: np.ndarray, rg: np.ndarray, val: float) -> int:
+    val = val % TWO_PI
+    last = lo.shape[0] - 1
+    for i in range(last + 1):
+        inside = _almost_leq(lo[i], val) and _almost_leq(val, hi[i])
+        if inside or (i == last and almost_equals((hi[i] - val) % TWO_PI, 0.0)):
+            if rg[i] == NONE or rg[i] == RECOVERY:
+                return i
+            if almost_equals(val, lo[i]):
+                prev = i - 1 if i > 0 else last
+                if prev > 0:
+                    return i if _conflict_order(rg[i]) <= _conflict_order(rg[prev]) else prev
+                return prev
+            if almost_less(val, hi[i]):
+                return i
+            nxt = i + 1 if i < last else 0
+            if nxt > 0:
+                return i if _conflict_order(rg[i]) <= _conflict_order(rg[nxt]) else nxt
+            return nxt
+    return -1
+
+
+@njit(cache=True)
+def _to_the_left(a: float, b: float) -> bool:
+    if almost_equals(a, b):
+        return True
+    return almost_less((b - a) % TWO_PI, math.pi)
+
+
+@njit(cache=True)
+def _corrective_or_worse(r: int) -> bool:
+    return r in (MID, NEAR)
+
+
+@njit(cache=True)
+def resolutions_from_ranges(lo: np.ndarray, hi: np.ndarray, rg: np.ndarray,
+                            val: float) -> tuple[float, float]:
+    """(right, left) resolution tracks in rad: the nearest range edge, turning each way from
+    ``val``, into a region below corrective; +inf / -inf when none exists; NaN, NaN when the
+    current track is not MID or worse."""
+    idx = _index_of(lo, hi, rg, val)
+    last = lo.shape[0] - 1
+    if not (0 <= idx <= last and _corrective_or_worse(rg[idx])):
+        return math.nan, math.nan
+    il = idx
+    left = -math.inf
+    while il >= 0 and _corrective_or_worse(rg[il]):
+        il = (last if il == 0 else il - 1) if _to_the_left(lo[il], val) else -1
+        if il == idx:
+            il = -1
+    if il >= 0:
+        left = 0.0 if il == last else hi[il]
+    iu = idx
+    right = math.inf
+    while iu <= last and _corrective_or_worse(rg[iu]):
+        iu = (0 if iu == last else iu + 1) if _to_the_left(val, hi[iu]) else last + 1
+        if iu == idx:
+            iu = last + 1
+    if iu <= last:
+        right = lo[iu]
+    return right, left
+
+
+@njit(cache=True)
+def bands_core(own: np.ndarray, traffic: np.ndarray, levels: np.ndarray, p: np.ndarray):
+    """Everything a caller needs: ``(lo, hi, region, right, left, recovery, recovery_time,
+    recovery_distance, n_factor)`` with angles in rad (see :func:`band_gaps`)."""
+    regions, maxk, closed, recovery, rtime, rdist, nfactor = band_gaps(own, traffic, levels, p)
+    trk = _track(own[2], own[3])
+    lo, hi, rg = ranges_from_gaps(regions, trk, p[P_STEP], maxk, closed)
+    right, left = resolutions_from_ranges(lo, hi, rg, trk)
+    return lo, hi, rg, right, left, recovery, rtime, rdist, nfactor
