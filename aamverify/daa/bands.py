@@ -151,17 +151,36 @@ def _relative(lat: np.ndarray, traffic: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
+def _detect(kind: int, r: np.ndarray, d: float, tthr: float, b: float,
+            t: float) -> tuple[float, float]:
+    """Violation interval over [b, t] of the straight motion r = [sx, sy, vx, vy] at time 0."""
+    if kind == _WCV:
+        return wcv_interval(r[0], r[1], r[2], r[3], d, tthr, b, t)
+    return cylinder_interval(r[0], r[1], r[2], r[3], d, b, t)
+
+
+@njit(cache=True)
+def _conflict_window(kind: int, r: np.ndarray, d: float, tthr: float, b: float,
+                     t: float) -> bool:
+    """Conflict between b and t (Detection3D.conflictWithTrafficState): when b and t are
+    (almost) equal, a conflict over [b, b + 1] that starts at b."""
+    if almost_equals(b, t):
+        tin, tout = _detect(kind, r, d, tthr, b, b + 1.0)
+        return conflict(tin, tout) and almost_equals(tin, b)
+    if b > t:
+        return False
+    tin, tout = _detect(kind, r, d, tthr, b, t)
+    return conflict(tin, tout)
+
+
+@njit(cache=True)
 def _los_at(kind: int, r: np.ndarray, tsk: float, tstep: float, d: float, tthr: float,
             lookahead: float) -> bool:
-    """The straight continuation from turn point k is in loss during the next step, i.e. its
-    conflict interval meets [t_k, t_k + step time] (DAIDALUS v2.0.4 LOS_at)."""
+    """The straight continuation from turn point k is in loss during the next step, i.e. in
+    conflict over [t_k, t_k + step time] (DAIDALUS v2.0.4 LOS_at)."""
     if tsk >= lookahead:
         return False
-    if kind == _WCV:
-        tin, tout = wcv_interval(r[0], r[1], r[2], r[3], d, tthr, tsk, tsk + tstep)
-    else:
-        tin, tout = cylinder_interval(r[0], r[1], r[2], r[3], d, tsk, tsk + tstep)
-    return conflict(tin, tout)
+    return _conflict_window(kind, r, d, tthr, tsk, tsk + tstep)
 
 
 @njit(cache=True)
@@ -172,12 +191,7 @@ def _cd_future(kind: int, r: np.ndarray, d: float, tthr: float, b: float, t: flo
     t = min(lookahead, t)
     if tsk > t or b > t:
         return False
-    lo = max(b, tsk)
-    if kind == _WCV:
-        tin, tout = wcv_interval(r[0], r[1], r[2], r[3], d, tthr, lo, t)
-    else:
-        tin, tout = cylinder_interval(r[0], r[1], r[2], r[3], d, lo, t)
-    return conflict(tin, tout)
+    return _conflict_window(kind, r, d, tthr, max(b, tsk), t)
 
 
 @njit(cache=True)
