@@ -1,0 +1,122 @@
+"""``aamverify daa bands``: DAIDALUS-format bands for an encounter file, scored when it has
+answers."""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from aamverify.cli.common import (
+    EPILOG,
+    EXIT_OK,
+    add_common,
+    check_writable,
+    load_model_arg,
+    print_json,
+    write_lines,
+)
+from aamverify.errors import InputError
+
+_KEYS = ("alert_levels", "corrective_conflict_interval_s", "direction_bands_deg",
+         "resolution_deg", "recovery")
+
+
+def register(groups: dict) -> None:
+    """Add ``daa bands``."""
+    p = groups["daa"].add_parser(
+        "bands", epilog=EPILOG,
+        help="alert levels, track bands, resolutions and recovery for each encounter "
+             "(conformance JSONL)")
+    p.add_argument("--input", required=True, metavar="FILE.jsonl",
+                   help="encounters, one JSON object per line (ownship, traffic, optional "
+                        "config and expected)")
+    p.add_argument("--dthr-nmi", type=float, default=None, metavar="NMI",
+                   help="DTHR variant, one of the model's [daa] dthr_nmi (default: each "
+                        "line's config, else 0.66)")
+    p.add_argument("--output", metavar="OUT.jsonl",
+                   help="write one line per encounter with 'expected' set to the computed "
+                        "answer (whole or not at all)")
+    add_common(p, set_default=None)
+    p.set_defaults(func=cmd_bands)
+
+
+def cmd_bands(args: argparse.Namespace) -> int:
+    from aamverify.daa.conformance import (
+        compare,
+        compute,
+        config_dthr_nmi,
+        read_cases,
+        result_line,
+        summarize,
+    )
+    from aamverify.daa.params import params_array
+
+    model = load_model_arg(args)
+    allowed = ", ".join(f"{d:g}" for d in model.daa.dthr_nmi)
+    if args.dthr_nmi is not None and args.dthr_nmi not in model.daa.dthr_nmi:
+        raise InputError(f"--dthr-nmi {args.dthr_nmi:g} is not allowed: allowed one of the "
+                         f"model's [daa] dthr_nmi: {allowed} (nmi)")
+    if args.output:
+        check_writable(args.output, "--output")
+    cases = read_cases(args.input)
+    dthrs = []
+    for case in cases:
+        d = args.dthr_nmi if args.dthr_nmi is not None else config_dthr_nmi(case)
+        d = 0.66 if d is None else d
+        if d not in model.daa.dthr_nmi:
+            raise InputError(f"{args.input} line {case.line}: config {case.config!r} names DTHR "
+                             f"{d:g} nmi: allowed one of the model's [daa] dthr_nmi: {allowed} "
+                             f"(nmi), or pass --dthr-nmi")
+        dthrs.append(d)
+    params = {d: params_array(model.daa, d, model.aircraft.ground_speed_mps,
+                              model.aircraft.turn_rate_deg_s) for d in set(dthrs)}
+    for case in cases:
+        if case.expected is not None:
+            missing = [k for k in _KEYS if k not in case.expected]
+            if missing:
+                raise InputError(f"{args.input} line {case.line}: expected lacks "
+                                 f"{', '.join(missing)}: allowed an object with "
+                                 f"{', '.join(_KEYS)}")
+    start = time.perf_counter()
+    results = [compute(case, params[d]) for case, d in zip(cases, dthrs, strict=True)]
+    seconds = time.perf_counter() - start
+    scored = [c for c in cases if c.expected is not None]
+    scores = []
+    for case, result in zip(cases, results, strict=True):
+        if case.expected is None:
+            continue
+        try:
+            scores.append(compare(case.id, result, case.expected))
+        except (KeyError, TypeError, IndexError, AttributeError):
+            raise InputError(f"{args.input} line {case.line}: expected is malformed: allowed "
+                             f"the conformance format (see daa-spec.md)") from None
+    if args.output:
+        write_lines(args.output, (result_line(c, r) for c, r in zip(cases, results,
+                                                                     strict=True)))
+    summary = {"input": args.input, "cases": len(cases),
+               "dthr_nmi": sorted(set(dthrs)), "seconds": round(seconds, 3),
+               "output": args.output}
+    if scored:
+        summary["conformance"] = summarize(scores)
+    if args.json:
+        print_json(summary)
+        return EXIT_OK
+    print(f"{len(cases)} encounters (DTHR {', '.join(f'{d:g}' for d in sorted(set(dthrs)))} "
+          f"nmi) computed in {seconds:.2f} s" + (f", written to {args.output}"
+                                                 if args.output else ""))
+    if scored:
+        conf = summary["conformance"]
+        print(f"conformance against 'expected' ({len(scored)} encounters):")
+        labels = {"levels": "alert levels exact", "intervals": "conflict intervals (1e-3 s)",
+                  "bands_exact": "bands, every edge within 1e-3 deg",
+                  "bands": "bands within tolerance (<= 1 deg)",
+                  "resolutions_exact": "resolutions within 1e-3 deg",
+                  "resolutions": "resolutions within tolerance (<= 1 deg)",
+                  "recovery": "recovery (0.5 s, n_factor exact)", "all_ok": "all of these"}
+        for key, label in labels.items():
+            c = conf[key]
+            misses = c["misses"]
+            tail = f"  misses: {', '.join(misses[:5])}{' ...' if len(misses) > 5 else ''}" \
+                if misses else ""
+            print(f"  {label:42s} {c['ok']:5d}/{len(scored)}  {c['percent']:7.3f} %{tail}")
+    return EXIT_OK

@@ -1,0 +1,339 @@
+"""Conformance files: read encounters, compute DAIDALUS-format answers, score them.
+
+A conformance file (``../shared/conformance/daidalus/*.jsonl``) has one JSON object per line:
+``id``, ``config`` (e.g. ``"dthr-0.66nmi"``), ``ownship`` and ``traffic`` (each
+``x_m, y_m, vx_mps, vy_mps``, plus an optional ``id``), and optionally ``expected``. This module
+reads and validates such files (one :class:`~aamverify.errors.InputError` naming the line and
+what is allowed), computes the ``expected`` structure with the numba kernels, and scores a
+result against an expected one with the tolerances of daa-spec.md.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from aamverify.daa.alerting import alert_levels_raw, conflict_intervals
+from aamverify.daa.bands import REGION_NAMES, bands_core
+from aamverify.errors import InputError
+
+__all__ = [
+    "STATE_KEYS",
+    "Case",
+    "CaseScore",
+    "compare",
+    "compute",
+    "config_dthr_nmi",
+    "parse_cases",
+    "read_cases",
+    "result_line",
+    "summarize",
+]
+
+STATE_KEYS = ("x_m", "y_m", "vx_mps", "vy_mps")
+"""Keys of one aircraft state, in the order of a kernel's state row."""
+_CONFIG = re.compile(r"dthr-(\d+(?:\.\d+)?)nmi")
+EDGE_EXACT_DEG = 1e-3
+"""Band edges (and resolutions) agree exactly when within this (deg)."""
+EDGE_LOOSE_DEG = 1.0
+"""Band edges (and resolutions) agree within tolerance when within this (deg)."""
+INTERVAL_S = 1e-3
+"""Conflict interval ends agree within this (s)."""
+RECOVERY_TIME_S = 0.5
+"""Recovery times agree within this (s)."""
+RECOVERY_DISTANCE_M = 1e-3
+"""Recovery distances agree within this (m)."""
+
+
+@dataclass(frozen=True)
+class Case:
+    """One encounter: ownship and traffic states (rows ``[x, y, vx, vy]``, m and m/s)."""
+
+    line: int
+    id: str
+    config: str | None
+    own: tuple[float, float, float, float]
+    traffic: tuple[tuple[float, float, float, float], ...]
+    traffic_ids: tuple[str, ...]
+    expected: dict[str, Any] | None
+    raw: dict[str, Any]
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """The states as the kernels take them: own (4,), traffic (n, 4)."""
+        own = np.array(self.own, dtype=np.float64)
+        traffic = np.array(self.traffic, dtype=np.float64).reshape(-1, 4)
+        return own, np.ascontiguousarray(traffic)
+
+
+# ------------------------------------------------------------------------------------------
+# Reading and validation.
+
+
+def read_cases(path: str | Path) -> list[Case]:
+    """Read and validate a conformance JSONL file; InputError names the line and the rule."""
+    src = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(f"{src}: no such input file") from None
+    except IsADirectoryError:
+        raise InputError(f"{src}: is a folder, not a JSON-lines input file") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{src}: not UTF-8 text; allowed a JSON-lines file") from None
+    except OSError as exc:
+        raise InputError(f"{src}: cannot read the input file ({exc.strerror})") from None
+    return parse_cases(text.splitlines(), src)
+
+
+def parse_cases(lines: Iterable[str], src: str = "<input>") -> list[Case]:
+    """Validate JSON lines (blank lines skipped) into cases."""
+    cases = []
+    for number, text in enumerate(lines, start=1):
+        if not text.strip():
+            continue
+        cases.append(_parse_case(text, number, src))
+    if not cases:
+        raise InputError(f"{src}: no encounters: allowed one JSON object per line with "
+                         f"'ownship' and 'traffic'")
+    return cases
+
+
+def _parse_case(text: str, number: int, src: str) -> Case:
+    where = f"{src} line {number}"
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{where}: not valid JSON ({exc.msg} at column {exc.colno}); "
+                         f"allowed one JSON object per line") from None
+    if not isinstance(data, dict):
+        raise InputError(f"{where}: a JSON {type(data).__name__} is not allowed: expected an "
+                         f"object with 'ownship' and 'traffic'")
+    if "ownship" not in data:
+        raise InputError(f"{where}: missing key 'ownship': expected an object with "
+                         f"{', '.join(STATE_KEYS)}")
+    if "traffic" not in data:
+        raise InputError(f"{where}: missing key 'traffic': expected a list of aircraft objects "
+                         f"with {', '.join(STATE_KEYS)}")
+    own = _state(data["ownship"], f"{where}: ownship")
+    if math.hypot(own[2], own[3]) <= 0.0:
+        raise InputError(f"{where}: ownship ground speed is 0: allowed > 0 m/s (its track "
+                         f"must be defined)")
+    traffic_raw = data["traffic"]
+    if not isinstance(traffic_raw, list):
+        raise InputError(f"{where}: traffic must be a list of aircraft objects, got "
+                         f"{type(traffic_raw).__name__}")
+    traffic = tuple(_state(t, f"{where}: traffic[{i}]") for i, t in enumerate(traffic_raw))
+    ids = tuple(str(t.get("id", f"i{i + 1}")) for i, t in enumerate(traffic_raw))
+    config = data.get("config")
+    if config is not None and not isinstance(config, str):
+        raise InputError(f"{where}: config must be a string like \"dthr-0.66nmi\", got "
+                         f"{config!r}")
+    expected = data.get("expected")
+    if expected is not None and not isinstance(expected, dict):
+        raise InputError(f"{where}: expected must be an object or absent, got "
+                         f"{type(expected).__name__}")
+    return Case(line=number, id=str(data.get("id", f"line{number}")), config=config, own=own,
+                traffic=traffic, traffic_ids=ids, expected=expected, raw=data)
+
+
+def _state(obj: Any, where: str) -> tuple[float, float, float, float]:
+    if not isinstance(obj, dict):
+        raise InputError(f"{where} must be an object with {', '.join(STATE_KEYS)}, got "
+                         f"{type(obj).__name__}")
+    values = []
+    for key in STATE_KEYS:
+        if key not in obj:
+            raise InputError(f"{where}: missing key {key!r}: expected a finite number "
+                             f"({'m' if key.endswith('_m') else 'm/s'})")
+        v = obj[key]
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            raise InputError(f"{where}: {key} = {json.dumps(v)} is not allowed: expected a "
+                             f"finite number ({'m' if key.endswith('_m') else 'm/s'})")
+        values.append(float(v))
+    return values[0], values[1], values[2], values[3]
+
+
+def config_dthr_nmi(case: Case) -> float | None:
+    """The DTHR a case's ``config`` names (``"dthr-0.66nmi"`` -> 0.66), None without one."""
+    if case.config is None:
+        return None
+    m = _CONFIG.fullmatch(case.config)
+    if not m:
+        raise InputError(f"line {case.line}: config {case.config!r} is not allowed: expected "
+                         f"\"dthr-<nmi>nmi\", e.g. \"dthr-0.66nmi\"")
+    return float(m.group(1))
+
+
+# ------------------------------------------------------------------------------------------
+# Computing.
+
+
+def _num(x: float) -> float | str:
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    return round(float(x), 6)
+
+
+def compute(case: Case, p: np.ndarray) -> dict[str, Any]:
+    """DAIDALUS-format answer for one case with parameter vector ``p`` (stateless alerting)."""
+    own, traffic = case.arrays()
+    levels = alert_levels_raw(own, traffic, p)
+    iv = conflict_intervals(own, traffic, p)
+    lo, hi, rg, right, left, recovery, rtime, rdist, nfactor = bands_core(own, traffic, levels, p)
+    intervals: list[list[float] | None] = []
+    for tin, tout in iv:
+        ok = tin < tout and not math.isclose(tin, tout, rel_tol=1e-13, abs_tol=0.0)
+        intervals.append([round(float(tin), 6), round(float(tout), 6)] if ok else None)
+    bands = [[round(math.degrees(a), 6), round(math.degrees(b), 6), REGION_NAMES[int(r)]]
+             for a, b, r in zip(lo, hi, rg, strict=True)]
+
+    def res(x: float) -> float | str | None:
+        return None if math.isnan(x) else _num(math.degrees(x) if math.isfinite(x) else x)
+
+    rec = None
+    if recovery:
+        rec = {"time_s": _num(rtime), "horizontal_distance_m": _num(rdist),
+               "n_factor": int(nfactor)}
+    return {
+        "alert_levels": [int(v) for v in levels],
+        "corrective_conflict_interval_s": intervals,
+        "direction_bands_deg": bands,
+        "resolution_deg": {"right": res(right), "left": res(left)},
+        "recovery": rec,
+    }
+
+
+def result_line(case: Case, result: dict[str, Any]) -> str:
+    """One output line: the case's input with ``expected`` set to ``result``."""
+    out = {k: v for k, v in case.raw.items() if k != "expected"}
+    out["expected"] = result
+    return json.dumps(out, separators=(",", ":"))
+
+
+# ------------------------------------------------------------------------------------------
+# Scoring.
+
+
+@dataclass(frozen=True)
+class CaseScore:
+    """How one result compares with DAIDALUS' expected answer."""
+
+    id: str
+    levels: bool
+    intervals: bool
+    bands_exact: bool
+    bands: bool
+    resolutions_exact: bool
+    resolutions: bool
+    recovery: bool
+
+    @property
+    def all_ok(self) -> bool:
+        return self.levels and self.intervals and self.bands and self.resolutions \
+            and self.recovery
+
+
+def _angle_diff(a: float, b: float) -> float:
+    d = abs(a - b) % 360.0
+    return min(d, 360.0 - d)
+
+
+def _region_at(bands: Sequence[Sequence[Any]], x: float) -> str:
+    for lo, hi, region in bands:
+        if lo <= x < hi:
+            return region
+    return bands[-1][2]
+
+
+def _edges(bands: Sequence[Sequence[Any]]) -> list[float]:
+    return [b[0] for b in bands if 0.0 < b[0] < 360.0]
+
+
+def _bands_match(a: Sequence[Sequence[Any]], b: Sequence[Sequence[Any]],
+                 tol: float) -> bool:
+    """Same regions everywhere except within ``tol`` degrees of an edge, and every edge of
+    each near an edge of the other (0/360 is no edge)."""
+    ea, eb = _edges(a), _edges(b)
+    if any(all(_angle_diff(x, y) > tol for y in eb + [0.0]) for x in ea):
+        return False
+    if any(all(_angle_diff(x, y) > tol for y in ea + [0.0]) for x in eb):
+        return False
+    edges = ea + eb + [0.0]
+    for i in range(int(360 / 0.05)):
+        x = i * 0.05
+        if all(_angle_diff(x, e) > tol for e in edges) and _region_at(a, x) != _region_at(b, x):
+            return False
+    return True
+
+
+def _bands_exact(a: Sequence[Sequence[Any]], b: Sequence[Sequence[Any]]) -> bool:
+    return len(a) == len(b) and all(
+        abs(x[0] - y[0]) <= EDGE_EXACT_DEG and abs(x[1] - y[1]) <= EDGE_EXACT_DEG
+        and x[2] == y[2] for x, y in zip(a, b, strict=True))
+
+
+def _value_match(a: Any, b: Any, tol: float) -> bool:
+    if isinstance(a, int | float) and isinstance(b, int | float):
+        return _angle_diff(float(a), float(b)) <= tol
+    return a == b
+
+
+def _recovery_match(a: Any, b: Any) -> bool:
+    if a is None or b is None:
+        return a is None and b is None
+    if a.get("n_factor") != b.get("n_factor"):
+        return False
+    ta, tb = a.get("time_s"), b.get("time_s")
+    da, db = a.get("horizontal_distance_m"), b.get("horizontal_distance_m")
+    if isinstance(ta, str) or isinstance(tb, str):
+        return ta == tb and da == db
+    return abs(ta - tb) <= RECOVERY_TIME_S and abs(da - db) <= RECOVERY_DISTANCE_M
+
+
+def _intervals_match(a: Sequence[Any], b: Sequence[Any]) -> bool:
+    if len(a) != len(b):
+        return False
+    for x, y in zip(a, b, strict=True):
+        if x is None or y is None:
+            if not (x is None and y is None):
+                return False
+        elif abs(x[0] - y[0]) > INTERVAL_S or abs(x[1] - y[1]) > INTERVAL_S:
+            return False
+    return True
+
+
+def compare(case_id: str, got: dict[str, Any], expected: dict[str, Any]) -> CaseScore:
+    """Score ``got`` against ``expected`` with daa-spec's tolerances."""
+    gb, eb = got["direction_bands_deg"], expected["direction_bands_deg"]
+    gr, er = got["resolution_deg"], expected["resolution_deg"]
+    return CaseScore(
+        id=case_id,
+        levels=list(got["alert_levels"]) == list(expected["alert_levels"]),
+        intervals=_intervals_match(got["corrective_conflict_interval_s"],
+                                   expected["corrective_conflict_interval_s"]),
+        bands_exact=_bands_exact(gb, eb),
+        bands=_bands_exact(gb, eb) or _bands_match(gb, eb, EDGE_LOOSE_DEG),
+        resolutions_exact=all(_value_match(gr[s], er[s], EDGE_EXACT_DEG)
+                              for s in ("right", "left")),
+        resolutions=all(_value_match(gr[s], er[s], EDGE_LOOSE_DEG) for s in ("right", "left")),
+        recovery=_recovery_match(got["recovery"], expected["recovery"]),
+    )
+
+
+def summarize(scores: Sequence[CaseScore]) -> dict[str, Any]:
+    """Counts and percentages per criterion, and the ids that miss each one."""
+    n = len(scores)
+    out: dict[str, Any] = {"cases": n}
+    for key in ("levels", "intervals", "bands_exact", "bands", "resolutions_exact",
+                "resolutions", "recovery", "all_ok"):
+        good = [s for s in scores if getattr(s, key)]
+        out[key] = {"ok": len(good), "percent": round(100.0 * len(good) / n, 3) if n else 0.0,
+                    "misses": [s.id for s in scores if not getattr(s, key)]}
+    return out
