@@ -253,19 +253,23 @@ def _region_at(bands: Sequence[Sequence[Any]], x: float) -> str:
 
 
 def _edges(bands: Sequence[Sequence[Any]]) -> list[float]:
-    return [b[0] for b in bands if 0.0 < b[0] < 360.0]
+    """Where the region changes (between neighbours, and across 0/360)."""
+    out = [b[0] for a, b in zip(bands, bands[1:], strict=False) if a[2] != b[2]]
+    if bands and bands[0][2] != bands[-1][2]:
+        out.append(0.0)
+    return out
 
 
 def _bands_match(a: Sequence[Sequence[Any]], b: Sequence[Sequence[Any]],
                  tol: float) -> bool:
-    """Same regions everywhere except within ``tol`` degrees of an edge, and every edge of
-    each near an edge of the other (0/360 is no edge)."""
+    """Same regions everywhere except within ``tol`` degrees of a region change, and every
+    region change of each near one of the other."""
     ea, eb = _edges(a), _edges(b)
-    if any(all(_angle_diff(x, y) > tol for y in eb + [0.0]) for x in ea):
+    if any(all(_angle_diff(x, y) > tol for y in eb) for x in ea):
         return False
-    if any(all(_angle_diff(x, y) > tol for y in ea + [0.0]) for x in eb):
+    if any(all(_angle_diff(x, y) > tol for y in ea) for x in eb):
         return False
-    edges = ea + eb + [0.0]
+    edges = ea + eb
     for i in range(int(360 / 0.05)):
         x = i * 0.05
         if all(_angle_diff(x, e) > tol for e in edges) and _region_at(a, x) != _region_at(b, x):
