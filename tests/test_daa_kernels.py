@@ -90,12 +90,18 @@ speed = st.floats(20, 70)
 angle = st.floats(0, 2 * math.pi, exclude_max=True)
 
 
+# An ownship track a whole degree plus 0.1-0.9 deg: DAIDALUS treats a band edge (or the
+# track) within 0.056 deg below 360 as 360 and one above 0 as not 0, which is not mirror
+# symmetric (docs/daa.md); the lattice then keeps clear of that.
+own_track = st.builds(lambda d, f: math.radians(d + f), st.integers(0, 359), st.floats(0.1, 0.9))
+
+
 @st.composite
-def encounters(draw):
+def encounters(draw, own_angle=angle):
     def state(x, y, s, a):
         return [x, y, s * math.sin(a), s * math.cos(a)]
 
-    own = state(0.0, 0.0, draw(speed), draw(angle))
+    own = state(0.0, 0.0, draw(speed), draw(own_angle))
     n = draw(st.integers(1, 3))
     traffic = [state(draw(coord), draw(coord), draw(speed), draw(angle)) for _ in range(n)]
     return np.array(own), np.array(traffic)
@@ -160,7 +166,7 @@ def mirror(rows):
 
 
 @SETTINGS
-@given(encounters())
+@given(encounters(own_track))
 def test_mirror_swaps_left_and_right(enc):
     own, traffic = enc
     p = params()

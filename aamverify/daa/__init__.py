@@ -1,1 +1,46 @@
-"""DAIDALUS-compatible Detect-And-Avoid in the horizontal plane (see ../shared/daa-spec.md)."""
+"""DAIDALUS-compatible Detect-And-Avoid in the horizontal plane (see ../shared/daa-spec.md).
+
+Modules: ``params`` (the kernels' parameter vector), ``wellclear`` (WCV_TAUMOD and cylinder
+detectors), ``alerting`` (levels, hysteresis), ``bands`` (kinematic track bands, recovery,
+resolutions), ``kernels`` (the contract a jitted simulator calls), ``conformance`` (DAIDALUS
+answer files: read, compute, score).
+
+numba's on-disk cache (``cache=True``) tracks each function's own source file but not the
+functions it calls, so a cached caller could keep running old DAA code after this package
+changes. Unless ``NUMBA_CACHE_DIR`` is set, the cache therefore lives in a folder named after a
+hash of this package's sources (set here, before any kernel is compiled), which also keeps the
+caches of jitted callers that import this package apart per DAA version.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from pathlib import Path
+
+
+def _use_versioned_numba_cache() -> None:
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return
+    import numba
+
+    here = Path(__file__).parent
+    digest = hashlib.sha1()
+    for path in sorted(here.glob("*.py")):
+        digest.update(path.name.encode())
+        digest.update(path.read_bytes())
+    name = f"numba-{digest.hexdigest()[:12]}"
+    for base in (here / "__pycache__", Path(tempfile.gettempdir()) / "aamverify-numba"):
+        target = base / name
+        try:
+            target.mkdir(parents=True, exist_ok=True)
+            probe = target / ".writable"
+            probe.write_bytes(b"")
+        except OSError:
+            continue
+        numba.config.CACHE_DIR = str(target)
+        return
+
+
+_use_versioned_numba_cache()

@@ -45,8 +45,9 @@ from aamverify.daa.params import (
     P_TURN_RATE,
 )
 from aamverify.daa.wellclear import (
+    PRECISION5,
     almost_equals,
-    almost_less,
+    almost_equals_ulps,
     conflict,
     conflict_before,
     cylinder_interval,
@@ -473,6 +474,10 @@ def ranges_from_gaps(regions: np.ndarray, trk: float, step: float, maxk: int,
         if ohi[j] - olo[j] > 1e-9:
             olo[keep], ohi[keep], org[keep] = olo[j], ohi[j], org[j]
             keep += 1
+    # A last range starting within DAIDALUS' band tolerance of 2 pi is absorbed by the one
+    # before it (ColorValue.insert skips an interval whose ends are almost equal).
+    if keep > 1 and _eq5(olo[keep - 1], TWO_PI):
+        keep -= 1
     olo[0] = 0.0
     ohi[keep - 1] = TWO_PI
     for j in range(1, keep):
@@ -505,8 +510,19 @@ def _conflict_order(r: int) -> int:
 
 
 @njit(cache=True)
-def _almost_leq(a: float, b: float) -> bool:
-    return a < b or almost_equals(a, b)
+def _eq5(a: float, b: float) -> bool:
+    """Equal to DAIDALUS' band tolerance (ALMOST_ = PRECISION5 ulps)."""
+    return almost_equals_ulps(a, b, PRECISION5)
+
+
+@njit(cache=True)
+def _lt5(a: float, b: float) -> bool:
+    return a < b and not _eq5(a, b)
+
+
+@njit(cache=True)
+def _leq5(a: float, b: float) -> bool:
+    return a < b or _eq5(a, b)
 
 
 @njit(cache=True)
@@ -514,16 +530,16 @@ def _index_of(lo: np.ndarray, hi: np.ndarray, rg: np.ndarray, val: float) -> int
     val = val % TWO_PI
     last = lo.shape[0] - 1
     for i in range(last + 1):
-        inside = _almost_leq(lo[i], val) and _almost_leq(val, hi[i])
-        if inside or (i == last and almost_equals((hi[i] - val) % TWO_PI, 0.0)):
+        inside = _leq5(lo[i], val) and _leq5(val, hi[i])
+        if inside or (i == last and _eq5((hi[i] - val) % TWO_PI, 0.0)):
             if rg[i] == NONE or rg[i] == RECOVERY:
                 return i
-            if almost_equals(val, lo[i]):
+            if _eq5(val, lo[i]):
                 prev = i - 1 if i > 0 else last
                 if prev > 0:
                     return i if _conflict_order(rg[i]) <= _conflict_order(rg[prev]) else prev
                 return prev
-            if almost_less(val, hi[i]):
+            if _lt5(val, hi[i]):
                 return i
             nxt = i + 1 if i < last else 0
             if nxt > 0:
@@ -534,9 +550,9 @@ def _index_of(lo: np.ndarray, hi: np.ndarray, rg: np.ndarray, val: float) -> int
 
 @njit(cache=True)
 def _to_the_left(a: float, b: float) -> bool:
-    if almost_equals(a, b):
+    if _eq5(a, b):
         return True
-    return almost_less((b - a) % TWO_PI, math.pi)
+    return _lt5((b - a) % TWO_PI, math.pi)
 
 
 @njit(cache=True)

@@ -13,7 +13,10 @@ import math
 from numba import njit
 
 __all__ = [
+    "PRECISION13",
+    "PRECISION5",
     "almost_equals",
+    "almost_equals_ulps",
     "almost_less",
     "conflict",
     "conflict_before",
@@ -24,17 +27,40 @@ __all__ = [
     "wcv_violation",
 ]
 
-_REL = 1e-13  # relative tolerance of DAIDALUS' "almost" comparisons (about 450 ulps)
+PRECISION13 = 16348
+"""DAIDALUS' default tolerance of its "almost" comparisons, in units in the last place."""
+PRECISION5 = 1 << 40
+"""DAIDALUS' tolerance (ulps) for band edges and resolutions (DaidalusParameters.ALMOST_),
+about 5 significant digits: 0.056 deg just below 360 deg."""
+_TWO52 = 4503599627370496
 
 
 @njit(cache=True)
-def almost_equals(a: float, b: float) -> bool:
-    """a and b equal up to a relative 1e-13 (DAIDALUS' ulps-based almost_equals)."""
+def _lex(x: float) -> int:
+    """The double's bit pattern as an ordered integer (negative numbers mirrored)."""
+    if x == 0.0:
+        return 0
+    m, e = math.frexp(abs(x))
+    bits = (e + 1022) * _TWO52 + int((2.0 * m - 1.0) * _TWO52)
+    return bits if x > 0.0 else -bits
+
+
+@njit(cache=True)
+def almost_equals_ulps(a: float, b: float, ulps: int) -> bool:
+    """a and b at most ``ulps`` representable doubles apart (Util.almost_equals)."""
     if a == b:
         return True
     if not (math.isfinite(a) and math.isfinite(b)):
         return False
-    return abs(a - b) <= _REL * max(abs(a), abs(b))
+    if abs(a - b) > 1e-3 * max(abs(a), abs(b)) or (a > 0.0) != (b > 0.0):
+        return False
+    return abs(_lex(a) - _lex(b)) <= ulps
+
+
+@njit(cache=True)
+def almost_equals(a: float, b: float) -> bool:
+    """a and b equal up to DAIDALUS' default tolerance (16348 ulps, about 4e-12 relative)."""
+    return almost_equals_ulps(a, b, PRECISION13)
 
 
 @njit(cache=True)
