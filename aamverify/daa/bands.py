@@ -50,8 +50,6 @@ from aamverify.daa.wellclear import (
     almost_equals_ulps,
     conflict,
     conflict_before,
-    cylinder_interval,
-    wcv_interval,
 )
 
 __all__ = [
@@ -148,84 +146,141 @@ def _relative(lat: np.ndarray, traffic: np.ndarray) -> np.ndarray:
 
 
 # ------------------------------------------------------------------------------------------
-# One intruder: which lattice gaps are free.
+# Violation intervals of the straight continuations, once per lattice point.
+#
+# For straight relative motion the set of times in loss is one interval [E, X] of the whole
+# time line (WCV_TAUMOD: E the first root of |s+tv|^2 + TTHR (s+tv).v = DTHR^2, X the exit of
+# the DTHR circle; cylinder: entry and exit of the circle). DAIDALUS' detection over a window
+# [b, t] is that interval clipped to the window, so it is computed once per intruder and
+# lattice point and every window query below is a comparison.
+
+_EMPTY = (math.inf, -math.inf)
 
 
 @njit(cache=True)
-def _detect(kind: int, r: np.ndarray, d: float, tthr: float, b: float,
-            t: float) -> tuple[float, float]:
-    """Violation interval over [b, t] of the straight motion r = [sx, sy, vx, vy] at time 0."""
-    if kind == _WCV:
-        return wcv_interval(r[0], r[1], r[2], r[3], d, tthr, b, t)
-    return cylinder_interval(r[0], r[1], r[2], r[3], d, b, t)
+def _wcv_line(r: np.ndarray, d: float, tthr: float) -> tuple[float, float]:
+    """[E, X] of WCV_TAUMOD loss for the straight motion r = [sx, sy, vx, vy] at time 0."""
+    sx, sy, vx, vy = r[0], r[1], r[2], r[3]
+    a = vx * vx + vy * vy
+    sqs = sx * sx + sy * sy
+    sqd = d * d
+    if almost_equals(a, 0.0):
+        return (-math.inf, math.inf) if sqs <= sqd else _EMPTY
+    delta = sqd * a - (sx * vy - sy * vx) ** 2
+    if delta < 0.0:
+        return _EMPTY
+    sdotv = sx * vx + sy * vy
+    b = 2.0 * sdotv + tthr * a
+    c = sqs + tthr * sdotv - sqd
+    discr = b * b - 4.0 * a * c
+    if discr < 0.0:
+        return _EMPTY
+    return (-b - math.sqrt(discr)) / (2.0 * a), (-sdotv + math.sqrt(delta)) / a
 
 
 @njit(cache=True)
-def _conflict_window(kind: int, r: np.ndarray, d: float, tthr: float, b: float,
-                     t: float) -> bool:
+def _cylinder_line(r: np.ndarray, d: float) -> tuple[float, float]:
+    """[E, X] inside the cylinder of radius d (strictly) for the straight motion r."""
+    sx, sy, vx, vy = r[0], r[1], r[2], r[3]
+    a = vx * vx + vy * vy
+    sqs = sx * sx + sy * sy
+    if almost_equals(a, 0.0):
+        if sqs < d * d and not almost_equals(sqs, d * d):
+            return -math.inf, math.inf
+        return _EMPTY
+    delta = d * d * a - (sx * vy - sy * vx) ** 2
+    if delta <= 0.0:
+        return _EMPTY
+    sdotv = sx * vx + sy * vy
+    root = math.sqrt(delta)
+    return (-sdotv - root) / a, (-sdotv + root) / a
+
+
+@njit(cache=True)
+def _wcv_lines(rel: np.ndarray, d: float, tthr: float) -> tuple[np.ndarray, np.ndarray]:
+    n, m = rel.shape[0], rel.shape[1]
+    e = np.empty((n, m), dtype=np.float64)
+    x = np.empty((n, m), dtype=np.float64)
+    for a in range(n):
+        for i in range(m):
+            e[a, i], x[a, i] = _wcv_line(rel[a, i], d, tthr)
+    return e, x
+
+
+@njit(cache=True)
+def _cylinder_lines(rel: np.ndarray, d: float, e: np.ndarray, x: np.ndarray) -> None:
+    for a in range(rel.shape[0]):
+        for i in range(rel.shape[1]):
+            e[a, i], x[a, i] = _cylinder_line(rel[a, i], d)
+
+
+@njit(cache=True)
+def _conflict_window(e: float, x: float, b: float, t: float) -> bool:
     """Conflict between b and t (Detection3D.conflictWithTrafficState): when b and t are
     (almost) equal, a conflict over [b, b + 1] that starts at b."""
     if almost_equals(b, t):
-        tin, tout = _detect(kind, r, d, tthr, b, b + 1.0)
-        return conflict(tin, tout) and almost_equals(tin, b)
+        tin = max(b, e)
+        return conflict(tin, min(b + 1.0, x)) and almost_equals(tin, b)
     if b > t:
         return False
-    tin, tout = _detect(kind, r, d, tthr, b, t)
-    return conflict(tin, tout)
+    return conflict(max(b, e), min(t, x))
 
 
 @njit(cache=True)
-def _los_at(kind: int, r: np.ndarray, tsk: float, tstep: float, d: float, tthr: float,
-            lookahead: float) -> bool:
+def _los_at(e: float, x: float, tsk: float, tstep: float, lookahead: float) -> bool:
     """The straight continuation from turn point k is in loss during the next step, i.e. in
     conflict over [t_k, t_k + step time] (DAIDALUS v2.0.4 LOS_at)."""
     if tsk >= lookahead:
         return False
-    return _conflict_window(kind, r, d, tthr, tsk, tsk + tstep)
+    return _conflict_window(e, x, tsk, tsk + tstep)
 
 
 @njit(cache=True)
-def _cd_future(kind: int, r: np.ndarray, d: float, tthr: float, b: float, t: float,
-               tsk: float, lookahead: float) -> bool:
+def _cd_future(e: float, x: float, b: float, t: float, tsk: float, lookahead: float) -> bool:
     """Conflict of the straight continuation over [max(b, t_k), min(lookahead, t)]
     (DaidalusIntegerBands.CD_future_traj)."""
     t = min(lookahead, t)
     if tsk > t or b > t:
         return False
-    return _conflict_window(kind, r, d, tthr, max(b, tsk), t)
+    return _conflict_window(e, x, max(b, tsk), t)
+
+
+# ------------------------------------------------------------------------------------------
+# One intruder: which lattice points are free; a region: which gaps.
 
 
 @njit(cache=True)
-def _free_points(free: np.ndarray, rel: np.ndarray, tsk: np.ndarray, maxk: int, tstep: float,
-                 kind: int, d: float, tthr: float, rec_d: float, b: float, th: float,
-                 lookahead: float) -> None:
+def _free_points(free: np.ndarray, ce: np.ndarray, cx: np.ndarray, re: np.ndarray,
+                 rx: np.ndarray, use_rec: bool, tsk: np.ndarray, maxk: int, tstep: float,
+                 b: float, th: float, lookahead: float) -> None:
     """Free lattice points for one intruder (kinematic_bands_combine before interval
-    conversion). ``rec_d > 0`` adds the recovery cylinder of that radius over [0, b]."""
+    conversion): conflict detector intervals ``ce/cx`` over [b, th + t_k], and with
+    ``use_rec`` the recovery cylinder's ``re/rx`` over [0, b]."""
     free[:] = False
     first_k = int(math.ceil(b / tstep))
     last_k = min(int(math.floor(lookahead / tstep)), maxk)
     last_k2 = min(int(math.floor(b / tstep)), maxk)
     for side in (1, -1):
         los_init = maxk + 1
-        if rec_d > 0.0:
+        if use_rec:
             for k in range(0, last_k2 + 1):
                 i = maxk + side * k
-                if _los_at(_CYL, rel[i], tsk[i], tstep, rec_d, tthr, lookahead):
+                if _los_at(re[i], rx[i], tsk[i], tstep, lookahead):
                     los_init = k
                     break
         los = maxk + 1
-        for k in range(first_k, last_k + 1):
+        for k in range(first_k, min(last_k, los_init - 1) + 1):
             i = maxk + side * k
-            if _los_at(kind, rel[i], tsk[i], tstep, d, tthr, lookahead):
+            if _los_at(ce[i], cx[i], tsk[i], tstep, lookahead):
                 los = k
                 break
         bsi = min(los_init, los)
         for k in range(0, bsi):
             i = maxk + side * k
             t = tsk[i]
-            ok = not _cd_future(kind, rel[i], d, tthr, b, th + t, t, lookahead)
-            if ok and rec_d > 0.0:
-                ok = not _cd_future(_CYL, rel[i], rec_d, tthr, 0.0, b, t, lookahead)
+            ok = not _cd_future(ce[i], cx[i], b, th + t, t, lookahead)
+            if ok and use_rec:
+                ok = not _cd_future(re[i], rx[i], 0.0, b, t, lookahead)
             free[i] = ok
 
 
@@ -245,41 +300,39 @@ def _and_gaps(gaps: np.ndarray, free: np.ndarray) -> bool:
 
 @njit(cache=True)
 def _region_gaps(gaps: np.ndarray, members: np.ndarray, horizons: np.ndarray, count: int,
-                 rel: np.ndarray, tsk: np.ndarray, maxk: int, tstep: float, kind: int, d: float,
-                 tthr: float, rec_d: float, b: float, lookahead: float,
-                 work: np.ndarray) -> bool:
+                 ce: np.ndarray, cx: np.ndarray, re: np.ndarray, rx: np.ndarray,
+                 use_rec: bool, tsk: np.ndarray, maxk: int, tstep: float, b: float,
+                 lookahead: float, work: np.ndarray) -> bool:
     """Free gaps of a region: the intersection over its aircraft (compute_none_bands).
-    Returns whether the region has any free gap (its none set is not empty)."""
+    ``ce/cx`` are the conflict detector's intervals per aircraft and lattice point, ``re/rx``
+    the recovery cylinder's (used when ``use_rec``). Returns whether any gap is free."""
     gaps[:] = True
-    any_free = True
+    any_free = gaps.shape[0] > 0
     for j in range(count):
         a = members[j]
         th = horizons[j]
         if b > th:
             # Recovery time beyond this aircraft's horizon: only the cylinder counts.
-            if rec_d > 0.0:
-                _free_points(work, rel[a], tsk, maxk, tstep, _CYL, rec_d, tthr, 0.0, 0.0, th,
-                             lookahead)
-            else:
+            if not use_rec:
                 continue
+            _free_points(work, re[a], rx[a], re[a], rx[a], False, tsk, maxk, tstep, 0.0, th,
+                         lookahead)
         else:
-            _free_points(work, rel[a], tsk, maxk, tstep, kind, d, tthr, rec_d, b, th,
+            _free_points(work, ce[a], cx[a], re[a], rx[a], use_rec, tsk, maxk, tstep, b, th,
                          lookahead)
         any_free = _and_gaps(gaps, work)
         if not any_free:
             break
-    if count == 0:
-        any_free = gaps.shape[0] > 0
     return any_free
 
 
 @njit(cache=True)
-def _kinematic_conflict(rel: np.ndarray, tsk: np.ndarray, d: float, tthr: float,
-                        alert_time: float, lookahead: float) -> bool:
+def _kinematic_conflict(e: np.ndarray, x: np.ndarray, tsk: np.ndarray, alert_time: float,
+                        lookahead: float) -> bool:
     """Some lattice track is in conflict before the alerting time (peripheral aircraft test)."""
-    for i in range(rel.shape[0]):
+    for i in range(e.shape[0]):
         t = tsk[i]
-        if _cd_future(_WCV, rel[i], d, tthr, 0.0, alert_time + t, t, lookahead):
+        if _cd_future(e[i], x[i], 0.0, alert_time + t, t, lookahead):
             return True
     return False
 
@@ -290,40 +343,42 @@ def _kinematic_conflict(rel: np.ndarray, tsk: np.ndarray, d: float, tthr: float,
 
 @njit(cache=True)
 def _recovery(gaps: np.ndarray, members: np.ndarray, horizons: np.ndarray, count: int,
-              rel: np.ndarray, tsk: np.ndarray, maxk: int, tstep: float, p: np.ndarray,
-              work: np.ndarray) -> tuple[float, float, int]:
+              rel: np.ndarray, we: np.ndarray, wx: np.ndarray, tsk: np.ndarray, maxk: int,
+              tstep: float, p: np.ndarray, work: np.ndarray) -> tuple[float, float, int]:
     """Recovery gaps for the corrective region's aircraft (compute_recovery_bands).
 
     Returns (recovery time, horizontal cylinder radius, n_factor); time and radius are -inf
     when recovery is impossible (and then no gap is free)."""
     lookahead = p[P_LOOKAHEAD]
-    dthr = p[P_DTHR]
-    tthr = p[P_TTHR]
     nmac = p[P_NMAC]
     nmac_v = p[P_NMAC_V]
+    ce = np.empty_like(we)
+    cx = np.empty_like(wx)
     nfactor = 0
-    if not _region_gaps(gaps, members, horizons, count, rel, tsk, maxk, tstep, _CYL, nmac,
-                        tthr, 0.0, 0.0, lookahead, work):
+    _cylinder_lines(rel, nmac, ce, cx)
+    if not _region_gaps(gaps, members, horizons, count, ce, cx, ce, cx, False, tsk, maxk,
+                        tstep, 0.0, lookahead, work):
         return -math.inf, -math.inf, nfactor
     h = p[P_MIN_H_RECOVERY]
     v = p[P_MIN_V_RECOVERY]
     factor = 1.0 - p[P_CA_FACTOR]
     while h > nmac or v > nmac_v:
-        if _region_gaps(gaps, members, horizons, count, rel, tsk, maxk, tstep, _CYL, h, tthr,
-                        0.0, 0.0, lookahead, work):
+        _cylinder_lines(rel, h, ce, cx)
+        if _region_gaps(gaps, members, horizons, count, ce, cx, ce, cx, False, tsk, maxk,
+                        tstep, 0.0, lookahead, work):
             red = 0.0
             green = lookahead + 1.0
             pivot = green - 1.0
             while green - red > p[P_REC_RESOLUTION]:
-                if _region_gaps(gaps, members, horizons, count, rel, tsk, maxk, tstep, _WCV,
-                                dthr, tthr, h, pivot, lookahead, work):
+                if _region_gaps(gaps, members, horizons, count, we, wx, ce, cx, True, tsk,
+                                maxk, tstep, pivot, lookahead, work):
                     green = pivot
                 else:
                     red = pivot
                 pivot = (red + green) / 2.0
             rtime = min(lookahead, green + p[P_REC_STABILITY]) if green <= lookahead else red
-            if _region_gaps(gaps, members, horizons, count, rel, tsk, maxk, tstep, _WCV, dthr,
-                            tthr, h, rtime, lookahead, work):
+            if _region_gaps(gaps, members, horizons, count, we, wx, ce, cx, True, tsk, maxk,
+                            tstep, rtime, lookahead, work):
                 return rtime, h, nfactor
         nfactor += 1
         h = max(nmac, h * factor)
@@ -337,8 +392,9 @@ def _recovery(gaps: np.ndarray, members: np.ndarray, horizons: np.ndarray, count
 
 
 @njit(cache=True)
-def _members(levels: np.ndarray, iv: np.ndarray, rel: np.ndarray, tsk: np.ndarray, level: int,
-             alert_time: float, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+def _members(levels: np.ndarray, iv: np.ndarray, we: np.ndarray, wx: np.ndarray,
+             tsk: np.ndarray, level: int, alert_time: float,
+             p: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
     """Aircraft of the region of ``level``: conflict aircraft (horizon = lookahead) then
     peripheral aircraft (horizon = alerting time)."""
     n = levels.shape[0]
@@ -354,7 +410,7 @@ def _members(levels: np.ndarray, iv: np.ndarray, rel: np.ndarray, tsk: np.ndarra
     for a in range(n):
         if levels[a] >= level or conflict_before(iv[a, 0], iv[a, 1], alert_time):
             continue
-        if _kinematic_conflict(rel[a], tsk, p[P_DTHR], p[P_TTHR], alert_time, lookahead):
+        if _kinematic_conflict(we[a], wx[a], tsk, alert_time, lookahead):
             members[count] = a
             horizons[count] = alert_time
             count += 1
@@ -378,6 +434,7 @@ def band_gaps(own: np.ndarray, traffic: np.ndarray, levels: np.ndarray,
     tstep = step / p[P_TURN_RATE]
     lat, tsk = _lattice(own, p, maxk)
     rel = _relative(lat, traffic)
+    we, wx = _wcv_lines(rel, p[P_DTHR], p[P_TTHR])
     iv = conflict_intervals(own, traffic, p)
     lookahead = p[P_LOOKAHEAD]
     work = np.empty(2 * maxk + 1, dtype=np.bool_)
@@ -386,23 +443,25 @@ def band_gaps(own: np.ndarray, traffic: np.ndarray, levels: np.ndarray,
     rec = np.zeros(ng, dtype=np.bool_)
     regions = np.zeros(ng, dtype=np.int64)
 
-    m3, h3, c3 = _members(levels, iv, rel, tsk, 3, p[P_ALERT3], p)
-    near_ok = _region_gaps(near, m3, h3, c3, rel, tsk, maxk, tstep, _WCV, p[P_DTHR], p[P_TTHR],
-                           0.0, 0.0, lookahead, work)
-    m2, h2, c2 = _members(levels, iv, rel, tsk, 2, p[P_ALERT2], p)
+    m3, h3, c3 = _members(levels, iv, we, wx, tsk, 3, p[P_ALERT3], p)
+    near_ok = _region_gaps(near, m3, h3, c3, we, wx, we, wx, False, tsk, maxk, tstep, 0.0,
+                           lookahead, work)
+    m2, h2, c2 = _members(levels, iv, we, wx, tsk, 2, p[P_ALERT2], p)
     recovery = False
     rtime, rdist, nfactor = math.nan, math.nan, -1
     if not near_ok:
         recovery = True
-        rtime, rdist, nfactor = _recovery(rec, m2, h2, c2, rel, tsk, maxk, tstep, p, work)
+        rtime, rdist, nfactor = _recovery(rec, m2, h2, c2, rel, we, wx, tsk, maxk, tstep, p,
+                                          work)
         for g in range(ng):
             regions[g] = RECOVERY if rec[g] else NEAR
         return regions, maxk, closed, recovery, rtime, rdist, nfactor
-    mid_ok = _region_gaps(mid, m2, h2, c2, rel, tsk, maxk, tstep, _WCV, p[P_DTHR], p[P_TTHR],
-                          0.0, 0.0, lookahead, work)
+    mid_ok = _region_gaps(mid, m2, h2, c2, we, wx, we, wx, False, tsk, maxk, tstep, 0.0,
+                          lookahead, work)
     if not mid_ok:
         recovery = True
-        rtime, rdist, nfactor = _recovery(rec, m2, h2, c2, rel, tsk, maxk, tstep, p, work)
+        rtime, rdist, nfactor = _recovery(rec, m2, h2, c2, rel, we, wx, tsk, maxk, tstep, p,
+                                          work)
     for g in range(ng):
         if recovery and rec[g]:
             regions[g] = RECOVERY

@@ -1,0 +1,151 @@
+"""DAA benchmarks: band computations per second, and (part ``sim``) scenarios per second.
+
+    python benchmarks/daa.py [--part bands|sim|all] [--repeats N] [--shared DIR]
+
+Part ``bands`` times, on the conformance encounters of ../shared (both DTHR files, 3,000
+encounters), single-threaded and after a warm-up that compiles every kernel:
+
+* full band computations per second (alert levels + kinematic bands + recovery + resolutions)
+  in a numba loop over the encounters, and through the Python API one call per encounter;
+* the ``kernels.resolutions`` fast path per second (what the simulator calls);
+* the same over the encounters that alert (level >= 2), where no shortcut applies.
+
+Each figure is the median of ``--repeats`` runs (default 5). Part ``sim`` is the simulator's
+(scenarios per second); it is added by the simulator's issue.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from numba import njit
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from aamverify.daa import kernels as kx  # noqa: E402
+from aamverify.daa.conformance import read_cases  # noqa: E402
+from aamverify.model import load_model  # noqa: E402
+
+
+def shared_dir(arg: str | None) -> Path:
+    if arg:
+        return Path(arg)
+    env = os.environ.get("AAMVERIFY_SHARED")
+    return Path(env) if env else ROOT.parent / "shared"
+
+
+def pack(cases) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Encounters as arrays: own (n, 4), traffic (n, m, 4) padded, counts (n,)."""
+    m = max(len(c.traffic) for c in cases)
+    own = np.array([c.own for c in cases], dtype=np.float64)
+    traffic = np.zeros((len(cases), m, 4), dtype=np.float64)
+    counts = np.zeros(len(cases), dtype=np.int64)
+    for i, c in enumerate(cases):
+        counts[i] = len(c.traffic)
+        if c.traffic:
+            traffic[i, : len(c.traffic)] = np.array(c.traffic)
+    return own, traffic, counts
+
+
+@njit(cache=True)
+def full_loop(own, traffic, counts, p):
+    acc = 0.0
+    for i in range(own.shape[0]):
+        tr = traffic[i, : counts[i]].copy()
+        levels = kx.alert_levels_raw(own[i], tr, p)
+        out = kx.bands_core(own[i], tr, levels, p)
+        acc += out[0].shape[0]
+    return acc
+
+
+@njit(cache=True)
+def resolution_loop(own, traffic, counts, p):
+    acc = 0.0
+    for i in range(own.shape[0]):
+        tr = traffic[i, : counts[i]].copy()
+        levels = kx.alert_levels_raw(own[i], tr, p)
+        r, left = kx.resolutions(own[i], tr, levels, p)
+        if np.isfinite(r):
+            acc += r
+    return acc
+
+
+def python_loop(cases, p):
+    for c in cases:
+        own, tr = c.arrays()
+        kx.bands_core(own, tr, kx.alert_levels_raw(own, tr, p), p)
+
+
+def rate(fn, n: int, repeats: int) -> tuple[float, list[float]]:
+    fn()  # warm-up / compile
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return n / statistics.median(times), times
+
+
+def part_bands(args) -> None:
+    model = load_model(None)
+    folder = shared_dir(args.shared) / "conformance" / "daidalus"
+    groups = []
+    for dthr, name in ((0.66, "dthr-0.66nmi.jsonl"), (1.0, "dthr-1.00nmi.jsonl")):
+        cases = read_cases(folder / name)
+        p = kx.params_array(model.daa, dthr, model.aircraft.ground_speed_mps,
+                            model.aircraft.turn_rate_deg_s)
+        alerting = [c for c in cases
+                    if max(kx.alert_levels_raw(*c.arrays(), p), default=0) >= 2]
+        groups.append((dthr, cases, alerting, p))
+    n = sum(len(g[1]) for g in groups)
+    na = sum(len(g[2]) for g in groups)
+    packed = [(pack(c), p) for _, c, _, p in groups]
+    packed_alerting = [(pack(a), p) for _, _, a, p in groups]
+
+    def run(loop, data):
+        def go():
+            for (own, tr, cnt), p in data:
+                loop(own, tr, cnt, p)
+        return go
+
+    print(f"DAA bands benchmark: {n} conformance encounters ({na} alerting), single thread, "
+          f"median of {args.repeats}")
+    for label, fn, count in (
+        ("full bands, numba loop", run(full_loop, packed), n),
+        ("full bands, Python call per encounter",
+         lambda: [python_loop(c, p) for _, c, _, p in groups], n),
+        ("resolutions fast path, numba loop", run(resolution_loop, packed), n),
+        ("full bands, alerting encounters only", run(full_loop, packed_alerting), na),
+        ("resolutions, alerting encounters only", run(resolution_loop, packed_alerting), na),
+    ):
+        r, times = rate(fn, count, args.repeats)
+        print(f"  {label:42s} {r:10.0f} /s   (runs: "
+              f"{', '.join(f'{t * 1e3:.0f}' for t in times)} ms for {count})")
+
+
+def part_sim(args) -> None:
+    print("sim: not implemented yet (the simulator's issue adds scenarios per second here)")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--part", choices=("bands", "sim", "all"), default="all")
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--shared", help="the shared folder (default ../shared or $AAMVERIFY_SHARED)")
+    args = ap.parse_args(argv)
+    if args.part in ("bands", "all"):
+        part_bands(args)
+    if args.part in ("sim", "all"):
+        part_sim(args)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
