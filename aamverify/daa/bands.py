@@ -61,6 +61,7 @@ __all__ = [
     "REGION_NAMES",
     "band_gaps",
     "bands_core",
+    "current_track_clear",
     "ranges_from_gaps",
     "resolutions_from_ranges",
 ]
@@ -110,25 +111,30 @@ def _lattice(own: np.ndarray, p: np.ndarray, maxk: int) -> tuple[np.ndarray, np.
     omega = p[P_TURN_RATE]
     radius = gs / omega
     tstep = step / omega
-    for i in range(n):
-        o = i - maxk
-        if o == 0:
-            out[i, 0], out[i, 1], out[i, 2], out[i, 3] = x0, y0, vx0, vy0
-            tsk[i] = 0.0
-            continue
-        side = 1.0 if o > 0 else -1.0
-        k = abs(o)
+    ct, st = math.cos(trk), math.sin(trk)
+    cd, sd = math.cos(step), math.sin(step)
+    out[maxk, 0], out[maxk, 1], out[maxk, 2], out[maxk, 3] = x0, y0, vx0, vy0
+    tsk[maxk] = 0.0
+    ck, sk = 1.0, 0.0  # cos and sin of k steps, by rotation (exact trig every 16 steps)
+    for k in range(1, maxk + 1):
+        if k % 16 == 0:
+            ck, sk = math.cos(k * step), math.sin(k * step)
+        else:
+            ck, sk = ck * cd - sk * sd, sk * cd + ck * sd
         t = k * tstep
-        th = trk + side * k * step
-        x = x0 + side * radius * (math.cos(trk) - math.cos(th))
-        y = y0 + side * radius * (math.sin(th) - math.sin(trk))
-        vx = gs * math.sin(th)
-        vy = gs * math.cos(th)
-        out[i, 0] = x - t * vx
-        out[i, 1] = y - t * vy
-        out[i, 2] = vx
-        out[i, 3] = vy
-        tsk[i] = t
+        for side in (1, -1):
+            cth = ct * ck - side * st * sk
+            sth = st * ck + side * ct * sk
+            x = x0 + side * radius * (ct - cth)
+            y = y0 + side * radius * (sth - st)
+            vx = gs * sth
+            vy = gs * cth
+            i = maxk + side * k
+            out[i, 0] = x - t * vx
+            out[i, 1] = y - t * vy
+            out[i, 2] = vx
+            out[i, 3] = vy
+            tsk[i] = t
     return out, tsk
 
 
@@ -472,6 +478,33 @@ def band_gaps(own: np.ndarray, traffic: np.ndarray, levels: np.ndarray,
         else:
             regions[g] = NONE
     return regions, maxk, closed, recovery, rtime, rdist, nfactor
+
+
+@njit(cache=True)
+def current_track_clear(own: np.ndarray, traffic: np.ndarray, levels: np.ndarray,
+                        p: np.ndarray) -> bool:
+    """A cheap sufficient test that the current track is not MID or worse (so there is no
+    resolution to compute): no intruder is a conflict aircraft, and the tracks one step
+    either side are free of every intruder over the level-2 alerting time (the longest
+    horizon a peripheral aircraft can have)."""
+    n = traffic.shape[0]
+    if n == 0:
+        return True
+    iv = conflict_intervals(own, traffic, p)
+    for a in range(n):
+        if levels[a] >= 2 or conflict_before(iv[a, 0], iv[a, 1], p[P_ALERT2]):
+            return False
+    lat, tsk = _lattice(own, p, 1)
+    rel = _relative(lat, traffic)
+    we, wx = _wcv_lines(rel, p[P_DTHR], p[P_TTHR])
+    tstep = p[P_STEP] / p[P_TURN_RATE]
+    work = np.empty(3, dtype=np.bool_)
+    for a in range(n):
+        _free_points(work, we[a], wx[a], we[a], wx[a], False, tsk, 1, tstep, 0.0,
+                     p[P_ALERT2], p[P_LOOKAHEAD])
+        if not (work[0] and work[1] and work[2]):
+            return False
+    return True
 
 
 @njit(cache=True)

@@ -65,6 +65,7 @@ from aamverify.daa.bands import (
     _track,
     band_gaps,
     bands_core,
+    current_track_clear,
     ranges_from_gaps,
     resolutions_from_ranges,
 )
@@ -140,7 +141,12 @@ __all__ = [
 @njit(cache=True)
 def resolutions(own: np.ndarray, traffic: np.ndarray, levels: np.ndarray,
                 p: np.ndarray) -> tuple[float, float]:
-    """(right, left) resolution tracks in rad; inf when none exists; NaN when not computed."""
+    """(right, left) resolution tracks in rad; inf when none exists; NaN when not computed.
+
+    Fast path: when no intruder is a conflict aircraft and the tracks one step either side
+    are free, the current track is NONE and (NaN, NaN) is returned without the bands."""
+    if current_track_clear(own, traffic, levels, p):
+        return np.nan, np.nan
     regions, maxk, closed, _, _, _, _ = band_gaps(own, traffic, levels, p)
     trk = _track(own[2], own[3])
     lo, hi, rg = ranges_from_gaps(regions, trk, p[P_STEP], maxk, closed)
