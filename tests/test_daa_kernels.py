@@ -251,3 +251,18 @@ def test_kernels_run_inside_njit():
     assert math.degrees(right) == pytest.approx(18.0)
     assert math.degrees(left) == pytest.approx(342.0)
     assert list(raw) == [2] and NEAR == 3
+
+
+def test_shown_level_uses_the_early_alerting_time_for_bands():
+    """A conflict starting at ~60 s: no alert and no resolution when fresh; while level 2 is
+    shown (hysteresis) it stays a conflict aircraft up to the 75 s early alerting time."""
+    p = params()
+    own = np.array([0.0, 0.0, 0.0, 44.4])
+    traffic = np.array([[0.0, 8860.0, 0.0, -44.4]])
+    t_in = kx.conflict_intervals(own, traffic, p)[0, 0]
+    assert 55.0 < t_in < 75.0
+    assert list(kx.alert_levels_raw(own, traffic, p)) == [0]
+    fresh = kx.resolutions(own, traffic, np.array([0]), p)
+    assert math.isnan(fresh[0]) and math.isnan(fresh[1])
+    shown = kx.resolutions(own, traffic, np.array([2]), p)
+    assert 0 < math.degrees(shown[0]) < 30 and 330 < math.degrees(shown[1]) < 360

@@ -32,6 +32,8 @@ from aamverify.daa.params import (
     P_ALERT3,
     P_CA_FACTOR,
     P_DTHR,
+    P_EARLY2,
+    P_EARLY3,
     P_LOOKAHEAD,
     P_MAX_RIGHT,
     P_MIN_H_RECOVERY,
@@ -399,22 +401,27 @@ def _recovery(gaps: np.ndarray, members: np.ndarray, horizons: np.ndarray, count
 
 @njit(cache=True)
 def _members(levels: np.ndarray, iv: np.ndarray, we: np.ndarray, wx: np.ndarray,
-             tsk: np.ndarray, level: int, alert_time: float,
+             tsk: np.ndarray, level: int, alert_time: float, early_time: float,
              p: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
     """Aircraft of the region of ``level``: conflict aircraft (horizon = lookahead) then
-    peripheral aircraft (horizon = alerting time)."""
+    peripheral aircraft (horizon = alerting time). A conflict aircraft's conflict starts
+    before the alerting time, or before the early alerting time while ``level`` is the level
+    shown for it (DaidalusCore.conflict_aircraft with hysteresis)."""
     n = levels.shape[0]
     members = np.empty(n, dtype=np.int64)
     horizons = np.empty(n, dtype=np.float64)
+    is_conflict = np.zeros(n, dtype=np.bool_)
     count = 0
     lookahead = p[P_LOOKAHEAD]
     for a in range(n):
-        if levels[a] >= level or conflict_before(iv[a, 0], iv[a, 1], alert_time):
+        t = early_time if levels[a] == level else alert_time
+        if conflict_before(iv[a, 0], iv[a, 1], t):
+            is_conflict[a] = True
             members[count] = a
             horizons[count] = lookahead
             count += 1
     for a in range(n):
-        if levels[a] >= level or conflict_before(iv[a, 0], iv[a, 1], alert_time):
+        if is_conflict[a]:
             continue
         if _kinematic_conflict(we[a], wx[a], tsk, alert_time, lookahead):
             members[count] = a
@@ -449,10 +456,10 @@ def band_gaps(own: np.ndarray, traffic: np.ndarray, levels: np.ndarray,
     rec = np.zeros(ng, dtype=np.bool_)
     regions = np.zeros(ng, dtype=np.int64)
 
-    m3, h3, c3 = _members(levels, iv, we, wx, tsk, 3, p[P_ALERT3], p)
+    m3, h3, c3 = _members(levels, iv, we, wx, tsk, 3, p[P_ALERT3], p[P_EARLY3], p)
     near_ok = _region_gaps(near, m3, h3, c3, we, wx, we, wx, False, tsk, maxk, tstep, 0.0,
                            lookahead, work)
-    m2, h2, c2 = _members(levels, iv, we, wx, tsk, 2, p[P_ALERT2], p)
+    m2, h2, c2 = _members(levels, iv, we, wx, tsk, 2, p[P_ALERT2], p[P_EARLY2], p)
     recovery = False
     rtime, rdist, nfactor = math.nan, math.nan, -1
     if not near_ok:

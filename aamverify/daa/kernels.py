@@ -35,9 +35,11 @@ Contract (all but ``params_array`` are ``@njit(cache=True)`` and callable from n
 ``resolutions(own, traffic, levels, p) -> (float, float)``
     Right and left resolution tracks (rad, clockwise from North, in [0, 2 pi)); ``np.inf`` when
     none exists on that side; ``np.nan`` (both) when not computed because the current track is
-    not MID or worse. ``levels`` (int64[n]) are the alert levels in force (raw or displayed):
-    an intruder with level >= L, or in conflict before level L's alerting time, is a conflict
-    aircraft of region L. Equal to the full bands' ``resolution_deg`` (a test holds them).
+    not MID or worse. ``levels`` (int64[n]) are the alert levels in force (raw from
+    ``alert_levels_raw``, or displayed from ``hysteresis_step``): an intruder is a conflict
+    aircraft of region L when its conflict starts before level L's alerting time, or before
+    the early alerting time while L is its level, as DAIDALUS does with hysteresis. Equal to
+    the full bands' ``resolution_deg`` (a test holds them together).
 
 ``bands_core(own, traffic, levels, p)``
     The full bands: ``(low, high, region, right, left, recovery, recovery_time,
