@@ -206,23 +206,56 @@ def _cylinder_line(r: np.ndarray, d: float) -> tuple[float, float]:
 
 @njit(cache=True)
 def _wcv_lines(rel: np.ndarray, d: float, tthr: float) -> tuple[np.ndarray, np.ndarray]:
+    """[E, X] of :func:`_wcv_line` for every intruder and lattice point (inlined loop)."""
     n, m = rel.shape[0], rel.shape[1]
     e = np.empty((n, m), dtype=np.float64)
     x = np.empty((n, m), dtype=np.float64)
+    sqd = d * d
     for a in range(n):
         for i in range(m):
-            e[a, i], x[a, i] = _wcv_line(rel[a, i], d, tthr)
+            sx, sy, vx, vy = rel[a, i, 0], rel[a, i, 1], rel[a, i, 2], rel[a, i, 3]
+            aa = vx * vx + vy * vy
+            if aa < 1e-200:  # (almost) no relative motion: the general formula handles the rest
+                e[a, i], x[a, i] = _wcv_line(rel[a, i], d, tthr)
+                continue
+            delta = sqd * aa - (sx * vy - sy * vx) ** 2
+            if delta < 0.0:
+                e[a, i], x[a, i] = math.inf, -math.inf
+                continue
+            sdotv = sx * vx + sy * vy
+            bq = 2.0 * sdotv + tthr * aa
+            cq = sx * sx + sy * sy + tthr * sdotv - sqd
+            discr = bq * bq - 4.0 * aa * cq
+            if discr < 0.0:
+                e[a, i], x[a, i] = math.inf, -math.inf
+                continue
+            e[a, i] = (-bq - math.sqrt(discr)) / (2.0 * aa)
+            x[a, i] = (-sdotv + math.sqrt(delta)) / aa
     return e, x
 
 
 @njit(cache=True)
 def _cylinder_lines(rel: np.ndarray, d: float, e: np.ndarray, x: np.ndarray) -> None:
+    """[E, X] of :func:`_cylinder_line` for every intruder and lattice point (inlined loop)."""
+    sqd = d * d
     for a in range(rel.shape[0]):
         for i in range(rel.shape[1]):
-            e[a, i], x[a, i] = _cylinder_line(rel[a, i], d)
+            sx, sy, vx, vy = rel[a, i, 0], rel[a, i, 1], rel[a, i, 2], rel[a, i, 3]
+            aa = vx * vx + vy * vy
+            if aa < 1e-200:
+                e[a, i], x[a, i] = _cylinder_line(rel[a, i], d)
+                continue
+            delta = sqd * aa - (sx * vy - sy * vx) ** 2
+            if delta <= 0.0:
+                e[a, i], x[a, i] = math.inf, -math.inf
+                continue
+            sdotv = sx * vx + sy * vy
+            root = math.sqrt(delta)
+            e[a, i] = (-sdotv - root) / aa
+            x[a, i] = (-sdotv + root) / aa
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _conflict_window(e: float, x: float, b: float, t: float) -> bool:
     """Conflict between b and t (Detection3D.conflictWithTrafficState): when b and t are
     (almost) equal, a conflict over [b, b + 1] that starts at b."""
@@ -234,7 +267,7 @@ def _conflict_window(e: float, x: float, b: float, t: float) -> bool:
     return conflict(max(b, e), min(t, x))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _los_at(e: float, x: float, tsk: float, tstep: float, lookahead: float) -> bool:
     """The straight continuation from turn point k is in loss during the next step, i.e. in
     conflict over [t_k, t_k + step time] (DAIDALUS v2.0.4 LOS_at)."""
@@ -243,7 +276,7 @@ def _los_at(e: float, x: float, tsk: float, tstep: float, lookahead: float) -> b
     return _conflict_window(e, x, tsk, tsk + tstep)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _cd_future(e: float, x: float, b: float, t: float, tsk: float, lookahead: float) -> bool:
     """Conflict of the straight continuation over [max(b, t_k), min(lookahead, t)]
     (DaidalusIntegerBands.CD_future_traj)."""

@@ -66,7 +66,11 @@ def almost_equals(a: float, b: float) -> bool:
 @njit(cache=True)
 def almost_less(a: float, b: float) -> bool:
     """a < b and not almost equal."""
-    return a < b and not almost_equals(a, b)
+    if not a < b:
+        return False
+    if b - a > 1e-9 * (abs(a) + abs(b)):  # far beyond 16348 ulps: certainly not equal
+        return True
+    return not almost_equals(a, b)
 
 
 @njit(cache=True)
