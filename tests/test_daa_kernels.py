@@ -234,6 +234,11 @@ def test_gap_of_more_than_5_s_resets():
     assert run_sequence([(0.0, NO_CONFLICT), (5.5, (10.0, 60.0))]) == [0, 3]
 
 
+def test_same_time_twice_changes_nothing():
+    steps = [(0.0, NO_CONFLICT), (1.0, (10.0, 60.0)), (1.0, (10.0, 60.0)), (2.0, (10.0, 60.0))]
+    assert run_sequence(steps) == [0, 0, 0, 3]
+
+
 def test_kernels_run_inside_njit():
     from numba import njit
 

@@ -147,7 +147,8 @@ def hysteresis_step(state: np.ndarray, intervals: np.ndarray, t: float,
     ``intervals`` are the intruders' conflict intervals from :func:`conflict_intervals`, in the
     same order as the state rows. A level already shown is kept while the conflict starts before
     its early alerting time; M-of-N, persistence and the reset after a gap of more than the
-    hysteresis time follow DAIDALUS' HysteresisData."""
+    hysteresis time (or a step back in time) follow DAIDALUS' HysteresisData. A second call
+    at the same ``t`` returns the levels of the first and changes nothing."""
     m = int(p[P_M])
     n = int(p[P_N])
     hyst = p[P_HYST_TIME]
@@ -158,6 +159,10 @@ def hysteresis_step(state: np.ndarray, intervals: np.ndarray, t: float,
         row = state[i]
         last_time = row[S_LAST_TIME]
         shown = int(row[S_LAST_VALUE])
+        if last_time == t:
+            # Already updated at this time: the level stands (isUpdatedAtCurrentTime).
+            out[i] = shown
+            continue
         fresh = not math.isnan(last_time) and last_time < t
         a3 = p[P_EARLY3] if fresh and shown == 3 else p[P_ALERT3]
         a2 = p[P_EARLY2] if fresh and shown == 2 else p[P_ALERT2]
