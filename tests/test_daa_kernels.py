@@ -80,6 +80,7 @@ def test_loss_of_well_clear_gives_recovery():
     levels, bands, right, left, (rec, rtime, nf) = bands_deg(own, head_on, p)
     assert rec is True and rtime == -math.inf and bands == [[0.0, 360.0, "NEAR"]]
     assert right == math.inf and left == -math.inf
+    assert kx.resolutions(own, head_on, levels, p) == (math.inf, math.inf)
 
 
 # ------------------------------------------------------------------------------------------

@@ -33,13 +33,15 @@ Contract (all but ``params_array`` are ``@njit(cache=True)`` and callable from n
     than 5 s. ``intervals`` is :func:`conflict_intervals` of the same intruders.
 
 ``resolutions(own, traffic, levels, p) -> (float, float)``
-    Right and left resolution tracks (rad, clockwise from North, in [0, 2 pi)); ``np.inf`` when
-    none exists on that side; ``np.nan`` (both) when not computed because the current track is
-    not MID or worse. ``levels`` (int64[n]) are the alert levels in force (raw from
-    ``alert_levels_raw``, or displayed from ``hysteresis_step``): an intruder is a conflict
-    aircraft of region L when its conflict starts before level L's alerting time, or before
-    the early alerting time while L is its level, as DAIDALUS does with hysteresis. Equal to
-    the full bands' ``resolution_deg`` (a test holds them together).
+    Right and left resolution tracks (rad, clockwise from North, in [0, 2 pi)); ``np.inf``
+    (positive, on either side) when none exists on that side -- the full bands and the
+    conformance files say ``-inf`` for the left; ``np.nan`` (both) when not computed because
+    the current track is not MID or worse. ``levels`` (int64[n]) are the alert levels in
+    force (raw from ``alert_levels_raw``, or displayed from ``hysteresis_step``): an intruder
+    is a conflict aircraft of region L when its conflict starts before level L's alerting
+    time, or before the early alerting time while L is its level, as DAIDALUS does with
+    hysteresis. Equal to the full bands' ``resolution_deg`` (a test holds them together).
+    The ownship's ground speed must be > 0 (its track defines the lattice).
 
 ``bands_core(own, traffic, levels, p)``
     The full bands: ``(low, high, region, right, left, recovery, recovery_time,
@@ -152,4 +154,5 @@ def resolutions(own: np.ndarray, traffic: np.ndarray, levels: np.ndarray,
     regions, maxk, closed, _, _, _, _ = band_gaps(own, traffic, levels, p)
     trk = _track(own[2], own[3])
     lo, hi, rg = ranges_from_gaps(regions, trk, p[P_STEP], maxk, closed)
-    return resolutions_from_ranges(lo, hi, rg, trk)
+    right, left = resolutions_from_ranges(lo, hi, rg, trk)
+    return right, abs(left)
