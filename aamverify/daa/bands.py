@@ -22,11 +22,12 @@ Region codes follow DAIDALUS' order: ``NONE`` 0, ``FAR`` 1, ``MID`` 2, ``NEAR`` 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
-from aamverify.daa.alerting import conflict_intervals
+from aamverify.daa.alerting import alert_levels_raw, conflict_intervals
 from aamverify.daa.params import (
     P_ALERT2,
     P_ALERT3,
@@ -56,6 +57,9 @@ from aamverify.daa.wellclear import (
 
 __all__ = [
     "FAR",
+    "DirectionBands",
+    "Recovery",
+    "direction_bands",
     "MID",
     "NEAR",
     "NONE",
@@ -730,3 +734,63 @@ def bands_core(own: np.ndarray, traffic: np.ndarray, levels: np.ndarray, p: np.n
     lo, hi, rg = ranges_from_gaps(regions, trk, p[P_STEP], maxk, closed)
     right, left = resolutions_from_ranges(lo, hi, rg, trk)
     return lo, hi, rg, right, left, recovery, rtime, rdist, nfactor
+
+
+# ------------------------------------------------------------------------------------------
+# The Python view.
+
+
+@dataclass(frozen=True)
+class Recovery:
+    """Recovery information: time (s, -inf when impossible), cylinder radius (m, -inf when
+    impossible) and the number of shrink rounds."""
+
+    time_s: float
+    horizontal_distance_m: float
+    n_factor: int
+
+
+@dataclass(frozen=True)
+class DirectionBands:
+    """Alert levels, conflict intervals, track bands and resolutions for one ownship.
+
+    ``bands`` are ``(low_deg, high_deg, region)`` covering [0, 360); ``right_deg``/``left_deg``
+    are None when not computed (current track not MID or worse) and +inf / -inf when none
+    exists; ``recovery`` is None unless recovery bands were computed."""
+
+    levels: tuple[int, ...]
+    intervals: tuple[tuple[float, float] | None, ...]
+    bands: tuple[tuple[float, float, str], ...]
+    right_deg: float | None
+    left_deg: float | None
+    recovery: Recovery | None
+
+
+def direction_bands(own: np.ndarray, traffic: np.ndarray, p: np.ndarray,
+                    levels: np.ndarray | None = None) -> DirectionBands:
+    """Stateless DAIDALUS-compatible bands for ``own`` (4,) against ``traffic`` (n, 4) with
+    parameters ``p``; ``levels`` default to the stateless alert levels."""
+    own = np.ascontiguousarray(own, dtype=np.float64)
+    traffic = np.ascontiguousarray(np.asarray(traffic, dtype=np.float64).reshape(-1, 4))
+    if levels is None:
+        levels = alert_levels_raw(own, traffic, p)
+    levels = np.ascontiguousarray(levels, dtype=np.int64)
+    iv = conflict_intervals(own, traffic, p)
+    lo, hi, rg, right, left, recovery, rtime, rdist, nfactor = bands_core(own, traffic, levels,
+                                                                           p)
+    intervals = tuple((float(a), float(b)) if conflict(a, b) else None for a, b in iv)
+
+    def deg(x: float) -> float | None:
+        if math.isnan(x):
+            return None
+        return math.degrees(x) if math.isfinite(x) else float(x)
+
+    return DirectionBands(
+        levels=tuple(int(v) for v in levels),
+        intervals=intervals,
+        bands=tuple((math.degrees(a), math.degrees(b), REGION_NAMES[int(r)])
+                    for a, b, r in zip(lo, hi, rg, strict=True)),
+        right_deg=deg(right),
+        left_deg=deg(left),
+        recovery=Recovery(float(rtime), float(rdist), int(nfactor)) if recovery else None,
+    )

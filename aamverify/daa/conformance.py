@@ -20,8 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from aamverify.daa.alerting import alert_levels_raw, conflict_intervals
-from aamverify.daa.bands import REGION_NAMES, bands_core
+from aamverify.daa.bands import direction_bands
 from aamverify.errors import InputError
 
 __all__ = [
@@ -184,28 +183,19 @@ def _num(x: float) -> float | str:
 def compute(case: Case, p: np.ndarray) -> dict[str, Any]:
     """DAIDALUS-format answer for one case with parameter vector ``p`` (stateless alerting)."""
     own, traffic = case.arrays()
-    levels = alert_levels_raw(own, traffic, p)
-    iv = conflict_intervals(own, traffic, p)
-    lo, hi, rg, right, left, recovery, rtime, rdist, nfactor = bands_core(own, traffic, levels, p)
-    intervals: list[list[float] | None] = []
-    for tin, tout in iv:
-        ok = tin < tout and not math.isclose(tin, tout, rel_tol=1e-13, abs_tol=0.0)
-        intervals.append([round(float(tin), 6), round(float(tout), 6)] if ok else None)
-    bands = [[round(math.degrees(a), 6), round(math.degrees(b), 6), REGION_NAMES[int(r)]]
-             for a, b, r in zip(lo, hi, rg, strict=True)]
-
-    def res(x: float) -> float | str | None:
-        return None if math.isnan(x) else _num(math.degrees(x) if math.isfinite(x) else x)
-
+    b = direction_bands(own, traffic, p)
     rec = None
-    if recovery:
-        rec = {"time_s": _num(rtime), "horizontal_distance_m": _num(rdist),
-               "n_factor": int(nfactor)}
+    if b.recovery is not None:
+        rec = {"time_s": _num(b.recovery.time_s),
+               "horizontal_distance_m": _num(b.recovery.horizontal_distance_m),
+               "n_factor": b.recovery.n_factor}
     return {
-        "alert_levels": [int(v) for v in levels],
-        "corrective_conflict_interval_s": intervals,
-        "direction_bands_deg": bands,
-        "resolution_deg": {"right": res(right), "left": res(left)},
+        "alert_levels": list(b.levels),
+        "corrective_conflict_interval_s": [
+            None if iv is None else [round(iv[0], 6), round(iv[1], 6)] for iv in b.intervals],
+        "direction_bands_deg": [[round(lo, 6), round(hi, 6), r] for lo, hi, r in b.bands],
+        "resolution_deg": {"right": None if b.right_deg is None else _num(b.right_deg),
+                           "left": None if b.left_deg is None else _num(b.left_deg)},
         "recovery": rec,
     }
 
