@@ -77,6 +77,7 @@ def cmd_bands(args: argparse.Namespace) -> int:
                 raise InputError(f"{args.input} line {case.line}: expected lacks "
                                  f"{', '.join(missing)}: allowed an object with "
                                  f"{', '.join(_KEYS)}")
+    compute(cases[0], params[dthrs[0]])  # load (or compile) the kernels outside the timing
     start = time.perf_counter()
     results = [compute(case, params[d]) for case, d in zip(cases, dthrs, strict=True)]
     seconds = time.perf_counter() - start
@@ -102,7 +103,7 @@ def cmd_bands(args: argparse.Namespace) -> int:
         print_json(summary)
         return EXIT_OK
     print(f"{len(cases)} encounters (DTHR {', '.join(f'{d:g}' for d in sorted(set(dthrs)))} "
-          f"nmi) computed in {seconds:.2f} s" + (f", written to {args.output}"
+          f"nmi) computed in {seconds:.2f} s (kernels loaded)" + (f", written to {args.output}"
                                                  if args.output else ""))
     if scored:
         conf = summary["conformance"]
