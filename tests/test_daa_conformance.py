@@ -58,12 +58,12 @@ def test_conformance_targets(dthr):
 
 
 @pytest.mark.parametrize("dthr", [0.66, 1.0])
-def test_conformance_known_mismatches_only(dthr):
-    """The remaining differences are the two documented ones (docs/daa.md), no others."""
+def test_conformance_is_exact(dthr):
+    """No mismatch class remains (docs/daa.md): every edge within 1e-3 deg, every resolution
+    within 1e-3 deg, every recovery within 0.5 s with its n_factor."""
     s = summary_of(dthr)
-    known = {"dthr-0.66nmi/c41", "dthr-0.66nmi/c503"}
-    for key in ("bands_exact", "resolutions_exact", "recovery"):
-        assert set(s[key]["misses"]) <= known, key
+    for key in ("bands_exact", "resolutions_exact", "recovery", "all_ok"):
+        assert s[key]["misses"] == [], key
 
 
 @pytest.mark.parametrize("dthr", [0.66, 1.0])
