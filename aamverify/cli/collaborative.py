@@ -1,0 +1,213 @@
+"""``aamverify simulate|prove collaborative``: the discrete trace of one configuration, and the
+proof of exclusivity, termination and legality over a whole set."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from aamverify.cli.common import (
+    EPILOG,
+    EXIT_OK,
+    VERDICT_EXIT,
+    check_writable,
+    print_json,
+    scenario_id,
+)
+from aamverify.errors import InputError
+
+EXIT_DISAGREE = 4
+PROVE_EPILOG = EPILOG.replace("3 UNKNOWN", "3 UNKNOWN, 4 the engines disagree")
+
+
+def register(groups: dict) -> None:
+    """Add ``simulate collaborative`` and ``prove collaborative``."""
+    p = groups["simulate"].add_parser(
+        "collaborative", epilog=EPILOG,
+        help="the discrete trace of one configuration (or replay a trace file)")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--scenario", type=scenario_id, metavar="ID")
+    src.add_argument("--trace", metavar="FILE", help="replay a trace file written by prove")
+    p.add_argument("--set", default="collab_u", metavar="NAME",
+                   help="collab_u (default) or collab_rec")
+    p.add_argument("--offsets", metavar="S,S,...",
+                   help="departure offsets in seconds, one per regular aircraft, each in "
+                        "[0, T) with T the cell time (default: all 0)")
+    p.add_argument("--priority", metavar="ID,ID,...",
+                   help="priority order, highest first (default: the protocol file's)")
+    p.add_argument("--phase", choices=("interleaved", "aligned"), default="interleaved",
+                   help="collab_rec: the intruder's phase against cell boundaries")
+    p.add_argument("--model", metavar="FILE",
+                   help="protocol file (default: models/collaborative.toml)")
+    p.add_argument("--out", metavar="FILE", help="also write the trace as a JSON trace file")
+    p.add_argument("--json", action="store_true", help="print the trace as JSON")
+    p.set_defaults(func=cmd_simulate)
+
+    p = groups["prove"].add_parser(
+        "collaborative", epilog=PROVE_EPILOG,
+        help="exclusivity, termination and legality over every configuration and timing")
+    p.add_argument("--model", metavar="FILE",
+                   help="protocol file (default: models/collaborative.toml)")
+    p.add_argument("--set", default="collab_u", metavar="NAME",
+                   help="collab_u (default) or collab_rec")
+    p.add_argument("--engine", choices=("explicit", "z3", "cpsat", "all"), default="explicit")
+    p.add_argument("--priorities", choices=("file", "all"), default="file",
+                   help="the file's priority order, or all permutations of the aircraft ids")
+    p.add_argument("--time-limit", type=float, default=600.0, metavar="S",
+                   help="limit per symbolic engine in seconds; hitting it is UNKNOWN")
+    p.add_argument("--out-dir", default="counterexamples", metavar="DIR",
+                   help="where counterexample traces are written (default ./counterexamples)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of text")
+    p.set_defaults(func=cmd_prove)
+
+
+def _protocol(args: argparse.Namespace):
+    from aamverify.collaborative.protocol import load_protocol
+
+    return load_protocol(args.model)
+
+
+def _parse_list(text: str, flag: str, kind=float) -> list:
+    try:
+        return [kind(x) for x in text.split(",")]
+    except ValueError:
+        raise InputError(f"{flag} {text!r}: allowed a comma-separated list of "
+                         f"{'numbers' if kind is float else 'integers'}") from None
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from aamverify.collaborative.explicit import instance
+    from aamverify.collaborative.timing import weak_orders
+    from aamverify.collaborative.trace import make_trace, read_trace, write_trace
+    from aamverify.scenarios import family_of
+
+    if args.out:
+        check_writable(args.out)
+    if args.trace:
+        trace, recorded = read_trace(args.trace)
+        same = trace.to_json()["events"] == recorded
+        _print_trace(trace, args.json)
+        if not same:
+            print(f"replay of {args.trace}: the events DIFFER from the recorded ones",
+                  file=sys.stderr)
+            return 1
+        print(f"replay of {args.trace}: the same {len(recorded)} events"
+              f"{'' if trace.violated is None else ', the same violation'}", file=sys.stderr)
+        return EXIT_OK if trace.violated is None else 1
+    protocol = _protocol(args)
+    model = protocol.model
+    spec = model.set(args.set)
+    if spec.method != "collaborative":
+        allowed = [n for n, s in model.sets.items() if s.method == "collaborative"]
+        raise InputError(f"--set {args.set}: a {spec.method} set: allowed {', '.join(allowed)}")
+    family = family_of(model, args.set)
+    scenario = family.unrank(family.check_id(args.scenario))
+    regular = scenario.n_aircraft - (1 if scenario.intruder else 0)
+    offsets = None
+    if args.offsets:
+        secs = _parse_list(args.offsets, "--offsets")
+        cell = model.cell_time_s
+        if len(secs) != regular or not all(0 <= s < cell for s in secs):
+            raise InputError(f"--offsets {args.offsets}: allowed {regular} offsets in seconds, "
+                             f"each in [0, {cell:.3f}) (one cell time)")
+        distinct = sorted(set(secs))
+        offsets = tuple(distinct.index(s) for s in secs)  # the weak order: all that matters
+        assert offsets in weak_orders(regular)
+    ranks = None
+    if args.priority:
+        order = _parse_list(args.priority, "--priority", int)
+        n = scenario.n_aircraft
+        if sorted(order) != list(range(n)):
+            raise InputError(f"--priority {args.priority}: allowed a permutation of 0..{n - 1}")
+        ranks = [0] * n
+        for rank, a in enumerate(order):
+            ranks[a] = rank
+    plans = None
+    if scenario.intruder:
+        from aamverify.scenarios import Scenario
+        from aamverify.strategic.prove import plan_scenario
+        from aamverify.verdict import Verdict
+
+        regular_sc = Scenario(scenario.missions[:-1])
+        outcome = plan_scenario(family.lattice, regular_sc)
+        if outcome.verdict != Verdict.PROVED or outcome.plan is None:
+            raise InputError(f"no proved strategic plan for the regular aircraft: "
+                             f"{outcome.verdict}")
+        plans = outcome.plan.paths
+    inst = instance(protocol, scenario, offsets, ranks, plans, args.phase)
+    timing = ("offsets (ticks) " + ",".join(str(int(a[0])) for a in inst.attempts[:regular])
+              + (f"; intruder {args.phase}" if scenario.intruder else ""))
+    trace = make_trace(protocol, args.set, args.scenario, timing, inst)
+    if args.out:
+        write_trace(trace, args.out)
+    _print_trace(trace, args.json)
+    if args.out:
+        print(f"trace written to {args.out}", file=sys.stderr)
+    return EXIT_OK if trace.violated is None else 1
+
+
+def _print_trace(trace, as_json: bool) -> None:
+    data = trace.to_json()
+    if as_json:
+        print_json(data)
+        return
+    print(f"{trace.protocol.name} protocol ({trace.protocol.source}), set {trace.set_name}, "
+          f"scenario {trace.scenario_id}, {trace.timing}")
+    for a in data["aircraft"]:
+        plan = f" plan {a['plan']}" if a["plan"] else ""
+        print(f"  {a['id']} {a['origin']:>2} -> {a['destination']:<2} {a['role']:8} priority "
+              f"rank {a['priority_rank']}, entry attempts at ticks {a['attempts_ticks'][:4]}"
+              f"{' ...' if len(a['attempts_ticks']) > 4 else ''}{plan}")
+    print(f"  (1 tick = {data['tick_s']} s; {data['ticks_per_cell']} ticks per cell time)")
+    for e in data["events"]:
+        other = "" if e["other"] is None else f"  ({e['other']})"
+        print(f"  {e['tick']:>4} {e['time_s']:>8.1f}s  {e['aircraft']}  {e['event']:<12} "
+              f"cell {e['cell']}{other}")
+    print(f"result: {data['result']['summary']}; extra cells {data['result']['extra_cells']}")
+
+
+def cmd_prove(args: argparse.Namespace) -> int:
+    from aamverify.collaborative.prove import ENGINES, prove
+
+    protocol = _protocol(args)
+    if not args.time_limit > 0:
+        raise InputError(f"--time-limit {args.time_limit}: allowed > 0 seconds")
+    engines = ENGINES if args.engine == "all" else (args.engine,)
+    report = prove(protocol, args.set, engines, args.priorities, args.time_limit, args.out_dir)
+    s = report.summary()
+    if args.json:
+        print_json(s)
+    else:
+        _print_prove(s)
+    if not report.agree:
+        return EXIT_DISAGREE
+    return VERDICT_EXIT[report.verdict]
+
+
+def _print_prove(s: dict) -> None:
+    c = s["coverage"]
+    print(f"prove collaborative --set {s['set']} ({s['protocol']}: {s['protocol_file']}): "
+          f"{s['verdict']}")
+    print(f"  covers      {c['configurations']:,} configurations x {c['timings']} timings x "
+          f"{c['priority_orders']} priority order(s) = {c['plays']:,} plays; {c['horizon']}")
+    print(f"  timing      {c['timing_family']}")
+    for prop, v in s["properties"].items():
+        by = ", ".join(f"{e} {x}" for e, x in v["by_engine"].items())
+        print(f"  {prop:12} {v['verdict']:15} ({by})")
+        print(f"               {v['statement']}")
+    for name, e in s["engines"].items():
+        print(f"  engine      {name}: {e['verdict']} in {e['wall_s']} s — {e['detail']}")
+    if len(s["engines"]) > 1:
+        print(f"  agreement   {'all engines agree' if s['engines_agree'] else 'ENGINES DISAGREE'}")
+    if "explicit" in s:
+        out = ", ".join(f"{k} {v['plays']:,} plays / {v['configurations']:,} configurations"
+                        for k, v in s["explicit"]["outcomes"].items())
+        print(f"  outcomes    {out}")
+        cost = s["explicit"]["cost"]
+        if cost:
+            print(f"  cost        {cost['mean_extra_cells_per_aircraft']} extra cells per "
+                  "aircraft (mean over completed plays), worst "
+                  f"{cost['worst_extra_cells_one_aircraft']}")
+    for prop, paths in s.get("counterexample_traces", {}).items():
+        for path in paths:
+            print(f"  trace       {prop}: {path}")
