@@ -123,11 +123,24 @@ def build(protocol: Protocol, set_name: str, priorities: str = "file",
                                      intr.retry_wait_s), priorities)
 
 
+_PLANS: dict = {}
+
+
 def strategic_plans(regular: UniformFamily, triple_ids: np.ndarray) -> np.ndarray:
-    """Optimal strategic plans of the regular triples, each PROVED (checker + Z3)."""
+    """Optimal strategic plans of the regular triples, each PROVED (checker + Z3); kept for the
+    process so that several proofs over one set plan once."""
+    key = (regular.lattice.radius, regular.n_aircraft, triple_ids.tobytes())
+    if key not in _PLANS:
+        _PLANS[key] = _plan_triples(regular, triple_ids)
+    return _PLANS[key]
+
+
+def _plan_triples(regular: UniformFamily, triple_ids: np.ndarray) -> np.ndarray:
+    import os
+
     from aamverify.strategic.prove import prove_set
 
-    report = prove_set(regular, triple_ids.tolist(), workers=1)
+    report = prove_set(regular, triple_ids.tolist(), workers=os.cpu_count() or 1)
     if report.verdict != Verdict.PROVED:
         raise InputError(f"strategic plans of the regular aircraft: {report.verdict}")
     by_id = {r.scenario_id: r.paths for r in report.records}

@@ -139,9 +139,9 @@ def trace_of(protocol: Protocol, configs: Configs, play: Play,
 
 
 def smallest_counterexamples(protocol: Protocol, configs: Configs, ex: Exploration, prop: str,
-                             k: int = 3, scan: int = 2000) -> list[Play]:
-    """Up to ``k`` violating plays of ``prop`` with the shortest traces (earliest violation),
-    chosen among the first ``scan`` violating plays in id order."""
+                             k: int = 3, scan: int = 400) -> list[Play]:
+    """Up to ``k`` violating plays of ``prop``, of different configurations, with the shortest
+    traces (earliest violation), chosen among the first ``scan`` violating plays in id order."""
     hits = np.argwhere(np.isin(ex.status, KINDS[prop]))[:scan]
     scored = []
     for s, w, r in hits:
@@ -149,7 +149,11 @@ def smallest_counterexamples(protocol: Protocol, configs: Configs, ex: Explorati
         t = trace_of(protocol, configs, play)
         scored.append((int(t.events[-1][0]), len(t.events), play))
     scored.sort(key=lambda x: (x[0], x[1], x[2].config))
-    return [p for *_, p in scored[:k]]
+    out: list[Play] = []
+    for *_, play in scored:  # one per configuration, so the few shown are different cases
+        if all(p.config != play.config for p in out):
+            out.append(play)
+    return out[:k]
 
 
 def prove(protocol: Protocol, set_name: str, engines: tuple[str, ...] = ("explicit",),

@@ -145,6 +145,10 @@ def read_trace(path: str | Path) -> tuple[Trace, list[dict]]:
         for i, a in enumerate(aircraft):
             attempts[i, :len(a["attempts_ticks"])] = a["attempts_ticks"]
             plan[i, :len(a["plan"] or [])] = a["plan"] or []
+        n_cells = tables_of(protocol).distance.shape[0]
+        if ((origin < 0) | (origin >= n_cells) | (dest < 0) | (dest >= n_cells)).any():
+            raise InputError(f"{src}: a mission cell is off the lattice: allowed "
+                             f"0..{n_cells - 1}")
         inst = Instance(origin, dest, initial_headings(tables_of(protocol), origin, dest),
                         np.array([a["priority_rank"] for a in aircraft], dtype=np.int64),
                         attempts,
@@ -153,9 +157,6 @@ def read_trace(path: str | Path) -> tuple[Trace, list[dict]]:
         recorded = data["events"]
     except (KeyError, TypeError, ValueError) as exc:
         raise InputError(f"{src}: malformed trace file (missing or bad field: {exc})") from None
-    n_cells = tables_of(protocol).distance.shape[0]
-    if ((origin < 0) | (origin >= n_cells) | (dest < 0) | (dest >= n_cells)).any():
-        raise InputError(f"{src}: a mission cell is off the lattice: allowed 0..{n_cells - 1}")
     trace = make_trace(protocol, data.get("set", "?"), data.get("scenario"),
                        data.get("timing", "?"), inst)
     return trace, recorded
