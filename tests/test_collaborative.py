@@ -13,7 +13,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from aamverify.cli import main
-from aamverify.collaborative import configs, explicit, semantics as sem
+from aamverify.collaborative import configs, explicit
+from aamverify.collaborative import semantics as sem
 from aamverify.collaborative.protocol import load_protocol
 from aamverify.collaborative.prove import KINDS, Play, prove, trace_of
 from aamverify.collaborative.trace import read_trace, write_trace
