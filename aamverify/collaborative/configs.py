@@ -51,18 +51,15 @@ class Configs:
                 "plays": int(self.count * self.attempts.shape[0] * self.ranks.shape[0])}
 
 
-def priority_table(protocol: Protocol, n: int, which: str, intruder: bool) -> np.ndarray:
-    """Priority ranks: the file's rule, or every permutation (``all``; the intruder stays last
-    in ``collab_rec`` since it is not part of the collaborating fleet)."""
+def priority_table(protocol: Protocol, n: int, which: str) -> np.ndarray:
+    """Priority ranks: the file's rule, or every permutation of the aircraft (``all``; in
+    ``collab_rec`` the intruder is permuted too, so it may outrank regulars)."""
     if which == "file":
         return protocol.priority_ranks(n)[None, :]
-    k = n - 1 if intruder else n
     rows = []
-    for perm in itertools.permutations(range(k)):
+    for perm in itertools.permutations(range(n)):
         ranks = np.empty(n, dtype=np.int64)
-        ranks[list(perm)] = np.arange(k)
-        if intruder:
-            ranks[n - 1] = n - 1
+        ranks[list(perm)] = np.arange(n)
         rows.append(ranks)
     return np.array(rows, dtype=np.int64)
 
@@ -87,7 +84,7 @@ def build(protocol: Protocol, set_name: str, priorities: str = "file",
         offs = offsets_table(protocol, n)
         attempts = offs[:, :, None]
         names = tuple("offsets " + ",".join(map(str, o)) for o in offs)
-        ranks = priority_table(protocol, n, priorities, False)
+        ranks = priority_table(protocol, n, priorities)
         return Configs(set_name, family, missions, None, attempts, names,
                        np.zeros(n, dtype=np.int64), ranks,
                        describe_uniform(protocol.timing.uniform_offsets, n), priorities)
@@ -115,7 +112,7 @@ def build(protocol: Protocol, set_name: str, priorities: str = "file",
         attempts[w, n - 1, :len(sch)] = sch
     is_intruder = np.zeros(n, dtype=np.int64)
     is_intruder[n - 1] = 1
-    ranks = priority_table(protocol, n, priorities, True)
+    ranks = priority_table(protocol, n, priorities)
     return Configs(set_name, family, missions, plans, attempts,
                    tuple(f"intruder {p}" for p in protocol.timing.intruder_phases),
                    is_intruder, ranks,
