@@ -1,0 +1,333 @@
+"""The continuous simulator: turn-rate-limited aircraft at constant speed, flown in closed form.
+
+Every aircraft flies at constant ground speed ``v`` with a turn-rate limit ``ω``. Once per
+decision period ``Δt`` (1 s in the paper) each active aircraft chooses a *command* — a turn
+direction ``s`` (+1 clockwise, −1 counter-clockwise, 0 straight) and a target track — and flies
+it for the whole interval as an exact arc at rate ``ω`` until the target track is reached, then
+straight on. The state at the end of the interval is computed in closed form (no integration
+step), so a trajectory is fully described by the states at the decision instants plus each
+interval's ``(s, turn time)``; :func:`position_in_interval` re-creates any point in between, and
+:mod:`aamverify.metrics` measures separations from exactly that description.
+
+Guidance (what the command is):
+
+- ``Guidance.DIRECT`` — "no DAA": every aircraft turns toward its destination and ignores the
+  traffic. It exists to test the flight model and the arrival rule; it is never a DAA result.
+- ``Guidance.DAA`` — the paper's Fig. 4 logic over the DAIDALUS-compatible kernels of
+  :mod:`aamverify.daa.kernels` (see ``docs/sim.md``).
+
+Arrival rule: an aircraft whose distance to its destination centroid is at most the *capture
+radius* at a decision instant has arrived; it leaves the airspace at that instant and is no longer
+traffic. The capture radius defaults to ``v·Δt`` (44.4 m), the distance flown in one decision
+period: an aircraft flying straight at its destination has successive decision positions
+``v·Δt`` apart along the line to it, so one of them always falls inside — it can never step over
+its destination — and arrival is late by less than one period.
+
+Everything is deterministic: no randomness, aircraft handled in id order, all aircraft deciding
+from the same snapshot of the states at the decision instant.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+from numba import njit
+
+from aamverify.model import Model
+
+__all__ = [
+    "FlightParams",
+    "Guidance",
+    "Trajectory",
+    "arc_end",
+    "flight_params",
+    "fly_commands",
+    "position_in_interval",
+    "simulate",
+]
+
+TWO_PI = 2.0 * math.pi
+
+
+class Guidance(IntEnum):
+    """What chooses each aircraft's command once per decision period."""
+
+    DIRECT = 0  # "no DAA": straight for the destination, blind to traffic (flight-model tests)
+    DAA = 1  # the paper's Fig. 4 logic over the DAA kernels
+
+
+@dataclass(frozen=True)
+class FlightParams:
+    """The flight model's constants in SI units."""
+
+    speed_mps: float
+    turn_rate_rad_s: float
+    decision_period_s: float
+    timeout_s: float
+    capture_radius_m: float
+
+    @property
+    def turn_radius_m(self) -> float:
+        return self.speed_mps / self.turn_rate_rad_s
+
+    @property
+    def n_steps(self) -> int:
+        """Decision intervals until the timeout (1000 for the paper)."""
+        return int(math.ceil(self.timeout_s / self.decision_period_s - 1e-9))
+
+    def as_array(self) -> np.ndarray:
+        return np.array([self.speed_mps, self.turn_rate_rad_s, self.decision_period_s,
+                         self.timeout_s, self.capture_radius_m], dtype=np.float64)
+
+
+def flight_params(model: Model, capture_radius_m: float | None = None) -> FlightParams:
+    """The flight constants of a model file; the capture radius defaults to ``v·Δt``."""
+    v = model.aircraft.ground_speed_mps
+    dt = model.simulation.decision_period_s
+    return FlightParams(v, model.aircraft.turn_rate_rad_s, dt, model.simulation.timeout_s,
+                        v * dt if capture_radius_m is None else capture_radius_m)
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A simulated scenario: the states at decision instants and each interval's command.
+
+    ``state[k, i] = (x, y, track)`` at time ``k·Δt`` (m, m, rad clockwise from North);
+    ``turn[k, i]`` in {−1, 0, +1} and ``turn_time[k, i]`` (s) describe interval ``k`` (an arc of
+    that duration at the rate limit, then straight); aircraft ``i`` is present on
+    ``[0, end_step[i]·Δt]``, and ``arrived[i]`` says whether it ended by arriving (else by
+    timeout). ``alert[k, i]`` is the highest displayed DAA alert level it saw at instant ``k``
+    (0 without DAA). Arrays are read-only.
+    """
+
+    params: FlightParams
+    origins: np.ndarray  # (n, 2) m
+    destinations: np.ndarray  # (n, 2) m
+    state: np.ndarray  # (K+1, n, 3)
+    turn: np.ndarray  # (K, n) int8
+    turn_time: np.ndarray  # (K, n) s
+    end_step: np.ndarray  # (n,) int64
+    arrived: np.ndarray  # (n,) bool
+    alert: np.ndarray  # (K+1, n) int8
+
+    def __post_init__(self) -> None:
+        for name in ("origins", "destinations", "state", "turn", "turn_time", "end_step",
+                     "arrived", "alert"):
+            getattr(self, name).setflags(write=False)
+
+    @property
+    def n_aircraft(self) -> int:
+        return self.origins.shape[0]
+
+    @property
+    def end_time_s(self) -> np.ndarray:
+        """Each aircraft's time of arrival (or of the timeout)."""
+        return self.end_step * self.params.decision_period_s
+
+    @property
+    def timed_out(self) -> bool:
+        return not bool(self.arrived.all())
+
+    def dense(self, substeps: int = 8) -> tuple[np.ndarray, np.ndarray]:
+        """``(times, xy)``: positions at ``substeps`` points per interval, NaN when absent."""
+        p = self.params
+        k_max = self.turn.shape[0]
+        times = np.arange(k_max * substeps + 1) * (p.decision_period_s / substeps)
+        xy = _dense(self.state, self.turn, self.turn_time, self.end_step, p.speed_mps,
+                    p.turn_rate_rad_s, p.decision_period_s, substeps)
+        return times, xy
+
+
+# --------------------------------------------------------------------------------------------
+# Closed-form kinematics.
+
+
+@njit(cache=True)
+def arc_end(x: float, y: float, psi: float, s: int, v: float, w: float,
+            t: float) -> tuple[float, float, float]:
+    """State after flying ``t`` seconds from ``(x, y, psi)``: an arc at rate ``s·w`` (s = ±1),
+    or straight when ``s == 0``. Exact (closed form)."""
+    if s == 0 or t <= 0.0:
+        return x + v * t * math.sin(psi), y + v * t * math.cos(psi), psi
+    psi1 = psi + s * w * t
+    r = v / (s * w)
+    return (x + r * (math.cos(psi) - math.cos(psi1)), y + r * (math.sin(psi1) - math.sin(psi)),
+            _wrap_2pi(psi1))
+
+
+@njit(cache=True)
+def position_in_interval(x: float, y: float, psi: float, s: int, t_turn: float, v: float,
+                         w: float, tau: float) -> tuple[float, float, float]:
+    """State ``tau`` seconds into an interval that starts at ``(x, y, psi)`` with command
+    ``(s, t_turn)``: the arc for ``min(tau, t_turn)``, then straight."""
+    ta = min(tau, t_turn) if s != 0 else 0.0
+    x1, y1, p1 = arc_end(x, y, psi, s, v, w, ta)
+    if tau > ta:
+        x1, y1, p1 = arc_end(x1, y1, p1, 0, v, w, tau - ta)
+    return x1, y1, p1
+
+
+@njit(cache=True)
+def _wrap_2pi(a: float) -> float:
+    a = a % TWO_PI
+    return a if a >= 0.0 else a + TWO_PI
+
+
+@njit(cache=True)
+def _wrap_pi(a: float) -> float:
+    """Angle in (−π, π]."""
+    a = _wrap_2pi(a)
+    return a - TWO_PI if a > math.pi else a
+
+
+@njit(cache=True)
+def _turn_toward(psi: float, target: float, s: int, w: float, dt: float) -> tuple[int, float]:
+    """Command turning in direction ``s`` from ``psi`` to ``target`` (stopping there)."""
+    if s == 0:
+        return 0, 0.0
+    delta = _wrap_2pi(s * (target - psi))
+    if delta <= 1e-12:
+        return 0, 0.0
+    return s, min(dt, delta / w)
+
+
+@njit(cache=True)
+def _resume_command(x: float, y: float, psi: float, dx: float, dy: float, v: float, w: float,
+                    dt: float) -> tuple[int, float]:
+    """Turn the shortest way toward the destination at the rate limit, then straight.
+
+    When the destination lies inside the turn circle on that side the aircraft could never
+    point at it by turning; it then flies straight until the destination leaves the circle
+    (a fishhook), which always happens since straight flight moves the circle away.
+    """
+    ex, ey = dx - x, dy - y
+    bearing = math.atan2(ex, ey)
+    delta = _wrap_pi(bearing - psi)
+    if abs(delta) <= 1e-12:
+        return 0, 0.0
+    s = 1 if delta > 0.0 else -1
+    r = v / w
+    cx = x + s * r * math.cos(psi)  # centre of the turn circle on side s
+    cy = y - s * r * math.sin(psi)
+    if (dx - cx) ** 2 + (dy - cy) ** 2 < r * r:
+        return 0, 0.0
+    return s, min(dt, abs(delta) / w)
+
+
+# --------------------------------------------------------------------------------------------
+# The simulation loop.
+
+
+@njit(cache=True)
+def _simulate_direct(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray):
+    """The loop with ``Guidance.DIRECT`` commands (no DAA)."""
+    v, w, dt, timeout, capture = fp[0], fp[1], fp[2], fp[3], fp[4]
+    n = origins.shape[0]
+    k_max = int(math.ceil(timeout / dt - 1e-9))
+    state = np.zeros((k_max + 1, n, 3))
+    turn = np.zeros((k_max, n), dtype=np.int8)
+    turn_time = np.zeros((k_max, n))
+    alert = np.zeros((k_max + 1, n), dtype=np.int8)
+    end_step = np.full(n, k_max, dtype=np.int64)
+    arrived = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        state[0, i, 0] = origins[i, 0]
+        state[0, i, 1] = origins[i, 1]
+        state[0, i, 2] = _wrap_2pi(math.atan2(dests[i, 0] - origins[i, 0],
+                                              dests[i, 1] - origins[i, 1]))
+    k_end = k_max
+    for k in range(k_max):
+        for i in range(n):
+            x, y, psi = state[k, i, 0], state[k, i, 1], state[k, i, 2]
+            if arrived[i]:
+                state[k + 1, i, 0], state[k + 1, i, 1], state[k + 1, i, 2] = x, y, psi
+                continue
+            s, tt = _resume_command(x, y, psi, dests[i, 0], dests[i, 1], v, w, dt)
+            turn[k, i] = s
+            turn_time[k, i] = tt
+            x1, y1, p1 = position_in_interval(x, y, psi, s, tt, v, w, dt)
+            state[k + 1, i, 0], state[k + 1, i, 1], state[k + 1, i, 2] = x1, y1, p1
+        done = _arrivals(state, k + 1, dests, capture, arrived, end_step)
+        if done:
+            k_end = k + 1
+            break
+    return (state[: k_end + 1].copy(), turn[:k_end].copy(), turn_time[:k_end].copy(), end_step,
+            arrived, alert[: k_end + 1].copy())
+
+
+@njit(cache=True)
+def _arrivals(state: np.ndarray, k: int, dests: np.ndarray, capture: float,
+              arrived: np.ndarray, end_step: np.ndarray) -> bool:
+    """Mark the aircraft within the capture radius at instant ``k``; True when all are done."""
+    all_done = True
+    for i in range(dests.shape[0]):
+        if not arrived[i]:
+            ex = state[k, i, 0] - dests[i, 0]
+            ey = state[k, i, 1] - dests[i, 1]
+            if ex * ex + ey * ey <= capture * capture:
+                arrived[i] = True
+                end_step[i] = k
+            else:
+                all_done = False
+    return all_done
+
+
+@njit(cache=True)
+def _dense(state, turn, turn_time, end_step, v, w, dt, m):
+    k_max = turn.shape[0]
+    n = state.shape[1]
+    out = np.full((k_max * m + 1, n, 2), np.nan)
+    for i in range(n):
+        for k in range(min(k_max, end_step[i])):
+            for j in range(m):
+                x, y, _ = position_in_interval(state[k, i, 0], state[k, i, 1], state[k, i, 2],
+                                               turn[k, i], turn_time[k, i], v, w, j * dt / m)
+                out[k * m + j, i, 0] = x
+                out[k * m + j, i, 1] = y
+        e = min(k_max, end_step[i])
+        out[e * m, i, 0] = state[e, i, 0]
+        out[e * m, i, 1] = state[e, i, 1]
+    return out
+
+
+def fly_commands(origins: np.ndarray, tracks: np.ndarray, turn: np.ndarray,
+                 turn_time: np.ndarray, params: FlightParams,
+                 destinations: np.ndarray | None = None) -> Trajectory:
+    """A trajectory flown from given commands (``turn``, ``turn_time``: ``(K, n)``), every
+    aircraft present throughout and not arrived: for hand-built cases and replays."""
+    o = np.ascontiguousarray(origins, dtype=np.float64)
+    n, k_max = o.shape[0], turn.shape[0]
+    state = np.zeros((k_max + 1, n, 3))
+    state[0, :, :2] = o
+    state[0, :, 2] = tracks
+    v, w, dt = params.speed_mps, params.turn_rate_rad_s, params.decision_period_s
+    for k in range(k_max):
+        for i in range(n):
+            state[k + 1, i] = position_in_interval(*state[k, i], int(turn[k, i]),
+                                                   float(turn_time[k, i]), v, w, dt)
+    d = o.copy() if destinations is None else np.ascontiguousarray(destinations, float)
+    return Trajectory(params, o, d, state, np.asarray(turn, np.int8).copy(),
+                      np.asarray(turn_time, float).copy(), np.full(n, k_max, np.int64),
+                      np.zeros(n, bool), np.zeros((k_max + 1, n), np.int8))
+
+
+def simulate(origins: np.ndarray, destinations: np.ndarray, params: FlightParams,
+             guidance: Guidance = Guidance.DAA, daa_params: np.ndarray | None = None
+             ) -> Trajectory:
+    """Fly one scenario from its origin centroids (``(n, 2)`` m) to its destinations."""
+    o = np.ascontiguousarray(origins, dtype=np.float64)
+    d = np.ascontiguousarray(destinations, dtype=np.float64)
+    fp = params.as_array()
+    if guidance == Guidance.DIRECT:
+        out = _simulate_direct(o, d, fp)
+    else:
+        from aamverify.sim_daa import simulate_daa_kernel
+
+        if daa_params is None:
+            raise ValueError("Guidance.DAA needs daa_params (aamverify.daa.kernels.params_array)")
+        out = simulate_daa_kernel(o, d, fp, daa_params)
+    state, turn, turn_time, end_step, arrived, alert = out
+    return Trajectory(params, o, d, state, turn, turn_time, end_step, arrived, alert)
