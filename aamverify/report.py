@@ -70,3 +70,51 @@ def plot_plan(lattice: HexLattice, scenario: Scenario, plan: Plan, out: str | Pa
     fig.savefig(out, bbox_inches="tight")
     plt.close(fig)
     return out
+
+
+def plot_trajectories(lattice: HexLattice, scenario: Scenario, traj, metrics, out: str | Path,
+                      title: str = "") -> Path:
+    """The paper's Fig. 5: each aircraft's flown track in its colour over the cells, origins as
+    circles, destinations as crosses, each aircraft's CPA as a dashed line between two stars."""
+    _, xy = traj.dense(4)
+    fig, ax = plt.subplots(figsize=(8, 8), dpi=110)
+    draw_lattice(ax, lattice)
+    c = lattice.centroids
+    for i, m in enumerate(scenario.missions):
+        colour = AIRCRAFT_COLOURS[i % len(AIRCRAFT_COLOURS)]
+        path = xy[:, i]
+        path = path[np.isfinite(path[:, 0])]
+        end = "arrived" if traj.arrived[i] else "timeout"
+        ax.plot(path[:, 0], path[:, 1], "-", color=colour, lw=1.8, alpha=0.9, zorder=3,
+                label=f"V{i} {m.origin}→{m.destination}: {traj.end_time_s[i]:.0f} s ({end}), "
+                      f"extra {round(metrics.extra_m[i] / 1000, 1) + 0.0:.1f} km")
+        ax.plot(*c[m.origin], "o", ms=10, mfc="none", mec=colour, mew=2, zorder=4)
+        ax.plot(*c[m.destination], "x", ms=11, color=colour, mew=2.5, zorder=4)
+    for i, cpa in enumerate(metrics.cpa):
+        if cpa.other < 0:
+            continue
+        colour = AIRCRAFT_COLOURS[i % len(AIRCRAFT_COLOURS)]
+        other = AIRCRAFT_COLOURS[cpa.other % len(AIRCRAFT_COLOURS)]
+        (x0, y0), (x1, y1) = cpa.own_xy, cpa.other_xy
+        ax.plot([x0, x1], [y0, y1], "--", color="k", lw=1.0, zorder=5)
+        ax.plot(x0, y0, "*", ms=13, color=colour, mec="k", mew=0.5, zorder=6)
+        ax.plot(x1, y1, "*", ms=13, color=other, mec="k", mew=0.5, zorder=6)
+    ax.plot([], [], "--*", color="k", ms=9, lw=1.0, label="CPA of each aircraft (dashed)")
+    ax.plot([], [], "o", ms=8, mfc="none", mec="0.3", label="origin")
+    ax.plot([], [], "x", ms=8, color="0.3", label="destination")
+    # fit the view to the cells and everything flown, whichever is larger
+    finite = xy[np.isfinite(xy[..., 0])]
+    r = max(lattice.excursion_radius * 1.05, float(np.abs(finite).max()) * 1.05)
+    ax.set_xlim(-r, r)
+    ax.set_ylim(-r, r)
+    ax.legend(loc="lower left", fontsize=8, framealpha=0.9)
+    hmd = metrics.hmd_m
+    flags = [f for f, on in (("HMD VIOLATION", metrics.hmd_violation),
+                             ("EXCURSION", metrics.excursion), ("TIMEOUT", metrics.timeout)) if on]
+    sub = (f"actual HMD {hmd:.0f} m ({hmd / 1852:.2f} nmi), sampled {metrics.hmd_sampled_m:.0f} m"
+           + (" — " + ", ".join(flags) if flags else ""))
+    ax.set_title((title + "\n" if title else "") + sub, fontsize=10)
+    out = Path(out)
+    fig.savefig(out, bbox_inches="tight")
+    plt.close(fig)
+    return out

@@ -11,7 +11,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from aamverify.cli import scenarios, strategic
+from aamverify.cli import campaign, scenarios, simulate_daa, strategic
 from aamverify.cli.common import DESCRIPTION, EPILOG, EXIT_INPUT, Parser, version_text
 from aamverify.errors import InputError
 
@@ -23,7 +23,7 @@ GROUPS = {
     "campaign": "batch runs over a whole scenario set",
     "daa": "DAIDALUS-compatible DAA computations on encounter files",
 }
-MODULES = (scenarios, strategic)
+MODULES = (scenarios, strategic, simulate_daa, campaign)
 
 
 def build_parser() -> argparse.ArgumentParser:

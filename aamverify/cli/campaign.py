@@ -1,0 +1,113 @@
+"""``aamverify campaign run``: simulate a whole DAA set (or its first N scenarios) and write one
+metrics row per scenario plus the paper's Fig. 8–10 summary."""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+from aamverify.cli.common import (
+    EPILOG,
+    EXIT_OK,
+    add_common,
+    load_model_arg,
+    print_json,
+    progress_bar,
+    workers_of,
+)
+from aamverify.cli.simulate_daa import dthr_nmi
+from aamverify.errors import InputError
+
+
+def _limit(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--limit {text!r} is not an integer") from None
+
+
+def _workers(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--workers {text!r} is not an integer") from None
+    if not 1 <= value <= 256:
+        raise argparse.ArgumentTypeError(f"--workers {value} is out of range: allowed 1..256")
+    return value
+
+
+def register(groups: dict) -> None:
+    """Add ``campaign run``."""
+    p = groups["campaign"].add_parser("run", epilog=EPILOG,
+                                      help="simulate a DAA set; per-scenario CSV and summary")
+    p.add_argument("--limit", type=_limit, default=None, metavar="N",
+                   help="only the first N scenarios in id order (default: the whole set)")
+    p.add_argument("--workers", type=_workers, default=None, metavar="K",
+                   help="worker processes (default: all cores)")
+    p.add_argument("--dthr-nmi", type=dthr_nmi, default=None, metavar="NMI",
+                   help="DAA well-clear distance, overriding the set's")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="folder for scenarios.csv and summary.json (created if missing)")
+    add_common(p, "daa_u1.00nmi")
+    p.set_defaults(func=cmd_run)
+
+
+def check_out_dir(path: str) -> None:
+    """Fail before any work when DIR cannot hold the outputs."""
+    target = Path(path)
+    if target.exists() and not target.is_dir():
+        raise InputError(f"--out {path}: is a file: allowed a folder (existing or to create)")
+    probe = target
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
+        raise InputError(f"--out {path}: cannot write there ({probe} is not writable): allowed "
+                         "a writable folder")
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from aamverify.campaign import (
+        daa_family,
+        daa_setup,
+        run_campaign,
+        summarise,
+        timed,
+        write_outputs,
+    )
+
+    if args.aircraft is not None and args.aircraft != 4:
+        raise InputError(f"--aircraft {args.aircraft}: allowed 4 (the DAA sets fly 4 aircraft)")
+    model = load_model_arg(args)
+    count = daa_family(model, args.set).count
+    if args.limit is not None and not 1 <= args.limit <= count:
+        raise InputError(f"--limit {args.limit} is out of range: allowed 1..{count}")
+    check_out_dir(args.out)
+    setup = daa_setup(model, args.set, args.dthr_nmi)
+    n = count if args.limit is None else args.limit
+    workers = workers_of(args)
+    with progress_bar(n, "scn", f"campaign {args.set}") as bar:
+        rows, wall = timed(lambda: run_campaign(setup, range(n), workers, bar.update))
+    coverage = "all scenarios" if n == count else f"first {n} of {count} in id order"
+    summary = summarise(setup, rows, wall, workers, coverage)
+    csv_path, summary_path = write_outputs(args.out, setup.columns, rows, summary)
+    if args.json:
+        print_json(summary)
+        return EXIT_OK
+    s = summary
+    print(f"campaign {s['set']} (DTHR {s['dthr_nmi']:g} nmi): {s['scenarios']} scenarios "
+          f"({coverage}) in {s['wall_time_s']} s on {workers} workers "
+          f"({s['scenarios_per_s']} scenarios/s)")
+    print(f"  HMD          mean {s['hmd_mean_m']:.1f} m ({s['hmd_mean_nmi']:.3f} nmi), min "
+          f"{s['hmd_min_m']:.1f} m ({s['hmd_min_nmi']:.3f} nmi, scenario "
+          f"{s['hmd_min_scenario']}); sampled mean {s['hmd_sampled_mean_m']:.1f} m, min "
+          f"{s['hmd_sampled_min_m']:.1f} m")
+    for key in ("hmd_violation", "excursion", "timeout"):
+        print(f"  {key:12} {s[key]['count']} ({100 * s[key]['rate']:.3f} %)")
+    print(f"  < 2,000 ft   {s['scenarios_under_2000ft']} scenarios, {s['pairs_under_2000ft']} "
+          f"pairs; < 500 ft {s['scenarios_under_500ft']} scenarios, "
+          f"{s['pairs_under_500ft']} pairs")
+    print(f"  extra        mean {s['extra_distance_mean_m']:.1f} m, mean std across aircraft "
+          f"{s['extra_distance_std_mean_m']:.1f} m")
+    print(f"  wrote        {csv_path}, {summary_path}")
+    return EXIT_OK

@@ -1,0 +1,124 @@
+"""``aamverify simulate daa``: fly one scenario of a DAA set and print its trajectories and
+metrics; ``--plot`` draws it like the paper's Fig. 5."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from aamverify.cli.common import (
+    EPILOG,
+    EXIT_OK,
+    add_common,
+    check_writable,
+    load_model_arg,
+    print_json,
+    scenario_id,
+)
+from aamverify.errors import InputError
+
+DTHR_CHOICES = (0.66, 1.0)
+
+
+def dthr_nmi(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--dthr-nmi {text!r} is not a number") from None
+    if not 0 < value <= 5:
+        raise argparse.ArgumentTypeError(f"--dthr-nmi {value} is out of range: allowed 0 < DTHR "
+                                         "<= 5 nmi (the paper's 0.66 and 1.0)")
+    return value
+
+
+def register(groups: dict) -> None:
+    """Add ``simulate daa``."""
+    p = groups["simulate"].add_parser("daa", epilog=EPILOG,
+                                      help="one scenario flown with DAA (the paper's Fig. 4)")
+    p.add_argument("--scenario", type=scenario_id, required=True, metavar="ID")
+    p.add_argument("--dthr-nmi", type=dthr_nmi, default=None, metavar="NMI",
+                   help="DAA well-clear distance, overriding the set's (paper: 0.66 or 1.0)")
+    p.add_argument("--plot", metavar="OUT.png", help="draw the trajectories (Fig. 5 style)")
+    add_common(p, "daa_u1.00nmi")
+    p.set_defaults(func=cmd_simulate)
+
+
+def _xy(p: tuple[float, float]) -> list[float | None]:
+    return [round(v, 3) if math.isfinite(v) else None for v in p]
+
+
+def _num(v: float, nd: int = 3) -> float | str | None:
+    if math.isnan(v):
+        return None
+    return round(v, nd) if math.isfinite(v) else str(v)
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from aamverify.campaign import daa_family, daa_setup, simulate_scenario
+
+    if args.aircraft is not None and args.aircraft != 4:
+        raise InputError(f"--aircraft {args.aircraft}: allowed 4 (the DAA sets fly 4 aircraft)")
+    model = load_model_arg(args)
+    daa_family(model, args.set).check_id(args.scenario)
+    if args.plot:
+        check_writable(args.plot, "--plot")
+    setup = daa_setup(model, args.set, args.dthr_nmi)
+    scenario, traj, m = simulate_scenario(setup, args.scenario)
+    aircraft = []
+    for i, mission in enumerate(scenario.missions):
+        c = m.cpa[i]
+        e = int(traj.end_step[i])
+        aircraft.append({
+            "id": f"V{i}", "origin": mission.origin, "destination": mission.destination,
+            "arrived": bool(traj.arrived[i]), "end_time_s": _num(float(traj.end_time_s[i])),
+            "flown_m": _num(float(m.flown_m[i])), "straight_m": _num(float(m.straight_m[i])),
+            "extra_m": _num(float(m.extra_m[i])),
+            "cpa": {"distance_m": _num(c.distance_m), "time_s": _num(c.time_s),
+                    "own_xy_m": _xy(c.own_xy), "other": f"V{c.other}" if c.other >= 0 else None,
+                    "other_xy_m": _xy(c.other_xy)},
+            "trajectory": {
+                "columns": ["t_s", "x_m", "y_m", "track_deg", "alert"],
+                "rows": [[round(k * setup.flight.decision_period_s, 3),
+                          round(float(traj.state[k, i, 0]), 3),
+                          round(float(traj.state[k, i, 1]), 3),
+                          round(math.degrees(float(traj.state[k, i, 2])), 4),
+                          int(traj.alert[k, i])] for k in range(e + 1)],
+            },
+        })
+    data = {
+        "set": args.set, "scenario": args.scenario, "dthr_nmi": setup.dthr_nmi,
+        "guidance": "daa",
+        "hmd_m": _num(m.hmd_m), "hmd_time_s": _num(m.hmd_time_s),
+        "hmd_sampled_m": _num(m.hmd_sampled_m), "hmd_violation": m.hmd_violation,
+        "pairs_under_2000ft": m.pairs_under_astm, "pairs_under_500ft": m.pairs_under_nmac,
+        "max_radius_m": _num(m.max_radius_m), "excursion": m.excursion, "timeout": m.timeout,
+        "extra_mean_m": _num(m.extra_mean_m), "extra_std_m": _num(m.extra_std_m),
+        "exact_min_error_bound_m": _num(m.exact_error_bound_m, 4),
+        "aircraft": aircraft,
+    }
+    if args.plot:
+        from aamverify.report import plot_trajectories
+
+        plot_trajectories(setup.family.lattice, scenario, traj, m, args.plot,
+                          title=f"{args.set} scenario {args.scenario} "
+                                f"(DTHR {setup.dthr_nmi:g} nmi)")
+        data["plot"] = args.plot
+    if args.json:
+        print_json(data)
+        return EXIT_OK
+    flags = [k for k in ("hmd_violation", "excursion", "timeout") if data[k]]
+    print(f"scenario {args.scenario} of {args.set} (DTHR {setup.dthr_nmi:g} nmi): "
+          f"{', '.join(flags) if flags else 'no unsafe event'}")
+    for a in aircraft:
+        cpa = a["cpa"]
+        print(f"  {a['id']} {a['origin']}->{a['destination']}: "
+              f"{'arrived' if a['arrived'] else 'TIMEOUT'} at {a['end_time_s']} s, "
+              f"extra {a['extra_m']} m; CPA {cpa['distance_m']} m with {cpa['other']} at "
+              f"{cpa['time_s']} s")
+    print(f"actual HMD {data['hmd_m']} m at {data['hmd_time_s']} s (sampled every "
+          f"{setup.metrics.sample_period_s:g} s: {data['hmd_sampled_m']} m); max radius "
+          f"{data['max_radius_m']} m; extra distance mean {data['extra_mean_m']} m, "
+          f"std {data['extra_std_m']} m")
+    if args.plot:
+        print(f"plot: {args.plot}")
+    return EXIT_OK

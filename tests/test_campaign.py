@@ -1,0 +1,93 @@
+"""Campaign plumbing: rows, CSV readable by the csv module, a summary consistent with the rows,
+atomic output; the CLI's bad input gets one line and exit code 2 and writes nothing."""
+
+import csv
+import json
+
+import pytest
+
+from aamverify.campaign import (
+    COLUMNS,
+    daa_setup,
+    run_campaign,
+    summarise,
+    write_outputs,
+)
+from aamverify.cli import main
+from aamverify.model import load_model
+from aamverify.sim import Guidance
+
+
+@pytest.fixture(scope="module")
+def direct_setup():
+    # "no DAA" guidance: tests the plumbing only, never a DAA result
+    return daa_setup(load_model(None), "daa_u1.00nmi", guidance=Guidance.DIRECT)
+
+
+def test_rows_csv_and_summary_agree(direct_setup, tmp_path):
+    rows = run_campaign(direct_setup, list(range(6)), workers=1)
+    assert [r[0] for r in rows] == list(range(6))
+    summary = summarise(direct_setup, rows, 1.0, 1, "first 6")
+    assert summary["guidance"] == "direct (no DAA)"
+    csv_path, summary_path = write_outputs(tmp_path / "out", direct_setup.columns, rows, summary)
+    with open(csv_path, newline="") as fh:
+        table = list(csv.DictReader(fh))
+    assert tuple(table[0].keys()) == COLUMNS and len(table) == 6
+    hmd = [float(r["hmd_m"]) for r in table]
+    back = json.loads(summary_path.read_text())
+    assert back["scenarios"] == 6
+    assert back["hmd_min_m"] == pytest.approx(min(hmd), abs=1e-3)
+    assert back["hmd_mean_m"] == pytest.approx(sum(hmd) / 6, abs=1e-3)
+    assert back["hmd_violation"]["count"] == sum(int(r["hmd_violation"]) for r in table)
+    assert back["timeout"]["count"] == sum(int(r["timeout"]) for r in table)
+    assert back["extra_distance_mean_m"] == pytest.approx(
+        sum(float(r["extra_mean_m"]) for r in table) / 6, abs=1e-3)
+    assert not list((tmp_path / "out").glob("*.partial"))
+
+
+def test_two_workers_give_the_same_rows(direct_setup):
+    ids = list(range(100, 170))
+    assert run_campaign(direct_setup, ids, workers=2) == run_campaign(direct_setup, ids, 1)
+
+
+def test_nothing_partial_when_writing_fails(direct_setup, tmp_path):
+    rows = run_campaign(direct_setup, [0], workers=1)
+    with pytest.raises(TypeError):
+        write_outputs(tmp_path, direct_setup.columns, rows, {"bad": object()})
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["--set", "strategic_u"], "allowed DAA uniform sets"),
+    (["--set", "daa_rec1.00nmi"], "allowed DAA uniform sets"),
+    (["--set", "nope"], "unknown scenario set"),
+    (["--limit", "0"], "allowed 1..122415"),
+    (["--limit", "122416"], "allowed 1..122415"),
+    (["--limit", "x"], "not an integer"),
+    (["--workers", "0"], "allowed 1..256"),
+    (["--dthr-nmi", "-1"], "out of range"),
+])
+def test_campaign_bad_input_one_line_exit_2(capsys, tmp_path, argv, fragment):
+    out = tmp_path / "out"
+    code = main(["campaign", "run", "--out", str(out), *argv])
+    captured = capsys.readouterr()
+    assert code == 2 and captured.out == ""
+    assert len(captured.err.strip().splitlines()) == 1 and fragment in captured.err
+    assert not out.exists()
+
+
+def test_campaign_unwritable_out(capsys, tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    code = main(["campaign", "run", "--limit", "2", "--out", str(blocker)])
+    err = capsys.readouterr().err
+    assert code == 2 and "--out" in err and len(err.strip().splitlines()) == 1
+    assert blocker.read_text() == "x"
+
+
+def test_simulate_bad_input(capsys, tmp_path):
+    code = main(["simulate", "daa", "--scenario", "122415"])
+    err = capsys.readouterr().err
+    assert code == 2 and "0..122414" in err and len(err.strip().splitlines()) == 1
+    code = main(["simulate", "daa", "--scenario", "1", "--set", "strategic_u"])
+    assert code == 2 and "allowed DAA uniform sets" in capsys.readouterr().err
