@@ -1,0 +1,114 @@
+"""The paper's Fig. 4 DAA loop for the ``daa_u`` sets, as one numba kernel over the DAA kernels.
+
+Once per decision period, from one snapshot of all states, each active aircraft in id order:
+
+1. updates its DAA with every other active aircraft (conflict intervals, then the alert
+   hysteresis — the closed-loop default — one state row per ownship–intruder pair);
+2. if any displayed alert is level ≥ 2: turns clockwise toward the right-hand resolution if it
+   is finite, else counter-clockwise toward the left-hand one if finite, else holds its track;
+3. otherwise resumes toward its destination (:func:`aamverify.sim._resume_command`).
+
+Then every aircraft flies its command over the interval in closed form and arrivals are checked
+(:mod:`aamverify.sim`). The DAIDALUS-compatible computations are :mod:`aamverify.daa.kernels`;
+nothing of DAA is re-implemented here.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from aamverify.daa.kernels import (
+    K,
+    conflict_intervals,
+    hysteresis_init,
+    hysteresis_step,
+    resolutions,
+)
+from aamverify.sim import _arrivals, _resume_command, _turn_toward, _wrap_2pi, position_in_interval
+
+__all__ = ["simulate_daa_kernel"]
+
+
+@njit(cache=True)
+def simulate_daa_kernel(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray, p: np.ndarray):
+    """Fly one scenario with DAA guidance; returns the :class:`aamverify.sim.Trajectory` arrays
+    ``(state, turn, turn_time, end_step, arrived, alert)``."""
+    v, w, dt, timeout, capture = fp[0], fp[1], fp[2], fp[3], fp[4]
+    n = origins.shape[0]
+    k_max = int(math.ceil(timeout / dt - 1e-9))
+    state = np.zeros((k_max + 1, n, 3))
+    turn = np.zeros((k_max, n), dtype=np.int8)
+    turn_time = np.zeros((k_max, n))
+    alert = np.zeros((k_max + 1, n), dtype=np.int8)
+    end_step = np.full(n, k_max, dtype=np.int64)
+    arrived = np.zeros(n, dtype=np.bool_)
+    hyst = np.empty((n, n, K))
+    for i in range(n):
+        hyst[i] = hysteresis_init(n)
+        state[0, i, 0] = origins[i, 0]
+        state[0, i, 1] = origins[i, 1]
+        state[0, i, 2] = _wrap_2pi(math.atan2(dests[i, 0] - origins[i, 0],
+                                              dests[i, 1] - origins[i, 1]))
+    rows = np.empty((n, 4))  # [x, y, vx, vy] of every aircraft at the current instant
+    own = np.empty(4)
+    k_end = k_max
+    for k in range(k_max):
+        t = k * dt
+        for i in range(n):
+            psi = state[k, i, 2]
+            rows[i, 0] = state[k, i, 0]
+            rows[i, 1] = state[k, i, 1]
+            rows[i, 2] = v * math.sin(psi)
+            rows[i, 3] = v * math.cos(psi)
+        for i in range(n):
+            x, y, psi = state[k, i, 0], state[k, i, 1], state[k, i, 2]
+            if arrived[i]:
+                state[k + 1, i, 0], state[k + 1, i, 1], state[k + 1, i, 2] = x, y, psi
+                continue
+            # the other active aircraft, in id order, and this ownship's hysteresis rows for them
+            m = 0
+            for j in range(n):
+                if j != i and not arrived[j]:
+                    m += 1
+            traffic = np.empty((m, 4))
+            pair = np.empty((m, K))
+            ids = np.empty(m, dtype=np.int64)
+            q = 0
+            for j in range(n):
+                if j != i and not arrived[j]:
+                    traffic[q] = rows[j]
+                    pair[q] = hyst[i, j]
+                    ids[q] = j
+                    q += 1
+            s, tt = 0, 0.0
+            top = 0
+            if m > 0:
+                for c in range(4):
+                    own[c] = rows[i, c]
+                intervals = conflict_intervals(own, traffic, p)
+                levels = hysteresis_step(pair, intervals, t, p)
+                for q in range(m):
+                    hyst[i, ids[q]] = pair[q]
+                    if levels[q] > top:
+                        top = levels[q]
+                if top >= 2:
+                    right, left = resolutions(own, traffic, levels, p)
+                    if math.isfinite(right):
+                        s, tt = _turn_toward(psi, right, 1, w, dt)
+                    elif math.isfinite(left):
+                        s, tt = _turn_toward(psi, left, -1, w, dt)
+            alert[k, i] = top
+            if top < 2:
+                s, tt = _resume_command(x, y, psi, dests[i, 0], dests[i, 1], v, w, dt)
+            turn[k, i] = s
+            turn_time[k, i] = tt
+            x1, y1, p1 = position_in_interval(x, y, psi, s, tt, v, w, dt)
+            state[k + 1, i, 0], state[k + 1, i, 1], state[k + 1, i, 2] = x1, y1, p1
+        if _arrivals(state, k + 1, dests, capture, arrived, end_step):
+            k_end = k + 1
+            break
+    return (state[: k_end + 1].copy(), turn[:k_end].copy(), turn_time[:k_end].copy(), end_step,
+            arrived, alert[: k_end + 1].copy())
