@@ -65,6 +65,8 @@ def test_nothing_partial_when_writing_fails(direct_setup, tmp_path):
     (["--limit", "122416"], "allowed 1..122415"),
     (["--limit", "x"], "not an integer"),
     (["--workers", "0"], "allowed 1..256"),
+    (["--sample", "0"], "allowed 1..122415"),
+    (["--sample", "3", "--limit", "3"], "not allowed with"),
     (["--dthr-nmi", "-1"], "out of range"),
 ])
 def test_campaign_bad_input_one_line_exit_2(capsys, tmp_path, argv, fragment):
@@ -91,3 +93,20 @@ def test_simulate_bad_input(capsys, tmp_path):
     assert code == 2 and "0..122414" in err and len(err.strip().splitlines()) == 1
     code = main(["simulate", "daa", "--scenario", "1", "--set", "strategic_u"])
     assert code == 2 and "allowed DAA uniform sets" in capsys.readouterr().err
+
+
+def test_campaign_cli_limit_writes_csv_and_consistent_summary(capsys, tmp_path):
+    out = tmp_path / "camp"
+    code = main(["campaign", "run", "--set", "daa_u1.00nmi", "--limit", "3", "--workers", "1",
+                 "--out", str(out), "--json"])
+    summary = json.loads(capsys.readouterr().out)
+    assert code == 0
+    assert sorted(p.name for p in out.iterdir()) == ["scenarios.csv", "summary.json"]
+    with open(out / "scenarios.csv", newline="") as fh:
+        table = list(csv.DictReader(fh))
+    assert [int(r["scenario"]) for r in table] == [0, 1, 2]
+    assert summary == json.loads((out / "summary.json").read_text())
+    assert summary["guidance"] == "daa" and summary["coverage"] == "first 3 of 122415 in id order"
+    assert summary["timeout"]["count"] == sum(int(r["timeout"]) for r in table)
+    assert summary["excursion"]["count"] == sum(int(r["excursion"]) for r in table)
+    assert summary["hmd_min_m"] == pytest.approx(min(float(r["hmd_m"]) for r in table), abs=1e-3)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import random
 from pathlib import Path
 
 from aamverify.cli.common import (
@@ -41,8 +42,12 @@ def register(groups: dict) -> None:
     """Add ``campaign run``."""
     p = groups["campaign"].add_parser("run", epilog=EPILOG,
                                       help="simulate a DAA set; per-scenario CSV and summary")
-    p.add_argument("--limit", type=_limit, default=None, metavar="N",
-                   help="only the first N scenarios in id order (default: the whole set)")
+    cover = p.add_mutually_exclusive_group()
+    cover.add_argument("--limit", type=_limit, default=None, metavar="N",
+                       help="only the first N scenarios in id order (default: the whole set)")
+    cover.add_argument("--sample", type=_limit, default=None, metavar="N",
+                       help="N scenarios drawn uniformly with --seed (in id order)")
+    p.add_argument("--seed", type=int, default=0, help="seed of --sample (default 0)")
     p.add_argument("--workers", type=_workers, default=None, metavar="K",
                    help="worker processes (default: all cores)")
     p.add_argument("--dthr-nmi", type=dthr_nmi, default=None, metavar="NMI",
@@ -80,15 +85,22 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise InputError(f"--aircraft {args.aircraft}: allowed 4 (the DAA sets fly 4 aircraft)")
     model = load_model_arg(args)
     count = daa_family(model, args.set).count
-    if args.limit is not None and not 1 <= args.limit <= count:
-        raise InputError(f"--limit {args.limit} is out of range: allowed 1..{count}")
+    for flag, value in (("--limit", args.limit), ("--sample", args.sample)):
+        if value is not None and not 1 <= value <= count:
+            raise InputError(f"{flag} {value} is out of range: allowed 1..{count}")
     check_out_dir(args.out)
     setup = daa_setup(model, args.set, args.dthr_nmi)
-    n = count if args.limit is None else args.limit
+    if args.sample is not None:
+        ids = sorted(random.Random(args.seed).sample(range(count), args.sample))
+        coverage = f"random sample of {args.sample} of {count} (seed {args.seed})"
+    else:
+        ids = range(count if args.limit is None else args.limit)
+        coverage = ("all scenarios" if len(ids) == count
+                    else f"first {len(ids)} of {count} in id order")
+    n = len(ids)
     workers = workers_of(args)
     with progress_bar(n, "scn", f"campaign {args.set}") as bar:
-        rows, wall = timed(lambda: run_campaign(setup, range(n), workers, bar.update))
-    coverage = "all scenarios" if n == count else f"first {n} of {count} in id order"
+        rows, wall = timed(lambda: run_campaign(setup, ids, workers, bar.update))
     summary = summarise(setup, rows, wall, workers, coverage)
     csv_path, summary_path = write_outputs(args.out, setup.columns, rows, summary)
     if args.json:
