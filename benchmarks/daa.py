@@ -1,79 +1,180 @@
-"""Benchmark of the DAA stack.
+"""DAA benchmarks: band computations per second, and (part ``sim``) scenarios per second.
 
-    python benchmarks/daa.py --part sim        # (b) scenarios simulated per second
-    python benchmarks/daa.py --part all
+    python benchmarks/daa.py [--part bands|sim|all] [--repeats N] [--shared DIR]
 
-Part (a), direction bands per second, belongs to the DAA kernels (branch ``daa``). Part (b)
-simulates a fixed sample of scenario ids (every ``stride``-th id of the set, the same every run),
-after a numba warm-up, ``--repeats`` times in one process; it prints the median scenarios per
-second on one core and projects the full set's wall time on ``--workers`` processes (assuming
-linear scaling; the campaign itself measures the real figure).
+Part ``bands`` times, on the conformance encounters of ../shared (both DTHR files, 3,000
+encounters), single-threaded and after a warm-up that compiles every kernel:
+
+* full band computations per second (alert levels + kinematic bands + recovery + resolutions)
+  in a numba loop over the encounters, and through the Python API one call per encounter;
+* the ``kernels.resolutions`` fast path per second (what the simulator calls);
+* the same over the encounters that alert (level >= 2), where no shortcut applies.
+
+Each figure is the median of ``--repeats`` runs (default 5).
+
+Part ``sim`` simulates a fixed sample of scenario ids of ``--set`` (every ``stride``-th id, the
+same every run) with the closed-loop DAA, after a numba warm-up, ``--repeats`` times in one
+process (metrics included, as in a campaign); it prints the median scenarios per second on one
+core and projects the full set's wall time on ``--workers`` processes assuming linear scaling
+(a campaign's own summary gives the measured figure).
 """
 
 from __future__ import annotations
 
 import argparse
 import os
-import platform
 import statistics
 import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # measure this checkout
+import numpy as np
+from numba import njit
 
-from aamverify.campaign import daa_setup, simulate_scenario  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from aamverify.daa import kernels as kx  # noqa: E402
+from aamverify.daa.conformance import read_cases  # noqa: E402
 from aamverify.model import load_model  # noqa: E402
-from aamverify.sim import Guidance  # noqa: E402
 
 
-def part_sim(set_name: str, sample: int, repeats: int, workers: int,
-             guidance: Guidance = Guidance.DAA) -> dict:
-    """Median scenarios/s of one process over a fixed sample, and the projected full-set time."""
+def shared_dir(arg: str | None) -> Path:
+    if arg:
+        return Path(arg)
+    env = os.environ.get("AAMVERIFY_SHARED")
+    return Path(env) if env else ROOT.parent / "shared"
+
+
+def pack(cases) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Encounters as arrays: own (n, 4), traffic (n, m, 4) padded, counts (n,)."""
+    m = max(len(c.traffic) for c in cases)
+    own = np.array([c.own for c in cases], dtype=np.float64)
+    traffic = np.zeros((len(cases), m, 4), dtype=np.float64)
+    counts = np.zeros(len(cases), dtype=np.int64)
+    for i, c in enumerate(cases):
+        counts[i] = len(c.traffic)
+        if c.traffic:
+            traffic[i, : len(c.traffic)] = np.array(c.traffic)
+    return own, traffic, counts
+
+
+@njit(cache=True)
+def full_loop(own, traffic, counts, p):
+    acc = 0.0
+    for i in range(own.shape[0]):
+        tr = traffic[i, : counts[i]].copy()
+        levels = kx.alert_levels_raw(own[i], tr, p)
+        out = kx.bands_core(own[i], tr, levels, p)
+        acc += out[0].shape[0]
+    return acc
+
+
+@njit(cache=True)
+def resolution_loop(own, traffic, counts, p):
+    acc = 0.0
+    for i in range(own.shape[0]):
+        tr = traffic[i, : counts[i]].copy()
+        levels = kx.alert_levels_raw(own[i], tr, p)
+        r, left = kx.resolutions(own[i], tr, levels, p)
+        if np.isfinite(r):
+            acc += r
+    return acc
+
+
+def python_loop(cases, p):
+    for c in cases:
+        own, tr = c.arrays()
+        kx.bands_core(own, tr, kx.alert_levels_raw(own, tr, p), p)
+
+
+def rate(fn, n: int, repeats: int) -> tuple[float, list[float]]:
+    fn()  # warm-up / compile
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return n / statistics.median(times), times
+
+
+def part_bands(args) -> None:
     model = load_model(None)
-    setup = daa_setup(model, set_name, guidance=guidance)
+    folder = shared_dir(args.shared) / "conformance" / "daidalus"
+    groups = []
+    for dthr, name in ((0.66, "dthr-0.66nmi.jsonl"), (1.0, "dthr-1.00nmi.jsonl")):
+        cases = read_cases(folder / name)
+        p = kx.params_array(model.daa, dthr, model.aircraft.ground_speed_mps,
+                            model.aircraft.turn_rate_deg_s)
+        alerting = [c for c in cases
+                    if max(kx.alert_levels_raw(*c.arrays(), p), default=0) >= 2]
+        groups.append((dthr, cases, alerting, p))
+    n = sum(len(g[1]) for g in groups)
+    na = sum(len(g[2]) for g in groups)
+    packed = [(pack(c), p) for _, c, _, p in groups]
+    packed_alerting = [(pack(a), p) for _, _, a, p in groups]
+
+    def run(loop, data):
+        def go():
+            for (own, tr, cnt), p in data:
+                loop(own, tr, cnt, p)
+        return go
+
+    print(f"DAA bands benchmark: {n} conformance encounters ({na} alerting), single thread, "
+          f"median of {args.repeats}")
+    for label, fn, count in (
+        ("full bands, numba loop", run(full_loop, packed), n),
+        ("full bands, Python call per encounter",
+         lambda: [python_loop(c, p) for _, c, _, p in groups], n),
+        ("resolutions fast path, numba loop", run(resolution_loop, packed), n),
+        ("full bands, alerting encounters only", run(full_loop, packed_alerting), na),
+        ("resolutions, alerting encounters only", run(resolution_loop, packed_alerting), na),
+    ):
+        r, times = rate(fn, count, args.repeats)
+        print(f"  {label:42s} {r:10.0f} /s   (runs: "
+              f"{', '.join(f'{t * 1e3:.0f}' for t in times)} ms for {count})")
+
+
+def part_sim(args) -> None:
+    from aamverify.campaign import daa_setup, simulate_scenario
+
+    setup = daa_setup(load_model(None), args.set)
     count = setup.family.count
-    stride = max(1, count // sample)
-    ids = list(range(0, count, stride))[:sample]
+    stride = max(1, count // args.sample)
+    ids = list(range(0, count, stride))[: args.sample]
     t0 = time.perf_counter()
-    simulate_scenario(setup, ids[0])  # numba compile (or cache load)
+    simulate_scenario(setup, ids[0])  # numba compile or cache load
     warm = time.perf_counter() - t0
     rates = []
-    for _ in range(repeats):
-        start = time.perf_counter()
+    for _ in range(args.repeats):
+        t0 = time.perf_counter()
         for i in ids:
             simulate_scenario(setup, i)
-        rates.append(len(ids) / (time.perf_counter() - start))
-    rate = statistics.median(rates)
-    projected = count / (rate * workers)
-    return {"set": set_name, "guidance": guidance.name, "sample": len(ids), "stride": stride,
-            "repeats": repeats, "warmup_s": round(warm, 2),
-            "scenarios_per_s_per_core": [round(r, 1) for r in rates],
-            "median_scenarios_per_s_per_core": round(rate, 1),
-            "ms_per_scenario": round(1000 / rate, 3), "full_set": count, "workers": workers,
-            "projected_full_set_s": round(projected, 1)}
+        rates.append(len(ids) / (time.perf_counter() - t0))
+    r = statistics.median(rates)
+    projected = count / (r * args.workers)
+    print(f"DAA simulator benchmark, {args.set}: {len(ids)} scenarios (ids 0, {stride}, "
+          f"{2 * stride}, ...), single thread, median of {args.repeats} after a {warm:.1f} s "
+          "warm-up")
+    print(f"  scenarios per second per core          {r:10.2f} /s   (runs: "
+          f"{', '.join(f'{x:.2f}' for x in rates)} /s; {1000 / r:.1f} ms each)")
+    print(f"  projected full set ({count}) on {args.workers} workers  {projected:10.0f} s "
+          f"({projected / 60:.1f} min; budget 15 min)")
 
 
-def main() -> int:
+def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--part", choices=("bands", "sim", "all"), default="all")
-    ap.add_argument("--set", default="daa_u1.00nmi")
-    ap.add_argument("--sample", type=int, default=300, help="scenario ids in the fixed sample")
-    ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--workers", type=int, default=2, help="workers for the projection")
-    args = ap.parse_args()
-    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python "
-          f"{platform.python_version()}")
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--shared", help="the shared folder (default ../shared or $AAMVERIFY_SHARED)")
+    ap.add_argument("--set", default="daa_u1.00nmi", help="part sim: the DAA set")
+    ap.add_argument("--sample", type=int, default=100, help="part sim: scenario ids timed")
+    ap.add_argument("--workers", type=int, default=2, help="part sim: workers of the projection")
+    args = ap.parse_args(argv)
     if args.part in ("bands", "all"):
-        print("part (a) bands/s: not on this branch yet (written with the DAA kernels)")
+        part_bands(args)
     if args.part in ("sim", "all"):
-        r = part_sim(args.set, args.sample, args.repeats, args.workers)
-        print(f"part (b) {r['set']}: {r['median_scenarios_per_s_per_core']} scenarios/s per "
-              f"core (median of {r['repeats']}: {r['scenarios_per_s_per_core']}; "
-              f"{r['ms_per_scenario']} ms each; sample {r['sample']} ids, stride "
-              f"{r['stride']}; warm-up {r['warmup_s']} s)")
-        print(f"  projected full set ({r['full_set']}) on {r['workers']} workers: "
-              f"{r['projected_full_set_s']} s ({r['projected_full_set_s'] / 60:.1f} min)")
+        part_sim(args)
     return 0
 
 

@@ -35,9 +35,11 @@ Contract (all but ``params_array`` are ``@njit(cache=True)`` and callable from n
 ``resolutions(own, traffic, levels, p) -> (float, float)``
     Right and left resolution tracks (rad, clockwise from North, in [0, 2 pi)); ``np.inf`` when
     none exists on that side; ``np.nan`` (both) when not computed because the current track is
-    not MID or worse. ``levels`` (int64[n]) are the alert levels in force (raw or displayed):
-    an intruder with level >= L, or in conflict before level L's alerting time, is a conflict
-    aircraft of region L. Equal to the full bands' ``resolution_deg`` (a test holds them).
+    not MID or worse. ``levels`` (int64[n]) are the alert levels in force (raw from
+    ``alert_levels_raw``, or displayed from ``hysteresis_step``): an intruder is a conflict
+    aircraft of region L when its conflict starts before level L's alerting time, or before
+    the early alerting time while L is its level, as DAIDALUS does with hysteresis. Equal to
+    the full bands' ``resolution_deg`` (a test holds them together).
 
 ``bands_core(own, traffic, levels, p)``
     The full bands: ``(low, high, region, right, left, recovery, recovery_time,
@@ -65,6 +67,7 @@ from aamverify.daa.bands import (
     _track,
     band_gaps,
     bands_core,
+    current_track_clear,
     ranges_from_gaps,
     resolutions_from_ranges,
 )
@@ -140,7 +143,12 @@ __all__ = [
 @njit(cache=True)
 def resolutions(own: np.ndarray, traffic: np.ndarray, levels: np.ndarray,
                 p: np.ndarray) -> tuple[float, float]:
-    """(right, left) resolution tracks in rad; inf when none exists; NaN when not computed."""
+    """(right, left) resolution tracks in rad; inf when none exists; NaN when not computed.
+
+    Fast path: when no intruder is a conflict aircraft and the tracks one step either side
+    are free, the current track is NONE and (NaN, NaN) is returned without the bands."""
+    if current_track_clear(own, traffic, levels, p):
+        return np.nan, np.nan
     regions, maxk, closed, _, _, _, _ = band_gaps(own, traffic, levels, p)
     trk = _track(own[2], own[3])
     lo, hi, rg = ranges_from_gaps(regions, trk, p[P_STEP], maxk, closed)
