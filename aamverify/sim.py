@@ -185,11 +185,12 @@ def _wrap_pi(a: float) -> float:
 
 @njit(cache=True)
 def _turn_toward(psi: float, target: float, s: int, w: float, dt: float) -> tuple[int, float]:
-    """Command turning in direction ``s`` from ``psi`` to ``target`` (stopping there)."""
+    """Command turning in direction ``s`` from ``psi`` to ``target`` (stopping there). A target
+    within 1e-9 rad of the current track on either side (rounding) is already reached."""
     if s == 0:
         return 0, 0.0
     delta = _wrap_2pi(s * (target - psi))
-    if delta <= 1e-12:
+    if delta <= 1e-9 or delta >= TWO_PI - 1e-9:
         return 0, 0.0
     return s, min(dt, delta / w)
 

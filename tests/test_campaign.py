@@ -110,3 +110,44 @@ def test_campaign_cli_limit_writes_csv_and_consistent_summary(capsys, tmp_path):
     assert summary["timeout"]["count"] == sum(int(r["timeout"]) for r in table)
     assert summary["excursion"]["count"] == sum(int(r["excursion"]) for r in table)
     assert summary["hmd_min_m"] == pytest.approx(min(float(r["hmd_m"]) for r in table), abs=1e-3)
+
+
+def test_terminated_campaign_leaves_nothing_and_no_workers(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "camp"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "aamverify", "campaign", "run", "--limit", "2000", "--workers",
+         "2", "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        start_new_session=True)
+    deadline = time.monotonic() + 120
+    while not _children(proc.pid) and time.monotonic() < deadline:  # wait for the workers
+        time.sleep(0.2)
+    assert _children(proc.pid), "the campaign never started its workers"
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert not out.exists() or not any(out.iterdir())
+    time.sleep(0.5)
+    # no worker of that process group is left behind
+    with pytest.raises(ProcessLookupError):
+        os.killpg(proc.pid, 0)
+
+
+def _children(pid: int) -> list[int]:
+    """Ids of the live child processes of ``pid`` (Linux /proc)."""
+    from pathlib import Path
+
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            out.append(int(stat.parent.name))
+    return out

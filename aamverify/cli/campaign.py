@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import os
 import random
+import signal
 from pathlib import Path
 
 from aamverify.cli.common import (
@@ -71,6 +72,10 @@ def check_out_dir(path: str) -> None:
                          "a writable folder")
 
 
+def _interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from aamverify.campaign import (
         daa_family,
@@ -99,8 +104,12 @@ def cmd_run(args: argparse.Namespace) -> int:
                     else f"first {len(ids)} of {count} in id order")
     n = len(ids)
     workers = workers_of(args)
-    with progress_bar(n, "scn", f"campaign {args.set}") as bar:
-        rows, wall = timed(lambda: run_campaign(setup, ids, workers, bar.update))
+    previous = signal.signal(signal.SIGTERM, _interrupt)  # stop the workers too, write nothing
+    try:
+        with progress_bar(n, "scn", f"campaign {args.set}") as bar:
+            rows, wall = timed(lambda: run_campaign(setup, ids, workers, bar.update))
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     summary = summarise(setup, rows, wall, workers, coverage)
     csv_path, summary_path = write_outputs(args.out, setup.columns, rows, summary)
     if args.json:
