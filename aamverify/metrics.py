@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from aamverify.sim import Trajectory, position_in_interval
+from aamverify.sim import Trajectory, _dense, position_in_interval
 
 __all__ = [
     "AircraftCpa",
@@ -174,20 +174,11 @@ def _separations(state, turn, turn_time, end_step, v, w, dt, ts, m, cx, cy):
     n = state.shape[1]
     k_max = turn.shape[0]
     h = dt / m
-    # positions at the substep points of every interval: (k_max*m + 1, n, 2)
-    pts = np.full((k_max * m + 1, n, 2), np.nan)
+    # exact positions at the substep points of every interval, NaN once absent
+    pts = _dense(state, turn, turn_time, end_step, v, w, dt, m)
     max_r = 0.0
     for i in range(n):
-        e = min(k_max, end_step[i])
-        for k in range(e):
-            for j in range(m):
-                x, y, _ = position_in_interval(state[k, i, 0], state[k, i, 1], state[k, i, 2],
-                                               turn[k, i], turn_time[k, i], v, w, j * h)
-                pts[k * m + j, i, 0] = x
-                pts[k * m + j, i, 1] = y
-        pts[e * m, i, 0] = state[e, i, 0]
-        pts[e * m, i, 1] = state[e, i, 1]
-        for q in range(e * m + 1):
+        for q in range(min(k_max, end_step[i]) * m + 1):
             r = math.hypot(pts[q, i, 0] - cx, pts[q, i, 1] - cy)
             if r > max_r:
                 max_r = r
