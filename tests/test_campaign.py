@@ -87,6 +87,13 @@ def test_campaign_unwritable_out(capsys, tmp_path):
     assert blocker.read_text() == "x"
 
 
+def test_campaign_out_that_cannot_be_created(capsys):
+    code = main(["campaign", "run", "--limit", "2", "--out", "/proc/no/such/dir"])
+    err = capsys.readouterr().err
+    assert code == 2 and "--out /proc/no/such/dir: cannot write there" in err
+    assert len(err.strip().splitlines()) == 1
+
+
 def test_simulate_bad_input(capsys, tmp_path):
     code = main(["simulate", "daa", "--scenario", "122415"])
     err = capsys.readouterr().err
@@ -131,7 +138,7 @@ def test_terminated_campaign_leaves_nothing_and_no_workers(tmp_path):
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
-    assert not out.exists() or not any(out.iterdir())
+    assert not out.exists()  # not even the folder it created
     time.sleep(0.5)
     # no worker of that process group is left behind
     with pytest.raises(ProcessLookupError):

@@ -4,7 +4,6 @@ metrics row per scenario plus the paper's Fig. 8–10 summary."""
 from __future__ import annotations
 
 import argparse
-import os
 import random
 import signal
 from pathlib import Path
@@ -59,17 +58,32 @@ def register(groups: dict) -> None:
     p.set_defaults(func=cmd_run)
 
 
-def check_out_dir(path: str) -> None:
-    """Fail before any work when DIR cannot hold the outputs."""
+def prepare_out_dir(path: str) -> list[Path]:
+    """Fail before any work when DIR cannot hold the outputs: create it if missing and write a
+    probe file. Returns the folders it created (to remove again if the run fails)."""
     target = Path(path)
     if target.exists() and not target.is_dir():
         raise InputError(f"--out {path}: is a file: allowed a folder (existing or to create)")
-    probe = target
-    while not probe.exists():
-        probe = probe.parent
-    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
-        raise InputError(f"--out {path}: cannot write there ({probe} is not writable): allowed "
-                         "a writable folder")
+    created = [p for p in (target, *target.parents) if not p.exists()]
+    try:
+        target.mkdir(parents=True, exist_ok=True)
+        probe = target / ".aamverify-write-probe"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        remove_created(created)
+        raise InputError(f"--out {path}: cannot write there ({exc.strerror}): allowed a "
+                         "writable folder") from None
+    return created
+
+
+def remove_created(created: list[Path]) -> None:
+    """Remove the folders :func:`prepare_out_dir` created, innermost first, if still empty."""
+    for folder in created:
+        try:
+            folder.rmdir()
+        except OSError:
+            return
 
 
 def _interrupt(signum, frame) -> None:
@@ -77,14 +91,7 @@ def _interrupt(signum, frame) -> None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from aamverify.campaign import (
-        daa_family,
-        daa_setup,
-        run_campaign,
-        summarise,
-        timed,
-        write_outputs,
-    )
+    from aamverify.campaign import daa_family
 
     if args.aircraft is not None and args.aircraft != 4:
         raise InputError(f"--aircraft {args.aircraft}: allowed 4 (the DAA sets fly 4 aircraft)")
@@ -93,7 +100,17 @@ def cmd_run(args: argparse.Namespace) -> int:
     for flag, value in (("--limit", args.limit), ("--sample", args.sample)):
         if value is not None and not 1 <= value <= count:
             raise InputError(f"{flag} {value} is out of range: allowed 1..{count}")
-    check_out_dir(args.out)
+    created = prepare_out_dir(args.out)
+    try:
+        return _run(args, model, count)
+    except BaseException:
+        remove_created(created)
+        raise
+
+
+def _run(args: argparse.Namespace, model, count: int) -> int:
+    from aamverify.campaign import daa_setup, run_campaign, summarise, timed, write_outputs
+
     setup = daa_setup(model, args.set, args.dthr_nmi)
     if args.sample is not None:
         ids = sorted(random.Random(args.seed).sample(range(count), args.sample))
@@ -111,7 +128,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     finally:
         signal.signal(signal.SIGTERM, previous)
     summary = summarise(setup, rows, wall, workers, coverage)
-    csv_path, summary_path = write_outputs(args.out, setup.columns, rows, summary)
+    try:
+        csv_path, summary_path = write_outputs(args.out, setup.columns, rows, summary)
+    except OSError as exc:
+        raise InputError(f"--out {args.out}: writing the results failed ({exc.strerror}); "
+                         "nothing was written") from None
     if args.json:
         print_json(summary)
         return EXIT_OK
