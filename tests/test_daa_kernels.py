@@ -80,6 +80,7 @@ def test_loss_of_well_clear_gives_recovery():
     levels, bands, right, left, (rec, rtime, nf) = bands_deg(own, head_on, p)
     assert rec is True and rtime == -math.inf and bands == [[0.0, 360.0, "NEAR"]]
     assert right == math.inf and left == -math.inf
+    assert kx.resolutions(own, head_on, levels, p) == (math.inf, math.inf)
 
 
 # ------------------------------------------------------------------------------------------
@@ -232,6 +233,11 @@ def test_gap_of_more_than_5_s_resets():
     # A reset seeds M-of-N with the new value; without one, a single raw 3 is not enough.
     assert run_sequence([(0.0, NO_CONFLICT), (5.0, (10.0, 60.0))]) == [0, 0]
     assert run_sequence([(0.0, NO_CONFLICT), (5.5, (10.0, 60.0))]) == [0, 3]
+
+
+def test_same_time_twice_changes_nothing():
+    steps = [(0.0, NO_CONFLICT), (1.0, (10.0, 60.0)), (1.0, (10.0, 60.0)), (2.0, (10.0, 60.0))]
+    assert run_sequence(steps) == [0, 0, 0, 3]
 
 
 def test_kernels_run_inside_njit():

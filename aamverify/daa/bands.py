@@ -22,11 +22,12 @@ Region codes follow DAIDALUS' order: ``NONE`` 0, ``FAR`` 1, ``MID`` 2, ``NEAR`` 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
-from aamverify.daa.alerting import conflict_intervals
+from aamverify.daa.alerting import alert_levels_raw, conflict_intervals
 from aamverify.daa.params import (
     P_ALERT2,
     P_ALERT3,
@@ -56,6 +57,9 @@ from aamverify.daa.wellclear import (
 
 __all__ = [
     "FAR",
+    "DirectionBands",
+    "Recovery",
+    "direction_bands",
     "MID",
     "NEAR",
     "NONE",
@@ -206,23 +210,56 @@ def _cylinder_line(r: np.ndarray, d: float) -> tuple[float, float]:
 
 @njit(cache=True)
 def _wcv_lines(rel: np.ndarray, d: float, tthr: float) -> tuple[np.ndarray, np.ndarray]:
+    """[E, X] of :func:`_wcv_line` for every intruder and lattice point (inlined loop)."""
     n, m = rel.shape[0], rel.shape[1]
     e = np.empty((n, m), dtype=np.float64)
     x = np.empty((n, m), dtype=np.float64)
+    sqd = d * d
     for a in range(n):
         for i in range(m):
-            e[a, i], x[a, i] = _wcv_line(rel[a, i], d, tthr)
+            sx, sy, vx, vy = rel[a, i, 0], rel[a, i, 1], rel[a, i, 2], rel[a, i, 3]
+            aa = vx * vx + vy * vy
+            if aa < 1e-200:  # (almost) no relative motion: the general formula handles the rest
+                e[a, i], x[a, i] = _wcv_line(rel[a, i], d, tthr)
+                continue
+            delta = sqd * aa - (sx * vy - sy * vx) ** 2
+            if delta < 0.0:
+                e[a, i], x[a, i] = math.inf, -math.inf
+                continue
+            sdotv = sx * vx + sy * vy
+            bq = 2.0 * sdotv + tthr * aa
+            cq = sx * sx + sy * sy + tthr * sdotv - sqd
+            discr = bq * bq - 4.0 * aa * cq
+            if discr < 0.0:
+                e[a, i], x[a, i] = math.inf, -math.inf
+                continue
+            e[a, i] = (-bq - math.sqrt(discr)) / (2.0 * aa)
+            x[a, i] = (-sdotv + math.sqrt(delta)) / aa
     return e, x
 
 
 @njit(cache=True)
 def _cylinder_lines(rel: np.ndarray, d: float, e: np.ndarray, x: np.ndarray) -> None:
+    """[E, X] of :func:`_cylinder_line` for every intruder and lattice point (inlined loop)."""
+    sqd = d * d
     for a in range(rel.shape[0]):
         for i in range(rel.shape[1]):
-            e[a, i], x[a, i] = _cylinder_line(rel[a, i], d)
+            sx, sy, vx, vy = rel[a, i, 0], rel[a, i, 1], rel[a, i, 2], rel[a, i, 3]
+            aa = vx * vx + vy * vy
+            if aa < 1e-200:
+                e[a, i], x[a, i] = _cylinder_line(rel[a, i], d)
+                continue
+            delta = sqd * aa - (sx * vy - sy * vx) ** 2
+            if delta <= 0.0:
+                e[a, i], x[a, i] = math.inf, -math.inf
+                continue
+            sdotv = sx * vx + sy * vy
+            root = math.sqrt(delta)
+            e[a, i] = (-sdotv - root) / aa
+            x[a, i] = (-sdotv + root) / aa
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _conflict_window(e: float, x: float, b: float, t: float) -> bool:
     """Conflict between b and t (Detection3D.conflictWithTrafficState): when b and t are
     (almost) equal, a conflict over [b, b + 1] that starts at b."""
@@ -234,7 +271,7 @@ def _conflict_window(e: float, x: float, b: float, t: float) -> bool:
     return conflict(max(b, e), min(t, x))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _los_at(e: float, x: float, tsk: float, tstep: float, lookahead: float) -> bool:
     """The straight continuation from turn point k is in loss during the next step, i.e. in
     conflict over [t_k, t_k + step time] (DAIDALUS v2.0.4 LOS_at)."""
@@ -243,7 +280,7 @@ def _los_at(e: float, x: float, tsk: float, tstep: float, lookahead: float) -> b
     return _conflict_window(e, x, tsk, tsk + tstep)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _cd_future(e: float, x: float, b: float, t: float, tsk: float, lookahead: float) -> bool:
     """Conflict of the straight continuation over [max(b, t_k), min(lookahead, t)]
     (DaidalusIntegerBands.CD_future_traj)."""
@@ -697,3 +734,63 @@ def bands_core(own: np.ndarray, traffic: np.ndarray, levels: np.ndarray, p: np.n
     lo, hi, rg = ranges_from_gaps(regions, trk, p[P_STEP], maxk, closed)
     right, left = resolutions_from_ranges(lo, hi, rg, trk)
     return lo, hi, rg, right, left, recovery, rtime, rdist, nfactor
+
+
+# ------------------------------------------------------------------------------------------
+# The Python view.
+
+
+@dataclass(frozen=True)
+class Recovery:
+    """Recovery information: time (s, -inf when impossible), cylinder radius (m, -inf when
+    impossible) and the number of shrink rounds."""
+
+    time_s: float
+    horizontal_distance_m: float
+    n_factor: int
+
+
+@dataclass(frozen=True)
+class DirectionBands:
+    """Alert levels, conflict intervals, track bands and resolutions for one ownship.
+
+    ``bands`` are ``(low_deg, high_deg, region)`` covering [0, 360); ``right_deg``/``left_deg``
+    are None when not computed (current track not MID or worse) and +inf / -inf when none
+    exists; ``recovery`` is None unless recovery bands were computed."""
+
+    levels: tuple[int, ...]
+    intervals: tuple[tuple[float, float] | None, ...]
+    bands: tuple[tuple[float, float, str], ...]
+    right_deg: float | None
+    left_deg: float | None
+    recovery: Recovery | None
+
+
+def direction_bands(own: np.ndarray, traffic: np.ndarray, p: np.ndarray,
+                    levels: np.ndarray | None = None) -> DirectionBands:
+    """Stateless DAIDALUS-compatible bands for ``own`` (4,) against ``traffic`` (n, 4) with
+    parameters ``p``; ``levels`` default to the stateless alert levels."""
+    own = np.ascontiguousarray(own, dtype=np.float64)
+    traffic = np.ascontiguousarray(np.asarray(traffic, dtype=np.float64).reshape(-1, 4))
+    if levels is None:
+        levels = alert_levels_raw(own, traffic, p)
+    levels = np.ascontiguousarray(levels, dtype=np.int64)
+    iv = conflict_intervals(own, traffic, p)
+    lo, hi, rg, right, left, recovery, rtime, rdist, nfactor = bands_core(own, traffic, levels,
+                                                                           p)
+    intervals = tuple((float(a), float(b)) if conflict(a, b) else None for a, b in iv)
+
+    def deg(x: float) -> float | None:
+        if math.isnan(x):
+            return None
+        return math.degrees(x) if math.isfinite(x) else float(x)
+
+    return DirectionBands(
+        levels=tuple(int(v) for v in levels),
+        intervals=intervals,
+        bands=tuple((math.degrees(a), math.degrees(b), REGION_NAMES[int(r)])
+                    for a, b, r in zip(lo, hi, rg, strict=True)),
+        right_deg=deg(right),
+        left_deg=deg(left),
+        recovery=Recovery(float(rtime), float(rdist), int(nfactor)) if recovery else None,
+    )
