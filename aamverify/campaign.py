@@ -13,6 +13,7 @@ import csv
 import math
 import multiprocessing as mp
 import os
+import resource
 import signal
 import time
 from collections.abc import Callable, Sequence
@@ -179,7 +180,8 @@ def _col(rows: list[tuple], columns: tuple[str, ...], name: str) -> np.ndarray:
 
 
 def summarise(setup: CampaignSetup, rows: list[tuple], wall_time_s: float | None = None,
-              workers: int | None = None, coverage: str = "") -> dict:
+              workers: int | None = None, coverage: str = "",
+              cpu_time_s: float | None = None) -> dict:
     """The paper's Fig. 8–10 quantities over the rows (exact and sampled HMD side by side)."""
     cols = setup.columns
     n = len(rows)
@@ -226,6 +228,10 @@ def summarise(setup: CampaignSetup, rows: list[tuple], wall_time_s: float | None
         out["wall_time_s"] = round(wall_time_s, 2)
         out["scenarios_per_s"] = round(n / wall_time_s, 1) if wall_time_s > 0 else None
         out["workers"] = workers
+    if cpu_time_s is not None:
+        out["cpu_time_s"] = round(cpu_time_s, 2)
+        out["scenarios_per_cpu_s"] = round(n / cpu_time_s, 1) if cpu_time_s > 0 else None
+        out["load_average_1min_at_end"] = round(os.getloadavg()[0], 2)
     return out
 
 
@@ -260,8 +266,16 @@ def _fmt(row: tuple) -> list:
             for v in row]
 
 
-def timed(fn: Callable[[], list[tuple]]) -> tuple[list[tuple], float]:
-    """``(fn(), wall seconds)``."""
-    start = time.perf_counter()
+def cpu_seconds() -> float:
+    """CPU time (user + system) of this process and of its reaped children, such as finished
+    pool workers: unlike wall time it does not depend on what else the machine is running."""
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def timed(fn: Callable[[], list[tuple]]) -> tuple[list[tuple], float, float]:
+    """``(fn(), wall seconds, CPU seconds)``."""
+    start, cpu = time.perf_counter(), cpu_seconds()
     rows = fn()
-    return rows, time.perf_counter() - start
+    return rows, time.perf_counter() - start, cpu_seconds() - cpu

@@ -145,21 +145,29 @@ def part_sim(args) -> None:
     t0 = time.perf_counter()
     simulate_scenario(setup, ids[0])  # numba compile or cache load
     warm = time.perf_counter() - t0
-    rates = []
+    rates, cpu_rates = [], []
     for _ in range(args.repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for i in ids:
             simulate_scenario(setup, i)
         rates.append(len(ids) / (time.perf_counter() - t0))
+        cpu_rates.append(len(ids) / (time.process_time() - c0))
     r = statistics.median(rates)
+    rc = statistics.median(cpu_rates)
     projected = count / (r * args.workers)
+    projected_cpu = count / (rc * args.workers)
     print(f"DAA simulator benchmark, {args.set}: {len(ids)} scenarios (ids 0, {stride}, "
           f"{2 * stride}, ...), single thread, median of {args.repeats} after a {warm:.1f} s "
           "warm-up")
     print(f"  scenarios per second per core          {r:10.2f} /s   (runs: "
           f"{', '.join(f'{x:.2f}' for x in rates)} /s; {1000 / r:.1f} ms each)")
+    print(f"  scenarios per CPU second               {rc:10.2f} /s   (runs: "
+          f"{', '.join(f'{x:.2f}' for x in cpu_rates)} /s; {1000 / rc:.1f} CPU ms each)")
     print(f"  projected full set ({count}) on {args.workers} workers  {projected:10.0f} s "
-          f"({projected / 60:.1f} min; budget 15 min)")
+          f"({projected / 60:.1f} min; budget 15 min); from CPU time, on {args.workers} idle "
+          f"cores: {projected_cpu:.0f} s ({projected_cpu / 60:.1f} min)")
+    print(f"  load average (1 min) now {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores "
+          "(wall-time figures are slower on a busy machine)")
 
 
 def main(argv=None) -> int:

@@ -124,10 +124,10 @@ def _run(args: argparse.Namespace, model, count: int) -> int:
     previous = signal.signal(signal.SIGTERM, _interrupt)  # stop the workers too, write nothing
     try:
         with progress_bar(n, "scn", f"campaign {args.set}") as bar:
-            rows, wall = timed(lambda: run_campaign(setup, ids, workers, bar.update))
+            rows, wall, cpu = timed(lambda: run_campaign(setup, ids, workers, bar.update))
     finally:
         signal.signal(signal.SIGTERM, previous)
-    summary = summarise(setup, rows, wall, workers, coverage)
+    summary = summarise(setup, rows, wall, workers, coverage, cpu)
     try:
         csv_path, summary_path = write_outputs(args.out, setup.columns, rows, summary)
     except OSError as exc:
@@ -139,7 +139,9 @@ def _run(args: argparse.Namespace, model, count: int) -> int:
     s = summary
     print(f"campaign {s['set']} (DTHR {s['dthr_nmi']:g} nmi): {s['scenarios']} scenarios "
           f"({coverage}) in {s['wall_time_s']} s on {workers} workers "
-          f"({s['scenarios_per_s']} scenarios/s)")
+          f"({s['scenarios_per_s']} scenarios/s; {s['cpu_time_s']} CPU s, "
+          f"{s['scenarios_per_cpu_s']} scenarios per CPU second; load average "
+          f"{s['load_average_1min_at_end']})")
     print(f"  HMD          mean {s['hmd_mean_m']:.1f} m ({s['hmd_mean_nmi']:.3f} nmi), min "
           f"{s['hmd_min_m']:.1f} m ({s['hmd_min_nmi']:.3f} nmi, scenario "
           f"{s['hmd_min_scenario']}); sampled mean {s['hmd_sampled_mean_m']:.1f} m, min "
