@@ -10,8 +10,13 @@ encounters), single-threaded and after a warm-up that compiles every kernel:
 * the ``kernels.resolutions`` fast path per second (what the simulator calls);
 * the same over the encounters that alert (level >= 2), where no shortcut applies.
 
-Each figure is the median of ``--repeats`` runs (default 5). Part ``sim`` is the simulator's
-(scenarios per second); it is added by the simulator's issue.
+Each figure is the median of ``--repeats`` runs (default 5).
+
+Part ``sim`` simulates a fixed sample of scenario ids of ``--set`` (every ``stride``-th id, the
+same every run) with the closed-loop DAA, after a numba warm-up, ``--repeats`` times in one
+process (metrics included, as in a campaign); it prints the median scenarios per second on one
+core and projects the full set's wall time on ``--workers`` processes assuming linear scaling
+(a campaign's own summary gives the measured figure).
 """
 
 from __future__ import annotations
@@ -131,7 +136,38 @@ def part_bands(args) -> None:
 
 
 def part_sim(args) -> None:
-    print("sim: not implemented yet (the simulator's issue adds scenarios per second here)")
+    from aamverify.campaign import daa_setup, simulate_scenario
+
+    setup = daa_setup(load_model(None), args.set)
+    count = setup.family.count
+    stride = max(1, count // args.sample)
+    ids = list(range(0, count, stride))[: args.sample]
+    t0 = time.perf_counter()
+    simulate_scenario(setup, ids[0])  # numba compile or cache load
+    warm = time.perf_counter() - t0
+    rates, cpu_rates = [], []
+    for _ in range(args.repeats):
+        t0, c0 = time.perf_counter(), time.process_time()
+        for i in ids:
+            simulate_scenario(setup, i)
+        rates.append(len(ids) / (time.perf_counter() - t0))
+        cpu_rates.append(len(ids) / (time.process_time() - c0))
+    r = statistics.median(rates)
+    rc = statistics.median(cpu_rates)
+    projected = count / (r * args.workers)
+    projected_cpu = count / (rc * args.workers)
+    print(f"DAA simulator benchmark, {args.set}: {len(ids)} scenarios (ids 0, {stride}, "
+          f"{2 * stride}, ...), single thread, median of {args.repeats} after a {warm:.1f} s "
+          "warm-up")
+    print(f"  scenarios per second per core          {r:10.2f} /s   (runs: "
+          f"{', '.join(f'{x:.2f}' for x in rates)} /s; {1000 / r:.1f} ms each)")
+    print(f"  scenarios per CPU second               {rc:10.2f} /s   (runs: "
+          f"{', '.join(f'{x:.2f}' for x in cpu_rates)} /s; {1000 / rc:.1f} CPU ms each)")
+    print(f"  projected full set ({count}) on {args.workers} workers  {projected:10.0f} s "
+          f"({projected / 60:.1f} min; budget 15 min); from CPU time, on {args.workers} idle "
+          f"cores: {projected_cpu:.0f} s ({projected_cpu / 60:.1f} min)")
+    print(f"  load average (1 min) now {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores "
+          "(wall-time figures are slower on a busy machine)")
 
 
 def main(argv=None) -> int:
@@ -139,6 +175,9 @@ def main(argv=None) -> int:
     ap.add_argument("--part", choices=("bands", "sim", "all"), default="all")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--shared", help="the shared folder (default ../shared or $AAMVERIFY_SHARED)")
+    ap.add_argument("--set", default="daa_u1.00nmi", help="part sim: the DAA set")
+    ap.add_argument("--sample", type=int, default=100, help="part sim: scenario ids timed")
+    ap.add_argument("--workers", type=int, default=2, help="part sim: workers of the projection")
     args = ap.parse_args(argv)
     if args.part in ("bands", "all"):
         part_bands(args)
