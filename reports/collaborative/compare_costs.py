@@ -15,7 +15,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
-from aamverify.collaborative import configs, semantics as sem  # noqa: E402
+from aamverify.collaborative import configs  # noqa: E402
+from aamverify.collaborative import semantics as sem
 from aamverify.collaborative.explicit import explore  # noqa: E402
 from aamverify.collaborative.protocol import load_protocol  # noqa: E402
 
