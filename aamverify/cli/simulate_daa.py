@@ -44,13 +44,13 @@ def register(groups: dict) -> None:
 
 
 def _xy(p: tuple[float, float]) -> list[float | None]:
-    return [round(v, 3) if math.isfinite(v) else None for v in p]
+    return [round(v, 3) + 0.0 if math.isfinite(v) else None for v in p]
 
 
 def _num(v: float, nd: int = 3) -> float | str | None:
     if math.isnan(v):
         return None
-    return round(v, nd) if math.isfinite(v) else str(v)
+    return round(v, nd) + 0.0 if math.isfinite(v) else str(v)  # + 0.0: no "-0.0"
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
