@@ -937,3 +937,35 @@ def _check_rec(protocol, configs, geo, table, index, w, r, props, deadline, prog
         if progress:
             progress(len(rows))
     return found, n_q, timed_out
+
+
+def first_violation(protocol: Protocol, configs: Configs, s: int, w: int, r: int,
+                    built: tuple[Encoding, list] | None = None) -> int:
+    """The encoding's answer for one play: the kind of its first violation (``sem.OK`` if
+    none), by solving with configuration ``s`` fixed — the per-configuration cross-check."""
+    geo = geometry(protocol)
+    table = _mission_table(configs)
+    index = {(int(o), int(d)): k for k, (o, d) in enumerate(table.tolist())}
+    enc, cons = built or encoding(protocol, configs, w, r, geo)
+    fixed = [enc.m[i] == index[int(o), int(d)]
+             for i, (o, d) in enumerate(configs.missions[s].tolist())]
+    if configs.plans is not None:
+        for i in range(enc.n):
+            for st in range(enc.plan_len):
+                cell = int(configs.plans[s, i, st])
+                if cell < 0:
+                    fixed.append(z3.Not(enc.plan_ok[i][st]))
+                else:
+                    ax = geo.axial[cell]
+                    fixed += [enc.plan_ok[i][st], enc.plan[i][st][0] == ax[0],
+                              enc.plan[i][st][1] == ax[1]]
+    solver = _solver(600.0)
+    solver.add(*cons, *fixed)
+    if solver.check() != z3.sat:
+        raise RuntimeError("the encoding has no play for a configuration of the family")
+    model = solver.model()
+    kind = model.eval(_bv(enc.kind, _KW), model_completion=True).as_long()
+    if kind == _NONE:
+        arrived = z3.is_true(model.eval(_zb(enc.all_arrived), model_completion=True))
+        return sem.OK if arrived else -2  # -2: ended without a violation, someone not arrived
+    return kind
