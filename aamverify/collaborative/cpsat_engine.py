@@ -49,6 +49,7 @@ from aamverify.verdict import Verdict
 
 PROPERTIES = ("exclusivity", "termination", "legality")
 NA, FLY, ARR, GONE = 0, 1, 2, 3
+SMALL_GROUP = 64
 
 
 @dataclass(frozen=True)
@@ -458,7 +459,8 @@ class _Unroller:
                          for tr, tl in t_cat.lits.items()]
                 pairs = [(pr, lit) for pr, lit in pairs if lit is not False]
             p_idx = c.linear(_Cat({pi: lit for pi, (_, lit) in enumerate(pairs)}), lambda v: v)
-            table = [s.key_rank[dd, pr[0], pr[1]] for dd in range(s.max_d + 1)
+            # (a heading of -1 only occurs in unreachable worlds: flying implies a reservation)
+            table = [s.key_rank.get((dd, pr[0], pr[1]), 0) for dd in range(s.max_d + 1)
                      for pr, _ in pairs]
             rank = m.new_int_var(0, s.n_keys - 1, "")
             m.add_element(d * len(pairs) + p_idx, table, rank)
@@ -816,6 +818,11 @@ def check(protocol: Protocol, configs: Configs, time_limit_s: float = 600.0,
                     solver = cp_model.CpSolver()
                     solver.parameters.num_workers = 2
                     solver.parameters.max_time_in_seconds = left
+                    n_rows = configs.count if rows is None else len(rows)
+                    if n_rows <= SMALL_GROUP:
+                        # a handful of configurations: propagation decides it, presolve only
+                        # costs time (measured: 2 s against 7-9 s per query)
+                        solver.parameters.cp_model_presolve = False
                     cx.m.clear_assumptions()
                     cx.m.add_assumptions([~goals[p] for p in PROPERTIES if p not in open_props])
                     status = solver.solve(cx.m)
@@ -866,9 +873,21 @@ def first_violation(protocol: Protocol, configs: Configs, s: int, w: int, r: int
     solver = cp_model.CpSolver()
     solver.parameters.num_workers = 2
     solver.parameters.max_time_in_seconds = time_limit_s
+    solver.parameters.cp_model_presolve = False
     status = solver.solve(cx.m)
     if status == cp_model.INFEASIBLE:
         return None
     if status in (cp_model.OPTIMAL, cp_model.FEASIBLE):
         return next(p for p in PROPERTIES if solver.boolean_value(goals[p]))
     raise TimeoutError("undecided within the time limit")
+
+
+def family_model(protocol: Protocol, configs: Configs) -> tuple[cp_model.CpModel, list]:
+    """The family constraint alone (no dynamics): its solutions are the configurations of
+    ``configs``, one each; returns the model and the per-aircraft mission literals."""
+    tb = sem.tables(protocol.model.airspace.radius, protocol.rules.candidates)
+    bearings = bearing_table(tb)
+    st = _static(protocol, bearings)
+    cx = _Circuit()
+    fam = _family_constraint(cx, st, configs, bearings)
+    return cx.m, [f[0] for f in fam]
