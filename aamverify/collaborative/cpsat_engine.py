@@ -44,22 +44,13 @@ from aamverify.collaborative import semantics as sem
 from aamverify.collaborative.configs import Configs
 from aamverify.collaborative.explicit import bearing_table
 from aamverify.collaborative.protocol import Protocol
+from aamverify.collaborative.result import EngineResult
 from aamverify.scenarios import UniformFamily
 from aamverify.verdict import Verdict
 
 PROPERTIES = ("exclusivity", "termination", "legality")
 NA, FLY, ARR, GONE = 0, 1, 2, 3
 SMALL_GROUP = 64
-
-
-@dataclass(frozen=True)
-class EngineResult:
-    engine: str
-    verdicts: dict[str, Verdict]
-    witnesses: dict[str, dict | None]
-    queries: int
-    wall_s: float
-    detail: str
 
 
 # ----------------------------------------------------------------------------------------------

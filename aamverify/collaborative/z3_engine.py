@@ -39,6 +39,7 @@ from aamverify.airspace import HexLattice
 from aamverify.collaborative import semantics as sem
 from aamverify.collaborative.configs import Configs
 from aamverify.collaborative.protocol import Protocol
+from aamverify.collaborative.result import EngineResult
 from aamverify.scenarios import RecoveryFamily, UniformFamily
 from aamverify.verdict import Verdict
 
@@ -740,17 +741,6 @@ def recovery_intruder(enc: Encoding, family: RecoveryFamily) -> list:
 # ------------------------------------------------------------------------------------------------
 # The engine
 # ------------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class EngineResult:
-    engine: str  # "z3" or "cpsat"
-    verdicts: dict[str, Verdict]  # keys "exclusivity", "termination", "legality"
-    witnesses: dict[str, dict | None]  # per property: {"missions": [[o, d], ...],
-    #                                    "timing": w, "priority": r} or None
-    queries: int
-    wall_s: float
-    detail: str  # how it was decided (e.g. "75 BMC queries to H=48 ticks")
 
 
 def _mission_table(configs: Configs) -> np.ndarray:
