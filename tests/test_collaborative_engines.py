@@ -11,10 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from aamverify.collaborative import configs, cpsat_engine, semantics as sem, z3_engine
+from aamverify.collaborative import configs, cpsat_engine, z3_engine
+from aamverify.collaborative import semantics as sem
 from aamverify.collaborative.explicit import explore
-from aamverify.collaborative.prove import KINDS, explicit_engine
 from aamverify.collaborative.protocol import load_protocol
+from aamverify.collaborative.prove import KINDS, explicit_engine
 from aamverify.collaborative.result import PROPERTIES
 
 ROOT = Path(__file__).resolve().parents[1]
