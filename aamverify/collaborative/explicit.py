@@ -9,6 +9,7 @@ start; no symmetry or caching argument is involved.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 
 import numba
 import numpy as np
@@ -187,14 +188,13 @@ def explore(protocol: Protocol, missions: np.ndarray, attempts: np.ndarray,
     return Exploration(status, extra, worst)
 
 
-_BEARINGS: dict = {}
+@cache
+def _bearing_table(radius: int, candidates: str) -> np.ndarray:
+    return bearing_table(sem.tables(radius, candidates))
 
 
 def _bearings(protocol: Protocol) -> np.ndarray:
-    key = (protocol.model.airspace.radius, protocol.rules.candidates)
-    if key not in _BEARINGS:
-        _BEARINGS[key] = bearing_table(tables_of(protocol))
-    return _BEARINGS[key]
+    return _bearing_table(protocol.model.airspace.radius, protocol.rules.candidates)
 
 
 def mission_cells(family, ids: np.ndarray | None = None) -> np.ndarray:
