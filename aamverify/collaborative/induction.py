@@ -1,0 +1,58 @@
+"""What the induction proofs of exclusivity and legality state, and the ``Init ⇒ W`` check.
+
+The inductive step is decided by two independent encodings (:mod:`.induction_z3`,
+:mod:`.induction_cpsat`); a step proves a property of a set only together with this module's
+check that the set's initial states satisfy W (``docs/protocols/collaborative.md``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from aamverify.collaborative import semantics as sem
+from aamverify.collaborative.configs import Configs
+from aamverify.errors import InputError
+from aamverify.verdict import Verdict
+
+PROVABLE = ("exclusivity", "legality")
+
+
+@dataclass(frozen=True)
+class InductionResult:
+    """One engine's answer on the inductive step of one property."""
+
+    engine: str
+    prop: str
+    verdict: Verdict  # PROVED, or UNKNOWN (not inductive, or the solver gave up)
+    wall_s: float
+    queries: int
+    detail: str
+    cti: dict | None  # a counterexample to induction (a W-state, not necessarily reachable)
+
+
+def check_property_name(prop: str) -> None:
+    if prop not in PROVABLE:
+        raise InputError(f"induction proves {', '.join(PROVABLE)}; got property {prop!r}")
+
+
+def init_violations(configs: Configs, radius: int) -> list[str]:
+    """Why the set's initial states are not all in W (empty: ``Init ⇒ W`` holds)."""
+    tb = sem.tables(radius)
+    reg = configs.is_intruder == 0
+    origins = configs.missions[:, :, 0]
+    out = []
+    if not tb.inside[origins].all():
+        out.append("an origin lies outside the airspace")
+    ro = origins[:, reg]
+    srt = np.sort(ro, axis=1)
+    if (srt[:, 1:] == srt[:, :-1]).any():
+        out.append("two regular aircraft share an origin")
+    first = configs.attempts[:, :, 0]
+    if (~reg).any() and reg.any():
+        if not (first[:, ~reg].min(axis=1) > first[:, reg].max(axis=1)).all():
+            out.append("an intruder's first attempt is not after every regular departure")
+    if (first < 0).any():
+        out.append("an aircraft has no entry attempt")
+    return out

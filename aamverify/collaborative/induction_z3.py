@@ -1,0 +1,371 @@
+"""Exclusivity and legality by 1-induction, in Z3 (``docs/protocols/collaborative.md``,
+"Unbounded proofs of exclusivity and legality").
+
+The state between two events is a vector of unknowns — ranks, intruder flags, missions, phases,
+cells and real-valued times — constrained only by the invariant ``W``; one event step (actor,
+monitor, decision with any admissible pick, re-negotiation cascade) is encoded over it, and Z3
+is asked for a step that violates the property or leaves ``W``. UNSAT for every actor and event
+kind is the inductive step: with ``Init ⇒ W`` (:mod:`aamverify.collaborative.induction`) the
+property holds for every play from ``Init`` — every configuration, real timing and priority
+order, with no horizon. A SAT answer is a counterexample *to induction* (a state that need not
+be reachable), never reported as a counterexample of the protocol.
+
+This encoding reads the protocol file and the lattice tables only; it shares no code with the
+numba kernel, the bounded Z3 engine or the CP-SAT induction.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import z3
+
+from aamverify.collaborative import semantics as sem
+from aamverify.collaborative.induction import InductionResult, check_property_name
+from aamverify.collaborative.protocol import Protocol
+from aamverify.verdict import Verdict
+
+WAIT, FLY, ARR = 0, 1, 2
+Q = 4  # one cell time; any positive constant gives the same answers (times are real)
+
+
+@dataclass(frozen=True)
+class _Geometry:
+    """The lattice relations as Z3 functions over cell ids ``0..n_cells-1``."""
+
+    n_cells: int
+    cand: z3.FuncDeclRef  # the protocol's candidate relation (neighbours or within-2)
+    nbr: z3.FuncDeclRef  # neighbours (distance 1)
+    inside: z3.FuncDeclRef  # in the airspace
+    axioms: tuple
+
+
+def _geometry(protocol: Protocol) -> _Geometry:
+    tb = sem.tables(protocol.model.airspace.radius, protocol.rules.candidates)
+    n = tb.inside.shape[0]
+    cand = z3.Function("cand", z3.IntSort(), z3.IntSort(), z3.BoolSort())
+    nbr = z3.Function("nbr", z3.IntSort(), z3.IntSort(), z3.BoolSort())
+    inside = z3.Function("inside", z3.IntSort(), z3.BoolSort())
+    axioms = []
+    for c in range(n):
+        row = {int(x) for x in tb.candidates[c] if x >= 0}
+        axioms.append(inside(c) == bool(tb.inside[c]))
+        for x in range(n):
+            axioms.append(cand(c, x) == (x in row))
+            axioms.append(nbr(c, x) == bool(tb.distance[c, x] == 1))
+    return _Geometry(n, cand, nbr, inside, tuple(axioms))
+
+
+class _Air:
+    """One aircraft's state: Z3 terms (pre-state constants, or post-state expressions)."""
+
+    def __init__(self, i: int, tag: str):
+        self.i = i
+        self.rank = z3.Int(f"rank{i}")
+        self.intr = z3.Bool(f"intruder{i}")
+        self.origin = z3.Int(f"origin{i}")
+        self.dest = z3.Int(f"dest{i}")
+        self.ph = z3.Int(f"{tag}phase{i}")
+        self.cur = z3.Int(f"{tag}cur{i}")
+        self.prev = z3.Int(f"{tag}prev{i}")
+        self.pend = z3.Int(f"{tag}pend{i}")
+        self.t = z3.Real(f"{tag}t{i}")
+        self.nx = z3.Real(f"{tag}next{i}")
+
+    def copy_with(self, **kw):
+        other = object.__new__(_Air)
+        other.__dict__.update(self.__dict__)
+        other.__dict__.update(kw)
+        return other
+
+    def entered(self):
+        return z3.Or(self.ph == FLY, self.ph == ARR)
+
+    def event_time(self):
+        return z3.If(self.ph == WAIT, self.nx, self.t + Q)
+
+
+def _overlap(a0, a1, b0, b1):
+    return z3.And(a0 < b1, b0 < a1)
+
+
+def _holds(a: _Air, early) -> list[tuple]:
+    """``(guard, cell, start, end)`` of every hold of ``a`` (the reservation table)."""
+    return [(a.entered(), a.cur, a.t, a.t + Q - early),
+            (a.ph == FLY, a.pend, a.t + Q, a.t + 2 * Q - early),
+            (z3.And(a.ph == WAIT, z3.Not(a.intr)), a.origin, a.nx, a.nx + Q - early)]
+
+
+def _domain(g: _Geometry, air: list[_Air]) -> list:
+    n = len(air)
+    out = [z3.Distinct([a.rank for a in air])]
+    for a in air:
+        out += [a.rank >= 0, a.rank < n, a.ph >= WAIT, a.ph <= ARR]
+        for c in (a.origin, a.dest):
+            out += [c >= 0, c < g.n_cells]
+        for c in (a.cur, a.prev, a.pend):
+            out += [c >= -1, c < g.n_cells]
+        out.append(z3.Implies(a.entered(), a.cur >= 0))
+    return out
+
+
+def _w_time(air: list[_Air], tau) -> list:
+    out = []
+    for a in air:
+        out.append(z3.Implies(a.ph == FLY, z3.And(a.pend >= 0, a.t <= tau, tau <= a.t + Q)))
+        out.append(z3.Implies(a.ph == ARR, a.t <= tau))
+        out.append(z3.Implies(a.ph == WAIT, a.nx >= tau))
+    return out
+
+
+def _w_exclusive(air: list[_Air]) -> list:
+    """W-res (physical occupancy, E = 0), W-edge and W-intruder."""
+    out = []
+    for a in air:
+        for b in air:
+            if a.i >= b.i:
+                continue
+            for ga, ca, sa, ea in _holds(a, 0):
+                for gb, cb, sb, eb in _holds(b, 0):
+                    out.append(z3.Not(z3.And(ga, gb, ca == cb, _overlap(sa, ea, sb, eb))))
+    for a in air:
+        for b in air:
+            if a.i == b.i:
+                continue
+            if a.i < b.i:
+                out.append(z3.Not(z3.And(a.ph == FLY, b.ph == FLY, a.t == b.t,
+                                         a.pend == b.cur, b.pend == a.cur)))
+            out.append(z3.Not(z3.And(a.ph == FLY, b.entered(), b.t == a.t + Q,
+                                     b.cur == a.cur, b.prev == a.pend)))
+            out.append(z3.Implies(z3.And(a.ph == WAIT, a.intr, b.ph == WAIT, z3.Not(b.intr)),
+                                  b.nx < a.nx))
+    return out
+
+
+def _w_legal(g: _Geometry, air: list[_Air]) -> list:
+    out = []
+    for a in air:
+        out.append(z3.Implies(a.ph == FLY, z3.And(a.pend >= 0, g.nbr(a.cur, a.pend),
+                                                  g.inside(a.pend))))
+        out.append(z3.Implies(a.entered(), g.inside(a.cur)))
+        out.append(z3.Implies(a.ph == WAIT, g.inside(a.origin)))
+    return out
+
+
+def _invariant(g: _Geometry, air: list[_Air], tau, prop: str) -> list:
+    w = _w_time(air, tau)
+    return w + (_w_exclusive(air) if prop == "exclusivity" else _w_legal(g, air))
+
+
+def _monitor(g: _Geometry, air: list[_Air], i: int, x, c, now) -> dict:
+    """The monitor's violations at ``air[i]`` entering ``x`` from ``c`` (None: from outside)."""
+    others = [b for b in air if b.i != i]
+    v = {"left-lattice": z3.Not(g.inside(x)),
+         "cell-clash": z3.Or([z3.And(b.entered(), b.cur == x, now < b.t + Q) for b in others])}
+    if c is not None:
+        v["illegal-move"] = z3.Not(g.nbr(c, x))
+        v["edge-clash"] = z3.Or([z3.And(b.entered(), b.t == now, b.cur == c, b.prev == x)
+                                 for b in others])
+    return v
+
+
+class _Step:
+    """One event of actor ``a`` of kind ``kind`` ("waiting" or "flying") over the pre-state."""
+
+    def __init__(self, protocol: Protocol, g: _Geometry, pre: list[_Air], a: int, kind: str):
+        r = protocol.rules
+        self.g, self.r, self.n = g, r, len(pre)
+        self.early = Q / 2 if r.release == "early" else 0
+        self.constraints: list = []  # always satisfiable (fresh unknowns' ranges)
+        self.pick_ok: list = []  # the picks are admissible: only when the round completes
+        self.fresh = 0
+        now = 0
+        act = pre[a]
+        self.guards = [act.ph == (WAIT if kind == "waiting" else FLY), act.event_time() == now]
+        for b in pre:
+            if b.i != a:
+                tb = b.event_time()
+                self.guards.append(z3.Implies(z3.Or(b.ph == WAIT, b.ph == FLY),
+                                              z3.Or(tb > now, z3.And(tb == now,
+                                                                     b.rank > act.rank))))
+        air = list(pre)
+        if kind == "waiting":
+            taken = z3.Or([z3.Or(z3.And(b.entered(), b.cur == act.origin,
+                                        _overlap(now, now + Q, b.t, b.t + Q - self.early)),
+                                 z3.And(b.ph == FLY, b.pend == act.origin,
+                                        _overlap(now, now + Q, b.t + Q,
+                                                 b.t + 2 * Q - self.early)))
+                           for b in pre if b.i != a])
+            waits = z3.And(taken, act.intr) if r.intruder_waits else z3.BoolVal(False)
+            later = z3.Real(f"retry{a}")
+            self.constraints.append(later > now)
+            self.violations = {k: z3.And(z3.Not(waits), e) for k, e in
+                               _monitor(g, pre, a, act.origin, None, now).items()}
+            entered = act.copy_with(ph=z3.IntVal(FLY), cur=act.origin, prev=z3.IntVal(-1),
+                                    pend=z3.IntVal(-1), t=z3.RealVal(now))
+            decides = z3.Not(waits)
+            air[a] = entered
+            post_dec = self._round(air, a, decides, now)
+            self.post = [_merge(waits, pre[k].copy_with(nx=later) if k == a else pre[k],
+                                post_dec[k]) for k in range(self.n)]
+        else:
+            x = act.pend
+            self.violations = _monitor(g, pre, a, x, act.cur, now)
+            arrives = x == act.dest
+            entered = act.copy_with(cur=x, prev=act.cur, t=z3.RealVal(now), pend=z3.IntVal(-1),
+                                    ph=z3.If(arrives, ARR, FLY))
+            air[a] = entered
+            post_dec = self._round(air, a, z3.Not(arrives), now)
+            self.post = [_merge(arrives, air[k], post_dec[k]) for k in range(self.n)]
+
+    # -- R4-R6: a decision and the re-negotiations it causes ----------------------------------
+
+    def _pick(self, air: list[_Air], i: int, guard, locked: list, now):
+        """A fresh pick for ``air[i]``, admissible under ``guard``; returns (pick, soft[j])."""
+        g, r = self.g, self.r
+        me = air[i]
+        self.fresh += 1
+        x = z3.Int(f"pick{self.fresh}_{i}")
+        req = me.t + Q
+        options = [g.cand(me.cur, x)]
+        if r.may_hover:
+            options.append(x == me.cur)
+        ok = [x >= 0, x < g.n_cells, z3.Or(options)]
+        if not r.may_leave_lattice:
+            ok.append(g.inside(x))
+        soft = []
+        for b in air:
+            if b.i == i:
+                soft.append(z3.BoolVal(False))
+                continue
+            hard = [z3.And(b.ph == WAIT, z3.Not(b.intr), b.origin == x,
+                           _overlap(req, req + Q, b.nx, b.nx + Q - self.early)),
+                    z3.And(b.entered(), b.cur == x,
+                           _overlap(req, req + Q, b.t, b.t + Q - self.early))]
+            hit = z3.And(b.ph == FLY, b.pend >= 0, b.pend == x,
+                         _overlap(req, req + Q, b.t + Q, b.t + 2 * Q - self.early))
+            if r.edge_reservations:
+                hit = z3.Or(hit, z3.And(b.ph == FLY, b.pend >= 0, b.pend == me.cur, b.cur == x,
+                                        b.t + Q == req))
+            takeable = z3.And(b.t + Q > now, z3.Not(locked[b.i]),
+                              z3.Or(z3.And(r.preemption, b.rank > me.rank), r.rescue))
+            hard.append(z3.And(hit, z3.Not(takeable)))
+            ok.append(z3.Not(z3.Or(hard)))
+            soft.append(hit)
+        self.pick_ok.append(z3.Implies(guard, z3.And(ok)))
+        return x, soft
+
+    def _round(self, air: list[_Air], a: int, guard, now) -> list[_Air]:
+        """The actor's decision and the cascade, unrolled over n - 1 re-negotiation slots."""
+        n = self.n
+        locked = [z3.BoolVal(False)] * n
+        x, soft = self._pick(air, a, guard, locked, now)
+        air = [b.copy_with(pend=z3.If(guard, x, b.pend)) if b.i == a else b for b in air]
+        locked = [z3.Or(locked[k], guard) if k == a else locked[k] for k in range(n)]
+        displaced = [z3.And(guard, soft[k]) for k in range(n)]
+        for _ in range(n - 1):
+            sel = [z3.And(displaced[j], *[z3.Implies(displaced[k], air[j].rank < air[k].rank)
+                                          for k in range(n) if k != j]) for j in range(n)]
+            picks = []
+            for j in range(n):
+                if not self.r.notify_preempted:
+                    picks.append((None, None))
+                    continue
+                # j re-negotiates from its current cell for its own interval
+                cleared = [b.copy_with(pend=z3.IntVal(-1)) if b.i == j else b for b in air]
+                picks.append(self._pick(cleared, j, sel[j], locked, now))
+            new_air, new_disp, new_locked = [], [], []
+            for k in range(n):
+                b = air[k]
+                if self.r.notify_preempted:
+                    b = b.copy_with(pend=z3.If(sel[k], picks[k][0], b.pend))
+                new_air.append(b)
+                got = z3.Or([z3.And(sel[j], picks[j][1][k]) for j in range(n)
+                             if picks[j][1] is not None and j != k])
+                new_disp.append(z3.Or(z3.And(displaced[k], z3.Not(sel[k])), got))
+                new_locked.append(z3.Or(locked[k], z3.And(sel[k], self.r.notify_preempted)))
+            air, displaced, locked = new_air, new_disp, new_locked
+        self.leftover = z3.Or(displaced)  # the unrolling was too short: reported, never hidden
+        return air
+
+
+def _merge(c, a: _Air, b: _Air) -> _Air:
+    """``a`` where ``c`` holds, else ``b`` (field by field)."""
+    fields = ("ph", "cur", "prev", "pend", "t", "nx")
+    return a.copy_with(**{f: z3.If(c, getattr(a, f), getattr(b, f)) for f in fields})
+
+
+KINDS = {"exclusivity": ("cell-clash", "edge-clash"), "legality": ("illegal-move", "left-lattice")}
+
+
+def prove_step(protocol: Protocol, prop: str, n_aircraft: int = 4,
+               time_limit_s: float = 120.0) -> InductionResult:
+    """The inductive step of ``prop`` for ``n_aircraft`` aircraft: PROVED when no actor and
+    event kind has a W-state whose next event violates ``prop`` or leaves W."""
+    check_property_name(prop)
+    start = time.perf_counter()
+    g = _geometry(protocol)
+    queries = 0
+    for a in range(n_aircraft):
+        for kind in ("waiting", "flying"):
+            pre = [_Air(i, "") for i in range(n_aircraft)]
+            step = _Step(protocol, g, pre, a, kind)
+            post = step.post
+            solver = z3.Solver()
+            left = time_limit_s - (time.perf_counter() - start)
+            solver.set("timeout", max(1, int(left * 1000)))
+            solver.add(*g.axioms, *_domain(g, pre), *_invariant(g, pre, 0, prop), *step.guards,
+                       *step.constraints)
+            # the next event's time, for W-time of the post-state
+            tau = z3.Real("tau_next")
+            active = [z3.Or(b.ph == WAIT, b.ph == FLY) for b in post]
+            solver.add(*[z3.Implies(active[k], tau <= post[k].event_time())
+                         for k in range(n_aircraft)])
+            solver.add(z3.Implies(z3.Or(active), z3.Or([z3.And(active[k],
+                                                                tau == post[k].event_time())
+                                                        for k in range(n_aircraft)])))
+            bad_now = z3.Or([step.violations[k] for k in KINDS[prop] if k in step.violations])
+            bad_next = z3.And(z3.Or(active), z3.Not(z3.And(_invariant(g, post, tau, prop))))
+            # a monitor violation needs no decision; leaving W needs the round to complete (a
+            # stuck aircraft ends the play)
+            solver.add(z3.Or(bad_now, z3.And(*step.pick_ok, z3.Or(bad_next, step.leftover))))
+            queries += 1
+            res = solver.check()
+            if res == z3.sat:
+                cti = _cti(solver.model(), pre, post, step, a, kind, prop)
+                return InductionResult("z3", prop, Verdict.UNKNOWN, time.perf_counter() - start,
+                                       queries, _detail(n_aircraft, queries,
+                                                        "not inductive"), cti)
+            if res != z3.unsat:
+                return InductionResult("z3", prop, Verdict.UNKNOWN, time.perf_counter() - start,
+                                       queries, _detail(n_aircraft, queries,
+                                                        f"Z3 answered {res}"), None)
+    return InductionResult("z3", prop, Verdict.PROVED, time.perf_counter() - start, queries,
+                           _detail(n_aircraft, queries, "inductive"), None)
+
+
+def _detail(n: int, queries: int, outcome: str) -> str:
+    return (f"1-induction over every state of {n} aircraft satisfying W (unbounded time, every "
+            f"real timing, every priority order): {outcome}; {queries} Z3 queries")
+
+
+def _cti(m: z3.ModelRef, pre: list[_Air], post: list[_Air], step: _Step, a: int, kind: str,
+         prop: str) -> dict:
+    """A readable counterexample to induction."""
+    def val(e):
+        v = m.eval(e, model_completion=True)
+        if z3.is_int_value(v):
+            return v.as_long()
+        if z3.is_rational_value(v):
+            return float(v.as_fraction())
+        return z3.is_true(v)
+
+    def state(air):
+        return [{f: val(getattr(b, f)) for f in ("rank", "intr", "origin", "dest", "ph", "cur",
+                                                 "prev", "pend", "t", "nx")} for b in air]
+
+    return {"actor": a, "event": kind, "pre": state(pre), "post": state(post),
+            "violations": [k for k in KINDS[prop] if k in step.violations
+                           and val(step.violations[k])],
+            "leftover_displaced": val(step.leftover)}
