@@ -49,10 +49,20 @@ def init_violations(configs: Configs, radius: int) -> list[str]:
     srt = np.sort(ro, axis=1)
     if (srt[:, 1:] == srt[:, :-1]).any():
         out.append("two regular aircraft share an origin")
-    first = configs.attempts[:, :, 0]
-    if (~reg).any() and reg.any():
-        if not (first[:, ~reg].min(axis=1) > first[:, reg].max(axis=1)).all():
-            out.append("an intruder's first attempt is not after every regular departure")
+    first = configs.attempts[:, :, 0]  # (W, n)
+    for k in np.flatnonzero(~reg):
+        for j in np.flatnonzero(reg):
+            same = origins[:, j] == origins[:, k]  # (S,)
+            if not same.any():
+                continue
+            before = first[:, j] < first[:, k]  # (W,)
+            tie = first[:, j] == first[:, k]
+            for ranks in configs.ranks:
+                ok = before | (tie & (ranks[j] < ranks[k]))
+                if not ok.all():
+                    out.append("a regular sharing the intruder's origin may enter after it")
+                    break
+    out = list(dict.fromkeys(out))
     if (first < 0).any():
         out.append("an aircraft has no entry attempt")
     return out

@@ -32,29 +32,37 @@ Q = 4  # one cell time; any positive constant gives the same answers (times are 
 
 @dataclass(frozen=True)
 class _Geometry:
-    """The lattice relations as Z3 functions over cell ids ``0..n_cells-1``."""
+    """The lattice relations over cell ids ``0..n_cells-1``, as term builders: ``cand(c, x)``
+    (the protocol's candidates: neighbours or within-2), ``nbr(c, x)`` (distance 1) and
+    ``inside(c)`` (in the airspace). Spelled out as finite case splits rather than
+    uninterpreted functions with axioms (legality: 7 s against 39 s)."""
 
     n_cells: int
-    cand: z3.FuncDeclRef  # the protocol's candidate relation (neighbours or within-2)
-    nbr: z3.FuncDeclRef  # neighbours (distance 1)
-    inside: z3.FuncDeclRef  # in the airspace
-    axioms: tuple
+    cand_rows: tuple[tuple[int, ...], ...]
+    nbr_rows: tuple[tuple[int, ...], ...]
+    inside_cells: tuple[int, ...]
+
+    def cand(self, c, x):
+        return _relation(self.cand_rows, c, x)
+
+    def nbr(self, c, x):
+        return _relation(self.nbr_rows, c, x)
+
+    def inside(self, c):
+        return z3.Or([c == k for k in self.inside_cells])
+
+
+def _relation(rows, c, x):
+    return z3.Or([z3.And(c == k, z3.Or([x == y for y in row])) for k, row in enumerate(rows)
+                  if row])
 
 
 def _geometry(protocol: Protocol) -> _Geometry:
     tb = sem.tables(protocol.model.airspace.radius, protocol.rules.candidates)
     n = tb.inside.shape[0]
-    cand = z3.Function("cand", z3.IntSort(), z3.IntSort(), z3.BoolSort())
-    nbr = z3.Function("nbr", z3.IntSort(), z3.IntSort(), z3.BoolSort())
-    inside = z3.Function("inside", z3.IntSort(), z3.BoolSort())
-    axioms = []
-    for c in range(n):
-        row = {int(x) for x in tb.candidates[c] if x >= 0}
-        axioms.append(inside(c) == bool(tb.inside[c]))
-        for x in range(n):
-            axioms.append(cand(c, x) == (x in row))
-            axioms.append(nbr(c, x) == bool(tb.distance[c, x] == 1))
-    return _Geometry(n, cand, nbr, inside, tuple(axioms))
+    cand = tuple(tuple(sorted(int(x) for x in tb.candidates[c] if x >= 0)) for c in range(n))
+    nbr = tuple(tuple(int(x) for x in range(n) if tb.distance[c, x] == 1) for c in range(n))
+    return _Geometry(n, cand, nbr, tuple(int(c) for c in range(n) if tb.inside[c]))
 
 
 class _Air:
@@ -138,8 +146,9 @@ def _w_exclusive(air: list[_Air]) -> list:
                                          a.pend == b.cur, b.pend == a.cur)))
             out.append(z3.Not(z3.And(a.ph == FLY, b.entered(), b.t == a.t + Q,
                                      b.cur == a.cur, b.prev == a.pend)))
-            out.append(z3.Implies(z3.And(a.ph == WAIT, a.intr, b.ph == WAIT, z3.Not(b.intr)),
-                                  b.nx < a.nx))
+            out.append(z3.Implies(z3.And(a.ph == WAIT, a.intr, b.ph == WAIT, z3.Not(b.intr),
+                                         a.origin == b.origin),
+                                  z3.Or(b.nx < a.nx, z3.And(b.nx == a.nx, b.rank < a.rank))))
     return out
 
 
@@ -315,7 +324,7 @@ def prove_step(protocol: Protocol, prop: str, n_aircraft: int = 4,
             solver = z3.Solver()
             left = time_limit_s - (time.perf_counter() - start)
             solver.set("timeout", max(1, int(left * 1000)))
-            solver.add(*g.axioms, *_domain(g, pre), *_invariant(g, pre, 0, prop), *step.guards,
+            solver.add(*_domain(g, pre), *_invariant(g, pre, 0, prop), *step.guards,
                        *step.constraints)
             # the next event's time, for W-time of the post-state
             tau = z3.Real("tau_next")
@@ -369,3 +378,73 @@ def _cti(m: z3.ModelRef, pre: list[_Air], post: list[_Air], step: _Step, a: int,
             "violations": [k for k in KINDS[prop] if k in step.violations
                            and val(step.violations[k])],
             "leftover_displaced": val(step.leftover)}
+
+
+FIELDS = ("rank", "intr", "origin", "dest", "ph", "cur", "prev", "pend", "t", "nx")
+
+
+def _pin(air: list[_Air], values: list[dict]) -> list:
+    out = []
+    for b, v in zip(air, values, strict=True):
+        for f in FIELDS:
+            term = getattr(b, f)
+            out.append(term == (z3.BoolVal(bool(v[f])) if f == "intr" else v[f]))
+    return out
+
+
+class Replayer:
+    """Concrete states and steps checked against this encoding (for replaying kernel plays).
+
+    States are lists of :data:`FIELDS` dicts with times shifted so that the event is at 0 and
+    ``Q = 4``. The symbolic W and step are built once per (property, actor, event kind) and
+    reused with the values pinned in a solver scope."""
+
+    def __init__(self, protocol: Protocol, n_aircraft: int = 4):
+        self.protocol, self.n = protocol, n_aircraft
+        self.g = _geometry(protocol)
+        self._w: dict = {}
+        self._steps: dict = {}
+
+    def _w_solver(self, prop: str):
+        if prop not in self._w:
+            air = [_Air(i, "") for i in range(self.n)]
+            s = z3.Solver()
+            s.add(*_domain(self.g, air), *_invariant(self.g, air, 0, prop))
+            self._w[prop] = (s, air)
+        return self._w[prop]
+
+    def _step_solver(self, actor: int, kind: str):
+        key = (actor, kind)
+        if key not in self._steps:
+            air = [_Air(i, "") for i in range(self.n)]
+            step = _Step(self.protocol, self.g, air, actor, kind)
+            s = z3.Solver()
+            s.add(*_domain(self.g, air), *step.guards, *step.constraints, *step.pick_ok,
+                  z3.Not(step.leftover))
+            self._steps[key] = (s, air, step)
+        return self._steps[key]
+
+    def in_w(self, state: list[dict], prop: str) -> bool:
+        check_property_name(prop)
+        s, air = self._w_solver(prop)
+        s.push()
+        s.add(*_pin(air, state))
+        out = s.check() == z3.sat
+        s.pop()
+        return out
+
+    def is_step(self, pre: list[dict], post: list[dict], actor: int, kind: str) -> bool:
+        """Whether ``post`` is a successor of ``pre`` by one event of ``actor``."""
+        s, air, step = self._step_solver(actor, kind)
+        s.push()
+        s.add(*_pin(air, pre))
+        for b, v in zip(step.post, post, strict=True):
+            for f in ("ph", "cur", "prev", "pend", "t", "nx"):
+                if ((f == "nx" and v["ph"] != WAIT) or (f in ("cur", "prev", "t")
+                                                        and v["ph"] == WAIT)
+                        or (f == "pend" and v["ph"] != FLY)):
+                    continue  # meaningless in that phase
+                s.add(getattr(b, f) == v[f])
+        out = s.check() == z3.sat
+        s.pop()
+        return out
