@@ -253,3 +253,24 @@ def test_bad_flags_are_one_clear_error(capsys):
 def test_kinds_cover_every_violation_once():
     kinds = [k for ks in KINDS.values() for k in ks]
     assert sorted(kinds) == sorted(sem.PROPERTY_OF)
+
+
+def test_agreement_counts_contradictions_not_unknowns():
+    from aamverify.collaborative.prove import CollaborativeReport
+    from aamverify.collaborative.result import EngineResult
+    from aamverify.verdict import Verdict
+
+    def res(engine, term):
+        v = {"exclusivity": Verdict.PROVED, "termination": term, "legality": Verdict.PROVED}
+        return EngineResult(engine, v, dict.fromkeys(v), 1, 0.0, "")
+
+    def report(*results):
+        return CollaborativeReport(None, None, results, None)
+
+    r = report(res("explicit", Verdict.PROVED), res("z3", Verdict.UNKNOWN))
+    assert r.agree and r.verdict == Verdict.UNKNOWN
+    assert r.undecided() == {"termination": ["z3"]}
+    r = report(res("explicit", Verdict.PROVED), res("cpsat", Verdict.COUNTEREXAMPLE))
+    assert not r.agree
+    assert report(res("explicit", Verdict.PROVED), res("z3", Verdict.PROVED)).verdict == \
+        Verdict.PROVED

@@ -85,7 +85,7 @@ def test_two_aircraft_slice_agrees_with_explicit(path):
     c = one_row(cfg.build(p, "collab_u", ids=np.arange(0, 1050, 7)[:120]), 0)
     res = ze.check(p, c, 300)
     assert res.verdicts == expected(p, c)
-    assert res.queries == 1
+    assert "termination: 1 BMC queries" in res.detail  # one query covers the slice
 
 
 @functools.cache

@@ -198,7 +198,11 @@ def _print_prove(s: dict) -> None:
     for name, e in s["engines"].items():
         print(f"  engine      {name}: {e['verdict']} in {e['wall_s']} s — {e['detail']}")
     if len(s["engines"]) > 1:
-        print(f"  agreement   {'all engines agree' if s['engines_agree'] else 'ENGINES DISAGREE'}")
+        open_ = "; ".join(f"{p} undecided by {', '.join(e)}"
+                          for p, e in s["undecided_by"].items())
+        agree = "no engine contradicts another" if s["engines_agree"] else "ENGINES DISAGREE"
+        print(f"  agreement   {agree}"
+              + (f" ({open_})" if open_ else " (every engine decided every property)"))
     if "explicit" in s:
         out = ", ".join(f"{k} {v['plays']:,} plays / {v['configurations']:,} configurations"
                         for k, v in s["explicit"]["outcomes"].items())

@@ -66,3 +66,29 @@ def init_violations(configs: Configs, radius: int) -> list[str]:
     if (first < 0).any():
         out.append("an aircraft has no entry attempt")
     return out
+
+
+def by_induction(engine: str, protocol, configs: Configs,
+                 time_limit_s: float) -> dict[str, InductionResult]:
+    """The induction verdicts of ``engine`` ("z3" or "cpsat") for a set: the inductive step of
+    each provable property, valid for the set only when its initial states are in W."""
+    import time
+
+    start = time.perf_counter()
+    bad = init_violations(configs, protocol.model.airspace.radius)
+    if bad:
+        return {p: InductionResult(engine, p, Verdict.UNKNOWN, time.perf_counter() - start, 0,
+                                   "Init => W fails: " + "; ".join(bad), None)
+                for p in PROVABLE}
+    if engine == "z3":
+        from aamverify.collaborative.induction_z3 import prove_step
+    else:
+        from aamverify.collaborative.induction_cpsat import prove_step
+    n = configs.missions.shape[1]
+    out = {}
+    for p in PROVABLE:
+        left = time_limit_s - (time.perf_counter() - start)
+        out[p] = (prove_step(protocol, p, n, left) if left > 0 else InductionResult(
+            engine, p, Verdict.UNKNOWN, time.perf_counter() - start, 0, "time limit reached",
+            None))
+    return out

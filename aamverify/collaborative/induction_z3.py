@@ -323,6 +323,10 @@ def prove_step(protocol: Protocol, prop: str, n_aircraft: int = 4,
             post = step.post
             solver = z3.Solver()
             left = time_limit_s - (time.perf_counter() - start)
+            if left <= 0:
+                return InductionResult("z3", prop, Verdict.UNKNOWN, time.perf_counter() - start,
+                                       queries, _detail(n_aircraft, queries,
+                                                        "time limit reached"), None)
             solver.set("timeout", max(1, int(left * 1000)))
             solver.add(*_domain(g, pre), *_invariant(g, pre, 0, prop), *step.guards,
                        *step.constraints)

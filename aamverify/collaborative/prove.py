@@ -49,7 +49,17 @@ class CollaborativeReport:
 
     @property
     def agree(self) -> bool:
-        return all(len({r.verdicts[p] for r in self.results}) == 1 for p in PROPERTIES)
+        """No engine contradicts another: the engines that decided a property (PROVED or
+        COUNTEREXAMPLE) gave the same verdict. An UNKNOWN is incompleteness, not a contradiction;
+        it still makes the combined verdict UNKNOWN."""
+        return all(len({r.verdicts[p] for r in self.results} - {Verdict.UNKNOWN}) <= 1
+                   for p in PROPERTIES)
+
+    def undecided(self) -> dict[str, list[str]]:
+        """The engines that answered UNKNOWN, per property."""
+        out = {p: [r.engine for r in self.results if r.verdicts[p] == Verdict.UNKNOWN]
+               for p in PROPERTIES}
+        return {p: e for p, e in out.items() if e}
 
     @property
     def verdict(self) -> Verdict:
@@ -60,7 +70,7 @@ class CollaborativeReport:
         out = {
             "protocol": self.protocol.name, "protocol_file": self.protocol.source,
             "set": self.configs.set_name, "verdict": str(self.verdict),
-            "engines_agree": self.agree,
+            "engines_agree": self.agree, "undecided_by": self.undecided(),
             "coverage": {**self.configs.coverage(),
                          "horizon": f"H = {h} cell times "
                                     f"({h * self.protocol.timing.ticks_per_cell} ticks)"},

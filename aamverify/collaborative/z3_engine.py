@@ -38,6 +38,7 @@ import z3
 from aamverify.airspace import HexLattice
 from aamverify.collaborative import semantics as sem
 from aamverify.collaborative.configs import Configs
+from aamverify.collaborative.induction import by_induction
 from aamverify.collaborative.protocol import Protocol
 from aamverify.collaborative.result import EngineResult
 from aamverify.scenarios import RecoveryFamily, UniformFamily
@@ -772,6 +773,8 @@ def check(protocol: Protocol, configs: Configs, time_limit_s: float = 600.0,
     """
     start = time.monotonic()
     deadline = start + time_limit_s
+    inductive = {p: r for p, r in by_induction("z3", protocol, configs, time_limit_s).items()
+                 if r.verdict == Verdict.PROVED}
     geo = geometry(protocol)
     table = _mission_table(configs)
     index = {(int(o), int(d)): k for k, (o, d) in enumerate(table.tolist())}
@@ -783,7 +786,8 @@ def check(protocol: Protocol, configs: Configs, time_limit_s: float = 600.0,
     rows = [(w, r) for w in range(configs.attempts.shape[0])
             for r in range(configs.ranks.shape[0])]
     for w, r in rows:
-        open_props = [p for p in PROPERTIES if verdicts[p] != Verdict.COUNTEREXAMPLE]
+        open_props = [p for p in PROPERTIES
+                      if verdicts[p] != Verdict.COUNTEREXAMPLE and p not in inductive]
         if not open_props:
             break
         if time.monotonic() >= deadline:
@@ -809,9 +813,13 @@ def check(protocol: Protocol, configs: Configs, time_limit_s: float = 600.0,
     h = protocol.rules.horizon_cells * protocol.timing.ticks_per_cell
     how = ("per regular triple (assumptions on one incremental solver per row), intruder "
            "mission symbolic" if rec else "all configurations symbolic in each query")
-    return EngineResult("z3", verdicts, witnesses, queries, wall,
-                        f"{queries} BMC queries to H={h} ticks over {len(rows)} (timing, "
-                        f"priority) rows; {how}")
+    bmc = [p for p in PROPERTIES if p not in inductive]
+    detail = "; ".join([f"{p}: {r.detail}" for p, r in inductive.items()]
+                       + [f"{', '.join(bmc)}: {queries} BMC queries to H={h} ticks over "
+                          f"{len(rows)} (timing, priority) rows; {how}"])
+    return EngineResult("z3", verdicts, witnesses, queries + sum(r.queries for r in
+                                                                inductive.values()),
+                        wall, detail)
 
 
 def _witness(enc: Encoding, model, table, w, r) -> dict:
