@@ -16,7 +16,7 @@ from aamverify.collaborative.configs import Configs
 from aamverify.errors import InputError
 from aamverify.verdict import Verdict
 
-PROVABLE = ("exclusivity", "legality")
+PROVABLE = ("exclusivity", "legality", "no-stuck")
 
 
 @dataclass(frozen=True)

@@ -51,6 +51,18 @@ class _Geometry:
     def inside(self, c):
         return z3.Or([c == k for k in self.inside_cells])
 
+    def slots(self, c) -> list:
+        """The candidate cells of ``c`` as terms, one per table column (``-1``: none)."""
+        width = max(len(row) for row in self.cand_rows)
+        out = []
+        for k in range(width):
+            term = z3.IntVal(-1)
+            for cell, row in enumerate(self.cand_rows):
+                if k < len(row):
+                    term = z3.If(c == cell, row[k], term)
+            out.append(term)
+        return out
+
 
 def _relation(rows, c, x):
     return z3.Or([z3.And(c == k, z3.Or([x == y for y in row])) for k, row in enumerate(rows)
@@ -80,6 +92,7 @@ class _Air:
         self.pend = z3.Int(f"{tag}pend{i}")
         self.t = z3.Real(f"{tag}t{i}")
         self.nx = z3.Real(f"{tag}next{i}")
+        self.dep = z3.Real(f"{tag}dep{i}")  # when it entered the airspace
 
     def copy_with(self, **kw):
         other = object.__new__(_Air)
@@ -162,9 +175,31 @@ def _w_legal(g: _Geometry, air: list[_Air]) -> list:
     return out
 
 
-def _invariant(g: _Geometry, air: list[_Air], tau, prop: str) -> list:
+def _w_depart(air: list[_Air], origins, dests) -> list:
+    """W-depart and W-mission (the no-stuck part): the regulars depart within one cell time of
+    each other and no later than the intruder's attempts; missions use the set's cells."""
+    out = []
+    for a in air:
+        out += [z3.Or([a.origin == c for c in origins]), z3.Or([a.dest == c for c in dests]),
+                z3.Implies(a.entered(), a.dep <= a.t)]
+        waiting_regular = z3.And(a.ph == WAIT, z3.Not(a.intr))
+        for b in air:
+            if a.i == b.i:
+                continue
+            out += [z3.Implies(z3.And(waiting_regular, b.ph == WAIT, z3.Not(b.intr)),
+                               a.nx < b.nx + Q),
+                    z3.Implies(z3.And(waiting_regular, b.ph == WAIT, b.intr), a.nx <= b.nx),
+                    z3.Implies(z3.And(waiting_regular, b.entered()), a.nx < b.dep + Q)]
+    return out
+
+
+def _invariant(g: _Geometry, air: list[_Air], tau, prop: str, origins=(), dests=()) -> list:
     w = _w_time(air, tau)
-    return w + (_w_exclusive(air) if prop == "exclusivity" else _w_legal(g, air))
+    if prop == "exclusivity":
+        return w + _w_exclusive(air)
+    if prop == "legality":
+        return w + _w_legal(g, air)
+    return w + _w_exclusive(air) + _w_legal(g, air) + _w_depart(air, origins, dests)
 
 
 def _monitor(g: _Geometry, air: list[_Air], i: int, x, c, now) -> dict:
@@ -182,12 +217,15 @@ def _monitor(g: _Geometry, air: list[_Air], i: int, x, c, now) -> dict:
 class _Step:
     """One event of actor ``a`` of kind ``kind`` ("waiting" or "flying") over the pre-state."""
 
-    def __init__(self, protocol: Protocol, g: _Geometry, pre: list[_Air], a: int, kind: str):
+    def __init__(self, protocol: Protocol, g: _Geometry, pre: list[_Air], a: int, kind: str,
+                 exact_modes: bool = False):
         r = protocol.rules
+        self.exact_modes = exact_modes
         self.g, self.r, self.n = g, r, len(pre)
         self.early = Q / 2 if r.release == "early" else 0
         self.constraints: list = []  # always satisfiable (fresh unknowns' ranges)
         self.pick_ok: list = []  # the picks are admissible: only when the round completes
+        self.stuck: list = []  # per pick, in round order: its aircraft has no admissible cell
         self.fresh = 0
         now = 0
         act = pre[a]
@@ -212,7 +250,7 @@ class _Step:
             self.violations = {k: z3.And(z3.Not(waits), e) for k, e in
                                _monitor(g, pre, a, act.origin, None, now).items()}
             entered = act.copy_with(ph=z3.IntVal(FLY), cur=act.origin, prev=z3.IntVal(-1),
-                                    pend=z3.IntVal(-1), t=z3.RealVal(now))
+                                    pend=z3.IntVal(-1), t=z3.RealVal(now), dep=z3.RealVal(now))
             decides = z3.Not(waits)
             air[a] = entered
             post_dec = self._round(air, a, decides, now)
@@ -230,17 +268,16 @@ class _Step:
 
     # -- R4-R6: a decision and the re-negotiations it causes ----------------------------------
 
-    def _pick(self, air: list[_Air], i: int, guard, locked: list, now):
-        """A fresh pick for ``air[i]``, admissible under ``guard``; returns (pick, soft[j])."""
+    def _admissible(self, air: list[_Air], i: int, x, locked: list, now, mode: int):
+        """Whether ``air[i]`` may pick ``x`` in ``mode`` (0: free, or held only by pre-emptable
+        reservations; 1: R6' rescue too), and which aircraft's reservations the pick takes."""
         g, r = self.g, self.r
         me = air[i]
-        self.fresh += 1
-        x = z3.Int(f"pick{self.fresh}_{i}")
         req = me.t + Q
         options = [g.cand(me.cur, x)]
         if r.may_hover:
             options.append(x == me.cur)
-        ok = [x >= 0, x < g.n_cells, z3.Or(options)]
+        ok = [z3.Or(options)]
         if not r.may_leave_lattice:
             ok.append(g.inside(x))
         soft = []
@@ -257,12 +294,31 @@ class _Step:
             if r.edge_reservations:
                 hit = z3.Or(hit, z3.And(b.ph == FLY, b.pend >= 0, b.pend == me.cur, b.cur == x,
                                         b.t + Q == req))
-            takeable = z3.And(b.t + Q > now, z3.Not(locked[b.i]),
-                              z3.Or(z3.And(r.preemption, b.rank > me.rank), r.rescue))
+            by = [z3.And(r.preemption, b.rank > me.rank)] + ([r.rescue] if mode == 1 else [])
+            takeable = z3.And(b.t + Q > now, z3.Not(locked[b.i]), z3.Or(by))
             hard.append(z3.And(hit, z3.Not(takeable)))
             ok.append(z3.Not(z3.Or(hard)))
             soft.append(hit)
-        self.pick_ok.append(z3.Implies(guard, z3.And(ok)))
+        return z3.And(ok), soft
+
+    def _pick(self, air: list[_Air], i: int, guard, locked: list, now):
+        """A fresh pick for ``air[i]``, admissible under ``guard``. With ``exact_modes`` (the
+        no-stuck proof): any candidate admissible in mode 0 if there is one, else any admissible
+        in mode 1 — R4-R6 with only the preference order left open — and the pick records when
+        there is none (stuck); otherwise any candidate admissible in mode 1."""
+        self.fresh += 1
+        x = z3.Int(f"pick{self.fresh}_{i}")
+        ok, soft = self._admissible(air, i, x, locked, now, 1)
+        if not self.exact_modes:  # coarser (rescue whenever it helps), and much faster
+            self.pick_ok.append(z3.Implies(guard, z3.And(x >= 0, x < self.g.n_cells, ok)))
+            return x, soft
+        cells = self.g.slots(air[i].cur) + ([air[i].cur] if self.r.may_hover else [])
+        ok0 = [z3.And(c >= 0, self._admissible(air, i, c, locked, now, 0)[0]) for c in cells]
+        ok1 = [z3.And(c >= 0, self._admissible(air, i, c, locked, now, 1)[0]) for c in cells]
+        some0 = z3.Or(ok0)
+        self.pick_ok.append(z3.Implies(guard, z3.Or([z3.And(x == c, z3.If(some0, ok0[k], ok1[k]))
+                                                     for k, c in enumerate(cells)])))
+        self.stuck.append(z3.And(guard, z3.Not(z3.Or(ok1))))
         return x, soft
 
     def _round(self, air: list[_Air], a: int, guard, now) -> list[_Air]:
@@ -301,25 +357,32 @@ class _Step:
 
 def _merge(c, a: _Air, b: _Air) -> _Air:
     """``a`` where ``c`` holds, else ``b`` (field by field)."""
-    fields = ("ph", "cur", "prev", "pend", "t", "nx")
+    fields = ("ph", "cur", "prev", "pend", "t", "nx", "dep")
     return a.copy_with(**{f: z3.If(c, getattr(a, f), getattr(b, f)) for f in fields})
 
 
-KINDS = {"exclusivity": ("cell-clash", "edge-clash"), "legality": ("illegal-move", "left-lattice")}
+KINDS = {"exclusivity": ("cell-clash", "edge-clash"), "legality": ("illegal-move", "left-lattice"),
+         "no-stuck": ("cell-clash", "edge-clash", "illegal-move", "left-lattice")}
 
 
-def prove_step(protocol: Protocol, prop: str, n_aircraft: int = 4,
-               time_limit_s: float = 120.0) -> InductionResult:
+def prove_step(protocol: Protocol, prop: str, n_aircraft: int = 4, time_limit_s: float = 300.0,
+               origins: tuple[int, ...] | None = None,
+               dests: tuple[int, ...] | None = None) -> InductionResult:
     """The inductive step of ``prop`` for ``n_aircraft`` aircraft: PROVED when no actor and
-    event kind has a W-state whose next event violates ``prop`` or leaves W."""
+    event kind has a W-state whose next event violates ``prop`` or leaves W. ``no-stuck``
+    (the deadlock part of termination) needs the set's origin and destination cells
+    (default: every cell of the airspace)."""
     check_property_name(prop)
     start = time.perf_counter()
     g = _geometry(protocol)
+    origins = g.inside_cells if origins is None else tuple(origins)
+    dests = g.inside_cells if dests is None else tuple(dests)
+    exact = prop == "no-stuck"
     queries = 0
     for a in range(n_aircraft):
         for kind in ("waiting", "flying"):
             pre = [_Air(i, "") for i in range(n_aircraft)]
-            step = _Step(protocol, g, pre, a, kind)
+            step = _Step(protocol, g, pre, a, kind, exact_modes=exact)
             post = step.post
             solver = z3.Solver()
             left = time_limit_s - (time.perf_counter() - start)
@@ -328,8 +391,8 @@ def prove_step(protocol: Protocol, prop: str, n_aircraft: int = 4,
                                        queries, _detail(n_aircraft, queries,
                                                         "time limit reached"), None)
             solver.set("timeout", max(1, int(left * 1000)))
-            solver.add(*_domain(g, pre), *_invariant(g, pre, 0, prop), *step.guards,
-                       *step.constraints)
+            solver.add(*_domain(g, pre), *_invariant(g, pre, 0, prop, origins, dests),
+                       *step.guards, *step.constraints)
             # the next event's time, for W-time of the post-state
             tau = z3.Real("tau_next")
             active = [z3.Or(b.ph == WAIT, b.ph == FLY) for b in post]
@@ -339,10 +402,13 @@ def prove_step(protocol: Protocol, prop: str, n_aircraft: int = 4,
                                                                 tau == post[k].event_time())
                                                         for k in range(n_aircraft)])))
             bad_now = z3.Or([step.violations[k] for k in KINDS[prop] if k in step.violations])
-            bad_next = z3.And(z3.Or(active), z3.Not(z3.And(_invariant(g, post, tau, prop))))
+            bad_next = z3.And(z3.Or(active), z3.Not(z3.And(_invariant(g, post, tau, prop,
+                                                                  origins, dests))))
             # a monitor violation needs no decision; leaving W needs the round to complete (a
-            # stuck aircraft ends the play)
-            solver.add(z3.Or(bad_now, z3.And(*step.pick_ok, z3.Or(bad_next, step.leftover))))
+            # stuck aircraft ends the play); a stuck decision needs the picks before it
+            stuck = [z3.And(step.stuck[m], *step.pick_ok[:m]) for m in range(len(step.stuck))]
+            solver.add(z3.Or(bad_now, *stuck,
+                             z3.And(*step.pick_ok, z3.Or(bad_next, step.leftover))))
             queries += 1
             res = solver.check()
             if res == z3.sat:
@@ -375,16 +441,16 @@ def _cti(m: z3.ModelRef, pre: list[_Air], post: list[_Air], step: _Step, a: int,
         return z3.is_true(v)
 
     def state(air):
-        return [{f: val(getattr(b, f)) for f in ("rank", "intr", "origin", "dest", "ph", "cur",
-                                                 "prev", "pend", "t", "nx")} for b in air]
+        return [{f: val(getattr(b, f)) for f in FIELDS} for b in air]
 
     return {"actor": a, "event": kind, "pre": state(pre), "post": state(post),
             "violations": [k for k in KINDS[prop] if k in step.violations
-                           and val(step.violations[k])],
+                           and val(step.violations[k])]
+            + (["stuck"] if any(val(x) for x in step.stuck) else []),
             "leftover_displaced": val(step.leftover)}
 
 
-FIELDS = ("rank", "intr", "origin", "dest", "ph", "cur", "prev", "pend", "t", "nx")
+FIELDS = ("rank", "intr", "origin", "dest", "ph", "cur", "prev", "pend", "t", "nx", "dep")
 
 
 def _pin(air: list[_Air], values: list[dict]) -> list:
@@ -403,9 +469,12 @@ class Replayer:
     ``Q = 4``. The symbolic W and step are built once per (property, actor, event kind) and
     reused with the values pinned in a solver scope."""
 
-    def __init__(self, protocol: Protocol, n_aircraft: int = 4):
+    def __init__(self, protocol: Protocol, n_aircraft: int = 4,
+                 origins: tuple[int, ...] | None = None, dests: tuple[int, ...] | None = None):
         self.protocol, self.n = protocol, n_aircraft
         self.g = _geometry(protocol)
+        self.origins = self.g.inside_cells if origins is None else tuple(origins)
+        self.dests = self.g.inside_cells if dests is None else tuple(dests)
         self._w: dict = {}
         self._steps: dict = {}
 
@@ -413,15 +482,16 @@ class Replayer:
         if prop not in self._w:
             air = [_Air(i, "") for i in range(self.n)]
             s = z3.Solver()
-            s.add(*_domain(self.g, air), *_invariant(self.g, air, 0, prop))
+            s.add(*_domain(self.g, air),
+                  *_invariant(self.g, air, 0, prop, self.origins, self.dests))
             self._w[prop] = (s, air)
         return self._w[prop]
 
-    def _step_solver(self, actor: int, kind: str):
-        key = (actor, kind)
+    def _step_solver(self, actor: int, kind: str, exact: bool):
+        key = (actor, kind, exact)
         if key not in self._steps:
             air = [_Air(i, "") for i in range(self.n)]
-            step = _Step(self.protocol, self.g, air, actor, kind)
+            step = _Step(self.protocol, self.g, air, actor, kind, exact_modes=exact)
             s = z3.Solver()
             s.add(*_domain(self.g, air), *step.guards, *step.constraints, *step.pick_ok,
                   z3.Not(step.leftover))
@@ -437,14 +507,16 @@ class Replayer:
         s.pop()
         return out
 
-    def is_step(self, pre: list[dict], post: list[dict], actor: int, kind: str) -> bool:
-        """Whether ``post`` is a successor of ``pre`` by one event of ``actor``."""
-        s, air, step = self._step_solver(actor, kind)
+    def is_step(self, pre: list[dict], post: list[dict], actor: int, kind: str,
+                exact: bool = False) -> bool:
+        """Whether ``post`` is a successor of ``pre`` by one event of ``actor`` (``exact``: in
+        the no-stuck proof's step, rescue only when nothing is free)."""
+        s, air, step = self._step_solver(actor, kind, exact)
         s.push()
         s.add(*_pin(air, pre))
         for b, v in zip(step.post, post, strict=True):
-            for f in ("ph", "cur", "prev", "pend", "t", "nx"):
-                if ((f == "nx" and v["ph"] != WAIT) or (f in ("cur", "prev", "t")
+            for f in ("ph", "cur", "prev", "pend", "t", "nx", "dep"):
+                if ((f == "nx" and v["ph"] != WAIT) or (f in ("cur", "prev", "t", "dep")
                                                         and v["ph"] == WAIT)
                         or (f == "pend" and v["ph"] != FLY)):
                     continue  # meaningless in that phase
