@@ -1,0 +1,762 @@
+"""Unbounded proofs of exclusivity and legality by 1-induction, encoded with OR-Tools CP-SAT.
+
+``docs/protocols/collaborative.md`` ("Unbounded proofs of exclusivity and legality") states the
+invariant ``W`` of the state between two events and the over-approximated event step; this
+module is one encoding of that text. One CP-SAT model holds the whole state of ``n`` aircraft
+as unknowns (ranks a permutation of ``0..n-1``, *any subset* of the aircraft intruders,
+origins, destinations, phases, cells, times), the invariant ``W`` on it, one event step
+(actor, wait/appear/enter/arrive, the monitor, the decision with an admissible pick chosen
+nondeterministically, the displaced set, the re-negotiation cascade unrolled to ``n - 1``
+slots) and the demand "the monitor sees a violation of the property during the step, or the
+state after the step is outside ``W``". INFEASIBLE: the step is inductive. FEASIBLE: a
+counterexample to induction (a CTI: a state in ``W`` that leaves it or violates the property;
+it need not be reachable, so it proves nothing about the protocol and the verdict is UNKNOWN).
+
+Times are integers; the argument that this loses nothing is in :func:`time_scale`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+import numpy as np
+from ortools.sat.python import cp_model
+
+from aamverify.collaborative import semantics as sem
+from aamverify.collaborative.protocol import Protocol
+from aamverify.errors import InputError
+from aamverify.verdict import Verdict
+
+PROPS = ("exclusivity", "legality")
+PHASES = ("waiting", "flying", "arrived")
+#: Monitor kinds of each property (the kernel's names).
+MONITOR = {"exclusivity": ("cell-clash", "edge-clash"), "legality": ("illegal-move",
+                                                                    "left-lattice")}
+NONE = -1  # no cell (no prev, no pend, not appeared)
+
+
+@dataclass(frozen=True)
+class InductionResult:
+    """The induction step's outcome for one property: PROVED (the step is inductive) or
+    UNKNOWN (a CTI was found, ``cti`` set, or the solver gave up)."""
+
+    prop: str
+    verdict: Verdict
+    wall_s: float
+    detail: str
+    cti: dict | None = None
+
+
+@dataclass(frozen=True)
+class Scale:
+    """Integer time: ``q`` ticks per cell, early release ``e``, times in ``[-bound, bound]``."""
+
+    q: int
+    e: int
+    bound: int
+    n_times: int
+
+
+def time_scale(n_aircraft: int, early: bool) -> Scale:
+    """The integer scale at which the model is exact for real-valued times.
+
+    Every time comparison of the model is a difference constraint ``x - y < c`` or ``x - y <= c``
+    (or ``x < c``) between time unknowns, with ``c`` a multiple of ``u = Q/2`` and ``|c| <= 2Q``.
+    The time unknowns are the ``n`` times of the state before the step, the ``n`` after it and
+    the next event time after it: ``N = 2n + 1`` (plus the fixed event time ``tau = 0``). Take a
+    real solution and the atoms it makes true: a conjunction of difference constraints. It is
+    feasible over the reals iff its constraint graph (``N + 1`` nodes) has no negative cycle and
+    no zero cycle through a strict edge. Tightening each strict ``< c`` to ``<= c - 1`` tick
+    changes a simple cycle's weight by at most ``N + 1`` ticks, less than ``u`` when ``u > N + 1``
+    ticks; a cycle of weight ``>= u`` stays positive and one of weight ``0`` or less is unchanged
+    in sign, so the tightened integer system is feasible iff the real one is, and then its
+    shortest-path solution is integer. With ``Q = 4M``, ``M = 2N + 1`` (the brief's choice),
+    ``u = 2M > N + 1``. The shortest-path solution moves no time more than ``N`` edges of
+    weight ``<= 2Q`` from ``tau``, so ``|x| <= 2QN``: domains ``[-2Q(N + 1), 2Q(N + 1)]`` lose no
+    solution. So a time arbitrarily far in the past (an aircraft that arrived long ago) or future
+    (a waiting aircraft's next attempt) is represented by one at the bound, where every
+    comparison of the model has the same outcome.
+    """
+    n_times = 2 * n_aircraft + 1
+    m = 2 * n_times + 1
+    q = 4 * m
+    return Scale(q, q // 2 if early else 0, 2 * q * (n_times + 1), n_times)
+
+
+@dataclass
+class _State:
+    """CP-SAT variables of one state between events (``time`` = t when flying or arrived, next
+    attempt when waiting)."""
+
+    w: list
+    f: list
+    a: list
+    cur: list
+    prev: list
+    pend: list
+    time: list
+
+
+@dataclass
+class _Static:
+    rank: list
+    intruder: list
+    origin: list
+    dest: list
+
+
+@dataclass
+class _Step:
+    post: _State
+    act: list
+    waits: list
+    entered: list
+    flags: dict
+    ok: object
+    deciders: list  # per slot: list of literals, one per aircraft
+    picks: list  # per slot: pick variable
+    displaced: list  # per slot: literals of the aircraft it displaced
+    overflow: object
+    tau_post: object
+    has_event_post: object
+
+
+class _Builder:
+    """Reified CP-SAT building blocks, with every atom cached so that it is built once."""
+
+    def __init__(self, protocol: Protocol, n: int):
+        r = protocol.rules
+        self.n = n
+        self.rules = r
+        self.tb = sem.tables(protocol.model.airspace.radius, r.candidates)
+        self.cells = int(self.tb.inside.shape[0])
+        self.sc = time_scale(n, r.release == "early")
+        self.q, self.e = self.sc.q, self.sc.e
+        self.m = cp_model.CpModel()
+        self.true = self.m.NewBoolVar("true")
+        self.m.Add(self.true == 1)
+        self.false = self.true.Not()
+        self._cache: dict = {}
+        self.n_time_vars = 0
+        cand = set()
+        for c in range(self.cells):
+            for x in self.tb.candidates[c]:
+                if x >= 0 and (self.tb.inside[x] or r.may_leave_lattice):
+                    cand.add((c, int(x)))
+            if r.may_hover:
+                cand.add((c, c))
+        adj = {(c, x) for c in range(self.cells) for x in range(self.cells)
+               if self.tb.distance[c, x] == 1}
+        self.relations = {"cand": cand, "adj": adj,
+                          "nb-in": {(c, x) for c, x in adj if self.tb.inside[x]}}
+
+    # --- variables -------------------------------------------------------------------------
+    def cell(self, name: str):
+        return self.m.NewIntVar(NONE, self.cells - 1, name)
+
+    def tvar(self, name: str):
+        self.n_time_vars += 1
+        return self.m.NewIntVar(-self.sc.bound, self.sc.bound, name)
+
+    def state(self, tag: str) -> _State:
+        n = self.n
+        return _State([self.m.NewBoolVar(f"{tag}w{i}") for i in range(n)],
+                      [self.m.NewBoolVar(f"{tag}f{i}") for i in range(n)],
+                      [self.m.NewBoolVar(f"{tag}a{i}") for i in range(n)],
+                      [self.cell(f"{tag}cur{i}") for i in range(n)],
+                      [self.cell(f"{tag}prev{i}") for i in range(n)],
+                      [self.cell(f"{tag}pend{i}") for i in range(n)],
+                      [self.tvar(f"{tag}t{i}") for i in range(n)])
+
+    def represent(self, s: _State) -> None:
+        """How a state is written (not an invariant): one phase; a waiting aircraft has no
+        cell, prev or pend; an arrived one no pend; a flying or arrived one is in a cell."""
+        for i in range(self.n):
+            self.m.AddExactlyOne([s.w[i], s.f[i], s.a[i]])
+            for v in (s.cur[i], s.prev[i], s.pend[i]):
+                self.m.Add(v == NONE).OnlyEnforceIf(s.w[i])
+            self.m.Add(s.pend[i] == NONE).OnlyEnforceIf(s.a[i])
+            self.m.Add(s.cur[i] >= 0).OnlyEnforceIf(s.w[i].Not())
+
+    def static(self) -> _Static:
+        n = self.n
+        rank = [self.m.NewIntVar(0, n - 1, f"rank{i}") for i in range(n)]
+        self.m.AddAllDifferent(rank)
+        return _Static(rank, [self.m.NewBoolVar(f"intruder{i}") for i in range(n)],
+                       [self.m.NewIntVar(0, self.cells - 1, f"origin{i}") for i in range(n)],
+                       [self.m.NewIntVar(0, self.cells - 1, f"dest{i}") for i in range(n)])
+
+    # --- literals --------------------------------------------------------------------------
+    def and_(self, *lits):
+        lits = [x for x in lits if x is not self.true]
+        if any(x is self.false for x in lits):
+            return self.false
+        if not lits:
+            return self.true
+        if len(lits) == 1:
+            return lits[0]
+        key = ("and", tuple(sorted(x.Index() for x in lits)))
+        if key not in self._cache:
+            b = self.m.NewBoolVar("and")
+            self.m.AddBoolAnd(lits).OnlyEnforceIf(b)
+            self.m.AddBoolOr([x.Not() for x in lits]).OnlyEnforceIf(b.Not())
+            self._cache[key] = b
+        return self._cache[key]
+
+    def or_(self, *lits):
+        return self.and_(*[x.Not() for x in lits]).Not()
+
+    def le(self, x, y, c: int):
+        """``x - y <= c`` (``x`` or ``y`` None for 0), fully reified."""
+        key = ("le", -1 if x is None else x.Index(), -1 if y is None else y.Index(), c)
+        if key not in self._cache:
+            b = self.m.NewBoolVar("le")
+            expr = (0 if x is None else x) - (0 if y is None else y)
+            self.m.Add(expr <= c).OnlyEnforceIf(b)
+            self.m.Add(expr > c).OnlyEnforceIf(b.Not())
+            self._cache[key] = b
+        return self._cache[key]
+
+    def lt(self, x, y, c: int):
+        """``x - y < c``."""
+        return self.le(x, y, c - 1)
+
+    def teq(self, x, y, c: int):
+        """``x - y == c``."""
+        return self.and_(self.le(x, y, c), self.le(x, y, c - 1).Not())
+
+    def ceq(self, x, y):
+        """Cell ``x == y`` (``y`` a variable or a constant), fully reified."""
+        ky = y if isinstance(y, int) else ("v", y.Index())
+        key = ("ceq", x.Index(), ky)
+        if not isinstance(y, int):
+            alt = ("ceq", y.Index(), ("v", x.Index()))
+            if alt in self._cache:
+                return self._cache[alt]
+        if key not in self._cache:
+            b = self.m.NewBoolVar("ceq")
+            self.m.Add(x == y).OnlyEnforceIf(b)
+            self.m.Add(x != y).OnlyEnforceIf(b.Not())
+            self._cache[key] = b
+        return self._cache[key]
+
+    def rel(self, name: str, x, y):
+        """``(x, y)`` in the cell relation ``name`` (pairs of cells; NONE is in no pair)."""
+        key = ("rel", name, x.Index(), y.Index())
+        if key not in self._cache:
+            b = self.m.NewBoolVar(name)
+            pairs = self.relations[name]
+            rows = [(c, d, int((c, d) in pairs)) for c in range(NONE, self.cells)
+                    for d in range(NONE, self.cells)]
+            self.m.AddAllowedAssignments([x, y, b], rows)
+            self._cache[key] = b
+        return self._cache[key]
+
+    def inside(self, x):
+        key = ("inside", x.Index())
+        if key not in self._cache:
+            b = self.m.NewBoolVar("inside")
+            rows = [(NONE, 0)] + [(c, int(self.tb.inside[c])) for c in range(self.cells)]
+            self.m.AddAllowedAssignments([x, b], rows)
+            self._cache[key] = b
+        return self._cache[key]
+
+    def flag(self, on: bool):
+        return self.true if on else self.false
+
+    def fix_equal(self, a, b, when) -> None:
+        self.m.Add(a == b).OnlyEnforceIf(when)
+
+
+def _holds(b: _Builder, st: _Static, s: _State, i: int, e: int) -> list[tuple]:
+    """The holds of aircraft ``i`` (doc, "State between events"): (exists, cell, start, end)
+    with start and end offsets from ``s.time[i]``; ``e`` the early release (0 for W-res)."""
+    q = b.q
+    return [(b.or_(s.f[i], s.a[i]), s.cur[i], 0, q - e),
+            (b.and_(s.f[i], b.ceq(s.pend[i], NONE).Not()), s.pend[i], q, 2 * q - e),
+            (b.and_(s.w[i], st.intruder[i].Not()), st.origin[i], 0, q - e)]
+
+
+def _w_patterns(b: _Builder, st: _Static, s: _State, tau, has_event, prop: str
+                ) -> list[tuple[str, list]]:
+    """``W`` as forbidden patterns: each (name, literals) whose conjunction ``W`` forbids.
+    ``tau`` is the state's next event time (None for 0)."""
+    n, q = b.n, b.q
+    out: list[tuple[str, list]] = []
+    t = s.time
+    for i in range(n):  # W-time
+        out.append((f"W-time: V{i} flying without a pend", [s.f[i], b.ceq(s.pend[i], NONE)]))
+        out.append((f"W-time: V{i} flying, t > tau", [s.f[i], b.lt(tau, t[i], 0)]))
+        out.append((f"W-time: V{i} flying, tau > t + Q", [s.f[i], b.lt(t[i], tau, -q)]))
+        out.append((f"W-time: V{i} arrived, t > tau", [has_event, s.a[i], b.lt(tau, t[i], 0)]))
+        out.append((f"W-time: V{i} waiting, next < tau", [s.w[i], b.lt(t[i], tau, 0)]))
+    if prop == "exclusivity":
+        for i in range(n):
+            for j in range(i + 1, n):
+                for hi, (ei, ci, si, fi) in enumerate(_holds(b, st, s, i, 0)):
+                    for hj, (ej, cj, sj, fj) in enumerate(_holds(b, st, s, j, 0)):
+                        names = ("cur", "pend", "origin")
+                        out.append((f"W-res: V{i} {names[hi]} and V{j} {names[hj]} overlap",
+                                    [ei, ej, b.ceq(ci, cj), b.lt(t[i], t[j], fj - si),
+                                     b.lt(t[j], t[i], fi - sj)]))
+                out.append((f"W-edge: V{i} and V{j} about to swap",
+                            [s.f[i], s.f[j], b.teq(t[i], t[j], 0),
+                             b.ceq(s.pend[i], NONE).Not(), b.ceq(s.pend[i], s.cur[j]),
+                             b.ceq(s.pend[j], s.cur[i])]))
+            for j in range(n):
+                if j == i:
+                    continue
+                out.append((f"W-edge: V{j} crossed from V{i}'s pend into V{i}'s cell",
+                            [s.f[i], b.or_(s.f[j], s.a[j]), b.teq(t[j], t[i], q),
+                             b.ceq(s.pend[i], NONE).Not(), b.ceq(s.cur[j], s.cur[i]),
+                             b.ceq(s.prev[j], s.pend[i])]))
+                out.append((f"W-intruder: waiting intruder V{i} not after waiting regular V{j}",
+                            [s.w[i], st.intruder[i], s.w[j], st.intruder[j].Not(),
+                             b.le(t[i], t[j], 0)]))
+    else:
+        for i in range(n):
+            out.append((f"W-leg: V{i}'s pend is not a neighbour inside",
+                        [s.f[i], b.rel("nb-in", s.cur[i], s.pend[i]).Not()]))
+            out.append((f"W-leg: V{i} outside the lattice",
+                        [b.or_(s.f[i], s.a[i]), b.inside(s.cur[i]).Not()]))
+            out.append((f"W-leg: waiting V{i}'s origin outside",
+                        [s.w[i], b.inside(st.origin[i]).Not()]))
+    return out
+
+
+def _next_event(b: _Builder, s: _State):
+    """``(tau, has_event)``: the next event time of ``s`` as a variable (the smallest attempt
+    of a waiting aircraft or boundary of a flying one) and whether there is one."""
+    tau = b.tvar("tau")
+    elig = [b.or_(s.w[i], s.f[i]) for i in range(b.n)]
+    has = b.or_(*elig)
+    sel = [b.m.NewBoolVar(f"sel{i}") for i in range(b.n)]
+    b.m.Add(sum(sel) == 1).OnlyEnforceIf(has)
+    b.m.Add(sum(sel) == 0).OnlyEnforceIf(has.Not())
+    b.m.Add(tau == 0).OnlyEnforceIf(has.Not())
+    for i in range(b.n):
+        b.m.Add(tau <= s.time[i]).OnlyEnforceIf(s.w[i])
+        b.m.Add(tau <= s.time[i] + b.q).OnlyEnforceIf(s.f[i])
+        b.m.AddImplication(sel[i], elig[i])
+        b.m.Add(tau == s.time[i]).OnlyEnforceIf([sel[i], s.w[i]])
+        b.m.Add(tau == s.time[i] + b.q).OnlyEnforceIf([sel[i], s.f[i]])
+    return tau, has
+
+
+def _step(b: _Builder, st: _Static, s: _State) -> _Step:
+    """One event from ``s`` at ``tau = 0`` (doc, "One event (the step)")."""
+    m, n, q, e, r = b.m, b.n, b.q, b.e, b.rules
+    t = s.time
+    # The actor: the smallest event time (0), then the smallest rank.
+    act = [m.NewBoolVar(f"act{i}") for i in range(n)]
+    m.AddExactlyOne(act)
+    zero = []
+    for i in range(n):
+        m.Add(t[i] >= 0).OnlyEnforceIf(s.w[i])
+        m.Add(t[i] >= -q).OnlyEnforceIf(s.f[i])
+        zero.append(b.or_(b.and_(s.w[i], b.teq(t[i], None, 0)),
+                          b.and_(s.f[i], b.teq(t[i], None, -q))))
+        m.AddImplication(act[i], zero[i])
+    for i in range(n):
+        for j in range(n):
+            if i != j:
+                m.Add(st.rank[i] < st.rank[j]).OnlyEnforceIf([act[i], zero[j]])
+    post = b.state("post_")
+    p = post
+    waits, entered, arrives, appears = [], [], [], []
+    for i in range(n):
+        taken = []
+        for j in range(n):
+            if j == i:
+                continue
+            busy = b.or_(s.f[j], s.a[j])
+            # holds of j over [t_j, t_j + Q - E) and [t_j + Q, t_j + 2Q - E) against [0, Q)
+            taken.append(b.and_(busy, b.ceq(s.cur[j], st.origin[i]),
+                                b.lt(None, t[j], q - e), b.lt(t[j], None, q)))
+            taken.append(b.and_(busy, b.ceq(s.pend[j], NONE).Not(),
+                                b.ceq(s.pend[j], st.origin[i]),
+                                b.lt(None, t[j], 2 * q - e), b.lt(t[j], None, 0)))
+        wt = b.and_(s.w[i], st.intruder[i], b.or_(*taken)) if r.intruder_waits else b.false
+        waits.append(wt)
+        appears.append(b.and_(s.w[i], wt.Not()))
+        arrives.append(b.and_(s.f[i], b.ceq(s.pend[i], st.dest[i])))
+        entered.append(b.and_(act[i], wt.Not()))
+        na = act[i].Not()
+        for x, y in ((p.w, s.w), (p.f, s.f), (p.a, s.a), (p.cur, s.cur), (p.prev, s.prev),
+                     (p.time, s.time)):
+            b.fix_equal(x[i], y[i], na)
+        wa = [act[i], wt]
+        m.Add(p.w[i] == 1).OnlyEnforceIf(wa)
+        m.Add(p.cur[i] == NONE).OnlyEnforceIf(wa)
+        m.Add(p.prev[i] == NONE).OnlyEnforceIf(wa)
+        m.Add(p.time[i] >= 1).OnlyEnforceIf(wa)  # retries at any later time
+        ap = [act[i], appears[i]]
+        m.Add(p.f[i] == 1).OnlyEnforceIf(ap)
+        m.Add(p.cur[i] == st.origin[i]).OnlyEnforceIf(ap)
+        m.Add(p.prev[i] == NONE).OnlyEnforceIf(ap)
+        m.Add(p.time[i] == 0).OnlyEnforceIf(ap)
+        fl = [act[i], s.f[i]]
+        m.Add(p.prev[i] == s.cur[i]).OnlyEnforceIf(fl)
+        m.Add(p.cur[i] == s.pend[i]).OnlyEnforceIf(fl)
+        m.Add(p.time[i] == 0).OnlyEnforceIf(fl)
+        m.Add(p.a[i] == arrives[i]).OnlyEnforceIf(fl)
+        m.Add(p.f[i] + arrives[i] == 1).OnlyEnforceIf(fl)
+        m.Add(p.w[i] == 0).OnlyEnforceIf(fl)
+        m.AddExactlyOne([p.w[i], p.f[i], p.a[i]]).OnlyEnforceIf(act[i])
+        m.AddImplication(act[i], s.a[i].Not())
+    # The monitor at the actor entering cur' from prev' at 0, against the others' state.
+    kinds: dict[str, list] = {k: [] for k in ("illegal-move", "left-lattice", "cell-clash",
+                                              "edge-clash")}
+    for i in range(n):
+        has_from = b.ceq(p.prev[i], NONE).Not()
+        kinds["illegal-move"].append(b.and_(entered[i], has_from,
+                                            b.rel("adj", p.prev[i], p.cur[i]).Not()))
+        kinds["left-lattice"].append(b.and_(entered[i], b.inside(p.cur[i]).Not()))
+        cc, ec = [], []
+        for j in range(n):
+            if j == i:
+                continue
+            busy = b.or_(s.f[j], s.a[j])
+            cc.append(b.and_(busy, b.ceq(s.cur[j], p.cur[i]), b.lt(None, t[j], q)))
+            ec.append(b.and_(busy, b.teq(t[j], None, 0), b.ceq(s.cur[j], p.prev[i]),
+                             b.ceq(s.prev[j], p.cur[i])))
+        kinds["cell-clash"].append(b.and_(entered[i], b.or_(*cc)))
+        kinds["edge-clash"].append(b.and_(entered[i], has_from, b.or_(*ec)))
+    flags = {k: b.or_(*v) for k, v in kinds.items()}
+    ok = m.NewBoolVar("ok")
+    for v in flags.values():
+        m.AddImplication(ok, v.Not())
+    # Decisions: slot 0 the actor, then the displaced, highest priority first.
+    pt = p.time
+    pend = [b.cell(f"pend0_{j}") for j in range(n)]
+    for j in range(n):
+        m.Add(pend[j] == NONE).OnlyEnforceIf(act[j])
+        m.Add(pend[j] == s.pend[j]).OnlyEnforceIf(act[j].Not())
+    locked = [b.false] * n
+    marked = [b.false] * n
+    dec0 = [b.and_(act[i], b.or_(appears[i], b.and_(s.f[i], arrives[i].Not())))
+            for i in range(n)]
+    slots = n if r.notify_preempted else 1  # uninformed displaced aircraft never decide
+    busy_p = [b.or_(p.f[j], p.a[j]) for j in range(n)]
+    ns = [b.lt(None, pt[j], q) for j in range(n)]  # j's pend has not started: t_j + Q > 0
+    deciders, picks, displaced = [], [], []
+    for slot in range(slots):
+        if slot == 0:
+            d = dec0
+        else:
+            d = [m.NewBoolVar(f"d{slot}_{j}") for j in range(n)]
+            anyone = b.or_(*marked)
+            m.Add(sum(d) == 1).OnlyEnforceIf(anyone)
+            m.Add(sum(d) == 0).OnlyEnforceIf(anyone.Not())
+            for j in range(n):
+                m.AddImplication(d[j], marked[j])
+                for k in range(n):
+                    if k != j:
+                        m.Add(st.rank[j] < st.rank[k]).OnlyEnforceIf([d[j], marked[k]])
+        x = m.NewIntVar(0, b.cells - 1, f"pick{slot}")
+        disp_by: list[list] = [[] for _ in range(n)]
+        for i in range(n):
+            m.AddBoolOr([b.rel("cand", p.cur[i], x)]).OnlyEnforceIf([ok, d[i]])
+            for j in range(n):
+                if j == i:
+                    continue
+                has_p = b.ceq(pend[j], NONE).Not()
+                hit = b.and_(has_p, b.ceq(pend[j], x), b.lt(pt[i], pt[j], q - e),
+                             b.lt(pt[j], pt[i], q))
+                swap = (b.and_(has_p, b.ceq(pend[j], p.cur[i]), b.ceq(p.cur[j], x),
+                               b.teq(pt[i], pt[j], 0)) if r.edge_reservations else b.false)
+                pblock = b.or_(hit, swap)
+                higher = b.lt(st.rank[i], st.rank[j], 0)  # j has lower priority than i
+                soft = b.and_(ns[j], locked[j].Not(),
+                              b.or_(b.and_(b.flag(r.preemption), higher), b.flag(r.rescue)))
+                hold_ovl = b.and_(b.lt(pt[i], pt[j], -e), b.lt(pt[j], pt[i], 2 * q))
+                r3 = b.and_(p.w[j], st.intruder[j].Not(), b.ceq(st.origin[j], x), hold_ovl)
+                ch = b.and_(busy_p[j], b.ceq(p.cur[j], x), hold_ovl)
+                hard = b.or_(r3, ch, b.and_(pblock, soft.Not()))
+                m.AddBoolOr([hard.Not()]).OnlyEnforceIf([ok, d[i]])
+                disp_by[j].append(b.and_(d[i], p.f[j], pblock, ns[j], locked[j].Not()))
+        new = [b.or_(*disp_by[j]) for j in range(n)]
+        nxt = [b.cell(f"pend{slot + 1}_{j}") for j in range(n)]
+        for j in range(n):
+            m.Add(nxt[j] == x).OnlyEnforceIf(d[j])
+            m.Add(nxt[j] == pend[j]).OnlyEnforceIf(d[j].Not())
+        deciders.append(d)
+        picks.append(x)
+        displaced.append(new)
+        marked = [b.or_(b.and_(marked[j], d[j].Not()), new[j]) for j in range(n)]
+        locked = [b.or_(locked[j], d[j]) for j in range(n)]
+        pend = nxt
+    overflow = b.or_(*marked) if r.notify_preempted else b.false
+    for j in range(n):
+        m.Add(p.pend[j] == pend[j])
+    tau_post, has_post = _next_event(b, p)
+    return _Step(p, act, waits, entered, flags, ok, deciders, picks, displaced, overflow,
+                 tau_post, has_post)
+
+
+def _forbid(b: _Builder, patterns: list[tuple[str, list]]) -> None:
+    for _, lits in patterns:
+        b.m.AddBoolOr([x.Not() for x in lits])
+
+
+def _violations(b: _Builder, patterns: list[tuple[str, list]]) -> list:
+    """One literal per pattern, true only if the pattern holds (a violation of W)."""
+    out = []
+    for _, lits in patterns:
+        v = b.m.NewBoolVar("viol")
+        b.m.AddBoolAnd(lits).OnlyEnforceIf(v)
+        out.append(v)
+    return out
+
+
+def _check_prop(prop: str) -> None:
+    if prop not in PROPS:
+        raise InputError(f"induction property {prop!r}: allowed {', '.join(PROPS)} (termination "
+                         "needs the bounded engines)")
+
+
+def _solver(time_limit_s: float, workers: int = 2) -> cp_model.CpSolver:
+    s = cp_model.CpSolver()
+    s.parameters.num_workers = workers
+    s.parameters.max_time_in_seconds = max(0.01, time_limit_s)
+    return s
+
+
+def prove_step(protocol: Protocol, prop: str, n_aircraft: int = 4,
+               time_limit_s: float = 60.0) -> InductionResult:
+    """Is ``W`` inductive for ``prop`` ("exclusivity" or "legality") over one event step of
+    ``n_aircraft`` aircraft? PROVED when no state in ``W`` has a step that violates ``prop``
+    (the monitor) or leaves ``W``; otherwise UNKNOWN, with the CTI when there is one."""
+    _check_prop(prop)
+    if not 1 <= n_aircraft <= 8:
+        raise InputError(f"n_aircraft = {n_aircraft}: allowed 1..8")
+    start = time.perf_counter()
+    b = _Builder(protocol, n_aircraft)
+    st = b.static()
+    pre = b.state("")
+    b.represent(pre)
+    _forbid(b, _w_patterns(b, st, pre, None, b.true, prop))
+    step = _step(b, st, pre)
+    post_pats = _w_patterns(b, st, step.post, step.tau_post, step.has_event_post, prop)
+    viol = _violations(b, post_pats)
+    post_bad = b.and_(step.ok, b.or_(*viol, step.overflow))
+    b.m.AddBoolOr([step.flags[k] for k in MONITOR[prop]] + [post_bad])
+    assert b.n_time_vars == b.sc.n_times, "time_scale counts the time unknowns"
+    solver = _solver(time_limit_s - (time.perf_counter() - start))
+    status = solver.Solve(b.m)
+    wall = time.perf_counter() - start
+    what = (f"1-induction of {prop} over one event of {n_aircraft} aircraft (every rank "
+            f"permutation, any intruder subset, every real timing; Q = {b.q} ticks)")
+    if status == cp_model.INFEASIBLE:
+        return InductionResult(prop, Verdict.PROVED, wall, f"{what}: INFEASIBLE, the step is "
+                               "inductive")
+    if status in (cp_model.FEASIBLE, cp_model.OPTIMAL):
+        cti = _cti(b, solver, st, pre, step, post_pats, prop)
+        return InductionResult(prop, Verdict.UNKNOWN, wall,
+                               f"{what}: not inductive, counterexample to induction: "
+                               f"{cti['violation']}", cti)
+    return InductionResult(prop, Verdict.UNKNOWN, wall,
+                           f"{what}: solver {solver.StatusName(status)} within "
+                           f"{time_limit_s:g} s")
+
+
+def _cells_time(v: int, q: int) -> str:
+    f = Fraction(v, q)
+    return str(f) if f.denominator != 1 else str(f.numerator)
+
+
+def _decode_state(solver, st: _Static, s: _State, q: int, n: int) -> list[dict]:
+    out = []
+    for i in range(n):
+        ph = PHASES[[solver.BooleanValue(x[i]) for x in (s.w, s.f, s.a)].index(True)]
+        row = {"id": f"V{i}", "rank": solver.Value(st.rank[i]),
+               "intruder": solver.BooleanValue(st.intruder[i]),
+               "origin": solver.Value(st.origin[i]), "dest": solver.Value(st.dest[i]),
+               "phase": ph}
+        tv = solver.Value(s.time[i])
+        if ph == "waiting":
+            row["next"] = _cells_time(tv, q)
+        else:
+            row.update(cur=solver.Value(s.cur[i]), prev=solver.Value(s.prev[i]),
+                       t=_cells_time(tv, q))
+            if ph == "flying":
+                row["pend"] = solver.Value(s.pend[i])
+        out.append(row)
+    return out
+
+
+def _cti(b: _Builder, solver, st: _Static, pre: _State, step: _Step,
+         post_pats: list[tuple[str, list]], prop: str) -> dict:
+    """A readable counterexample to induction; times in cell times (``tau = 0``)."""
+    n, q = b.n, b.q
+    actor = [solver.BooleanValue(x) for x in step.act].index(True)
+    flags = [k for k in MONITOR[prop] if solver.BooleanValue(step.flags[k])]
+    ok = solver.BooleanValue(step.ok)
+    broken = [name for name, lits in post_pats if all(solver.BooleanValue(x) for x in lits)]
+    if ok and solver.BooleanValue(step.overflow):
+        broken.append("cascade longer than n - 1 re-negotiations")
+    if flags:
+        violation = "monitor: " + ", ".join(flags)
+    else:
+        violation = "state after the step outside W: " + "; ".join(broken)
+    decisions = []
+    if ok and not flags:
+        for d, x, new in zip(step.deciders, step.picks, step.displaced, strict=True):
+            who = [i for i in range(n) if solver.BooleanValue(d[i])]
+            if who:
+                decisions.append({"decider": f"V{who[0]}", "pick": solver.Value(x),
+                                  "displaced": [f"V{j}" for j in range(n)
+                                                if solver.BooleanValue(new[j])]})
+    rules = b.rules
+    return {"property": prop, "violation": violation, "actor": f"V{actor}",
+            "actor_waits": solver.BooleanValue(step.waits[actor]),
+            "time_unit": f"cell time (Q = {q} ticks; the event at 0)",
+            "pre": _decode_state(solver, st, pre, q, n), "decisions": decisions,
+            "post": _decode_state(solver, st, step.post, q, n) if ok or not flags else None,
+            "rules": {k: getattr(rules, k) for k in (
+                "preemption", "notify_preempted", "edge_reservations", "release", "candidates",
+                "may_leave_lattice", "may_hover", "intruder_waits", "rescue")}}
+
+
+# --- concrete states: the differential check against the kernel ---------------------------
+
+@dataclass(frozen=True)
+class Aircraft:
+    """One aircraft of a concrete state; ``time`` in model ticks with the event at 0."""
+
+    rank: int
+    intruder: bool
+    origin: int
+    dest: int
+    phase: str
+    cur: int = NONE
+    prev: int = NONE
+    pend: int = NONE
+    time: int = 0
+
+
+@dataclass
+class _Fixable:
+    """A model built once, whose state variables are fixed per query by copying it and
+    narrowing their domains."""
+
+    builder: _Builder
+    slots: list = field(default_factory=list)  # (static, state) pairs, in query order
+
+    def holds(self, states: list[tuple[Aircraft, ...]]) -> bool:
+        model = self.builder.m.clone()
+        proto = model.proto
+        for (st, s), rows in zip(self.slots, states, strict=True):
+            for i, a in enumerate(rows):
+                for var, val in ((st.rank[i], a.rank), (st.intruder[i], int(a.intruder)),
+                                 (st.origin[i], a.origin), (st.dest[i], a.dest),
+                                 (s.w[i], int(a.phase == "waiting")),
+                                 (s.f[i], int(a.phase == "flying")),
+                                 (s.a[i], int(a.phase == "arrived")), (s.cur[i], a.cur),
+                                 (s.prev[i], a.prev), (s.pend[i], a.pend), (s.time[i], a.time)):
+                    dom = proto.variables[var.Index()].domain
+                    if len(dom) != 2 or not dom[0] <= val <= dom[1]:
+                        raise ValueError(f"{var.Name()} = {val} outside its domain")
+                    dom[0] = val
+                    dom[1] = val
+        status = _solver(10.0, 1).Solve(model)
+        if status == cp_model.UNKNOWN:
+            raise RuntimeError("CP-SAT gave up on a fixed state")
+        return status in (cp_model.FEASIBLE, cp_model.OPTIMAL)
+
+
+class Checker:
+    """The encoding's ``W`` and step on concrete states, for testing it against the kernel:
+    ``satisfies(state)`` (the state is in ``W``, both as enforced before a step and as
+    checked after one), ``is_step(pre, post)`` (some admissible step leads from ``pre`` to
+    ``post`` without a violation)."""
+
+    def __init__(self, protocol: Protocol, prop: str, n_aircraft: int):
+        _check_prop(prop)
+        self.scale = time_scale(n_aircraft, protocol.rules.release == "early")
+        self._in = self._w_model(protocol, prop, n_aircraft, enforce=True)
+        self._out = self._w_model(protocol, prop, n_aircraft, enforce=False)
+        b = _Builder(protocol, n_aircraft)
+        st = b.static()
+        pre = b.state("")
+        b.represent(pre)
+        step = _step(b, st, pre)
+        b.m.Add(step.ok == 1)
+        self._step = _Fixable(b, [(st, pre), (st, step.post)])
+
+    @staticmethod
+    def _w_model(protocol: Protocol, prop: str, n: int, enforce: bool) -> _Fixable:
+        b = _Builder(protocol, n)
+        st = b.static()
+        s = b.state("")
+        b.represent(s)
+        tau, has = _next_event(b, s)
+        pats = _w_patterns(b, st, s, tau, has, prop)
+        if enforce:
+            _forbid(b, pats)
+        else:
+            b.m.AddBoolOr(_violations(b, pats))
+        return _Fixable(b, [(st, s)])
+
+    def satisfies(self, state: tuple[Aircraft, ...]) -> bool:
+        inside = self._in.holds([state])
+        outside = self._out.holds([state])
+        if inside == outside:
+            raise AssertionError("the two encodings of W disagree on a state")
+        return inside
+
+    def is_step(self, pre: tuple[Aircraft, ...], post: tuple[Aircraft, ...]) -> bool:
+        return self._step.holds([pre, post])
+
+
+_ENTRY = (sem.ENTER, sem.ILLEGAL_MOVE, sem.LEFT_LATTICE, sem.CELL_CLASH, sem.EDGE_CLASH)
+
+
+def kernel_states(inst, log: np.ndarray, q_kernel: int, q_model: int
+                  ) -> list[tuple[tuple[Aircraft, ...], tuple[Aircraft, ...], int]]:
+    """The between-event states of a kernel play, rebuilt from its event log:
+    ``(pre, post, kind)`` per event, times shifted so that the event is at 0 and scaled to the
+    model's ticks; ``kind`` is the kernel's last log kind of the event (a violation, STUCK or
+    LATE ends the play)."""
+    if q_model % q_kernel:
+        raise InputError(f"model Q = {q_model} is not a multiple of the kernel's {q_kernel}")
+    k = q_model // q_kernel
+    n = len(inst.origin)
+    phase = ["waiting"] * n
+    cur, prev, pend = [NONE] * n, [NONE] * n, [NONE] * n
+    tm = [int(inst.attempts[i, 0]) for i in range(n)]
+    tries = [0] * n
+
+    def snap(at: int) -> tuple[Aircraft, ...]:
+        return tuple(Aircraft(int(inst.rank[i]), bool(inst.is_intruder[i]),
+                              int(inst.origin[i]), int(inst.dest[i]), phase[i], cur[i],
+                              prev[i], pend[i], (tm[i] - at) * k) for i in range(n))
+
+    events: list[list] = []
+    for row in log:
+        kind = int(row[2])
+        after_appear = bool(events) and events[-1][-1][2] == sem.APPEAR
+        if not events or kind in (sem.WAIT, sem.APPEAR) or (kind in _ENTRY and not after_appear):
+            events.append([])
+        events[-1].append(tuple(int(v) for v in row))
+    out = []
+    for ev in events:
+        at = ev[0][0]
+        before = snap(at)
+        for tick, i, kind, cell, other in ev:
+            if kind == sem.WAIT:
+                tries[i] += 1
+                if tries[i] < inst.attempts.shape[1] and inst.attempts[i, tries[i]] >= 0:
+                    tm[i] = int(inst.attempts[i, tries[i]])
+            elif kind == sem.APPEAR:
+                phase[i] = "flying"
+            elif kind == sem.ENTER:
+                prev[i], cur[i], pend[i], tm[i] = other, cell, NONE, tick
+            elif kind == sem.ARRIVE:
+                phase[i] = "arrived"
+            elif kind == sem.RESERVE:
+                pend[i] = cell
+        out.append((before, snap(at), ev[-1][2]))
+    return out
