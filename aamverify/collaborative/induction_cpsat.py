@@ -35,6 +35,18 @@ PHASES = ("waiting", "flying", "arrived")
 MONITOR = {"exclusivity": ("cell-clash", "edge-clash"), "legality": ("illegal-move",
                                                                     "left-lattice")}
 NONE = -1  # no cell (no prev, no pend, not appeared)
+#: Where this encoding departs from the document's text, and why.
+DOC_GAPS = (
+    "W-intruder, as written ('a waiting intruder's next is later than every waiting regular's "
+    "next'), is false in the initial state of collab_rec's aligned phase: the intruder's first "
+    "attempt is at tick 0, the regulars' departures too. So Init => W fails there and the "
+    "induction does not cover that phase. Amended: a waiting intruder i and a waiting regular j "
+    "have next_i > next_j, or next_i = next_j and (rank_i > rank_j or origin_i != origin_j). "
+    "At a tie the regular of higher priority acts first (R2), and an intruder that acts first "
+    "enters a cell no waiting regular's filed origin hold covers; the amended W is still "
+    "inductive, and Init satisfies it for collab_rec (the intruder's origin differs from the "
+    "regulars') under every priority order.",
+)
 
 
 @dataclass(frozen=True)
@@ -126,9 +138,10 @@ class _Step:
 class _Builder:
     """Reified CP-SAT building blocks, with every atom cached so that it is built once."""
 
-    def __init__(self, protocol: Protocol, n: int):
+    def __init__(self, protocol: Protocol, n: int, doc_intruder: bool = False):
         r = protocol.rules
         self.n = n
+        self.doc_intruder = doc_intruder
         self.rules = r
         self.tb = sem.tables(protocol.model.airspace.radius, r.candidates)
         self.cells = int(self.tb.inside.shape[0])
@@ -243,14 +256,15 @@ class _Builder:
         return self._cache[key]
 
     def rel(self, name: str, x, y):
-        """``(x, y)`` in the cell relation ``name`` (pairs of cells; NONE is in no pair)."""
+        """``(x, y)`` in the cell relation ``name`` (pairs of cells; NONE is in no pair),
+        fully reified by an allowed table under the literal and a forbidden one under its
+        negation."""
         key = ("rel", name, x.Index(), y.Index())
         if key not in self._cache:
             b = self.m.NewBoolVar(name)
-            pairs = self.relations[name]
-            rows = [(c, d, int((c, d) in pairs)) for c in range(NONE, self.cells)
-                    for d in range(NONE, self.cells)]
-            self.m.AddAllowedAssignments([x, y, b], rows)
+            pairs = sorted(self.relations[name])
+            self.m.AddAllowedAssignments([x, y], pairs).OnlyEnforceIf(b)
+            self.m.AddForbiddenAssignments([x, y], pairs).OnlyEnforceIf(b.Not())
             self._cache[key] = b
         return self._cache[key]
 
@@ -312,9 +326,19 @@ def _w_patterns(b: _Builder, st: _Static, s: _State, tau, has_event, prop: str
                             [s.f[i], b.or_(s.f[j], s.a[j]), b.teq(t[j], t[i], q),
                              b.ceq(s.pend[i], NONE).Not(), b.ceq(s.cur[j], s.cur[i]),
                              b.ceq(s.prev[j], s.pend[i])]))
-                out.append((f"W-intruder: waiting intruder V{i} not after waiting regular V{j}",
-                            [s.w[i], st.intruder[i], s.w[j], st.intruder[j].Not(),
-                             b.le(t[i], t[j], 0)]))
+                both = [s.w[i], st.intruder[i], s.w[j], st.intruder[j].Not()]
+                if b.doc_intruder:  # the document's W-intruder, word for word
+                    out.append((f"W-intruder: waiting intruder V{i} not after waiting "
+                                f"regular V{j}", [*both, b.le(t[i], t[j], 0)]))
+                    continue
+                # ADDED to the document's W-intruder (see DOC_GAPS): a tie is allowed when the
+                # regular acts first (higher priority) or their origins differ.
+                out.append((f"W-intruder: waiting intruder V{i} before waiting regular V{j}",
+                            [*both, b.lt(t[i], t[j], 0)]))
+                out.append((f"W-intruder: waiting intruder V{i} ties with waiting regular V{j} "
+                            "of lower priority on its origin",
+                            [*both, b.teq(t[i], t[j], 0), b.lt(st.rank[i], st.rank[j], 0),
+                             b.ceq(st.origin[i], st.origin[j])]))
     else:
         for i in range(n):
             out.append((f"W-leg: V{i}'s pend is not a neighbour inside",
@@ -525,16 +549,26 @@ def _solver(time_limit_s: float, workers: int = 2) -> cp_model.CpSolver:
 
 
 def prove_step(protocol: Protocol, prop: str, n_aircraft: int = 4,
-               time_limit_s: float = 60.0) -> InductionResult:
+               time_limit_s: float = 60.0, by_rank: bool = True,
+               doc_intruder: bool = False) -> InductionResult:
     """Is ``W`` inductive for ``prop`` ("exclusivity" or "legality") over one event step of
     ``n_aircraft`` aircraft? PROVED when no state in ``W`` has a step that violates ``prop``
-    (the monitor) or leaves ``W``; otherwise UNKNOWN, with the CTI when there is one."""
+    (the monitor) or leaves ``W``; otherwise UNKNOWN, with the CTI when there is one.
+
+    Every constraint is built alike for every aircraft and pair, so the model is symmetric
+    under renaming the aircraft; ``by_rank`` names them by rank (``rank_i = i``), which loses
+    no state and spares the solver the ``n!`` symmetric copies. ``by_rank=False`` leaves the
+    ranks an unknown permutation. ``doc_intruder`` uses the document's W-intruder as written
+    instead of the amended one (:data:`DOC_GAPS`)."""
     _check_prop(prop)
     if not 1 <= n_aircraft <= 8:
         raise InputError(f"n_aircraft = {n_aircraft}: allowed 1..8")
     start = time.perf_counter()
-    b = _Builder(protocol, n_aircraft)
+    b = _Builder(protocol, n_aircraft, doc_intruder)
     st = b.static()
+    if by_rank:
+        for i, r in enumerate(st.rank):
+            b.m.Add(r == i)
     pre = b.state("")
     b.represent(pre)
     _forbid(b, _w_patterns(b, st, pre, None, b.true, prop))
@@ -610,7 +644,8 @@ def _cti(b: _Builder, solver, st: _Static, pre: _State, step: _Step,
                                   "displaced": [f"V{j}" for j in range(n)
                                                 if solver.BooleanValue(new[j])]})
     rules = b.rules
-    return {"property": prop, "violation": violation, "actor": f"V{actor}",
+    return {"property": prop, "violation": violation, "monitor": flags, "broken": broken,
+            "actor": f"V{actor}",
             "actor_waits": solver.BooleanValue(step.waits[actor]),
             "time_unit": f"cell time (Q = {q} ticks; the event at 0)",
             "pre": _decode_state(solver, st, pre, q, n), "decisions": decisions,
@@ -645,81 +680,154 @@ class _Fixable:
     builder: _Builder
     slots: list = field(default_factory=list)  # (static, state) pairs, in query order
 
-    def holds(self, states: list[tuple[Aircraft, ...]]) -> bool:
+
+    def solve(self, states: list[tuple[Aircraft, ...]], extra: tuple = ()
+              ) -> cp_model.CpSolver | None:
+        """The solver after a feasible solve with ``states`` (one per slot) and ``extra``
+        (variable, value) pairs fixed; None when infeasible."""
         model = self.builder.m.clone()
         proto = model.proto
+        fixes = list(extra)
         for (st, s), rows in zip(self.slots, states, strict=True):
             for i, a in enumerate(rows):
-                for var, val in ((st.rank[i], a.rank), (st.intruder[i], int(a.intruder)),
-                                 (st.origin[i], a.origin), (st.dest[i], a.dest),
-                                 (s.w[i], int(a.phase == "waiting")),
-                                 (s.f[i], int(a.phase == "flying")),
-                                 (s.a[i], int(a.phase == "arrived")), (s.cur[i], a.cur),
-                                 (s.prev[i], a.prev), (s.pend[i], a.pend), (s.time[i], a.time)):
-                    dom = proto.variables[var.Index()].domain
-                    if len(dom) != 2 or not dom[0] <= val <= dom[1]:
-                        raise ValueError(f"{var.Name()} = {val} outside its domain")
-                    dom[0] = val
-                    dom[1] = val
-        status = _solver(10.0, 1).Solve(model)
+                fixes += [(st.rank[i], a.rank), (st.intruder[i], int(a.intruder)),
+                          (st.origin[i], a.origin), (st.dest[i], a.dest),
+                          (s.w[i], int(a.phase == "waiting")),
+                          (s.f[i], int(a.phase == "flying")),
+                          (s.a[i], int(a.phase == "arrived")), (s.cur[i], a.cur),
+                          (s.prev[i], a.prev), (s.pend[i], a.pend), (s.time[i], a.time)]
+        for var, val in fixes:
+            dom = proto.variables[var.Index()].domain
+            if len(dom) != 2 or not dom[0] <= val <= dom[1]:
+                raise ValueError(f"{var.Name()} = {val} outside its domain")
+            dom[0] = val
+            dom[1] = val
+        solver = _solver(10.0, 1)
+        status = solver.Solve(model)
         if status == cp_model.UNKNOWN:
             raise RuntimeError("CP-SAT gave up on a fixed state")
-        return status in (cp_model.FEASIBLE, cp_model.OPTIMAL)
+        return solver if status in (cp_model.FEASIBLE, cp_model.OPTIMAL) else None
+
+    def holds(self, states: list[tuple[Aircraft, ...]], extra: tuple = ()) -> bool:
+        return self.solve(states, extra) is not None
 
 
 class Checker:
-    """The encoding's ``W`` and step on concrete states, for testing it against the kernel:
-    ``satisfies(state)`` (the state is in ``W``, both as enforced before a step and as
-    checked after one), ``is_step(pre, post)`` (some admissible step leads from ``pre`` to
-    ``post`` without a violation)."""
+    """The encoding's ``W`` and step on concrete states, for testing it against the kernel.
 
-    def __init__(self, protocol: Protocol, prop: str, n_aircraft: int):
+    Each query fixes the state variables of a model built once (``batch`` copies, so that one
+    solve checks ``batch`` states or steps): :meth:`satisfies` (every state is in ``W``, both
+    as ``W`` is enforced before a step and as its violation is looked for after one),
+    :meth:`are_steps` (each ``pre -> post`` is a violation-free step of the model, with the
+    kernel's picks if given)."""
+
+    def __init__(self, protocol: Protocol, prop: str, n_aircraft: int, batch: int = 8,
+                 doc_intruder: bool = False):
         _check_prop(prop)
         self.scale = time_scale(n_aircraft, protocol.rules.release == "early")
-        self._in = self._w_model(protocol, prop, n_aircraft, enforce=True)
-        self._out = self._w_model(protocol, prop, n_aircraft, enforce=False)
+        self.batch = batch
+        self._in = self._w_model(protocol, prop, n_aircraft, batch, True, doc_intruder)
+        self._out = self._w_model(protocol, prop, n_aircraft, batch, False, doc_intruder)
+        b = _Builder(protocol, n_aircraft)
+        self._picks = []
+        self._step = _Fixable(b)
+        for _ in range(batch):
+            st = b.static()
+            pre = b.state("")
+            b.represent(pre)
+            step = _step(b, st, pre)
+            b.m.Add(step.ok == 1)
+            self._picks.append(step.picks)
+            self._step.slots += [(st, pre), (st, step.post)]
         b = _Builder(protocol, n_aircraft)
         st = b.static()
         pre = b.state("")
         b.represent(pre)
-        step = _step(b, st, pre)
-        b.m.Add(step.ok == 1)
-        self._step = _Fixable(b, [(st, pre), (st, step.post)])
+        self._free_step = _step(b, st, pre)
+        self._free = _Fixable(b, [(st, pre)])
 
     @staticmethod
-    def _w_model(protocol: Protocol, prop: str, n: int, enforce: bool) -> _Fixable:
-        b = _Builder(protocol, n)
-        st = b.static()
-        s = b.state("")
-        b.represent(s)
-        tau, has = _next_event(b, s)
-        pats = _w_patterns(b, st, s, tau, has, prop)
-        if enforce:
-            _forbid(b, pats)
-        else:
-            b.m.AddBoolOr(_violations(b, pats))
-        return _Fixable(b, [(st, s)])
+    def _w_model(protocol: Protocol, prop: str, n: int, batch: int, enforce: bool,
+                 doc_intruder: bool) -> _Fixable:
+        b = _Builder(protocol, n, doc_intruder)
+        fx = _Fixable(b)
+        viol = []
+        for _ in range(batch):
+            st = b.static()
+            s = b.state("")
+            b.represent(s)
+            tau, has = _next_event(b, s)
+            pats = _w_patterns(b, st, s, tau, has, prop)
+            if enforce:
+                _forbid(b, pats)
+            else:
+                viol += _violations(b, pats)
+            fx.slots.append((st, s))
+        if not enforce:
+            b.m.AddBoolOr(viol)
+        return fx
 
-    def satisfies(self, state: tuple[Aircraft, ...]) -> bool:
-        inside = self._in.holds([state])
-        outside = self._out.holds([state])
-        if inside == outside:
-            raise AssertionError("the two encodings of W disagree on a state")
-        return inside
+    def _chunks(self, items: list) -> list[list]:
+        out = [items[k:k + self.batch] for k in range(0, len(items), self.batch)]
+        return [c + [c[-1]] * (self.batch - len(c)) for c in out]
 
-    def is_step(self, pre: tuple[Aircraft, ...], post: tuple[Aircraft, ...]) -> bool:
-        return self._step.holds([pre, post])
+    def satisfies(self, states: list[tuple[Aircraft, ...]]) -> bool:
+        """Is every state in ``W``? (The two encodings of ``W`` must agree.)"""
+        for chunk in self._chunks(list(states)):
+            inside = self._in.holds(chunk)
+            if inside == self._out.holds(chunk):
+                raise AssertionError("the two encodings of W disagree on a state")
+            if not inside:
+                return False
+        return True
+
+    def monitor(self, pre: tuple[Aircraft, ...]) -> set[str]:
+        """The monitor's verdicts on the event from ``pre`` (they depend on ``pre`` alone)."""
+        solver = self._free.solve([pre])
+        assert solver is not None, "every state has a next event"
+        return {k for k, v in self._free_step.flags.items() if solver.BooleanValue(v)}
+
+    def can_complete(self, pre: tuple[Aircraft, ...], picks: tuple[int, ...]) -> bool:
+        """Can the event from ``pre`` end without a violation or a stuck decision, with its
+        first decisions picking ``picks``?"""
+        step = self._free_step
+        extra = ((step.ok, 1), *zip(step.picks, picks, strict=False))
+        return self._free.holds([pre], extra)
+
+    def are_steps(self, steps: list[tuple]) -> bool:
+        """Is every ``(pre, post)`` or ``(pre, post, picks)`` a violation-free step?"""
+        for chunk in self._chunks(list(steps)):
+            states, extra = [], []
+            for k, (pre, post, *picks) in enumerate(chunk):
+                states += [pre, post]
+                if picks and picks[0] is not None:
+                    extra += list(zip(self._picks[k], picks[0], strict=False))
+            if not self._step.holds(states, tuple(extra)):
+                return False
+        return True
 
 
 _ENTRY = (sem.ENTER, sem.ILLEGAL_MOVE, sem.LEFT_LATTICE, sem.CELL_CLASH, sem.EDGE_CLASH)
 
 
-def kernel_states(inst, log: np.ndarray, q_kernel: int, q_model: int
-                  ) -> list[tuple[tuple[Aircraft, ...], tuple[Aircraft, ...], int]]:
-    """The between-event states of a kernel play, rebuilt from its event log:
-    ``(pre, post, kind)`` per event, times shifted so that the event is at 0 and scaled to the
-    model's ticks; ``kind`` is the kernel's last log kind of the event (a violation, STUCK or
-    LATE ends the play)."""
+@dataclass(frozen=True)
+class KernelEvent:
+    """One event of a kernel play: the states before and after it (times shifted so that the
+    event is at 0, in model ticks), the kinds it logged and the cells its decisions picked."""
+
+    pre: tuple[Aircraft, ...]
+    post: tuple[Aircraft, ...]
+    kinds: tuple[int, ...]
+    picks: tuple[int, ...]
+
+    @property
+    def complete(self) -> bool:
+        """The play went on after it (no violation, STUCK or LATE)."""
+        return not set(self.kinds) & set(sem.PROPERTY_OF)
+
+
+def kernel_states(inst, log: np.ndarray, q_kernel: int, q_model: int) -> list[KernelEvent]:
+    """The between-event states of a kernel play, rebuilt from its event log alone."""
     if q_model % q_kernel:
         raise InputError(f"model Q = {q_model} is not a multiple of the kernel's {q_kernel}")
     k = q_model // q_kernel
@@ -758,5 +866,6 @@ def kernel_states(inst, log: np.ndarray, q_kernel: int, q_model: int
                 phase[i] = "arrived"
             elif kind == sem.RESERVE:
                 pend[i] = cell
-        out.append((before, snap(at), ev[-1][2]))
+        out.append(KernelEvent(before, snap(at), tuple(r[2] for r in ev),
+                               tuple(r[3] for r in ev if r[2] == sem.RESERVE)))
     return out
