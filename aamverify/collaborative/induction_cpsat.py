@@ -541,16 +541,20 @@ def _check_prop(prop: str) -> None:
                          "needs the bounded engines)")
 
 
-def _solver(time_limit_s: float, workers: int = 2) -> cp_model.CpSolver:
+def _solver(time_limit_s: float, workers: int = 1) -> cp_model.CpSolver:
+    """CP-SAT on at most two workers (shared machines); presolve's probing and symmetry
+    search cost more than they save on these models (measured)."""
     s = cp_model.CpSolver()
-    s.parameters.num_workers = workers
+    s.parameters.num_workers = min(2, max(1, workers))
     s.parameters.max_time_in_seconds = max(0.01, time_limit_s)
+    s.parameters.cp_model_probing_level = 0
+    s.parameters.symmetry_level = 0
     return s
 
 
 def prove_step(protocol: Protocol, prop: str, n_aircraft: int = 4,
                time_limit_s: float = 60.0, by_rank: bool = True,
-               doc_intruder: bool = False) -> InductionResult:
+               doc_intruder: bool = False, workers: int = 1) -> InductionResult:
     """Is ``W`` inductive for ``prop`` ("exclusivity" or "legality") over one event step of
     ``n_aircraft`` aircraft? PROVED when no state in ``W`` has a step that violates ``prop``
     (the monitor) or leaves ``W``; otherwise UNKNOWN, with the CTI when there is one.
@@ -559,7 +563,7 @@ def prove_step(protocol: Protocol, prop: str, n_aircraft: int = 4,
     under renaming the aircraft; ``by_rank`` names them by rank (``rank_i = i``), which loses
     no state and spares the solver the ``n!`` symmetric copies. ``by_rank=False`` leaves the
     ranks an unknown permutation. ``doc_intruder`` uses the document's W-intruder as written
-    instead of the amended one (:data:`DOC_GAPS`)."""
+    instead of the amended one (:data:`DOC_GAPS`). ``workers``: CP-SAT workers (1 or 2)."""
     _check_prop(prop)
     if not 1 <= n_aircraft <= 8:
         raise InputError(f"n_aircraft = {n_aircraft}: allowed 1..8")
@@ -578,7 +582,7 @@ def prove_step(protocol: Protocol, prop: str, n_aircraft: int = 4,
     post_bad = b.and_(step.ok, b.or_(*viol, step.overflow))
     b.m.AddBoolOr([step.flags[k] for k in MONITOR[prop]] + [post_bad])
     assert b.n_time_vars == b.sc.n_times, "time_scale counts the time unknowns"
-    solver = _solver(time_limit_s - (time.perf_counter() - start))
+    solver = _solver(time_limit_s - (time.perf_counter() - start), workers)
     status = solver.Solve(b.m)
     wall = time.perf_counter() - start
     what = (f"1-induction of {prop} over one event of {n_aircraft} aircraft (every rank "
@@ -726,19 +730,10 @@ class Checker:
         _check_prop(prop)
         self.scale = time_scale(n_aircraft, protocol.rules.release == "early")
         self.batch = batch
-        self._in = self._w_model(protocol, prop, n_aircraft, batch, True, doc_intruder)
-        self._out = self._w_model(protocol, prop, n_aircraft, batch, False, doc_intruder)
-        b = _Builder(protocol, n_aircraft)
-        self._picks = []
-        self._step = _Fixable(b)
-        for _ in range(batch):
-            st = b.static()
-            pre = b.state("")
-            b.represent(pre)
-            step = _step(b, st, pre)
-            b.m.Add(step.ok == 1)
-            self._picks.append(step.picks)
-            self._step.slots += [(st, pre), (st, step.post)]
+        args = (protocol, prop, n_aircraft, doc_intruder)
+        self._in = {k: self._w_model(*args, k, True) for k in {1, batch}}
+        self._out = {k: self._w_model(*args, k, False) for k in {1, batch}}
+        self._step = {k: self._step_model(protocol, n_aircraft, k) for k in {1, batch}}
         b = _Builder(protocol, n_aircraft)
         st = b.static()
         pre = b.state("")
@@ -747,12 +742,12 @@ class Checker:
         self._free = _Fixable(b, [(st, pre)])
 
     @staticmethod
-    def _w_model(protocol: Protocol, prop: str, n: int, batch: int, enforce: bool,
-                 doc_intruder: bool) -> _Fixable:
+    def _w_model(protocol: Protocol, prop: str, n: int, doc_intruder: bool, copies: int,
+                 enforce: bool) -> _Fixable:
         b = _Builder(protocol, n, doc_intruder)
         fx = _Fixable(b)
         viol = []
-        for _ in range(batch):
+        for _ in range(copies):
             st = b.static()
             s = b.state("")
             b.represent(s)
@@ -767,15 +762,31 @@ class Checker:
             b.m.AddBoolOr(viol)
         return fx
 
-    def _chunks(self, items: list) -> list[list]:
-        out = [items[k:k + self.batch] for k in range(0, len(items), self.batch)]
-        return [c + [c[-1]] * (self.batch - len(c)) for c in out]
+    @staticmethod
+    def _step_model(protocol: Protocol, n: int, copies: int) -> tuple[_Fixable, list]:
+        b = _Builder(protocol, n)
+        fx, picks = _Fixable(b), []
+        for _ in range(copies):
+            st = b.static()
+            pre = b.state("")
+            b.represent(pre)
+            step = _step(b, st, pre)
+            b.m.Add(step.ok == 1)
+            picks.append(step.picks)
+            fx.slots += [(st, pre), (st, step.post)]
+        return fx, picks
+
+    def _chunks(self, items: list) -> list[tuple[int, list]]:
+        """``(copies, chunk)``: full batches, then the rest one by one."""
+        full = len(items) - len(items) % self.batch
+        return ([(self.batch, items[k:k + self.batch]) for k in range(0, full, self.batch)]
+                + [(1, [x]) for x in items[full:]])
 
     def satisfies(self, states: list[tuple[Aircraft, ...]]) -> bool:
         """Is every state in ``W``? (The two encodings of ``W`` must agree.)"""
-        for chunk in self._chunks(list(states)):
-            inside = self._in.holds(chunk)
-            if inside == self._out.holds(chunk):
+        for k, chunk in self._chunks(list(states)):
+            inside = self._in[k].holds(chunk)
+            if inside == self._out[k].holds(chunk):
                 raise AssertionError("the two encodings of W disagree on a state")
             if not inside:
                 return False
@@ -796,13 +807,14 @@ class Checker:
 
     def are_steps(self, steps: list[tuple]) -> bool:
         """Is every ``(pre, post)`` or ``(pre, post, picks)`` a violation-free step?"""
-        for chunk in self._chunks(list(steps)):
+        for k, chunk in self._chunks(list(steps)):
+            fx, slot_picks = self._step[k]
             states, extra = [], []
-            for k, (pre, post, *picks) in enumerate(chunk):
+            for c, (pre, post, *picks) in enumerate(chunk):
                 states += [pre, post]
                 if picks and picks[0] is not None:
-                    extra += list(zip(self._picks[k], picks[0], strict=False))
-            if not self._step.holds(states, tuple(extra)):
+                    extra += list(zip(slot_picks[c], picks[0], strict=False))
+            if not fx.holds(states, tuple(extra)):
                 return False
         return True
 

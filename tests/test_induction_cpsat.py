@@ -1,0 +1,258 @@
+"""Induction with CP-SAT: the safe and faithful steps are inductive; each mutant's broken
+property is not, with a counterexample to induction of the right kind; and the encoding is held
+to the kernel on states rebuilt from kernel plays (each in W, each kernel event a step of the
+model, tampered states and steps rejected, the monitor and stuck decisions agreeing)."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import re
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from aamverify.collaborative import explicit
+from aamverify.collaborative import induction_cpsat as ic
+from aamverify.collaborative import semantics as sem
+from aamverify.collaborative.configs import build
+from aamverify.collaborative.protocol import load_protocol
+from aamverify.collaborative.prove import Play, instance_of
+from aamverify.errors import InputError
+from aamverify.verdict import Verdict
+
+MODELS = Path(__file__).resolve().parents[1] / "models"
+SAFE = load_protocol(MODELS / "collaborative-safe.toml")
+FAITHFUL = load_protocol(MODELS / "collaborative.toml")
+MUTANTS = {p.stem: load_protocol(p) for p in sorted((MODELS / "mutants").glob("*.toml"))}
+BROKEN = {"edge-off": "exclusivity", "early-release": "exclusivity",
+          "silent-rescue": "exclusivity", "intruder-no-wait": "exclusivity",
+          "non-neighbour": "legality", "leave-lattice": "legality", "hover": "legality"}
+#: Configurations per protocol for the differential test (scale up with the variable).
+SCALE = int(os.environ.get("AAMVERIFY_INDUCTION_CONFIGS", "1"))
+N = 4
+
+
+# --- the proofs -------------------------------------------------------------------------------
+
+@cache
+def _prove(protocol, prop: str) -> ic.InductionResult:
+    return ic.prove_step(protocol, prop, N, time_limit_s=60.0)
+
+
+@pytest.mark.parametrize("protocol", [SAFE, FAITHFUL], ids=["safe", "faithful"])
+@pytest.mark.parametrize("prop", ic.PROPS)
+def test_safe_and_faithful_steps_are_inductive(protocol, prop):
+    res = _prove(protocol, prop)
+    assert res.verdict is Verdict.PROVED, (res.detail, res.cti)
+    assert res.cti is None and res.prop == prop
+
+
+def _post(cti: dict, name: str) -> dict:
+    return cti["post"][int(name[1:])]
+
+
+@pytest.mark.parametrize("name", sorted(BROKEN))
+def test_each_mutant_breaks_the_induction_of_its_property(name):
+    prop = BROKEN[name]
+    assert MUTANTS[name].rules.__dict__ != SAFE.rules.__dict__
+    res = _prove(MUTANTS[name], prop)
+    assert res.verdict is Verdict.UNKNOWN and res.cti is not None, res.detail
+    cti = res.cti
+    assert cti["property"] == prop
+    text = cti["violation"]
+    tb = explicit.tables_of(MUTANTS[name])
+    if prop == "legality":
+        # W-leg holds before the step, so the step itself moves legally; what breaks is the
+        # pend just reserved, and in the way the mutant allows.
+        assert not cti["monitor"]
+        who = re.search(r"W-leg: (V\d)'s pend is not a neighbour inside", text)
+        assert who, text
+        a = _post(cti, who.group(1))
+        if name == "non-neighbour":
+            assert tb.distance[a["cur"], a["pend"]] == 2
+        elif name == "hover":
+            assert a["pend"] == a["cur"]
+        else:
+            assert tb.distance[a["cur"], a["pend"]] == 1 and not tb.inside[a["pend"]]
+        return
+    actor = cti["pre"][int(cti["actor"][1:])]
+    if name == "intruder-no-wait":
+        # an intruder enters a cell that is taken
+        assert actor["intruder"] and actor["phase"] == "waiting" and not cti["actor_waits"]
+        assert cti["monitor"] == ["cell-clash"] or "W-res" in text, text
+    elif name == "edge-off":
+        assert cti["monitor"] == ["edge-clash"] or "W-edge" in text, text
+    elif name == "early-release":
+        assert "W-res" in text or "cell-clash" in cti["monitor"], text
+    else:  # silent-rescue: the rescued-from aircraft keeps the reservation taken from it
+        assert re.search(r"W-res: V\d pend and V\d pend overlap|W-edge: V\d and V\d about to "
+                         "swap", text), text
+        assert any(d["displaced"] for d in cti["decisions"]), cti
+
+
+def test_the_cti_of_a_mutant_is_readable():
+    cti = _prove(MUTANTS["hover"], "legality").cti
+    assert cti is not None
+    assert {"property", "violation", "actor", "pre", "decisions", "post", "rules"} <= set(cti)
+    assert len(cti["pre"]) == N and sorted(a["rank"] for a in cti["pre"]) == list(range(N))
+    assert cti["rules"]["may_hover"] is True
+
+
+def test_unknown_property_is_one_clear_error():
+    with pytest.raises(InputError, match="allowed exclusivity, legality"):
+        ic.prove_step(SAFE, "termination")
+    with pytest.raises(ValueError, match="induction property 'bogus'"):
+        ic.Checker(SAFE, "bogus", N)
+
+
+def test_time_scale_is_the_documented_one():
+    sc = ic.time_scale(4, early=True)
+    assert sc.n_times == 9 and sc.q == 4 * (2 * 9 + 1) and sc.e == sc.q // 2
+    assert sc.bound == 2 * sc.q * 10 and ic.time_scale(4, early=False).e == 0
+
+
+# --- the encoding held to the kernel ----------------------------------------------------------
+
+@cache
+def _checker(protocol, prop: str, doc_intruder: bool = False) -> ic.Checker:
+    return ic.Checker(protocol, prop, N, doc_intruder=doc_intruder)
+
+
+def _plays(protocol, set_name: str, k: int, seed: int, keep=None) -> list[list[ic.KernelEvent]]:
+    """``k`` random configurations of ``set_name`` (collab_rec: ten from each of ``k // 10``
+    regular triples, so that few strategic plans are needed), each under a random timing row
+    and a random priority order, played by the kernel and rebuilt from their logs (those
+    whose ``(status, log)`` ``keep`` accepts)."""
+    rng = np.random.default_rng(seed)
+    if set_name == "collab_u":
+        ids = rng.choice(122_415, k, replace=False)
+    else:
+        per = 27  # configurations per regular triple (373,680 = 13,840 triples x 27)
+        triples = rng.choice(13_840, max(1, k // 10), replace=False)
+        ids = np.concatenate([t * per + rng.choice(per, 10, replace=False) for t in triples])
+    cf = build(protocol, set_name, "all", ids=np.sort(ids))
+    out = []
+    for s in range(cf.count):
+        play = Play(s, int(rng.integers(cf.attempts.shape[0])),
+                    int(rng.integers(cf.ranks.shape[0])))
+        inst = instance_of(protocol, cf, play)
+        status, log = explicit.play(protocol, inst)
+        if keep is not None and not keep(status, log):
+            continue
+        out.append(ic.kernel_states(inst, log, protocol.timing.ticks_per_cell,
+                                    _checker(protocol, "exclusivity").scale.q))
+    return out
+
+
+def _sample(events: list[ic.KernelEvent], rng, k: int = 3) -> list[ic.KernelEvent]:
+    """Every complete event with a re-negotiation or a wait, and ``k`` others."""
+    done = [e for e in events if e.complete]
+    rare = [e for e in done if sem.PREEMPTED in e.kinds or sem.WAIT in e.kinds]
+    rest = [e for e in done if e not in rare]
+    picked = rng.choice(len(rest), min(k, len(rest)), replace=False) if rest else []
+    return rare + [rest[int(i)] for i in picked]
+
+
+def _shift(a: ic.Aircraft, **kw) -> ic.Aircraft:
+    return dataclasses.replace(a, **kw)
+
+
+@pytest.mark.parametrize("protocol", [SAFE, FAITHFUL], ids=["safe", "faithful"])
+def test_kernel_states_satisfy_w_and_kernel_events_are_steps(protocol):
+    rng = np.random.default_rng(7)
+    plays = (_plays(protocol, "collab_u", 40 * SCALE, 11)
+             + _plays(protocol, "collab_rec", 10 * SCALE, 13))
+    # Re-negotiations, waits and stuck decisions are rare: look for them in many more plays
+    # (the kernel is cheap, the checks are not).
+    def rare_kinds(status, log):
+        return bool(np.isin(log[:, 2], (sem.PREEMPTED, sem.WAIT, sem.STUCK)).any())
+
+    scan = (_plays(protocol, "collab_u", 1_500 * SCALE, 17, rare_kinds)
+            + _plays(protocol, "collab_rec", 200 * SCALE, 19, rare_kinds))
+    done = [e for events in scan for e in events if e.complete]
+    rare = ([e for e in done if sem.PREEMPTED in e.kinds][:12 * SCALE]
+            + [e for e in done if sem.WAIT in e.kinds][:12 * SCALE])
+    stuck = [e for events in scan for e in events if sem.STUCK in e.kinds][:10 * SCALE]
+    states = [e.pre for events in plays for e in events] + [e.pre for e in rare + stuck]
+    states += [events[-1].post for events in plays if events[-1].complete]
+    states += [e.post for e in rare]
+    steps = [e for events in plays for e in _sample(events, rng)] + rare
+    for prop in ic.PROPS:
+        if not _checker(protocol, prop).satisfies(states):  # name the first state outside W
+            bad = next(s for s in states if not _checker(protocol, prop).satisfies([s]))
+            pytest.fail(f"{prop}: kernel state outside W: {bad}")
+    chk = _checker(protocol, "exclusivity")
+    assert chk.are_steps([(e.pre, e.post, e.picks) for e in steps])
+    cascades = sum(sem.PREEMPTED in e.kinds for e in steps)
+    waits = sum(sem.WAIT in e.kinds for e in steps)
+    assert len(states) > 1000 and cascades > 0 and waits > 0, (len(states), cascades, waits)
+    # A stuck kernel decision is stuck in the model too (the hard blocks are exact).
+    assert (len(stuck) > 0) == (protocol is FAITHFUL)
+    for e in stuck:
+        assert not chk.can_complete(e.pre, e.picks)
+    # The check can fail: tampered steps and states are rejected.
+    moved = [e for e in steps if sem.ENTER in e.kinds][:6]
+    for e in moved:
+        actor = next(i for i, (a, b) in enumerate(zip(e.pre, e.post, strict=True)) if a != b)
+        late = list(e.post)
+        late[actor] = _shift(late[actor], time=late[actor].time + 1)
+        assert not chk.are_steps([(e.pre, tuple(late))])
+        others = [i for i, a in enumerate(e.post) if i != actor and a.phase == "flying"]
+        for i in others[:1]:
+            hover = list(e.post)
+            hover[i] = _shift(hover[i], pend=hover[i].cur)
+            assert not chk.are_steps([(e.pre, tuple(hover))])
+    two = [s for s in states if sum(a.phase == "flying" for a in s) >= 2][:6]
+    assert two
+    tb = explicit.tables_of(protocol)
+    for s in two:
+        i, j = [k for k, a in enumerate(s) if a.phase == "flying"][:2]
+        clash = list(s)
+        clash[i] = _shift(s[i], cur=s[j].cur, time=s[j].time, pend=s[j].pend)
+        assert not _checker(protocol, "exclusivity").satisfies([tuple(clash)])
+        far = int(np.flatnonzero((tb.distance[s[i].cur] == 2) & (tb.inside == 1))[0])
+        jump = list(s)
+        jump[i] = _shift(s[i], pend=far)
+        assert not _checker(protocol, "legality").satisfies([tuple(jump)])
+
+
+VIOLATIONS = (sem.CELL_CLASH, sem.EDGE_CLASH, sem.ILLEGAL_MOVE, sem.LEFT_LATTICE)
+
+
+@pytest.mark.parametrize("name", sorted(BROKEN))
+def test_mutant_events_are_steps_and_violations_are_seen_by_the_monitor(name):
+    """The mutant's rules are encoded as the kernel plays them (its events are steps), and
+    the monitor sees each violation the kernel reports."""
+    protocol = MUTANTS[name]
+    rng = np.random.default_rng(3)
+    set_name = "collab_rec" if name == "intruder-no-wait" else "collab_u"
+    plays = _plays(protocol, set_name, 10 * SCALE, 5)
+    bad = _plays(protocol, set_name, (300 if name == "intruder-no-wait" else 3_000) * SCALE, 23,
+                 lambda status, log: status in VIOLATIONS)[:6 * SCALE]
+    chk = _checker(protocol, "exclusivity")
+    steps = [e for events in plays + bad for e in _sample(events, rng, 2)]
+    assert chk.are_steps([(e.pre, e.post, e.picks) for e in steps])
+    for events in bad:
+        last = events[-1]
+        kind = last.kinds[-1]
+        assert sem.PROPERTY_OF[kind] == BROKEN[name]
+        assert sem.EVENT_NAMES[kind] in chk.monitor(last.pre), (name, last)
+        # the model's step from that state cannot avoid the violation
+        assert not chk.can_complete(last.pre, ())
+    if name != "intruder-no-wait":  # its violations need a taken entry cell: rare
+        assert bad, name
+
+
+def test_the_documents_w_intruder_fails_at_the_aligned_start_of_collab_rec():
+    """The gap this encoding amends (``DOC_GAPS``): in collab_rec's aligned phase the
+    intruder's first attempt ties with the regulars' departures at tick 0."""
+    cf = build(SAFE, "collab_rec", "file", ids=np.array([0]))
+    aligned = cf.timing_names.index("intruder aligned")
+    inst = instance_of(SAFE, cf, Play(0, aligned, 0))
+    _, log = explicit.play(SAFE, inst)
+    start = ic.kernel_states(inst, log, 4, _checker(SAFE, "exclusivity").scale.q)[0].pre
+    assert _checker(SAFE, "exclusivity").satisfies([start])
+    assert not _checker(SAFE, "exclusivity", doc_intruder=True).satisfies([start])
