@@ -21,6 +21,7 @@ from aamverify.collaborative.configs import build
 from aamverify.collaborative.protocol import load_protocol
 from aamverify.collaborative.prove import Play, instance_of
 from aamverify.errors import InputError
+from aamverify.scenarios import Mission, Scenario
 from aamverify.verdict import Verdict
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
@@ -256,3 +257,31 @@ def test_the_documents_w_intruder_fails_at_the_aligned_start_of_collab_rec():
     start = ic.kernel_states(inst, log, 4, _checker(SAFE, "exclusivity").scale.q)[0].pre
     assert _checker(SAFE, "exclusivity").satisfies([start])
     assert not _checker(SAFE, "exclusivity", doc_intruder=True).satisfies([start])
+
+
+def test_an_intruder_waits_for_an_entry_cell_that_is_only_reserved():
+    """V0 (7 -> 9) reserves 8 at tick 0 for [4, 8); the intruder's attempt at 8 at tick 1
+    overlaps that reservation (not a current cell), so it must wait: the kernel's wait is a
+    step of the model, appearing instead is not. Without the wait (the mutant) V0 flies into
+    the intruder's cell, and the model's monitor says so."""
+    sc = Scenario((Mission(7, 9), Mission(8, 7)), intruder=True)
+    for protocol in (SAFE, MUTANTS["intruder-no-wait"]):
+        chk = ic.Checker(protocol, "exclusivity", 2, batch=1)
+        inst = explicit.instance(protocol, sc, (0,), None, None, "interleaved")
+        status, log = explicit.play(protocol, inst)
+        events = ic.kernel_states(inst, log, 4, chk.scale.q)
+        done = [e for e in events if e.complete]
+        assert chk.are_steps([(e.pre, e.post, e.picks) for e in done])
+        if protocol is SAFE:
+            assert status == sem.OK
+            wait = next(e for e in events if sem.WAIT in e.kinds)
+            tb = explicit.tables_of(protocol)
+            for x in tb.candidates[8]:
+                if x < 0 or not tb.inside[x]:
+                    continue
+                enter = (wait.post[0], _shift(wait.post[1], phase="flying", cur=8, prev=-1,
+                                              pend=int(x), time=0))
+                assert not chk.are_steps([(wait.pre, enter)])
+        else:
+            assert status == sem.CELL_CLASH and sem.WAIT not in log[:, 2]
+            assert "cell-clash" in chk.monitor(events[-1].pre)
