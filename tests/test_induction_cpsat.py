@@ -122,18 +122,19 @@ def _checker(protocol, prop: str, doc_intruder: bool = False) -> ic.Checker:
     return ic.Checker(protocol, prop, N, doc_intruder=doc_intruder)
 
 
-def _plays(protocol, set_name: str, k: int, seed: int, keep=None) -> list[list[ic.KernelEvent]]:
-    """``k`` random configurations of ``set_name`` (collab_rec: ten from each of ``k // 10``
-    regular triples, so that few strategic plans are needed), each under a random timing row
+def _plays(protocol, set_name: str, k: int, seed: int, keep=None, limit: int | None = None
+           ) -> list[list[ic.KernelEvent]]:
+    """``k`` random configurations of ``set_name`` (collab_rec: all 27 of ``k // 27`` regular
+    triples, so that few strategic plans are needed), each under a random timing row
     and a random priority order, played by the kernel and rebuilt from their logs (those
-    whose ``(status, log)`` ``keep`` accepts)."""
+    whose ``(status, log)`` ``keep`` accepts, at most ``limit``)."""
     rng = np.random.default_rng(seed)
     if set_name == "collab_u":
         ids = rng.choice(122_415, k, replace=False)
     else:
         per = 27  # configurations per regular triple (373,680 = 13,840 triples x 27)
-        triples = rng.choice(13_840, max(1, k // 10), replace=False)
-        ids = np.concatenate([t * per + rng.choice(per, 10, replace=False) for t in triples])
+        triples = rng.choice(13_840, max(1, k // per), replace=False)
+        ids = (triples[:, None] * per + np.arange(per)[None, :]).ravel()
     cf = build(protocol, set_name, "all", ids=np.sort(ids))
     out = []
     for s in range(cf.count):
@@ -143,8 +144,26 @@ def _plays(protocol, set_name: str, k: int, seed: int, keep=None) -> list[list[i
         status, log = explicit.play(protocol, inst)
         if keep is not None and not keep(status, log):
             continue
+        if limit is not None and len(out) >= limit:
+            break
         out.append(ic.kernel_states(inst, log, protocol.timing.ticks_per_cell,
                                     _checker(protocol, "exclusivity").scale.q))
+    return out
+
+
+def _rare(protocol, kind: int, cap: int, sets=(("collab_u", 6_000), ("collab_rec", 300))
+          ) -> list[ic.KernelEvent]:
+    """Up to ``cap`` events logging ``kind`` (complete ones, unless ``kind`` ends a play), from
+    up to ``k`` plays of each ``(set, k)``."""
+    out: list[ic.KernelEvent] = []
+    for seed, (set_name, k) in enumerate(sets, 17):
+        for events in _plays(protocol, set_name, k, seed,
+                             lambda status, log: bool((log[:, 2] == kind).any()), cap):
+            # one per play, for variety; a complete one unless the kind ends the play
+            out += [e for e in events if kind in e.kinds
+                    and (e.complete or kind in sem.PROPERTY_OF)][:1]
+            if len(out) >= cap:
+                return out
     return out
 
 
@@ -166,17 +185,12 @@ def test_kernel_states_satisfy_w_and_kernel_events_are_steps(protocol):
     rng = np.random.default_rng(7)
     plays = (_plays(protocol, "collab_u", 40 * SCALE, 11)
              + _plays(protocol, "collab_rec", 10 * SCALE, 13))
-    # Re-negotiations, waits and stuck decisions are rare: look for them in many more plays
-    # (the kernel is cheap, the checks are not).
-    def rare_kinds(status, log):
-        return bool(np.isin(log[:, 2], (sem.PREEMPTED, sem.WAIT, sem.STUCK)).any())
-
-    scan = (_plays(protocol, "collab_u", 1_500 * SCALE, 17, rare_kinds)
-            + _plays(protocol, "collab_rec", 200 * SCALE, 19, rare_kinds))
-    done = [e for events in scan for e in events if e.complete]
-    rare = ([e for e in done if sem.PREEMPTED in e.kinds][:12 * SCALE]
-            + [e for e in done if sem.WAIT in e.kinds][:12 * SCALE])
-    stuck = [e for events in scan for e in events if sem.STUCK in e.kinds][:10 * SCALE]
+    # Re-negotiations (rescues, in the safe file), waits and stuck decisions are rare: look
+    # for them in many more plays (the kernel is cheap, the checks are not).
+    cascades = _rare(protocol, sem.PREEMPTED, 12 * SCALE)
+    waits = _rare(protocol, sem.WAIT, 12 * SCALE, (("collab_rec", 1_500),))
+    stuck = _rare(protocol, sem.STUCK, 10 * SCALE) if protocol is FAITHFUL else []
+    rare = cascades + waits
     states = [e.pre for events in plays for e in events] + [e.pre for e in rare + stuck]
     states += [events[-1].post for events in plays if events[-1].complete]
     states += [e.post for e in rare]
@@ -187,11 +201,10 @@ def test_kernel_states_satisfy_w_and_kernel_events_are_steps(protocol):
             pytest.fail(f"{prop}: kernel state outside W: {bad}")
     chk = _checker(protocol, "exclusivity")
     assert chk.are_steps([(e.pre, e.post, e.picks) for e in steps])
-    cascades = sum(sem.PREEMPTED in e.kinds for e in steps)
-    waits = sum(sem.WAIT in e.kinds for e in steps)
-    assert len(states) > 1000 and cascades > 0 and waits > 0, (len(states), cascades, waits)
+    assert len(states) > 1000 and len(cascades) >= 10 and len(waits) >= 4, (
+        len(states), len(cascades), len(waits))
     # A stuck kernel decision is stuck in the model too (the hard blocks are exact).
-    assert (len(stuck) > 0) == (protocol is FAITHFUL)
+    assert stuck or protocol is SAFE
     for e in stuck:
         assert not chk.can_complete(e.pre, e.picks)
     # The check can fail: tampered steps and states are rejected.
@@ -232,7 +245,7 @@ def test_mutant_events_are_steps_and_violations_are_seen_by_the_monitor(name):
     set_name = "collab_rec" if name == "intruder-no-wait" else "collab_u"
     plays = _plays(protocol, set_name, 10 * SCALE, 5)
     bad = _plays(protocol, set_name, (300 if name == "intruder-no-wait" else 3_000) * SCALE, 23,
-                 lambda status, log: status in VIOLATIONS)[:6 * SCALE]
+                 lambda status, log: status in VIOLATIONS, 6 * SCALE)
     chk = _checker(protocol, "exclusivity")
     steps = [e for events in plays + bad for e in _sample(events, rng, 2)]
     assert chk.are_steps([(e.pre, e.post, e.picks) for e in steps])

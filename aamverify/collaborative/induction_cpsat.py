@@ -881,3 +881,36 @@ def kernel_states(inst, log: np.ndarray, q_kernel: int, q_model: int) -> list[Ke
         out.append(KernelEvent(before, snap(at), tuple(r[2] for r in ev),
                                tuple(r[3] for r in ev if r[2] == sem.RESERVE)))
     return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m aamverify.collaborative.induction_cpsat FILE...``: both properties of each
+    protocol file, one line each (and the CTI as JSON with ``--cti``)."""
+    import argparse
+    import json
+
+    from aamverify.collaborative.protocol import load_protocol
+
+    ap = argparse.ArgumentParser(prog="python -m aamverify.collaborative.induction_cpsat")
+    ap.add_argument("files", nargs="+")
+    ap.add_argument("--aircraft", type=int, default=4)
+    ap.add_argument("--time-limit", type=float, default=60.0)
+    ap.add_argument("--cti", action="store_true", help="print each CTI as JSON")
+    args = ap.parse_args(argv)
+    for path in args.files:
+        try:
+            protocol = load_protocol(path)
+        except InputError as exc:
+            print(f"{path}: {exc}")
+            continue
+        for prop in PROPS:
+            res = prove_step(protocol, prop, args.aircraft, args.time_limit)
+            why = res.cti["violation"] if res.cti else res.detail.rsplit(": ", 1)[-1]
+            print(f"{path}  {prop:<11}  {res.verdict:<7}  {res.wall_s:6.2f} s  {why}", flush=True)
+            if args.cti and res.cti:
+                print(json.dumps(res.cti, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
