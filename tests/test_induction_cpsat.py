@@ -183,8 +183,8 @@ def _shift(a: ic.Aircraft, **kw) -> ic.Aircraft:
 @pytest.mark.parametrize("protocol", [SAFE, FAITHFUL], ids=["safe", "faithful"])
 def test_kernel_states_satisfy_w_and_kernel_events_are_steps(protocol):
     rng = np.random.default_rng(7)
-    plays = (_plays(protocol, "collab_u", 40 * SCALE, 11)
-             + _plays(protocol, "collab_rec", 10 * SCALE, 13))
+    plays = (_plays(protocol, "collab_u", 25 * SCALE, 11)
+             + _plays(protocol, "collab_rec", 27 * SCALE, 13))
     # Re-negotiations (rescues, in the safe file), waits and stuck decisions are rare: look
     # for them in many more plays (the kernel is cheap, the checks are not).
     cascades = _rare(protocol, sem.PREEMPTED, 12 * SCALE)
