@@ -184,14 +184,9 @@ class _Builder:
                       [self.tvar(f"{tag}t{i}") for i in range(n)])
 
     def represent(self, s: _State) -> None:
-        """How a state is written (not an invariant): one phase; a waiting aircraft has no
-        cell, prev or pend; an arrived one no pend; a flying or arrived one is in a cell."""
-        for i in range(self.n):
-            self.m.AddExactlyOne([s.w[i], s.f[i], s.a[i]])
-            for v in (s.cur[i], s.prev[i], s.pend[i]):
-                self.m.Add(v == NONE).OnlyEnforceIf(s.w[i])
-            self.m.Add(s.pend[i] == NONE).OnlyEnforceIf(s.a[i])
-            self.m.Add(s.cur[i] >= 0).OnlyEnforceIf(s.w[i].Not())
+        """Assume the state is well written (:func:`_form_patterns`); a step must keep it so,
+        which :func:`prove_step` checks like ``W``."""
+        _forbid(self, _form_patterns(self, s))
 
     def static(self) -> _Static:
         n = self.n
@@ -282,6 +277,23 @@ class _Builder:
 
     def fix_equal(self, a, b, when) -> None:
         self.m.Add(a == b).OnlyEnforceIf(when)
+
+
+def _form_patterns(b: _Builder, s: _State) -> list[tuple[str, list]]:
+    """How a state is written (not part of ``W``, but assumed of the state before a step and
+    so checked after it): one phase; a waiting aircraft has no cell, prev or pend; an arrived
+    one no pend; a flying or arrived one is in a cell."""
+    out = []
+    for i in range(b.n):
+        ph = (s.w[i], s.f[i], s.a[i])
+        out.append((f"form: V{i} has no phase", [x.Not() for x in ph]))
+        out += [(f"form: V{i} has two phases", [ph[x], ph[y]]) for x, y in ((0, 1), (0, 2), (1, 2))]
+        out += [(f"form: waiting V{i} has a cell", [s.w[i], b.ceq(v, NONE).Not()])
+                for v in (s.cur[i], s.prev[i], s.pend[i])]
+        out.append((f"form: arrived V{i} has a pend", [s.a[i], b.ceq(s.pend[i], NONE).Not()]))
+        out.append((f"form: V{i} appeared but is in no cell", [s.w[i].Not(),
+                                                                b.ceq(s.cur[i], NONE)]))
+    return out
 
 
 def _holds(b: _Builder, st: _Static, s: _State, i: int, e: int) -> list[tuple]:
@@ -577,7 +589,8 @@ def prove_step(protocol: Protocol, prop: str, n_aircraft: int = 4,
     b.represent(pre)
     _forbid(b, _w_patterns(b, st, pre, None, b.true, prop))
     step = _step(b, st, pre)
-    post_pats = _w_patterns(b, st, step.post, step.tau_post, step.has_event_post, prop)
+    post_pats = (_w_patterns(b, st, step.post, step.tau_post, step.has_event_post, prop)
+                 + _form_patterns(b, step.post))
     viol = _violations(b, post_pats)
     post_bad = b.and_(step.ok, b.or_(*viol, step.overflow))
     b.m.AddBoolOr([step.flags[k] for k in MONITOR[prop]] + [post_bad])
