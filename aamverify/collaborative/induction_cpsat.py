@@ -74,22 +74,24 @@ class Scale:
 def time_scale(n_aircraft: int, early: bool) -> Scale:
     """The integer scale at which the model is exact for real-valued times.
 
-    Every time comparison of the model is a difference constraint ``x - y < c`` or ``x - y <= c``
-    (or ``x < c``) between time unknowns, with ``c`` a multiple of ``u = Q/2`` and ``|c| <= 2Q``.
-    The time unknowns are the ``n`` times of the state before the step, the ``n`` after it and
-    the next event time after it: ``N = 2n + 1`` (plus the fixed event time ``tau = 0``). Take a
-    real solution and the atoms it makes true: a conjunction of difference constraints. It is
-    feasible over the reals iff its constraint graph (``N + 1`` nodes) has no negative cycle and
-    no zero cycle through a strict edge. Tightening each strict ``< c`` to ``<= c - 1`` tick
-    changes a simple cycle's weight by at most ``N + 1`` ticks, less than ``u`` when ``u > N + 1``
-    ticks; a cycle of weight ``>= u`` stays positive and one of weight ``0`` or less is unchanged
-    in sign, so the tightened integer system is feasible iff the real one is, and then its
-    shortest-path solution is integer. With ``Q = 4M``, ``M = 2N + 1`` (the brief's choice),
-    ``u = 2M > N + 1``. The shortest-path solution moves no time more than ``N`` edges of
-    weight ``<= 2Q`` from ``tau``, so ``|x| <= 2QN``: domains ``[-2Q(N + 1), 2Q(N + 1)]`` lose no
-    solution. So a time arbitrarily far in the past (an aircraft that arrived long ago) or future
-    (a waiting aircraft's next attempt) is represented by one at the bound, where every
-    comparison of the model has the same outcome.
+    Every time comparison of the model is a difference constraint ``x - y < c`` or
+    ``x - y <= c`` (``y`` possibly the event time ``tau = 0``) with ``c`` a multiple of
+    ``u = Q/2`` and ``|c| <= 2Q``. The time unknowns are the ``n`` times before the step, the
+    ``n`` after it and the next event time after it: ``N = 2n + 1``. Take any real solution of
+    the model and the comparisons it makes true or false: a conjunction of difference
+    constraints (a false ``<`` is a ``>=``), feasible over the reals iff its constraint graph
+    (``N + 1`` nodes) has no negative cycle and no zero cycle through a strict edge. Tighten
+    each strict ``< c`` to ``<= c - 1`` tick: a simple cycle's weight, a multiple of ``u``,
+    drops by at most ``N + 1`` ticks, fewer than ``u`` when ``u > N + 1``, so a positive cycle
+    stays positive, a zero one turns negative exactly when it has a strict edge, a negative one
+    stays negative: the tightened integer system is feasible iff the real one is, and its
+    shortest-path solution is integral and makes the same comparisons true. With ``Q = 4M``,
+    ``M = 2N + 1``, ``u = 2M > N + 1``. That solution puts no time more than ``N`` edges of
+    weight at most ``2Q + 1`` from ``tau``: ``|x| <= N(2Q + 1) <= 2Q(N + 1)``, the domain bound.
+    So every real state and step, however long ago an aircraft arrived or however late a
+    waiting one next attempts, has an integer twin within the bound on which every comparison
+    of the model has the same outcome; INFEASIBLE over these integers is INFEASIBLE over the
+    reals.
     """
     n_times = 2 * n_aircraft + 1
     m = 2 * n_times + 1
