@@ -43,6 +43,7 @@ from ortools.sat.python import cp_model
 from aamverify.collaborative import semantics as sem
 from aamverify.collaborative.configs import Configs
 from aamverify.collaborative.explicit import bearing_table
+from aamverify.collaborative.induction import by_induction
 from aamverify.collaborative.protocol import Protocol
 from aamverify.collaborative.result import EngineResult
 from aamverify.scenarios import UniformFamily
@@ -777,10 +778,15 @@ def _groups(configs: Configs) -> list[np.ndarray | None]:
 
 
 def check(protocol: Protocol, configs: Configs, time_limit_s: float = 600.0,
-          progress: Callable[[int], None] | None = None) -> EngineResult:
+          progress: Callable[[int], None] | None = None, no_stuck: bool = False
+          ) -> EngineResult:
     """Per-property verdicts over every (configuration, timing row, priority row) of
-    ``configs`` by bounded model checking to the protocol's horizon."""
+    ``configs``: exclusivity and legality by induction when it goes through
+    (:mod:`.induction_cpsat`), the rest by bounded model checking to the protocol's horizon.
+    ``no_stuck`` is accepted for symmetry with the Z3 engine; CP-SAT does not encode it."""
     t0 = time.perf_counter()
+    induction = by_induction("cpsat", protocol, configs, time_limit_s)
+    inductive = {p for p, r in induction.items() if r.verdict == Verdict.PROVED}
     tb = sem.tables(protocol.model.airspace.radius, protocol.rules.candidates)
     bearings = bearing_table(tb)
     st = _static(protocol, bearings)
@@ -793,7 +799,8 @@ def check(protocol: Protocol, configs: Configs, time_limit_s: float = 600.0,
     for w in range(configs.attempts.shape[0]):
         for r in range(configs.ranks.shape[0]):
             for rows in groups:
-                open_props = [p for p in PROPERTIES if witnesses[p] is None]
+                open_props = [p for p in PROPERTIES
+                              if witnesses[p] is None and p not in inductive]
                 if not open_props:
                     break
                 left = time_limit_s - (time.perf_counter() - t0)
@@ -836,7 +843,7 @@ def check(protocol: Protocol, configs: Configs, time_limit_s: float = 600.0,
         if timed_out:
             break
     if timed_out:
-        undecided.update(p for p in PROPERTIES if witnesses[p] is None)
+        undecided.update(p for p in PROPERTIES if witnesses[p] is None and p not in inductive)
     verdicts = {}
     for p in PROPERTIES:
         if witnesses[p] is not None:
@@ -846,7 +853,9 @@ def check(protocol: Protocol, configs: Configs, time_limit_s: float = 600.0,
         else:
             verdicts[p] = Verdict.PROVED
     wall = time.perf_counter() - t0
-    detail = (f"{queries} CP-SAT BMC queries to H = {st.horizon} ticks over "
+    detail = "; ".join(f"{p}: {r.detail}" for p, r in induction.items()) + "; " + (
+              f"{', '.join(p for p in PROPERTIES if p not in inductive)}: "
+              f"{queries} CP-SAT BMC queries to H = {st.horizon} ticks over "
               f"{configs.attempts.shape[0]} timing x {configs.ranks.shape[0]} priority rows"
               f" x {len(groups)} configuration group(s)"
               + ("; time limit reached" if timed_out else ""))

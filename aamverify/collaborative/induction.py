@@ -29,7 +29,7 @@ class InductionResult:
     wall_s: float
     queries: int
     detail: str
-    cti: dict | None  # a counterexample to induction (a W-state, not necessarily reachable)
+    cti: dict | None = None  # a counterexample to induction (a W-state, maybe unreachable)
 
 
 def check_property_name(prop: str) -> None:
@@ -68,27 +68,51 @@ def init_violations(configs: Configs, radius: int) -> list[str]:
     return out
 
 
-def by_induction(engine: str, protocol, configs: Configs,
-                 time_limit_s: float) -> dict[str, InductionResult]:
+def depart_violations(configs: Configs, q: int) -> list[str]:
+    """Why the set's initial states are not in W-depart (the no-stuck proof's extra part):
+    the regulars depart within one cell time (``q`` ticks) of each other, and not after the
+    intruder's first attempt."""
+    reg = configs.is_intruder == 0
+    first = configs.attempts[:, :, 0]  # (W, n)
+    out = []
+    if reg.any():
+        dep = first[:, reg]
+        if (dep.max(axis=1) - dep.min(axis=1) >= q).any():
+            out.append("the regulars' departures span a cell time or more")
+        if (~reg).any() and (first[:, ~reg].min(axis=1) < dep.max(axis=1)).any():
+            out.append("an intruder attempts before a regular departs")
+    return out
+
+
+def by_induction(engine: str, protocol, configs: Configs, time_limit_s: float,
+                 props: tuple[str, ...] = ("exclusivity", "legality")
+                 ) -> dict[str, InductionResult]:
     """The induction verdicts of ``engine`` ("z3" or "cpsat") for a set: the inductive step of
-    each provable property, valid for the set only when its initial states are in W."""
+    each of ``props`` the engine encodes, valid for the set only when its initial states are
+    in W (checked here). ``no-stuck`` costs minutes; the others seconds."""
     import time
 
     start = time.perf_counter()
-    bad = init_violations(configs, protocol.model.airspace.radius)
-    if bad:
-        return {p: InductionResult(engine, p, Verdict.UNKNOWN, time.perf_counter() - start, 0,
-                                   "Init => W fails: " + "; ".join(bad), None)
-                for p in PROVABLE}
     if engine == "z3":
-        from aamverify.collaborative.induction_z3 import prove_step
+        from aamverify.collaborative import induction_z3 as mod
     else:
-        from aamverify.collaborative.induction_cpsat import prove_step
+        from aamverify.collaborative import induction_cpsat as mod
     n = configs.missions.shape[1]
+    bad = init_violations(configs, protocol.model.airspace.radius)
     out = {}
-    for p in PROVABLE:
+    for p in (p for p in props if p in mod.PROPS):
+        why = bad + (depart_violations(configs, protocol.timing.ticks_per_cell)
+                     if p == "no-stuck" else [])
         left = time_limit_s - (time.perf_counter() - start)
-        out[p] = (prove_step(protocol, p, n, left) if left > 0 else InductionResult(
-            engine, p, Verdict.UNKNOWN, time.perf_counter() - start, 0, "time limit reached",
-            None))
+        if why or left <= 0:
+            out[p] = InductionResult(engine, p, Verdict.UNKNOWN, time.perf_counter() - start, 0,
+                                     "Init => W fails: " + "; ".join(why) if why
+                                     else "time limit reached", None)
+        elif p == "no-stuck":
+            cells = configs.missions
+            out[p] = mod.prove_step(protocol, p, n, left,
+                                    origins=tuple(sorted(set(cells[:, :, 0].ravel().tolist()))),
+                                    dests=tuple(sorted(set(cells[:, :, 1].ravel().tolist()))))
+        else:
+            out[p] = mod.prove_step(protocol, p, n, left)
     return out

@@ -25,6 +25,7 @@ import numpy as np
 from ortools.sat.python import cp_model
 
 from aamverify.collaborative import semantics as sem
+from aamverify.collaborative.induction import InductionResult
 from aamverify.collaborative.protocol import Protocol
 from aamverify.errors import InputError
 from aamverify.verdict import Verdict
@@ -47,18 +48,6 @@ DOC_GAPS = (
     "inductive, and Init satisfies it for collab_rec (the intruder's origin differs from the "
     "regulars') under every priority order.",
 )
-
-
-@dataclass(frozen=True)
-class InductionResult:
-    """The induction step's outcome for one property: PROVED (the step is inductive) or
-    UNKNOWN (a CTI was found, ``cti`` set, or the solver gave up)."""
-
-    prop: str
-    verdict: Verdict
-    wall_s: float
-    detail: str
-    cti: dict | None = None
 
 
 @dataclass(frozen=True)
@@ -603,14 +592,14 @@ def prove_step(protocol: Protocol, prop: str, n_aircraft: int = 4,
     what = (f"1-induction of {prop} over one event of {n_aircraft} aircraft (every rank "
             f"permutation, any intruder subset, every real timing; Q = {b.q} ticks)")
     if status == cp_model.INFEASIBLE:
-        return InductionResult(prop, Verdict.PROVED, wall, f"{what}: INFEASIBLE, the step is "
-                               "inductive")
+        return InductionResult("cpsat", prop, Verdict.PROVED, wall, 1,
+                               f"{what}: INFEASIBLE, the step is inductive")
     if status in (cp_model.FEASIBLE, cp_model.OPTIMAL):
         cti = _cti(b, solver, st, pre, step, post_pats, prop)
-        return InductionResult(prop, Verdict.UNKNOWN, wall,
+        return InductionResult("cpsat", prop, Verdict.UNKNOWN, wall, 1,
                                f"{what}: not inductive, counterexample to induction: "
                                f"{cti['violation']}", cti)
-    return InductionResult(prop, Verdict.UNKNOWN, wall,
+    return InductionResult("cpsat", prop, Verdict.UNKNOWN, wall, 1,
                            f"{what}: solver {solver.StatusName(status)} within "
                            f"{time_limit_s:g} s")
 

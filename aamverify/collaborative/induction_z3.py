@@ -26,6 +26,7 @@ from aamverify.collaborative.induction import InductionResult, check_property_na
 from aamverify.collaborative.protocol import Protocol
 from aamverify.verdict import Verdict
 
+PROPS = ("exclusivity", "legality", "no-stuck")
 WAIT, FLY, ARR = 0, 1, 2
 Q = 4  # one cell time; any positive constant gives the same answers (times are real)
 

@@ -180,7 +180,8 @@ def prove(protocol: Protocol, set_name: str, engines: tuple[str, ...] = ("explic
         elif engine == "z3":
             from aamverify.collaborative import z3_engine
 
-            res = z3_engine.check(protocol, configs, time_limit_s, progress)
+            res = z3_engine.check(protocol, configs, time_limit_s, progress,
+                                  no_stuck=ids is None)
         else:
             from aamverify.collaborative import cpsat_engine
 

@@ -765,7 +765,8 @@ def _solver(time_left_s: float) -> z3.Solver:
 
 
 def check(protocol: Protocol, configs: Configs, time_limit_s: float = 600.0,
-          progress: Callable[[int], None] | None = None) -> EngineResult:
+          progress: Callable[[int], None] | None = None, no_stuck: bool = False
+          ) -> EngineResult:
     """Decide exclusivity, termination and legality over every configuration of ``configs``.
 
     One encoding per (timing row, priority row); ``progress`` is called with the number of
@@ -773,8 +774,9 @@ def check(protocol: Protocol, configs: Configs, time_limit_s: float = 600.0,
     """
     start = time.monotonic()
     deadline = start + time_limit_s
-    inductive = {p: r for p, r in by_induction("z3", protocol, configs, time_limit_s).items()
-                 if r.verdict == Verdict.PROVED}
+    induction = by_induction("z3", protocol, configs, time_limit_s,
+                             ("exclusivity", "legality") + (("no-stuck",) if no_stuck else ()))
+    inductive = {p: r for p, r in induction.items() if r.verdict == Verdict.PROVED}
     geo = geometry(protocol)
     table = _mission_table(configs)
     index = {(int(o), int(d)): k for k, (o, d) in enumerate(table.tolist())}
@@ -814,7 +816,7 @@ def check(protocol: Protocol, configs: Configs, time_limit_s: float = 600.0,
     how = ("per regular triple (assumptions on one incremental solver per row), intruder "
            "mission symbolic" if rec else "all configurations symbolic in each query")
     bmc = [p for p in PROPERTIES if p not in inductive]
-    detail = "; ".join([f"{p}: {r.detail}" for p, r in inductive.items()]
+    detail = "; ".join([f"{p}: {r.detail}" for p, r in induction.items()]
                        + [f"{', '.join(bmc)}: {queries} BMC queries to H={h} ticks over "
                           f"{len(rows)} (timing, priority) rows; {how}"])
     return EngineResult("z3", verdicts, witnesses, queries + sum(r.queries for r in
