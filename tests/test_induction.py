@@ -34,6 +34,28 @@ def test_z3_step_is_inductive_for_the_real_files(name, prop):
     assert res.queries == 8  # every actor of four, waiting and flying
 
 
+OUTER = tuple(range(7, 19))  # the sets' origins and destinations: the outer ring
+
+
+def test_no_stuck_is_inductive_for_the_safe_file_and_not_for_the_faithful():
+    # three aircraft here (30 s); the four-aircraft proof (about 3 minutes) runs in
+    # `prove collaborative --engine z3` and benchmarks/prove_collaborative_induction.py
+    safe = induction_z3.prove_step(load_protocol(MODELS / "collaborative-safe.toml"),
+                                   "no-stuck", 3, origins=OUTER, dests=OUTER)
+    assert safe.verdict == Verdict.PROVED, safe.cti
+    faithful = induction_z3.prove_step(load_protocol(MODELS / "collaborative.toml"),
+                                       "no-stuck", 3, origins=OUTER, dests=OUTER)
+    assert faithful.verdict == Verdict.UNKNOWN and "stuck" in faithful.cti["violations"]
+
+
+def test_no_stuck_needs_the_mission_cells():
+    # with any airspace cell as an origin, a regular departing from a corner can find its three
+    # neighbours filed as the others' origins: the induction must not go through
+    res = induction_z3.prove_step(load_protocol(MODELS / "collaborative-safe.toml"),
+                                  "no-stuck", 4)
+    assert res.verdict == Verdict.UNKNOWN and "stuck" in res.cti["violations"]
+
+
 @pytest.mark.parametrize("mutant,prop", sorted(BROKEN.items()))
 def test_z3_step_is_not_inductive_for_the_seeded_faults(mutant, prop):
     res = induction_z3.prove_step(load_protocol(MODELS / "mutants" / f"{mutant}.toml"), prop)
@@ -42,7 +64,7 @@ def test_z3_step_is_not_inductive_for_the_seeded_faults(mutant, prop):
 
 
 def test_bad_property_name():
-    with pytest.raises(InputError, match="exclusivity, legality"):
+    with pytest.raises(InputError, match="exclusivity, legality, no-stuck"):
         induction_z3.prove_step(load_protocol(MODELS / "collaborative-safe.toml"), "liveness")
 
 
@@ -73,7 +95,7 @@ def _rounds(inst, log, q):
     n = len(inst.origin)
     st = [{"rank": int(inst.rank[i]), "intr": int(inst.is_intruder[i]),
            "origin": int(inst.origin[i]), "dest": int(inst.dest[i]), "ph": induction_z3.WAIT,
-           "cur": -1, "prev": -1, "pend": -1, "t": 0, "nx": int(inst.attempts[i, 0])}
+           "cur": -1, "prev": -1, "pend": -1, "t": 0, "nx": int(inst.attempts[i, 0]), "dep": 0}
           for i in range(n)]
     attempt = [0] * n
     out, cur_round = [], None
@@ -92,7 +114,7 @@ def _rounds(inst, log, q):
         after_appear = kind == sem.APPEAR
         s = st[i]
         if kind == sem.APPEAR:
-            s.update(ph=induction_z3.FLY, cur=cell, prev=-1, t=tick)
+            s.update(ph=induction_z3.FLY, cur=cell, prev=-1, t=tick, dep=tick)
         elif kind == sem.ENTER and s["cur"] >= 0 and s["t"] != tick:
             s.update(prev=s["cur"], cur=cell, t=tick, pend=-1)
         elif kind == sem.ARRIVE:
@@ -114,7 +136,8 @@ def _rounds(inst, log, q):
 
 def _shift(states, tick, q):
     scale = 4 / q
-    return [{**s, "t": (s["t"] - tick) * scale, "nx": (s["nx"] - tick) * scale} for s in states]
+    return [{**s, "t": (s["t"] - tick) * scale, "nx": (s["nx"] - tick) * scale,
+             "dep": (s["dep"] - tick) * scale} for s in states]
 
 
 def _interesting_plays(proto, cfg, want, kinds=(sem.PREEMPTED,)):
@@ -137,21 +160,28 @@ def test_kernel_plays_are_steps_of_the_encoding(name):
     q = proto.timing.ticks_per_cell
     rounds = []
     for set_name, ids, want, kinds in (
-            ("collab_u", np.arange(0, 122415, 397), 40, (sem.PREEMPTED,)),
-            ("collab_rec", np.arange(0, 373680, 97)[:1200], 8, (sem.WAIT,))):
+            ("collab_u", np.arange(0, 122415, 397), 20, (sem.PREEMPTED,)),
+            ("collab_rec", np.arange(0, 373680, 97)[:700], 5, (sem.WAIT,))):
         cfg = build(proto, set_name, ids=ids)
         for inst, log in _interesting_plays(proto, cfg, want, kinds):
             rounds += _rounds(inst, log, q)
     kinds = {(r[2], r[3][r[1]]["ph"]) for r in rounds}
-    assert len(rounds) > 500 and len(kinds) == 2
+    assert len(rounds) > 250 and len(kinds) == 2
     waits = [r for r in rounds if r[2] == "waiting" and r[4][r[1]]["ph"] == induction_z3.WAIT]
     assert waits  # the intruder waited in some replayed play
-    rep = induction_z3.Replayer(proto)
-    for tick, actor, kind, pre, post in rounds:
+    rep = induction_z3.Replayer(proto, origins=OUTER, dests=OUTER)
+    for k, (tick, actor, kind, pre, post) in enumerate(rounds):
         pre_s, post_s = _shift(pre, tick, q), _shift(post, tick, q)
-        for prop in ("exclusivity", "legality"):
+        for prop in induction_z3.PROPS:
             assert rep.in_w(pre_s, prop), (prop, tick, actor, pre)
-        assert rep.is_step(pre_s, post_s, actor, kind), (tick, actor, kind, pre, post)
+        # the steps cost 30 ms (the exact-mode one, the no-stuck proof's, 250 ms): every
+        # re-negotiation and wait, and a sample of the rest
+        busy = any(a["pend"] != b["pend"] for i, (a, b) in enumerate(zip(pre, post, strict=True))
+                   if i != actor) or pre[actor]["nx"] != post[actor]["nx"]
+        if busy or k % 3 == 0:
+            assert rep.is_step(pre_s, post_s, actor, kind), (tick, actor, kind, pre, post)
+        if busy or k % 16 == 0:
+            assert rep.is_step(pre_s, post_s, actor, kind, exact=True), (tick, actor, pre, post)
     # a tampered successor is rejected: the actor ends somewhere it had not reserved
     tick, actor, kind, pre, post = next(r for r in rounds if r[2] == "flying")
     bad = [dict(s) for s in post]
