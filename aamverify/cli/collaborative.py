@@ -195,6 +195,11 @@ def _print_prove(s: dict) -> None:
         by = ", ".join(f"{e} {x}" for e, x in v["by_engine"].items())
         print(f"  {prop:12} {v['verdict']:15} ({by})")
         print(f"               {v['statement']}")
+        if prop == "termination":
+            for name, e in s["engines"].items():
+                if "no-stuck" in e.get("parts", {}):
+                    print(f"               of which no stuck state (deadlock): {name} "
+                          f"{e['parts']['no-stuck']} by induction, unbounded")
     for name, e in s["engines"].items():
         print(f"  engine      {name}: {e['verdict']} in {e['wall_s']} s — {e['detail']}")
     if len(s["engines"]) > 1:

@@ -78,7 +78,8 @@ class CollaborativeReport:
                                "by_engine": {r.engine: str(r.verdicts[p]) for r in self.results}}
                            for p in PROPERTIES},
             "engines": {r.engine: {"verdict": str(r.verdict), "wall_s": round(r.wall_s, 2),
-                                   "queries": r.queries, "detail": r.detail}
+                                   "queries": r.queries, "detail": r.detail,
+                                   "parts": {k: str(v) for k, v in r.parts.items()}}
                         for r in self.results},
         }
         if self.exploration is not None:

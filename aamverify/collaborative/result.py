@@ -3,7 +3,7 @@ counterexample. Shared by the explicit, Z3 and CP-SAT engines so that they compa
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from aamverify.verdict import Verdict
 
@@ -29,6 +29,9 @@ class EngineResult:
     queries: int
     wall_s: float
     detail: str
+    #: verdicts on parts of a property decided on their own, e.g. ``{"no-stuck": PROVED}`` (the
+    #: deadlock part of termination, by induction) while termination as a whole is UNKNOWN
+    parts: dict[str, Verdict] = field(default_factory=dict)
 
     @property
     def verdict(self) -> Verdict:

@@ -819,9 +819,10 @@ def check(protocol: Protocol, configs: Configs, time_limit_s: float = 600.0,
     detail = "; ".join([f"{p}: {r.detail}" for p, r in induction.items()]
                        + [f"{', '.join(bmc)}: {queries} BMC queries to H={h} ticks over "
                           f"{len(rows)} (timing, priority) rows; {how}"])
+    parts = {"no-stuck": induction["no-stuck"].verdict} if "no-stuck" in induction else {}
     return EngineResult("z3", verdicts, witnesses, queries + sum(r.queries for r in
-                                                                inductive.values()),
-                        wall, detail)
+                                                                induction.values()),
+                        wall, detail, parts)
 
 
 def _witness(enc: Encoding, model, table, w, r) -> dict:
