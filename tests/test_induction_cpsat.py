@@ -1,7 +1,9 @@
 """Induction with CP-SAT: the safe and faithful steps are inductive; each mutant's broken
-property is not, with a counterexample to induction of the right kind; and the encoding is held
-to the kernel on states rebuilt from kernel plays (each in W, each kernel event a step of the
-model, tampered states and steps rejected, the monitor and stuck decisions agreeing)."""
+property is not, with a counterexample to induction of the right kind; no-stuck is proved for
+the safe file (slow: ``AAMVERIFY_SLOW=1``) and not for the faithful one, whose CTI is a stuck
+decision; and the encoding is held to the kernel on states rebuilt from kernel plays (each in W
+and W-stuck, each kernel event a step of the model and of the no-stuck model's step exact on
+modes, tampered states and steps rejected, the monitor and stuck decisions agreeing)."""
 
 from __future__ import annotations
 
@@ -34,6 +36,11 @@ BROKEN = {"edge-off": "exclusivity", "early-release": "exclusivity",
 #: Configurations per protocol for the differential test (scale up with the variable).
 SCALE = int(os.environ.get("AAMVERIFY_INDUCTION_CONFIGS", "1"))
 N = 4
+#: The sets' mission cells (both sets: the outer ring), W-mission's cells.
+RING = tuple(range(7, 19))
+#: Proofs that take minutes run only with AAMVERIFY_SLOW=1 (each bounded by its time limit).
+slow = pytest.mark.skipif(not os.environ.get("AAMVERIFY_SLOW"),
+                          reason="minutes of CP-SAT; AAMVERIFY_SLOW=1 runs it")
 
 
 # --- the proofs -------------------------------------------------------------------------------
@@ -44,11 +51,53 @@ def _prove(protocol, prop: str) -> ic.InductionResult:
 
 
 @pytest.mark.parametrize("protocol", [SAFE, FAITHFUL], ids=["safe", "faithful"])
-@pytest.mark.parametrize("prop", ic.PROPS)
+@pytest.mark.parametrize("prop", ["exclusivity", "legality"])
 def test_safe_and_faithful_steps_are_inductive(protocol, prop):
     res = _prove(protocol, prop)
     assert res.verdict is Verdict.PROVED, (res.detail, res.cti)
     assert res.cti is None and res.prop == prop
+
+
+def test_the_faithful_protocol_gets_stuck():
+    """Pre-emption without rescue: the no-stuck step has a CTI with a stuck decision (the
+    explicit engine finds real stuck plays, so no invariant can prove it)."""
+    res = ic.prove_step(FAITHFUL, "no-stuck", N, 60.0, origins=RING, dests=RING)
+    assert res.verdict is Verdict.UNKNOWN and res.cti is not None, res.detail
+    cti = res.cti
+    assert cti["violation"].startswith("stuck: ") and not cti["monitor"], cti["violation"]
+    last = cti["decisions"][-1]
+    assert last["stuck"] and cti["post"] is None
+    stuck = cti["pre"][int(last["decider"][1:])]
+    assert all(a["origin"] in RING and a["dest"] in RING for a in cti["pre"])
+    assert stuck["phase"] in ("waiting", "flying")
+
+
+def test_no_stuck_needs_w_mission_and_the_exact_pick():
+    """The safe file's no-stuck step is not inductive without either refinement: with every
+    cell an origin, an aircraft departs a corner whose three neighbours are other regulars'
+    filed origins; with the coarse pick, a rescue taken while a free cell exists leaves its
+    owner stuck."""
+    tb = explicit.tables_of(SAFE)
+    res = ic.prove_step(SAFE, "no-stuck", N, 60.0)
+    assert res.verdict is Verdict.UNKNOWN and res.cti["violation"].startswith("stuck"), res.detail
+    who = res.cti["pre"][int(res.cti["decisions"][-1]["decider"][1:])]
+    cell = res.cti["decisions"][-1]["cell"]
+    inside = {int(x) for x in tb.candidates[cell] if x >= 0 and tb.inside[x]}
+    filed = {a["origin"] for a in res.cti["pre"] if a["phase"] == "waiting" and a is not who
+             and not a["intruder"]}
+    assert who["phase"] == "waiting" and who["origin"] == cell, res.cti
+    assert len(inside) == 3 and inside <= filed, (inside, filed)
+    coarse = ic.prove_step(SAFE, "no-stuck", N, 60.0, origins=RING, dests=RING,
+                           exact_modes=False)
+    assert coarse.verdict is Verdict.UNKNOWN and coarse.cti["violation"].startswith("stuck")
+    assert "the coarse pick" in coarse.detail
+
+
+@slow
+def test_the_safe_protocol_never_gets_stuck():
+    """About five minutes on two workers (bounded: 900 s, then UNKNOWN fails the test)."""
+    res = ic.prove_step(SAFE, "no-stuck", N, 900.0, origins=RING, dests=RING, workers=2)
+    assert res.verdict is Verdict.PROVED, (res.detail, res.cti)
 
 
 def _post(cti: dict, name: str) -> dict:
@@ -118,8 +167,9 @@ def test_time_scale_is_the_documented_one():
 # --- the encoding held to the kernel ----------------------------------------------------------
 
 @cache
-def _checker(protocol, prop: str, doc_intruder: bool = False) -> ic.Checker:
-    return ic.Checker(protocol, prop, N, doc_intruder=doc_intruder)
+def _checker(protocol, prop: str, doc_intruder: bool = False, mission=None) -> ic.Checker:
+    return ic.Checker(protocol, prop, N, doc_intruder=doc_intruder, origins=mission,
+                      dests=mission)
 
 
 def _plays(protocol, set_name: str, k: int, seed: int, keep=None, limit: int | None = None
@@ -195,12 +245,21 @@ def test_kernel_states_satisfy_w_and_kernel_events_are_steps(protocol):
     states += [events[-1].post for events in plays if events[-1].complete]
     states += [e.post for e in rare]
     steps = [e for events in plays for e in _sample(events, rng)] + rare
-    for prop in ic.PROPS:
-        if not _checker(protocol, prop).satisfies(states):  # name the first state outside W
-            bad = next(s for s in states if not _checker(protocol, prop).satisfies([s]))
-            pytest.fail(f"{prop}: kernel state outside W: {bad}")
     chk = _checker(protocol, "exclusivity")
+    nostuck = _checker(protocol, "no-stuck", mission=RING)
+    # W-stuck is W of both other properties (the same patterns) and W-depart, W-mission.
+    own = [e.pre for e in nostuck.rescale([ic.KernelEvent(s, s, (), ()) for s in states],
+                                          chk.scale.q)]
+    if not nostuck.satisfies(own):  # name the first state outside W-stuck
+        bad = next(s for s in own if not nostuck.satisfies([s]))
+        pytest.fail(f"kernel state outside W-stuck: {bad}")
     assert chk.are_steps([(e.pre, e.post, e.picks) for e in steps])
+    # ... and of the no-stuck step, whose decision is exact on modes: the kernel's pick is
+    # admissible in mode 0 whenever some candidate is.
+    exact = nostuck.rescale(steps + stuck, chk.scale.q)
+    assert nostuck.are_steps([(e.pre, e.post, e.picks) for e in exact[:len(steps)]])
+    for e in exact[len(steps):]:  # a stuck kernel decision is a stuck decision of the model
+        assert nostuck.can_be_stuck(e.pre, e.picks)
     assert len(states) > 1000 and len(cascades) >= 10 and len(waits) >= 4, (
         len(states), len(cascades), len(waits))
     # A stuck kernel decision is stuck in the model too (the hard blocks are exact).

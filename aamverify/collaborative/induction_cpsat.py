@@ -17,6 +17,7 @@ Times are integers; the argument that this loses nothing is in :func:`time_scale
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -30,11 +31,12 @@ from aamverify.collaborative.protocol import Protocol
 from aamverify.errors import InputError
 from aamverify.verdict import Verdict
 
-PROPS = ("exclusivity", "legality")
+PROPS = ("exclusivity", "legality", "no-stuck")
 PHASES = ("waiting", "flying", "arrived")
 #: Monitor kinds of each property (the kernel's names).
-MONITOR = {"exclusivity": ("cell-clash", "edge-clash"), "legality": ("illegal-move",
-                                                                    "left-lattice")}
+MONITOR = {"exclusivity": ("cell-clash", "edge-clash"),
+           "legality": ("illegal-move", "left-lattice"),
+           "no-stuck": ("cell-clash", "edge-clash", "illegal-move", "left-lattice")}
 NONE = -1  # no cell (no prev, no pend, not appeared)
 #: Where this encoding departs from the document's text, and why.
 DOC_GAPS = (
@@ -60,15 +62,17 @@ class Scale:
     n_times: int
 
 
-def time_scale(n_aircraft: int, early: bool) -> Scale:
+def time_scale(n_aircraft: int, early: bool, dep: bool = False) -> Scale:
     """The integer scale at which the model is exact for real-valued times.
 
     Every time comparison of the model is a difference constraint ``x - y < c`` or
     ``x - y <= c`` (``y`` possibly the event time ``tau = 0``) with ``c`` a multiple of
     ``u = Q/2`` and ``|c| <= 2Q``. The time unknowns are the ``n`` times before the step, the
-    ``n`` after it and the next event time after it: ``N = 2n + 1``. Take any real solution of
-    the model and the comparisons it makes true or false: a conjunction of difference
-    constraints (a false ``<`` is a ``>=``), feasible over the reals iff its constraint graph
+    ``n`` after it and the next event time after it: ``N = 2n + 1``; with ``dep`` (no-stuck)
+    also the ``n`` departure times before the step and the ``n`` after it: ``N = 4n + 1``.
+    Take any real solution of the model and the comparisons it makes true or false: a
+    conjunction of difference constraints (a false ``<`` is a ``>=``), feasible over the
+    reals iff its constraint graph
     (``N + 1`` nodes) has no negative cycle and no zero cycle through a strict edge. Tighten
     each strict ``< c`` to ``<= c - 1`` tick: a simple cycle's weight, a multiple of ``u``,
     drops by at most ``N + 1`` ticks, fewer than ``u`` when ``u > N + 1``, so a positive cycle
@@ -82,7 +86,7 @@ def time_scale(n_aircraft: int, early: bool) -> Scale:
     of the model has the same outcome; INFEASIBLE over these integers is INFEASIBLE over the
     reals.
     """
-    n_times = 2 * n_aircraft + 1
+    n_times = (4 if dep else 2) * n_aircraft + 1
     m = 2 * n_times + 1
     q = 4 * m
     return Scale(q, q // 2 if early else 0, 2 * q * (n_times + 1), n_times)
@@ -100,6 +104,7 @@ class _State:
     prev: list
     pend: list
     time: list
+    dep: list | None = None  # no-stuck only: the time it entered the airspace
 
 
 @dataclass
@@ -124,19 +129,27 @@ class _Step:
     overflow: object
     tau_post: object
     has_event_post: object
+    stuck: list = field(default_factory=list)  # per slot (exact step): its decider is stuck
 
 
 class _Builder:
     """Reified CP-SAT building blocks, with every atom cached so that it is built once."""
 
-    def __init__(self, protocol: Protocol, n: int, doc_intruder: bool = False):
+    def __init__(self, protocol: Protocol, n: int, doc_intruder: bool = False,
+                 stuck: bool = False, origins: tuple[int, ...] | None = None,
+                 dests: tuple[int, ...] | None = None, exact: bool = True):
         r = protocol.rules
         self.n = n
         self.doc_intruder = doc_intruder
+        self.stuck = stuck  # the no-stuck model: departure times, stuck decisions
+        self.exact = stuck and exact  # the decision exact on modes
         self.rules = r
         self.tb = sem.tables(protocol.model.airspace.radius, r.candidates)
         self.cells = int(self.tb.inside.shape[0])
-        self.sc = time_scale(n, r.release == "early")
+        airspace = tuple(int(c) for c in np.flatnonzero(self.tb.inside))
+        self.mission = {"origin": _cell_set(origins, airspace, "origins"),
+                        "dest": _cell_set(dests, airspace, "dests")}
+        self.sc = time_scale(n, r.release == "early", stuck)
         self.q, self.e = self.sc.q, self.sc.e
         self.m = cp_model.CpModel()
         self.true = self.m.NewBoolVar("true")
@@ -172,7 +185,8 @@ class _Builder:
                       [self.cell(f"{tag}cur{i}") for i in range(n)],
                       [self.cell(f"{tag}prev{i}") for i in range(n)],
                       [self.cell(f"{tag}pend{i}") for i in range(n)],
-                      [self.tvar(f"{tag}t{i}") for i in range(n)])
+                      [self.tvar(f"{tag}t{i}") for i in range(n)],
+                      [self.tvar(f"{tag}dep{i}") for i in range(n)] if self.stuck else None)
 
     def represent(self, s: _State) -> None:
         """Assume the state is well written (:func:`_form_patterns`); a step must keep it so,
@@ -263,11 +277,58 @@ class _Builder:
             self._cache[key] = b
         return self._cache[key]
 
+    def member(self, x, name: str):
+        """``x`` is one of the set's mission cells ``name`` ("origin" or "dest")."""
+        key = ("member", name, x.Index())
+        if key not in self._cache:
+            b = self.m.NewBoolVar(name)
+            cells = self.mission[name]
+            rows = [(NONE, 0)] + [(c, int(c in cells)) for c in range(self.cells)]
+            self.m.AddAllowedAssignments([x, b], rows)
+            self._cache[key] = b
+        return self._cache[key]
+
+    def candidate_slots(self, c) -> list[tuple]:
+        """The decision's candidates of an aircraft in cell ``c``, one ``(cell, valid)`` pair
+        per slot of the candidate table (and the hover, if allowed); an invalid slot (padding,
+        or outside the lattice) has cell NONE."""
+        key = ("slots", c.Index())
+        if key in self._cache:
+            return self._cache[key]
+        cand = self.tb.candidates
+        cols = [[(NONE, NONE, 0)] for _ in range(cand.shape[1] + int(self.rules.may_hover))]
+        for x in range(self.cells):
+            for k in range(cand.shape[1]):
+                y = int(cand[x, k])
+                ok = y >= 0 and (bool(self.tb.inside[y]) or self.rules.may_leave_lattice)
+                cols[k].append((x, y, 1) if ok else (x, NONE, 0))
+            if self.rules.may_hover:
+                cols[-1].append((x, x, 1))
+        out = []
+        for rows in cols:
+            y, v = self.cell("cand"), self.m.NewBoolVar("valid")
+            self.m.AddAllowedAssignments([c, y, v], rows)
+            out.append((y, v))
+        self._cache[key] = out
+        return out
+
     def flag(self, on: bool):
         return self.true if on else self.false
 
     def fix_equal(self, a, b, when) -> None:
         self.m.Add(a == b).OnlyEnforceIf(when)
+
+
+def _cell_set(cells: tuple[int, ...] | None, airspace: tuple[int, ...], what: str
+              ) -> frozenset[int]:
+    """The mission cells ``cells`` (None: every airspace cell), checked."""
+    if cells is None:
+        return frozenset(airspace)
+    bad = [c for c in cells if c not in airspace]
+    if not cells or bad:
+        raise InputError(f"{what}: every cell must be an airspace cell (0..{max(airspace)}); "
+                         f"got {list(cells)}")
+    return frozenset(int(c) for c in cells)
 
 
 def _form_patterns(b: _Builder, s: _State) -> list[tuple[str, list]]:
@@ -299,7 +360,8 @@ def _holds(b: _Builder, st: _Static, s: _State, i: int, e: int) -> list[tuple]:
 def _w_patterns(b: _Builder, st: _Static, s: _State, tau, has_event, prop: str
                 ) -> list[tuple[str, list]]:
     """``W`` as forbidden patterns: each (name, literals) whose conjunction ``W`` forbids.
-    ``tau`` is the state's next event time (None for 0)."""
+    ``tau`` is the state's next event time (None for 0). ``no-stuck`` is W-stuck: the parts
+    of both other properties, W-depart and W-mission."""
     n, q = b.n, b.q
     out: list[tuple[str, list]] = []
     t = s.time
@@ -309,7 +371,7 @@ def _w_patterns(b: _Builder, st: _Static, s: _State, tau, has_event, prop: str
         out.append((f"W-time: V{i} flying, tau > t + Q", [s.f[i], b.lt(t[i], tau, -q)]))
         out.append((f"W-time: V{i} arrived, t > tau", [has_event, s.a[i], b.lt(tau, t[i], 0)]))
         out.append((f"W-time: V{i} waiting, next < tau", [s.w[i], b.lt(t[i], tau, 0)]))
-    if prop == "exclusivity":
+    if prop in ("exclusivity", "no-stuck"):
         for i in range(n):
             for j in range(i + 1, n):
                 for hi, (ei, ci, si, fi) in enumerate(_holds(b, st, s, i, 0)):
@@ -342,7 +404,7 @@ def _w_patterns(b: _Builder, st: _Static, s: _State, tau, has_event, prop: str
                             "of lower priority on its origin",
                             [*both, b.teq(t[i], t[j], 0), b.lt(st.rank[i], st.rank[j], 0),
                              b.ceq(st.origin[i], st.origin[j])]))
-    else:
+    if prop in ("legality", "no-stuck"):
         for i in range(n):
             out.append((f"W-leg: V{i}'s pend is not a neighbour inside",
                         [s.f[i], b.rel("nb-in", s.cur[i], s.pend[i]).Not()]))
@@ -350,6 +412,33 @@ def _w_patterns(b: _Builder, st: _Static, s: _State, tau, has_event, prop: str
                         [b.or_(s.f[i], s.a[i]), b.inside(s.cur[i]).Not()]))
             out.append((f"W-leg: waiting V{i}'s origin outside",
                         [s.w[i], b.inside(st.origin[i]).Not()]))
+    if prop == "no-stuck":
+        out += _depart_patterns(b, st, s)
+    return out
+
+
+def _depart_patterns(b: _Builder, st: _Static, s: _State) -> list[tuple[str, list]]:
+    """W-depart and W-mission (doc, "No stuck state")."""
+    n, q, t, dep = b.n, b.q, s.time, s.dep
+    out: list[tuple[str, list]] = []
+    reg = [b.and_(s.w[i], st.intruder[i].Not()) for i in range(n)]  # a waiting regular
+    for i in range(n):
+        entered = b.or_(s.f[i], s.a[i])
+        out.append((f"W-depart: V{i} entered after it entered its cell",
+                    [entered, b.lt(t[i], dep[i], 0)]))
+        out.append((f"W-mission: V{i}'s origin is no mission origin",
+                    [b.member(st.origin[i], "origin").Not()]))
+        out.append((f"W-mission: V{i}'s destination is no mission destination",
+                    [b.member(st.dest[i], "dest").Not()]))
+        for j in range(n):
+            if j == i:
+                continue
+            out.append((f"W-depart: waiting regulars V{i} and V{j} a cell time apart or more",
+                        [reg[i], reg[j], b.lt(t[i], t[j], q).Not()]))
+            out.append((f"W-depart: waiting regular V{i} after waiting intruder V{j}",
+                        [reg[i], s.w[j], st.intruder[j], b.lt(t[j], t[i], 0)]))
+            out.append((f"W-depart: waiting regular V{i} a cell time or more after V{j} "
+                        "entered", [reg[i], b.or_(s.f[j], s.a[j]), b.lt(t[i], dep[j], q).Not()]))
     return out
 
 
@@ -373,7 +462,10 @@ def _next_event(b: _Builder, s: _State):
 
 
 def _step(b: _Builder, st: _Static, s: _State) -> _Step:
-    """One event from ``s`` at ``tau = 0`` (doc, "One event (the step)")."""
+    """One event from ``s`` at ``tau = 0`` (doc, "One event (the step)"). In the no-stuck
+    model (``b.stuck``) also the departure times, a stuck literal per decision slot (true only
+    when its decider has no admissible candidate, the earlier picks admissible) and, with
+    ``b.exact``, the decision exact on modes (doc, "No stuck state")."""
     m, n, q, e, r = b.m, b.n, b.q, b.e, b.rules
     t = s.time
     # The actor: the smallest event time (0), then the smallest rank.
@@ -433,6 +525,10 @@ def _step(b: _Builder, st: _Static, s: _State) -> _Step:
         m.Add(p.w[i] == 0).OnlyEnforceIf(fl)
         m.AddExactlyOne([p.w[i], p.f[i], p.a[i]]).OnlyEnforceIf(act[i])
         m.AddImplication(act[i], s.a[i].Not())
+        if b.stuck:  # dep: set to tau when it appears
+            now = b.and_(act[i], appears[i])
+            m.Add(p.dep[i] == 0).OnlyEnforceIf(now)
+            m.Add(p.dep[i] == s.dep[i]).OnlyEnforceIf(now.Not())
     # The monitor at the actor entering cur' from prev' at 0, against the others' state.
     kinds: dict[str, list] = {k: [] for k in ("illegal-move", "left-lattice", "cell-clash",
                                               "edge-clash")}
@@ -469,6 +565,29 @@ def _step(b: _Builder, st: _Static, s: _State) -> _Step:
     busy_p = [b.or_(p.f[j], p.a[j]) for j in range(n)]
     ns = [b.lt(None, pt[j], q) for j in range(n)]  # j's pend has not started: t_j + Q > 0
     deciders, picks, displaced = [], [], []
+    # en[slot]: the slot's pick must be admissible (a step without a stuck decision, or an
+    # earlier slot than the stuck one); stuck[slot]: the slot's decider is stuck.
+    en = [m.NewBoolVar(f"en{k}") for k in range(slots)] if b.stuck else [ok] * slots
+    stuck = [m.NewBoolVar(f"stuck{k}") for k in range(slots)] if b.stuck else []
+    for k in range(len(stuck)):
+        m.AddImplication(ok, en[k])
+        for k0 in range(k):
+            m.AddImplication(stuck[k], en[k0])
+    higher = [[b.lt(st.rank[i], st.rank[j], 0) for j in range(n)] for i in range(n)]
+
+    def blocks(i: int, j: int, z, pend: list) -> tuple:
+        """``(hard, pend block)`` of ``j`` against ``i``'s candidate ``z``: a hold of its
+        cell or filed origin; its pend or the opposite crossing."""
+        has_p = b.ceq(pend[j], NONE).Not()
+        hit = b.and_(has_p, b.ceq(pend[j], z), b.lt(pt[i], pt[j], q - e),
+                     b.lt(pt[j], pt[i], q))
+        swap = (b.and_(has_p, b.ceq(pend[j], p.cur[i]), b.ceq(p.cur[j], z),
+                       b.teq(pt[i], pt[j], 0)) if r.edge_reservations else b.false)
+        hold_ovl = b.and_(b.lt(pt[i], pt[j], -e), b.lt(pt[j], pt[i], 2 * q))
+        r3 = b.and_(p.w[j], st.intruder[j].Not(), b.ceq(st.origin[j], z), hold_ovl)
+        ch = b.and_(busy_p[j], b.ceq(p.cur[j], z), hold_ovl)
+        return b.or_(r3, ch), b.or_(hit, swap)
+
     for slot in range(slots):
         if slot == 0:
             d = dec0
@@ -484,26 +603,49 @@ def _step(b: _Builder, st: _Static, s: _State) -> _Step:
                         m.Add(st.rank[j] < st.rank[k]).OnlyEnforceIf([d[j], marked[k]])
         x = m.NewIntVar(0, b.cells - 1, f"pick{slot}")
         disp_by: list[list] = [[] for _ in range(n)]
+        stuck_here: list = []
+        sel: list = []  # no-stuck: the candidate slot picked
         for i in range(n):
-            m.AddBoolOr([b.rel("cand", p.cur[i], x)]).OnlyEnforceIf([ok, d[i]])
-            for j in range(n):
-                if j == i:
-                    continue
-                has_p = b.ceq(pend[j], NONE).Not()
-                hit = b.and_(has_p, b.ceq(pend[j], x), b.lt(pt[i], pt[j], q - e),
-                             b.lt(pt[j], pt[i], q))
-                swap = (b.and_(has_p, b.ceq(pend[j], p.cur[i]), b.ceq(p.cur[j], x),
-                               b.teq(pt[i], pt[j], 0)) if r.edge_reservations else b.false)
-                pblock = b.or_(hit, swap)
-                higher = b.lt(st.rank[i], st.rank[j], 0)  # j has lower priority than i
-                soft = b.and_(ns[j], locked[j].Not(),
-                              b.or_(b.and_(b.flag(r.preemption), higher), b.flag(r.rescue)))
-                hold_ovl = b.and_(b.lt(pt[i], pt[j], -e), b.lt(pt[j], pt[i], 2 * q))
-                r3 = b.and_(p.w[j], st.intruder[j].Not(), b.ceq(st.origin[j], x), hold_ovl)
-                ch = b.and_(busy_p[j], b.ceq(p.cur[j], x), hold_ovl)
-                hard = b.or_(r3, ch, b.and_(pblock, soft.Not()))
-                m.AddBoolOr([hard.Not()]).OnlyEnforceIf([ok, d[i]])
-                disp_by[j].append(b.and_(d[i], p.f[j], pblock, ns[j], locked[j].Not()))
+            # soft[mode][j]: j's pend block does not count in mode 0 (pre-emption) / 1 (rescue)
+            free = [b.and_(ns[j], locked[j].Not()) if j != i else b.false for j in range(n)]
+            soft = [[b.and_(free[j], b.flag(r.preemption), higher[i][j]) for j in range(n)],
+                    [b.and_(free[j], b.or_(b.and_(b.flag(r.preemption), higher[i][j]),
+                                           b.flag(r.rescue))) for j in range(n)]]
+            others = [j for j in range(n) if j != i]
+            if not b.stuck:  # the coarse pick: any candidate cell without a hard block
+                m.AddBoolOr([b.rel("cand", p.cur[i], x)]).OnlyEnforceIf([en[slot], d[i]])
+                for j in others:
+                    hard, pblock = blocks(i, j, x, pend)
+                    m.AddBoolOr([b.or_(hard, b.and_(pblock, soft[1][j].Not())).Not()]
+                                ).OnlyEnforceIf([en[slot], d[i]])
+                    disp_by[j].append(b.and_(d[i], p.f[j], pblock, ns[j], locked[j].Not()))
+                continue
+            # The no-stuck model: the pick is one of the candidate slots, admissible in mode 1,
+            # and in mode 0 if any slot is (exact); stuck when no slot is admissible.
+            cands = b.candidate_slots(p.cur[i])
+            if not sel:
+                sel += [m.NewBoolVar(f"sel{slot}_{k}") for k in range(len(cands))]
+                m.AddExactlyOne(sel).OnlyEnforceIf(en[slot])
+            adm: list[list] = [[], []]
+            for k, (y, valid) in enumerate(cands):
+                bl = {j: blocks(i, j, y, pend) for j in others}
+                for mode in (0, 1):
+                    adm[mode].append(b.and_(valid, *[
+                        b.or_(bl[j][0], b.and_(bl[j][1], soft[mode][j].Not())).Not()
+                        for j in others]))
+                chosen = [en[slot], d[i], sel[k]]
+                m.Add(x == y).OnlyEnforceIf(chosen)
+                m.AddImplication(b.and_(*chosen), adm[1][k])
+                for j in others:
+                    disp_by[j].append(b.and_(*chosen, p.f[j], bl[j][1], ns[j],
+                                             locked[j].Not()))
+            if b.exact:
+                any0 = b.or_(*adm[0])
+                for k in range(len(cands)):
+                    m.AddImplication(b.and_(en[slot], d[i], sel[k], any0), adm[0][k])
+            stuck_here.append(b.and_(d[i], b.or_(*adm[1]).Not()))
+        if b.stuck:
+            m.AddImplication(stuck[slot], b.or_(*stuck_here))
         new = [b.or_(*disp_by[j]) for j in range(n)]
         nxt = [b.cell(f"pend{slot + 1}_{j}") for j in range(n)]
         for j in range(n):
@@ -520,7 +662,7 @@ def _step(b: _Builder, st: _Static, s: _State) -> _Step:
         m.Add(p.pend[j] == pend[j])
     tau_post, has_post = _next_event(b, p)
     return _Step(p, act, waits, entered, flags, ok, deciders, picks, displaced, overflow,
-                 tau_post, has_post)
+                 tau_post, has_post, stuck)
 
 
 def _forbid(b: _Builder, patterns: list[tuple[str, list]]) -> None:
@@ -557,10 +699,17 @@ def _solver(time_limit_s: float, workers: int = 1) -> cp_model.CpSolver:
 
 def prove_step(protocol: Protocol, prop: str, n_aircraft: int = 4,
                time_limit_s: float = 60.0, by_rank: bool = True,
-               doc_intruder: bool = False, workers: int = 1) -> InductionResult:
-    """Is ``W`` inductive for ``prop`` ("exclusivity" or "legality") over one event step of
-    ``n_aircraft`` aircraft? PROVED when no state in ``W`` has a step that violates ``prop``
-    (the monitor) or leaves ``W``; otherwise UNKNOWN, with the CTI when there is one.
+               doc_intruder: bool = False, workers: int = 1,
+               origins: tuple[int, ...] | None = None, dests: tuple[int, ...] | None = None,
+               exact_modes: bool = True) -> InductionResult:
+    """Is ``W`` inductive for ``prop`` over one event step of ``n_aircraft`` aircraft?
+    PROVED when no state in ``W`` has a step that violates ``prop`` (the monitor) or leaves
+    ``W``; otherwise UNKNOWN, with the CTI when there is one.
+
+    ``no-stuck`` (doc, "No stuck state"): no state in W-stuck has a step with a monitor
+    violation of any kind, a stuck decision, or a post-state outside W-stuck; the decision is
+    exact on modes (``exact_modes=False``: the coarser pick of the other two, which does not
+    prove it). ``origins`` and ``dests`` are W-mission's cells (default: every airspace cell).
 
     Every constraint is built alike for every aircraft and pair, so the model is symmetric
     under renaming the aircraft; ``by_rank`` names them by rank (``rank_i = i``), which loses
@@ -571,7 +720,8 @@ def prove_step(protocol: Protocol, prop: str, n_aircraft: int = 4,
     if not 1 <= n_aircraft <= 8:
         raise InputError(f"n_aircraft = {n_aircraft}: allowed 1..8")
     start = time.perf_counter()
-    b = _Builder(protocol, n_aircraft, doc_intruder)
+    b = _Builder(protocol, n_aircraft, doc_intruder, prop == "no-stuck", origins, dests,
+                 exact_modes)
     st = b.static()
     if by_rank:
         for i, r in enumerate(st.rank):
@@ -584,13 +734,16 @@ def prove_step(protocol: Protocol, prop: str, n_aircraft: int = 4,
                  + _form_patterns(b, step.post))
     viol = _violations(b, post_pats)
     post_bad = b.and_(step.ok, b.or_(*viol, step.overflow))
-    b.m.AddBoolOr([step.flags[k] for k in MONITOR[prop]] + [post_bad])
+    b.m.AddBoolOr([step.flags[k] for k in MONITOR[prop]] + step.stuck + [post_bad])
     assert b.n_time_vars == b.sc.n_times, "time_scale counts the time unknowns"
     solver = _solver(time_limit_s - (time.perf_counter() - start), workers)
     status = solver.Solve(b.m)
     wall = time.perf_counter() - start
     what = (f"1-induction of {prop} over one event of {n_aircraft} aircraft (every rank "
-            f"permutation, any intruder subset, every real timing; Q = {b.q} ticks)")
+            f"permutation, any intruder subset, every real timing; Q = {b.q} ticks"
+            + (f"; origins {_cells_text(b.mission['origin'])}, destinations "
+               f"{_cells_text(b.mission['dest'])}"
+               + ("" if b.exact else "; the coarse pick") if b.stuck else "") + ")")
     if status == cp_model.INFEASIBLE:
         return InductionResult("cpsat", prop, Verdict.PROVED, wall, 1,
                                f"{what}: INFEASIBLE, the step is inductive")
@@ -602,6 +755,11 @@ def prove_step(protocol: Protocol, prop: str, n_aircraft: int = 4,
     return InductionResult("cpsat", prop, Verdict.UNKNOWN, wall, 1,
                            f"{what}: solver {solver.StatusName(status)} within "
                            f"{time_limit_s:g} s")
+
+
+def _cells_text(cells: frozenset[int]) -> str:
+    c = sorted(cells)
+    return f"{c[0]}..{c[-1]}" if c == list(range(c[0], c[-1] + 1)) else ",".join(map(str, c))
 
 
 def _cells_time(v: int, q: int) -> str:
@@ -623,6 +781,8 @@ def _decode_state(solver, st: _Static, s: _State, q: int, n: int) -> list[dict]:
         else:
             row.update(cur=solver.Value(s.cur[i]), prev=solver.Value(s.prev[i]),
                        t=_cells_time(tv, q))
+            if s.dep is not None:
+                row["dep"] = _cells_time(solver.Value(s.dep[i]), q)
             if ph == "flying":
                 row["pend"] = solver.Value(s.pend[i])
         out.append(row)
@@ -636,28 +796,40 @@ def _cti(b: _Builder, solver, st: _Static, pre: _State, step: _Step,
     actor = [solver.BooleanValue(x) for x in step.act].index(True)
     flags = [k for k in MONITOR[prop] if solver.BooleanValue(step.flags[k])]
     ok = solver.BooleanValue(step.ok)
-    broken = [name for name, lits in post_pats if all(solver.BooleanValue(x) for x in lits)]
+    broken = ([name for name, lits in post_pats if all(solver.BooleanValue(x) for x in lits)]
+              if ok else [])
     if ok and solver.BooleanValue(step.overflow):
         broken.append("cascade longer than n - 1 re-negotiations")
+    stuck = next((k for k, v in enumerate(step.stuck) if solver.BooleanValue(v)), None)
+    decisions = []
+    if (ok or stuck is not None) and not flags:
+        for k, (d, x, new) in enumerate(zip(step.deciders, step.picks, step.displaced,
+                                            strict=True)):
+            who = [i for i in range(n) if solver.BooleanValue(d[i])]
+            if not who:
+                continue
+            if k == stuck:
+                decisions.append({"decider": f"V{who[0]}", "stuck": True,
+                                  "cell": solver.Value(step.post.cur[who[0]])})
+                break
+            decisions.append({"decider": f"V{who[0]}", "pick": solver.Value(x),
+                              "displaced": [f"V{j}" for j in range(n)
+                                            if solver.BooleanValue(new[j])]})
     if flags:
         violation = "monitor: " + ", ".join(flags)
+    elif not ok and stuck is not None:
+        d = decisions[-1]
+        violation = (f"stuck: {d['decider']} (decision {len(decisions)} of the round) has no "
+                     f"admissible candidate in cell {d['cell']}")
     else:
         violation = "state after the step outside W: " + "; ".join(broken)
-    decisions = []
-    if ok and not flags:
-        for d, x, new in zip(step.deciders, step.picks, step.displaced, strict=True):
-            who = [i for i in range(n) if solver.BooleanValue(d[i])]
-            if who:
-                decisions.append({"decider": f"V{who[0]}", "pick": solver.Value(x),
-                                  "displaced": [f"V{j}" for j in range(n)
-                                                if solver.BooleanValue(new[j])]})
     rules = b.rules
     return {"property": prop, "violation": violation, "monitor": flags, "broken": broken,
             "actor": f"V{actor}",
             "actor_waits": solver.BooleanValue(step.waits[actor]),
             "time_unit": f"cell time (Q = {q} ticks; the event at 0)",
             "pre": _decode_state(solver, st, pre, q, n), "decisions": decisions,
-            "post": _decode_state(solver, st, step.post, q, n) if ok or not flags else None,
+            "post": _decode_state(solver, st, step.post, q, n) if ok else None,
             "rules": {k: getattr(rules, k) for k in (
                 "preemption", "notify_preempted", "edge_reservations", "release", "candidates",
                 "may_leave_lattice", "may_hover", "intruder_waits", "rescue")}}
@@ -678,6 +850,7 @@ class Aircraft:
     prev: int = NONE
     pend: int = NONE
     time: int = 0
+    dep: int = 0  # when it entered the airspace (no-stuck models only; free when waiting)
 
 
 @dataclass
@@ -704,6 +877,8 @@ class _Fixable:
                           (s.f[i], int(a.phase == "flying")),
                           (s.a[i], int(a.phase == "arrived")), (s.cur[i], a.cur),
                           (s.prev[i], a.prev), (s.pend[i], a.pend), (s.time[i], a.time)]
+                if s.dep is not None:
+                    fixes.append((s.dep[i], a.dep))
         for var, val in fixes:
             dom = proto.variables[var.Index()].domain
             if len(dom) != 2 or not dom[0] <= val <= dom[1]:
@@ -727,18 +902,26 @@ class Checker:
     solve checks ``batch`` states or steps): :meth:`satisfies` (every state is in ``W``, both
     as ``W`` is enforced before a step and as its violation is looked for after one),
     :meth:`are_steps` (each ``pre -> post`` is a violation-free step of the model, with the
-    kernel's picks if given)."""
+    kernel's picks if given). For ``no-stuck``: W-stuck (with ``origins``, ``dests``) and the
+    step exact on modes, with departure times (its own time scale: :meth:`rescale` states to
+    it)."""
 
     def __init__(self, protocol: Protocol, prop: str, n_aircraft: int, batch: int = 8,
-                 doc_intruder: bool = False):
+                 doc_intruder: bool = False, origins: tuple[int, ...] | None = None,
+                 dests: tuple[int, ...] | None = None):
         _check_prop(prop)
-        self.scale = time_scale(n_aircraft, protocol.rules.release == "early")
+        stuck = prop == "no-stuck"
+        self.scale = time_scale(n_aircraft, protocol.rules.release == "early", stuck)
         self.batch = batch
-        args = (protocol, prop, n_aircraft, doc_intruder)
-        self._in = {k: self._w_model(*args, k, True) for k in {1, batch}}
-        self._out = {k: self._w_model(*args, k, False) for k in {1, batch}}
-        self._step = {k: self._step_model(protocol, n_aircraft, k) for k in {1, batch}}
-        b = _Builder(protocol, n_aircraft)
+
+        def builder(doc: bool = False) -> _Builder:
+            return _Builder(protocol, n_aircraft, doc, stuck, origins, dests)
+
+        self._in = {k: self._w_model(builder(doc_intruder), prop, k, True) for k in {1, batch}}
+        self._out = {k: self._w_model(builder(doc_intruder), prop, k, False)
+                     for k in {1, batch}}
+        self._step = {k: self._step_model(builder(), k) for k in {1, batch}}
+        b = builder()
         st = b.static()
         pre = b.state("")
         b.represent(pre)
@@ -746,9 +929,7 @@ class Checker:
         self._free = _Fixable(b, [(st, pre)])
 
     @staticmethod
-    def _w_model(protocol: Protocol, prop: str, n: int, doc_intruder: bool, copies: int,
-                 enforce: bool) -> _Fixable:
-        b = _Builder(protocol, n, doc_intruder)
+    def _w_model(b: _Builder, prop: str, copies: int, enforce: bool) -> _Fixable:
         fx = _Fixable(b)
         viol = []
         for _ in range(copies):
@@ -767,8 +948,7 @@ class Checker:
         return fx
 
     @staticmethod
-    def _step_model(protocol: Protocol, n: int, copies: int) -> tuple[_Fixable, list]:
-        b = _Builder(protocol, n)
+    def _step_model(b: _Builder, copies: int) -> tuple[_Fixable, list]:
         fx, picks = _Fixable(b), []
         for _ in range(copies):
             st = b.static()
@@ -808,6 +988,28 @@ class Checker:
         step = self._free_step
         extra = ((step.ok, 1), *zip(step.picks, picks, strict=False))
         return self._free.holds([pre], extra)
+
+    def can_be_stuck(self, pre: tuple[Aircraft, ...], picks: tuple[int, ...]) -> bool:
+        """(no-stuck) Can the event from ``pre`` have a stuck decision right after decisions
+        that picked ``picks`` (admissibly)?"""
+        step = self._free_step
+        if not step.stuck:
+            raise ValueError("stuck decisions are in the no-stuck model only")
+        extra = ((step.stuck[len(picks)], 1), *zip(step.picks, picks, strict=False))
+        return self._free.holds([pre], extra)
+
+    def rescale(self, events: list[KernelEvent], q_from: int) -> list[KernelEvent]:
+        """``events`` (times in ``q_from`` ticks per cell) in this checker's ticks."""
+        return [KernelEvent(*(tuple(dataclasses.replace(a, time=self._tick(a.time, q_from),
+                                                        dep=self._tick(a.dep, q_from))
+                                    for a in s) for s in (e.pre, e.post)), e.kinds, e.picks)
+                for e in events]
+
+    def _tick(self, v: int, q_from: int) -> int:
+        f = Fraction(v * self.scale.q, q_from)
+        if f.denominator != 1:
+            raise ValueError(f"time {v} / {q_from} is no whole tick at Q = {self.scale.q}")
+        return int(f)
 
     def are_steps(self, steps: list[tuple]) -> bool:
         """Is every ``(pre, post)`` or ``(pre, post, picks)`` a violation-free step?"""
@@ -851,12 +1053,14 @@ def kernel_states(inst, log: np.ndarray, q_kernel: int, q_model: int) -> list[Ke
     phase = ["waiting"] * n
     cur, prev, pend = [NONE] * n, [NONE] * n, [NONE] * n
     tm = [int(inst.attempts[i, 0]) for i in range(n)]
+    dep = list(tm)  # the departure once appeared (before: the first attempt, unused)
     tries = [0] * n
 
     def snap(at: int) -> tuple[Aircraft, ...]:
         return tuple(Aircraft(int(inst.rank[i]), bool(inst.is_intruder[i]),
                               int(inst.origin[i]), int(inst.dest[i]), phase[i], cur[i],
-                              prev[i], pend[i], (tm[i] - at) * k) for i in range(n))
+                              prev[i], pend[i], (tm[i] - at) * k, (dep[i] - at) * k)
+                     for i in range(n))
 
     events: list[list] = []
     for row in log:
@@ -876,6 +1080,7 @@ def kernel_states(inst, log: np.ndarray, q_kernel: int, q_model: int) -> list[Ke
                     tm[i] = int(inst.attempts[i, tries[i]])
             elif kind == sem.APPEAR:
                 phase[i] = "flying"
+                dep[i] = tick
             elif kind == sem.ENTER:
                 prev[i], cur[i], pend[i], tm[i] = other, cell, NONE, tick
             elif kind == sem.ARRIVE:
@@ -888,8 +1093,9 @@ def kernel_states(inst, log: np.ndarray, q_kernel: int, q_model: int) -> list[Ke
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m aamverify.collaborative.induction_cpsat FILE...``: both properties of each
-    protocol file, one line each (and the CTI as JSON with ``--cti``)."""
+    """``python -m aamverify.collaborative.induction_cpsat FILE...``: every property of each
+    protocol file (or those of ``--prop``), one line each (and the CTI as JSON with
+    ``--cti``); ``--mission 7..18`` sets no-stuck's origin and destination cells."""
     import argparse
     import json
 
@@ -900,15 +1106,25 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--aircraft", type=int, default=4)
     ap.add_argument("--time-limit", type=float, default=60.0)
     ap.add_argument("--cti", action="store_true", help="print each CTI as JSON")
+    ap.add_argument("--prop", action="append", choices=PROPS)
+    ap.add_argument("--mission", help="no-stuck's origin and destination cells, e.g. 7..18")
+    ap.add_argument("--coarse", action="store_true", help="no-stuck with the coarse pick")
+    ap.add_argument("--workers", type=int, default=1)
     args = ap.parse_args(argv)
+    cells = None
+    if args.mission:
+        lo, _, hi = args.mission.partition("..")
+        cells = tuple(range(int(lo), int(hi or lo) + 1))
     for path in args.files:
         try:
             protocol = load_protocol(path)
         except InputError as exc:
             print(f"{path}: {exc}")
             continue
-        for prop in PROPS:
-            res = prove_step(protocol, prop, args.aircraft, args.time_limit)
+        for prop in args.prop or PROPS:
+            res = prove_step(protocol, prop, args.aircraft, args.time_limit,
+                             workers=args.workers, origins=cells, dests=cells,
+                             exact_modes=not args.coarse)
             why = res.cti["violation"] if res.cti else res.detail.rsplit(": ", 1)[-1]
             print(f"{path}  {prop:<11}  {res.verdict:<7}  {res.wall_s:6.2f} s  {why}", flush=True)
             if args.cti and res.cti:
