@@ -357,3 +357,25 @@ def test_an_intruder_waits_for_an_entry_cell_that_is_only_reserved():
         else:
             assert status == sem.CELL_CLASH and sem.WAIT not in log[:, 2]
             assert "cell-clash" in chk.monitor(events[-1].pre)
+
+
+def test_the_exact_step_rejects_a_rescue_while_a_cell_is_free():
+    """In a safe kernel event whose actor took a free cell, taking instead a candidate that a
+    peer has reserved (a rescue) completes in the coarse step but not in the exact one."""
+    chk = _checker(SAFE, "exclusivity")
+    exact = _checker(SAFE, "no-stuck", mission=RING)
+    tb = explicit.tables_of(SAFE)
+    for events in _plays(SAFE, "collab_u", 25 * SCALE, 11):
+        for e in events:
+            if not e.complete or not e.picks or sem.PREEMPTED in e.kinds:
+                continue
+            actor = next(i for i, (a, b) in enumerate(zip(e.pre, e.post, strict=True))
+                         if a != b)
+            taken = {a.pend for k, a in enumerate(e.post) if k != actor and a.phase == "flying"}
+            pre = exact.rescale([e], chk.scale.q)[0].pre
+            for y in (int(y) for y in tb.candidates[e.post[actor].cur]):
+                if y in taken and tb.inside[y] and chk.can_complete(e.pre, (y,)):
+                    assert exact.can_complete(pre, e.picks[:1])
+                    assert not exact.can_complete(pre, (y,))
+                    return
+    pytest.fail("no rescue opportunity in the sampled plays")
