@@ -782,10 +782,11 @@ def check(protocol: Protocol, configs: Configs, time_limit_s: float = 600.0,
           ) -> EngineResult:
     """Per-property verdicts over every (configuration, timing row, priority row) of
     ``configs``: exclusivity and legality by induction when it goes through
-    (:mod:`.induction_cpsat`), the rest by bounded model checking to the protocol's horizon.
-    ``no_stuck`` is accepted for symmetry with the Z3 engine; CP-SAT does not encode it."""
+    (:mod:`.induction_cpsat`), the rest by bounded model checking to the protocol's horizon;
+    ``no_stuck`` also proves the deadlock part of termination by induction (minutes)."""
     t0 = time.perf_counter()
-    induction = by_induction("cpsat", protocol, configs, time_limit_s)
+    induction = by_induction("cpsat", protocol, configs, time_limit_s,
+                             ("exclusivity", "legality") + (("no-stuck",) if no_stuck else ()))
     inductive = {p for p, r in induction.items() if r.verdict == Verdict.PROVED}
     tb = sem.tables(protocol.model.airspace.radius, protocol.rules.candidates)
     bearings = bearing_table(tb)
@@ -859,7 +860,8 @@ def check(protocol: Protocol, configs: Configs, time_limit_s: float = 600.0,
               f"{configs.attempts.shape[0]} timing x {configs.ranks.shape[0]} priority rows"
               f" x {len(groups)} configuration group(s)"
               + ("; time limit reached" if timed_out else ""))
-    return EngineResult("cpsat", verdicts, witnesses, queries, wall, detail)
+    parts = {"no-stuck": induction["no-stuck"].verdict} if "no-stuck" in induction else {}
+    return EngineResult("cpsat", verdicts, witnesses, queries, wall, detail, parts)
 
 
 def first_violation(protocol: Protocol, configs: Configs, s: int, w: int, r: int,

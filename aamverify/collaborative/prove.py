@@ -186,7 +186,8 @@ def prove(protocol: Protocol, set_name: str, engines: tuple[str, ...] = ("explic
         else:
             from aamverify.collaborative import cpsat_engine
 
-            res = cpsat_engine.check(protocol, configs, time_limit_s, progress)
+            res = cpsat_engine.check(protocol, configs, time_limit_s, progress,
+                                     no_stuck=ids is None)
         results.append(res)
     counterexamples: dict[str, list[Play]] = {}
     exported: dict[str, list[str]] = {}
