@@ -35,7 +35,7 @@ about 5 significant digits: 0.056 deg just below 360 deg."""
 _TWO52 = 4503599627370496
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _lex(x: float) -> int:
     """The double's bit pattern as an ordered integer (negative numbers mirrored)."""
     if x == 0.0:
@@ -45,7 +45,7 @@ def _lex(x: float) -> int:
     return bits if x > 0.0 else -bits
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def almost_equals_ulps(a: float, b: float, ulps: int) -> bool:
     """a and b at most ``ulps`` representable doubles apart (Util.almost_equals)."""
     if a == b:
@@ -57,13 +57,13 @@ def almost_equals_ulps(a: float, b: float, ulps: int) -> bool:
     return abs(_lex(a) - _lex(b)) <= ulps
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def almost_equals(a: float, b: float) -> bool:
     """a and b equal up to DAIDALUS' default tolerance (16348 ulps, about 4e-12 relative)."""
     return almost_equals_ulps(a, b, PRECISION13)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def almost_less(a: float, b: float) -> bool:
     """a < b and not almost equal."""
     if not a < b:
@@ -73,13 +73,13 @@ def almost_less(a: float, b: float) -> bool:
     return not almost_equals(a, b)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def conflict(t_in: float, t_out: float) -> bool:
     """An interval ``(t_in, t_out)`` is a conflict (LossData.conflict)."""
     return almost_less(t_in, t_out)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def conflict_before(t_in: float, t_out: float, t: float) -> bool:
     """The conflict starts before ``t``, or at 0 (LossData.conflictBefore)."""
     return (t_in == 0.0 or almost_less(t_in, t)) and almost_less(t_in, t_out)
