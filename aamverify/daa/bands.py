@@ -295,37 +295,60 @@ def _cd_future(e: float, x: float, b: float, t: float, tsk: float, lookahead: fl
 
 
 @njit(cache=True)
-def _free_points(free: np.ndarray, ce: np.ndarray, cx: np.ndarray, re: np.ndarray,
-                 rx: np.ndarray, use_rec: bool, tsk: np.ndarray, maxk: int, tstep: float,
-                 b: float, th: float, lookahead: float) -> None:
-    """Free lattice points for one intruder (kinematic_bands_combine before interval
-    conversion): conflict detector intervals ``ce/cx`` over [b, th + t_k], and with
-    ``use_rec`` the recovery cylinder's ``re/rx`` over [0, b]."""
-    free[:] = False
+def _examined(ce: np.ndarray, cx: np.ndarray, re: np.ndarray, rx: np.ndarray, a: int,
+              use_rec: bool, tsk: np.ndarray, maxk: int, tstep: float, b: float,
+              lookahead: float, side: int) -> int:
+    """Steps examined on one side by :func:`_free_points`: ``k < bsi`` (the first step whose
+    continuation is already in loss, from the recovery cylinder over [0, b] with ``use_rec``,
+    then the conflict detector from b on)."""
     first_k = int(math.ceil(b / tstep))
     last_k = min(int(math.floor(lookahead / tstep)), maxk)
     last_k2 = min(int(math.floor(b / tstep)), maxk)
-    for side in (1, -1):
-        los_init = maxk + 1
-        if use_rec:
-            for k in range(0, last_k2 + 1):
-                i = maxk + side * k
-                if _los_at(re[i], rx[i], tsk[i], tstep, lookahead):
-                    los_init = k
-                    break
-        los = maxk + 1
-        for k in range(first_k, min(last_k, los_init - 1) + 1):
+    los_init = maxk + 1
+    if use_rec:
+        for k in range(0, last_k2 + 1):
             i = maxk + side * k
-            if _los_at(ce[i], cx[i], tsk[i], tstep, lookahead):
-                los = k
+            if _los_at(re[a, i], rx[a, i], tsk[i], tstep, lookahead):
+                los_init = k
                 break
-        bsi = min(los_init, los)
+    los = maxk + 1
+    for k in range(first_k, min(last_k, los_init - 1) + 1):
+        i = maxk + side * k
+        if _los_at(ce[a, i], cx[a, i], tsk[i], tstep, lookahead):
+            los = k
+            break
+    return min(los_init, los)
+
+
+@njit(cache=True)
+def _point_free(ce: np.ndarray, cx: np.ndarray, re: np.ndarray, rx: np.ndarray, a: int,
+                use_rec: bool, tsk: np.ndarray, i: int, b: float, th: float,
+                lookahead: float) -> bool:
+    """Lattice point ``i``, if examined, is free: no conflict of its continuation over
+    [b, th + t_k] (and with ``use_rec`` none of the recovery cylinder over [0, b])."""
+    t = tsk[i]
+    ok = not _cd_future(ce[a, i], cx[a, i], b, th + t, t, lookahead)
+    if ok and use_rec:
+        ok = not _cd_future(re[a, i], rx[a, i], 0.0, b, t, lookahead)
+    return ok
+
+
+@njit(cache=True)
+def _free_points(free: np.ndarray, ce: np.ndarray, cx: np.ndarray, re: np.ndarray,
+                 rx: np.ndarray, a: int, use_rec: bool, tsk: np.ndarray, maxk: int,
+                 tstep: float, b: float, th: float, lookahead: float) -> None:
+    """Free lattice points for intruder ``a`` (kinematic_bands_combine before interval
+    conversion): conflict detector intervals ``ce/cx`` over [b, th + t_k], and with
+    ``use_rec`` the recovery cylinder's ``re/rx`` over [0, b] (rows per intruder)."""
+    free[:] = False
+    for side in (1, -1):
+        bsi = _examined(ce, cx, re, rx, a, use_rec, tsk, maxk, tstep, b, lookahead, side)
         for k in range(0, bsi):
             i = maxk + side * k
             t = tsk[i]
-            ok = not _cd_future(ce[i], cx[i], b, th + t, t, lookahead)
+            ok = not _cd_future(ce[a, i], cx[a, i], b, th + t, t, lookahead)
             if ok and use_rec:
-                ok = not _cd_future(re[i], rx[i], 0.0, b, t, lookahead)
+                ok = not _cd_future(re[a, i], rx[a, i], 0.0, b, t, lookahead)
             free[i] = ok
 
 
@@ -360,15 +383,180 @@ def _region_gaps(gaps: np.ndarray, members: np.ndarray, horizons: np.ndarray, co
             # Recovery time beyond this aircraft's horizon: only the cylinder counts.
             if not use_rec:
                 continue
-            _free_points(work, re[a], rx[a], re[a], rx[a], False, tsk, maxk, tstep, 0.0, th,
+            _free_points(work, re, rx, re, rx, a, False, tsk, maxk, tstep, 0.0, th,
                          lookahead)
         else:
-            _free_points(work, ce[a], cx[a], re[a], rx[a], use_rec, tsk, maxk, tstep, b, th,
+            _free_points(work, ce, cx, re, rx, a, use_rec, tsk, maxk, tstep, b, th,
                          lookahead)
         any_free = _and_gaps(gaps, work)
         if not any_free:
             break
     return any_free
+
+
+@njit(cache=True)
+def _any_free_gap(members: np.ndarray, horizons: np.ndarray, count: int, ce: np.ndarray,
+                  cx: np.ndarray, re: np.ndarray, rx: np.ndarray, use_rec: bool,
+                  tsk: np.ndarray, maxk: int, tstep: float, b: float, lookahead: float) -> bool:
+    """What :func:`_region_gaps` returns, without filling the gaps: the gaps are searched
+    outward from the current track, and the search stops at the first one free for every
+    aircraft of the region, or where some aircraft's examined steps end on both sides."""
+    cyl_only = np.zeros(count, dtype=np.bool_)  # b beyond the horizon: only the cylinder
+    active = np.zeros(count, dtype=np.bool_)
+    n_active = 0
+    for j in range(count):
+        if b > horizons[j]:
+            if not use_rec:
+                continue
+            cyl_only[j] = True
+        active[j] = True
+        n_active += 1
+    if n_active == 0:
+        return True
+    reach = np.empty(2, dtype=np.int64)  # steps examined by every aircraft, right and left
+    for s in range(2):
+        side = 1 - 2 * s
+        r = maxk + 1
+        for j in range(count):
+            if not active[j]:
+                continue
+            a = members[j]
+            if cyl_only[j]:
+                e = _examined(re, rx, re, rx, a, False, tsk, maxk, tstep, 0.0, lookahead,
+                              side)
+            else:
+                e = _examined(ce, cx, re, rx, a, use_rec, tsk, maxk, tstep, b, lookahead,
+                              side)
+            r = min(r, e)
+        reach[s] = r
+    prev = np.zeros(2, dtype=np.bool_)  # the point one step nearer the current track is free
+    for k in range(max(reach[0], reach[1])):
+        for s in range(2):
+            if k >= reach[s] or (k == 0 and s == 1):
+                continue
+            i = maxk + (1 - 2 * s) * k
+            ok = True
+            for j in range(count):
+                if not active[j]:
+                    continue
+                a = members[j]
+                if cyl_only[j]:
+                    ok = _point_free(re, rx, re, rx, a, False, tsk, i, 0.0, horizons[j],
+                                     lookahead)
+                else:
+                    ok = _point_free(ce, cx, re, rx, a, use_rec, tsk, i, b, horizons[j],
+                                     lookahead)
+                if not ok:
+                    break
+            if k == 0:
+                prev[1] = ok
+            elif ok and prev[s]:
+                return True
+            prev[s] = ok
+    return False
+
+
+@njit(cache=True)
+def _pivot_windows(members: np.ndarray, horizons: np.ndarray, count: int, we: np.ndarray,
+                   wx: np.ndarray, ce: np.ndarray, cx: np.ndarray, tsk: np.ndarray, maxk: int,
+                   lookahead: float) -> tuple[np.ndarray, np.ndarray]:
+    """For each aircraft of a region and lattice gap, a window ``[lo, hi]`` of recovery times
+    outside which that gap cannot be free for that aircraft (below its horizon) in the
+    recovery-time search: a necessary condition only, for skipping gaps.
+
+    At recovery time b a point is free of the conflict detector ``we/wx`` over
+    [max(b, t_k), c] (c = min(lookahead, horizon + t_k, exit)) only if b >= c, and free of the
+    cylinder ``ce/cx`` over [t_k, min(lookahead, b)] only if b <= max(t_k, entry). Each
+    bound is widened by a margin far above the detectors' "almost" tolerances (a few 1e-10
+    for times up to the lookahead), so a gap outside its window is certainly not free."""
+    ng = 2 * maxk
+    margin = 1e-6 * (1.0 + lookahead)
+    lo = np.empty((count, ng), dtype=np.float64)
+    hi = np.empty((count, ng), dtype=np.float64)
+    plo = np.empty(ng + 1, dtype=np.float64)
+    phi = np.empty(ng + 1, dtype=np.float64)
+    for j in range(count):
+        a = members[j]
+        th = horizons[j]
+        for i in range(ng + 1):
+            t = tsk[i]
+            c = min(min(lookahead, th + t), wx[a, i])
+            plo[i] = c - margin if we[a, i] < c - margin and t < c - margin else -math.inf
+            entry = max(t, ce[a, i])
+            far = cx[a, i] > entry + margin and lookahead > entry + margin
+            phi[i] = entry + margin if far else math.inf
+        for g in range(ng):
+            lo[j, g] = max(plo[g], plo[g + 1])
+            hi[j, g] = min(phi[g], phi[g + 1])
+    return lo, hi
+
+
+@njit(cache=True)
+def _free_at_pivot(b: float, members: np.ndarray, horizons: np.ndarray, count: int,
+                   we: np.ndarray, wx: np.ndarray, ce: np.ndarray, cx: np.ndarray,
+                   tsk: np.ndarray, maxk: int, tstep: float, lookahead: float,
+                   lo: np.ndarray, hi: np.ndarray, cyl_gaps: np.ndarray,
+                   cyl_done: np.ndarray, examined: np.ndarray, work: np.ndarray) -> bool:
+    """``_any_free_gap(..., we, wx, ce, cx, True, ..., b, ...)`` of one step of the
+    recovery-time search, checking exactly only the gaps whose :func:`_pivot_windows` admit
+    ``b``. ``cyl_gaps``/``cyl_done`` cache each aircraft's free gaps beyond its horizon
+    (cylinder only, independent of b) and ``examined`` its examined steps once b is past the
+    lattice (independent of b too); both are filled on first use."""
+    if count == 0:
+        return True
+    ng = 2 * maxk
+    first_k = int(math.ceil(b / tstep))
+    past = (min(int(math.floor(b / tstep)), maxk) >= maxk
+            and first_k > min(int(math.floor(lookahead / tstep)), maxk))
+    reach = np.full((count, 2), -1, dtype=np.int64)
+    for q in range(ng):
+        g = maxk + q // 2 if q % 2 == 0 else maxk - 1 - q // 2
+        candidate = True
+        for j in range(count):
+            if b > horizons[j]:
+                if not cyl_done[j]:
+                    _free_points(work, ce, cx, ce, cx, members[j], False, tsk, maxk, tstep,
+                                 0.0, horizons[j], lookahead)
+                    for h in range(ng):
+                        cyl_gaps[j, h] = work[h] and work[h + 1]
+                    cyl_done[j] = True
+                if not cyl_gaps[j, g]:
+                    candidate = False
+                    break
+            elif not (lo[j, g] <= b <= hi[j, g]):
+                candidate = False
+                break
+        if not candidate:
+            continue
+        ok = True
+        for j in range(count):
+            th = horizons[j]
+            if b > th:
+                continue
+            a = members[j]
+            for i in range(g, g + 2):
+                s = 0 if i >= maxk else 1
+                if reach[j, s] < 0:
+                    if past and examined[j, s] >= 0:
+                        reach[j, s] = examined[j, s]
+                    else:
+                        reach[j, s] = _examined(we, wx, ce, cx, a, True, tsk, maxk, tstep, b,
+                                                lookahead, 1 - 2 * s)
+                        if past:
+                            examined[j, s] = reach[j, s]
+                if abs(i - maxk) >= reach[j, s]:
+                    ok = False
+                    break
+                t = tsk[i]
+                if (_cd_future(we[a, i], wx[a, i], b, th + t, t, lookahead)
+                        or _cd_future(ce[a, i], cx[a, i], 0.0, b, t, lookahead)):
+                    ok = False
+                    break
+            if not ok:
+                break
+        if ok:
+            return True
+    return False
 
 
 @njit(cache=True)
@@ -401,22 +589,29 @@ def _recovery(gaps: np.ndarray, members: np.ndarray, horizons: np.ndarray, count
     cx = np.empty_like(wx)
     nfactor = 0
     _cylinder_lines(rel, nmac, ce, cx)
-    if not _region_gaps(gaps, members, horizons, count, ce, cx, ce, cx, False, tsk, maxk,
-                        tstep, 0.0, lookahead, work):
+    if not _any_free_gap(members, horizons, count, ce, cx, ce, cx, False, tsk, maxk, tstep,
+                         0.0, lookahead):
+        gaps[:] = False
         return -math.inf, -math.inf, nfactor
     h = p[P_MIN_H_RECOVERY]
     v = p[P_MIN_V_RECOVERY]
     factor = 1.0 - p[P_CA_FACTOR]
     while h > nmac or v > nmac_v:
         _cylinder_lines(rel, h, ce, cx)
-        if _region_gaps(gaps, members, horizons, count, ce, cx, ce, cx, False, tsk, maxk,
-                        tstep, 0.0, lookahead, work):
+        if _any_free_gap(members, horizons, count, ce, cx, ce, cx, False, tsk, maxk, tstep,
+                         0.0, lookahead):
+            lo, hi = _pivot_windows(members, horizons, count, we, wx, ce, cx, tsk, maxk,
+                                    lookahead)
+            cyl_gaps = np.empty((count, 2 * maxk), dtype=np.bool_)
+            cyl_done = np.zeros(count, dtype=np.bool_)
+            examined = np.full((count, 2), -1, dtype=np.int64)
             red = 0.0
             green = lookahead + 1.0
             pivot = green - 1.0
             while green - red > p[P_REC_RESOLUTION]:
-                if _region_gaps(gaps, members, horizons, count, we, wx, ce, cx, True, tsk,
-                                maxk, tstep, pivot, lookahead, work):
+                if _free_at_pivot(pivot, members, horizons, count, we, wx, ce, cx, tsk, maxk,
+                                  tstep, lookahead, lo, hi, cyl_gaps, cyl_done, examined,
+                                  work):
                     green = pivot
                 else:
                     red = pivot
@@ -544,8 +739,8 @@ def current_track_clear(own: np.ndarray, traffic: np.ndarray, levels: np.ndarray
     tstep = p[P_STEP] / p[P_TURN_RATE]
     work = np.empty(3, dtype=np.bool_)
     for a in range(n):
-        _free_points(work, we[a], wx[a], we[a], wx[a], False, tsk, 1, tstep, 0.0,
-                     p[P_ALERT2], p[P_LOOKAHEAD])
+        _free_points(work, we, wx, we, wx, a, False, tsk, 1, tstep, 0.0, p[P_ALERT2],
+                     p[P_LOOKAHEAD])
         if not (work[0] and work[1] and work[2]):
             return False
     return True
