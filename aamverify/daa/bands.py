@@ -105,10 +105,11 @@ def _maxk(p: np.ndarray) -> int:
 
 @njit(cache=True)
 def _lattice(own: np.ndarray, p: np.ndarray, maxk: int) -> tuple[np.ndarray, np.ndarray]:
-    """Ownship states along the lattice: rows ``[x0, y0, vx, vy]`` of the straight continuation
-    from each turn point, projected back to time 0 (``s - t_k v``), and the turn times t_k."""
+    """Ownship states along the lattice: columns ``[x0, y0, vx, vy]`` (shape (4, points)) of the
+    straight continuation from each turn point, projected back to time 0 (``s - t_k v``), and
+    the turn times t_k."""
     n = 2 * maxk + 1
-    out = np.empty((n, 4), dtype=np.float64)
+    out = np.empty((4, n), dtype=np.float64)
     tsk = np.empty(n, dtype=np.float64)
     x0, y0, vx0, vy0 = own[0], own[1], own[2], own[3]
     gs = math.sqrt(vx0 * vx0 + vy0 * vy0)
@@ -119,7 +120,7 @@ def _lattice(own: np.ndarray, p: np.ndarray, maxk: int) -> tuple[np.ndarray, np.
     tstep = step / omega
     ct, st = math.cos(trk), math.sin(trk)
     cd, sd = math.cos(step), math.sin(step)
-    out[maxk, 0], out[maxk, 1], out[maxk, 2], out[maxk, 3] = x0, y0, vx0, vy0
+    out[0, maxk], out[1, maxk], out[2, maxk], out[3, maxk] = x0, y0, vx0, vy0
     tsk[maxk] = 0.0
     ck, sk = 1.0, 0.0  # cos and sin of k steps, by rotation (exact trig every 16 steps)
     for k in range(1, maxk + 1):
@@ -136,24 +137,25 @@ def _lattice(own: np.ndarray, p: np.ndarray, maxk: int) -> tuple[np.ndarray, np.
             vx = gs * sth
             vy = gs * cth
             i = maxk + side * k
-            out[i, 0] = x - t * vx
-            out[i, 1] = y - t * vy
-            out[i, 2] = vx
-            out[i, 3] = vy
+            out[0, i] = x - t * vx
+            out[1, i] = y - t * vy
+            out[2, i] = vx
+            out[3, i] = vy
             tsk[i] = t
     return out, tsk
 
 
 @njit(cache=True)
 def _relative(lat: np.ndarray, traffic: np.ndarray) -> np.ndarray:
-    """Relative states ``own(lattice) - intruder`` of shape (intruders, lattice, 4)."""
+    """Relative states ``own(lattice) - intruder``: ``rel[a, c, i]`` for intruder a, component
+    c of ``[sx, sy, vx, vy]`` and lattice point i (shape (intruders, 4, points))."""
     n = traffic.shape[0]
-    m = lat.shape[0]
-    rel = np.empty((n, m, 4), dtype=np.float64)
+    m = lat.shape[1]
+    rel = np.empty((n, 4, m), dtype=np.float64)
     for a in range(n):
-        for i in range(m):
-            for c in range(4):
-                rel[a, i, c] = lat[i, c] - traffic[a, c]
+        for c in range(4):
+            for i in range(m):
+                rel[a, c, i] = lat[c, i] - traffic[a, c]
     return rel
 
 
@@ -170,9 +172,9 @@ _EMPTY = (math.inf, -math.inf)
 
 
 @njit(cache=True)
-def _wcv_line(r: np.ndarray, d: float, tthr: float) -> tuple[float, float]:
-    """[E, X] of WCV_TAUMOD loss for the straight motion r = [sx, sy, vx, vy] at time 0."""
-    sx, sy, vx, vy = r[0], r[1], r[2], r[3]
+def _wcv_line(sx: float, sy: float, vx: float, vy: float, d: float,
+              tthr: float) -> tuple[float, float]:
+    """[E, X] of WCV_TAUMOD loss for the straight relative motion (s, v) at time 0."""
     a = vx * vx + vy * vy
     sqs = sx * sx + sy * sy
     sqd = d * d
@@ -191,9 +193,8 @@ def _wcv_line(r: np.ndarray, d: float, tthr: float) -> tuple[float, float]:
 
 
 @njit(cache=True)
-def _cylinder_line(r: np.ndarray, d: float) -> tuple[float, float]:
-    """[E, X] inside the cylinder of radius d (strictly) for the straight motion r."""
-    sx, sy, vx, vy = r[0], r[1], r[2], r[3]
+def _cylinder_line(sx: float, sy: float, vx: float, vy: float, d: float) -> tuple[float, float]:
+    """[E, X] inside the cylinder of radius d (strictly) for the straight relative motion."""
     a = vx * vx + vy * vy
     sqs = sx * sx + sy * sy
     if almost_equals(a, 0.0):
@@ -208,55 +209,67 @@ def _cylinder_line(r: np.ndarray, d: float) -> tuple[float, float]:
     return (-sdotv - root) / a, (-sdotv + root) / a
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _wcv_lines(rel: np.ndarray, d: float, tthr: float) -> tuple[np.ndarray, np.ndarray]:
-    """[E, X] of :func:`_wcv_line` for every intruder and lattice point (inlined loop)."""
-    n, m = rel.shape[0], rel.shape[1]
+    """[E, X] of :func:`_wcv_line` for every intruder and lattice point of ``rel``
+    (:func:`_relative`): the general formula in a branch-free loop that vectorises, then the
+    rare points without relative motion redone by :func:`_wcv_line`. Division by zero gives
+    inf or NaN there (``error_model="numpy"``) before it is overwritten."""
+    n, m = rel.shape[0], rel.shape[2]
     e = np.empty((n, m), dtype=np.float64)
     x = np.empty((n, m), dtype=np.float64)
     sqd = d * d
+    still = False
     for a in range(n):
+        r = rel[a]
         for i in range(m):
-            sx, sy, vx, vy = rel[a, i, 0], rel[a, i, 1], rel[a, i, 2], rel[a, i, 3]
+            sx, sy, vx, vy = r[0, i], r[1, i], r[2, i], r[3, i]
             aa = vx * vx + vy * vy
-            if aa < 1e-200:  # (almost) no relative motion: the general formula handles the rest
-                e[a, i], x[a, i] = _wcv_line(rel[a, i], d, tthr)
-                continue
             delta = sqd * aa - (sx * vy - sy * vx) ** 2
-            if delta < 0.0:
-                e[a, i], x[a, i] = math.inf, -math.inf
-                continue
             sdotv = sx * vx + sy * vy
             bq = 2.0 * sdotv + tthr * aa
             cq = sx * sx + sy * sy + tthr * sdotv - sqd
             discr = bq * bq - 4.0 * aa * cq
-            if discr < 0.0:
-                e[a, i], x[a, i] = math.inf, -math.inf
-                continue
-            e[a, i] = (-bq - math.sqrt(discr)) / (2.0 * aa)
-            x[a, i] = (-sdotv + math.sqrt(delta)) / aa
+            ei = (-bq - math.sqrt(discr)) / (2.0 * aa)
+            xi = (-sdotv + math.sqrt(delta)) / aa
+            none = (delta < 0.0) | (discr < 0.0)
+            e[a, i] = math.inf if none else ei
+            x[a, i] = -math.inf if none else xi
+            still |= aa < 1e-200
+    if still:  # (almost) no relative motion: the general formula handles the rest
+        for a in range(n):
+            for i in range(m):
+                vx, vy = rel[a, 2, i], rel[a, 3, i]
+                if vx * vx + vy * vy < 1e-200:
+                    e[a, i], x[a, i] = _wcv_line(rel[a, 0, i], rel[a, 1, i], vx, vy, d, tthr)
     return e, x
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _cylinder_lines(rel: np.ndarray, d: float, e: np.ndarray, x: np.ndarray) -> None:
-    """[E, X] of :func:`_cylinder_line` for every intruder and lattice point (inlined loop)."""
+    """[E, X] of :func:`_cylinder_line` for every intruder and lattice point, into e and x
+    (vectorised like :func:`_wcv_lines`)."""
+    n, m = rel.shape[0], rel.shape[2]
     sqd = d * d
-    for a in range(rel.shape[0]):
-        for i in range(rel.shape[1]):
-            sx, sy, vx, vy = rel[a, i, 0], rel[a, i, 1], rel[a, i, 2], rel[a, i, 3]
+    still = False
+    for a in range(n):
+        r = rel[a]
+        for i in range(m):
+            sx, sy, vx, vy = r[0, i], r[1, i], r[2, i], r[3, i]
             aa = vx * vx + vy * vy
-            if aa < 1e-200:
-                e[a, i], x[a, i] = _cylinder_line(rel[a, i], d)
-                continue
             delta = sqd * aa - (sx * vy - sy * vx) ** 2
-            if delta <= 0.0:
-                e[a, i], x[a, i] = math.inf, -math.inf
-                continue
             sdotv = sx * vx + sy * vy
             root = math.sqrt(delta)
-            e[a, i] = (-sdotv - root) / aa
-            x[a, i] = (-sdotv + root) / aa
+            none = delta <= 0.0
+            e[a, i] = math.inf if none else (-sdotv - root) / aa
+            x[a, i] = -math.inf if none else (-sdotv + root) / aa
+            still |= aa < 1e-200
+    if still:
+        for a in range(n):
+            for i in range(m):
+                vx, vy = rel[a, 2, i], rel[a, 3, i]
+                if vx * vx + vy * vy < 1e-200:
+                    e[a, i], x[a, i] = _cylinder_line(rel[a, 0, i], rel[a, 1, i], vx, vy, d)
 
 
 @njit(cache=True, inline="always")
@@ -776,7 +789,7 @@ def ranges_from_gaps(regions: np.ndarray, trk: float, step: float, maxk: int,
         length = 0.0
         while done < ng and regions[g] == r:
             length += _gap_length(g, step, maxk, closed)
-            g = (g + 1) % ng
+            g = g + 1 if g + 1 < ng else 0
             done += 1
         arc_lo[n] = a0
         arc_hi[n] = a0 + length
@@ -816,12 +829,12 @@ def ranges_from_gaps(regions: np.ndarray, trk: float, step: float, maxk: int,
     return olo[:keep], ohi[:keep], org[:keep]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _gap_start(g: int, trk: float, step: float, maxk: int) -> float:
     return trk + (g - maxk) * step
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _gap_length(g: int, step: float, maxk: int, closed: bool) -> float:
     if g < 2 * maxk:
         return step
