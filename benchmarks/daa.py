@@ -14,9 +14,9 @@ Each figure is the median of ``--repeats`` runs (default 5).
 
 Part ``sim`` simulates a fixed sample of scenario ids of ``--set`` (every ``stride``-th id, the
 same every run) with the closed-loop DAA, after a numba warm-up, ``--repeats`` times in one
-process (metrics included, as in a campaign); it prints the median scenarios per second on one
-core and projects the full set's wall time on ``--workers`` processes assuming linear scaling
-(a campaign's own summary gives the measured figure).
+process (metrics and the CSV row included, as in a campaign); it prints the median scenarios
+per second on one core and projects the full set's wall time on ``--workers`` processes
+assuming linear scaling (a campaign's own summary gives the measured figure).
 """
 
 from __future__ import annotations
@@ -136,7 +136,7 @@ def part_bands(args) -> None:
 
 
 def part_sim(args) -> None:
-    from aamverify.campaign import daa_setup, simulate_scenario
+    from aamverify.campaign import daa_setup, metrics_row, simulate_scenario
 
     setup = daa_setup(load_model(None), args.set)
     count = setup.family.count
@@ -149,7 +149,8 @@ def part_sim(args) -> None:
     for _ in range(args.repeats):
         t0, c0 = time.perf_counter(), time.process_time()
         for i in ids:
-            simulate_scenario(setup, i)
+            scenario, _, m = simulate_scenario(setup, i)
+            metrics_row(i, scenario, m)
         rates.append(len(ids) / (time.perf_counter() - t0))
         cpu_rates.append(len(ids) / (time.process_time() - c0))
     r = statistics.median(rates)
