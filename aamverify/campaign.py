@@ -11,10 +11,8 @@ from __future__ import annotations
 
 import csv
 import math
-import multiprocessing as mp
 import os
 import resource
-import signal
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -140,13 +138,9 @@ _SETUP: CampaignSetup | None = None
 
 
 def _init(setup: CampaignSetup) -> None:
-    """Worker set-up. Signals are the parent's business: a worker dies at once on SIGTERM
-    (which the pool sends when the parent stops) and ignores Ctrl-C, which the parent handles."""
+    """Worker set-up (signals are :func:`aamverify.parallel.pool_map`'s business)."""
     global _SETUP
     _SETUP = setup
-    if mp.parent_process() is not None:
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _run_chunk(ids: Sequence[int]) -> list[tuple]:

@@ -1,28 +1,158 @@
 """One way to fan work out over worker processes, shared by every batch job.
 
-Workers are forked, so the parent's lattice tables are inherited rather than rebuilt, and each
-worker runs ``initializer(*initargs)`` once to set its per-process state. With one worker the
-same code runs in-process, which keeps tests (and their monkeypatches) simple.
+Workers are forked, so the parent's lattice tables and compiled kernels are inherited rather
+than rebuilt, and each worker runs ``initializer(*initargs)`` once to set its per-process
+state. Each worker has a pipe of its own: the parent hands it the next chunk of items when it
+returns the previous one, so no lock or queue is shared between processes and stopping is
+simple. When anything interrupts the parent while the workers run (an exception, Ctrl-C, a
+SIGTERM handler raising ``KeyboardInterrupt``) every worker is killed and reaped before the
+exception goes on: nothing hangs in a pool's teardown and no worker is left behind. Workers
+ignore SIGINT (Ctrl-C reaches the whole process group; the parent handles it) and die at once
+on SIGTERM. With one worker the same code runs in-process, which keeps tests (and their
+monkeypatches) simple.
 """
 
 from __future__ import annotations
 
+import itertools
 import multiprocessing as mp
+import signal
+import traceback
 from collections.abc import Callable, Iterable, Iterator
+from multiprocessing.connection import Connection, wait
 from typing import Any, TypeVar
+
+__all__ = ["WorkerError", "pool_map"]
 
 _T = TypeVar("_T")
 _R = TypeVar("_R")
+_STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+
+
+class WorkerError(RuntimeError):
+    """A worker process died without returning its chunk."""
 
 
 def pool_map(fn: Callable[[_T], _R], items: Iterable[_T], workers: int,
              initializer: Callable[..., None], initargs: tuple[Any, ...] = (),
              chunksize: int = 16, ordered: bool = True) -> Iterator[_R]:
-    """Yield ``fn(item)`` for each item: in input order, or as they finish if not ``ordered``."""
+    """Yield ``fn(item)`` for each item: in input order, or as they finish if not ``ordered``.
+
+    An exception raised by ``fn`` in a worker is raised here (with the worker's traceback as a
+    note); the other workers are then stopped."""
     if workers <= 1:
         initializer(*initargs)
         yield from map(fn, items)
         return
-    with mp.get_context("fork").Pool(workers, initializer, initargs) as pool:
-        run = pool.imap if ordered else pool.imap_unordered
-        yield from run(fn, items, chunksize=chunksize)
+    chunks = enumerate(_chunked(items, max(1, chunksize)))
+    ctx = mp.get_context("fork")
+    procs: list[Any] = []
+    conns: list[Connection] = []
+    old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
+    try:
+        try:  # no signal between a fork and its bookkeeping
+            for _ in range(workers):
+                mine, theirs = ctx.Pipe()
+                proc = ctx.Process(target=_worker, args=(theirs, fn, initializer, initargs),
+                                   daemon=True)
+                proc.start()
+                procs.append(proc)
+                conns.append(mine)
+                theirs.close()
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)
+        busy: dict[Connection, Any] = {}
+        for conn, proc in zip(conns, procs, strict=True):
+            _hand_out(conn, proc, chunks, busy)
+        done: dict[int, list[_R]] = {}
+        next_index = 0
+        while busy:
+            for conn in wait(list(busy)):
+                proc = busy.pop(conn)
+                index, results, error = _receive(conn, proc)
+                if error is not None:
+                    raise error
+                _hand_out(conn, proc, chunks, busy)
+                if not ordered:
+                    yield from results
+                    continue
+                done[index] = results
+                while next_index in done:
+                    yield from done.pop(next_index)
+                    next_index += 1
+    finally:
+        _stop(procs, conns)
+
+
+def _chunked(items: Iterable[_T], size: int) -> Iterator[list[_T]]:
+    it = iter(items)
+    while chunk := list(itertools.islice(it, size)):
+        yield chunk
+
+
+def _hand_out(conn: Connection, proc: Any, chunks: Iterator[tuple[int, list]],
+              busy: dict[Connection, Any]) -> None:
+    """Send the worker its next chunk and mark it busy, or tell it to finish."""
+    task = next(chunks, None)
+    conn.send(task)
+    if task is not None:
+        busy[conn] = proc
+
+
+def _receive(conn: Connection, proc: Any) -> tuple[int, list, BaseException | None]:
+    try:
+        return conn.recv()
+    except EOFError:
+        proc.join(1.0)
+        raise WorkerError(f"worker process {proc.pid} died (exit code {proc.exitcode}) "
+                          "before returning its chunk") from None
+
+
+def _stop(procs: list[Any], conns: list[Connection]) -> None:
+    """Kill the workers still running and reap them all, with SIGINT/SIGTERM held back."""
+    old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
+    try:
+        for proc in procs:
+            if proc.exitcode is None:
+                proc.kill()
+        for proc in procs:
+            proc.join()
+        for conn in conns:
+            conn.close()
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)
+
+
+def _worker(conn: Connection, fn: Callable, initializer: Callable[..., None],
+            initargs: tuple[Any, ...]) -> None:
+    """A worker's loop: chunks in, results out, until told to finish or the parent is gone."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
+    try:
+        initializer(*initargs)
+        while (task := conn.recv()) is not None:
+            index, chunk = task
+            try:
+                reply = (index, [fn(item) for item in chunk], None)
+            except Exception as exc:  # noqa: BLE001 - handed to the parent, which raises it
+                reply = (index, None, _portable(exc))
+            conn.send(reply)
+    except (EOFError, BrokenPipeError):  # the parent has gone: nothing to report to
+        pass
+    finally:
+        conn.close()
+
+
+def _portable(exc: Exception) -> BaseException:
+    """``exc`` with the worker's traceback as a note, or a RuntimeError carrying it when the
+    exception does not pickle."""
+    import pickle
+
+    text = "".join(traceback.format_exception(exc))
+    try:
+        exc.add_note(f"in a worker process:\n{text}")
+        pickle.dumps(exc)
+        return exc
+    except Exception:  # noqa: BLE001 - any pickling failure
+        return RuntimeError(f"a worker raised an exception that does not pickle:\n{text}")

@@ -10,6 +10,7 @@ from aamverify.campaign import (
     COLUMNS,
     daa_setup,
     run_campaign,
+    simulate_scenario,
     summarise,
     write_outputs,
 )
@@ -119,27 +120,34 @@ def test_campaign_cli_limit_writes_csv_and_consistent_summary(capsys, tmp_path):
     assert summary["hmd_min_m"] == pytest.approx(min(float(r["hmd_m"]) for r in table), abs=1e-3)
 
 
-@pytest.mark.skip(reason="known issue: a SIGTERM during the pool can hang in Pool teardown "
-                         "(seen with a cold numba cache); see docs/sim.md")
-def test_terminated_campaign_leaves_nothing_and_no_workers(tmp_path):
+@pytest.mark.parametrize("delay_s", [0.0, 1.5])
+def test_terminated_campaign_leaves_nothing_and_no_workers(tmp_path, delay_s):
+    """SIGTERM as soon as the workers exist, and while they run: exit 130 with one line, no
+    output, no worker left."""
     import os
     import signal
     import subprocess
     import sys
     import time
 
+    # compile the kernels here first: with a cold numba cache on a busy machine the child
+    # would otherwise spend minutes compiling before it forks its workers
+    simulate_scenario(daa_setup(load_model(None), "daa_u1.00nmi"), 0)
     out = tmp_path / "camp"
     proc = subprocess.Popen(
         [sys.executable, "-m", "aamverify", "campaign", "run", "--limit", "2000", "--workers",
          "2", "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
         start_new_session=True)
-    deadline = time.monotonic() + 120
+    deadline = time.monotonic() + 300
     while not _children(proc.pid) and time.monotonic() < deadline:  # wait for the workers
         time.sleep(0.2)
     assert _children(proc.pid), "the campaign never started its workers"
+    time.sleep(delay_s)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
+    assert err.decode().strip().splitlines()[-1] == "aamverify: interrupted"
+    assert b"Traceback" not in err
     assert not out.exists()  # not even the folder it created
     time.sleep(0.5)
     # no worker of that process group is left behind
