@@ -334,19 +334,6 @@ def _examined(ce: np.ndarray, cx: np.ndarray, re: np.ndarray, rx: np.ndarray, a:
 
 
 @njit(cache=True)
-def _point_free(ce: np.ndarray, cx: np.ndarray, re: np.ndarray, rx: np.ndarray, a: int,
-                use_rec: bool, tsk: np.ndarray, i: int, b: float, th: float,
-                lookahead: float) -> bool:
-    """Lattice point ``i``, if examined, is free: no conflict of its continuation over
-    [b, th + t_k] (and with ``use_rec`` none of the recovery cylinder over [0, b])."""
-    t = tsk[i]
-    ok = not _cd_future(ce[a, i], cx[a, i], b, th + t, t, lookahead)
-    if ok and use_rec:
-        ok = not _cd_future(re[a, i], rx[a, i], 0.0, b, t, lookahead)
-    return ok
-
-
-@njit(cache=True)
 def _free_points(free: np.ndarray, ce: np.ndarray, cx: np.ndarray, re: np.ndarray,
                  rx: np.ndarray, a: int, use_rec: bool, tsk: np.ndarray, maxk: int,
                  tstep: float, b: float, th: float, lookahead: float) -> None:
@@ -407,13 +394,29 @@ def _region_gaps(gaps: np.ndarray, members: np.ndarray, horizons: np.ndarray, co
     return any_free
 
 
+@njit(cache=True, inline="always")
+def _stops(ce: np.ndarray, cx: np.ndarray, re: np.ndarray, rx: np.ndarray, a: int,
+           use_rec: bool, tsk: np.ndarray, maxk: int, tstep: float, b: float,
+           lookahead: float, i: int, k: int) -> bool:
+    """Step k (lattice point i) ends what :func:`_examined` examines on its side: its
+    continuation is in loss for the recovery cylinder (``use_rec``, k <= b / step time) or
+    for the conflict detector (b / step time <= k <= lookahead / step time). The first such
+    k from 0 up is :func:`_examined`'s answer."""
+    if (use_rec and k <= min(int(math.floor(b / tstep)), maxk)
+            and _los_at(re[a, i], rx[a, i], tsk[i], tstep, lookahead)):
+        return True
+    if int(math.ceil(b / tstep)) <= k <= min(int(math.floor(lookahead / tstep)), maxk):
+        return _los_at(ce[a, i], cx[a, i], tsk[i], tstep, lookahead)
+    return False
+
+
 @njit(cache=True)
 def _any_free_gap(members: np.ndarray, horizons: np.ndarray, count: int, ce: np.ndarray,
                   cx: np.ndarray, re: np.ndarray, rx: np.ndarray, use_rec: bool,
                   tsk: np.ndarray, maxk: int, tstep: float, b: float, lookahead: float) -> bool:
-    """What :func:`_region_gaps` returns, without filling the gaps: the gaps are searched
-    outward from the current track, and the search stops at the first one free for every
-    aircraft of the region, or where some aircraft's examined steps end on both sides."""
+    """What :func:`_region_gaps` returns, without filling the gaps: the lattice is walked
+    outward from the current track on both sides, and the walk stops at the first gap free
+    for every aircraft of the region, or on a side where some aircraft's examined steps end."""
     cyl_only = np.zeros(count, dtype=np.bool_)  # b beyond the horizon: only the cylinder
     active = np.zeros(count, dtype=np.bool_)
     n_active = 0
@@ -426,39 +429,43 @@ def _any_free_gap(members: np.ndarray, horizons: np.ndarray, count: int, ce: np.
         n_active += 1
     if n_active == 0:
         return True
-    reach = np.empty(2, dtype=np.int64)  # steps examined by every aircraft, right and left
-    for s in range(2):
-        side = 1 - 2 * s
-        r = maxk + 1
-        for j in range(count):
-            if not active[j]:
-                continue
-            a = members[j]
-            if cyl_only[j]:
-                e = _examined(re, rx, re, rx, a, False, tsk, maxk, tstep, 0.0, lookahead,
-                              side)
-            else:
-                e = _examined(ce, cx, re, rx, a, use_rec, tsk, maxk, tstep, b, lookahead,
-                              side)
-            r = min(r, e)
-        reach[s] = r
     prev = np.zeros(2, dtype=np.bool_)  # the point one step nearer the current track is free
-    for k in range(max(reach[0], reach[1])):
+    alive = np.ones(2, dtype=np.bool_)  # the side's walk goes on
+    for k in range(maxk + 1):
         for s in range(2):
-            if k >= reach[s] or (k == 0 and s == 1):
+            if not alive[s] or (k == 0 and s == 1):
                 continue
             i = maxk + (1 - 2 * s) * k
-            ok = True
             for j in range(count):
                 if not active[j]:
                     continue
                 a = members[j]
                 if cyl_only[j]:
-                    ok = _point_free(re, rx, re, rx, a, False, tsk, i, 0.0, horizons[j],
-                                     lookahead)
+                    stop = _stops(re, rx, re, rx, a, False, tsk, maxk, tstep, 0.0, lookahead,
+                                  i, k)
                 else:
-                    ok = _point_free(ce, cx, re, rx, a, use_rec, tsk, i, b, horizons[j],
-                                     lookahead)
+                    stop = _stops(ce, cx, re, rx, a, use_rec, tsk, maxk, tstep, b, lookahead,
+                                  i, k)
+                if stop:
+                    alive[s] = False
+                    break
+            if not alive[s]:
+                if k == 0:  # the current track is not examined: nothing is, either side
+                    return False
+                continue
+            ok = True
+            t = tsk[i]
+            for j in range(count):
+                if not active[j]:
+                    continue
+                a = members[j]
+                th = horizons[j]
+                if cyl_only[j]:  # as _free_points(re, rx, re, rx, False, b = 0)
+                    ok = not _cd_future(re[a, i], rx[a, i], 0.0, th + t, t, lookahead)
+                else:
+                    ok = not _cd_future(ce[a, i], cx[a, i], b, th + t, t, lookahead)
+                    if ok and use_rec:
+                        ok = not _cd_future(re[a, i], rx[a, i], 0.0, b, t, lookahead)
                 if not ok:
                     break
             if k == 0:
@@ -466,6 +473,8 @@ def _any_free_gap(members: np.ndarray, horizons: np.ndarray, count: int, ce: np.
             elif ok and prev[s]:
                 return True
             prev[s] = ok
+        if not (alive[0] or alive[1]):
+            break
     return False
 
 
