@@ -105,10 +105,11 @@ def _maxk(p: np.ndarray) -> int:
 
 @njit(cache=True)
 def _lattice(own: np.ndarray, p: np.ndarray, maxk: int) -> tuple[np.ndarray, np.ndarray]:
-    """Ownship states along the lattice: rows ``[x0, y0, vx, vy]`` of the straight continuation
-    from each turn point, projected back to time 0 (``s - t_k v``), and the turn times t_k."""
+    """Ownship states along the lattice: columns ``[x0, y0, vx, vy]`` (shape (4, points)) of the
+    straight continuation from each turn point, projected back to time 0 (``s - t_k v``), and
+    the turn times t_k."""
     n = 2 * maxk + 1
-    out = np.empty((n, 4), dtype=np.float64)
+    out = np.empty((4, n), dtype=np.float64)
     tsk = np.empty(n, dtype=np.float64)
     x0, y0, vx0, vy0 = own[0], own[1], own[2], own[3]
     gs = math.sqrt(vx0 * vx0 + vy0 * vy0)
@@ -119,7 +120,7 @@ def _lattice(own: np.ndarray, p: np.ndarray, maxk: int) -> tuple[np.ndarray, np.
     tstep = step / omega
     ct, st = math.cos(trk), math.sin(trk)
     cd, sd = math.cos(step), math.sin(step)
-    out[maxk, 0], out[maxk, 1], out[maxk, 2], out[maxk, 3] = x0, y0, vx0, vy0
+    out[0, maxk], out[1, maxk], out[2, maxk], out[3, maxk] = x0, y0, vx0, vy0
     tsk[maxk] = 0.0
     ck, sk = 1.0, 0.0  # cos and sin of k steps, by rotation (exact trig every 16 steps)
     for k in range(1, maxk + 1):
@@ -136,24 +137,25 @@ def _lattice(own: np.ndarray, p: np.ndarray, maxk: int) -> tuple[np.ndarray, np.
             vx = gs * sth
             vy = gs * cth
             i = maxk + side * k
-            out[i, 0] = x - t * vx
-            out[i, 1] = y - t * vy
-            out[i, 2] = vx
-            out[i, 3] = vy
+            out[0, i] = x - t * vx
+            out[1, i] = y - t * vy
+            out[2, i] = vx
+            out[3, i] = vy
             tsk[i] = t
     return out, tsk
 
 
 @njit(cache=True)
 def _relative(lat: np.ndarray, traffic: np.ndarray) -> np.ndarray:
-    """Relative states ``own(lattice) - intruder`` of shape (intruders, lattice, 4)."""
+    """Relative states ``own(lattice) - intruder``: ``rel[a, c, i]`` for intruder a, component
+    c of ``[sx, sy, vx, vy]`` and lattice point i (shape (intruders, 4, points))."""
     n = traffic.shape[0]
-    m = lat.shape[0]
-    rel = np.empty((n, m, 4), dtype=np.float64)
+    m = lat.shape[1]
+    rel = np.empty((n, 4, m), dtype=np.float64)
     for a in range(n):
-        for i in range(m):
-            for c in range(4):
-                rel[a, i, c] = lat[i, c] - traffic[a, c]
+        for c in range(4):
+            for i in range(m):
+                rel[a, c, i] = lat[c, i] - traffic[a, c]
     return rel
 
 
@@ -170,9 +172,9 @@ _EMPTY = (math.inf, -math.inf)
 
 
 @njit(cache=True)
-def _wcv_line(r: np.ndarray, d: float, tthr: float) -> tuple[float, float]:
-    """[E, X] of WCV_TAUMOD loss for the straight motion r = [sx, sy, vx, vy] at time 0."""
-    sx, sy, vx, vy = r[0], r[1], r[2], r[3]
+def _wcv_line(sx: float, sy: float, vx: float, vy: float, d: float,
+              tthr: float) -> tuple[float, float]:
+    """[E, X] of WCV_TAUMOD loss for the straight relative motion (s, v) at time 0."""
     a = vx * vx + vy * vy
     sqs = sx * sx + sy * sy
     sqd = d * d
@@ -191,9 +193,8 @@ def _wcv_line(r: np.ndarray, d: float, tthr: float) -> tuple[float, float]:
 
 
 @njit(cache=True)
-def _cylinder_line(r: np.ndarray, d: float) -> tuple[float, float]:
-    """[E, X] inside the cylinder of radius d (strictly) for the straight motion r."""
-    sx, sy, vx, vy = r[0], r[1], r[2], r[3]
+def _cylinder_line(sx: float, sy: float, vx: float, vy: float, d: float) -> tuple[float, float]:
+    """[E, X] inside the cylinder of radius d (strictly) for the straight relative motion."""
     a = vx * vx + vy * vy
     sqs = sx * sx + sy * sy
     if almost_equals(a, 0.0):
@@ -208,55 +209,67 @@ def _cylinder_line(r: np.ndarray, d: float) -> tuple[float, float]:
     return (-sdotv - root) / a, (-sdotv + root) / a
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _wcv_lines(rel: np.ndarray, d: float, tthr: float) -> tuple[np.ndarray, np.ndarray]:
-    """[E, X] of :func:`_wcv_line` for every intruder and lattice point (inlined loop)."""
-    n, m = rel.shape[0], rel.shape[1]
+    """[E, X] of :func:`_wcv_line` for every intruder and lattice point of ``rel``
+    (:func:`_relative`): the general formula in a branch-free loop that vectorises, then the
+    rare points without relative motion redone by :func:`_wcv_line`. Division by zero gives
+    inf or NaN there (``error_model="numpy"``) before it is overwritten."""
+    n, m = rel.shape[0], rel.shape[2]
     e = np.empty((n, m), dtype=np.float64)
     x = np.empty((n, m), dtype=np.float64)
     sqd = d * d
+    still = False
     for a in range(n):
+        r = rel[a]
         for i in range(m):
-            sx, sy, vx, vy = rel[a, i, 0], rel[a, i, 1], rel[a, i, 2], rel[a, i, 3]
+            sx, sy, vx, vy = r[0, i], r[1, i], r[2, i], r[3, i]
             aa = vx * vx + vy * vy
-            if aa < 1e-200:  # (almost) no relative motion: the general formula handles the rest
-                e[a, i], x[a, i] = _wcv_line(rel[a, i], d, tthr)
-                continue
             delta = sqd * aa - (sx * vy - sy * vx) ** 2
-            if delta < 0.0:
-                e[a, i], x[a, i] = math.inf, -math.inf
-                continue
             sdotv = sx * vx + sy * vy
             bq = 2.0 * sdotv + tthr * aa
             cq = sx * sx + sy * sy + tthr * sdotv - sqd
             discr = bq * bq - 4.0 * aa * cq
-            if discr < 0.0:
-                e[a, i], x[a, i] = math.inf, -math.inf
-                continue
-            e[a, i] = (-bq - math.sqrt(discr)) / (2.0 * aa)
-            x[a, i] = (-sdotv + math.sqrt(delta)) / aa
+            ei = (-bq - math.sqrt(discr)) / (2.0 * aa)
+            xi = (-sdotv + math.sqrt(delta)) / aa
+            none = (delta < 0.0) | (discr < 0.0)
+            e[a, i] = math.inf if none else ei
+            x[a, i] = -math.inf if none else xi
+            still |= aa < 1e-200
+    if still:  # (almost) no relative motion: the general formula handles the rest
+        for a in range(n):
+            for i in range(m):
+                vx, vy = rel[a, 2, i], rel[a, 3, i]
+                if vx * vx + vy * vy < 1e-200:
+                    e[a, i], x[a, i] = _wcv_line(rel[a, 0, i], rel[a, 1, i], vx, vy, d, tthr)
     return e, x
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _cylinder_lines(rel: np.ndarray, d: float, e: np.ndarray, x: np.ndarray) -> None:
-    """[E, X] of :func:`_cylinder_line` for every intruder and lattice point (inlined loop)."""
+    """[E, X] of :func:`_cylinder_line` for every intruder and lattice point, into e and x
+    (vectorised like :func:`_wcv_lines`)."""
+    n, m = rel.shape[0], rel.shape[2]
     sqd = d * d
-    for a in range(rel.shape[0]):
-        for i in range(rel.shape[1]):
-            sx, sy, vx, vy = rel[a, i, 0], rel[a, i, 1], rel[a, i, 2], rel[a, i, 3]
+    still = False
+    for a in range(n):
+        r = rel[a]
+        for i in range(m):
+            sx, sy, vx, vy = r[0, i], r[1, i], r[2, i], r[3, i]
             aa = vx * vx + vy * vy
-            if aa < 1e-200:
-                e[a, i], x[a, i] = _cylinder_line(rel[a, i], d)
-                continue
             delta = sqd * aa - (sx * vy - sy * vx) ** 2
-            if delta <= 0.0:
-                e[a, i], x[a, i] = math.inf, -math.inf
-                continue
             sdotv = sx * vx + sy * vy
             root = math.sqrt(delta)
-            e[a, i] = (-sdotv - root) / aa
-            x[a, i] = (-sdotv + root) / aa
+            none = delta <= 0.0
+            e[a, i] = math.inf if none else (-sdotv - root) / aa
+            x[a, i] = -math.inf if none else (-sdotv + root) / aa
+            still |= aa < 1e-200
+    if still:
+        for a in range(n):
+            for i in range(m):
+                vx, vy = rel[a, 2, i], rel[a, 3, i]
+                if vx * vx + vy * vy < 1e-200:
+                    e[a, i], x[a, i] = _cylinder_line(rel[a, 0, i], rel[a, 1, i], vx, vy, d)
 
 
 @njit(cache=True, inline="always")
@@ -295,37 +308,47 @@ def _cd_future(e: float, x: float, b: float, t: float, tsk: float, lookahead: fl
 
 
 @njit(cache=True)
-def _free_points(free: np.ndarray, ce: np.ndarray, cx: np.ndarray, re: np.ndarray,
-                 rx: np.ndarray, use_rec: bool, tsk: np.ndarray, maxk: int, tstep: float,
-                 b: float, th: float, lookahead: float) -> None:
-    """Free lattice points for one intruder (kinematic_bands_combine before interval
-    conversion): conflict detector intervals ``ce/cx`` over [b, th + t_k], and with
-    ``use_rec`` the recovery cylinder's ``re/rx`` over [0, b]."""
-    free[:] = False
+def _examined(ce: np.ndarray, cx: np.ndarray, re: np.ndarray, rx: np.ndarray, a: int,
+              use_rec: bool, tsk: np.ndarray, maxk: int, tstep: float, b: float,
+              lookahead: float, side: int) -> int:
+    """Steps examined on one side by :func:`_free_points`: ``k < bsi`` (the first step whose
+    continuation is already in loss, from the recovery cylinder over [0, b] with ``use_rec``,
+    then the conflict detector from b on)."""
     first_k = int(math.ceil(b / tstep))
     last_k = min(int(math.floor(lookahead / tstep)), maxk)
     last_k2 = min(int(math.floor(b / tstep)), maxk)
-    for side in (1, -1):
-        los_init = maxk + 1
-        if use_rec:
-            for k in range(0, last_k2 + 1):
-                i = maxk + side * k
-                if _los_at(re[i], rx[i], tsk[i], tstep, lookahead):
-                    los_init = k
-                    break
-        los = maxk + 1
-        for k in range(first_k, min(last_k, los_init - 1) + 1):
+    los_init = maxk + 1
+    if use_rec:
+        for k in range(0, last_k2 + 1):
             i = maxk + side * k
-            if _los_at(ce[i], cx[i], tsk[i], tstep, lookahead):
-                los = k
+            if _los_at(re[a, i], rx[a, i], tsk[i], tstep, lookahead):
+                los_init = k
                 break
-        bsi = min(los_init, los)
+    los = maxk + 1
+    for k in range(first_k, min(last_k, los_init - 1) + 1):
+        i = maxk + side * k
+        if _los_at(ce[a, i], cx[a, i], tsk[i], tstep, lookahead):
+            los = k
+            break
+    return min(los_init, los)
+
+
+@njit(cache=True)
+def _free_points(free: np.ndarray, ce: np.ndarray, cx: np.ndarray, re: np.ndarray,
+                 rx: np.ndarray, a: int, use_rec: bool, tsk: np.ndarray, maxk: int,
+                 tstep: float, b: float, th: float, lookahead: float) -> None:
+    """Free lattice points for intruder ``a`` (kinematic_bands_combine before interval
+    conversion): conflict detector intervals ``ce/cx`` over [b, th + t_k], and with
+    ``use_rec`` the recovery cylinder's ``re/rx`` over [0, b] (rows per intruder)."""
+    free[:] = False
+    for side in (1, -1):
+        bsi = _examined(ce, cx, re, rx, a, use_rec, tsk, maxk, tstep, b, lookahead, side)
         for k in range(0, bsi):
             i = maxk + side * k
             t = tsk[i]
-            ok = not _cd_future(ce[i], cx[i], b, th + t, t, lookahead)
+            ok = not _cd_future(ce[a, i], cx[a, i], b, th + t, t, lookahead)
             if ok and use_rec:
-                ok = not _cd_future(re[i], rx[i], 0.0, b, t, lookahead)
+                ok = not _cd_future(re[a, i], rx[a, i], 0.0, b, t, lookahead)
             free[i] = ok
 
 
@@ -360,15 +383,202 @@ def _region_gaps(gaps: np.ndarray, members: np.ndarray, horizons: np.ndarray, co
             # Recovery time beyond this aircraft's horizon: only the cylinder counts.
             if not use_rec:
                 continue
-            _free_points(work, re[a], rx[a], re[a], rx[a], False, tsk, maxk, tstep, 0.0, th,
+            _free_points(work, re, rx, re, rx, a, False, tsk, maxk, tstep, 0.0, th,
                          lookahead)
         else:
-            _free_points(work, ce[a], cx[a], re[a], rx[a], use_rec, tsk, maxk, tstep, b, th,
+            _free_points(work, ce, cx, re, rx, a, use_rec, tsk, maxk, tstep, b, th,
                          lookahead)
         any_free = _and_gaps(gaps, work)
         if not any_free:
             break
     return any_free
+
+
+@njit(cache=True, inline="always")
+def _stops(ce: np.ndarray, cx: np.ndarray, re: np.ndarray, rx: np.ndarray, a: int,
+           use_rec: bool, tsk: np.ndarray, maxk: int, tstep: float, b: float,
+           lookahead: float, i: int, k: int) -> bool:
+    """Step k (lattice point i) ends what :func:`_examined` examines on its side: its
+    continuation is in loss for the recovery cylinder (``use_rec``, k <= b / step time) or
+    for the conflict detector (b / step time <= k <= lookahead / step time). The first such
+    k from 0 up is :func:`_examined`'s answer."""
+    if (use_rec and k <= min(int(math.floor(b / tstep)), maxk)
+            and _los_at(re[a, i], rx[a, i], tsk[i], tstep, lookahead)):
+        return True
+    if int(math.ceil(b / tstep)) <= k <= min(int(math.floor(lookahead / tstep)), maxk):
+        return _los_at(ce[a, i], cx[a, i], tsk[i], tstep, lookahead)
+    return False
+
+
+@njit(cache=True)
+def _any_free_gap(members: np.ndarray, horizons: np.ndarray, count: int, ce: np.ndarray,
+                  cx: np.ndarray, re: np.ndarray, rx: np.ndarray, use_rec: bool,
+                  tsk: np.ndarray, maxk: int, tstep: float, b: float, lookahead: float) -> bool:
+    """What :func:`_region_gaps` returns, without filling the gaps: the lattice is walked
+    outward from the current track on both sides, and the walk stops at the first gap free
+    for every aircraft of the region, or on a side where some aircraft's examined steps end."""
+    cyl_only = np.zeros(count, dtype=np.bool_)  # b beyond the horizon: only the cylinder
+    active = np.zeros(count, dtype=np.bool_)
+    n_active = 0
+    for j in range(count):
+        if b > horizons[j]:
+            if not use_rec:
+                continue
+            cyl_only[j] = True
+        active[j] = True
+        n_active += 1
+    if n_active == 0:
+        return True
+    prev = np.zeros(2, dtype=np.bool_)  # the point one step nearer the current track is free
+    alive = np.ones(2, dtype=np.bool_)  # the side's walk goes on
+    for k in range(maxk + 1):
+        for s in range(2):
+            if not alive[s] or (k == 0 and s == 1):
+                continue
+            i = maxk + (1 - 2 * s) * k
+            for j in range(count):
+                if not active[j]:
+                    continue
+                a = members[j]
+                if cyl_only[j]:
+                    stop = _stops(re, rx, re, rx, a, False, tsk, maxk, tstep, 0.0, lookahead,
+                                  i, k)
+                else:
+                    stop = _stops(ce, cx, re, rx, a, use_rec, tsk, maxk, tstep, b, lookahead,
+                                  i, k)
+                if stop:
+                    alive[s] = False
+                    break
+            if not alive[s]:
+                if k == 0:  # the current track is not examined: nothing is, either side
+                    return False
+                continue
+            ok = True
+            t = tsk[i]
+            for j in range(count):
+                if not active[j]:
+                    continue
+                a = members[j]
+                th = horizons[j]
+                if cyl_only[j]:  # as _free_points(re, rx, re, rx, False, b = 0)
+                    ok = not _cd_future(re[a, i], rx[a, i], 0.0, th + t, t, lookahead)
+                else:
+                    ok = not _cd_future(ce[a, i], cx[a, i], b, th + t, t, lookahead)
+                    if ok and use_rec:
+                        ok = not _cd_future(re[a, i], rx[a, i], 0.0, b, t, lookahead)
+                if not ok:
+                    break
+            if k == 0:
+                prev[1] = ok
+            elif ok and prev[s]:
+                return True
+            prev[s] = ok
+        if not (alive[0] or alive[1]):
+            break
+    return False
+
+
+@njit(cache=True)
+def _pivot_windows(members: np.ndarray, horizons: np.ndarray, count: int, we: np.ndarray,
+                   wx: np.ndarray, ce: np.ndarray, cx: np.ndarray, tsk: np.ndarray, maxk: int,
+                   lookahead: float) -> tuple[np.ndarray, np.ndarray]:
+    """For each aircraft of a region and lattice gap, a window ``[lo, hi]`` of recovery times
+    outside which that gap cannot be free for that aircraft (below its horizon) in the
+    recovery-time search: a necessary condition only, for skipping gaps.
+
+    At recovery time b a point is free of the conflict detector ``we/wx`` over
+    [max(b, t_k), c] (c = min(lookahead, horizon + t_k, exit)) only if b >= c, and free of the
+    cylinder ``ce/cx`` over [t_k, min(lookahead, b)] only if b <= max(t_k, entry). Each
+    bound is widened by a margin far above the detectors' "almost" tolerances (a few 1e-10
+    for times up to the lookahead), so a gap outside its window is certainly not free."""
+    ng = 2 * maxk
+    margin = 1e-6 * (1.0 + lookahead)
+    lo = np.empty((count, ng), dtype=np.float64)
+    hi = np.empty((count, ng), dtype=np.float64)
+    plo = np.empty(ng + 1, dtype=np.float64)
+    phi = np.empty(ng + 1, dtype=np.float64)
+    for j in range(count):
+        a = members[j]
+        th = horizons[j]
+        for i in range(ng + 1):
+            t = tsk[i]
+            c = min(min(lookahead, th + t), wx[a, i])
+            plo[i] = c - margin if we[a, i] < c - margin and t < c - margin else -math.inf
+            entry = max(t, ce[a, i])
+            far = cx[a, i] > entry + margin and lookahead > entry + margin
+            phi[i] = entry + margin if far else math.inf
+        for g in range(ng):
+            lo[j, g] = max(plo[g], plo[g + 1])
+            hi[j, g] = min(phi[g], phi[g + 1])
+    return lo, hi
+
+
+@njit(cache=True)
+def _free_at_pivot(b: float, members: np.ndarray, horizons: np.ndarray, count: int,
+                   we: np.ndarray, wx: np.ndarray, ce: np.ndarray, cx: np.ndarray,
+                   tsk: np.ndarray, maxk: int, tstep: float, lookahead: float,
+                   lo: np.ndarray, hi: np.ndarray, cyl_gaps: np.ndarray,
+                   cyl_done: np.ndarray, examined: np.ndarray, work: np.ndarray) -> bool:
+    """``_any_free_gap(..., we, wx, ce, cx, True, ..., b, ...)`` of one step of the
+    recovery-time search, checking exactly only the gaps whose :func:`_pivot_windows` admit
+    ``b``. ``cyl_gaps``/``cyl_done`` cache each aircraft's free gaps beyond its horizon
+    (cylinder only, independent of b) and ``examined`` its examined steps once b is past the
+    lattice (independent of b too); both are filled on first use."""
+    if count == 0:
+        return True
+    ng = 2 * maxk
+    first_k = int(math.ceil(b / tstep))
+    past = (min(int(math.floor(b / tstep)), maxk) >= maxk
+            and first_k > min(int(math.floor(lookahead / tstep)), maxk))
+    reach = np.full((count, 2), -1, dtype=np.int64)
+    for q in range(ng):
+        g = maxk + q // 2 if q % 2 == 0 else maxk - 1 - q // 2
+        candidate = True
+        for j in range(count):
+            if b > horizons[j]:
+                if not cyl_done[j]:
+                    _free_points(work, ce, cx, ce, cx, members[j], False, tsk, maxk, tstep,
+                                 0.0, horizons[j], lookahead)
+                    for h in range(ng):
+                        cyl_gaps[j, h] = work[h] and work[h + 1]
+                    cyl_done[j] = True
+                if not cyl_gaps[j, g]:
+                    candidate = False
+                    break
+            elif not (lo[j, g] <= b <= hi[j, g]):
+                candidate = False
+                break
+        if not candidate:
+            continue
+        ok = True
+        for j in range(count):
+            th = horizons[j]
+            if b > th:
+                continue
+            a = members[j]
+            for i in range(g, g + 2):
+                s = 0 if i >= maxk else 1
+                if reach[j, s] < 0:
+                    if past and examined[j, s] >= 0:
+                        reach[j, s] = examined[j, s]
+                    else:
+                        reach[j, s] = _examined(we, wx, ce, cx, a, True, tsk, maxk, tstep, b,
+                                                lookahead, 1 - 2 * s)
+                        if past:
+                            examined[j, s] = reach[j, s]
+                if abs(i - maxk) >= reach[j, s]:
+                    ok = False
+                    break
+                t = tsk[i]
+                if (_cd_future(we[a, i], wx[a, i], b, th + t, t, lookahead)
+                        or _cd_future(ce[a, i], cx[a, i], 0.0, b, t, lookahead)):
+                    ok = False
+                    break
+            if not ok:
+                break
+        if ok:
+            return True
+    return False
 
 
 @njit(cache=True)
@@ -401,22 +611,29 @@ def _recovery(gaps: np.ndarray, members: np.ndarray, horizons: np.ndarray, count
     cx = np.empty_like(wx)
     nfactor = 0
     _cylinder_lines(rel, nmac, ce, cx)
-    if not _region_gaps(gaps, members, horizons, count, ce, cx, ce, cx, False, tsk, maxk,
-                        tstep, 0.0, lookahead, work):
+    if not _any_free_gap(members, horizons, count, ce, cx, ce, cx, False, tsk, maxk, tstep,
+                         0.0, lookahead):
+        gaps[:] = False
         return -math.inf, -math.inf, nfactor
     h = p[P_MIN_H_RECOVERY]
     v = p[P_MIN_V_RECOVERY]
     factor = 1.0 - p[P_CA_FACTOR]
     while h > nmac or v > nmac_v:
         _cylinder_lines(rel, h, ce, cx)
-        if _region_gaps(gaps, members, horizons, count, ce, cx, ce, cx, False, tsk, maxk,
-                        tstep, 0.0, lookahead, work):
+        if _any_free_gap(members, horizons, count, ce, cx, ce, cx, False, tsk, maxk, tstep,
+                         0.0, lookahead):
+            lo, hi = _pivot_windows(members, horizons, count, we, wx, ce, cx, tsk, maxk,
+                                    lookahead)
+            cyl_gaps = np.empty((count, 2 * maxk), dtype=np.bool_)
+            cyl_done = np.zeros(count, dtype=np.bool_)
+            examined = np.full((count, 2), -1, dtype=np.int64)
             red = 0.0
             green = lookahead + 1.0
             pivot = green - 1.0
             while green - red > p[P_REC_RESOLUTION]:
-                if _region_gaps(gaps, members, horizons, count, we, wx, ce, cx, True, tsk,
-                                maxk, tstep, pivot, lookahead, work):
+                if _free_at_pivot(pivot, members, horizons, count, we, wx, ce, cx, tsk, maxk,
+                                  tstep, lookahead, lo, hi, cyl_gaps, cyl_done, examined,
+                                  work):
                     green = pivot
                 else:
                     red = pivot
@@ -544,8 +761,8 @@ def current_track_clear(own: np.ndarray, traffic: np.ndarray, levels: np.ndarray
     tstep = p[P_STEP] / p[P_TURN_RATE]
     work = np.empty(3, dtype=np.bool_)
     for a in range(n):
-        _free_points(work, we[a], wx[a], we[a], wx[a], False, tsk, 1, tstep, 0.0,
-                     p[P_ALERT2], p[P_LOOKAHEAD])
+        _free_points(work, we, wx, we, wx, a, False, tsk, 1, tstep, 0.0, p[P_ALERT2],
+                     p[P_LOOKAHEAD])
         if not (work[0] and work[1] and work[2]):
             return False
     return True
@@ -581,7 +798,7 @@ def ranges_from_gaps(regions: np.ndarray, trk: float, step: float, maxk: int,
         length = 0.0
         while done < ng and regions[g] == r:
             length += _gap_length(g, step, maxk, closed)
-            g = (g + 1) % ng
+            g = g + 1 if g + 1 < ng else 0
             done += 1
         arc_lo[n] = a0
         arc_hi[n] = a0 + length
@@ -621,12 +838,12 @@ def ranges_from_gaps(regions: np.ndarray, trk: float, step: float, maxk: int,
     return olo[:keep], ohi[:keep], org[:keep]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _gap_start(g: int, trk: float, step: float, maxk: int) -> float:
     return trk + (g - maxk) * step
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _gap_length(g: int, step: float, maxk: int, closed: bool) -> float:
     if g < 2 * maxk:
         return step
