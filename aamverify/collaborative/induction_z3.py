@@ -421,8 +421,16 @@ def prove_step(protocol: Protocol, prop: str, n_aircraft: int = 4, time_limit_s:
                 return InductionResult("z3", prop, Verdict.UNKNOWN, time.perf_counter() - start,
                                        queries, _detail(n_aircraft, queries,
                                                         f"Z3 answered {res}"), None)
+    cells = (f"; origins {_span(origins)}, destinations {_span(dests)}"
+             if prop == "no-stuck" else "")
     return InductionResult("z3", prop, Verdict.PROVED, time.perf_counter() - start, queries,
-                           _detail(n_aircraft, queries, "inductive"), None)
+                           _detail(n_aircraft, queries, "inductive") + cells, None)
+
+
+def _span(cells: tuple[int, ...]) -> str:
+    """``7..18`` for a run of consecutive cells, else the list."""
+    c = sorted(cells)
+    return f"{c[0]}..{c[-1]}" if c == list(range(c[0], c[-1] + 1)) else ",".join(map(str, c))
 
 
 def _detail(n: int, queries: int, outcome: str) -> str:
