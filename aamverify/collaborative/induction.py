@@ -7,6 +7,7 @@ check that the set's initial states satisfy W (``docs/protocols/collaborative.md
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -90,8 +91,6 @@ def by_induction(engine: str, protocol, configs: Configs, time_limit_s: float,
     """The induction verdicts of ``engine`` ("z3" or "cpsat") for a set: the inductive step of
     each of ``props`` the engine encodes, valid for the set only when its initial states are
     in W (checked here). ``no-stuck`` costs minutes; the others seconds."""
-    import time
-
     start = time.perf_counter()
     if engine == "z3":
         from aamverify.collaborative import induction_z3 as mod
