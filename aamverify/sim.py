@@ -223,9 +223,11 @@ def _resume_command(x: float, y: float, psi: float, dx: float, dy: float, v: flo
 
 
 @njit(cache=True)
-def _simulate_direct(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray):
-    """The loop with ``Guidance.DIRECT`` commands (no DAA)."""
-    v, w, dt, timeout, capture = fp[0], fp[1], fp[2], fp[3], fp[4]
+def _start(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray):
+    """The arrays of a trajectory to the timeout, every aircraft at its origin centroid
+    heading for its destination: ``(k_max, state, turn, turn_time, alert, end_step,
+    arrived)``. Shared by both simulation loops."""
+    dt, timeout = fp[2], fp[3]
     n = origins.shape[0]
     k_max = int(math.ceil(timeout / dt - 1e-9))
     state = np.zeros((k_max + 1, n, 3))
@@ -239,6 +241,15 @@ def _simulate_direct(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray):
         state[0, i, 1] = origins[i, 1]
         state[0, i, 2] = _wrap_2pi(math.atan2(dests[i, 0] - origins[i, 0],
                                               dests[i, 1] - origins[i, 1]))
+    return k_max, state, turn, turn_time, alert, end_step, arrived
+
+
+@njit(cache=True)
+def _simulate_direct(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray):
+    """The loop with ``Guidance.DIRECT`` commands (no DAA)."""
+    v, w, dt, capture = fp[0], fp[1], fp[2], fp[4]
+    k_max, state, turn, turn_time, alert, end_step, arrived = _start(origins, dests, fp)
+    n = origins.shape[0]
     k_end = k_max
     for k in range(k_max):
         for i in range(n):

@@ -27,7 +27,7 @@ from aamverify.daa.kernels import (
     hysteresis_step,
     resolutions,
 )
-from aamverify.sim import _arrivals, _resume_command, _turn_toward, _wrap_2pi, position_in_interval
+from aamverify.sim import _arrivals, _resume_command, _start, _turn_toward, position_in_interval
 
 __all__ = ["simulate_daa_kernel"]
 
@@ -36,22 +36,12 @@ __all__ = ["simulate_daa_kernel"]
 def simulate_daa_kernel(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray, p: np.ndarray):
     """Fly one scenario with DAA guidance; returns the :class:`aamverify.sim.Trajectory` arrays
     ``(state, turn, turn_time, end_step, arrived, alert)``."""
-    v, w, dt, timeout, capture = fp[0], fp[1], fp[2], fp[3], fp[4]
+    v, w, dt, capture = fp[0], fp[1], fp[2], fp[4]
+    k_max, state, turn, turn_time, alert, end_step, arrived = _start(origins, dests, fp)
     n = origins.shape[0]
-    k_max = int(math.ceil(timeout / dt - 1e-9))
-    state = np.zeros((k_max + 1, n, 3))
-    turn = np.zeros((k_max, n), dtype=np.int8)
-    turn_time = np.zeros((k_max, n))
-    alert = np.zeros((k_max + 1, n), dtype=np.int8)
-    end_step = np.full(n, k_max, dtype=np.int64)
-    arrived = np.zeros(n, dtype=np.bool_)
     hyst = np.empty((n, n, K))
     for i in range(n):
         hyst[i] = hysteresis_init(n)
-        state[0, i, 0] = origins[i, 0]
-        state[0, i, 1] = origins[i, 1]
-        state[0, i, 2] = _wrap_2pi(math.atan2(dests[i, 0] - origins[i, 0],
-                                              dests[i, 1] - origins[i, 1]))
     rows = np.empty((n, 4))  # [x, y, vx, vy] of every aircraft at the current instant
     own = np.empty(4)
     k_end = k_max
