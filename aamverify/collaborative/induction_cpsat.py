@@ -40,15 +40,15 @@ MONITOR = {"exclusivity": ("cell-clash", "edge-clash"),
 NONE = -1  # no cell (no prev, no pend, not appeared)
 #: Where this encoding departs from the document's text, and why.
 DOC_GAPS = (
-    "W-intruder, as written ('a waiting intruder's next is later than every waiting regular's "
-    "next'), is false in the initial state of collab_rec's aligned phase: the intruder's first "
-    "attempt is at tick 0, the regulars' departures too. So Init => W fails there and the "
-    "induction does not cover that phase. Amended: a waiting intruder i and a waiting regular j "
-    "have next_i > next_j, or next_i = next_j and (rank_i > rank_j or origin_i != origin_j). "
-    "At a tie the regular of higher priority acts first (R2), and an intruder that acts first "
-    "enters a cell no waiting regular's filed origin hold covers; the amended W is still "
-    "inductive, and Init satisfies it for collab_rec (the intruder's origin differs from the "
-    "regulars') under every priority order.",
+    "W-intruder, as first written ('a waiting intruder's next is later than every waiting "
+    "regular's next'), is false in the initial state of collab_rec's aligned phase: the "
+    "intruder's first attempt is at tick 0, the regulars' departures too. So Init => W failed "
+    "there and the induction did not cover that phase. Amended (the document now says this): "
+    "a waiting regular j with the same origin as a waiting intruder i enters first, "
+    "next_j < next_i or next_j = next_i and rank_j < rank_i. At a tie the regular of higher "
+    "priority acts first (R2); an intruder entering a cell other than a waiting regular's "
+    "origin is not constrained (the entry monitor and W-res cover it). The amended W is "
+    "inductive, and Init satisfies it for both sets under every priority order.",
 )
 
 
@@ -392,18 +392,18 @@ def _w_patterns(b: _Builder, st: _Static, s: _State, tau, has_event, prop: str
                              b.ceq(s.pend[i], NONE).Not(), b.ceq(s.cur[j], s.cur[i]),
                              b.ceq(s.prev[j], s.pend[i])]))
                 both = [s.w[i], st.intruder[i], s.w[j], st.intruder[j].Not()]
-                if b.doc_intruder:  # the document's W-intruder, word for word
+                if b.doc_intruder:  # W-intruder as first written (DOC_GAPS)
                     out.append((f"W-intruder: waiting intruder V{i} not after waiting "
                                 f"regular V{j}", [*both, b.le(t[i], t[j], 0)]))
                     continue
-                # ADDED to the document's W-intruder (see DOC_GAPS): a tie is allowed when the
-                # regular acts first (higher priority) or their origins differ.
-                out.append((f"W-intruder: waiting intruder V{i} before waiting regular V{j}",
-                            [*both, b.lt(t[i], t[j], 0)]))
+                # the amended W-intruder (DOC_GAPS; the document's): on a shared origin the
+                # waiting regular enters first, or at the same time with higher priority
+                same = b.ceq(st.origin[i], st.origin[j])
+                out.append((f"W-intruder: waiting intruder V{i} before waiting regular V{j} "
+                            "on its origin", [*both, same, b.lt(t[i], t[j], 0)]))
                 out.append((f"W-intruder: waiting intruder V{i} ties with waiting regular V{j} "
                             "of lower priority on its origin",
-                            [*both, b.teq(t[i], t[j], 0), b.lt(st.rank[i], st.rank[j], 0),
-                             b.ceq(st.origin[i], st.origin[j])]))
+                            [*both, same, b.teq(t[i], t[j], 0), b.lt(st.rank[i], st.rank[j], 0)]))
     if prop in ("legality", "no-stuck"):
         for i in range(n):
             out.append((f"W-leg: V{i}'s pend is not a neighbour inside",
@@ -714,7 +714,7 @@ def prove_step(protocol: Protocol, prop: str, n_aircraft: int = 4,
     Every constraint is built alike for every aircraft and pair, so the model is symmetric
     under renaming the aircraft; ``by_rank`` names them by rank (``rank_i = i``), which loses
     no state and spares the solver the ``n!`` symmetric copies. ``by_rank=False`` leaves the
-    ranks an unknown permutation. ``doc_intruder`` uses the document's W-intruder as written
+    ranks an unknown permutation. ``doc_intruder`` uses W-intruder as first written
     instead of the amended one (:data:`DOC_GAPS`). ``workers``: CP-SAT workers (1 or 2)."""
     _check_prop(prop)
     if not 1 <= n_aircraft <= 8:
