@@ -784,6 +784,7 @@ def check(protocol: Protocol, configs: Configs, time_limit_s: float = 600.0,
     witnesses: dict[str, dict | None] = dict.fromkeys(PROPERTIES)
     undecided: set[str] = set()
     queries = 0
+    decided = 0  # (timing, priority) rows every open property was decided on
     rec = isinstance(configs.family, RecoveryFamily)
     rows = [(w, r) for w in range(configs.attempts.shape[0])
             for r in range(configs.ranks.shape[0])]
@@ -808,6 +809,7 @@ def check(protocol: Protocol, configs: Configs, time_limit_s: float = 600.0,
             verdicts[prop] = Verdict.COUNTEREXAMPLE
             witnesses[prop] = wit
         undecided.update(timed_out)
+        decided += not timed_out
     for p in undecided:
         if verdicts[p] != Verdict.COUNTEREXAMPLE:
             verdicts[p] = Verdict.UNKNOWN
@@ -817,8 +819,9 @@ def check(protocol: Protocol, configs: Configs, time_limit_s: float = 600.0,
            "mission symbolic" if rec else "all configurations symbolic in each query")
     bmc = [p for p in PROPERTIES if p not in inductive]
     detail = "; ".join([f"{p}: {r.detail}" for p, r in induction.items()]
-                       + [f"{', '.join(bmc)}: {queries} BMC queries to H={h} ticks over "
-                          f"{len(rows)} (timing, priority) rows; {how}"])
+                       + [f"{', '.join(bmc)}: {queries} BMC queries to H={h} ticks, "
+                          f"{decided} of {len(rows)} (timing, priority) rows decided; {how}"
+                          + ("; time limit reached" if undecided else "")] * bool(bmc))
     parts = {"no-stuck": induction["no-stuck"].verdict} if "no-stuck" in induction else {}
     return EngineResult("z3", verdicts, witnesses, queries + sum(r.queries for r in
                                                                 induction.values()),
