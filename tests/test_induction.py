@@ -13,7 +13,7 @@ from aamverify.collaborative import induction_z3
 from aamverify.collaborative import semantics as sem
 from aamverify.collaborative.configs import build
 from aamverify.collaborative.explicit import play
-from aamverify.collaborative.induction import init_violations
+from aamverify.collaborative.induction import InductionResult, init_violations, termination_parts
 from aamverify.collaborative.protocol import load_protocol
 from aamverify.collaborative.prove import Play, instance_of
 from aamverify.errors import InputError
@@ -187,3 +187,18 @@ def test_kernel_plays_are_steps_of_the_encoding(name):
     bad = [dict(s) for s in post]
     bad[actor]["cur"] = next(c for c in range(19) if c != post[actor]["cur"])
     assert not rep.is_step(_shift(pre, tick, q), _shift(bad, tick, q), actor, kind)
+
+
+def test_termination_is_split_into_no_stuck_and_arrival_only_once_no_stuck_is_proved():
+    """The bounded search's termination verdict is reported as arrival within H only when the
+    induction has ruled out stuck states (else a bounded 'termination' verdict may be a stuck
+    play, not a late one)."""
+    def ind(v):
+        return {"no-stuck": InductionResult("z3", "no-stuck", v, 1.0, 8, "")}
+
+    assert termination_parts({}, Verdict.UNKNOWN) == {}
+    assert termination_parts(ind(Verdict.UNKNOWN), Verdict.UNKNOWN) == {
+        "no-stuck": Verdict.UNKNOWN}
+    for bounded in (Verdict.PROVED, Verdict.UNKNOWN, Verdict.COUNTEREXAMPLE):
+        assert termination_parts(ind(Verdict.PROVED), bounded) == {
+            "no-stuck": Verdict.PROVED, "arrival": bounded}

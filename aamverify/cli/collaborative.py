@@ -197,9 +197,13 @@ def _print_prove(s: dict) -> None:
         print(f"               {v['statement']}")
         if prop == "termination":
             for name, e in s["engines"].items():
-                if "no-stuck" in e.get("parts", {}):
+                parts = e.get("parts", {})
+                if "no-stuck" in parts:
                     print(f"               of which no stuck state (deadlock): {name} "
-                          f"{e['parts']['no-stuck']} by induction, unbounded")
+                          f"{parts['no-stuck']} by induction, unbounded")
+                if "arrival" in parts:
+                    print(f"               of which arrival within H (livelock): {name} "
+                          f"{parts['arrival']} by bounded search to H")
     for name, e in s["engines"].items():
         print(f"  engine      {name}: {e['verdict']} in {e['wall_s']} s — {e['detail']}")
     if len(s["engines"]) > 1:

@@ -43,7 +43,7 @@ from ortools.sat.python import cp_model
 from aamverify.collaborative import semantics as sem
 from aamverify.collaborative.configs import Configs
 from aamverify.collaborative.explicit import bearing_table
-from aamverify.collaborative.induction import by_induction
+from aamverify.collaborative.induction import by_induction, termination_parts
 from aamverify.collaborative.protocol import Protocol
 from aamverify.collaborative.result import EngineResult
 from aamverify.scenarios import UniformFamily
@@ -860,7 +860,7 @@ def check(protocol: Protocol, configs: Configs, time_limit_s: float = 600.0,
               f"{configs.attempts.shape[0]} timing x {configs.ranks.shape[0]} priority rows"
               f" x {len(groups)} configuration group(s)"
               + ("; time limit reached" if timed_out else ""))
-    parts = {"no-stuck": induction["no-stuck"].verdict} if "no-stuck" in induction else {}
+    parts = termination_parts(induction, verdicts["termination"])
     return EngineResult("cpsat", verdicts, witnesses, queries, wall, detail, parts)
 
 

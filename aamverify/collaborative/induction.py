@@ -115,3 +115,16 @@ def by_induction(engine: str, protocol, configs: Configs, time_limit_s: float,
         else:
             out[p] = mod.prove_step(protocol, p, n, left)
     return out
+
+
+def termination_parts(induction: dict[str, InductionResult], termination: Verdict
+                      ) -> dict[str, Verdict]:
+    """Termination's two parts as an engine decided them: "no-stuck" by induction and, once that
+    is proved (so the bounded search can only find someone late), "arrival" within H by the
+    bounded search."""
+    if "no-stuck" not in induction:
+        return {}
+    parts = {"no-stuck": induction["no-stuck"].verdict}
+    if parts["no-stuck"] == Verdict.PROVED:
+        parts["arrival"] = termination
+    return parts

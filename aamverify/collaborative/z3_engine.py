@@ -38,7 +38,7 @@ import z3
 from aamverify.airspace import HexLattice
 from aamverify.collaborative import semantics as sem
 from aamverify.collaborative.configs import Configs
-from aamverify.collaborative.induction import by_induction
+from aamverify.collaborative.induction import by_induction, termination_parts
 from aamverify.collaborative.protocol import Protocol
 from aamverify.collaborative.result import EngineResult
 from aamverify.scenarios import RecoveryFamily, UniformFamily
@@ -822,7 +822,7 @@ def check(protocol: Protocol, configs: Configs, time_limit_s: float = 600.0,
                        + [f"{', '.join(bmc)}: {queries} BMC queries to H={h} ticks, "
                           f"{decided} of {len(rows)} (timing, priority) rows decided; {how}"
                           + ("; time limit reached" if undecided else "")] * bool(bmc))
-    parts = {"no-stuck": induction["no-stuck"].verdict} if "no-stuck" in induction else {}
+    parts = termination_parts(induction, verdicts["termination"])
     return EngineResult("z3", verdicts, witnesses, queries + sum(r.queries for r in
                                                                 induction.values()),
                         wall, detail, parts)
