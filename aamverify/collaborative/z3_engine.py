@@ -815,8 +815,8 @@ def check(protocol: Protocol, configs: Configs, time_limit_s: float = 600.0,
             verdicts[p] = Verdict.UNKNOWN
     wall = time.monotonic() - start
     h = protocol.rules.horizon_cells * protocol.timing.ticks_per_cell
-    how = ("per regular triple (assumptions on one incremental solver per row), intruder "
-           "mission symbolic" if rec else "all configurations symbolic in each query")
+    how = ("one query per regular triple (its missions and plans fixed; a fresh solver each), "
+           "intruder mission symbolic" if rec else "all configurations symbolic in each query")
     bmc = [p for p in PROPERTIES if p not in inductive]
     detail = "; ".join([f"{p}: {r.detail}" for p, r in induction.items()]
                        + [f"{', '.join(bmc)}: {queries} BMC queries to H={h} ticks, "
