@@ -20,8 +20,6 @@ import random
 import statistics
 import time
 
-import numpy as np
-
 from aamverify.collaborative import configs as cfg
 from aamverify.collaborative import z3_engine as ze
 from aamverify.collaborative.protocol import load_protocol
@@ -80,7 +78,7 @@ def cubes(p, k: int, w: int, seed: int) -> None:
     print(f"median {med:.1f} s per cube of {per_cube:.0f} configurations on average "
           f"({med / per_cube * 1000:.0f} ms per play); {len(heads)} cubes x {rows} rows: "
           f"about {med * len(heads) * rows / 3600:.0f} h of one core for the full set "
-          f"(mean {np.mean(walls):.1f} s)")
+          f"(mean {statistics.mean(walls):.1f} s)")
 
 
 if __name__ == "__main__":

@@ -818,10 +818,12 @@ def check(protocol: Protocol, configs: Configs, time_limit_s: float = 600.0,
     how = ("one query per regular triple (its missions and plans fixed; a fresh solver each), "
            "intruder mission symbolic" if rec else "all configurations symbolic in each query")
     bmc = [p for p in PROPERTIES if p not in inductive]
-    detail = "; ".join([f"{p}: {r.detail}" for p, r in induction.items()]
-                       + [f"{', '.join(bmc)}: {queries} BMC queries to H={h} ticks, "
-                          f"{decided} of {len(rows)} (timing, priority) rows decided; {how}"
-                          + ("; time limit reached" if undecided else "")] * bool(bmc))
+    notes = [f"{p}: {r.detail}" for p, r in induction.items()]
+    if bmc:
+        notes.append(f"{', '.join(bmc)}: {queries} BMC queries to H={h} ticks, {decided} of "
+                     f"{len(rows)} (timing, priority) rows decided; {how}"
+                     + ("; time limit reached" if undecided else ""))
+    detail = "; ".join(notes)
     parts = termination_parts(induction, verdicts["termination"])
     return EngineResult("z3", verdicts, witnesses, queries + sum(r.queries for r in
                                                                 induction.values()),
