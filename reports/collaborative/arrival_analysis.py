@@ -9,8 +9,9 @@ Plays the safe protocol on N random collab_u configurations under all 75 timing 
    form "closer at least every k moves" holds for small k;
 2. the change of the summed distance of all aircraft over each global cell time: the obvious
    ranking function (sum of distances) does not decrease every cell time;
-3. the distinct states between two events (the induction encodings' state, times relative to the
-   event, elapsed time since departure included) against the plays that reach them, at doubling
+3. the distinct states between two events (the induction encodings' state as
+   :func:`~aamverify.collaborative.induction_cpsat.kernel_states` rebuilds it from a kernel log:
+   times relative to the event, departure time included) against their visits, at doubling
    sample sizes: if they grow linearly, the reachable set is too large to hand to a solver as an
    inductive certificate.
 
@@ -33,44 +34,8 @@ sys.path.insert(0, str(ROOT))
 from aamverify.collaborative import configs  # noqa: E402
 from aamverify.collaborative import explicit as ex  # noqa: E402
 from aamverify.collaborative import semantics as sem  # noqa: E402
+from aamverify.collaborative.induction_cpsat import kernel_states  # noqa: E402
 from aamverify.collaborative.protocol import load_protocol  # noqa: E402
-
-
-def _states(log: np.ndarray, origin, dest, dep, q: int):
-    """The state before each event of one play (a hashable tuple), and each move's distance
-    change, rebuilt from the kernel's log."""
-    n = len(origin)
-    ph, cur, prev, pend, t = [0] * n, [-1] * n, [-1] * n, [-1] * n, [0] * n
-    rows = log.tolist()
-    k = 0
-    while k < len(rows):
-        tau, actor = rows[k][0], rows[k][1]
-        key = []
-        for i in range(n):
-            if ph[i] == 0:
-                key.append((0, origin[i], dest[i], dep[i] - tau))
-            elif ph[i] == 1:
-                key.append((1, cur[i], prev[i] if prev[i] >= 0 else -100 - origin[i], pend[i],
-                            dest[i], t[i] - tau, tau - dep[i]))
-            else:
-                key.append((2,) if tau >= t[i] + q else (3, cur[i], t[i] - tau))
-        yield tuple(key), None
-        while k < len(rows) and rows[k][0] == tau and (
-                rows[k][1] == actor or rows[k][2] in (sem.RESERVE, sem.PREEMPTED)):
-            _, a, kind, cell, _ = rows[k]
-            if kind == sem.APPEAR:
-                ph[a] = 1
-            elif kind == sem.ENTER:
-                if cur[a] >= 0:
-                    yield None, (a, tau, cur[a], cell)
-                prev[a], cur[a], t[a], pend[a] = cur[a], cell, tau, -1
-            elif kind == sem.ARRIVE:
-                ph[a] = 2
-            elif kind == sem.RESERVE:
-                pend[a] = cell
-            elif kind == sem.PREEMPTED:
-                pend[a] = -1
-            k += 1
 
 
 def main() -> None:
@@ -82,10 +47,8 @@ def main() -> None:
     c = configs.build(p, "collab_u")
     tb = ex.tables_of(p)
     bearing = ex.bearing_table(tb)
-    par = ex.params(p)
     q = p.timing.ticks_per_cell
     no_plan = np.full((c.missions.shape[1], 1), -1, dtype=np.int64)
-    log = np.zeros((ex.MAX_EVENTS, 5), dtype=np.int64)
     deltas, runs, windows = Counter(), Counter(), Counter()
     seen: set = set()
     plays = visits = 0
@@ -95,24 +58,24 @@ def main() -> None:
         origin, dest = c.missions[s, :, 0].copy(), c.missions[s, :, 1].copy()
         head0 = np.array([bearing[o, d] for o, d in zip(origin, dest, strict=True)])
         for w in range(c.attempts.shape[0]):
-            _, m = sem.run(tb.candidates, tb.headings, tb.distance, tb.inside, origin, dest,
-                           head0, c.ranks[0], c.attempts[w], c.is_intruder, no_plan, par, log)
+            inst = ex.Instance(origin, dest, head0, c.ranks[0], c.attempts[w], c.is_intruder,
+                               no_plan)
+            _, log = ex.play(p, inst)
             plays += 1
-            dep = [int(x) for x in c.attempts[w, :, 0]]
+            for event in kernel_states(inst, log, q, q):
+                seen.add(event.pre)
+                visits += 1
             run = [0] * len(origin)
             longest = [0] * len(origin)
             window: Counter = Counter()
-            for key, move in _states(log[:m], origin.tolist(), dest.tolist(), dep, q):
-                if key is not None:
-                    seen.add(key)
-                    visits += 1
+            for tick, a, kind, cell, frm in log.tolist():
+                if kind != sem.ENTER or frm < 0:
                     continue
-                a, tau, frm, to = move
-                dd = int(tb.distance[to, dest[a]] - tb.distance[frm, dest[a]])
+                dd = int(tb.distance[cell, dest[a]] - tb.distance[frm, dest[a]])
                 deltas[dd] += 1
                 run[a] = 0 if dd < 0 else run[a] + 1
                 longest[a] = max(longest[a], run[a])
-                window[tau // q] += dd
+                window[tick // q] += dd
             runs.update(longest)
             windows.update(v for k, v in window.items() if k >= 1)
         if done in marks:
