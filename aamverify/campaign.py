@@ -15,6 +15,7 @@ import os
 import resource
 import time
 from collections.abc import Callable, Sequence
+from contextlib import closing
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -158,10 +159,11 @@ def run_campaign(setup: CampaignSetup, ids: Sequence[int], workers: int = 1,
     simulate_scenario(setup, int(ids[0]) if len(ids) else 0)  # compile before forking
     chunks = [list(ids[k:k + CHUNK]) for k in range(0, len(ids), CHUNK)]
     rows: list[tuple] = []
-    for chunk_rows in pool_map(_run_chunk, chunks, workers, _init, (setup,), chunksize=1):
-        rows.extend(chunk_rows)
-        if progress is not None:
-            progress(len(chunk_rows))
+    with closing(pool_map(_run_chunk, chunks, workers, _init, (setup,), chunksize=1)) as out:
+        for chunk_rows in out:
+            rows.extend(chunk_rows)
+            if progress is not None:
+                progress(len(chunk_rows))
     return rows
 
 

@@ -6,10 +6,11 @@ state. Each worker has a pipe of its own: the parent hands it the next chunk of 
 returns the previous one, so no lock or queue is shared between processes and stopping is
 simple. When anything interrupts the parent while the workers run (an exception, Ctrl-C, a
 SIGTERM handler raising ``KeyboardInterrupt``) every worker is killed and reaped before the
-exception goes on: nothing hangs in a pool's teardown and no worker is left behind. Workers
-ignore SIGINT (Ctrl-C reaches the whole process group; the parent handles it) and die at once
-on SIGTERM. With one worker the same code runs in-process, which keeps tests (and their
-monkeypatches) simple.
+exception goes on: nothing hangs in a pool's teardown and no worker is left behind. Forking
+and reaping are critical sections in which SIGINT/SIGTERM handlers are held back and run
+after (see :func:`_signals_held`). Workers ignore SIGINT (Ctrl-C reaches the whole process
+group; the parent handles it) and die at once on SIGTERM. With one worker the same code runs
+in-process, which keeps tests (and their monkeypatches) simple.
 """
 
 from __future__ import annotations
@@ -17,8 +18,10 @@ from __future__ import annotations
 import itertools
 import multiprocessing as mp
 import signal
+import threading
 import traceback
 from collections.abc import Callable, Iterable, Iterator
+from contextlib import contextmanager
 from multiprocessing.connection import Connection, wait
 from typing import Any, TypeVar
 
@@ -39,7 +42,9 @@ def pool_map(fn: Callable[[_T], _R], items: Iterable[_T], workers: int,
     """Yield ``fn(item)`` for each item: in input order, or as they finish if not ``ordered``.
 
     An exception raised by ``fn`` in a worker is raised here (with the worker's traceback as a
-    note); the other workers are then stopped."""
+    note); the other workers are then stopped. Consume it under ``contextlib.closing`` so that
+    an exception in the consuming loop stops the workers there and then, not when the
+    generator is collected."""
     if workers <= 1:
         initializer(*initargs)
         yield from map(fn, items)
@@ -48,19 +53,16 @@ def pool_map(fn: Callable[[_T], _R], items: Iterable[_T], workers: int,
     ctx = mp.get_context("fork")
     procs: list[Any] = []
     conns: list[Connection] = []
-    old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
     try:
-        try:  # no signal between a fork and its bookkeeping
+        with _signals_held():  # no interruption between a fork and its bookkeeping
             for _ in range(workers):
                 mine, theirs = ctx.Pipe()
-                proc = ctx.Process(target=_worker, args=(theirs, fn, initializer, initargs),
-                                   daemon=True)
+                proc = ctx.Process(target=_worker, daemon=True,
+                                   args=(theirs, [*conns, mine], fn, initializer, initargs))
                 proc.start()
                 procs.append(proc)
                 conns.append(mine)
                 theirs.close()
-        finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)
         busy: dict[Connection, Any] = {}
         for conn, proc in zip(conns, procs, strict=True):
             _hand_out(conn, proc, chunks, busy)
@@ -108,10 +110,36 @@ def _receive(conn: Connection, proc: Any) -> tuple[int, list, BaseException | No
                           "before returning its chunk") from None
 
 
-def _stop(procs: list[Any], conns: list[Connection]) -> None:
-    """Kill the workers still running and reap them all, with SIGINT/SIGTERM held back."""
+@contextmanager
+def _signals_held() -> Iterator[None]:
+    """Run the body uninterrupted by SIGINT/SIGTERM; a handler due meanwhile runs after it.
+
+    Two layers, because neither is enough alone. The thread mask is inherited by a forked
+    child, so a worker cannot be signalled before it installs its own handlers. But it covers
+    only this thread: numpy's and numba's threads leave the signals unblocked, the kernel
+    delivers to them, and Python then runs the handler in the main thread anyway, between a
+    fork and its bookkeeping (which orphaned a worker). So the Python handlers are swapped for
+    a recorder too, where that is possible (the main thread only)."""
+    caught: list[int] = []
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        previous = {s: h for s in _STOP_SIGNALS if (h := signal.getsignal(s)) is not None}
+        for signum in previous:
+            signal.signal(signum, lambda signum, _frame: caught.append(signum))
     old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
     try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+        if caught:  # now the real handler (or the default action) takes it
+            signal.raise_signal(caught[0])
+
+
+def _stop(procs: list[Any], conns: list[Connection]) -> None:
+    """Kill the workers still running and reap them all, uninterrupted."""
+    with _signals_held():
         for proc in procs:
             if proc.exitcode is None:
                 proc.kill()
@@ -119,16 +147,20 @@ def _stop(procs: list[Any], conns: list[Connection]) -> None:
             proc.join()
         for conn in conns:
             conn.close()
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)
 
 
-def _worker(conn: Connection, fn: Callable, initializer: Callable[..., None],
-            initargs: tuple[Any, ...]) -> None:
-    """A worker's loop: chunks in, results out, until told to finish or the parent is gone."""
+def _worker(conn: Connection, parent_ends: list[Connection], fn: Callable,
+            initializer: Callable[..., None], initargs: tuple[Any, ...]) -> None:
+    """A worker's loop: chunks in, results out, until told to finish or the parent is gone.
+
+    The fork copied the parent's ends of the pipes made so far, this worker's own among them;
+    they are closed first, or the worker would hold its own pipe open and never see the
+    parent go."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
+    for end in parent_ends:
+        end.close()
     try:
         initializer(*initargs)
         while (task := conn.recv()) is not None:

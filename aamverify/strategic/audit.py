@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 from collections import Counter
 from collections.abc import Callable
+from contextlib import closing
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -124,10 +125,11 @@ def audit(claims: list[PlanClaim], family: UniformFamily, z3: bool = False, work
           progress: Callable[[int], None] | None = None) -> list[AuditFinding]:
     """Audit every claim, in parallel when ``workers > 1``; findings in file order."""
     findings = []
-    for finding in pool_map(audit_claim, claims, workers, _init, (family, z3), chunksize=64):
-        findings.append(finding)
-        if progress:
-            progress(1)
+    with closing(pool_map(audit_claim, claims, workers, _init, (family, z3), chunksize=64)) as out:
+        for finding in out:
+            findings.append(finding)
+            if progress:
+                progress(1)
     return findings
 
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 import time
 from collections import Counter
 from collections.abc import Callable, Iterable
+from contextlib import closing
 from dataclasses import dataclass
 
 import numpy as np
@@ -245,12 +246,14 @@ def prove_set(family: UniformFamily, ids: Iterable[int] | None = None, workers: 
     jobs = sorted(orbits.items())
     records: list[ScenarioRecord] = []
     solver_reps = 0
-    for recs, used_solver in pool_map(_solve_orbit, jobs, workers, _init_worker,
-                                      (family, time_limit_s), chunksize=8, ordered=False):
-        records.extend(recs)
-        solver_reps += used_solver
-        if progress:
-            progress(len(recs))
+    solved = pool_map(_solve_orbit, jobs, workers, _init_worker, (family, time_limit_s),
+                      chunksize=8, ordered=False)
+    with closing(solved):
+        for recs, used_solver in solved:
+            records.extend(recs)
+            solver_reps += used_solver
+            if progress:
+                progress(len(recs))
     records.sort(key=lambda r: r.scenario_id)
     return ProofReport(set_name, tuple(records), len(jobs), solver_reps,
                        time.perf_counter() - start, workers)
