@@ -7,6 +7,8 @@ Plays the safe protocol on N random collab_u configurations under all 75 timing 
 1. the change of an aircraft's hex distance to its destination per move (a move away is +1), and
    the longest run of moves without progress per aircraft: no per-aircraft progress lemma of the
    form "closer at least every k moves" holds for small k;
+   the same for the *leader* (the highest-priority aircraft not yet arrived) alone: no
+   lexicographic ranking by priority, whose first component would be the leader's distance;
 2. the change of the summed distance of all aircraft over each global cell time: the obvious
    ranking function (sum of distances) does not decrease every cell time;
 3. the distinct states between two events (the induction encodings' state as
@@ -50,6 +52,7 @@ def main() -> None:
     q = p.timing.ticks_per_cell
     no_plan = np.full((c.missions.shape[1], 1), -1, dtype=np.int64)
     deltas, runs, windows = Counter(), Counter(), Counter()
+    lead_deltas, lead_runs = Counter(), Counter()
     seen: set = set()
     plays = visits = 0
     marks = {args.configs // 8, args.configs // 4, args.configs // 2, args.configs}
@@ -68,15 +71,26 @@ def main() -> None:
             run = [0] * len(origin)
             longest = [0] * len(origin)
             window: Counter = Counter()
+            flying = set(range(len(origin)))
+            lead_run = lead_longest = 0
             for tick, a, kind, cell, frm in log.tolist():
-                if kind != sem.ENTER or frm < 0:
+                if kind != sem.ENTER:
                     continue
-                dd = int(tb.distance[cell, dest[a]] - tb.distance[frm, dest[a]])
-                deltas[dd] += 1
-                run[a] = 0 if dd < 0 else run[a] + 1
-                longest[a] = max(longest[a], run[a])
-                window[tick // q] += dd
+                if frm >= 0:
+                    dd = int(tb.distance[cell, dest[a]] - tb.distance[frm, dest[a]])
+                    deltas[dd] += 1
+                    run[a] = 0 if dd < 0 else run[a] + 1
+                    longest[a] = max(longest[a], run[a])
+                    window[tick // q] += dd
+                    if a == min(flying, key=lambda i: c.ranks[0][i]):
+                        lead_deltas[dd] += 1
+                        lead_run = 0 if dd < 0 else lead_run + 1
+                        lead_longest = max(lead_longest, lead_run)
+                if cell == dest[a]:
+                    flying.discard(a)
+                    lead_run = 0
             runs.update(longest)
+            lead_runs[lead_longest] += 1
             windows.update(v for k, v in window.items() if k >= 1)
         if done in marks:
             print(f"{done:6,} configurations, {plays:9,} plays: {visits:11,} states visited, "
@@ -84,6 +98,9 @@ def main() -> None:
     print("distance change per move:", dict(sorted(deltas.items())))
     print("longest run of moves without progress, per aircraft and play:",
           dict(sorted(runs.items())))
+    print("the leader's distance change per move:", dict(sorted(lead_deltas.items())))
+    print("the leader's longest run of moves without progress, per play:",
+          dict(sorted(lead_runs.items())))
     print("summed distance change per global cell time (after the first):",
           dict(sorted(windows.items())))
 
