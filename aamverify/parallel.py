@@ -125,7 +125,7 @@ def _signals_held() -> Iterator[None]:
     if threading.current_thread() is threading.main_thread():
         previous = {s: h for s in _STOP_SIGNALS if (h := signal.getsignal(s)) is not None}
         for signum in previous:
-            signal.signal(signum, lambda signum, _frame: caught.append(signum))
+            signal.signal(signum, lambda got, _frame: caught.append(got))
     old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
     try:
         yield
