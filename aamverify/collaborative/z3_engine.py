@@ -746,9 +746,7 @@ def recovery_intruder(enc: Encoding, family: RecoveryFamily) -> list:
 
 def _mission_table(configs: Configs) -> np.ndarray:
     fam = configs.family
-    lattice = fam.lattice
     base = fam.regular if isinstance(fam, RecoveryFamily) else fam
-    del lattice
     return np.array([(m.origin, m.destination) for m in base.missions], dtype=np.int64)
 
 
