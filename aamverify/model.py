@@ -155,6 +155,9 @@ class Daa:
     persistence_s: float = _rule("s", ge=0, le=60)
     hysteresis_reset_s: float = _rule("s", ge=0, le=60)
     recovery_shrink_factor: float = _rule("fraction per round", gt=0, lt=1)
+    bands_hysteresis: bool = _rule()
+    bands_persistence: bool = _rule()
+    preferred_direction_persistence_deg: float = _rule("deg", ge=0, le=180)
 
     @property
     def dthr_m(self) -> tuple[float, ...]:

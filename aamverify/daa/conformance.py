@@ -331,3 +331,193 @@ def summarize(scores: Sequence[CaseScore]) -> dict[str, Any]:
         out[key] = {"ok": len(good), "percent": round(100.0 * len(good) / n, 3) if n else 0.0,
                     "misses": [s.id for s in scores if not getattr(s, key)]}
     return out
+
+
+# ------------------------------------------------------------------------------------------
+# Stateful series (hysteresis-*.jsonl.gz): one ownship's DAIDALUS over time.
+
+SERIES_KEYS = ("alert_levels", "corrective_conflict_interval_s", "direction_bands_deg",
+               "resolution_deg", "recovery")
+"""Keys of a series step's ``expected`` that are graded."""
+
+
+@dataclass(frozen=True)
+class Step:
+    """One call of a series: time, ownship, traffic (with ids) and DAIDALUS's answer."""
+
+    time_s: float
+    own_id: str
+    own: tuple[float, float, float, float]
+    traffic: tuple[tuple[float, float, float, float], ...]
+    traffic_ids: tuple[str, ...]
+    expected: dict[str, Any] | None
+    raw: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class Series:
+    """The successive calls one ownship's DAIDALUS object received."""
+
+    line: int
+    name: str
+    config: str | None
+    steps: tuple[Step, ...]
+    raw: dict[str, Any]
+
+
+def _read_text(path: str | Path) -> str:
+    src = str(path)
+    try:
+        data = Path(path).read_bytes()
+    except FileNotFoundError:
+        raise InputError(f"{src}: no such input file") from None
+    except IsADirectoryError:
+        raise InputError(f"{src}: is a folder, not a JSON-lines input file") from None
+    except OSError as exc:
+        raise InputError(f"{src}: cannot read the input file ({exc.strerror})") from None
+    if data[:2] == b"\x1f\x8b":
+        import gzip
+        import zlib
+
+        try:
+            data = gzip.decompress(data)
+        except (OSError, EOFError, zlib.error):
+            raise InputError(f"{src}: a damaged gzip file; allowed plain or gzipped "
+                             f"JSON lines") from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise InputError(f"{src}: not UTF-8 text; allowed plain or gzipped JSON lines") from None
+
+
+def read_series(path: str | Path) -> list[Series]:
+    """Read and validate a stateful conformance file (plain or gzipped JSON lines)."""
+    src = str(path)
+    out = []
+    for number, text in enumerate(_read_text(path).splitlines(), start=1):
+        if text.strip():
+            out.append(_parse_series(text, number, src))
+    if not out:
+        raise InputError(f"{src}: no series: allowed one JSON object per line with 'series' and "
+                         f"'steps'")
+    return out
+
+
+def _parse_series(text: str, number: int, src: str) -> Series:
+    where = f"{src} line {number}"
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{where}: not valid JSON ({exc.msg} at column {exc.colno}); "
+                         f"allowed one JSON object per line") from None
+    if not isinstance(data, dict) or not isinstance(data.get("steps"), list) \
+            or not data["steps"]:
+        raise InputError(f"{where}: expected an object with a non-empty list 'steps' (a "
+                         f"stateful series; for single encounters use --input)")
+    config = data.get("config")
+    if config is not None and not isinstance(config, str):
+        raise InputError(f"{where}: config must be a string like \"dthr-0.66nmi\", got "
+                         f"{config!r}")
+    steps = []
+    own_id = None
+    for k, st in enumerate(data["steps"]):
+        at = f"{where}: steps[{k}]"
+        if not isinstance(st, dict):
+            raise InputError(f"{at} must be an object with time_s, ownship and traffic")
+        t = st.get("time_s")
+        if isinstance(t, bool) or not isinstance(t, int | float) or not math.isfinite(t) \
+                or abs(t) > 1e9:
+            raise InputError(f"{at}: time_s = {json.dumps(t)} is not allowed: expected a "
+                             f"finite number of seconds (|t| <= 1e9)")
+        if "ownship" not in st or "traffic" not in st:
+            raise InputError(f"{at}: expected keys 'ownship' and 'traffic'")
+        own = _state(st["ownship"], f"{at}: ownship")
+        if math.hypot(own[2], own[3]) <= 0.0:
+            raise InputError(f"{at}: ownship ground speed is 0: allowed > 0 m/s (its track "
+                             f"must be defined)")
+        oid = str(st["ownship"].get("id", own_id or "ownship"))
+        own_id = oid
+        if not isinstance(st["traffic"], list):
+            raise InputError(f"{at}: traffic must be a list of aircraft objects")
+        traffic = tuple(_state(a, f"{at}: traffic[{i}]") for i, a in enumerate(st["traffic"]))
+        ids = tuple(str(a.get("id", f"i{i + 1}")) for i, a in enumerate(st["traffic"]))
+        if len(set(ids)) != len(ids):
+            raise InputError(f"{at}: traffic ids repeat ({', '.join(ids)}): allowed distinct "
+                             f"ids, one per intruder")
+        expected = st.get("expected")
+        if expected is not None:
+            if not isinstance(expected, dict) or any(k2 not in expected for k2 in SERIES_KEYS):
+                raise InputError(f"{at}: expected must be an object with "
+                                 f"{', '.join(SERIES_KEYS)}")
+        steps.append(Step(float(t), oid, own, traffic, ids, expected, st))
+    name = str(data.get("series", f"line{number}"))
+    return Series(line=number, name=name, config=config, steps=tuple(steps), raw=data)
+
+
+def _deg(x: float) -> float | str | None:
+    if math.isnan(x):
+        return None
+    return _num(math.degrees(x)) if math.isfinite(x) else _num(x)
+
+
+def fig4_decision(levels: Sequence[int], right: float, left: float) -> str:
+    """The paper's Fig. 4 rule: right if alerted and a right resolution exists, else left,
+    else hold; resume below level 2 (angles in any unit; NaN / inf mean none)."""
+    if max(levels, default=0) < 2:
+        return "resume"
+    if math.isfinite(right):
+        return "right"
+    if math.isfinite(left):
+        return "left"
+    return "hold"
+
+
+def compute_series(series: Series, p: np.ndarray) -> list[dict[str, Any]]:
+    """DAIDALUS-format answers of one series played through one stateful DAA object."""
+    from aamverify.daa.alerting import K, hysteresis_init
+    from aamverify.daa.stateful import band_state_init, stateful_step
+
+    scal, edges = band_state_init()
+    rows_of: dict[str, int] = {}
+    alert = np.empty((0, K))
+    own_id = None
+    out = []
+    for step in series.steps:
+        if own_id is not None and step.own_id != own_id:
+            rows_of, alert = {}, np.empty((0, K))
+            scal, edges = band_state_init()
+        own_id = step.own_id
+        for tid in step.traffic_ids:
+            if tid not in rows_of:
+                rows_of[tid] = len(rows_of)
+                alert = np.vstack([alert, hysteresis_init(1)])
+        rows = np.array([rows_of[tid] for tid in step.traffic_ids], dtype=np.int64)
+        own = np.array(step.own, dtype=np.float64)
+        traffic = np.ascontiguousarray(np.array(step.traffic, dtype=np.float64).reshape(-1, 4))
+        (levels, lo, hi, rg, res_r, res_l, raw_r, raw_l, pref, recovery, rtime, rdist,
+         nfactor) = stateful_step(alert, rows, scal, edges, own, traffic, step.time_s, p)
+        from aamverify.daa.alerting import conflict_intervals
+        from aamverify.daa.bands import REGION_NAMES
+        from aamverify.daa.wellclear import conflict
+
+        iv = conflict_intervals(own, traffic, p)
+        rec = None
+        if recovery:
+            rec = {"time_s": _num(rtime), "horizontal_distance_m": _num(rdist),
+                   "n_factor": int(nfactor)}
+        lv = [int(v) for v in levels]
+        out.append({
+            "alert_levels": lv,
+            "corrective_conflict_interval_s": [
+                [round(float(a), 6), round(float(b), 6)] if conflict(a, b) else None
+                for a, b in iv],
+            "direction_bands_deg": [[round(math.degrees(a), 6), round(math.degrees(b), 6),
+                                     REGION_NAMES[int(r)]] for a, b, r in zip(lo, hi, rg,
+                                                                              strict=True)],
+            "resolution_deg": {"right": _deg(res_r), "left": _deg(res_l)},
+            "raw_resolution_deg": {"right": _deg(raw_r), "left": _deg(raw_l)},
+            "preferred_right": bool(pref),
+            "recovery": rec,
+            "decision": fig4_decision(lv, res_r, res_l),
+        })
+    return out

@@ -17,6 +17,8 @@ from aamverify.model import FT_M, NMI_M, Daa
 __all__ = [
     "NP",
     "P_ALERT2",
+    "P_BANDS_HYSTERESIS",
+    "P_BANDS_PERSISTENCE",
     "P_ALERT3",
     "P_CA_FACTOR",
     "P_DTHR",
@@ -33,6 +35,7 @@ __all__ = [
     "P_NMAC",
     "P_NMAC_V",
     "P_PERSISTENCE",
+    "P_PREF_DELTA",
     "P_REC_RESOLUTION",
     "P_REC_STABILITY",
     "P_SPEED",
@@ -90,7 +93,15 @@ P_MIN_V_RECOVERY = 21
 equal altitude, but it takes part in the loop that shrinks the cylinder, as in DAIDALUS."""
 P_NMAC_V = 22
 """Vertical NMAC (m); DO-365B's 100 ft, the floor of the vertical recovery size."""
-NP = 23
+P_BANDS_PERSISTENCE = 23
+"""1.0 when a conflict band holding the current track persists (DAIDALUS bands_persistence)."""
+P_PREF_DELTA = 24
+"""Preferred-direction and resolution persistence margin (rad; DAIDALUS
+persistence_preferred_hdir)."""
+P_BANDS_HYSTERESIS = 25
+"""1.0 when the closed loop runs the stateful bands and resolutions (the default), 0.0 for the
+alert-hysteresis-only variant (stateless bands)."""
+NP = 26
 """Length of the parameter vector."""
 
 # DAIDALUS DO-365B constants that the paper's model leaves implicit (horizontal plane).
@@ -144,4 +155,7 @@ def params_array(daa: Daa, dthr_nmi: float, speed_mps: float, turn_rate_deg_s: f
     p[P_REC_RESOLUTION] = _RECOVERY_SEARCH_RESOLUTION_S
     p[P_MIN_V_RECOVERY] = _MIN_VERTICAL_RECOVERY_FT * FT_M
     p[P_NMAC_V] = _VERTICAL_NMAC_FT * FT_M
+    p[P_BANDS_PERSISTENCE] = 1.0 if daa.bands_persistence else 0.0
+    p[P_PREF_DELTA] = math.radians(daa.preferred_direction_persistence_deg)
+    p[P_BANDS_HYSTERESIS] = 1.0 if daa.bands_hysteresis else 0.0
     return p
