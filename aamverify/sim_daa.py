@@ -2,10 +2,14 @@
 
 Once per decision period, from one snapshot of all states, each active aircraft in id order:
 
-1. updates its DAA with every other active aircraft (conflict intervals, then the alert
-   hysteresis — the closed-loop default — one state row per ownship–intruder pair);
-2. if any displayed alert is level ≥ 2: turns clockwise toward the right-hand resolution if it
-   is finite, else counter-clockwise toward the left-hand one if finite, else holds its track;
+1. calls its DAA with every other active aircraft: by default the stateful DAIDALUS of
+   :mod:`aamverify.daa.stateful` (alert hysteresis, M-of-N bands, band, resolution and
+   preferred-direction persistence; its state kept per ownship in ``hyst``, ``scal`` and
+   ``edges``), or, with ``[daa] bands_hysteresis = false``, the earlier variant (alert hysteresis
+   only, stateless resolutions);
+2. if any displayed alert is level ≥ 2: turns clockwise toward the right-hand (persistent)
+   resolution if it is finite, else counter-clockwise toward the left-hand one if finite, else
+   holds its track;
 3. otherwise resumes toward its destination (:func:`aamverify.sim._resume_command`).
 
 Then every aircraft flies its command over the interval in closed form and arrivals are checked
@@ -21,11 +25,17 @@ import numpy as np
 from numba import njit
 
 from aamverify.daa.kernels import (
+    EDGE_WIDTH,
+    MAX_EDGES,
+    NB,
+    P_BANDS_HYSTERESIS,
     K,
+    band_state_reset,
     conflict_intervals,
     hysteresis_init,
     hysteresis_step,
     resolutions,
+    stateful_step,
 )
 from aamverify.sim import _arrivals, _resume_command, _start, _turn_toward, position_in_interval
 
@@ -40,8 +50,12 @@ def simulate_daa_kernel(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray, 
     k_max, state, turn, turn_time, alert, end_step, arrived = _start(origins, dests, fp)
     n = origins.shape[0]
     hyst = np.empty((n, n, K))
+    scal = np.empty((n, NB))
+    edges = np.empty((n, MAX_EDGES, EDGE_WIDTH))
+    stateful = p[P_BANDS_HYSTERESIS] > 0.0
     for i in range(n):
         hyst[i] = hysteresis_init(n)
+        band_state_reset(scal[i])
     rows = np.empty((n, 4))  # [x, y, vx, vy] of every aircraft at the current instant
     own = np.empty(4)
     k_end = k_max
@@ -64,13 +78,11 @@ def simulate_daa_kernel(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray, 
                 if j != i and not arrived[j]:
                     m += 1
             traffic = np.empty((m, 4))
-            pair = np.empty((m, K))
             ids = np.empty(m, dtype=np.int64)
             q = 0
             for j in range(n):
                 if j != i and not arrived[j]:
                     traffic[q] = rows[j]
-                    pair[q] = hyst[i, j]
                     ids[q] = j
                     q += 1
             s, tt = 0, 0.0
@@ -78,14 +90,24 @@ def simulate_daa_kernel(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray, 
             if m > 0:
                 for c in range(4):
                     own[c] = rows[i, c]
-                intervals = conflict_intervals(own, traffic, p)
-                levels = hysteresis_step(pair, intervals, t, p)
-                for q in range(m):
-                    hyst[i, ids[q]] = pair[q]
-                    if levels[q] > top:
-                        top = levels[q]
+                if stateful:
+                    out = stateful_step(hyst[i], ids, scal[i], edges[i], own, traffic, t, p)
+                    levels, right, left = out[0], out[4], out[5]
+                    for q in range(m):
+                        top = max(top, levels[q])
+                else:
+                    # The earlier variant: alert hysteresis only, stateless resolutions.
+                    pair = np.empty((m, K))
+                    for q in range(m):
+                        pair[q] = hyst[i, ids[q]]
+                    levels = hysteresis_step(pair, conflict_intervals(own, traffic, p), t, p)
+                    for q in range(m):
+                        hyst[i, ids[q]] = pair[q]
+                        top = max(top, levels[q])
+                    right, left = math.nan, math.nan
+                    if top >= 2:
+                        right, left = resolutions(own, traffic, levels, p)
                 if top >= 2:
-                    right, left = resolutions(own, traffic, levels, p)
                     if math.isfinite(right):
                         s, tt = _turn_toward(psi, right, 1, w, dt)
                     elif math.isfinite(left):

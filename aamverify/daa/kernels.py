@@ -43,6 +43,12 @@ Contract (all but ``params_array`` are ``@njit(cache=True)`` and callable from n
     hysteresis. Equal to the full bands' ``resolution_deg`` (a test holds them together).
     The ownship's ground speed must be > 0 (its track defines the lattice).
 
+``band_state_init() -> (scal float64[NB], edges float64[MAX_EDGES, EDGE_WIDTH])``,
+``band_state_reset(scal)``, ``stateful_step(alert, rows, scal, edges, own, traffic, t, p)``
+    One ownship's stateful DAIDALUS (bands and resolutions with hysteresis, the closed-loop
+    default): see :mod:`aamverify.daa.stateful`. ``alert`` is the ownship's table of
+    hysteresis rows (one per intruder it may meet), ``rows`` the row of each traffic aircraft.
+
 ``bands_core(own, traffic, levels, p)``
     The full bands: ``(low, high, region, right, left, recovery, recovery_time,
     recovery_distance, n_factor)`` (see :mod:`aamverify.daa.bands`).
@@ -75,6 +81,9 @@ from aamverify.daa.bands import (
 )
 from aamverify.daa.params import (
     NP,
+    P_BANDS_HYSTERESIS,
+    P_BANDS_PERSISTENCE,
+    P_PREF_DELTA,
     P_ALERT2,
     P_ALERT3,
     P_CA_FACTOR,
@@ -100,9 +109,23 @@ from aamverify.daa.params import (
     P_TURN_RATE,
     params_array,
 )
+from aamverify.daa.stateful import (
+    EDGE_WIDTH,
+    MAX_EDGES,
+    NB,
+    band_state_init,
+    band_state_reset,
+    stateful_step,
+)
 
 __all__ = [
+    "EDGE_WIDTH",
     "K",
+    "MAX_EDGES",
+    "NB",
+    "P_BANDS_HYSTERESIS",
+    "P_BANDS_PERSISTENCE",
+    "P_PREF_DELTA",
     "NP",
     "P_ALERT2",
     "P_ALERT3",
@@ -133,12 +156,15 @@ __all__ = [
     "S_MAX",
     "S_QUEUE",
     "alert_levels_raw",
+    "band_state_init",
+    "band_state_reset",
     "bands_core",
     "conflict_intervals",
     "hysteresis_init",
     "hysteresis_step",
     "params_array",
     "resolutions",
+    "stateful_step",
 ]
 
 
