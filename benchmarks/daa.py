@@ -1,6 +1,7 @@
 """DAA benchmarks: band computations per second, and (part ``sim``) scenarios per second.
 
     python benchmarks/daa.py [--part bands|sim|all] [--repeats N] [--shared DIR]
+                             [--variant stateful|alert-only]
 
 Part ``bands`` times, on the conformance encounters of ../shared (both DTHR files, 3,000
 encounters), single-threaded and after a warm-up that compiles every kernel:
@@ -136,9 +137,15 @@ def part_bands(args) -> None:
 
 
 def part_sim(args) -> None:
+    import dataclasses
+
     from aamverify.campaign import daa_setup, metrics_row, simulate_scenario
 
-    setup = daa_setup(load_model(None), args.set)
+    model = load_model(None)
+    if args.variant == "alert-only":
+        model = dataclasses.replace(model, daa=dataclasses.replace(model.daa,
+                                                                   bands_hysteresis=False))
+    setup = daa_setup(model, args.set)
     count = setup.family.count
     stride = max(1, count // args.sample)
     ids = list(range(0, count, stride))[: args.sample]
@@ -157,9 +164,9 @@ def part_sim(args) -> None:
     rc = statistics.median(cpu_rates)
     projected = count / (r * args.workers)
     projected_cpu = count / (rc * args.workers)
-    print(f"DAA simulator benchmark, {args.set}: {len(ids)} scenarios (ids 0, {stride}, "
-          f"{2 * stride}, ...), single thread, median of {args.repeats} after a {warm:.1f} s "
-          "warm-up")
+    print(f"DAA simulator benchmark ({args.variant} DAA), {args.set}: {len(ids)} scenarios "
+          f"(ids 0, {stride}, {2 * stride}, ...), single thread, median of {args.repeats} "
+          f"after a {warm:.1f} s warm-up")
     print(f"  scenarios per second per core          {r:10.2f} /s   (runs: "
           f"{', '.join(f'{x:.2f}' for x in rates)} /s; {1000 / r:.1f} ms each)")
     print(f"  scenarios per CPU second               {rc:10.2f} /s   (runs: "
@@ -179,6 +186,9 @@ def main(argv=None) -> int:
     ap.add_argument("--set", default="daa_u1.00nmi", help="part sim: the DAA set")
     ap.add_argument("--sample", type=int, default=100, help="part sim: scenario ids timed")
     ap.add_argument("--workers", type=int, default=2, help="part sim: workers of the projection")
+    ap.add_argument("--variant", choices=("stateful", "alert-only"), default="stateful",
+                    help="part sim: the closed loop's DAA: stateful bands and resolutions (the "
+                         "default) or the earlier alert-hysteresis-only variant")
     args = ap.parse_args(argv)
     if args.part in ("bands", "all"):
         part_bands(args)

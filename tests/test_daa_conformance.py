@@ -3,7 +3,6 @@ against the full bands, and the CLI's handling of bad input."""
 
 import json
 import math
-import os
 from functools import cache
 from pathlib import Path
 
@@ -15,23 +14,14 @@ from aamverify.daa.conformance import compare, compute, read_cases, summarize
 from aamverify.daa.kernels import alert_levels_raw, params_array, resolutions
 from aamverify.model import load_model
 
-
-def shared_dir() -> Path | None:
-    """../shared beside the repository, or $AAMVERIFY_SHARED."""
-    env = os.environ.get("AAMVERIFY_SHARED")
-    path = Path(env) if env else Path(__file__).resolve().parents[2] / "shared"
-    return path if (path / "conformance" / "daidalus").is_dir() else None
-
-
-FILES = {0.66: "dthr-0.66nmi.jsonl", 1.0: "dthr-1.00nmi.jsonl"}
+DATA = Path(__file__).resolve().parent / "data" / "daidalus"
+"""DAIDALUS's own answers, shipped with the tests (see its README)."""
+FILES = {0.66: "dthr-0.66nmi.jsonl.gz", 1.0: "dthr-1.00nmi.jsonl.gz"}
 
 
 @cache
 def cases_of(dthr: float):
-    shared = shared_dir()
-    if shared is None:
-        pytest.skip("../shared/conformance/daidalus not found (set AAMVERIFY_SHARED)")
-    return read_cases(shared / "conformance" / "daidalus" / FILES[dthr])
+    return read_cases(DATA / FILES[dthr])
 
 
 @cache
@@ -143,9 +133,7 @@ def test_cli_writes_the_expected_structure(tmp_path, capsys):
 
 
 def test_cli_scores_a_conformance_file(tmp_path, capsys):
-    if shared_dir() is None:
-        pytest.skip("../shared not found")
-    src = shared_dir() / "conformance" / "daidalus" / FILES[1.0]
+    src = DATA / FILES[1.0]
     code = main(["daa", "bands", "--input", str(src), "--json"])
     summary = json.loads(capsys.readouterr().out)
     assert code == 0 and summary["dthr_nmi"] == [1.0]

@@ -27,15 +27,20 @@ def register(groups: dict) -> None:
         "bands", epilog=EPILOG,
         help="alert levels, track bands, resolutions and recovery for each encounter "
              "(conformance JSONL)")
-    p.add_argument("--input", required=True, metavar="FILE.jsonl",
-                   help="encounters, one JSON object per line (ownship, traffic, optional "
-                        "config and expected)")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--input", metavar="FILE.jsonl",
+                     help="encounters, one JSON object per line (ownship, traffic, optional "
+                          "config and expected), each answered by a fresh stateless DAA")
+    src.add_argument("--series", metavar="FILE.jsonl[.gz]",
+                     help="stateful series, one per line (steps of one ownship over time), "
+                          "each played through one stateful DAA (hysteresis of alerts, bands "
+                          "and resolutions); plain or gzipped")
     p.add_argument("--dthr-nmi", type=float, default=None, metavar="NMI",
                    help="DTHR variant, one of the model's [daa] dthr_nmi (default: each "
                         "line's config, else 0.66)")
     p.add_argument("--output", metavar="OUT.jsonl",
-                   help="write one line per encounter with 'expected' set to the computed "
-                        "answer (whole or not at all)")
+                   help="write one line per encounter (or series) with 'expected' set to the "
+                        "computed answer (whole or not at all)")
     add_common(p, set_default=None)
     p.set_defaults(func=cmd_bands)
 
@@ -51,6 +56,8 @@ def cmd_bands(args: argparse.Namespace) -> int:
     )
     from aamverify.daa.params import params_array
 
+    if args.series is not None:
+        return cmd_series(args)
     model = load_model_arg(args)
     allowed = ", ".join(f"{d:g}" for d in model.daa.dthr_nmi)
     if args.dthr_nmi is not None and args.dthr_nmi not in model.daa.dthr_nmi:
@@ -120,4 +127,77 @@ def cmd_bands(args: argparse.Namespace) -> int:
             tail = f"  misses: {', '.join(misses[:5])}{' ...' if len(misses) > 5 else ''}" \
                 if misses else ""
             print(f"  {label:42s} {c['ok']:5d}/{len(scored)}  {c['percent']:7.3f} %{tail}")
+    return EXIT_OK
+
+
+_SERIES_LABELS = {"levels": "alert levels exact", "bands": "bands, every edge within 1e-3 deg",
+                  "resolutions": "resolutions within 1e-3 deg",
+                  "recovery": "recovery (0.5 s, n_factor exact)",
+                  "decision": "Fig. 4 decision (not graded)"}
+
+
+def cmd_series(args: argparse.Namespace) -> int:
+    """``daa bands --series``: play each series through one stateful DAA; score it."""
+    from aamverify.daa.conformance import (
+        compute_series,
+        config_dthr_nmi,
+        read_series,
+        score_series,
+        series_line,
+    )
+    from aamverify.daa.params import params_array
+
+    model = load_model_arg(args)
+    allowed = ", ".join(f"{d:g}" for d in model.daa.dthr_nmi)
+    if args.dthr_nmi is not None and args.dthr_nmi not in model.daa.dthr_nmi:
+        raise InputError(f"--dthr-nmi {args.dthr_nmi:g} is not allowed: allowed one of the "
+                         f"model's [daa] dthr_nmi: {allowed} (nmi)")
+    if args.output:
+        check_writable(args.output, "--output")
+    series = read_series(args.series)
+    dthrs = []
+    for s in series:
+        d = args.dthr_nmi if args.dthr_nmi is not None else config_dthr_nmi(s)
+        d = 0.66 if d is None else d
+        if d not in model.daa.dthr_nmi:
+            raise InputError(f"{args.series} line {s.line}: config {s.config!r} names DTHR "
+                             f"{d:g} nmi: allowed one of the model's [daa] dthr_nmi: {allowed} "
+                             f"(nmi), or pass --dthr-nmi")
+        dthrs.append(d)
+    params = {d: params_array(model.daa, d, model.aircraft.ground_speed_mps,
+                              model.aircraft.turn_rate_deg_s) for d in set(dthrs)}
+    compute_series(series[0], params[dthrs[0]])  # load (or compile) the kernels
+    start = time.perf_counter()
+    results = [compute_series(s, params[d]) for s, d in zip(series, dthrs, strict=True)]
+    seconds = time.perf_counter() - start
+    try:
+        score = score_series(series, results)
+    except (KeyError, TypeError, IndexError, AttributeError, ValueError):
+        raise InputError(f"{args.series}: an 'expected' is malformed: allowed the stateful "
+                         f"conformance format (see docs/daa.md)") from None
+    if args.output:
+        write_lines(args.output, (series_line(s, r) for s, r in zip(series, results,
+                                                                     strict=True)))
+    steps = sum(len(s.steps) for s in series)
+    summary = {"series_file": args.series, "series": len(series), "steps": steps,
+               "dthr_nmi": sorted(set(dthrs)), "seconds": round(seconds, 3),
+               "output": args.output}
+    if score["steps"]:
+        summary["conformance"] = score
+    if args.json:
+        print_json(summary)
+        return EXIT_OK
+    print(f"{len(series)} series, {steps} steps (DTHR "
+          f"{', '.join(f'{d:g}' for d in sorted(set(dthrs)))} nmi) played in {seconds:.2f} s "
+          f"(kernels loaded)" + (f", written to {args.output}" if args.output else ""))
+    if score["steps"]:
+        print(f"conformance against 'expected' ({score['steps']} steps):")
+        for key, label in _SERIES_LABELS.items():
+            c = score[key]
+            misses = c["misses"]
+            tail = f"  misses: {', '.join(misses[:3])}{' ...' if len(misses) > 3 else ''}" \
+                if misses else ""
+            print(f"  {label:42s} {c['ok']:6d}/{score['steps']}  {c['percent']:7.3f} %{tail}")
+        verdict = "conformant" if score["conformant"] else "NOT conformant"
+        print(f"  {verdict} (alerts 100 %, bands, resolutions and recovery >= 99.5 % of steps)")
     return EXIT_OK

@@ -68,6 +68,7 @@ __all__ = [
     "band_gaps",
     "bands_core",
     "current_track_clear",
+    "may_band",
     "ranges_from_gaps",
     "resolutions_from_ranges",
 ]
@@ -739,6 +740,31 @@ def band_gaps(own: np.ndarray, traffic: np.ndarray, levels: np.ndarray,
         else:
             regions[g] = NONE
     return regions, maxk, closed, recovery, rtime, rdist, nfactor
+
+
+@njit(cache=True)
+def may_band(own: np.ndarray, traffic: np.ndarray, iv: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """A cheap sufficient test per intruder that it takes no part in the bands (False): it is
+    no conflict aircraft even at the early alerting times, and it is too far to enter the
+    well-clear volume within any peripheral window (the longest turn plus the level-2 alerting
+    time, plus a step). Inside the volume ``r <= DTHR + TTHR |v_rel|``, and the range closes at
+    most at ``|v_own| + |v_int|``. Intruders for which it is False can be left out of
+    :func:`band_gaps` without changing any region (they are neither members nor recovery
+    aircraft)."""
+    n = traffic.shape[0]
+    out = np.ones(n, dtype=np.bool_)
+    early = max(p[P_EARLY2], p[P_EARLY3], p[P_ALERT2], p[P_ALERT3])
+    horizon = max(p[P_ALERT2], p[P_ALERT3]) + p[P_MAX_RIGHT] / p[P_TURN_RATE] \
+        + 2.0 * p[P_STEP] / p[P_TURN_RATE] + 1.0
+    gs = math.hypot(own[2], own[3])
+    for a in range(n):
+        if conflict_before(iv[a, 0], iv[a, 1], early):
+            continue
+        vrel = gs + math.hypot(traffic[a, 2], traffic[a, 3])
+        r = math.hypot(own[0] - traffic[a, 0], own[1] - traffic[a, 1])
+        if r > p[P_DTHR] + vrel * (p[P_TTHR] + horizon) + 1.0:
+            out[a] = False
+    return out
 
 
 @njit(cache=True)

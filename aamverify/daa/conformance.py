@@ -20,19 +20,31 @@ from typing import Any
 
 import numpy as np
 
-from aamverify.daa.bands import direction_bands
+from aamverify.daa.alerting import K, conflict_intervals, hysteresis_init
+from aamverify.daa.bands import REGION_NAMES, direction_bands
+from aamverify.daa.stateful import band_state_init, stateful_step
+from aamverify.daa.wellclear import conflict
 from aamverify.errors import InputError
 
 __all__ = [
+    "SERIES_KEYS",
+    "SERIES_TARGET_PERCENT",
     "STATE_KEYS",
     "Case",
+    "Series",
+    "Step",
     "CaseScore",
     "compare",
     "compute",
+    "compute_series",
     "config_dthr_nmi",
+    "fig4_decision",
     "parse_cases",
     "read_cases",
+    "read_series",
     "result_line",
+    "score_series",
+    "series_line",
     "summarize",
 ]
 
@@ -76,19 +88,9 @@ class Case:
 
 
 def read_cases(path: str | Path) -> list[Case]:
-    """Read and validate a conformance JSONL file; InputError names the line and the rule."""
-    src = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(f"{src}: no such input file") from None
-    except IsADirectoryError:
-        raise InputError(f"{src}: is a folder, not a JSON-lines input file") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{src}: not UTF-8 text; allowed a JSON-lines file") from None
-    except OSError as exc:
-        raise InputError(f"{src}: cannot read the input file ({exc.strerror})") from None
-    return parse_cases(text.splitlines(), src)
+    """Read and validate a conformance JSONL file (plain or gzipped); InputError names the line
+    and the rule."""
+    return parse_cases(_read_text(path).splitlines(), str(path))
 
 
 def parse_cases(lines: Iterable[str], src: str = "<input>") -> list[Case]:
@@ -159,7 +161,7 @@ def _state(obj: Any, where: str) -> tuple[float, float, float, float]:
     return values[0], values[1], values[2], values[3]
 
 
-def config_dthr_nmi(case: Case) -> float | None:
+def config_dthr_nmi(case: Case | Series) -> float | None:
     """The DTHR a case's ``config`` names (``"dthr-0.66nmi"`` -> 0.66), None without one."""
     if case.config is None:
         return None
@@ -445,10 +447,10 @@ def _parse_series(text: str, number: int, src: str) -> Series:
             raise InputError(f"{at}: traffic ids repeat ({', '.join(ids)}): allowed distinct "
                              f"ids, one per intruder")
         expected = st.get("expected")
-        if expected is not None:
-            if not isinstance(expected, dict) or any(k2 not in expected for k2 in SERIES_KEYS):
-                raise InputError(f"{at}: expected must be an object with "
-                                 f"{', '.join(SERIES_KEYS)}")
+        if expected is not None and (
+                not isinstance(expected, dict) or any(k2 not in expected for k2 in SERIES_KEYS)):
+            raise InputError(f"{at}: expected must be an object with "
+                             f"{', '.join(SERIES_KEYS)}")
         steps.append(Step(float(t), oid, own, traffic, ids, expected, st))
     name = str(data.get("series", f"line{number}"))
     return Series(line=number, name=name, config=config, steps=tuple(steps), raw=data)
@@ -474,9 +476,6 @@ def fig4_decision(levels: Sequence[int], right: float, left: float) -> str:
 
 def compute_series(series: Series, p: np.ndarray) -> list[dict[str, Any]]:
     """DAIDALUS-format answers of one series played through one stateful DAA object."""
-    from aamverify.daa.alerting import K, hysteresis_init
-    from aamverify.daa.stateful import band_state_init, stateful_step
-
     scal, edges = band_state_init()
     rows_of: dict[str, int] = {}
     alert = np.empty((0, K))
@@ -496,10 +495,6 @@ def compute_series(series: Series, p: np.ndarray) -> list[dict[str, Any]]:
         traffic = np.ascontiguousarray(np.array(step.traffic, dtype=np.float64).reshape(-1, 4))
         (levels, lo, hi, rg, res_r, res_l, raw_r, raw_l, pref, recovery, rtime, rdist,
          nfactor) = stateful_step(alert, rows, scal, edges, own, traffic, step.time_s, p)
-        from aamverify.daa.alerting import conflict_intervals
-        from aamverify.daa.bands import REGION_NAMES
-        from aamverify.daa.wellclear import conflict
-
         iv = conflict_intervals(own, traffic, p)
         rec = None
         if recovery:
@@ -520,4 +515,55 @@ def compute_series(series: Series, p: np.ndarray) -> list[dict[str, Any]]:
             "recovery": rec,
             "decision": fig4_decision(lv, res_r, res_l),
         })
+    return out
+
+
+SERIES_TARGET_PERCENT = 99.5
+"""Share of steps that bands, resolutions and recovery must match (alerts: all of them)."""
+
+
+def series_line(series: Series, results: Sequence[dict[str, Any]]) -> str:
+    """One output line: the series with each step's ``expected`` (and ``decision``) set."""
+    out = {k: v for k, v in series.raw.items() if k != "steps"}
+    steps = []
+    for step, r in zip(series.steps, results, strict=True):
+        st = {k: v for k, v in step.raw.items() if k not in ("expected", "decision")}
+        st["expected"] = {k: v for k, v in r.items() if k != "decision"}
+        st["decision"] = r["decision"]
+        steps.append(st)
+    out["steps"] = steps
+    return json.dumps(out, separators=(",", ":"))
+
+
+def score_series(series: Sequence[Series],
+                 results: Sequence[Sequence[dict[str, Any]]]) -> dict[str, Any]:
+    """Per-step grading of daa-spec (alerts exact; bands and resolutions within 1e-3 deg;
+    recovery), with the series that miss each criterion and the conformance verdict."""
+    keys = ("levels", "bands", "resolutions", "recovery", "decision")
+    ok = dict.fromkeys(keys, 0)
+    misses: dict[str, list[str]] = {k: [] for k in keys}
+    steps = 0
+    for s, res in zip(series, results, strict=True):
+        for k, (step, r) in enumerate(zip(s.steps, res, strict=True)):
+            if step.expected is None:
+                continue
+            steps += 1
+            e = step.expected
+            c = compare(f"{s.name}#{k}", r, e)
+            got = {"levels": c.levels, "bands": c.bands_exact,
+                   "resolutions": c.resolutions_exact, "recovery": c.recovery,
+                   "decision": r["decision"] == step.raw.get("decision", r["decision"])}
+            for key, good in got.items():
+                if good:
+                    ok[key] += 1
+                elif f"{s.name}" not in misses[key]:
+                    misses[key].append(s.name)
+    out: dict[str, Any] = {"steps": steps}
+    for key in keys:
+        out[key] = {"ok": ok[key],
+                    "percent": round(100.0 * ok[key] / steps, 3) if steps else 0.0,
+                    "misses": misses[key]}
+    out["conformant"] = bool(steps) and ok["levels"] == steps and all(
+        100.0 * ok[k] / steps >= SERIES_TARGET_PERCENT for k in ("bands", "resolutions",
+                                                                 "recovery"))
     return out

@@ -81,11 +81,10 @@ from aamverify.daa.bands import (
 )
 from aamverify.daa.params import (
     NP,
-    P_BANDS_HYSTERESIS,
-    P_BANDS_PERSISTENCE,
-    P_PREF_DELTA,
     P_ALERT2,
     P_ALERT3,
+    P_BANDS_HYSTERESIS,
+    P_BANDS_PERSISTENCE,
     P_CA_FACTOR,
     P_DTHR,
     P_EARLY2,
@@ -101,6 +100,7 @@ from aamverify.daa.params import (
     P_NMAC,
     P_NMAC_V,
     P_PERSISTENCE,
+    P_PREF_DELTA,
     P_REC_RESOLUTION,
     P_REC_STABILITY,
     P_SPEED,

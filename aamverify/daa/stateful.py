@@ -43,6 +43,7 @@ from aamverify.daa.bands import (
     _to_the_left,
     _track,
     band_gaps,
+    may_band,
     ranges_from_gaps,
 )
 from aamverify.daa.params import (
@@ -125,12 +126,12 @@ def band_state_reset(scal: np.ndarray) -> None:
 
 @njit(cache=True, inline="always")
 def _conflict_band(r: int) -> bool:
-    return r == FAR or r == MID or r == NEAR
+    return r in (FAR, MID, NEAR)
 
 
 @njit(cache=True, inline="always")
 def _resolution_band(r: int) -> bool:
-    return r == NONE or r == RECOVERY
+    return r in (NONE, RECOVERY)
 
 
 @njit(cache=True, inline="always")
@@ -403,10 +404,7 @@ def _raw_resolutions(lo: np.ndarray, hi: np.ndarray, rg: np.ndarray, trk: float,
     il = idx
     left = -math.inf
     while il >= 0 and _corrective_or_worse(rg[il]):
-        if _to_the_left(lo[il], trk):
-            il = last if il == 0 else il - 1
-        else:
-            il = -1
+        il = (last if il == 0 else il - 1) if _to_the_left(lo[il], trk) else -1
         if il == idx:
             il = -1
     if il >= 0 and rg[il] != UNKNOWN:
@@ -414,10 +412,7 @@ def _raw_resolutions(lo: np.ndarray, hi: np.ndarray, rg: np.ndarray, trk: float,
     iu = idx
     right = math.inf
     while iu <= last and _corrective_or_worse(rg[iu]):
-        if _to_the_left(trk, hi[iu]):
-            iu = 0 if iu == last else iu + 1
-        else:
-            iu = last + 1
+        iu = (0 if iu == last else iu + 1) if _to_the_left(trk, hi[iu]) else last + 1
         if iu == idx:
             iu = last + 1
     if iu <= last and rg[iu] != UNKNOWN:
@@ -510,12 +505,14 @@ def _preferred_direction(scal: np.ndarray, trk: float, t: float, nfactor: int,
         if p[P_HYST_TIME] <= 0.0 or math.isnan(t_dir) or t < t_dir or delta <= 0.0:
             scal[B_PREF] = 1.0 if actual else 0.0
             scal[B_T_DIR] = t
-        elif t - t_dir < p[P_PERSISTENCE] or abs(d_r - d_l) < delta:
-            pass
-        elif (pref and scal[B_NF_L] > scal[B_NF_R]) or (not pref and scal[B_NF_R] > scal[B_NF_L]):
-            pass
-        elif pref != actual:
-            _switch_direction(scal, actual, t, nfactor)
+        else:
+            # Kept while young, while both sides are within delta of each other, or when the
+            # other side has the greater n_factor; otherwise a change of side switches.
+            keep = (t - t_dir < p[P_PERSISTENCE] or abs(d_r - d_l) < delta
+                    or (pref and scal[B_NF_L] > scal[B_NF_R])
+                    or (not pref and scal[B_NF_R] > scal[B_NF_L]))
+            if not keep and pref != actual:
+                _switch_direction(scal, actual, t, nfactor)
 
 
 # ------------------------------------------------------------------------------------------
@@ -554,10 +551,30 @@ def stateful_step(alert: np.ndarray, rows: np.ndarray, scal: np.ndarray, edges: 
         alert[rows[q]] = pair[q]
         if not pair[q, S_INIT_TIME] < t:
             band_levels[q] = 0
-    regions, maxk, closed, recovery, rtime, rdist, nfactor = band_gaps(own, traffic,
-                                                                       band_levels, p)
     trk = _track(own[2], own[3])
-    rlo, rhi, rrg = ranges_from_gaps(regions, trk, p[P_STEP], maxk, closed)
+    near = may_band(own, traffic, intervals, p)
+    kept = 0
+    for q in range(m):
+        kept += near[q]
+    if kept == 0:
+        # No intruder can take part in any band: the raw bands are NONE all round.
+        rlo = np.zeros(1)
+        rhi = np.full(1, TWO_PI)
+        rrg = np.full(1, NONE, dtype=np.int64)
+        recovery, rtime, rdist, nfactor = False, math.nan, math.nan, -1
+    else:
+        # Intruders too far to take part are left out (the same regions, less work).
+        sub = np.empty((kept, 4))
+        sub_levels = np.empty(kept, dtype=np.int64)
+        j = 0
+        for q in range(m):
+            if near[q]:
+                sub[j] = traffic[q]
+                sub_levels[j] = band_levels[q]
+                j += 1
+        regions, maxk, closed, recovery, rtime, rdist, nfactor = band_gaps(own, sub,
+                                                                           sub_levels, p)
+        rlo, rhi, rrg = ranges_from_gaps(regions, trk, p[P_STEP], maxk, closed)
     nr = rlo.shape[0]
     cap = nr + 8 + 2 * int(scal[B_NEDGES])
     val = np.empty(cap, dtype=np.float64)
