@@ -1,6 +1,6 @@
 """DAA benchmarks: band computations per second, and (part ``sim``) scenarios per second.
 
-    python benchmarks/daa.py [--part bands|sim|all] [--repeats N] [--shared DIR]
+    python benchmarks/daa.py [--part bands|stateful|sim|all] [--repeats N] [--shared DIR]
                              [--variant stateful|alert-only]
 
 Part ``bands`` times, on the conformance encounters of ../shared (both DTHR files, 3,000
@@ -12,6 +12,9 @@ encounters), single-threaded and after a warm-up that compiles every kernel:
 * the same over the encounters that alert (level >= 2), where no shortcut applies.
 
 Each figure is the median of ``--repeats`` runs (default 5).
+
+Part ``stateful`` plays the shipped stateful conformance files (tests/data/daidalus) through
+the stateful DAA and prints calls per CPU second (median of ``--repeats``).
 
 Part ``sim`` simulates a fixed sample of scenario ids of ``--set`` (every ``stride``-th id, the
 same every run) with the closed-loop DAA, after a numba warm-up, ``--repeats`` times in one
@@ -178,9 +181,32 @@ def part_sim(args) -> None:
           "(wall-time figures are slower on a busy machine)")
 
 
+def part_stateful(args) -> None:
+    """Stateful calls per second: both shipped hysteresis files played series by series."""
+    from aamverify.daa.conformance import compute_series, read_series
+
+    model = load_model(None)
+    data = ROOT / "tests" / "data" / "daidalus"
+    for dthr, name in ((0.66, "hysteresis-0.66nmi.jsonl.gz"), (1.0, "hysteresis-1.00nmi.jsonl.gz")):
+        series = read_series(data / name)
+        p = kx.params_array(model.daa, dthr, model.aircraft.ground_speed_mps,
+                            model.aircraft.turn_rate_deg_s)
+        compute_series(series[0], p)
+        steps = sum(len(s.steps) for s in series)
+        runs = []
+        for _ in range(args.repeats):
+            c0 = time.process_time()
+            for s in series:
+                compute_series(s, p)
+            runs.append(steps / (time.process_time() - c0))
+        print(f"stateful DAA, {name}: {steps} calls in {len(series)} series, median "
+              f"{statistics.median(runs):,.0f} calls per CPU second (runs: "
+              f"{', '.join(f'{r:,.0f}' for r in runs)}; Python driver included)")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--part", choices=("bands", "sim", "all"), default="all")
+    ap.add_argument("--part", choices=("bands", "stateful", "sim", "all"), default="all")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--shared", help="the shared folder (default ../shared or $AAMVERIFY_SHARED)")
     ap.add_argument("--set", default="daa_u1.00nmi", help="part sim: the DAA set")
@@ -192,6 +218,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.part in ("bands", "all"):
         part_bands(args)
+    if args.part in ("stateful", "all"):
+        part_stateful(args)
     if args.part in ("sim", "all"):
         part_sim(args)
     return 0
