@@ -745,12 +745,15 @@ def band_gaps(own: np.ndarray, traffic: np.ndarray, levels: np.ndarray,
 @njit(cache=True)
 def may_band(own: np.ndarray, traffic: np.ndarray, iv: np.ndarray, p: np.ndarray) -> np.ndarray:
     """A cheap sufficient test per intruder that it takes no part in the bands (False): it is
-    no conflict aircraft even at the early alerting times, and it is too far to enter the
-    well-clear volume within any peripheral window (the longest turn plus the level-2 alerting
-    time, plus a step). Inside the volume ``r <= DTHR + TTHR |v_rel|``, and the range closes at
-    most at ``|v_own| + |v_int|``. Intruders for which it is False can be left out of
-    :func:`band_gaps` without changing any region (they are neither members nor recovery
-    aircraft)."""
+    no conflict aircraft even at the early alerting times, and it cannot enter the well-clear
+    volume within any peripheral window (the longest turn plus the level-2 alerting time, plus
+    a step). Inside the volume ``r <= DTHR + TTHR |v_rel|`` with ``|v_rel| <= |v_own| +
+    |v_int|``; whatever the ownship's manoeuvre it stays within ``|v_own| t`` of where it is, so
+    the range at ``t`` is at least ``|d + v_int t| - |v_own| t`` (``d`` the intruder's offset),
+    a convex function of ``t`` that decreases all along when ``|v_int| <= |v_own|`` (then its
+    minimum is at the window's end; otherwise the cruder ``|d| - (|v_own| + |v_int|) t``).
+    Intruders for which it is False can be left out of :func:`band_gaps` without changing any
+    region (they are neither members nor recovery aircraft)."""
     n = traffic.shape[0]
     out = np.ones(n, dtype=np.bool_)
     early = max(p[P_EARLY2], p[P_EARLY3], p[P_ALERT2], p[P_ALERT3])
@@ -760,9 +763,14 @@ def may_band(own: np.ndarray, traffic: np.ndarray, iv: np.ndarray, p: np.ndarray
     for a in range(n):
         if conflict_before(iv[a, 0], iv[a, 1], early):
             continue
-        vrel = gs + math.hypot(traffic[a, 2], traffic[a, 3])
-        r = math.hypot(own[0] - traffic[a, 0], own[1] - traffic[a, 1])
-        if r > p[P_DTHR] + vrel * (p[P_TTHR] + horizon) + 1.0:
+        gi = math.hypot(traffic[a, 2], traffic[a, 3])
+        dx, dy = traffic[a, 0] - own[0], traffic[a, 1] - own[1]
+        if gi <= gs:
+            closest = math.hypot(dx + traffic[a, 2] * horizon,
+                                 dy + traffic[a, 3] * horizon) - gs * horizon
+        else:
+            closest = math.hypot(dx, dy) - (gs + gi) * horizon
+        if closest > p[P_DTHR] + (gs + gi) * p[P_TTHR] + 1.0:
             out[a] = False
     return out
 
