@@ -2,17 +2,26 @@
 
 Each concept's commands live in their own module here and ``register`` themselves into the
 command groups below. Exit codes: 0 success (PROVED), 1 COUNTEREXAMPLE, 2 bad input or usage,
-3 UNKNOWN.
+3 UNKNOWN, 70 internal error (a bug in aamverify: one line, the traceback only with ``--debug``).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import traceback
 from collections.abc import Sequence
 
 from aamverify.cli import campaign, collaborative, daa, scenarios, simulate_daa, strategic
-from aamverify.cli.common import DESCRIPTION, EPILOG, EXIT_INPUT, Parser, version_text
+from aamverify.cli.common import (
+    DESCRIPTION,
+    EPILOG,
+    EXIT_INPUT,
+    EXIT_INTERNAL,
+    Parser,
+    version_text,
+)
 from aamverify.errors import InputError
 
 GROUPS = {
@@ -31,6 +40,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = Parser(prog="aamverify", description=DESCRIPTION, epilog=EPILOG,
                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=version_text())
+    parser.add_argument("--debug", action="store_true",
+                        help="on an internal error, print the traceback (allowed anywhere on the "
+                             "command line)")
     root = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     groups = {"root": root}
     for name, text in GROUPS.items():
@@ -42,9 +54,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the console script; returns the exit code."""
+    """Entry point of the console script; returns the exit code.
+
+    Bad input is exit 2 with one line; anything else that escapes a command is a bug in
+    aamverify: exit 70 (``EXIT_INTERNAL``) with one line, never a verdict's code, and the
+    traceback only with ``--debug``."""
+    args_in = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in args_in
+    args_in = [a for a in args_in if a != "--debug"]
     try:
-        args = build_parser().parse_args(argv)
+        args = build_parser().parse_args(args_in)
         return args.func(args)
     except InputError as err:
         print(f"aamverify: error: {err}", file=sys.stderr)
@@ -52,6 +71,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("aamverify: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader went away (``aamverify ... | head``)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
+    except Exception as err:  # noqa: BLE001 - the one place that turns a bug into exit 70
+        if debug:
+            traceback.print_exc()
+        text = " ".join(str(err).split())[:300]
+        print(f"aamverify: internal error (a bug, not a verdict): {type(err).__name__}: {text} "
+              "(rerun with --debug for the traceback)", file=sys.stderr)
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":

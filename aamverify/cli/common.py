@@ -7,24 +7,32 @@ import argparse
 import json
 import os
 import sys
+from typing import NoReturn
 
 from aamverify.errors import InputError
 from aamverify.verdict import Verdict
 
 EXIT_OK, EXIT_COUNTEREXAMPLE, EXIT_INPUT, EXIT_UNKNOWN = 0, 1, 2, 3
+EXIT_INTERNAL = 70
+"""An internal error: a bug in aamverify, never a verdict (70 is sysexits' EX_SOFTWARE)."""
+MAX_WORKERS = max(64, os.cpu_count() or 1)
+"""The most worker processes ``--workers`` takes: 64, or the cores if there are more."""
 VERDICT_EXIT = {Verdict.PROVED: EXIT_OK, Verdict.COUNTEREXAMPLE: EXIT_COUNTEREXAMPLE,
                 Verdict.UNKNOWN: EXIT_UNKNOWN}
 
 DESCRIPTION = ("Proofs, simulation and search for traffic coordination in hexagonal-cell "
                "low-altitude airspace.")
 EPILOG = """exit codes: 0 success / PROVED, 1 COUNTEREXAMPLE, 2 bad input or usage, 3 UNKNOWN
-(a solver limit; never reported as PROVED)."""
+(a solver limit; never reported as PROVED), 70 internal error (a bug; --debug shows the
+traceback)."""
 
 
 class Parser(argparse.ArgumentParser):
     """argparse that reports a usage error as one line and exit code 2."""
 
-    def error(self, message: str) -> None:  # type: ignore[override]
+    def error(self, message: str) -> NoReturn:
+        if message.startswith("argument ") and message.endswith("expected one argument"):
+            message += " (a value that starts with '-' is written --flag=VALUE)"
         raise InputError(f"{self.prog}: {message} (see --help)")
 
 
@@ -35,6 +43,18 @@ def positive_int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"{value} is out of range: allowed >= 1")
+    return value
+
+
+def worker_count(text: str) -> int:
+    """``--workers K``: an integer in 1..MAX_WORKERS."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if not 1 <= value <= MAX_WORKERS:
+        raise argparse.ArgumentTypeError(f"{value} is out of range: allowed 1..{MAX_WORKERS} "
+                                         "worker processes")
     return value
 
 

@@ -17,6 +17,7 @@ from aamverify.cli.common import (
     print_json,
     progress_bar,
     scenario_id,
+    worker_count,
     workers_of,
     write_lines,
 )
@@ -40,8 +41,8 @@ def register(groups: dict) -> None:
     cover.add_argument("--sample", type=positive_int, metavar="N",
                        help="cover N scenarios drawn with --seed")
     p.add_argument("--seed", type=int, default=0, help="seed of --sample (default 0)")
-    p.add_argument("--workers", type=positive_int, default=None, metavar="K",
-                   help="worker processes (default: all cores)")
+    p.add_argument("--workers", type=worker_count, default=None, metavar="K",
+                   help="worker processes, 1..64 or the cores if more (default: all cores)")
     p.add_argument("--time-limit", type=float, default=30.0, metavar="S",
                    help="CP-SAT limit per solve in seconds; hitting it is UNKNOWN (default 30)")
     p.add_argument("--out", metavar="FILE",
@@ -55,7 +56,8 @@ def register(groups: dict) -> None:
     p.add_argument("--validity-only", action="store_true",
                    help="audit only that each plan is valid with its claimed objective "
                         "(skips the Z3 re-proofs of optimality)")
-    p.add_argument("--workers", type=positive_int, default=None, metavar="K")
+    p.add_argument("--workers", type=worker_count, default=None, metavar="K",
+                   help="worker processes, 1..64 or the cores if more (default: all cores)")
     add_common(p)
     p.set_defaults(func=cmd_check)
 
