@@ -187,7 +187,7 @@ def test_trace_export_and_replay_through_the_cli(faithful, tmp_path, capsys):
     data = json.loads(path.read_text())
     data["events"][3]["cell"] = 0  # tamper: the replay must notice
     path.write_text(json.dumps(data))
-    assert main(["simulate", "collaborative", "--trace", str(path)]) == 1
+    assert main(["simulate", "collaborative", "--trace", str(path)]) == 2
     assert "DIFFER" in capsys.readouterr().err
 
 

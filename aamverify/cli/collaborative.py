@@ -78,20 +78,26 @@ def _parse_list(text: str, flag: str, kind=float) -> list:
 def cmd_simulate(args: argparse.Namespace) -> int:
     from aamverify.collaborative.explicit import instance
     from aamverify.collaborative.timing import weak_orders
-    from aamverify.collaborative.trace import make_trace, read_trace, write_trace
+    from aamverify.collaborative.trace import (
+        load_trace,
+        make_trace,
+        recorded_differences,
+        write_trace,
+    )
     from aamverify.scenarios import family_of
 
     if args.out:
         check_writable(args.out)
     if args.trace:
-        trace, recorded = read_trace(args.trace)
-        same = trace.to_json()["events"] == recorded
+        trace, data = load_trace(args.trace)
+        differ = recorded_differences(trace, data)
+        if differ:  # not a counterexample: the file does not say what its replay does
+            verb = "DIFFERS" if len(differ) == 1 else "DIFFER"
+            raise InputError(f"replay of {args.trace}: the recorded {' and '.join(differ)} "
+                             f"{verb} from the replay's: allowed a trace file as written "
+                             "(unedited, by this version of aamverify)")
         _print_trace(trace, args.json)
-        if not same:
-            print(f"replay of {args.trace}: the events DIFFER from the recorded ones",
-                  file=sys.stderr)
-            return 1
-        print(f"replay of {args.trace}: the same {len(recorded)} events"
+        print(f"replay of {args.trace}: the same {len(data['events'])} events and result"
               f"{'' if trace.violated is None else ', the same violation'}", file=sys.stderr)
         return EXIT_OK if trace.violated is None else 1
     protocol = _protocol(args)
@@ -104,7 +110,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     scenario = family.unrank(family.check_id(args.scenario))
     regular = scenario.n_aircraft - (1 if scenario.intruder else 0)
     offsets = None
-    if args.offsets:
+    if args.offsets is not None:
         secs = _parse_list(args.offsets, "--offsets")
         cell = model.cell_time_s
         if len(secs) != regular or not all(0 <= s < cell for s in secs):
@@ -114,7 +120,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         offsets = tuple(distinct.index(s) for s in secs)  # the weak order: all that matters
         assert offsets in weak_orders(regular)
     ranks = None
-    if args.priority:
+    if args.priority is not None:
         order = _parse_list(args.priority, "--priority", int)
         n = scenario.n_aircraft
         if sorted(order) != list(range(n)):

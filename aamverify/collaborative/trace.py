@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from aamverify.airspace import HexLattice
 from aamverify.collaborative import semantics as sem
 from aamverify.collaborative.explicit import Instance, initial_headings, play, tables_of
 from aamverify.collaborative.protocol import Protocol, load_protocol
@@ -115,48 +116,123 @@ def write_trace(trace: Trace, path: str | Path) -> None:
     tmp.replace(path)
 
 
-def read_trace(path: str | Path) -> tuple[Trace, list[dict]]:
+def _int(value: object, what: str, lo: int, hi: int) -> int:
+    """A JSON integer (not a bool) in ``lo..hi``, or one InputError naming it."""
+    if not isinstance(value, int) or isinstance(value, bool) or not lo <= value <= hi:
+        raise InputError(f"{what} {value!r}: allowed an integer in {lo}..{hi}")
+    return value
+
+
+def _cell(value: object, what: str, n_cells: int) -> int:
+    if isinstance(value, int) and not isinstance(value, bool) and not 0 <= value < n_cells:
+        raise InputError(f"{what} {value!r} is off the lattice: allowed a cell id in "
+                         f"0..{n_cells - 1}")
+    return _int(value, what, 0, n_cells - 1)
+
+
+def _cells(value: object, what: str, n_cells: int) -> list[int]:
+    if not isinstance(value, list) or not value:
+        raise InputError(f"{what} {value!r}: allowed a non-empty list of cell ids")
+    return [_cell(c, what, n_cells) for c in value]
+
+
+def _instance(protocol: Protocol, aircraft: object, src: str) -> Instance:
+    """The instance a trace file's ``aircraft`` describe, each field checked against the
+    protocol's lattice and horizon before it reaches the kernel."""
+    tb = tables_of(protocol)
+    n_cells = HexLattice(protocol.model.airspace.radius).n_cells
+    # the intruder's last retry can fall one tick past H (timing.intruder_attempts)
+    horizon = protocol.rules.horizon_cells * protocol.timing.ticks_per_cell + 1
+    if not isinstance(aircraft, list) or not 1 <= len(aircraft) <= n_cells:
+        raise InputError(f"{src}: aircraft: allowed a list of 1..{n_cells} aircraft")
+    n = len(aircraft)
+    origin, dest, rank, attempts, intruder, plans = [], [], [], [], [], []
+    for i, a in enumerate(aircraft):
+        at = f"{src}: aircraft {i}"
+        if not isinstance(a, dict):
+            raise InputError(f"{at}: allowed an object with origin, destination, role, "
+                             "priority_rank, attempts_ticks, plan")
+        origin.append(_cell(a.get("origin"), f"{at} origin", n_cells))
+        dest.append(_cell(a.get("destination"), f"{at} destination", n_cells))
+        rank.append(_int(a.get("priority_rank"), f"{at} priority_rank", 0, n - 1))
+        if a.get("role") not in ("regular", "intruder"):
+            raise InputError(f"{at} role {a.get('role')!r}: allowed regular or intruder")
+        intruder.append(a["role"] == "intruder")
+        ticks = a.get("attempts_ticks")
+        if not isinstance(ticks, list) or not ticks:
+            raise InputError(f"{at} attempts_ticks {ticks!r}: allowed a non-empty list of ticks")
+        ticks = [_int(t, f"{at} attempts_ticks", 0, horizon) for t in ticks]
+        if any(b <= t for t, b in zip(ticks, ticks[1:], strict=False)):
+            raise InputError(f"{at} attempts_ticks {ticks}: allowed increasing ticks")
+        attempts.append(ticks)
+        plan = a.get("plan")
+        if plan is not None:
+            plan = _cells(plan, f"{at} plan cell", n_cells)
+            if plan[0] != origin[-1] or plan[-1] != dest[-1] or any(
+                    tb.distance[c, d] != 1 for c, d in zip(plan, plan[1:], strict=False)):
+                raise InputError(f"{at} plan {plan}: allowed a path of neighbouring cells "
+                                 f"from its origin {origin[-1]} to its destination {dest[-1]}")
+        plans.append(plan or [])
+    if sorted(rank) != list(range(n)):
+        raise InputError(f"{src}: priority_rank {rank}: allowed each of 0..{n - 1} once "
+                         "(a priority order)")
+    if any(intruder[:-1]):
+        raise InputError(f"{src}: an intruder other than the last aircraft: allowed at most one "
+                         "intruder, listed last")
+    width = max(len(t) for t in attempts)
+    att = np.full((n, width), -1, dtype=np.int64)
+    plan_arr = np.full((n, max([len(p) for p in plans] + [1])), -1, dtype=np.int64)
+    for i in range(n):
+        att[i, :len(attempts[i])] = attempts[i]
+        plan_arr[i, :len(plans[i])] = plans[i]
+    o, d = np.array(origin, dtype=np.int64), np.array(dest, dtype=np.int64)
+    return Instance(o, d, initial_headings(tb, o, d), np.array(rank, dtype=np.int64), att,
+                    np.array(intruder, dtype=np.int64), plan_arr)
+
+
+def load_trace(path: str | Path) -> tuple[Trace, dict]:
     """Rebuild a trace's instance from its file and replay it; returns the replay and the
-    file's recorded events (the caller compares them)."""
+    file's contents as read (``recorded_differences`` compares them). Every field is checked
+    where it is read: one InputError names the field and what is allowed."""
     src = str(path)
     try:
         data = json.loads(Path(path).read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise InputError(f"{src}: no such trace file") from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{src}: not UTF-8 text ({exc.reason} at byte {exc.start}): allowed "
+                         "a JSON trace file") from None
+    except (OSError, ValueError) as exc:  # JSONDecodeError, and integers of > 4300 digits
         raise InputError(f"{src}: not a readable JSON trace file ({exc})") from None
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise InputError(f"{src}: not an aamverify collaborative trace: allowed files with "
                          f'"format": "{FORMAT}"')
-    try:
-        proto = data["protocol"]
-        protocol = load_protocol(proto["file"])
-        if _plain(protocol.rules.__dict__) != proto["rules"]:
-            raise InputError(f"{src}: the protocol file {proto['file']} has changed since the "
-                             "trace was written: its rules differ")
-        aircraft = data["aircraft"]
-        n = len(aircraft)
-        origin = np.array([a["origin"] for a in aircraft], dtype=np.int64)
-        dest = np.array([a["destination"] for a in aircraft], dtype=np.int64)
-        width = max(len(a["attempts_ticks"]) for a in aircraft)
-        attempts = np.full((n, width), -1, dtype=np.int64)
-        plan_len = max([len(a["plan"] or []) for a in aircraft] + [1])
-        plan = np.full((n, plan_len), -1, dtype=np.int64)
-        for i, a in enumerate(aircraft):
-            attempts[i, :len(a["attempts_ticks"])] = a["attempts_ticks"]
-            plan[i, :len(a["plan"] or [])] = a["plan"] or []
-        n_cells = tables_of(protocol).distance.shape[0]
-        if ((origin < 0) | (origin >= n_cells) | (dest < 0) | (dest >= n_cells)).any():
-            raise InputError(f"{src}: a mission cell is off the lattice: allowed "
-                             f"0..{n_cells - 1}")
-        inst = Instance(origin, dest, initial_headings(tables_of(protocol), origin, dest),
-                        np.array([a["priority_rank"] for a in aircraft], dtype=np.int64),
-                        attempts,
-                        np.array([a["role"] == "intruder" for a in aircraft], dtype=np.int64),
-                        plan)
-        recorded = data["events"]
-    except (KeyError, TypeError, ValueError) as exc:
-        raise InputError(f"{src}: malformed trace file (missing or bad field: {exc})") from None
-    trace = make_trace(protocol, data.get("set", "?"), data.get("scenario"),
-                       data.get("timing", "?"), inst)
-    return trace, recorded
+    proto = data.get("protocol")
+    if not isinstance(proto, dict) or not isinstance(proto.get("file"), str):
+        raise InputError(f"{src}: protocol: allowed an object naming the protocol file")
+    protocol = load_protocol(proto["file"])
+    if _plain(protocol.rules.__dict__) != proto.get("rules"):
+        raise InputError(f"{src}: the protocol file {proto['file']} has changed since the "
+                         "trace was written: its rules differ")
+    inst = _instance(protocol, data.get("aircraft"), src)
+    if not isinstance(data.get("events"), list) or not isinstance(data.get("result"), dict):
+        raise InputError(f"{src}: allowed a trace with an events list and a result object")
+    sid = data.get("scenario")
+    if sid is not None:
+        _int(sid, f"{src}: scenario", 0, 2**63 - 1)
+    trace = make_trace(protocol, str(data.get("set", "?")), sid, str(data.get("timing", "?")),
+                       inst)
+    return trace, data
+
+
+def recorded_differences(trace: Trace, data: dict) -> list[str]:
+    """Which recorded parts of a trace file (``events``, ``result``) its replay contradicts."""
+    replay = trace.to_json()
+    return [k for k in ("events", "result") if replay[k] != data.get(k)]
+
+
+def read_trace(path: str | Path) -> tuple[Trace, list[dict]]:
+    """Rebuild a trace's instance from its file and replay it; returns the replay and the
+    file's recorded events (the caller compares them)."""
+    trace, data = load_trace(path)
+    return trace, data["events"]
