@@ -41,6 +41,10 @@ def read_plan_file(path: str | Path, family: UniformFamily) -> list[PlanClaim]:
         lines = path.read_text(encoding="utf-8").splitlines()
     except OSError as err:
         raise InputError(f"{path}: cannot read the plan file ({err.strerror})") from None
+    except UnicodeDecodeError as err:
+        line = path.read_bytes()[:err.start].count(b"\n") + 1
+        raise InputError(f"{path}:{line}: not UTF-8 text ({err.reason}): allowed JSON lines "
+                         "as written by prove strategic --out") from None
     claims = []
     for n, text in enumerate(lines, start=1):
         if not text.strip():
@@ -50,6 +54,9 @@ def read_plan_file(path: str | Path, family: UniformFamily) -> list[PlanClaim]:
             row = json.loads(text)
         except json.JSONDecodeError as err:
             raise InputError(f"{where}: not JSON ({err.msg})") from None
+        except ValueError as err:  # an integer of more than 4300 digits
+            raise InputError(f"{where}: not readable JSON ({err}): allowed integers of "
+                             "at most 4300 digits") from None
         if not isinstance(row, dict):
             raise InputError(f"{where}: expected a JSON object with scenario_id, paths, objective")
         sid, paths, objective = row.get("scenario_id"), row.get("paths"), row.get("objective")
