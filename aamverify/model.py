@@ -161,6 +161,17 @@ class Daa:
         """The DTHR variants in metres (1222.32 m and 1852 m in the paper)."""
         return tuple(d * NMI_M for d in self.dthr_nmi)
 
+    def check_dthr(self, dthr_nmi: float, what: str = "DTHR") -> float:
+        """``dthr_nmi`` if it is one of this model's DTHR variants, else one InputError naming
+        ``what`` (e.g. ``"--dthr-nmi"``) and the variants. The one DTHR rule: every reader of a
+        DTHR (the CLI flags, the DAA parameters, the campaigns) calls this."""
+        if dthr_nmi in self.dthr_nmi:
+            return float(dthr_nmi)
+        allowed = ", ".join(f"{d:g}" for d in self.dthr_nmi)
+        why = "is not allowed" if 0 < dthr_nmi <= 5 else "is out of range"
+        raise InputError(f"{what} {dthr_nmi:g} {why}: allowed one of the model's [daa] "
+                         f"dthr_nmi: {allowed} (nmi)")
+
     @property
     def nmac_m(self) -> float:
         """NMAC distance in metres."""

@@ -52,10 +52,8 @@ def cmd_bands(args: argparse.Namespace) -> int:
     from aamverify.daa.params import params_array
 
     model = load_model_arg(args)
-    allowed = ", ".join(f"{d:g}" for d in model.daa.dthr_nmi)
-    if args.dthr_nmi is not None and args.dthr_nmi not in model.daa.dthr_nmi:
-        raise InputError(f"--dthr-nmi {args.dthr_nmi:g} is not allowed: allowed one of the "
-                         f"model's [daa] dthr_nmi: {allowed} (nmi)")
+    if args.dthr_nmi is not None:
+        model.daa.check_dthr(args.dthr_nmi, "--dthr-nmi")
     if args.output:
         check_writable(args.output, "--output")
     cases = read_cases(args.input)
@@ -63,11 +61,8 @@ def cmd_bands(args: argparse.Namespace) -> int:
     for case in cases:
         d = args.dthr_nmi if args.dthr_nmi is not None else config_dthr_nmi(case)
         d = 0.66 if d is None else d
-        if d not in model.daa.dthr_nmi:
-            raise InputError(f"{args.input} line {case.line}: config {case.config!r} names DTHR "
-                             f"{d:g} nmi: allowed one of the model's [daa] dthr_nmi: {allowed} "
-                             f"(nmi), or pass --dthr-nmi")
-        dthrs.append(d)
+        where = f"{args.input} line {case.line}: config {case.config!r} names DTHR"
+        dthrs.append(model.daa.check_dthr(d, where))
     params = {d: params_array(model.daa, d, model.aircraft.ground_speed_mps,
                               model.aircraft.turn_rate_deg_s) for d in set(dthrs)}
     for case in cases:

@@ -17,18 +17,15 @@ from aamverify.cli.common import (
 )
 from aamverify.errors import InputError
 
-DTHR_CHOICES = (0.66, 1.0)
-
 
 def dthr_nmi(text: str) -> float:
+    """``--dthr-nmi``: a number; which numbers are allowed is the model's rule
+    (``Daa.check_dthr``), checked where the model is loaded."""
     try:
-        value = float(text)
+        return float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"--dthr-nmi {text!r} is not a number") from None
-    if not 0 < value <= 5:
-        raise argparse.ArgumentTypeError(f"--dthr-nmi {value} is out of range: allowed 0 < DTHR "
-                                         "<= 5 nmi (the paper's 0.66 and 1.0)")
-    return value
+        raise argparse.ArgumentTypeError(f"--dthr-nmi {text!r} is not a number: allowed one "
+                                         "of the model's [daa] dthr_nmi") from None
 
 
 def register(groups: dict) -> None:
@@ -59,6 +56,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.aircraft is not None and args.aircraft != 4:
         raise InputError(f"--aircraft {args.aircraft}: allowed 4 (the DAA sets fly 4 aircraft)")
     model = load_model_arg(args)
+    if args.dthr_nmi is not None:
+        model.daa.check_dthr(args.dthr_nmi, "--dthr-nmi")
     daa_family(model, args.set).check_id(args.scenario)
     if args.plot:
         check_writable(args.plot, "--plot")

@@ -106,10 +106,7 @@ def params_array(daa: Daa, dthr_nmi: float, speed_mps: float, turn_rate_deg_s: f
     ``dthr_nmi`` must be one of ``daa.dthr_nmi``; ``speed_mps`` and ``turn_rate_deg_s`` usually
     come from the model's ``[aircraft]`` table (``ground_speed_mps``, ``turn_rate_deg_s``).
     """
-    if dthr_nmi not in daa.dthr_nmi:
-        allowed = ", ".join(f"{d:g}" for d in daa.dthr_nmi)
-        raise InputError(f"DTHR {dthr_nmi:g} nmi is not one of the model's [daa] dthr_nmi: "
-                         f"allowed {allowed} (nmi)")
+    daa.check_dthr(dthr_nmi)
     if not (turn_rate_deg_s > 0 and math.isfinite(turn_rate_deg_s)):
         raise InputError(f"turn rate {turn_rate_deg_s!r} deg/s is out of range: allowed > 0")
     if not (speed_mps > 0 and math.isfinite(speed_mps)):
