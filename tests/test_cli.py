@@ -74,7 +74,7 @@ def test_prove_strategic_sample_json(capsys):
     (["plan", "strategic", "--scenario", "3", "--set", "daa_u0.66nmi"], "allowed strategic"),
     (["prove", "strategic", "--sample", "0"], "allowed >= 1"),
     (["prove", "strategic", "--sample", "5", "--all"], "not allowed with"),
-    (["prove", "strategic", "--workers", "-2"], "allowed >= 1"),
+    (["prove", "strategic", "--workers", "-2"], "allowed 1.."),
     (["prove", "strategic", "--model", "no/such.toml"], "no such model file"),
     (["frobnicate"], "invalid choice"),
 ])
