@@ -152,9 +152,9 @@ class _Builder:
         self.sc = time_scale(n, r.release == "early", stuck)
         self.q, self.e = self.sc.q, self.sc.e
         self.m = cp_model.CpModel()
-        self.true = self.m.NewBoolVar("true")
-        self.m.Add(self.true == 1)
-        self.false = self.true.Not()
+        self.true = self.m.new_bool_var("true")
+        self.m.add(self.true == 1)
+        self.false = self.true.negated()
         self._cache: dict = {}
         self.n_time_vars = 0
         cand = set()
@@ -171,17 +171,17 @@ class _Builder:
 
     # --- variables -------------------------------------------------------------------------
     def cell(self, name: str):
-        return self.m.NewIntVar(NONE, self.cells - 1, name)
+        return self.m.new_int_var(NONE, self.cells - 1, name)
 
     def tvar(self, name: str):
         self.n_time_vars += 1
-        return self.m.NewIntVar(-self.sc.bound, self.sc.bound, name)
+        return self.m.new_int_var(-self.sc.bound, self.sc.bound, name)
 
     def state(self, tag: str) -> _State:
         n = self.n
-        return _State([self.m.NewBoolVar(f"{tag}w{i}") for i in range(n)],
-                      [self.m.NewBoolVar(f"{tag}f{i}") for i in range(n)],
-                      [self.m.NewBoolVar(f"{tag}a{i}") for i in range(n)],
+        return _State([self.m.new_bool_var(f"{tag}w{i}") for i in range(n)],
+                      [self.m.new_bool_var(f"{tag}f{i}") for i in range(n)],
+                      [self.m.new_bool_var(f"{tag}a{i}") for i in range(n)],
                       [self.cell(f"{tag}cur{i}") for i in range(n)],
                       [self.cell(f"{tag}prev{i}") for i in range(n)],
                       [self.cell(f"{tag}pend{i}") for i in range(n)],
@@ -195,11 +195,11 @@ class _Builder:
 
     def static(self) -> _Static:
         n = self.n
-        rank = [self.m.NewIntVar(0, n - 1, f"rank{i}") for i in range(n)]
-        self.m.AddAllDifferent(rank)
-        return _Static(rank, [self.m.NewBoolVar(f"intruder{i}") for i in range(n)],
-                       [self.m.NewIntVar(0, self.cells - 1, f"origin{i}") for i in range(n)],
-                       [self.m.NewIntVar(0, self.cells - 1, f"dest{i}") for i in range(n)])
+        rank = [self.m.new_int_var(0, n - 1, f"rank{i}") for i in range(n)]
+        self.m.add_all_different(rank)
+        return _Static(rank, [self.m.new_bool_var(f"intruder{i}") for i in range(n)],
+                       [self.m.new_int_var(0, self.cells - 1, f"origin{i}") for i in range(n)],
+                       [self.m.new_int_var(0, self.cells - 1, f"dest{i}") for i in range(n)])
 
     # --- literals --------------------------------------------------------------------------
     def and_(self, *lits):
@@ -210,25 +210,25 @@ class _Builder:
             return self.true
         if len(lits) == 1:
             return lits[0]
-        key = ("and", tuple(sorted(x.Index() for x in lits)))
+        key = ("and", tuple(sorted(x.index for x in lits)))
         if key not in self._cache:
-            b = self.m.NewBoolVar("and")
-            self.m.AddBoolAnd(lits).OnlyEnforceIf(b)
-            self.m.AddBoolOr([x.Not() for x in lits]).OnlyEnforceIf(b.Not())
+            b = self.m.new_bool_var("and")
+            self.m.add_bool_and(lits).only_enforce_if(b)
+            self.m.add_bool_or([x.negated() for x in lits]).only_enforce_if(b.negated())
             self._cache[key] = b
         return self._cache[key]
 
     def or_(self, *lits):
-        return self.and_(*[x.Not() for x in lits]).Not()
+        return self.and_(*[x.negated() for x in lits]).negated()
 
     def le(self, x, y, c: int):
         """``x - y <= c`` (``x`` or ``y`` None for 0), fully reified."""
-        key = ("le", -1 if x is None else x.Index(), -1 if y is None else y.Index(), c)
+        key = ("le", -1 if x is None else x.index, -1 if y is None else y.index, c)
         if key not in self._cache:
-            b = self.m.NewBoolVar("le")
+            b = self.m.new_bool_var("le")
             expr = (0 if x is None else x) - (0 if y is None else y)
-            self.m.Add(expr <= c).OnlyEnforceIf(b)
-            self.m.Add(expr > c).OnlyEnforceIf(b.Not())
+            self.m.add(expr <= c).only_enforce_if(b)
+            self.m.add(expr > c).only_enforce_if(b.negated())
             self._cache[key] = b
         return self._cache[key]
 
@@ -238,20 +238,20 @@ class _Builder:
 
     def teq(self, x, y, c: int):
         """``x - y == c``."""
-        return self.and_(self.le(x, y, c), self.le(x, y, c - 1).Not())
+        return self.and_(self.le(x, y, c), self.le(x, y, c - 1).negated())
 
     def ceq(self, x, y):
         """Cell ``x == y`` (``y`` a variable or a constant), fully reified."""
-        ky = y if isinstance(y, int) else ("v", y.Index())
-        key = ("ceq", x.Index(), ky)
+        ky = y if isinstance(y, int) else ("v", y.index)
+        key = ("ceq", x.index, ky)
         if not isinstance(y, int):
-            alt = ("ceq", y.Index(), ("v", x.Index()))
+            alt = ("ceq", y.index, ("v", x.index))
             if alt in self._cache:
                 return self._cache[alt]
         if key not in self._cache:
-            b = self.m.NewBoolVar("ceq")
-            self.m.Add(x == y).OnlyEnforceIf(b)
-            self.m.Add(x != y).OnlyEnforceIf(b.Not())
+            b = self.m.new_bool_var("ceq")
+            self.m.add(x == y).only_enforce_if(b)
+            self.m.add(x != y).only_enforce_if(b.negated())
             self._cache[key] = b
         return self._cache[key]
 
@@ -259,32 +259,32 @@ class _Builder:
         """``(x, y)`` in the cell relation ``name`` (pairs of cells; NONE is in no pair),
         fully reified by an allowed table under the literal and a forbidden one under its
         negation."""
-        key = ("rel", name, x.Index(), y.Index())
+        key = ("rel", name, x.index, y.index)
         if key not in self._cache:
-            b = self.m.NewBoolVar(name)
+            b = self.m.new_bool_var(name)
             pairs = sorted(self.relations[name])
-            self.m.AddAllowedAssignments([x, y], pairs).OnlyEnforceIf(b)
-            self.m.AddForbiddenAssignments([x, y], pairs).OnlyEnforceIf(b.Not())
+            self.m.add_allowed_assignments([x, y], pairs).only_enforce_if(b)
+            self.m.add_forbidden_assignments([x, y], pairs).only_enforce_if(b.negated())
             self._cache[key] = b
         return self._cache[key]
 
     def inside(self, x):
-        key = ("inside", x.Index())
+        key = ("inside", x.index)
         if key not in self._cache:
-            b = self.m.NewBoolVar("inside")
+            b = self.m.new_bool_var("inside")
             rows = [(NONE, 0)] + [(c, int(self.tb.inside[c])) for c in range(self.cells)]
-            self.m.AddAllowedAssignments([x, b], rows)
+            self.m.add_allowed_assignments([x, b], rows)
             self._cache[key] = b
         return self._cache[key]
 
     def member(self, x, name: str):
         """``x`` is one of the set's mission cells ``name`` ("origin" or "dest")."""
-        key = ("member", name, x.Index())
+        key = ("member", name, x.index)
         if key not in self._cache:
-            b = self.m.NewBoolVar(name)
+            b = self.m.new_bool_var(name)
             cells = self.mission[name]
             rows = [(NONE, 0)] + [(c, int(c in cells)) for c in range(self.cells)]
-            self.m.AddAllowedAssignments([x, b], rows)
+            self.m.add_allowed_assignments([x, b], rows)
             self._cache[key] = b
         return self._cache[key]
 
@@ -292,7 +292,7 @@ class _Builder:
         """The decision's candidates of an aircraft in cell ``c``, one ``(cell, valid)`` pair
         per slot of the candidate table (and the hover, if allowed); an invalid slot (padding,
         or outside the lattice) has cell NONE."""
-        key = ("slots", c.Index())
+        key = ("slots", c.index)
         if key in self._cache:
             return self._cache[key]
         cand = self.tb.candidates
@@ -306,8 +306,8 @@ class _Builder:
                 cols[-1].append((x, x, 1))
         out = []
         for rows in cols:
-            y, v = self.cell("cand"), self.m.NewBoolVar("valid")
-            self.m.AddAllowedAssignments([c, y, v], rows)
+            y, v = self.cell("cand"), self.m.new_bool_var("valid")
+            self.m.add_allowed_assignments([c, y, v], rows)
             out.append((y, v))
         self._cache[key] = out
         return out
@@ -316,7 +316,7 @@ class _Builder:
         return self.true if on else self.false
 
     def fix_equal(self, a, b, when) -> None:
-        self.m.Add(a == b).OnlyEnforceIf(when)
+        self.m.add(a == b).only_enforce_if(when)
 
 
 def _cell_set(cells: tuple[int, ...] | None, airspace: tuple[int, ...], what: str
@@ -338,12 +338,12 @@ def _form_patterns(b: _Builder, s: _State) -> list[tuple[str, list]]:
     out = []
     for i in range(b.n):
         ph = (s.w[i], s.f[i], s.a[i])
-        out.append((f"form: V{i} has no phase", [x.Not() for x in ph]))
+        out.append((f"form: V{i} has no phase", [x.negated() for x in ph]))
         out += [(f"form: V{i} has two phases", [ph[x], ph[y]]) for x, y in ((0, 1), (0, 2), (1, 2))]
-        out += [(f"form: waiting V{i} has a cell", [s.w[i], b.ceq(v, NONE).Not()])
+        out += [(f"form: waiting V{i} has a cell", [s.w[i], b.ceq(v, NONE).negated()])
                 for v in (s.cur[i], s.prev[i], s.pend[i])]
-        out.append((f"form: arrived V{i} has a pend", [s.a[i], b.ceq(s.pend[i], NONE).Not()]))
-        out.append((f"form: V{i} appeared but is in no cell", [s.w[i].Not(),
+        out.append((f"form: arrived V{i} has a pend", [s.a[i], b.ceq(s.pend[i], NONE).negated()]))
+        out.append((f"form: V{i} appeared but is in no cell", [s.w[i].negated(),
                                                                 b.ceq(s.cur[i], NONE)]))
     return out
 
@@ -353,8 +353,8 @@ def _holds(b: _Builder, st: _Static, s: _State, i: int, e: int) -> list[tuple]:
     with start and end offsets from ``s.time[i]``; ``e`` the early release (0 for W-res)."""
     q = b.q
     return [(b.or_(s.f[i], s.a[i]), s.cur[i], 0, q - e),
-            (b.and_(s.f[i], b.ceq(s.pend[i], NONE).Not()), s.pend[i], q, 2 * q - e),
-            (b.and_(s.w[i], st.intruder[i].Not()), st.origin[i], 0, q - e)]
+            (b.and_(s.f[i], b.ceq(s.pend[i], NONE).negated()), s.pend[i], q, 2 * q - e),
+            (b.and_(s.w[i], st.intruder[i].negated()), st.origin[i], 0, q - e)]
 
 
 def _w_patterns(b: _Builder, st: _Static, s: _State, tau, has_event, prop: str
@@ -382,16 +382,16 @@ def _w_patterns(b: _Builder, st: _Static, s: _State, tau, has_event, prop: str
                                      b.lt(t[j], t[i], fi - sj)]))
                 out.append((f"W-edge: V{i} and V{j} about to swap",
                             [s.f[i], s.f[j], b.teq(t[i], t[j], 0),
-                             b.ceq(s.pend[i], NONE).Not(), b.ceq(s.pend[i], s.cur[j]),
+                             b.ceq(s.pend[i], NONE).negated(), b.ceq(s.pend[i], s.cur[j]),
                              b.ceq(s.pend[j], s.cur[i])]))
             for j in range(n):
                 if j == i:
                     continue
                 out.append((f"W-edge: V{j} crossed from V{i}'s pend into V{i}'s cell",
                             [s.f[i], b.or_(s.f[j], s.a[j]), b.teq(t[j], t[i], q),
-                             b.ceq(s.pend[i], NONE).Not(), b.ceq(s.cur[j], s.cur[i]),
+                             b.ceq(s.pend[i], NONE).negated(), b.ceq(s.cur[j], s.cur[i]),
                              b.ceq(s.prev[j], s.pend[i])]))
-                both = [s.w[i], st.intruder[i], s.w[j], st.intruder[j].Not()]
+                both = [s.w[i], st.intruder[i], s.w[j], st.intruder[j].negated()]
                 if b.doc_intruder:  # W-intruder as first written (DOC_GAPS)
                     out.append((f"W-intruder: waiting intruder V{i} not after waiting "
                                 f"regular V{j}", [*both, b.le(t[i], t[j], 0)]))
@@ -407,11 +407,11 @@ def _w_patterns(b: _Builder, st: _Static, s: _State, tau, has_event, prop: str
     if prop in ("legality", "no-stuck"):
         for i in range(n):
             out.append((f"W-leg: V{i}'s pend is not a neighbour inside",
-                        [s.f[i], b.rel("nb-in", s.cur[i], s.pend[i]).Not()]))
+                        [s.f[i], b.rel("nb-in", s.cur[i], s.pend[i]).negated()]))
             out.append((f"W-leg: V{i} outside the lattice",
-                        [b.or_(s.f[i], s.a[i]), b.inside(s.cur[i]).Not()]))
+                        [b.or_(s.f[i], s.a[i]), b.inside(s.cur[i]).negated()]))
             out.append((f"W-leg: waiting V{i}'s origin outside",
-                        [s.w[i], b.inside(st.origin[i]).Not()]))
+                        [s.w[i], b.inside(st.origin[i]).negated()]))
     if prop == "no-stuck":
         out += _depart_patterns(b, st, s)
     return out
@@ -421,24 +421,25 @@ def _depart_patterns(b: _Builder, st: _Static, s: _State) -> list[tuple[str, lis
     """W-depart and W-mission (doc, "No stuck state")."""
     n, q, t, dep = b.n, b.q, s.time, s.dep
     out: list[tuple[str, list]] = []
-    reg = [b.and_(s.w[i], st.intruder[i].Not()) for i in range(n)]  # a waiting regular
+    reg = [b.and_(s.w[i], st.intruder[i].negated()) for i in range(n)]  # a waiting regular
     for i in range(n):
         entered = b.or_(s.f[i], s.a[i])
         out.append((f"W-depart: V{i} entered after it entered its cell",
                     [entered, b.lt(t[i], dep[i], 0)]))
         out.append((f"W-mission: V{i}'s origin is no mission origin",
-                    [b.member(st.origin[i], "origin").Not()]))
+                    [b.member(st.origin[i], "origin").negated()]))
         out.append((f"W-mission: V{i}'s destination is no mission destination",
-                    [b.member(st.dest[i], "dest").Not()]))
+                    [b.member(st.dest[i], "dest").negated()]))
         for j in range(n):
             if j == i:
                 continue
             out.append((f"W-depart: waiting regulars V{i} and V{j} a cell time apart or more",
-                        [reg[i], reg[j], b.lt(t[i], t[j], q).Not()]))
+                        [reg[i], reg[j], b.lt(t[i], t[j], q).negated()]))
             out.append((f"W-depart: waiting regular V{i} after waiting intruder V{j}",
                         [reg[i], s.w[j], st.intruder[j], b.lt(t[j], t[i], 0)]))
             out.append((f"W-depart: waiting regular V{i} a cell time or more after V{j} "
-                        "entered", [reg[i], b.or_(s.f[j], s.a[j]), b.lt(t[i], dep[j], q).Not()]))
+                        "entered",
+                        [reg[i], b.or_(s.f[j], s.a[j]), b.lt(t[i], dep[j], q).negated()]))
     return out
 
 
@@ -448,16 +449,16 @@ def _next_event(b: _Builder, s: _State):
     tau = b.tvar("tau")
     elig = [b.or_(s.w[i], s.f[i]) for i in range(b.n)]
     has = b.or_(*elig)
-    sel = [b.m.NewBoolVar(f"sel{i}") for i in range(b.n)]
-    b.m.Add(sum(sel) == 1).OnlyEnforceIf(has)
-    b.m.Add(sum(sel) == 0).OnlyEnforceIf(has.Not())
-    b.m.Add(tau == 0).OnlyEnforceIf(has.Not())
+    sel = [b.m.new_bool_var(f"sel{i}") for i in range(b.n)]
+    b.m.add(sum(sel) == 1).only_enforce_if(has)
+    b.m.add(sum(sel) == 0).only_enforce_if(has.negated())
+    b.m.add(tau == 0).only_enforce_if(has.negated())
     for i in range(b.n):
-        b.m.Add(tau <= s.time[i]).OnlyEnforceIf(s.w[i])
-        b.m.Add(tau <= s.time[i] + b.q).OnlyEnforceIf(s.f[i])
-        b.m.AddImplication(sel[i], elig[i])
-        b.m.Add(tau == s.time[i]).OnlyEnforceIf([sel[i], s.w[i]])
-        b.m.Add(tau == s.time[i] + b.q).OnlyEnforceIf([sel[i], s.f[i]])
+        b.m.add(tau <= s.time[i]).only_enforce_if(s.w[i])
+        b.m.add(tau <= s.time[i] + b.q).only_enforce_if(s.f[i])
+        b.m.add_implication(sel[i], elig[i])
+        b.m.add(tau == s.time[i]).only_enforce_if([sel[i], s.w[i]])
+        b.m.add(tau == s.time[i] + b.q).only_enforce_if([sel[i], s.f[i]])
     return tau, has
 
 
@@ -469,19 +470,19 @@ def _step(b: _Builder, st: _Static, s: _State) -> _Step:
     m, n, q, e, r = b.m, b.n, b.q, b.e, b.rules
     t = s.time
     # The actor: the smallest event time (0), then the smallest rank.
-    act = [m.NewBoolVar(f"act{i}") for i in range(n)]
-    m.AddExactlyOne(act)
+    act = [m.new_bool_var(f"act{i}") for i in range(n)]
+    m.add_exactly_one(act)
     zero = []
     for i in range(n):
-        m.Add(t[i] >= 0).OnlyEnforceIf(s.w[i])
-        m.Add(t[i] >= -q).OnlyEnforceIf(s.f[i])
+        m.add(t[i] >= 0).only_enforce_if(s.w[i])
+        m.add(t[i] >= -q).only_enforce_if(s.f[i])
         zero.append(b.or_(b.and_(s.w[i], b.teq(t[i], None, 0)),
                           b.and_(s.f[i], b.teq(t[i], None, -q))))
-        m.AddImplication(act[i], zero[i])
+        m.add_implication(act[i], zero[i])
     for i in range(n):
         for j in range(n):
             if i != j:
-                m.Add(st.rank[i] < st.rank[j]).OnlyEnforceIf([act[i], zero[j]])
+                m.add(st.rank[i] < st.rank[j]).only_enforce_if([act[i], zero[j]])
     post = b.state("post_")
     p = post
     waits, entered, arrives, appears = [], [], [], []
@@ -494,49 +495,49 @@ def _step(b: _Builder, st: _Static, s: _State) -> _Step:
             # holds of j over [t_j, t_j + Q - E) and [t_j + Q, t_j + 2Q - E) against [0, Q)
             taken.append(b.and_(busy, b.ceq(s.cur[j], st.origin[i]),
                                 b.lt(None, t[j], q - e), b.lt(t[j], None, q)))
-            taken.append(b.and_(busy, b.ceq(s.pend[j], NONE).Not(),
+            taken.append(b.and_(busy, b.ceq(s.pend[j], NONE).negated(),
                                 b.ceq(s.pend[j], st.origin[i]),
                                 b.lt(None, t[j], 2 * q - e), b.lt(t[j], None, 0)))
         wt = b.and_(s.w[i], st.intruder[i], b.or_(*taken)) if r.intruder_waits else b.false
         waits.append(wt)
-        appears.append(b.and_(s.w[i], wt.Not()))
+        appears.append(b.and_(s.w[i], wt.negated()))
         arrives.append(b.and_(s.f[i], b.ceq(s.pend[i], st.dest[i])))
-        entered.append(b.and_(act[i], wt.Not()))
-        na = act[i].Not()
+        entered.append(b.and_(act[i], wt.negated()))
+        na = act[i].negated()
         for x, y in ((p.w, s.w), (p.f, s.f), (p.a, s.a), (p.cur, s.cur), (p.prev, s.prev),
                      (p.time, s.time)):
             b.fix_equal(x[i], y[i], na)
         wa = [act[i], wt]
-        m.Add(p.w[i] == 1).OnlyEnforceIf(wa)
-        m.Add(p.cur[i] == NONE).OnlyEnforceIf(wa)
-        m.Add(p.prev[i] == NONE).OnlyEnforceIf(wa)
-        m.Add(p.time[i] >= 1).OnlyEnforceIf(wa)  # retries at any later time
+        m.add(p.w[i] == 1).only_enforce_if(wa)
+        m.add(p.cur[i] == NONE).only_enforce_if(wa)
+        m.add(p.prev[i] == NONE).only_enforce_if(wa)
+        m.add(p.time[i] >= 1).only_enforce_if(wa)  # retries at any later time
         ap = [act[i], appears[i]]
-        m.Add(p.f[i] == 1).OnlyEnforceIf(ap)
-        m.Add(p.cur[i] == st.origin[i]).OnlyEnforceIf(ap)
-        m.Add(p.prev[i] == NONE).OnlyEnforceIf(ap)
-        m.Add(p.time[i] == 0).OnlyEnforceIf(ap)
+        m.add(p.f[i] == 1).only_enforce_if(ap)
+        m.add(p.cur[i] == st.origin[i]).only_enforce_if(ap)
+        m.add(p.prev[i] == NONE).only_enforce_if(ap)
+        m.add(p.time[i] == 0).only_enforce_if(ap)
         fl = [act[i], s.f[i]]
-        m.Add(p.prev[i] == s.cur[i]).OnlyEnforceIf(fl)
-        m.Add(p.cur[i] == s.pend[i]).OnlyEnforceIf(fl)
-        m.Add(p.time[i] == 0).OnlyEnforceIf(fl)
-        m.Add(p.a[i] == arrives[i]).OnlyEnforceIf(fl)
-        m.Add(p.f[i] + arrives[i] == 1).OnlyEnforceIf(fl)
-        m.Add(p.w[i] == 0).OnlyEnforceIf(fl)
-        m.AddExactlyOne([p.w[i], p.f[i], p.a[i]]).OnlyEnforceIf(act[i])
-        m.AddImplication(act[i], s.a[i].Not())
+        m.add(p.prev[i] == s.cur[i]).only_enforce_if(fl)
+        m.add(p.cur[i] == s.pend[i]).only_enforce_if(fl)
+        m.add(p.time[i] == 0).only_enforce_if(fl)
+        m.add(p.a[i] == arrives[i]).only_enforce_if(fl)
+        m.add(p.f[i] + arrives[i] == 1).only_enforce_if(fl)
+        m.add(p.w[i] == 0).only_enforce_if(fl)
+        m.add_exactly_one([p.w[i], p.f[i], p.a[i]]).only_enforce_if(act[i])
+        m.add_implication(act[i], s.a[i].negated())
         if b.stuck:  # dep: set to tau when it appears
             now = b.and_(act[i], appears[i])
-            m.Add(p.dep[i] == 0).OnlyEnforceIf(now)
-            m.Add(p.dep[i] == s.dep[i]).OnlyEnforceIf(now.Not())
+            m.add(p.dep[i] == 0).only_enforce_if(now)
+            m.add(p.dep[i] == s.dep[i]).only_enforce_if(now.negated())
     # The monitor at the actor entering cur' from prev' at 0, against the others' state.
     kinds: dict[str, list] = {k: [] for k in ("illegal-move", "left-lattice", "cell-clash",
                                               "edge-clash")}
     for i in range(n):
-        has_from = b.ceq(p.prev[i], NONE).Not()
+        has_from = b.ceq(p.prev[i], NONE).negated()
         kinds["illegal-move"].append(b.and_(entered[i], has_from,
-                                            b.rel("adj", p.prev[i], p.cur[i]).Not()))
-        kinds["left-lattice"].append(b.and_(entered[i], b.inside(p.cur[i]).Not()))
+                                            b.rel("adj", p.prev[i], p.cur[i]).negated()))
+        kinds["left-lattice"].append(b.and_(entered[i], b.inside(p.cur[i]).negated()))
         cc, ec = [], []
         for j in range(n):
             if j == i:
@@ -548,18 +549,18 @@ def _step(b: _Builder, st: _Static, s: _State) -> _Step:
         kinds["cell-clash"].append(b.and_(entered[i], b.or_(*cc)))
         kinds["edge-clash"].append(b.and_(entered[i], has_from, b.or_(*ec)))
     flags = {k: b.or_(*v) for k, v in kinds.items()}
-    ok = m.NewBoolVar("ok")
+    ok = m.new_bool_var("ok")
     for v in flags.values():
-        m.AddImplication(ok, v.Not())
+        m.add_implication(ok, v.negated())
     # Decisions: slot 0 the actor, then the displaced, highest priority first.
     pt = p.time
     pend = [b.cell(f"pend0_{j}") for j in range(n)]
     for j in range(n):
-        m.Add(pend[j] == NONE).OnlyEnforceIf(act[j])
-        m.Add(pend[j] == s.pend[j]).OnlyEnforceIf(act[j].Not())
+        m.add(pend[j] == NONE).only_enforce_if(act[j])
+        m.add(pend[j] == s.pend[j]).only_enforce_if(act[j].negated())
     locked = [b.false] * n
     marked = [b.false] * n
-    dec0 = [b.and_(act[i], b.or_(appears[i], b.and_(s.f[i], arrives[i].Not())))
+    dec0 = [b.and_(act[i], b.or_(appears[i], b.and_(s.f[i], arrives[i].negated())))
             for i in range(n)]
     slots = n if r.notify_preempted else 1  # uninformed displaced aircraft never decide
     busy_p = [b.or_(p.f[j], p.a[j]) for j in range(n)]
@@ -567,24 +568,24 @@ def _step(b: _Builder, st: _Static, s: _State) -> _Step:
     deciders, picks, displaced = [], [], []
     # en[slot]: the slot's pick must be admissible (a step without a stuck decision, or an
     # earlier slot than the stuck one); stuck[slot]: the slot's decider is stuck.
-    en = [m.NewBoolVar(f"en{k}") for k in range(slots)] if b.stuck else [ok] * slots
-    stuck = [m.NewBoolVar(f"stuck{k}") for k in range(slots)] if b.stuck else []
+    en = [m.new_bool_var(f"en{k}") for k in range(slots)] if b.stuck else [ok] * slots
+    stuck = [m.new_bool_var(f"stuck{k}") for k in range(slots)] if b.stuck else []
     for k in range(len(stuck)):
-        m.AddImplication(ok, en[k])
+        m.add_implication(ok, en[k])
         for k0 in range(k):
-            m.AddImplication(stuck[k], en[k0])
+            m.add_implication(stuck[k], en[k0])
     higher = [[b.lt(st.rank[i], st.rank[j], 0) for j in range(n)] for i in range(n)]
 
     def blocks(i: int, j: int, z, pend: list) -> tuple:
         """``(hard, pend block)`` of ``j`` against ``i``'s candidate ``z``: a hold of its
         cell or filed origin; its pend or the opposite crossing."""
-        has_p = b.ceq(pend[j], NONE).Not()
+        has_p = b.ceq(pend[j], NONE).negated()
         hit = b.and_(has_p, b.ceq(pend[j], z), b.lt(pt[i], pt[j], q - e),
                      b.lt(pt[j], pt[i], q))
         swap = (b.and_(has_p, b.ceq(pend[j], p.cur[i]), b.ceq(p.cur[j], z),
                        b.teq(pt[i], pt[j], 0)) if r.edge_reservations else b.false)
         hold_ovl = b.and_(b.lt(pt[i], pt[j], -e), b.lt(pt[j], pt[i], 2 * q))
-        r3 = b.and_(p.w[j], st.intruder[j].Not(), b.ceq(st.origin[j], z), hold_ovl)
+        r3 = b.and_(p.w[j], st.intruder[j].negated(), b.ceq(st.origin[j], z), hold_ovl)
         ch = b.and_(busy_p[j], b.ceq(p.cur[j], z), hold_ovl)
         return b.or_(r3, ch), b.or_(hit, swap)
 
@@ -592,74 +593,74 @@ def _step(b: _Builder, st: _Static, s: _State) -> _Step:
         if slot == 0:
             d = dec0
         else:
-            d = [m.NewBoolVar(f"d{slot}_{j}") for j in range(n)]
+            d = [m.new_bool_var(f"d{slot}_{j}") for j in range(n)]
             anyone = b.or_(*marked)
-            m.Add(sum(d) == 1).OnlyEnforceIf(anyone)
-            m.Add(sum(d) == 0).OnlyEnforceIf(anyone.Not())
+            m.add(sum(d) == 1).only_enforce_if(anyone)
+            m.add(sum(d) == 0).only_enforce_if(anyone.negated())
             for j in range(n):
-                m.AddImplication(d[j], marked[j])
+                m.add_implication(d[j], marked[j])
                 for k in range(n):
                     if k != j:
-                        m.Add(st.rank[j] < st.rank[k]).OnlyEnforceIf([d[j], marked[k]])
-        x = m.NewIntVar(0, b.cells - 1, f"pick{slot}")
+                        m.add(st.rank[j] < st.rank[k]).only_enforce_if([d[j], marked[k]])
+        x = m.new_int_var(0, b.cells - 1, f"pick{slot}")
         disp_by: list[list] = [[] for _ in range(n)]
         stuck_here: list = []
         sel: list = []  # no-stuck: the candidate slot picked
         for i in range(n):
             # soft[mode][j]: j's pend block does not count in mode 0 (pre-emption) / 1 (rescue)
-            free = [b.and_(ns[j], locked[j].Not()) if j != i else b.false for j in range(n)]
+            free = [b.and_(ns[j], locked[j].negated()) if j != i else b.false for j in range(n)]
             soft = [[b.and_(free[j], b.flag(r.preemption), higher[i][j]) for j in range(n)],
                     [b.and_(free[j], b.or_(b.and_(b.flag(r.preemption), higher[i][j]),
                                            b.flag(r.rescue))) for j in range(n)]]
             others = [j for j in range(n) if j != i]
             if not b.stuck:  # the coarse pick: any candidate cell without a hard block
-                m.AddBoolOr([b.rel("cand", p.cur[i], x)]).OnlyEnforceIf([en[slot], d[i]])
+                m.add_bool_or([b.rel("cand", p.cur[i], x)]).only_enforce_if([en[slot], d[i]])
                 for j in others:
                     hard, pblock = blocks(i, j, x, pend)
-                    m.AddBoolOr([b.or_(hard, b.and_(pblock, soft[1][j].Not())).Not()]
-                                ).OnlyEnforceIf([en[slot], d[i]])
-                    disp_by[j].append(b.and_(d[i], p.f[j], pblock, ns[j], locked[j].Not()))
+                    m.add_bool_or([b.or_(hard, b.and_(pblock, soft[1][j].negated())).negated()]
+                                ).only_enforce_if([en[slot], d[i]])
+                    disp_by[j].append(b.and_(d[i], p.f[j], pblock, ns[j], locked[j].negated()))
                 continue
             # The no-stuck model: the pick is one of the candidate slots, admissible in mode 1,
             # and in mode 0 if any slot is (exact); stuck when no slot is admissible.
             cands = b.candidate_slots(p.cur[i])
             if not sel:
-                sel += [m.NewBoolVar(f"sel{slot}_{k}") for k in range(len(cands))]
-                m.AddExactlyOne(sel).OnlyEnforceIf(en[slot])
+                sel += [m.new_bool_var(f"sel{slot}_{k}") for k in range(len(cands))]
+                m.add_exactly_one(sel).only_enforce_if(en[slot])
             adm: list[list] = [[], []]
             for k, (y, valid) in enumerate(cands):
                 bl = {j: blocks(i, j, y, pend) for j in others}
                 for mode in (0, 1):
                     adm[mode].append(b.and_(valid, *[
-                        b.or_(bl[j][0], b.and_(bl[j][1], soft[mode][j].Not())).Not()
+                        b.or_(bl[j][0], b.and_(bl[j][1], soft[mode][j].negated())).negated()
                         for j in others]))
                 chosen = [en[slot], d[i], sel[k]]
-                m.Add(x == y).OnlyEnforceIf(chosen)
-                m.AddImplication(b.and_(*chosen), adm[1][k])
+                m.add(x == y).only_enforce_if(chosen)
+                m.add_implication(b.and_(*chosen), adm[1][k])
                 for j in others:
                     disp_by[j].append(b.and_(*chosen, p.f[j], bl[j][1], ns[j],
-                                             locked[j].Not()))
+                                             locked[j].negated()))
             if b.exact:
                 any0 = b.or_(*adm[0])
                 for k in range(len(cands)):
-                    m.AddImplication(b.and_(en[slot], d[i], sel[k], any0), adm[0][k])
-            stuck_here.append(b.and_(d[i], b.or_(*adm[1]).Not()))
+                    m.add_implication(b.and_(en[slot], d[i], sel[k], any0), adm[0][k])
+            stuck_here.append(b.and_(d[i], b.or_(*adm[1]).negated()))
         if b.stuck:
-            m.AddImplication(stuck[slot], b.or_(*stuck_here))
+            m.add_implication(stuck[slot], b.or_(*stuck_here))
         new = [b.or_(*disp_by[j]) for j in range(n)]
         nxt = [b.cell(f"pend{slot + 1}_{j}") for j in range(n)]
         for j in range(n):
-            m.Add(nxt[j] == x).OnlyEnforceIf(d[j])
-            m.Add(nxt[j] == pend[j]).OnlyEnforceIf(d[j].Not())
+            m.add(nxt[j] == x).only_enforce_if(d[j])
+            m.add(nxt[j] == pend[j]).only_enforce_if(d[j].negated())
         deciders.append(d)
         picks.append(x)
         displaced.append(new)
-        marked = [b.or_(b.and_(marked[j], d[j].Not()), new[j]) for j in range(n)]
+        marked = [b.or_(b.and_(marked[j], d[j].negated()), new[j]) for j in range(n)]
         locked = [b.or_(locked[j], d[j]) for j in range(n)]
         pend = nxt
     overflow = b.or_(*marked) if r.notify_preempted else b.false
     for j in range(n):
-        m.Add(p.pend[j] == pend[j])
+        m.add(p.pend[j] == pend[j])
     tau_post, has_post = _next_event(b, p)
     return _Step(p, act, waits, entered, flags, ok, deciders, picks, displaced, overflow,
                  tau_post, has_post, stuck)
@@ -667,15 +668,15 @@ def _step(b: _Builder, st: _Static, s: _State) -> _Step:
 
 def _forbid(b: _Builder, patterns: list[tuple[str, list]]) -> None:
     for _, lits in patterns:
-        b.m.AddBoolOr([x.Not() for x in lits])
+        b.m.add_bool_or([x.negated() for x in lits])
 
 
 def _violations(b: _Builder, patterns: list[tuple[str, list]]) -> list:
     """One literal per pattern, true only if the pattern holds (a violation of W)."""
     out = []
     for _, lits in patterns:
-        v = b.m.NewBoolVar("viol")
-        b.m.AddBoolAnd(lits).OnlyEnforceIf(v)
+        v = b.m.new_bool_var("viol")
+        b.m.add_bool_and(lits).only_enforce_if(v)
         out.append(v)
     return out
 
@@ -725,7 +726,7 @@ def prove_step(protocol: Protocol, prop: str, n_aircraft: int = 4,
     st = b.static()
     if by_rank:
         for i, r in enumerate(st.rank):
-            b.m.Add(r == i)
+            b.m.add(r == i)
     pre = b.state("")
     b.represent(pre)
     _forbid(b, _w_patterns(b, st, pre, None, b.true, prop))
@@ -734,10 +735,10 @@ def prove_step(protocol: Protocol, prop: str, n_aircraft: int = 4,
                  + _form_patterns(b, step.post))
     viol = _violations(b, post_pats)
     post_bad = b.and_(step.ok, b.or_(*viol, step.overflow))
-    b.m.AddBoolOr([step.flags[k] for k in MONITOR[prop]] + step.stuck + [post_bad])
+    b.m.add_bool_or([step.flags[k] for k in MONITOR[prop]] + step.stuck + [post_bad])
     assert b.n_time_vars == b.sc.n_times, "time_scale counts the time unknowns"
     solver = _solver(time_limit_s - (time.perf_counter() - start), workers)
-    status = solver.Solve(b.m)
+    status = solver.solve(b.m)
     wall = time.perf_counter() - start
     what = (f"1-induction of {prop} over one event of {n_aircraft} aircraft (every rank "
             f"permutation, any intruder subset, every real timing; Q = {b.q} ticks"
@@ -753,7 +754,7 @@ def prove_step(protocol: Protocol, prop: str, n_aircraft: int = 4,
                                f"{what}: not inductive, counterexample to induction: "
                                f"{cti['violation']}", cti)
     return InductionResult("cpsat", prop, Verdict.UNKNOWN, wall, 1,
-                           f"{what}: solver {solver.StatusName(status)} within "
+                           f"{what}: solver {solver.status_name(status)} within "
                            f"{time_limit_s:g} s")
 
 
@@ -770,21 +771,21 @@ def _cells_time(v: int, q: int) -> str:
 def _decode_state(solver, st: _Static, s: _State, q: int, n: int) -> list[dict]:
     out = []
     for i in range(n):
-        ph = PHASES[[solver.BooleanValue(x[i]) for x in (s.w, s.f, s.a)].index(True)]
-        row = {"id": f"V{i}", "rank": solver.Value(st.rank[i]),
-               "intruder": solver.BooleanValue(st.intruder[i]),
-               "origin": solver.Value(st.origin[i]), "dest": solver.Value(st.dest[i]),
+        ph = PHASES[[solver.boolean_value(x[i]) for x in (s.w, s.f, s.a)].index(True)]
+        row = {"id": f"V{i}", "rank": solver.value(st.rank[i]),
+               "intruder": solver.boolean_value(st.intruder[i]),
+               "origin": solver.value(st.origin[i]), "dest": solver.value(st.dest[i]),
                "phase": ph}
-        tv = solver.Value(s.time[i])
+        tv = solver.value(s.time[i])
         if ph == "waiting":
             row["next"] = _cells_time(tv, q)
         else:
-            row.update(cur=solver.Value(s.cur[i]), prev=solver.Value(s.prev[i]),
+            row.update(cur=solver.value(s.cur[i]), prev=solver.value(s.prev[i]),
                        t=_cells_time(tv, q))
             if s.dep is not None:
-                row["dep"] = _cells_time(solver.Value(s.dep[i]), q)
+                row["dep"] = _cells_time(solver.value(s.dep[i]), q)
             if ph == "flying":
-                row["pend"] = solver.Value(s.pend[i])
+                row["pend"] = solver.value(s.pend[i])
         out.append(row)
     return out
 
@@ -793,28 +794,28 @@ def _cti(b: _Builder, solver, st: _Static, pre: _State, step: _Step,
          post_pats: list[tuple[str, list]], prop: str) -> dict:
     """A readable counterexample to induction; times in cell times (``tau = 0``)."""
     n, q = b.n, b.q
-    actor = [solver.BooleanValue(x) for x in step.act].index(True)
-    flags = [k for k in MONITOR[prop] if solver.BooleanValue(step.flags[k])]
-    ok = solver.BooleanValue(step.ok)
-    broken = ([name for name, lits in post_pats if all(solver.BooleanValue(x) for x in lits)]
+    actor = [solver.boolean_value(x) for x in step.act].index(True)
+    flags = [k for k in MONITOR[prop] if solver.boolean_value(step.flags[k])]
+    ok = solver.boolean_value(step.ok)
+    broken = ([name for name, lits in post_pats if all(solver.boolean_value(x) for x in lits)]
               if ok else [])
-    if ok and solver.BooleanValue(step.overflow):
+    if ok and solver.boolean_value(step.overflow):
         broken.append("cascade longer than n - 1 re-negotiations")
-    stuck = next((k for k, v in enumerate(step.stuck) if solver.BooleanValue(v)), None)
+    stuck = next((k for k, v in enumerate(step.stuck) if solver.boolean_value(v)), None)
     decisions = []
     if (ok or stuck is not None) and not flags:
         for k, (d, x, new) in enumerate(zip(step.deciders, step.picks, step.displaced,
                                             strict=True)):
-            who = [i for i in range(n) if solver.BooleanValue(d[i])]
+            who = [i for i in range(n) if solver.boolean_value(d[i])]
             if not who:
                 continue
             if k == stuck:
                 decisions.append({"decider": f"V{who[0]}", "stuck": True,
-                                  "cell": solver.Value(step.post.cur[who[0]])})
+                                  "cell": solver.value(step.post.cur[who[0]])})
                 break
-            decisions.append({"decider": f"V{who[0]}", "pick": solver.Value(x),
+            decisions.append({"decider": f"V{who[0]}", "pick": solver.value(x),
                               "displaced": [f"V{j}" for j in range(n)
-                                            if solver.BooleanValue(new[j])]})
+                                            if solver.boolean_value(new[j])]})
     if flags:
         violation = "monitor: " + ", ".join(flags)
     elif not ok and stuck is not None:
@@ -826,7 +827,7 @@ def _cti(b: _Builder, solver, st: _Static, pre: _State, step: _Step,
     rules = b.rules
     return {"property": prop, "violation": violation, "monitor": flags, "broken": broken,
             "actor": f"V{actor}",
-            "actor_waits": solver.BooleanValue(step.waits[actor]),
+            "actor_waits": solver.boolean_value(step.waits[actor]),
             "time_unit": f"cell time (Q = {q} ticks; the event at 0)",
             "pre": _decode_state(solver, st, pre, q, n), "decisions": decisions,
             "post": _decode_state(solver, st, step.post, q, n) if ok else None,
@@ -880,13 +881,13 @@ class _Fixable:
                 if s.dep is not None:
                     fixes.append((s.dep[i], a.dep))
         for var, val in fixes:
-            dom = proto.variables[var.Index()].domain
+            dom = proto.variables[var.index].domain
             if len(dom) != 2 or not dom[0] <= val <= dom[1]:
-                raise ValueError(f"{var.Name()} = {val} outside its domain")
+                raise ValueError(f"{var.name} = {val} outside its domain")
             dom[0] = val
             dom[1] = val
         solver = _solver(10.0, 1)
-        status = solver.Solve(model)
+        status = solver.solve(model)
         if status == cp_model.UNKNOWN:
             raise RuntimeError("CP-SAT gave up on a fixed state")
         return solver if status in (cp_model.FEASIBLE, cp_model.OPTIMAL) else None
@@ -944,7 +945,7 @@ class Checker:
                 viol += _violations(b, pats)
             fx.slots.append((st, s))
         if not enforce:
-            b.m.AddBoolOr(viol)
+            b.m.add_bool_or(viol)
         return fx
 
     @staticmethod
@@ -955,7 +956,7 @@ class Checker:
             pre = b.state("")
             b.represent(pre)
             step = _step(b, st, pre)
-            b.m.Add(step.ok == 1)
+            b.m.add(step.ok == 1)
             picks.append(step.picks)
             fx.slots += [(st, pre), (st, step.post)]
         return fx, picks
@@ -980,7 +981,7 @@ class Checker:
         """The monitor's verdicts on the event from ``pre`` (they depend on ``pre`` alone)."""
         solver = self._free.solve([pre])
         assert solver is not None, "every state has a next event"
-        return {k for k, v in self._free_step.flags.items() if solver.BooleanValue(v)}
+        return {k for k, v in self._free_step.flags.items() if solver.boolean_value(v)}
 
     def can_complete(self, pre: tuple[Aircraft, ...], picks: tuple[int, ...]) -> bool:
         """Can the event from ``pre`` end without a violation or a stuck decision, with its

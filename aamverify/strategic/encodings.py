@@ -83,41 +83,41 @@ def cpsat_model(lattice: HexLattice, scenario: Scenario, tx: TimeExpansion,
     the cross-checks catch a broken encoding. Never set in production.
     """
     model = cp_model.CpModel()
-    x = {(i, t, c): model.NewBoolVar(f"x_{i}_{t}_{c}") for i, t, c in tx.triples()}
+    x = {(i, t, c): model.new_bool_var(f"x_{i}_{t}_{c}") for i, t, c in tx.triples()}
     g = lattice.graph
     arrival_terms = []
     for i, m in enumerate(scenario.missions):
         h = tx.horizons[i]
         d = m.destination
-        model.Add(x[i, 0, m.origin] == 1)  # (start)
+        model.add(x[i, 0, m.origin] == 1)  # (start)
         arrivals = [(t, x[i, t, d]) for t in range(h + 1) if (i, t, d) in x]
-        model.AddExactlyOne(v for _, v in arrivals)  # (arrive)
+        model.add_exactly_one(v for _, v in arrivals)  # (arrive)
         for t in range(h + 1):  # (one-cell)
             here = [x[i, t, c] for c in tx.cells[i][t]]
             before = [v for s, v in arrivals if s < t]
-            model.Add(sum(here) + sum(before) == 1)
+            model.add(sum(here) + sum(before) == 1)
         for t in range(h):  # (move)
             for c in tx.cells[i][t]:
                 if c == d:
                     continue
                 nxt = [x[i, t + 1, n] for n in g.neighbors(c) if (i, t + 1, n) in x]
-                model.AddBoolOr(nxt).OnlyEnforceIf(x[i, t, c])
+                model.add_bool_or(nxt).only_enforce_if(x[i, t, c])
         arrival_terms.extend(t * v for t, v in arrivals)
     horizon = max(tx.horizons)
     for t in range(horizon + 1 if "exclusive" not in omit else 0):  # (exclusive)
         for c in g.nodes:
             vs = [x[i, t, c] for i in range(scenario.n_aircraft) if (i, t, c) in x]
             if len(vs) > 1:
-                model.AddAtMostOne(vs)
+                model.add_at_most_one(vs)
     for i, j in combinations(range(scenario.n_aircraft), 2):  # (no-swap)
         for t in range(horizon if "no-swap" not in omit else 0):
             for c, n in _edges(lattice):
                 quad = [(i, t, c), (i, t + 1, n), (j, t, n), (j, t + 1, c)]
                 if all(k in x for k in quad):
-                    model.AddBoolOr([x[k].Not() for k in quad])
+                    model.add_bool_or([x[k].negated() for k in quad])
     if budget is not None:
-        model.Add(sum(arrival_terms) <= budget)
-    model.Minimize(sum(arrival_terms))
+        model.add(sum(arrival_terms) <= budget)
+    model.minimize(sum(arrival_terms))
     return model, x
 
 
@@ -129,15 +129,15 @@ def solve_cpsat(lattice: HexLattice, scenario: Scenario, tx: TimeExpansion,
     solver = cp_model.CpSolver()
     solver.parameters.num_workers = workers
     solver.parameters.max_time_in_seconds = time_limit_s
-    status = solver.Solve(model)
-    name = solver.StatusName(status)
+    status = solver.solve(model)
+    name = solver.status_name(status)
     if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
         return name, None
     paths = []
     for i, m in enumerate(scenario.missions):
         path = []
         for t, cs in enumerate(tx.cells[i]):
-            here = [c for c in cs if solver.Value(x[i, t, c])]
+            here = [c for c in cs if solver.value(x[i, t, c])]
             if not here:
                 break
             path.append(here[0])
