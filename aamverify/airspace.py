@@ -89,7 +89,7 @@ class HexLattice:
         if not (isinstance(self.spacing, (int, float)) and math.isfinite(self.spacing)
                 and self.spacing > 0):
             raise InputError(f"lattice spacing = {self.spacing!r}: allowed a finite number > 0 (m)")
-        if not self.excursion_factor > self.radius:
+        if not self.excursion_factor > self.radius:  # type: ignore[operator]  # set above
             raise InputError(
                 f"excursion_factor = {self.excursion_factor!r}: allowed > radius ({self.radius})"
             )
@@ -201,7 +201,9 @@ class HexLattice:
         ``(R + 0.6)·S`` by default: a disc that covers every cell (their far corners reach
         ``(R + 1/√3)·S``) "and a little more", as the paper's 2.6·S does for R = 2.
         """
-        return self.excursion_factor * self.spacing
+        factor = self.excursion_factor
+        assert factor is not None  # set by __post_init__
+        return factor * self.spacing
 
     def cell_of_points(self, points: np.ndarray) -> np.ndarray:
         """Cell id of each point of a ``(..., 2)`` array in metres; −1 outside the lattice."""

@@ -351,13 +351,14 @@ def _model_from_data(data: dict[str, Any], src: str) -> Model:
     for key, value in data.items():
         if key not in allowed:
             what = f"table [{_key(key)}]" if isinstance(value, dict) else f"key {_key(key)}"
-            tables = ", ".join(f"[{t}]" for t in allowed)
-            _fail(src, f"unknown {what} at the top level: allowed tables are {tables}")
+            names = ", ".join(f"[{t}]" for t in allowed)
+            _fail(src, f"unknown {what} at the top level: allowed tables are {names}")
     for key in allowed:
         if key not in data:
             hint = ": define at least one [sets.NAME] table" if key == "sets" else ""
             _fail(src, f"missing table [{key}]{hint}")
-    tables = {key: _build(cls, data[key], (key,), src) for key, cls in _TABLES.items()}
+    tables: dict[str, Any] = {key: _build(cls, data[key], (key,), src)
+                              for key, cls in _TABLES.items()}
 
     raw_sets = data["sets"]
     if not isinstance(raw_sets, dict):

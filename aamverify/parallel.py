@@ -20,10 +20,10 @@ import multiprocessing as mp
 import signal
 import threading
 import traceback
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Generator, Iterable, Iterator
 from contextlib import contextmanager
 from multiprocessing.connection import Connection, wait
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 __all__ = ["WorkerError", "pool_map"]
 
@@ -38,7 +38,7 @@ class WorkerError(RuntimeError):
 
 def pool_map(fn: Callable[[_T], _R], items: Iterable[_T], workers: int,
              initializer: Callable[..., None], initargs: tuple[Any, ...] = (),
-             chunksize: int = 16, ordered: bool = True) -> Iterator[_R]:
+             chunksize: int = 16, ordered: bool = True) -> Generator[_R, None, None]:
     """Yield ``fn(item)`` for each item: in input order, or as they finish if not ``ordered``.
 
     An exception raised by ``fn`` in a worker is raised here (with the worker's traceback as a
@@ -69,7 +69,8 @@ def pool_map(fn: Callable[[_T], _R], items: Iterable[_T], workers: int,
         done: dict[int, list[_R]] = {}
         next_index = 0
         while busy:
-            for conn in wait(list(busy)):
+            for ready in wait(list(busy)):
+                conn = cast(Connection, ready)
                 proc = busy.pop(conn)
                 index, results, error = _receive(conn, proc)
                 if error is not None:
@@ -165,6 +166,7 @@ def _worker(conn: Connection, parent_ends: list[Connection], fn: Callable,
         initializer(*initargs)
         while (task := conn.recv()) is not None:
             index, chunk = task
+            reply: tuple[int, list | None, BaseException | None]
             try:
                 reply = (index, [fn(item) for item in chunk], None)
             except Exception as exc:  # noqa: BLE001 - handed to the parent, which raises it

@@ -93,7 +93,18 @@ class _Symmetric:
     """Id checks and rotation orbits shared by every family (each defines count, rank, unrank,
     rotate)."""
 
-    count: int
+    @property
+    def count(self) -> int:
+        raise NotImplementedError
+
+    def unrank(self, scenario_id: int) -> Scenario:
+        raise NotImplementedError
+
+    def rank(self, scenario: Scenario) -> int:
+        raise NotImplementedError
+
+    def rotate(self, scenario: Scenario, steps: int) -> tuple[Scenario, tuple[int, ...]]:
+        raise NotImplementedError
 
     def check_id(self, scenario_id: int) -> int:
         """Return the id if it is in the family, else raise InputError naming the range."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+from typing import Any
 
 from aamverify.cli.common import (
     EXIT_OK,
@@ -73,7 +74,7 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
     if args.action == "show":
         scenario = family.unrank(args.id)
         orbit = family.orbit(args.id)
-        data = {"set": args.set, "id": args.id, **scenario.to_json(),
+        data: dict[str, Any] = {"set": args.set, "id": args.id, **scenario.to_json(),
                 "rotations": {f"{60 * k}deg": sid for k, sid in enumerate(orbit)},
                 "canonical": min(orbit)}
         if args.json:
@@ -87,11 +88,11 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
     if not 0 <= args.offset < family.count:
         raise InputError(f"--offset {args.offset} is out of range: allowed 0..{family.count - 1}")
     ids = range(args.offset, min(family.count, args.offset + args.limit))
-    rows = [{"id": i, **family.unrank(i).to_json()} for i in ids]
+    listed = [{"id": i, **family.unrank(i).to_json()} for i in ids]
     if args.json:
-        print_json(rows)
+        print_json(listed)
     else:
-        for row in rows:
+        for row in listed:
             missions = "  ".join(f"{a['id']} {a['origin']}->{a['destination']}"
                                  for a in row["aircraft"])
             print(f"{row['id']:>7}  {missions}")

@@ -36,6 +36,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from ortools.sat.python import cp_model
@@ -120,7 +121,7 @@ class _Circuit:
         g = self._gates.get(key)
         if g is None:
             g = self.new()
-            xs = list(out.values())
+            xs: list[Any] = list(out.values())
             self.m.add_bool_and(xs).only_enforce_if(g)
             self.m.add_bool_or([~x for x in xs] + [g])
             self._gates[key] = g
@@ -436,7 +437,7 @@ class _Unroller:
             blocked[1].append(c.or_(*hard, *soft1))
             hits.append(hk)
         # R4: the preference keys, channelled into less[k][k'].
-        keys = []
+        keys: list[Any] = []
         m = c.m
         for k, (x_cat, t_cat, _, valid, is_hover) in enumerate(cands):
             if valid is False:
@@ -510,7 +511,7 @@ class _Unroller:
         on_plan = c.or_(*[c.and_(chosen[k], cands[k][0].get(planned)) for k in range(big)]) \
             if planned >= 0 else False
         on_plan = c.and_(on_plan, me.on_plan)
-        displaced = {}
+        displaced: dict[int, Any] = {}
         for k in range(big):
             for j, lit in hits[k].items():
                 displaced.setdefault(j, []).append(c.and_(chosen[k], lit))
@@ -536,7 +537,7 @@ class _Unroller:
                 break
             order = sorted(displaced, key=lambda j: self.rank[j])
             sel = {}
-            higher = []
+            higher: list[Any] = []
             for j in order:
                 sel[j] = c.and_(displaced[j], *[c.neg(h) for h in higher])
                 higher.append(displaced[j])
@@ -570,7 +571,7 @@ class _Unroller:
         c, s = self.c, self.s
         q, n = s.q, self.n
         air = [_Air(c.const(NA), c.const(-1), c.const(-1), c.const(-1), self.ms[i].head0,
-                    c.const(-1), False, self.ms[i].plan is not None and len(self.ms[i].plan) > 0)
+                    c.const(-1), False, bool(self.ms[i].plan))
                for i in range(n)]
         events = []
         for i, mi in enumerate(self.ms):
@@ -646,15 +647,16 @@ class _Unroller:
 
 
 def _mission_vars(cx: _Circuit, st: _Static, bearings: np.ndarray, pairs: list[tuple[int, int]],
-                  name: str) -> tuple[dict, cp_model.IntVar, cp_model.IntVar, _Cat, _Cat, _Cat,
-                                      list]:
+                  name: str) -> tuple[dict, cp_model.IntVar | int, cp_model.IntVar | int, _Cat,
+                                      _Cat, _Cat, list]:
     """One aircraft's mission among ``pairs``: one-hot literals and the (origin, destination)
     integers tied to them by the mission table (``AddAllowedAssignments``)."""
     m = cx.m
     if len(pairs) == 1:
         (o, d), = pairs
-        bools = {(o, d): True}
-        o_int, d_int = o, d
+        bools: dict[tuple[int, int], Any] = {(o, d): True}
+        o_int: cp_model.IntVar | int = o
+        d_int: cp_model.IntVar | int = d
     else:
         bools = {p: m.new_bool_var(f"{name}_{p[0]}_{p[1]}") for p in pairs}
         m.add_exactly_one(list(bools.values()))

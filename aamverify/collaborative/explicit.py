@@ -8,6 +8,7 @@ start; no symmetry or caching argument is involved.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cache
 
@@ -67,7 +68,8 @@ def initial_headings(tb: sem.Tables, origin: np.ndarray, dest: np.ndarray) -> np
 
 
 def instance(protocol: Protocol, scenario: Scenario, offsets: tuple[int, ...] | None = None,
-             ranks: np.ndarray | None = None, plans: tuple[tuple[int, ...], ...] | None = None,
+             ranks: np.ndarray | Sequence[int] | None = None,
+             plans: tuple[tuple[int, ...], ...] | None = None,
              phase: str = "interleaved") -> Instance:
     """The kernel arrays for one configuration of ``scenario``."""
     tb = tables_of(protocol)

@@ -7,6 +7,7 @@ check that the set's initial states satisfy W (``docs/protocols/collaborative.md
 
 from __future__ import annotations
 
+import importlib
 import time
 from dataclasses import dataclass
 
@@ -92,10 +93,8 @@ def by_induction(engine: str, protocol, configs: Configs, time_limit_s: float,
     each of ``props`` the engine encodes, valid for the set only when its initial states are
     in W (checked here). ``no-stuck`` costs minutes; the others seconds."""
     start = time.perf_counter()
-    if engine == "z3":
-        from aamverify.collaborative import induction_z3 as mod
-    else:
-        from aamverify.collaborative import induction_cpsat as mod
+    name = "induction_z3" if engine == "z3" else "induction_cpsat"
+    mod = importlib.import_module(f"aamverify.collaborative.{name}")
     n = configs.missions.shape[1]
     bad = init_violations(configs, protocol.model.airspace.radius)
     out = {}

@@ -202,8 +202,8 @@ class _Builder:
                        [self.m.new_int_var(0, self.cells - 1, f"dest{i}") for i in range(n)])
 
     # --- literals --------------------------------------------------------------------------
-    def and_(self, *lits):
-        lits = [x for x in lits if x is not self.true]
+    def and_(self, *given):
+        lits = [x for x in given if x is not self.true]
         if any(x is self.false for x in lits):
             return self.false
         if not lits:
@@ -420,6 +420,7 @@ def _w_patterns(b: _Builder, st: _Static, s: _State, tau, has_event, prop: str
 def _depart_patterns(b: _Builder, st: _Static, s: _State) -> list[tuple[str, list]]:
     """W-depart and W-mission (doc, "No stuck state")."""
     n, q, t, dep = b.n, b.q, s.time, s.dep
+    assert dep is not None  # W-depart is a no-stuck pattern: its states carry dep
     out: list[tuple[str, list]] = []
     reg = [b.and_(s.w[i], st.intruder[i].negated()) for i in range(n)]  # a waiting regular
     for i in range(n):
@@ -527,6 +528,7 @@ def _step(b: _Builder, st: _Static, s: _State) -> _Step:
         m.add_exactly_one([p.w[i], p.f[i], p.a[i]]).only_enforce_if(act[i])
         m.add_implication(act[i], s.a[i].negated())
         if b.stuck:  # dep: set to tau when it appears
+            assert p.dep is not None and s.dep is not None
             now = b.and_(act[i], appears[i])
             m.add(p.dep[i] == 0).only_enforce_if(now)
             m.add(p.dep[i] == s.dep[i]).only_enforce_if(now.negated())
@@ -602,7 +604,7 @@ def _step(b: _Builder, st: _Static, s: _State) -> _Step:
                 for k in range(n):
                     if k != j:
                         m.add(st.rank[j] < st.rank[k]).only_enforce_if([d[j], marked[k]])
-        x = m.new_int_var(0, b.cells - 1, f"pick{slot}")
+        x = m.new_int_var(0, b.cells - 1, f"pick{slot}")  # type: ignore[assignment]
         disp_by: list[list] = [[] for _ in range(n)]
         stuck_here: list = []
         sel: list = []  # no-stuck: the candidate slot picked
@@ -1001,10 +1003,10 @@ class Checker:
 
     def rescale(self, events: list[KernelEvent], q_from: int) -> list[KernelEvent]:
         """``events`` (times in ``q_from`` ticks per cell) in this checker's ticks."""
-        return [KernelEvent(*(tuple(dataclasses.replace(a, time=self._tick(a.time, q_from),
-                                                        dep=self._tick(a.dep, q_from))
-                                    for a in s) for s in (e.pre, e.post)), e.kinds, e.picks)
-                for e in events]
+        def shift(s: tuple[Aircraft, ...]) -> tuple[Aircraft, ...]:
+            return tuple(dataclasses.replace(a, time=self._tick(a.time, q_from),
+                                             dep=self._tick(a.dep, q_from)) for a in s)
+        return [KernelEvent(shift(e.pre), shift(e.post), e.kinds, e.picks) for e in events]
 
     def _tick(self, v: int, q_from: int) -> int:
         f = Fraction(v * self.scale.q, q_from)

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import z3
 
@@ -333,7 +334,7 @@ class _Step:
         for _ in range(n - 1):
             sel = [z3.And(displaced[j], *[z3.Implies(displaced[k], air[j].rank < air[k].rank)
                                           for k in range(n) if k != j]) for j in range(n)]
-            picks = []
+            picks: list[tuple[Any, Any]] = []
             for j in range(n):
                 if not self.r.notify_preempted:
                     picks.append((None, None))
@@ -347,8 +348,8 @@ class _Step:
                 if self.r.notify_preempted:
                     b = b.copy_with(pend=z3.If(sel[k], picks[k][0], b.pend))
                 new_air.append(b)
-                got = z3.Or([z3.And(sel[j], picks[j][1][k]) for j in range(n)
-                             if picks[j][1] is not None and j != k])
+                got = z3.Or([z3.And(sel[j], pj[k]) for j, (_, pj) in enumerate(picks)
+                             if pj is not None and j != k])
                 new_disp.append(z3.Or(z3.And(displaced[k], z3.Not(sel[k])), got))
                 new_locked.append(z3.Or(locked[k], z3.And(sel[k], self.r.notify_preempted)))
             air, displaced, locked = new_air, new_disp, new_locked

@@ -73,7 +73,7 @@ class Protocol:
         """Rank of each aircraft id (0 = highest priority) under the file's rule."""
         if self.rules.priority == "by-id":
             return np.arange(n, dtype=np.int64)
-        order = self.rules.order or []
+        order: tuple[int, ...] | list[int] = self.rules.order or []
         ranks = np.empty(n, dtype=np.int64)
         for rank, aircraft in enumerate(order):
             ranks[aircraft] = rank

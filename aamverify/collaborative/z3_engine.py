@@ -31,6 +31,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import z3
@@ -246,7 +247,8 @@ def geometry(protocol: Protocol) -> Geometry:
     radius = protocol.model.airspace.radius
     tb = sem.tables(radius, protocol.rules.candidates)
     big = HexLattice(radius + 1)
-    axial = {c: tuple(int(v) for v in big.axial_table[c]) for c in range(big.n_cells)}
+    axial = {c: (int(big.axial_table[c][0]), int(big.axial_table[c][1]))
+             for c in range(big.n_cells)}
     for x in range(big.n_cells):  # the distance formula is the table's
         for y in range(big.n_cells):
             da, db = axial[x][0] - axial[y][0], axial[x][1] - axial[y][1]
@@ -557,6 +559,7 @@ class Encoding:
                 if not self.notify:
                     continue  # mutant: the displaced aircraft is never told
                 b.pend_ok = _ite_b(sel, False, b.pend_ok)
+                assert b.last is not None  # a displaced aircraft has appeared
                 self._decide(j, t, b.last + self.q, sel)
 
     def _decide(self, i, now, t_req, g):
@@ -568,7 +571,7 @@ class Encoding:
         s = a.moves + 1
         if self.plan_len and not self.is_intruder[i] and s < self.plan_len:
             planned = (self.plan[i][s], _and(a.on_plan, self.plan_ok[i][s]))
-        cands = []  # (offset index or None for hover, x, rel x-c)
+        cands: list[tuple[int | None, Any, tuple[int, int]]] = []  # (offset or None, x, x-c)
         for u, off in enumerate(geo.offsets):
             x = (_add(c[0], off[0]), _add(c[1], off[1]))
             cands.append((u, x, off))
@@ -599,7 +602,7 @@ class Encoding:
                 skip0=_and(self.preempt and self.rank[j] > self.rank[i] and started,
                            _not(b.locked)),
                 skip1=_and(started, _not(b.locked)))))
-        ok = {0: [], 1: []}
+        ok: dict[int, list[Any]] = {0: [], 1: []}
         hs_of = []  # per candidate: per peer, hit-or-swap
         for _u, x, off in cands:
             if off == (0, 0):
@@ -678,9 +681,9 @@ class Encoding:
         best = (0, 0)
         bhead = a.head
         for k in range(ncand - 1, -1, -1):
-            u, x, _ = cands[k]
+            uk, x, _ = cands[k]
             best = _ite_c(chosen[k], x, best)
-            bhead = _ite_v(chosen[k], geo.track_class[u] if u is not None else a.head, bhead,
+            bhead = _ite_v(chosen[k], geo.track_class[uk] if uk is not None else a.head, bhead,
                            self.hbits)
         # R5: take the cell from every peer whose not-yet-started reservation it was
         for pos, (j, kind, info) in enumerate(peers):

@@ -85,7 +85,7 @@ def cpsat_model(lattice: HexLattice, scenario: Scenario, tx: TimeExpansion,
     model = cp_model.CpModel()
     x = {(i, t, c): model.new_bool_var(f"x_{i}_{t}_{c}") for i, t, c in tx.triples()}
     g = lattice.graph
-    arrival_terms = []
+    arrival_terms: list[cp_model.LinearExprT] = []
     for i, m in enumerate(scenario.missions):
         h = tx.horizons[i]
         d = m.destination
@@ -163,7 +163,7 @@ def z3_constraints(lattice: HexLattice, scenario: Scenario, tx: TimeExpansion,
     x = {(i, t, c): z3.Bool(f"x_{i}_{t}_{c}") for i, t, c in tx.triples()}
     g = lattice.graph
     named: list[tuple[str, z3.BoolRef]] = []
-    objective_terms = []
+    objective_terms: list[z3.ArithRef] = []
     for i, m in enumerate(scenario.missions):
         h = tx.horizons[i]
         d = m.destination

@@ -53,7 +53,7 @@ def optimal_plan(lattice: HexLattice, scenario: Scenario,
 
 
 def _successors(lattice: HexLattice, state: tuple[int, ...], dest: tuple[int, ...]):
-    options = []
+    options: list[tuple[int, ...]] = []
     for c, d in zip(state, dest, strict=True):
         if c in (GONE, d):
             options.append((GONE,))

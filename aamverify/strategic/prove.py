@@ -176,10 +176,11 @@ class ProofReport:
 
 def _engines() -> dict:
     """What established the verdicts, with versions, so a run can be reproduced."""
-    import ortools
+    from importlib.metadata import version
+
     import z3
 
-    return {"planner": f"OR-Tools CP-SAT {ortools.__version__}",
+    return {"planner": f"OR-Tools CP-SAT {version('ortools')}",
             "optimality": f"Z3 {z3.get_version_string()} UNSAT below the optimum, or the "
                           "lower bound",
             "plan checks": "plain-Python checker on every scenario; Z3 on every representative"}
@@ -217,7 +218,9 @@ def _solve_orbit(job: tuple[int, list[tuple[int, int]]]) -> tuple[list[ScenarioR
     records = []
     for sid, g in members:
         verdict, detail = outcome.verdict, outcome.detail
-        objective, extra, paths = outcome.objective, (), ()
+        objective = outcome.objective
+        extra: tuple[int, ...] = ()
+        paths: tuple[tuple[int, ...], ...] = ()
         if outcome.plan is not None:
             plan = map_plan(outcome.plan, _WORKER["inverse"][g])
             scenario = family.unrank(sid)
