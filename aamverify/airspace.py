@@ -21,6 +21,16 @@ import numpy as np
 
 from aamverify.errors import InputError
 
+__all__ = [
+    "DIRECTIONS",
+    "HexLattice",
+    "axial_distance",
+    "axial_to_ring_index",
+    "ring_index_to_axial",
+    "ring_of_id",
+    "ring_start",
+]
+
 #: Neighbour steps in axial coordinates, clockwise from North (track 0°, 60°, …, 300°).
 DIRECTIONS: tuple[tuple[int, int], ...] = ((1, 0), (0, 1), (-1, 1), (-1, 0), (0, -1), (1, -1))
 

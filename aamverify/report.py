@@ -19,6 +19,8 @@ from aamverify.airspace import HexLattice  # noqa: E402
 from aamverify.scenarios import Scenario  # noqa: E402
 from aamverify.strategic.plan import Plan  # noqa: E402
 
+__all__ = ["AIRCRAFT_COLOURS", "draw_lattice", "plot_plan", "plot_trajectories"]
+
 #: The paper's aircraft colours: V0 red, V1 green, V2 blue, V3 magenta, then more.
 AIRCRAFT_COLOURS = ("tab:red", "tab:green", "tab:blue", "m", "tab:orange", "tab:cyan",
                     "tab:brown", "tab:olive")

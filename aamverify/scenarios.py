@@ -23,6 +23,21 @@ from aamverify.airspace import HexLattice
 from aamverify.errors import InputError
 from aamverify.model import Model
 
+__all__ = [
+    "Mission",
+    "PAPER_RECOVERY_COUNT",
+    "PAPER_UNIFORM_COUNT",
+    "RECOVERY_RULES",
+    "RecoveryFamily",
+    "Scenario",
+    "UniformFamily",
+    "family_for",
+    "family_of",
+    "lattice_of",
+    "missions",
+    "rotate_mission",
+]
+
 PAPER_UNIFORM_COUNT = 122_415
 PAPER_RECOVERY_COUNT = 373_680
 RECOVERY_RULES = ("opposite", "any-other-origin")

@@ -2,6 +2,8 @@
 
 from enum import StrEnum
 
+__all__ = ["Verdict"]
+
 
 class Verdict(StrEnum):
     """The outcome of a proof. UNKNOWN (a timeout, a resource limit, a solver's "unknown") is

@@ -23,6 +23,8 @@ from aamverify.strategic.encodings import z3_check_plan, z3_no_plan_within
 from aamverify.strategic.plan import Plan, check_plan, lower_bound
 from aamverify.verdict import Verdict
 
+__all__ = ["AuditFinding", "PlanClaim", "audit", "audit_claim", "audit_summary", "read_plan_file"]
+
 
 @dataclass(frozen=True)
 class PlanClaim:

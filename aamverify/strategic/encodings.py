@@ -32,6 +32,16 @@ from aamverify.airspace import HexLattice
 from aamverify.scenarios import Scenario
 from aamverify.strategic.plan import Plan
 
+__all__ = [
+    "TimeExpansion",
+    "cpsat_model",
+    "solve_cpsat",
+    "time_expansion",
+    "z3_check_plan",
+    "z3_constraints",
+    "z3_no_plan_within",
+]
+
 
 @dataclass(frozen=True)
 class TimeExpansion:

@@ -17,6 +17,8 @@ from aamverify.airspace import HexLattice
 from aamverify.scenarios import Scenario
 from aamverify.strategic.plan import Plan
 
+__all__ = ["GONE", "optimal_plan"]
+
 GONE = -1
 
 

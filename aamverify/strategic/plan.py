@@ -7,6 +7,8 @@ from dataclasses import dataclass
 from aamverify.airspace import HexLattice
 from aamverify.scenarios import Scenario
 
+__all__ = ["Plan", "Violation", "check_plan", "lower_bound"]
+
 
 @dataclass(frozen=True)
 class Plan:

@@ -38,6 +38,19 @@ from aamverify.strategic.plan import Plan, check_plan, lower_bound
 from aamverify.strategic.shortest import ShortestPathTable
 from aamverify.verdict import Verdict
 
+__all__ = [
+    "BUDGET_STEPS",
+    "COUNTEREXAMPLE",
+    "Outcome",
+    "PROVED",
+    "ProofReport",
+    "ScenarioRecord",
+    "UNKNOWN",
+    "map_plan",
+    "plan_scenario",
+    "prove_set",
+]
+
 PROVED, COUNTEREXAMPLE, UNKNOWN = Verdict.PROVED, Verdict.COUNTEREXAMPLE, Verdict.UNKNOWN
 BUDGET_STEPS = (2, 4, 8, 16)
 

@@ -18,6 +18,8 @@ from aamverify.airspace import HexLattice
 from aamverify.scenarios import Mission, Scenario
 from aamverify.strategic.plan import Plan
 
+__all__ = ["ShortestPathTable"]
+
 
 @dataclass(frozen=True)
 class ShortestPathTable:
