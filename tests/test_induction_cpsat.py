@@ -1,6 +1,6 @@
 """Induction with CP-SAT: the safe and faithful steps are inductive; each mutant's broken
 property is not, with a counterexample to induction of the right kind; no-stuck is proved for
-the safe file (slow: ``AAMVERIFY_SLOW=1``) and not for the faithful one, whose CTI is a stuck
+the safe file (marked ``slow``: CI runs it) and not for the faithful one, whose CTI is a stuck
 decision; and the encoding is held to the kernel on states rebuilt from kernel plays (each in W
 and W-stuck, each kernel event a step of the model and of the no-stuck model's step exact on
 modes, tampered states and steps rejected, the monitor and stuck decisions agreeing)."""
@@ -38,9 +38,9 @@ SCALE = int(os.environ.get("AAMVERIFY_INDUCTION_CONFIGS", "1"))
 N = 4
 #: The sets' mission cells (both sets: the outer ring), W-mission's cells.
 RING = tuple(range(7, 19))
-#: Proofs that take minutes run only with AAMVERIFY_SLOW=1 (each bounded by its time limit).
-slow = pytest.mark.skipif(not os.environ.get("AAMVERIFY_SLOW"),
-                          reason="minutes of CP-SAT; AAMVERIFY_SLOW=1 runs it")
+#: Proofs that take minutes: the ``slow`` marker (run by CI, deselected by ``-m "not slow"``;
+#: each bounded by its time limit).
+slow = pytest.mark.slow
 
 
 # --- the proofs -------------------------------------------------------------------------------
