@@ -161,6 +161,11 @@ class Daa:
         """The DTHR variants in metres (1222.32 m and 1852 m in the paper)."""
         return tuple(d * NMI_M for d in self.dthr_nmi)
 
+    def dthr_or_default(self, dthr_nmi: float | None, what: str = "DTHR") -> float:
+        """``check_dthr(dthr_nmi)``, or the model's first variant (0.66 nmi in the paper) when
+        ``dthr_nmi`` is None."""
+        return self.dthr_nmi[0] if dthr_nmi is None else self.check_dthr(dthr_nmi, what)
+
     def check_dthr(self, dthr_nmi: float, what: str = "DTHR") -> float:
         """``dthr_nmi`` if it is one of this model's DTHR variants, else one InputError naming
         ``what`` (e.g. ``"--dthr-nmi"``) and the variants. The one DTHR rule: every reader of a

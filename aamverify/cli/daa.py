@@ -32,7 +32,7 @@ def register(groups: dict) -> None:
                         "config and expected)")
     p.add_argument("--dthr-nmi", type=float, default=None, metavar="NMI",
                    help="DTHR variant, one of the model's [daa] dthr_nmi (default: each "
-                        "line's config, else 0.66)")
+                        "line's config, else the model's first, 0.66)")
     p.add_argument("--output", metavar="OUT.jsonl",
                    help="write one line per encounter with 'expected' set to the computed "
                         "answer (whole or not at all)")
@@ -60,9 +60,8 @@ def cmd_bands(args: argparse.Namespace) -> int:
     dthrs = []
     for case in cases:
         d = args.dthr_nmi if args.dthr_nmi is not None else config_dthr_nmi(case)
-        d = 0.66 if d is None else d
         where = f"{args.input} line {case.line}: config {case.config!r} names DTHR"
-        dthrs.append(model.daa.check_dthr(d, where))
+        dthrs.append(model.daa.dthr_or_default(d, where))
     params = {d: params_array(model.daa, d, model.aircraft.ground_speed_mps,
                               model.aircraft.turn_rate_deg_s) for d in set(dthrs)}
     for case in cases:
