@@ -76,15 +76,13 @@ def _parse_list(text: str, flag: str, kind=float) -> list:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from aamverify.collaborative.explicit import instance
-    from aamverify.collaborative.timing import weak_orders
+    from aamverify.collaborative.configs import one_configuration
     from aamverify.collaborative.trace import (
         load_trace,
         make_trace,
         recorded_differences,
         write_trace,
     )
-    from aamverify.scenarios import family_of
 
     if args.out:
         check_writable(args.out)
@@ -101,46 +99,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
               f"{'' if trace.violated is None else ', the same violation'}", file=sys.stderr)
         return EXIT_OK if trace.violated is None else 1
     protocol = _protocol(args)
-    model = protocol.model
-    spec = model.set(args.set)
-    if spec.method != "collaborative":
-        allowed = [n for n, s in model.sets.items() if s.method == "collaborative"]
-        raise InputError(f"--set {args.set}: a {spec.method} set: allowed {', '.join(allowed)}")
-    family = family_of(model, args.set)
-    scenario = family.unrank(family.check_id(args.scenario))
+    scenario, inst = one_configuration(
+        protocol, args.set, args.scenario,
+        None if args.offsets is None else _parse_list(args.offsets, "--offsets"),
+        None if args.priority is None else _parse_list(args.priority, "--priority", int),
+        args.phase)
     regular = scenario.n_aircraft - (1 if scenario.intruder else 0)
-    offsets = None
-    if args.offsets is not None:
-        secs = _parse_list(args.offsets, "--offsets")
-        cell = model.cell_time_s
-        if len(secs) != regular or not all(0 <= s < cell for s in secs):
-            raise InputError(f"--offsets {args.offsets}: allowed {regular} offsets in seconds, "
-                             f"each in [0, {cell:.3f}) (one cell time)")
-        distinct = sorted(set(secs))
-        offsets = tuple(distinct.index(s) for s in secs)  # the weak order: all that matters
-        assert offsets in weak_orders(regular)
-    ranks = None
-    if args.priority is not None:
-        order = _parse_list(args.priority, "--priority", int)
-        n = scenario.n_aircraft
-        if sorted(order) != list(range(n)):
-            raise InputError(f"--priority {args.priority}: allowed a permutation of 0..{n - 1}")
-        ranks = [0] * n
-        for rank, a in enumerate(order):
-            ranks[a] = rank
-    plans = None
-    if scenario.intruder:
-        from aamverify.scenarios import Scenario
-        from aamverify.strategic.prove import plan_scenario
-        from aamverify.verdict import Verdict
-
-        regular_sc = Scenario(scenario.missions[:-1])
-        outcome = plan_scenario(family.lattice, regular_sc)
-        if outcome.verdict != Verdict.PROVED or outcome.plan is None:
-            raise InputError(f"no proved strategic plan for the regular aircraft: "
-                             f"{outcome.verdict}")
-        plans = outcome.plan.paths
-    inst = instance(protocol, scenario, offsets, ranks, plans, args.phase)
     timing = ("offsets (ticks) " + ",".join(str(int(a[0])) for a in inst.attempts[:regular])
               + (f"; intruder {args.phase}" if scenario.intruder else ""))
     trace = make_trace(protocol, args.set, args.scenario, timing, inst)

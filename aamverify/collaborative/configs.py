@@ -9,11 +9,12 @@ t = 0, and the intruder (lowest priority, last) tries to enter on the retry sche
 from __future__ import annotations
 
 import itertools
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from aamverify.collaborative.explicit import mission_cells, offsets_table
+from aamverify.collaborative.explicit import Instance, mission_cells, offsets_table
 from aamverify.collaborative.protocol import Protocol
 from aamverify.collaborative.timing import (
     describe_intruder,
@@ -21,7 +22,7 @@ from aamverify.collaborative.timing import (
     intruder_attempts,
 )
 from aamverify.errors import InputError
-from aamverify.scenarios import RecoveryFamily, UniformFamily, family_of
+from aamverify.scenarios import RecoveryFamily, Scenario, UniformFamily, family_of
 from aamverify.verdict import Verdict
 
 
@@ -147,3 +148,55 @@ def _plan_triples(regular: UniformFamily, triple_ids: np.ndarray) -> np.ndarray:
         for i, path in enumerate(by_id[tid]):
             out[row, i, :len(path)] = path
     return out
+
+
+def one_configuration(protocol: Protocol, set_name: str, scenario_id: int,
+                      offsets_s: Sequence[float] | None = None,
+                      order: Sequence[int] | None = None,
+                      phase: str = "interleaved") -> tuple[Scenario, Instance]:
+    """The scenario and kernel instance of one configuration of a Collaborative set.
+
+    ``offsets_s``: each regular aircraft's departure offset in seconds, in ``[0, T)`` (default:
+    all 0); only their weak order matters (``timing.py``), so that is what is played.
+    ``order``: the priority order, highest first, a permutation of the aircraft ids (default:
+    the protocol file's). In ``collab_rec`` the regulars fly their proved strategic plans.
+    """
+    from aamverify.collaborative.explicit import instance
+    from aamverify.collaborative.timing import weak_orders
+    from aamverify.strategic.prove import plan_scenario
+
+    model = protocol.model
+    spec = model.set(set_name)
+    if spec.method != "collaborative":
+        allowed = [n for n, s in model.sets.items() if s.method == "collaborative"]
+        raise InputError(f"set {set_name}: a {spec.method} set: allowed {', '.join(allowed)}")
+    family = family_of(model, set_name)
+    scenario = family.unrank(family.check_id(scenario_id))
+    n = scenario.n_aircraft
+    regular = n - (1 if scenario.intruder else 0)
+    offsets = None
+    if offsets_s is not None:
+        cell = model.cell_time_s
+        if len(offsets_s) != regular or not all(0 <= s < cell for s in offsets_s):
+            shown = ",".join(f"{s:g}" for s in offsets_s)
+            raise InputError(f"offsets {shown}: allowed {regular} offsets in seconds, each in "
+                             f"[0, {cell:.3f}) (one cell time)")
+        distinct = sorted(set(offsets_s))
+        offsets = tuple(distinct.index(s) for s in offsets_s)
+        assert offsets in weak_orders(regular)
+    ranks = None
+    if order is not None:
+        if sorted(order) != list(range(n)):
+            shown = ",".join(str(a) for a in order)
+            raise InputError(f"priority {shown}: allowed a permutation of 0..{n - 1}")
+        ranks = [0] * n
+        for rank, a in enumerate(order):
+            ranks[a] = rank
+    plans = None
+    if scenario.intruder:
+        outcome = plan_scenario(family.lattice, Scenario(scenario.missions[:-1]))
+        if outcome.verdict != Verdict.PROVED or outcome.plan is None:
+            raise InputError(f"no proved strategic plan for the regular aircraft: "
+                             f"{outcome.verdict}")
+        plans = outcome.plan.paths
+    return scenario, instance(protocol, scenario, offsets, ranks, plans, phase)
