@@ -141,6 +141,7 @@ def test_real_offsets_behave_like_their_weak_order(faithful, sid, offs):
 
 # --- whole sets, mutants, traces ---------------------------------------------------------------
 
+@pytest.mark.slow
 def test_safe_variant_has_no_violation_on_a_slice_of_both_sets(safe):
     for name, ids in (("collab_u", np.arange(0, 122_415, 97)),
                       ("collab_rec", np.arange(0, 373_680, 499))):

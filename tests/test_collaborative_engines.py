@@ -18,6 +18,9 @@ from aamverify.collaborative.protocol import load_protocol
 from aamverify.collaborative.prove import KINDS, explicit_engine
 from aamverify.collaborative.result import PROPERTIES
 
+#: Minutes per protocol file on the shared 2-core machine: CI runs them, -m "not slow" does not.
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[1]
 # non-neighbour (12 candidates per cell) takes the symbolic engines past any CI budget on this
 # slice; test_collaborative_z3.py and test_collaborative_cpsat.py catch it on a cheaper one.

@@ -78,6 +78,7 @@ def test_family_constraint_counts_the_family():
     assert count == UniformFamily(c.family.lattice, 2).count == c.count
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", [SAFE], ids=["safe"])
 def test_two_aircraft_slice_agrees_with_explicit(path):
     # the whole 2-aircraft family takes 20 s to over 2 min per timing row: a 120-scenario slice
@@ -94,6 +95,7 @@ def _built(faithful, w):
     return p, ze.encoding(p, cfg.build(p, "collab_u", ids=np.array([0])), w, 0)
 
 
+@pytest.mark.slow
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(s=st.integers(0, 13839), w=st.sampled_from([0, 9]), faithful=st.booleans())
 def test_single_configurations_agree_with_the_kernel(s, w, faithful):
@@ -105,6 +107,7 @@ def test_single_configurations_agree_with_the_kernel(s, w, faithful):
     assert ze.first_violation(p, c, 0, w, 0, built) == status
 
 
+@pytest.mark.slow
 def test_faithful_stuck_is_found_with_three_aircraft():
     p = with_aircraft(load_protocol(FAITHFUL), 3)
     c = one_row(cfg.build(p, "collab_u", ids=np.array([819, 820, 821])), 9)
@@ -131,7 +134,12 @@ def test_every_mutant_file_is_covered():
     assert {f.stem for f in (MODELS / "mutants").glob("*.toml")} == set(MUTANTS)
 
 
-@pytest.mark.parametrize("name", sorted(MUTANTS))
+#: Over 10 s each on the shared 2-core machine: slow (CI runs them; the others stay in the loop).
+SLOW_MUTANTS = {"hover", "intruder-no-wait", "non-neighbour", "silent-rescue"}
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW_MUTANTS
+                                  else n for n in sorted(MUTANTS)])
 def test_mutant_is_found_with_a_replayable_witness(name):
     n, set_name, ids, w = MUTANTS[name]
     p = with_aircraft(load_protocol(MODELS / "mutants" / f"{name}.toml"), n)
