@@ -76,7 +76,8 @@ def slice_with_violations(protocol, configs, k: int = 2, clean: int = 1):
     return restrict(configs, np.sort(np.concatenate([bad, good])), w)
 
 
-@pytest.mark.parametrize("protocol", [FAITHFUL, SAFE], ids=["faithful", "safe"])
+@pytest.mark.parametrize("protocol", [pytest.param(FAITHFUL, marks=pytest.mark.slow), SAFE],
+                         ids=["faithful", "safe"])
 def test_agrees_with_explicit_on_a_two_aircraft_slice(protocol):
     cfg = small(protocol, 2)
     sl = restrict(cfg, np.arange(0, cfg.count, 211))  # 5 configurations x 3 timings
@@ -84,6 +85,7 @@ def test_agrees_with_explicit_on_a_two_aircraft_slice(protocol):
     assert res.verdicts == expected(protocol, sl)
 
 
+@pytest.mark.slow
 def test_agrees_with_explicit_on_a_three_aircraft_slice_with_stuck():
     cfg = small(FAITHFUL, 3)
     sl = slice_with_violations(FAITHFUL, cfg)
@@ -92,6 +94,7 @@ def test_agrees_with_explicit_on_a_three_aircraft_slice_with_stuck():
     assert replay(FAITHFUL, sl, res.witnesses["termination"]) == "termination"
 
 
+@pytest.mark.slow
 @FEW
 @given(data=st.data())
 def test_per_configuration_answer_matches_the_kernel(data):
@@ -112,9 +115,12 @@ SILENT_TIMING = 6
 NO_WAIT_IDS = [219]
 
 SMALL_MUTANTS = ["early-release", "edge-off", "hover", "leave-lattice", "non-neighbour"]
+#: the one seeded fault the not-slow loop keeps (the others take over 15 s each on 2 shared cores)
+FAST_MUTANT = "early-release"
 
 
-@pytest.mark.parametrize("name", SMALL_MUTANTS)
+@pytest.mark.parametrize("name", [n if n == FAST_MUTANT else pytest.param(n, marks=pytest.mark.slow)
+                                  for n in SMALL_MUTANTS])
 def test_mutant_found_with_a_replaying_witness(name):
     protocol = MUTANTS[name]
     # within-2 doubles the candidates (12): two aircraft and one violating configuration
@@ -128,6 +134,7 @@ def test_mutant_found_with_a_replaying_witness(name):
             assert replay(protocol, sl, res.witnesses[prop]) == prop
 
 
+@pytest.mark.slow
 def test_silent_rescue_found_on_four_aircraft():
     protocol = MUTANTS["silent-rescue"]
     cfg = build(protocol, "collab_u", ids=np.array(SILENT_IDS))
@@ -141,6 +148,7 @@ def test_silent_rescue_found_on_four_aircraft():
             assert replay(protocol, sl, res.witnesses[prop]) == prop
 
 
+@pytest.mark.slow
 def test_intruder_no_wait_found_on_collab_rec():
     protocol = MUTANTS["intruder-no-wait"]
     cfg = build(protocol, "collab_rec", ids=np.array(NO_WAIT_IDS))
@@ -153,6 +161,7 @@ def test_intruder_no_wait_found_on_collab_rec():
             assert replay(protocol, cfg, res.witnesses[prop]) == prop
 
 
+@pytest.mark.slow
 def test_safe_recovery_slice_proved():
     cfg = build(SAFE, "collab_rec", ids=np.arange(3))
     res = ce.check(SAFE, cfg, time_limit_s=120)

@@ -27,7 +27,7 @@ BROKEN = {"edge-off": "exclusivity", "early-release": "exclusivity",
 
 
 @pytest.mark.parametrize("name", ["collaborative.toml", "collaborative-safe.toml"])
-@pytest.mark.parametrize("prop", ["exclusivity", "legality"])
+@pytest.mark.parametrize("prop", ["exclusivity", pytest.param("legality", marks=pytest.mark.slow)])
 def test_z3_step_is_inductive_for_the_real_files(name, prop):
     res = induction_z3.prove_step(load_protocol(MODELS / name), prop)
     assert res.verdict == Verdict.PROVED, res.cti
@@ -37,6 +37,7 @@ def test_z3_step_is_inductive_for_the_real_files(name, prop):
 OUTER = tuple(range(7, 19))  # the sets' origins and destinations: the outer ring
 
 
+@pytest.mark.slow
 def test_no_stuck_is_inductive_for_the_safe_file_and_not_for_the_faithful():
     # three aircraft here (30 s); the four-aircraft proof (about 3 minutes) runs in
     # `prove collaborative --engine z3` and benchmarks/prove_collaborative_induction.py
@@ -154,6 +155,7 @@ def _interesting_plays(proto, cfg, want, kinds=(sem.PREEMPTED,)):
     return picked + plain[:want - len(picked)]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["collaborative.toml", "collaborative-safe.toml"])
 def test_kernel_plays_are_steps_of_the_encoding(name):
     proto = load_protocol(MODELS / name)
