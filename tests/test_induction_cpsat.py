@@ -230,6 +230,7 @@ def _shift(a: ic.Aircraft, **kw) -> ic.Aircraft:
     return dataclasses.replace(a, **kw)
 
 
+@slow  # 35-85 s each on the shared 2-core machine
 @pytest.mark.parametrize("protocol", [SAFE, FAITHFUL], ids=["safe", "faithful"])
 def test_kernel_states_satisfy_w_and_kernel_events_are_steps(protocol):
     rng = np.random.default_rng(7)
