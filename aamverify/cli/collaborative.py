@@ -17,7 +17,7 @@ from aamverify.cli.common import (
 from aamverify.errors import InputError
 
 EXIT_DISAGREE = 4
-PROVE_EPILOG = EPILOG.replace("3 UNKNOWN", "3 UNKNOWN, 4 the engines disagree")
+PROVE_EPILOG = EPILOG.replace("PROVED), 70", "PROVED), 4 the engines disagree, 70")
 
 
 def register(groups: dict) -> None:
