@@ -61,6 +61,7 @@ def _mismatches(own: np.ndarray, traffic: np.ndarray, levels: np.ndarray, p: np.
     return out
 
 
+@pytest.mark.slow  # about 3.5 minutes on the shared 2-core machine (CI runs it)
 @pytest.mark.parametrize("dthr", [0.66, 1.0])
 def test_search_shortcuts_agree_with_the_full_gaps(dthr):
     p = params(dthr)
