@@ -164,6 +164,22 @@ class Daa:
         """The DTHR variants in metres (1222.32 m and 1852 m in the paper)."""
         return tuple(d * NMI_M for d in self.dthr_nmi)
 
+    def dthr_or_default(self, dthr_nmi: float | None, what: str = "DTHR") -> float:
+        """``check_dthr(dthr_nmi)``, or the model's first variant (0.66 nmi in the paper) when
+        ``dthr_nmi`` is None."""
+        return self.dthr_nmi[0] if dthr_nmi is None else self.check_dthr(dthr_nmi, what)
+
+    def check_dthr(self, dthr_nmi: float, what: str = "DTHR") -> float:
+        """``dthr_nmi`` if it is one of this model's DTHR variants, else one InputError naming
+        ``what`` (e.g. ``"--dthr-nmi"``) and the variants. The one DTHR rule: every reader of a
+        DTHR (the CLI flags, the DAA parameters, the campaigns) calls this."""
+        if dthr_nmi in self.dthr_nmi:
+            return float(dthr_nmi)
+        allowed = ", ".join(f"{d:g}" for d in self.dthr_nmi)
+        why = "is not allowed" if 0 < dthr_nmi <= 5 else "is out of range"
+        raise InputError(f"{what} {dthr_nmi:g} {why}: allowed one of the model's [daa] "
+                         f"dthr_nmi: {allowed} (nmi)")
+
     @property
     def nmac_m(self) -> float:
         """NMAC distance in metres."""
@@ -343,13 +359,14 @@ def _model_from_data(data: dict[str, Any], src: str) -> Model:
     for key, value in data.items():
         if key not in allowed:
             what = f"table [{_key(key)}]" if isinstance(value, dict) else f"key {_key(key)}"
-            tables = ", ".join(f"[{t}]" for t in allowed)
-            _fail(src, f"unknown {what} at the top level: allowed tables are {tables}")
+            names = ", ".join(f"[{t}]" for t in allowed)
+            _fail(src, f"unknown {what} at the top level: allowed tables are {names}")
     for key in allowed:
         if key not in data:
             hint = ": define at least one [sets.NAME] table" if key == "sets" else ""
             _fail(src, f"missing table [{key}]{hint}")
-    tables = {key: _build(cls, data[key], (key,), src) for key, cls in _TABLES.items()}
+    tables: dict[str, Any] = {key: _build(cls, data[key], (key,), src)
+                              for key, cls in _TABLES.items()}
 
     raw_sets = data["sets"]
     if not isinstance(raw_sets, dict):

@@ -23,6 +23,21 @@ from aamverify.airspace import HexLattice
 from aamverify.errors import InputError
 from aamverify.model import Model
 
+__all__ = [
+    "Mission",
+    "PAPER_RECOVERY_COUNT",
+    "PAPER_UNIFORM_COUNT",
+    "RECOVERY_RULES",
+    "RecoveryFamily",
+    "Scenario",
+    "UniformFamily",
+    "family_for",
+    "family_of",
+    "lattice_of",
+    "missions",
+    "rotate_mission",
+]
+
 PAPER_UNIFORM_COUNT = 122_415
 PAPER_RECOVERY_COUNT = 373_680
 RECOVERY_RULES = ("opposite", "any-other-origin")
@@ -93,7 +108,18 @@ class _Symmetric:
     """Id checks and rotation orbits shared by every family (each defines count, rank, unrank,
     rotate)."""
 
-    count: int
+    @property
+    def count(self) -> int:
+        raise NotImplementedError
+
+    def unrank(self, scenario_id: int) -> Scenario:
+        raise NotImplementedError
+
+    def rank(self, scenario: Scenario) -> int:
+        raise NotImplementedError
+
+    def rotate(self, scenario: Scenario, steps: int) -> tuple[Scenario, tuple[int, ...]]:
+        raise NotImplementedError
 
     def check_id(self, scenario_id: int) -> int:
         """Return the id if it is in the family, else raise InputError naming the range."""

@@ -141,6 +141,7 @@ def test_real_offsets_behave_like_their_weak_order(faithful, sid, offs):
 
 # --- whole sets, mutants, traces ---------------------------------------------------------------
 
+@pytest.mark.slow
 def test_safe_variant_has_no_violation_on_a_slice_of_both_sets(safe):
     for name, ids in (("collab_u", np.arange(0, 122_415, 97)),
                       ("collab_rec", np.arange(0, 373_680, 499))):
@@ -187,7 +188,7 @@ def test_trace_export_and_replay_through_the_cli(faithful, tmp_path, capsys):
     data = json.loads(path.read_text())
     data["events"][3]["cell"] = 0  # tamper: the replay must notice
     path.write_text(json.dumps(data))
-    assert main(["simulate", "collaborative", "--trace", str(path)]) == 1
+    assert main(["simulate", "collaborative", "--trace", str(path)]) == 2
     assert "DIFFER" in capsys.readouterr().err
 
 

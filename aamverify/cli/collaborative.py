@@ -17,7 +17,7 @@ from aamverify.cli.common import (
 from aamverify.errors import InputError
 
 EXIT_DISAGREE = 4
-PROVE_EPILOG = EPILOG.replace("3 UNKNOWN", "3 UNKNOWN, 4 the engines disagree")
+PROVE_EPILOG = EPILOG.replace("PROVED), 70", "PROVED), 4 the engines disagree, 70")
 
 
 def register(groups: dict) -> None:
@@ -76,65 +76,35 @@ def _parse_list(text: str, flag: str, kind=float) -> list:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from aamverify.collaborative.explicit import instance
-    from aamverify.collaborative.timing import weak_orders
-    from aamverify.collaborative.trace import make_trace, read_trace, write_trace
-    from aamverify.scenarios import family_of
+    from aamverify.collaborative.configs import one_configuration
+    from aamverify.collaborative.trace import (
+        load_trace,
+        make_trace,
+        recorded_differences,
+        write_trace,
+    )
 
     if args.out:
         check_writable(args.out)
     if args.trace:
-        trace, recorded = read_trace(args.trace)
-        same = trace.to_json()["events"] == recorded
+        trace, data = load_trace(args.trace)
+        differ = recorded_differences(trace, data)
+        if differ:  # not a counterexample: the file does not say what its replay does
+            verb = "DIFFERS" if len(differ) == 1 else "DIFFER"
+            raise InputError(f"replay of {args.trace}: the recorded {' and '.join(differ)} "
+                             f"{verb} from the replay's: allowed a trace file as written "
+                             "(unedited, by this version of aamverify)")
         _print_trace(trace, args.json)
-        if not same:
-            print(f"replay of {args.trace}: the events DIFFER from the recorded ones",
-                  file=sys.stderr)
-            return 1
-        print(f"replay of {args.trace}: the same {len(recorded)} events"
+        print(f"replay of {args.trace}: the same {len(data['events'])} events and result"
               f"{'' if trace.violated is None else ', the same violation'}", file=sys.stderr)
         return EXIT_OK if trace.violated is None else 1
     protocol = _protocol(args)
-    model = protocol.model
-    spec = model.set(args.set)
-    if spec.method != "collaborative":
-        allowed = [n for n, s in model.sets.items() if s.method == "collaborative"]
-        raise InputError(f"--set {args.set}: a {spec.method} set: allowed {', '.join(allowed)}")
-    family = family_of(model, args.set)
-    scenario = family.unrank(family.check_id(args.scenario))
+    scenario, inst = one_configuration(
+        protocol, args.set, args.scenario,
+        None if args.offsets is None else _parse_list(args.offsets, "--offsets"),
+        None if args.priority is None else _parse_list(args.priority, "--priority", int),
+        args.phase)
     regular = scenario.n_aircraft - (1 if scenario.intruder else 0)
-    offsets = None
-    if args.offsets:
-        secs = _parse_list(args.offsets, "--offsets")
-        cell = model.cell_time_s
-        if len(secs) != regular or not all(0 <= s < cell for s in secs):
-            raise InputError(f"--offsets {args.offsets}: allowed {regular} offsets in seconds, "
-                             f"each in [0, {cell:.3f}) (one cell time)")
-        distinct = sorted(set(secs))
-        offsets = tuple(distinct.index(s) for s in secs)  # the weak order: all that matters
-        assert offsets in weak_orders(regular)
-    ranks = None
-    if args.priority:
-        order = _parse_list(args.priority, "--priority", int)
-        n = scenario.n_aircraft
-        if sorted(order) != list(range(n)):
-            raise InputError(f"--priority {args.priority}: allowed a permutation of 0..{n - 1}")
-        ranks = [0] * n
-        for rank, a in enumerate(order):
-            ranks[a] = rank
-    plans = None
-    if scenario.intruder:
-        from aamverify.scenarios import Scenario
-        from aamverify.strategic.prove import plan_scenario
-        from aamverify.verdict import Verdict
-
-        regular_sc = Scenario(scenario.missions[:-1])
-        outcome = plan_scenario(family.lattice, regular_sc)
-        if outcome.verdict != Verdict.PROVED or outcome.plan is None:
-            raise InputError(f"no proved strategic plan for the regular aircraft: "
-                             f"{outcome.verdict}")
-        plans = outcome.plan.paths
-    inst = instance(protocol, scenario, offsets, ranks, plans, args.phase)
     timing = ("offsets (ticks) " + ",".join(str(int(a[0])) for a in inst.attempts[:regular])
               + (f"; intruder {args.phase}" if scenario.intruder else ""))
     trace = make_trace(protocol, args.set, args.scenario, timing, inst)

@@ -37,7 +37,7 @@ def register(groups: dict) -> None:
                           "and resolutions); plain or gzipped")
     p.add_argument("--dthr-nmi", type=float, default=None, metavar="NMI",
                    help="DTHR variant, one of the model's [daa] dthr_nmi (default: each "
-                        "line's config, else 0.66)")
+                        "line's config, else the model's first, 0.66)")
     p.add_argument("--output", metavar="OUT.jsonl",
                    help="write one line per encounter (or series) with 'expected' set to the "
                         "computed answer (whole or not at all)")
@@ -59,22 +59,16 @@ def cmd_bands(args: argparse.Namespace) -> int:
     if args.series is not None:
         return cmd_series(args)
     model = load_model_arg(args)
-    allowed = ", ".join(f"{d:g}" for d in model.daa.dthr_nmi)
-    if args.dthr_nmi is not None and args.dthr_nmi not in model.daa.dthr_nmi:
-        raise InputError(f"--dthr-nmi {args.dthr_nmi:g} is not allowed: allowed one of the "
-                         f"model's [daa] dthr_nmi: {allowed} (nmi)")
+    if args.dthr_nmi is not None:
+        model.daa.check_dthr(args.dthr_nmi, "--dthr-nmi")
     if args.output:
         check_writable(args.output, "--output")
     cases = read_cases(args.input)
     dthrs = []
     for case in cases:
         d = args.dthr_nmi if args.dthr_nmi is not None else config_dthr_nmi(case)
-        d = 0.66 if d is None else d
-        if d not in model.daa.dthr_nmi:
-            raise InputError(f"{args.input} line {case.line}: config {case.config!r} names DTHR "
-                             f"{d:g} nmi: allowed one of the model's [daa] dthr_nmi: {allowed} "
-                             f"(nmi), or pass --dthr-nmi")
-        dthrs.append(d)
+        where = f"{args.input} line {case.line}: config {case.config!r} names DTHR"
+        dthrs.append(model.daa.dthr_or_default(d, where))
     params = {d: params_array(model.daa, d, model.aircraft.ground_speed_mps,
                               model.aircraft.turn_rate_deg_s) for d in set(dthrs)}
     for case in cases:
@@ -148,22 +142,16 @@ def cmd_series(args: argparse.Namespace) -> int:
     from aamverify.daa.params import params_array
 
     model = load_model_arg(args)
-    allowed = ", ".join(f"{d:g}" for d in model.daa.dthr_nmi)
-    if args.dthr_nmi is not None and args.dthr_nmi not in model.daa.dthr_nmi:
-        raise InputError(f"--dthr-nmi {args.dthr_nmi:g} is not allowed: allowed one of the "
-                         f"model's [daa] dthr_nmi: {allowed} (nmi)")
+    if args.dthr_nmi is not None:
+        model.daa.check_dthr(args.dthr_nmi, "--dthr-nmi")
     if args.output:
         check_writable(args.output, "--output")
     series = read_series(args.series)
     dthrs = []
     for s in series:
         d = args.dthr_nmi if args.dthr_nmi is not None else config_dthr_nmi(s)
-        d = 0.66 if d is None else d
-        if d not in model.daa.dthr_nmi:
-            raise InputError(f"{args.series} line {s.line}: config {s.config!r} names DTHR "
-                             f"{d:g} nmi: allowed one of the model's [daa] dthr_nmi: {allowed} "
-                             f"(nmi), or pass --dthr-nmi")
-        dthrs.append(d)
+        where = f"{args.series} line {s.line}: config {s.config!r} names DTHR"
+        dthrs.append(model.daa.dthr_or_default(d, where))
     params = {d: params_array(model.daa, d, model.aircraft.ground_speed_mps,
                               model.aircraft.turn_rate_deg_s) for d in set(dthrs)}
     compute_series(series[0], params[dthrs[0]])  # load (or compile) the kernels

@@ -17,6 +17,8 @@ from aamverify.airspace import HexLattice
 from aamverify.scenarios import Scenario
 from aamverify.strategic.plan import Plan
 
+__all__ = ["GONE", "optimal_plan"]
+
 GONE = -1
 
 
@@ -53,7 +55,7 @@ def optimal_plan(lattice: HexLattice, scenario: Scenario,
 
 
 def _successors(lattice: HexLattice, state: tuple[int, ...], dest: tuple[int, ...]):
-    options = []
+    options: list[tuple[int, ...]] = []
     for c, d in zip(state, dest, strict=True):
         if c in (GONE, d):
             options.append((GONE,))
