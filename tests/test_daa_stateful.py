@@ -287,3 +287,16 @@ def test_intruders_left_out_of_the_bands_change_no_region():
             emptied += 1
             assert (full[0] == 0).all() and not full[3]
     assert left_out > 30 and emptied > 5
+
+
+@pytest.mark.parametrize("field,value,word", [
+    ("vx_mps", 10**400, "out of range"), ("x_m", 1e12, "out of range"),
+    ("vy_mps", 5000.0, "out of range"), ("y_m", "far", "finite number")])
+def test_daa_inputs_out_of_range_are_one_clear_error(tmp_path, capsys, field, value, word):
+    own = {"x_m": 0.0, "y_m": 0.0, "vx_mps": 0.0, "vy_mps": V}
+    bad = dict(own, **{field: value})
+    path = tmp_path / "bad.jsonl"
+    path.write_text(json.dumps({"ownship": own, "traffic": [bad]}) + "\n")
+    assert main(["daa", "bands", "--input", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and field in err[0] and word in err[0]

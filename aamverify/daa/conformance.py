@@ -61,6 +61,11 @@ RECOVERY_TIME_S = 0.5
 """Recovery times agree within this (s)."""
 RECOVERY_DISTANCE_M = 1e-3
 """Recovery distances agree within this (m)."""
+POSITION_BOUND_M = 1e7
+"""Largest position coordinate an input may give (m; 10,000 km: any encounter on Earth)."""
+SPEED_BOUND_MPS = 1000.0
+"""Largest velocity component an input may give (m/s; about Mach 3, far beyond these
+aircraft)."""
 
 
 @dataclass(frozen=True)
@@ -154,9 +159,15 @@ def _state(obj: Any, where: str) -> tuple[float, float, float, float]:
             raise InputError(f"{where}: missing key {key!r}: expected a finite number "
                              f"({'m' if key.endswith('_m') else 'm/s'})")
         v = obj[key]
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-            raise InputError(f"{where}: {key} = {json.dumps(v)} is not allowed: expected a "
-                             f"finite number ({'m' if key.endswith('_m') else 'm/s'})")
+        unit = "m" if key.endswith("_m") else "m/s"
+        if isinstance(v, bool) or not isinstance(v, int | float) or (
+                isinstance(v, float) and not math.isfinite(v)):
+            raise InputError(f"{where}: {key} = {json.dumps(v)[:40]} is not allowed: expected a "
+                             f"finite number ({unit})")
+        bound = POSITION_BOUND_M if unit == "m" else SPEED_BOUND_MPS
+        if abs(v) > bound:  # exact for ints of any size, so none overflows a float below
+            raise InputError(f"{where}: {key} = {json.dumps(v)[:40]} is out of range: allowed "
+                             f"|{key}| <= {bound:g} {unit}")
         values.append(float(v))
     return values[0], values[1], values[2], values[3]
 
