@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from aamverify.sim import Trajectory, _dense, position_in_interval
+from aamverify.sim import Trajectory, _dense, fly
 
 __all__ = [
     "AircraftCpa",
@@ -109,8 +109,9 @@ def measure(traj: Trajectory, mp: MetricParams) -> ScenarioMetrics:
     """All metrics of one trajectory."""
     p = traj.params
     (pair_min, pair_time, pair_own, pair_other, sampled, max_r) = _separations(
-        traj.state, traj.turn, traj.turn_time, traj.end_step, p.speed_mps, p.turn_rate_rad_s,
-        p.decision_period_s, mp.sample_period_s, mp.substeps, mp.centre[0], mp.centre[1])
+        traj.state, traj.turn, traj.turn_time, traj.end_step, traj.speed, traj.wind[0],
+        traj.wind[1], p.turn_rate_rad_s, p.decision_period_s, mp.sample_period_s, mp.substeps,
+        mp.centre[0], mp.centre[1])
     n = traj.n_aircraft
     cpas = []
     for i in range(n):
@@ -145,9 +146,10 @@ def measure(traj: Trajectory, mp: MetricParams) -> ScenarioMetrics:
 
 def _distances(traj: Trajectory) -> tuple[np.ndarray, np.ndarray]:
     """Flown and straight distances per aircraft. An arrived aircraft is credited the gap from
-    its capture point to the centroid, so an unimpeded straight flight has zero extra."""
+    its capture point to the centroid, so an unimpeded straight flight has zero extra. Flown is
+    airspeed × time present (from departure); in a wind it is the distance through the air."""
     p = traj.params
-    flown = traj.end_time_s * p.speed_mps
+    flown = (traj.end_step - traj.start_step) * p.decision_period_s * traj.speed
     last = traj.state[traj.end_step, np.arange(traj.n_aircraft), :2]
     gap = np.hypot(*(last - traj.destinations).T)
     flown = flown + np.where(traj.arrived, gap, 0.0)
@@ -169,13 +171,14 @@ def _segment_min(ax, ay, bx, by, h):
 
 
 @njit(cache=True)
-def _separations(state, turn, turn_time, end_step, v, w, dt, ts, m, cx, cy):
-    """Per pair the exact minimum (time, both positions); the sampled minimum; the max radius."""
+def _separations(state, turn, turn_time, end_step, speed, wx, wy, w, dt, ts, m, cx, cy):
+    """Per pair the exact minimum (time, both positions); the sampled minimum; the max radius.
+    Absent points (NaN: before a delayed departure) compare false and so never count."""
     n = state.shape[1]
     k_max = turn.shape[0]
     h = dt / m
     # exact positions at the substep points of every interval, NaN once absent
-    pts = _dense(state, turn, turn_time, end_step, v, w, dt, m)
+    pts = _dense(state, turn, turn_time, end_step, speed, wx, wy, w, dt, m)
     max_r = 0.0
     for i in range(n):
         for q in range(min(k_max, end_step[i]) * m + 1):
@@ -221,12 +224,10 @@ def _separations(state, turn, turn_time, end_step, v, w, dt, ts, m, cx, cy):
                     xi, yi = state[k, i, 0], state[k, i, 1]
                     xj, yj = state[k, j, 0], state[k, j, 1]
                 else:
-                    xi, yi, _ = position_in_interval(state[k, i, 0], state[k, i, 1],
-                                                     state[k, i, 2], turn[k, i],
-                                                     turn_time[k, i], v, w, tau)
-                    xj, yj, _ = position_in_interval(state[k, j, 0], state[k, j, 1],
-                                                     state[k, j, 2], turn[k, j],
-                                                     turn_time[k, j], v, w, tau)
+                    xi, yi, _ = fly(state[k, i, 0], state[k, i, 1], state[k, i, 2],
+                                    turn[k, i], turn_time[k, i], speed[i], w, wx, wy, tau)
+                    xj, yj, _ = fly(state[k, j, 0], state[k, j, 1], state[k, j, 2],
+                                    turn[k, j], turn_time[k, j], speed[j], w, wx, wy, tau)
                 d = math.hypot(xi - xj, yi - yj)
                 if d < sampled:
                     sampled = d

@@ -25,6 +25,14 @@ its destination — and arrival is late by less than one period.
 
 Everything is deterministic: no randomness, aircraft handled in id order, all aircraft deciding
 from the same snapshot of the states at the decision instant.
+
+Perturbations (:class:`Perturbation`, the falsifier's inputs; all zero = the paper's scenario,
+flown exactly as without them): per-aircraft departure delay, airspeed error and initial heading
+error, a constant wind, and Gaussian position and velocity noise on the states the DAA sees
+(drawn from an explicit seed, so a run replays bit for bit). The decision period is
+``FlightParams.decision_period_s``. Before its departure an aircraft is absent: its state is NaN
+(like the absent points of :meth:`Trajectory.dense`), it is nobody's traffic and counts in no
+separation.
 """
 
 from __future__ import annotations
@@ -41,6 +49,7 @@ from aamverify.model import Model
 __all__ = [
     "FlightParams",
     "Guidance",
+    "Perturbation",
     "Trajectory",
     "arc_end",
     "flight_params",
@@ -98,9 +107,12 @@ class Trajectory:
     ``state[k, i] = (x, y, track)`` at time ``k·Δt`` (m, m, rad clockwise from North);
     ``turn[k, i]`` in {−1, 0, +1} and ``turn_time[k, i]`` (s) describe interval ``k`` (an arc of
     that duration at the rate limit, then straight); aircraft ``i`` is present on
-    ``[0, end_step[i]·Δt]``, and ``arrived[i]`` says whether it ended by arriving (else by
-    timeout). ``alert[k, i]`` is the highest displayed DAA alert level it saw at instant ``k``
-    (0 without DAA). Arrays are read-only.
+    ``[0, end_step[i]·Δt]`` (from its departure when delayed: NaN states before), and
+    ``arrived[i]`` says whether it ended by arriving (else by timeout). ``alert[k, i]`` is the
+    highest displayed DAA alert level it saw at instant ``k`` (0 without DAA). ``speed`` is each
+    aircraft's airspeed (default: the nominal one) and ``wind`` the constant wind (m/s, East and
+    North) that carries it: the ground velocity is ``speed·(sin ψ, cos ψ) + wind``. Arrays are
+    read-only.
     """
 
     params: FlightParams
@@ -112,10 +124,15 @@ class Trajectory:
     end_step: np.ndarray  # (n,) int64
     arrived: np.ndarray  # (n,) bool
     alert: np.ndarray  # (K+1, n) int8
+    speed: np.ndarray | None = None  # (n,) m/s airspeed; None: the nominal speed for all
+    wind: tuple[float, float] = (0.0, 0.0)  # m/s East, North
 
     def __post_init__(self) -> None:
+        if self.speed is None:
+            object.__setattr__(self, "speed", np.full(self.origins.shape[0],
+                                                      self.params.speed_mps))
         for name in ("origins", "destinations", "state", "turn", "turn_time", "end_step",
-                     "arrived", "alert"):
+                     "arrived", "alert", "speed"):
             getattr(self, name).setflags(write=False)
 
     @property
@@ -128,6 +145,11 @@ class Trajectory:
         return self.end_step * self.params.decision_period_s
 
     @property
+    def start_step(self) -> np.ndarray:
+        """Each aircraft's departure instant (index; 0 unless delayed)."""
+        return np.argmax(~np.isnan(self.state[:, :, 0]), axis=0).astype(np.int64)
+
+    @property
     def timed_out(self) -> bool:
         return not bool(self.arrived.all())
 
@@ -136,9 +158,61 @@ class Trajectory:
         p = self.params
         k_max = self.turn.shape[0]
         times = np.arange(k_max * substeps + 1) * (p.decision_period_s / substeps)
-        xy = _dense(self.state, self.turn, self.turn_time, self.end_step, p.speed_mps,
-                    p.turn_rate_rad_s, p.decision_period_s, substeps)
+        xy = _dense(self.state, self.turn, self.turn_time, self.end_step, self.speed,
+                    self.wind[0], self.wind[1], p.turn_rate_rad_s, p.decision_period_s,
+                    substeps)
         return times, xy
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    """Departures from the paper's scenario, SI units; an empty tuple means zero for every
+    aircraft, and the all-zero perturbation flies exactly the unperturbed scenario.
+
+    Per aircraft: ``delay_s`` (departure delay, rounded up to a decision instant; absent
+    before), ``speed_error_mps`` (airspeed − nominal), ``heading_error_rad`` (added to the
+    initial track, clockwise), ``position_noise_m`` and ``velocity_noise_mps`` (standard
+    deviations per axis of the Gaussian errors on the state the DAA sees, ownship and traffic
+    alike, drawn anew at every decision instant from ``noise_seed``). ``wind_mps``: a constant
+    wind (East, North) added to every aircraft's ground velocity.
+    """
+
+    delay_s: tuple[float, ...] = ()
+    speed_error_mps: tuple[float, ...] = ()
+    heading_error_rad: tuple[float, ...] = ()
+    position_noise_m: tuple[float, ...] = ()
+    velocity_noise_mps: tuple[float, ...] = ()
+    wind_mps: tuple[float, float] = (0.0, 0.0)
+    noise_seed: int = 0
+
+    def _column(self, name: str, n: int) -> np.ndarray:
+        v = getattr(self, name)
+        if len(v) == 0:
+            return np.zeros(n)
+        if len(v) != n:
+            raise ValueError(f"Perturbation.{name} has {len(v)} values for {n} aircraft")
+        return np.asarray(v, dtype=np.float64)
+
+    def kernel_arrays(self, n: int, params: FlightParams
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(pert, wind, noise)`` for the kernel: ``pert`` rows ``[delay, speed error,
+        heading error]``; ``noise`` ``(K, n, 4)`` errors ``[x, y, vx, vy]`` per instant, or
+        ``(0, n, 4)`` without noise."""
+        pert = np.stack([self._column(c, n) for c in
+                         ("delay_s", "speed_error_mps", "heading_error_rad")], axis=1)
+        if (pert[:, 0] < 0).any() or (pert[:, 0] >= params.timeout_s).any():
+            raise ValueError("Perturbation.delay_s must be in [0, timeout)")
+        if (params.speed_mps + pert[:, 1] <= 0).any():
+            raise ValueError("Perturbation.speed_error_mps leaves a speed <= 0")
+        sp = self._column("position_noise_m", n)
+        sv = self._column("velocity_noise_mps", n)
+        k_max = params.n_steps
+        if (sp == 0).all() and (sv == 0).all():
+            noise = np.zeros((0, n, 4))
+        else:
+            z = np.random.default_rng(self.noise_seed).standard_normal((k_max, n, 4))
+            noise = z * np.stack([sp, sp, sv, sv], axis=1)[None, :, :]
+        return pert, np.asarray(self.wind_mps, dtype=np.float64).reshape(2), noise
 
 
 # --------------------------------------------------------------------------------------------
@@ -167,6 +241,18 @@ def position_in_interval(x: float, y: float, psi: float, s: int, t_turn: float, 
     x1, y1, p1 = arc_end(x, y, psi, s, v, w, ta)
     if tau > ta:
         x1, y1, p1 = arc_end(x1, y1, p1, 0, v, w, tau - ta)
+    return x1, y1, p1
+
+
+@njit(cache=True)
+def fly(x: float, y: float, psi: float, s: int, t_turn: float, v: float, w: float, wx: float,
+        wy: float, tau: float) -> tuple[float, float, float]:
+    """:func:`position_in_interval` at airspeed ``v``, carried by the wind ``(wx, wy)`` (m/s);
+    without wind exactly :func:`position_in_interval`."""
+    x1, y1, p1 = position_in_interval(x, y, psi, s, t_turn, v, w, tau)
+    if wx != 0.0 or wy != 0.0:
+        x1 += wx * tau
+        y1 += wy * tau
     return x1, y1, p1
 
 
@@ -245,6 +331,37 @@ def _start(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray):
 
 
 @njit(cache=True)
+def _perturb_start(state: np.ndarray, pert: np.ndarray, dt: float,
+                   arrived: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Apply the initial heading errors; make each delayed aircraft absent (NaN state, flagged
+    inactive in ``arrived`` so that it is nobody's traffic) until its departure instant.
+    Returns ``(start_step, initial states)``."""
+    n = state.shape[1]
+    start = np.zeros(n, dtype=np.int64)
+    for i in range(n):
+        if pert[i, 2] != 0.0:
+            state[0, i, 2] = _wrap_2pi(state[0, i, 2] + pert[i, 2])
+    first = state[0].copy()
+    for i in range(n):
+        if pert[i, 0] > 0.0:
+            start[i] = int(math.ceil(pert[i, 0] / dt - 1e-9))
+        if start[i] > 0:
+            state[0, i, :] = np.nan
+            arrived[i] = True
+    return start, first
+
+
+@njit(cache=True)
+def _departures(state: np.ndarray, k: int, start: np.ndarray, first: np.ndarray,
+                arrived: np.ndarray) -> None:
+    """Aircraft whose departure instant is ``k > 0`` appear at their initial state."""
+    for i in range(start.shape[0]):
+        if k > 0 and start[i] == k:
+            state[k, i, :] = first[i]
+            arrived[i] = False
+
+
+@njit(cache=True)
 def _simulate_direct(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray):
     """The loop with ``Guidance.DIRECT`` commands (no DAA)."""
     v, w, dt, capture = fp[0], fp[1], fp[2], fp[4]
@@ -288,15 +405,17 @@ def _arrivals(state: np.ndarray, k: int, dests: np.ndarray, capture: float,
 
 
 @njit(cache=True)
-def _dense(state, turn, turn_time, end_step, v, w, dt, m):
+def _dense(state, turn, turn_time, end_step, speed, wx, wy, w, dt, m):
+    """Positions at ``m`` points per interval (airspeeds ``speed``, wind ``(wx, wy)``); NaN
+    where absent (before departure: NaN states fly to NaN)."""
     k_max = turn.shape[0]
     n = state.shape[1]
     out = np.full((k_max * m + 1, n, 2), np.nan)
     for i in range(n):
         for k in range(min(k_max, end_step[i])):
             for j in range(m):
-                x, y, _ = position_in_interval(state[k, i, 0], state[k, i, 1], state[k, i, 2],
-                                               turn[k, i], turn_time[k, i], v, w, j * dt / m)
+                x, y, _ = fly(state[k, i, 0], state[k, i, 1], state[k, i, 2], turn[k, i],
+                              turn_time[k, i], speed[i], w, wx, wy, j * dt / m)
                 out[k * m + j, i, 0] = x
                 out[k * m + j, i, 1] = y
         e = min(k_max, end_step[i])
@@ -327,19 +446,25 @@ def fly_commands(origins: np.ndarray, tracks: np.ndarray, turn: np.ndarray,
 
 
 def simulate(origins: np.ndarray, destinations: np.ndarray, params: FlightParams,
-             guidance: Guidance = Guidance.DAA, daa_params: np.ndarray | None = None
-             ) -> Trajectory:
-    """Fly one scenario from its origin centroids (``(n, 2)`` m) to its destinations."""
+             guidance: Guidance = Guidance.DAA, daa_params: np.ndarray | None = None,
+             perturbation: Perturbation | None = None) -> Trajectory:
+    """Fly one scenario from its origin centroids (``(n, 2)`` m) to its destinations;
+    ``perturbation`` (DAA guidance only) departs from the paper's scenario."""
     o = np.ascontiguousarray(origins, dtype=np.float64)
     d = np.ascontiguousarray(destinations, dtype=np.float64)
     fp = params.as_array()
+    n = o.shape[0]
+    pert, wind, noise = (perturbation or Perturbation()).kernel_arrays(n, params)
     if guidance == Guidance.DIRECT:
+        if perturbation is not None and perturbation != Perturbation():
+            raise ValueError("Guidance.DIRECT flies unperturbed scenarios only")
         out = _simulate_direct(o, d, fp)
     else:
         from aamverify.sim_daa import simulate_daa_kernel
 
         if daa_params is None:
             raise ValueError("Guidance.DAA needs daa_params (aamverify.daa.kernels.params_array)")
-        out = simulate_daa_kernel(o, d, fp, daa_params)
+        out = simulate_daa_kernel(o, d, fp, daa_params, pert, wind, noise)
     state, turn, turn_time, end_step, arrived, alert = out
-    return Trajectory(params, o, d, state, turn, turn_time, end_step, arrived, alert)
+    return Trajectory(params, o, d, state, turn, turn_time, end_step, arrived, alert,
+                      params.speed_mps + pert[:, 1], (float(wind[0]), float(wind[1])))

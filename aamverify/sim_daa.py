@@ -9,8 +9,11 @@ Once per decision period, from one snapshot of all states, each active aircraft 
 3. otherwise resumes toward its destination (:func:`aamverify.sim._resume_command`).
 
 Then every aircraft flies its command over the interval in closed form and arrivals are checked
-(:mod:`aamverify.sim`). The DAIDALUS-compatible computations are :mod:`aamverify.daa.kernels`;
-nothing of DAA is re-implemented here.
+(:mod:`aamverify.sim`). The perturbation inputs (``pert``, ``wind``, ``noise``: see
+:meth:`aamverify.sim.Perturbation.kernel_arrays`) change only the set-up, the rows the DAA sees
+and the flight step; all zero, the kernel flies exactly the unperturbed scenario. The
+DAIDALUS-compatible computations are :mod:`aamverify.daa.kernels`; nothing of DAA is
+re-implemented here.
 """
 
 from __future__ import annotations
@@ -27,18 +30,30 @@ from aamverify.daa.kernels import (
     hysteresis_step,
     resolutions,
 )
-from aamverify.sim import _arrivals, _resume_command, _start, _turn_toward, position_in_interval
+from aamverify.sim import (
+    _arrivals,
+    _departures,
+    _perturb_start,
+    _resume_command,
+    _start,
+    _turn_toward,
+    fly,
+)
 
 __all__ = ["simulate_daa_kernel"]
 
 
 @njit(cache=True)
-def simulate_daa_kernel(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray, p: np.ndarray):
+def simulate_daa_kernel(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray, p: np.ndarray,
+                        pert: np.ndarray, wind: np.ndarray, noise: np.ndarray):
     """Fly one scenario with DAA guidance; returns the :class:`aamverify.sim.Trajectory` arrays
     ``(state, turn, turn_time, end_step, arrived, alert)``."""
     v, w, dt, capture = fp[0], fp[1], fp[2], fp[4]
     k_max, state, turn, turn_time, alert, end_step, arrived = _start(origins, dests, fp)
     n = origins.shape[0]
+    start, first = _perturb_start(state, pert, dt, arrived)
+    last_start = start.max()
+    windy = wind[0] != 0.0 or wind[1] != 0.0
     hyst = np.empty((n, n, K))
     for i in range(n):
         hyst[i] = hysteresis_init(n)
@@ -47,12 +62,20 @@ def simulate_daa_kernel(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray, 
     k_end = k_max
     for k in range(k_max):
         t = k * dt
+        _departures(state, k, start, first, arrived)
         for i in range(n):
             psi = state[k, i, 2]
+            vi = v + pert[i, 1]
             rows[i, 0] = state[k, i, 0]
             rows[i, 1] = state[k, i, 1]
-            rows[i, 2] = v * math.sin(psi)
-            rows[i, 3] = v * math.cos(psi)
+            rows[i, 2] = vi * math.sin(psi)
+            rows[i, 3] = vi * math.cos(psi)
+            if windy:
+                rows[i, 2] += wind[0]
+                rows[i, 3] += wind[1]
+            if noise.shape[0] > 0:
+                for c in range(4):
+                    rows[i, c] += noise[k, i, c]
         for i in range(n):
             x, y, psi = state[k, i, 0], state[k, i, 1], state[k, i, 2]
             if arrived[i]:
@@ -95,9 +118,9 @@ def simulate_daa_kernel(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray, 
                 s, tt = _resume_command(x, y, psi, dests[i, 0], dests[i, 1], v, w, dt)
             turn[k, i] = s
             turn_time[k, i] = tt
-            x1, y1, p1 = position_in_interval(x, y, psi, s, tt, v, w, dt)
+            x1, y1, p1 = fly(x, y, psi, s, tt, v + pert[i, 1], w, wind[0], wind[1], dt)
             state[k + 1, i, 0], state[k + 1, i, 1], state[k + 1, i, 2] = x1, y1, p1
-        if _arrivals(state, k + 1, dests, capture, arrived, end_step):
+        if _arrivals(state, k + 1, dests, capture, arrived, end_step) and k + 1 > last_start:
             k_end = k + 1
             break
     return (state[: k_end + 1].copy(), turn[:k_end].copy(), turn_time[:k_end].copy(), end_step,
