@@ -462,3 +462,23 @@ def merge_databases(root: str | os.PathLike, target: str | os.PathLike) -> int:
                     shutil.copy2(f, dest)
         shutil.rmtree(wdir)
     return sum(1 for f in target.rglob("*") if f.is_file())
+
+
+def write_counterexample(model: Model, found: Found, prop: str, out_dir: str | os.PathLike,
+                         stem: str, mutant: str | None = None) -> list[Path]:
+    """A counterexample as ``stem.json`` (the case, replayable by :func:`evaluate`, and what it
+    did) plus its trajectory as ``stem.csv``, ``stem.kml`` and ``stem.daa``."""
+    from aamverify.export import FORMATS, write
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    _, traj, _ = fly_case(model, found.case, mutant)
+    names = [f"V{i}" for i in found.case.aircraft]
+    paths = [out / f"{stem}.json"]
+    data = found.to_json(prop) | {"mutant": mutant}
+    paths[0].write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+    for fmt in FORMATS:
+        p = out / f"{stem}.{fmt}"
+        write(traj, fmt, str(p), names, title=f"{found.case.set_name} {prop} counterexample")
+        paths.append(p)
+    return paths

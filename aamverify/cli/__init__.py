@@ -11,7 +11,16 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from aamverify.cli import campaign, collaborative, daa, scenarios, simulate_daa, strategic
+from aamverify.cli import (
+    campaign,
+    collaborative,
+    daa,
+    export,
+    fuzz,
+    scenarios,
+    simulate_daa,
+    strategic,
+)
 from aamverify.cli.common import DESCRIPTION, EPILOG, EXIT_INPUT, Parser, version_text
 from aamverify.errors import InputError
 
@@ -23,7 +32,7 @@ GROUPS = {
     "campaign": "batch runs over a whole scenario set",
     "daa": "DAIDALUS-compatible DAA computations on encounter files",
 }
-MODULES = (scenarios, strategic, collaborative, daa, simulate_daa, campaign)
+MODULES = (scenarios, strategic, collaborative, daa, simulate_daa, campaign, fuzz, export)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,110 @@
+"""``aamverify fuzz``: search perturbed DAA scenarios for a property violation with
+Hypothesis; the shrunk counterexamples go to ``--out`` (exit 1), none found is exit 0."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from aamverify.cli.common import (
+    EPILOG,
+    EXIT_COUNTEREXAMPLE,
+    EXIT_OK,
+    add_common,
+    load_model_arg,
+    positive_int,
+    print_json,
+)
+from aamverify.errors import InputError
+
+
+def register(groups: dict) -> None:
+    """Add ``fuzz``."""
+    from aamverify.fuzz import PERTURBATIONS, PROPERTIES
+
+    ranges = "; ".join(f"{s.name} {s.lo:g}:{s.hi:g} {s.unit} (paper {s.zero:g})"
+                       for s in PERTURBATIONS.values())
+    p = groups["root"].add_parser(
+        "fuzz", epilog=f"perturbations and their documented ranges: {ranges}. {EPILOG}",
+        help="search perturbed DAA scenarios for a violation (Hypothesis)")
+    p.add_argument("--property", default="hmd", choices=PROPERTIES,
+                   help="property to falsify (default hmd)")
+    p.add_argument("--perturb", action="append", default=[], metavar="NAME=LO:HI",
+                   help="search NAME within LO:HI (inside its documented range; NAME=0:0 "
+                        "switches it off); default: every documented range")
+    budget = p.add_mutually_exclusive_group()
+    budget.add_argument("--budget", default=None, metavar="TIME",
+                        help="wall-time budget such as 90s, 10m, 1h (default 60s)")
+    budget.add_argument("--examples", type=positive_int, default=None, metavar="N",
+                        help="number of examples instead of a time budget")
+    p.add_argument("--seed", type=int, default=0, help="search seed (default 0)")
+    p.add_argument("--workers", type=positive_int, default=1, metavar="K",
+                   help="worker processes, each with its own database (default 1)")
+    p.add_argument("--round-size", type=positive_int, default=200, metavar="N",
+                   help="examples per Hypothesis run (targeting starts half-way; default 200)")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="folder for counterexamples, summary.json and the merged database")
+    add_common(p, "daa_u0.66nmi")
+    p.set_defaults(func=cmd_fuzz)
+
+
+def _progress(res) -> None:
+    best = "-" if res.best is None else f"{res.best.outcome.margins[res.prop]:.3f}"
+    end = "\r" if sys.stderr.isatty() else "\n"
+    print(f"fuzz {res.set_name} {res.prop}: {res.examples} examples, best margin {best}, "
+          f"{len(res.counterexamples)} counterexamples, {res.wall_s:.0f} s", end=end,
+          file=sys.stderr, flush=True)
+
+
+def cmd_fuzz(args: argparse.Namespace) -> int:
+    from aamverify.campaign import daa_family
+    from aamverify.cli.campaign import prepare_out_dir
+    from aamverify.fuzz import parse_budget, parse_ranges, search, write_counterexample
+
+    if args.aircraft is not None and args.aircraft != 4:
+        raise InputError(f"--aircraft {args.aircraft}: allowed 4 (the DAA sets fly 4 aircraft)")
+    if args.workers > 256:
+        raise InputError(f"--workers {args.workers} is out of range: allowed 1..256")
+    ranges = parse_ranges(args.perturb)
+    budget_s = None if args.examples is not None else parse_budget(args.budget or "60s")
+    model = load_model_arg(args)
+    daa_family(model, args.set)
+    prepare_out_dir(args.out)
+    res = search(model, args.set, args.property, ranges, examples=args.examples,
+                 budget_s=budget_s, seed=args.seed, workers=args.workers,
+                 db_dir=f"{args.out}/database", round_size=args.round_size, progress=_progress)
+    if sys.stderr.isatty():
+        print(file=sys.stderr)
+    files = []
+    for k, found in enumerate(res.counterexamples):
+        files += write_counterexample(model, found, args.property, args.out, f"counterexample-{k}")
+    if res.best is not None:
+        files += write_counterexample(model, res.best, args.property, args.out, "worst")
+    summary = {"statement": res.statement(), "set": res.set_name, "property": res.prop,
+               "ranges": res.ranges, "seed": res.seed, "examples": res.examples,
+               "rounds": res.rounds, "wall_s": round(res.wall_s, 2),
+               "best_margin": None if res.best is None else res.best.outcome.margins[res.prop],
+               "counterexamples": [f.to_json(res.prop) for f in res.counterexamples],
+               "worst": None if res.best is None else res.best.to_json(res.prop),
+               "files": [str(f) for f in files]}
+    with open(f"{args.out}/summary.json", "w", encoding="utf-8") as fh:
+        json.dump(summary, fh, indent=2)
+        fh.write("\n")
+    if args.json:
+        print_json(summary)
+    else:
+        print(f"searched: {res.statement()}")
+        if res.best is not None:
+            o = res.best.outcome
+            print(f"worst case: margin {o.margins[res.prop]:.3f} (scenario {res.best.case.scenario}"
+                  f", aircraft {list(res.best.case.aircraft)}, HMD {o.hmd_m:.3f} m)")
+        for k, f in enumerate(res.counterexamples):
+            o = f.outcome
+            print(f"COUNTEREXAMPLE {k} (shrunk): scenario {f.case.scenario}, aircraft "
+                  f"{list(f.case.aircraft)}, margin {o.margins[res.prop]:.3f}, HMD "
+                  f"{o.hmd_m:.3f} m at {o.hmd_time_s:.1f} s; files "
+                  f"{args.out}/counterexample-{k}.{{json,csv,kml,daa}}")
+        if not res.counterexamples:
+            print(f"no counterexample of {res.prop} within the budget")
+    return EXIT_COUNTEREXAMPLE if res.counterexamples else EXIT_OK
