@@ -371,13 +371,14 @@ def _run_round(index: int) -> RoundResult:
 
     db = None if w["db"] is None else DirectoryBasedExampleDatabase(w["db"])
     strategy = case_strategy(w["set_name"], w["count"], w["n"], w["ranges"])
+    # one database key per set, property, ranges and mutant (Hypothesis hashes the body)
+    body._hypothesis_internal_add_digest = json.dumps(  # type: ignore[attr-defined]
+        [w["set_name"], prop, sorted(w["ranges"].items()), mutant]).encode()
+    # the seed first: @seed drops the database of the settings it finds, these come after
+    test = hseed(_round_seed(w["seed"], index))(given(strategy)(body))
     test = settings(max_examples=w["round_size"], database=db, deadline=None,
                     suppress_health_check=list(HealthCheck), report_multiple_bugs=False,
-                    print_blob=False)(given(strategy)(body))
-    test = hseed(_round_seed(w["seed"], index))(test)
-    # one database key per set, property, ranges and mutant
-    test._hypothesis_internal_add_digest = json.dumps(
-        [w["set_name"], prop, sorted(w["ranges"].items()), mutant]).encode()
+                    print_blob=False)(test)
     try:
         test()
     except _Violation:
