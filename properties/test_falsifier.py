@@ -1,0 +1,76 @@
+"""The falsifier itself, as plain tests: from an empty database and a fixed seed it finds and
+shrinks known violations within a bounded number of examples, finds a seeded bug (a DAA whose
+resolutions never fire), replays the campaign's metrics at zero perturbation, and its exports
+read back."""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from aamverify.campaign import daa_setup, simulate_scenario
+from aamverify.export import samples, to_csv
+from aamverify.fuzz import PERTURBATIONS, Case, case_strategy, evaluate, fly_case, search
+from aamverify.model import load_model
+
+MODEL = load_model(None)
+RANGES = {n: (s.lo, s.hi) for n, s in PERTURBATIONS.items()}
+ZERO = {n: (s.zero, s.zero) for n, s in PERTURBATIONS.items()}
+
+
+def test_search_finds_and_shrinks_a_daa_u066_hmd_violation(tmp_path):
+    res = search(MODEL, "daa_u0.66nmi", "hmd", RANGES, examples=100, seed=0,
+                 db_dir=tmp_path, round_size=100)
+    assert res.counterexamples, res.statement()
+    shrunk = res.counterexamples[0]
+    assert shrunk.outcome.margins["hmd"] < 0
+    assert res.best.outcome.margins["hmd"] <= shrunk.outcome.margins["hmd"]
+    assert len(shrunk.case.aircraft) < 4  # the shrinker dropped aircraft
+    # the shrunk case replays to the same violation
+    assert evaluate(MODEL, shrunk.case).margins == shrunk.outcome.margins
+    assert any(p.is_file() for p in (tmp_path / "merged").rglob("*"))
+
+
+def test_search_finds_the_seeded_bug_of_a_daa_without_resolutions(tmp_path):
+    res = search(MODEL, "daa_u1.00nmi", "hmd", ZERO, examples=30, seed=0, db_dir=tmp_path,
+                 round_size=30, mutant="no-resolutions")
+    assert res.counterexamples, res.statement()
+    case = res.counterexamples[0].case
+    assert evaluate(MODEL, case, "no-resolutions").violated("hmd")
+    assert not evaluate(MODEL, case).violated("hmd")  # the real DAA keeps that case apart
+
+
+def test_search_reports_none_within_the_budget_when_the_property_holds(tmp_path):
+    # NMAC (500 ft) holds in every unperturbed daa_u1.00nmi case these ten examples draw
+    res = search(MODEL, "daa_u1.00nmi", "nmac", ZERO, examples=10, seed=0, db_dir=tmp_path,
+                 round_size=10)
+    assert res.examples == 10 and not res.counterexamples
+    assert res.best.outcome.margins["nmac"] > 0
+    assert "10 examples of daa_u1.00nmi" in res.statement()
+
+
+@settings(max_examples=10)
+@given(sid=st.integers(0, 122_414), set_name=st.sampled_from(["daa_u0.66nmi", "daa_u1.00nmi"]))
+def test_zero_perturbation_replays_the_campaign(sid: int, set_name: str) -> None:
+    _, _, m = simulate_scenario(daa_setup(MODEL, set_name), sid)
+    out = evaluate(MODEL, Case(set_name, sid, (0, 1, 2, 3)))
+    assert out.hmd_m == m.hmd_m and out.timeout == m.timeout
+    assert out.max_radius_m == m.max_radius_m and out.excursion == m.excursion
+
+
+@settings(max_examples=5)
+@given(case=case_strategy("daa_u1.00nmi", 122_415, 4, RANGES))
+def test_export_of_any_case_round_trips(case: Case) -> None:
+    _, traj, _ = fly_case(MODEL, case)
+    names = [f"V{i}" for i in case.aircraft]
+    rows = list(csv.DictReader(io.StringIO(to_csv(samples(traj, names)))))
+    dt = traj.params.decision_period_s
+    for r in rows[:: max(1, len(rows) // 50)]:
+        i = names.index(r["aircraft"])
+        k = round(float(r["time_s"]) / dt)
+        assert math.isclose(float(r["x_m"]), traj.state[k, i, 0], abs_tol=1e-4)
+        assert math.isclose(float(r["y_m"]), traj.state[k, i, 1], abs_tol=1e-4)

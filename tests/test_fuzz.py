@@ -1,0 +1,67 @@
+"""``aamverify fuzz``: exit codes, outputs (counterexamples in json/csv/kml/daa, summary, the
+merged database), bad input, and the library's parsing of ranges and budgets."""
+
+import json
+import xml.etree.ElementTree as ET
+
+import pytest
+
+from aamverify.cli import main
+from aamverify.errors import InputError
+from aamverify.fuzz import PERTURBATIONS, Case, evaluate, parse_budget, parse_ranges
+from aamverify.model import load_model
+
+ZERO = [f"{n}={s.zero:g}:{s.zero:g}" for n, s in PERTURBATIONS.items()]
+
+
+def test_fuzz_finds_writes_and_exits_1(tmp_path, capsys):
+    out = tmp_path / "run"
+    code = main(["fuzz", "--set", "daa_u0.66nmi", "--examples", "60", "--seed", "0",
+                 "--out", str(out), "--json"])
+    summary = json.loads(capsys.readouterr().out)
+    assert code == 1 and summary["counterexamples"]
+    for ext in ("json", "csv", "kml", "daa"):
+        assert (out / f"counterexample-0.{ext}").stat().st_size > 100
+        assert (out / f"worst.{ext}").is_file()
+    ET.parse(out / "counterexample-0.kml")
+    ce = json.loads((out / "counterexample-0.json").read_text())
+    again = evaluate(load_model(None), Case.from_json(ce["case"]))
+    assert again.margins["hmd"] == ce["margin"] < 0  # the written case replays exactly
+    assert summary == json.loads((out / "summary.json").read_text())
+    assert "examples of daa_u0.66nmi" in summary["statement"]
+    assert any(p.is_file() for p in (out / "database" / "merged").rglob("*"))
+
+
+def test_fuzz_with_nothing_found_exits_0_and_says_what_was_searched(tmp_path, capsys):
+    code = main(["fuzz", "--set", "daa_u1.00nmi", "--property", "nmac", "--examples", "5",
+                 *[a for z in ZERO for a in ("--perturb", z)], "--out", str(tmp_path / "r")])
+    text = capsys.readouterr().out
+    assert code == 0
+    assert "searched: 5 examples of daa_u1.00nmi" in text and "perturbations none" in text
+    assert "no counterexample of nmac" in text
+
+
+@pytest.mark.parametrize("args, word", [
+    (["--perturb", "gusts=0:1"], "unknown perturbation"),
+    (["--perturb", "delay_s=0:1000"], "0 <= LO <= HI <= 120"),
+    (["--perturb", "delay_s=5"], "LO:HI"),
+    (["--budget", "ten"], "--budget"),
+    (["--budget", "-1m"], "--budget"),
+    (["--property", "cell"], "invalid choice"),
+    (["--set", "strategic_u"], "allowed DAA"),
+])
+def test_fuzz_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, word):
+    out = tmp_path / "never"
+    assert main(["fuzz", "--set", "daa_u0.66nmi", *args, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert word in err and "\n" not in err
+    assert not out.exists()
+
+
+def test_parse_budget_and_ranges():
+    assert parse_budget("10m") == 600 and parse_budget("90s") == 90 and parse_budget("2") == 2
+    assert parse_budget("1h") == 3600
+    r = parse_ranges(["wind_speed_mps=2:5"])
+    assert r["wind_speed_mps"] == (2.0, 5.0) and r["delay_s"] == (0.0, 120.0)
+    with pytest.raises(InputError):
+        parse_ranges(["decision_period_s=0.1:1"])
