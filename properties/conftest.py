@@ -6,6 +6,10 @@
 - ``long``: 2,000 examples per property, random, reading and writing the committed database
   ``properties/hypothesis-db`` so every counterexample found is replayed first next time.
 - ``dev``: 200 examples with the committed database (for a local look).
+
+``load_profile`` is global to the pytest run, so in the full suite the Hypothesis tests under
+``tests/`` get the selected profile too (with ``ci``: their own ``max_examples``, deterministic,
+no deadline).
 """
 
 from __future__ import annotations
