@@ -1,0 +1,76 @@
+"""Falsifier benchmarks (issue 12's goals), each search from an empty database:
+
+    python benchmarks/fuzz.py [--goal g066|g100|all] [--seeds 0,1,2] [--workers K]
+
+* ``g066``: time to find *and shrink* a ``daa_u0.66nmi`` HMD violation over the documented
+  perturbation ranges (goal: <= 60 s on 2 cores); one search per seed, wall time and examples
+  of each, and the median.
+* ``g100``: a ``daa_u1.00nmi`` HMD below 0.66 nmi under *small* perturbations (delay <= 30 s,
+  speed error <= 2 m/s, heading error <= 5 deg, position noise <= 30 m, velocity noise <= 1 m/s,
+  wind <= 5 m/s, decision period 1 s) within 10 minutes (``--budget``), or the smallest margin
+  reached.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from aamverify.fuzz import parse_ranges, search  # noqa: E402
+from aamverify.model import load_model  # noqa: E402
+
+SMALL = ["delay_s=0:30", "speed_error_mps=-2:2", "heading_error_deg=-5:5",
+         "position_noise_m=0:30", "velocity_noise_mps=0:1", "wind_speed_mps=0:5",
+         "decision_period_s=1:1"]
+
+
+def _one(model, set_name: str, ranges, seed: int, workers: int, budget_s: float) -> dict:
+    with tempfile.TemporaryDirectory() as db:
+        t0 = time.perf_counter()
+        res = search(model, set_name, "hmd", ranges, budget_s=budget_s, seed=seed,
+                     workers=workers, db_dir=db)
+        wall = time.perf_counter() - t0
+    shrunk = res.counterexamples[0] if res.counterexamples else None
+    return {"seed": seed, "wall_s": wall, "examples": res.examples, "found": shrunk is not None,
+            "shrunk_margin_m": shrunk.outcome.margins["hmd"] if shrunk else None,
+            "shrunk_aircraft": len(shrunk.case.aircraft) if shrunk else None,
+            "worst_margin_m": res.best.outcome.margins["hmd"] if res.best else None}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--goal", choices=("g066", "g100", "all"), default="g066")
+    ap.add_argument("--seeds", default="0,1,2")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--budget", type=float, default=600.0, help="g100 budget, s")
+    args = ap.parse_args()
+    model = load_model(None)
+    seeds = [int(s) for s in args.seeds.split(",")]
+    search(model, "daa_u0.66nmi", "hmd", parse_ranges([]), examples=1, db_dir=None)  # compile
+    if args.goal in ("g066", "all"):
+        runs = [_one(model, "daa_u0.66nmi", parse_ranges([]), s, args.workers, 120.0)
+                for s in seeds]
+        for r in runs:
+            print(f"g066 seed {r['seed']}: found={r['found']} in {r['wall_s']:.1f} s, "
+                  f"{r['examples']} examples; shrunk margin {r['shrunk_margin_m']}, "
+                  f"{r['shrunk_aircraft']} aircraft; worst margin {r['worst_margin_m']}")
+        print(f"g066 median wall time to a shrunk violation: "
+              f"{statistics.median(r['wall_s'] for r in runs):.1f} s (goal <= 60 s)")
+    if args.goal in ("g100", "all"):
+        r = _one(model, "daa_u1.00nmi", parse_ranges(SMALL), seeds[0], args.workers,
+                 args.budget)
+        print(f"g100 seed {r['seed']}: found={r['found']} in {r['wall_s']:.1f} s, "
+              f"{r['examples']} examples; shrunk margin {r['shrunk_margin_m']}; smallest "
+              f"margin reached {r['worst_margin_m']} m")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
