@@ -204,3 +204,4 @@ def export_scenario(model, set_name: str, scenario_id: int, fmt: str, path: str,
     _, traj, _ = simulate_scenario(daa_setup(model, set_name), scenario_id)
     write(traj, fmt, path, reference=reference,
           title=f"{set_name} scenario {scenario_id} (aamverify)")
+

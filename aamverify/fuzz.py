@@ -51,6 +51,7 @@ __all__ = [
     "SearchResult",
     "case_strategy",
     "evaluate",
+    "export_case",
     "merge_databases",
     "parse_budget",
     "parse_ranges",
@@ -483,3 +484,24 @@ def write_counterexample(model: Model, found: Found, prop: str, out_dir: str | o
         write(traj, fmt, str(p), names, title=f"{found.case.set_name} {prop} counterexample")
         paths.append(p)
     return paths
+
+
+def export_case(model, case_file: str, fmt: str, path: str,
+                reference: tuple[float, float] | None = None) -> str:
+    """Replay a fuzz counterexample file (``counterexample-K.json`` of ``aamverify fuzz``) and
+    write its trajectory as ``fmt``; returns a one-line description of the case."""
+    from aamverify.export import FORMATS, REFERENCE_LAT_LON, write
+
+    if fmt not in FORMATS:
+        raise InputError(f"--format {fmt!r}: allowed {', '.join(FORMATS)}")
+    try:
+        data = json.loads(Path(case_file).read_text(encoding="utf-8"))
+        case = Case.from_json(data["case"])
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise InputError(f"--case {case_file}: not a counterexample file of aamverify fuzz "
+                         f"({type(exc).__name__}: {exc})") from None
+    _, traj, m = fly_case(model, case, data.get("mutant"))
+    write(traj, fmt, path, [f"V{i}" for i in case.aircraft], reference or REFERENCE_LAT_LON,
+          title=f"{case.set_name} scenario {case.scenario} counterexample (aamverify)")
+    return (f"{case.set_name} scenario {case.scenario}, aircraft {list(case.aircraft)}, "
+            f"HMD {m.hmd_m:.3f} m")

@@ -30,6 +30,13 @@ def test_fuzz_finds_writes_and_exits_1(tmp_path, capsys):
     assert summary == json.loads((out / "summary.json").read_text())
     assert "examples of daa_u0.66nmi" in summary["statement"]
     assert any(p.is_file() for p in (out / "database" / "merged").rglob("*"))
+    # aamverify export replays the counterexample file to the same trajectory
+    again_csv = tmp_path / "again.csv"
+    assert main(["export", "--case", str(out / "counterexample-0.json"), "--format", "csv",
+                 "--out", str(again_csv)]) == 0
+    assert again_csv.read_text() == (out / "counterexample-0.csv").read_text()
+    assert main(["export", "--case", str(out / "summary.json"), "--format", "csv",
+                 "--out", str(again_csv)]) == 2
 
 
 def test_fuzz_with_nothing_found_exits_0_and_says_what_was_searched(tmp_path, capsys):

@@ -1,5 +1,5 @@
-"""``aamverify export``: one simulated scenario's trajectories as CSV, KML or a DAIDALUS
-``.daa`` file."""
+"""``aamverify export``: one simulated scenario's trajectories (a scenario of a set, or a fuzz
+counterexample file replayed) as CSV, KML or a DAIDALUS ``.daa`` file."""
 
 from __future__ import annotations
 
@@ -29,7 +29,11 @@ def register(groups: dict) -> None:
 
     p = groups["root"].add_parser("export", epilog=EPILOG,
                                   help="a scenario's trajectories as csv, kml or daa")
-    p.add_argument("--scenario", type=scenario_arg, required=True, metavar="ID")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--scenario", type=scenario_arg, metavar="ID",
+                     help="a scenario of --set, unperturbed")
+    src.add_argument("--case", metavar="FILE.json",
+                     help="a counterexample file written by aamverify fuzz (replayed)")
     p.add_argument("--format", required=True, metavar="F",
                    help=f"one of {', '.join(FORMATS)}")
     p.add_argument("--reference", type=_lat_lon, default=REFERENCE_LAT_LON, metavar="LAT,LON",
@@ -41,11 +45,17 @@ def register(groups: dict) -> None:
 
 def cmd_export(args: argparse.Namespace) -> int:
     from aamverify.export import FORMATS, export_scenario
+    from aamverify.fuzz import export_case
 
     if args.format not in FORMATS:
         raise InputError(f"--format {args.format!r}: allowed {', '.join(FORMATS)}")
     check_writable(args.out)
-    export_scenario(load_model_arg(args), args.set, args.scenario, args.format, args.out,
-                    args.reference)
-    print(f"{args.set} scenario {args.scenario}: {args.format} written to {args.out}")
+    if args.case is not None:
+        what = export_case(load_model_arg(args), args.case, args.format, args.out,
+                           args.reference)
+    else:
+        export_scenario(load_model_arg(args), args.set, args.scenario, args.format, args.out,
+                        args.reference)
+        what = f"{args.set} scenario {args.scenario}"
+    print(f"{what}: {args.format} written to {args.out}")
     return EXIT_OK
