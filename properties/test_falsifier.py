@@ -9,6 +9,7 @@ import csv
 import io
 import math
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -33,6 +34,16 @@ def test_search_finds_and_shrinks_a_daa_u066_hmd_violation(tmp_path):
     # the shrunk case replays to the same violation
     assert evaluate(MODEL, shrunk.case).margins == shrunk.outcome.margins
     assert any(p.is_file() for p in (tmp_path / "merged").rglob("*"))
+
+
+@pytest.mark.parametrize("set_name, prop", [("daa_u1.00nmi", "timeout"),
+                                            ("daa_u1.00nmi", "excursion"),
+                                            ("daa_u0.66nmi", "excursion")])
+def test_search_finds_timeout_chains_and_excursions(tmp_path, set_name, prop):
+    res = search(MODEL, set_name, prop, RANGES, examples=60, seed=0, db_dir=tmp_path,
+                 round_size=60)
+    assert res.counterexamples, res.statement()
+    assert evaluate(MODEL, res.counterexamples[0].case).violated(prop)
 
 
 def test_search_finds_the_seeded_bug_of_a_daa_without_resolutions(tmp_path):
