@@ -246,13 +246,15 @@ def evaluate(model: Model, case: Case, mutant: str | None = None) -> Outcome:
 
 
 def case_strategy(set_name: str, n_scenarios: int, n_aircraft: int,
-                  ranges: dict[str, tuple[float, float]], scenarios: tuple[int, int] | None = None):
-    """Cases of a set: a scenario id (shrinks toward 0), at least two of its aircraft (shrinks
-    toward fewer), then each perturbation within ``ranges`` as an offset from its zero point
-    (shrinks toward the paper's value, or the range's nearest end)."""
+                  ranges: dict[str, tuple[float, float]],
+                  scenarios: tuple[int, ...] | None = None):
+    """Cases of a set: a scenario id (shrinks toward 0; or one of ``scenarios``, shrinking
+    toward the first), at least two of its aircraft (shrinks toward fewer), then each
+    perturbation within ``ranges`` as an offset from its zero point (shrinks toward the paper's
+    value, or the range's nearest end)."""
     from hypothesis import strategies as st
 
-    lo_id, hi_id = scenarios or (0, n_scenarios - 1)
+    ids = st.integers(0, n_scenarios - 1) if not scenarios else st.sampled_from(scenarios)
 
     def value(name: str):
         spec = PERTURBATIONS[name]
@@ -264,7 +266,7 @@ def case_strategy(set_name: str, n_scenarios: int, n_aircraft: int,
 
     @st.composite
     def draw_case(draw) -> Case:
-        sid = draw(st.integers(lo_id, hi_id))
+        sid = draw(ids)
         ac = tuple(sorted(draw(st.lists(st.integers(0, n_aircraft - 1), min_size=2,
                                         max_size=n_aircraft, unique=True))))
         values = {}
@@ -313,6 +315,7 @@ class SearchResult:
     prop: str
     ranges: dict[str, tuple[float, float]]
     seed: int
+    scenarios: tuple[int, ...] | None = None
     examples: int = 0
     rounds: int = 0
     wall_s: float = 0.0
@@ -324,7 +327,9 @@ class SearchResult:
         active = [f"{n} in [{lo:g}, {hi:g}] {PERTURBATIONS[n].unit}"
                   for n, (lo, hi) in self.ranges.items()
                   if (lo, hi) != (PERTURBATIONS[n].zero,) * 2]
-        return (f"{self.examples} examples of {self.set_name} (scenario ids, 2 or more of its "
+        ids = ("scenario ids" if not self.scenarios else
+               f"scenarios {', '.join(map(str, self.scenarios))}")
+        return (f"{self.examples} examples of {self.set_name} ({ids}, 2 or more of its "
                 f"aircraft; perturbations {'; '.join(active) or 'none'}) in {self.rounds} "
                 f"rounds, {self.wall_s:.1f} s, seed {self.seed}, property {self.prop}")
 
@@ -337,12 +342,13 @@ _WORKER: dict = {}
 
 
 def _init(model: Model, set_name: str, prop: str, ranges: dict, seed: int, db_root: str | None,
-          deadline: float | None, round_size: int, mutant: str | None) -> None:
+          deadline: float | None, round_size: int, mutant: str | None,
+          scenarios: tuple[int, ...] | None) -> None:
     from aamverify.campaign import daa_family
 
     fam = daa_family(model, set_name)
     _WORKER.update(model=model, set_name=set_name, prop=prop, ranges=ranges, seed=seed,
-                   deadline=deadline, round_size=round_size, mutant=mutant,
+                   deadline=deadline, round_size=round_size, mutant=mutant, scenarios=scenarios,
                    count=fam.count, n=fam.n_aircraft,
                    db=None if db_root is None else str(Path(db_root) / f"worker-{os.getpid()}"))
 
@@ -371,10 +377,10 @@ def _run_round(index: int) -> RoundResult:
             raise _Violation(f"{prop} margin {out.margins[prop]:.3f}")
 
     db = None if w["db"] is None else DirectoryBasedExampleDatabase(w["db"])
-    strategy = case_strategy(w["set_name"], w["count"], w["n"], w["ranges"])
+    strategy = case_strategy(w["set_name"], w["count"], w["n"], w["ranges"], w["scenarios"])
     # one database key per set, property, ranges and mutant (Hypothesis hashes the body)
     body._hypothesis_internal_add_digest = json.dumps(  # type: ignore[attr-defined]
-        [w["set_name"], prop, sorted(w["ranges"].items()), mutant]).encode()
+        [w["set_name"], prop, sorted(w["ranges"].items()), mutant, w["scenarios"]]).encode()
     # the seed first: @seed drops the database of the settings it finds, these come after
     test = hseed(_round_seed(w["seed"], index))(given(strategy)(body))
     test = settings(max_examples=w["round_size"], database=db, deadline=None,
@@ -395,18 +401,22 @@ def search(model: Model, set_name: str, prop: str, ranges: dict[str, tuple[float
            *, examples: int | None = None, budget_s: float | None = None, seed: int = 0,
            workers: int = 1, db_dir: str | os.PathLike | None = None, round_size: int = 200,
            stop_at_first: bool = True, mutant: str | None = None,
+           scenarios: tuple[int, ...] | None = None,
            progress: Callable[[SearchResult], object] | None = None) -> SearchResult:
     """Search for a violation of ``prop``: ``examples`` in all, or rounds until ``budget_s``
-    seconds have passed (a round under way then runs to its end). Each worker keeps its own
-    database under ``db_dir`` (merged into ``db_dir/merged`` at the end)."""
+    seconds have passed (a round under way then runs to its end); ``scenarios`` restricts the
+    scenario ids (e.g. a campaign's worst). Each worker keeps its own database under ``db_dir``
+    (merged into ``db_dir/merged`` at the end)."""
     from aamverify.campaign import daa_family
 
     if prop not in PROPERTIES:
         raise InputError(f"property {prop!r}: allowed {', '.join(PROPERTIES)}")
-    daa_family(model, set_name)
+    fam = daa_family(model, set_name)
+    for sid in scenarios or ():
+        fam.check_id(sid)
     if (examples is None) == (budget_s is None):
         raise InputError("give exactly one of examples or budget")
-    res = SearchResult(set_name, prop, dict(ranges), seed)
+    res = SearchResult(set_name, prop, dict(ranges), seed, scenarios or None)
     start = time.time()
     deadline = None if budget_s is None else start + budget_s
     if examples is not None:
@@ -420,7 +430,7 @@ def search(model: Model, set_name: str, prop: str, ranges: dict[str, tuple[float
     # compile the kernels before forking
     evaluate(model, Case(set_name, 0, (0, 1)), mutant)
     init_args = (model, set_name, prop, dict(ranges), seed, db_root, deadline, round_size,
-                 mutant)
+                 mutant, tuple(scenarios) if scenarios else None)
     with closing(_pool(workers, items, init_args)) as out:
         for r in out:
             res.rounds += r.examples > 0

@@ -48,6 +48,15 @@ def test_fuzz_with_nothing_found_exits_0_and_says_what_was_searched(tmp_path, ca
     assert "no counterexample of nmac" in text
 
 
+def test_fuzz_restricted_to_given_scenarios(tmp_path, capsys):
+    code = main(["fuzz", "--set", "daa_u1.00nmi", "--property", "nmac", "--examples", "5",
+                 "--scenarios", "94824,111530", "--out", str(tmp_path / "r"), "--json"])
+    summary = json.loads(capsys.readouterr().out)
+    assert code == 0 and summary["scenarios"] == [94824, 111530]
+    assert summary["worst"]["case"]["scenario"] in (94824, 111530)
+    assert "scenarios 94824, 111530" in summary["statement"]
+
+
 @pytest.mark.parametrize("args, word", [
     (["--perturb", "gusts=0:1"], "unknown perturbation"),
     (["--perturb", "delay_s=0:1000"], "0 <= LO <= HI <= 120"),
@@ -56,6 +65,8 @@ def test_fuzz_with_nothing_found_exits_0_and_says_what_was_searched(tmp_path, ca
     (["--budget", "-1m"], "--budget"),
     (["--property", "cell"], "invalid choice"),
     (["--set", "strategic_u"], "allowed DAA"),
+    (["--scenarios", "5,x"], "--scenarios"),
+    (["--scenarios", "200000"], "200000"),
 ])
 def test_fuzz_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, word):
     out = tmp_path / "never"

@@ -38,6 +38,8 @@ def register(groups: dict) -> None:
                         help="wall-time budget such as 90s, 10m, 1h (default 60s)")
     budget.add_argument("--examples", type=positive_int, default=None, metavar="N",
                         help="number of examples instead of a time budget")
+    p.add_argument("--scenarios", type=_ids, default=None, metavar="ID,ID,...",
+                   help="only these scenario ids (e.g. a campaign's worst); default: the set")
     p.add_argument("--seed", type=int, default=0, help="search seed (default 0)")
     p.add_argument("--workers", type=positive_int, default=1, metavar="K",
                    help="worker processes, each with its own database (default 1)")
@@ -47,6 +49,15 @@ def register(groups: dict) -> None:
                    help="folder for counterexamples, summary.json and the merged database")
     add_common(p, "daa_u0.66nmi")
     p.set_defaults(func=cmd_fuzz)
+
+
+def _ids(text: str) -> tuple[int, ...]:
+    try:
+        ids = tuple(int(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--scenarios {text!r}: allowed ID,ID,... "
+                                         "(integers)") from None
+    return ids
 
 
 def _progress(res) -> None:
@@ -69,11 +80,14 @@ def cmd_fuzz(args: argparse.Namespace) -> int:
     ranges = parse_ranges(args.perturb)
     budget_s = None if args.examples is not None else parse_budget(args.budget or "60s")
     model = load_model_arg(args)
-    daa_family(model, args.set)
+    fam = daa_family(model, args.set)
+    for sid in args.scenarios or ():
+        fam.check_id(sid)
     prepare_out_dir(args.out)
     res = search(model, args.set, args.property, ranges, examples=args.examples,
                  budget_s=budget_s, seed=args.seed, workers=args.workers,
-                 db_dir=f"{args.out}/database", round_size=args.round_size, progress=_progress)
+                 db_dir=f"{args.out}/database", round_size=args.round_size,
+                 scenarios=args.scenarios, progress=_progress)
     if sys.stderr.isatty():
         print(file=sys.stderr)
     files = []
@@ -82,6 +96,7 @@ def cmd_fuzz(args: argparse.Namespace) -> int:
     if res.best is not None:
         files += write_counterexample(model, res.best, args.property, args.out, "worst")
     summary = {"statement": res.statement(), "set": res.set_name, "property": res.prop,
+               "scenarios": None if res.scenarios is None else list(res.scenarios),
                "ranges": res.ranges, "seed": res.seed, "examples": res.examples,
                "rounds": res.rounds, "wall_s": round(res.wall_s, 2),
                "best_margin": None if res.best is None else res.best.outcome.margins[res.prop],
