@@ -13,13 +13,14 @@ from __future__ import annotations
 import pytest
 from hypothesis import example, given, target
 
+from aamverify.campaign import daa_family
 from aamverify.fuzz import PERTURBATIONS, Case, case_strategy, evaluate
 from aamverify.model import load_model
 
 MODEL = load_model(None)
-COUNT = 122_415
 RANGES = {n: (s.lo, s.hi) for n, s in PERTURBATIONS.items()}
-CASES = {s: case_strategy(s, COUNT, 4, RANGES) for s in ("daa_u0.66nmi", "daa_u1.00nmi")}
+CASES = {s: case_strategy(s, daa_family(MODEL, s).count, daa_family(MODEL, s).n_aircraft, RANGES)
+         for s in ("daa_u0.66nmi", "daa_u1.00nmi")}
 
 
 def check(prop: str, case: Case) -> None:
