@@ -1,7 +1,13 @@
 """The falsifier itself, as plain tests: from an empty database and a fixed seed it finds and
 shrinks known violations within a bounded number of examples, finds a seeded bug (a DAA whose
 resolutions never fire), replays the campaign's metrics at zero perturbation, and its exports
-read back."""
+read back.
+
+A seeded search is deterministic for a given process, but Hypothesis also draws literal
+constants from the modules the process has imported, so which examples come first depends on
+the tests that ran before: the budgets here are several times what the searches need (they
+found these violations within 35–130 examples in every order tried), and a search stops at its
+first counterexample, so the budget costs time only if the falsifier gets worse."""
 
 from __future__ import annotations
 
@@ -24,8 +30,8 @@ ZERO = {n: (s.zero, s.zero) for n, s in PERTURBATIONS.items()}
 
 
 def test_search_finds_and_shrinks_a_daa_u066_hmd_violation(tmp_path):
-    res = search(MODEL, "daa_u0.66nmi", "hmd", RANGES, examples=100, seed=0,
-                 db_dir=tmp_path, round_size=100)
+    res = search(MODEL, "daa_u0.66nmi", "hmd", RANGES, examples=300, seed=0,
+                 db_dir=tmp_path, round_size=300)
     assert res.counterexamples, res.statement()
     shrunk = res.counterexamples[0]
     assert shrunk.outcome.margins["hmd"] < 0
@@ -40,15 +46,15 @@ def test_search_finds_and_shrinks_a_daa_u066_hmd_violation(tmp_path):
                                             ("daa_u1.00nmi", "excursion"),
                                             ("daa_u0.66nmi", "excursion")])
 def test_search_finds_timeout_chains_and_excursions(tmp_path, set_name, prop):
-    res = search(MODEL, set_name, prop, RANGES, examples=60, seed=0, db_dir=tmp_path,
-                 round_size=60)
+    res = search(MODEL, set_name, prop, RANGES, examples=200, seed=0, db_dir=tmp_path,
+                 round_size=200)
     assert res.counterexamples, res.statement()
     assert evaluate(MODEL, res.counterexamples[0].case).violated(prop)
 
 
 def test_search_finds_the_seeded_bug_of_a_daa_without_resolutions(tmp_path):
-    res = search(MODEL, "daa_u1.00nmi", "hmd", ZERO, examples=30, seed=0, db_dir=tmp_path,
-                 round_size=30, mutant="no-resolutions")
+    res = search(MODEL, "daa_u1.00nmi", "hmd", ZERO, examples=100, seed=0, db_dir=tmp_path,
+                 round_size=100, mutant="no-resolutions")
     assert res.counterexamples, res.statement()
     case = res.counterexamples[0].case
     assert evaluate(MODEL, case, "no-resolutions").violated("hmd")
