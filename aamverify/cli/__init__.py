@@ -13,7 +13,16 @@ import sys
 import traceback
 from collections.abc import Sequence
 
-from aamverify.cli import campaign, collaborative, daa, scenarios, simulate_daa, strategic
+from aamverify.cli import (
+    campaign,
+    collaborative,
+    daa,
+    export,
+    fuzz,
+    scenarios,
+    simulate_daa,
+    strategic,
+)
 from aamverify.cli.common import (
     DESCRIPTION,
     EPILOG,
@@ -32,7 +41,7 @@ GROUPS = {
     "campaign": "batch runs over a whole scenario set",
     "daa": "DAIDALUS-compatible DAA computations on encounter files",
 }
-MODULES = (scenarios, strategic, collaborative, daa, simulate_daa, campaign)
+MODULES = (scenarios, strategic, collaborative, daa, simulate_daa, campaign, fuzz, export)
 
 
 def build_parser() -> argparse.ArgumentParser:
