@@ -17,6 +17,7 @@ from aamverify.model import load_model
 from aamverify.sim import Guidance, Perturbation, flight_params, fly, simulate
 
 MODEL = load_model(None)
+ALERT_ONLY = replace(MODEL, daa=replace(MODEL.daa, bands_hysteresis=False))
 FP = flight_params(MODEL)
 P100 = params_array(MODEL.daa, 1.0, MODEL.aircraft.ground_speed_mps,
                     MODEL.aircraft.turn_rate_deg_s)
@@ -32,6 +33,8 @@ def _same(a, b) -> bool:
 
 
 def test_zero_perturbation_matches_the_kernel_before_the_perturbation_inputs():
+    """Recorded at 588a373, the loop with alert hysteresis only: the ``bands_hysteresis =
+    false`` variant must still fly it bit for bit (the stateful default differs on purpose)."""
     import importlib.util
 
     spec = importlib.util.spec_from_file_location("rec", DATA / "record_zero_perturbation.py")
@@ -40,7 +43,7 @@ def test_zero_perturbation_matches_the_kernel_before_the_perturbation_inputs():
     recorded = json.loads((DATA / "zero_perturbation_digests.json").read_text())
     for key, want in recorded["digests"].items():
         set_name, sid = key.split(":")
-        got = rec.digest(simulate_scenario(daa_setup(MODEL, set_name), int(sid))[1])
+        got = rec.digest(simulate_scenario(daa_setup(ALERT_ONLY, set_name), int(sid))[1])
         assert got == want, (f"{key}: trajectory differs from commit "
                              f"{recorded['recorded_at_commit']} (re-record only if the DAA "
                              "changed on purpose)")

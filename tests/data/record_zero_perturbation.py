@@ -3,7 +3,9 @@ test (``tests/test_sim_perturb.py``). Run from a checkout:
 ``python tests/data/record_zero_perturbation.py``.
 
 The committed ``zero_perturbation_digests.json`` was recorded from commit 588a373 (the kernel
-before the perturbation inputs); re-record it only when the DAA's behaviour changes on purpose.
+before the perturbation inputs, whose DAA had alert hysteresis only); the test flies it with
+``[daa] bands_hysteresis = false``, the variant that keeps that behaviour. Re-record it only
+when that variant's behaviour changes on purpose (this script records the variant).
 """
 
 from __future__ import annotations
@@ -27,10 +29,13 @@ def digest(traj) -> str:
 
 
 def main() -> None:
+    from dataclasses import replace
+
     from aamverify.campaign import daa_setup, simulate_scenario
     from aamverify.model import load_model
 
-    model = load_model(None)
+    base = load_model(None)
+    model = replace(base, daa=replace(base.daa, bands_hysteresis=False))
     out: dict = {}
     for set_name, ids in SCENARIOS.items():
         setup = daa_setup(model, set_name)
