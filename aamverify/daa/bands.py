@@ -70,6 +70,7 @@ __all__ = [
     "current_track_clear",
     "may_band",
     "ranges_from_gaps",
+    "resolution_indices",
     "resolutions_from_ranges",
 ]
 
@@ -948,15 +949,14 @@ def _corrective_or_worse(r: int) -> bool:
 
 
 @njit(cache=True)
-def resolutions_from_ranges(lo: np.ndarray, hi: np.ndarray, rg: np.ndarray,
-                            val: float) -> tuple[float, float]:
-    """(right, left) resolution tracks in rad: the nearest range edge, turning each way from
-    ``val``, into a region below corrective; +inf / -inf when none exists; NaN, NaN when the
-    current track is not MID or worse."""
-    idx = _index_of(lo, hi, rg, val)
+def resolution_indices(lo: np.ndarray, hi: np.ndarray, rg: np.ndarray, val: float,
+                       idx: int) -> tuple[float, float, int, int]:
+    """(right, left, index of the right's range, of the left's) from the range ``idx`` holding
+    ``val`` (BandsHysteresis.bandsHysteresis, raw): NaN when that range is not MID or worse,
+    +inf / -inf when none exists that way."""
     last = lo.shape[0] - 1
     if not (0 <= idx <= last and _corrective_or_worse(rg[idx])):
-        return math.nan, math.nan
+        return math.nan, math.nan, idx, idx
     il = idx
     left = -math.inf
     while il >= 0 and _corrective_or_worse(rg[il]):
@@ -973,6 +973,16 @@ def resolutions_from_ranges(lo: np.ndarray, hi: np.ndarray, rg: np.ndarray,
             iu = last + 1
     if iu <= last:
         right = lo[iu]
+    return right, left, iu, il
+
+
+@njit(cache=True)
+def resolutions_from_ranges(lo: np.ndarray, hi: np.ndarray, rg: np.ndarray,
+                            val: float) -> tuple[float, float]:
+    """(right, left) resolution tracks in rad: the nearest range edge, turning each way from
+    ``val``, into a region below corrective; +inf / -inf when none exists; NaN, NaN when the
+    current track is not MID or worse."""
+    right, left, _, _ = resolution_indices(lo, hi, rg, val, _index_of(lo, hi, rg, val))
     return right, left
 
 

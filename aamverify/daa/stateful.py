@@ -45,6 +45,7 @@ from aamverify.daa.bands import (
     band_gaps,
     may_band,
     ranges_from_gaps,
+    resolution_indices,
 )
 from aamverify.daa.params import (
     P_BANDS_PERSISTENCE,
@@ -384,40 +385,8 @@ def _persistence(scal: np.ndarray, val: np.ndarray, cl: np.ndarray, cr: np.ndarr
 
 
 @njit(cache=True, inline="always")
-def _corrective_or_worse(r: int) -> bool:
-    return _conflict_band(r) and _conflict_order(r) >= MID
-
-
-@njit(cache=True, inline="always")
 def _below_corrective(r: int) -> bool:
     return r != UNKNOWN and _conflict_order(r) < MID
-
-
-@njit(cache=True)
-def _raw_resolutions(lo: np.ndarray, hi: np.ndarray, rg: np.ndarray, trk: float,
-                     idx: int) -> tuple[float, float, int, int]:
-    """(raw right, raw left, range index of the right, of the left); NaN when the track is
-    not MID or worse, +inf / -inf when there is none that way."""
-    last = lo.shape[0] - 1
-    if not (0 <= idx <= last and _corrective_or_worse(rg[idx])):
-        return math.nan, math.nan, idx, idx
-    il = idx
-    left = -math.inf
-    while il >= 0 and _corrective_or_worse(rg[il]):
-        il = (last if il == 0 else il - 1) if _to_the_left(lo[il], trk) else -1
-        if il == idx:
-            il = -1
-    if il >= 0 and rg[il] != UNKNOWN:
-        left = 0.0 if il == last else hi[il]
-    iu = idx
-    right = math.inf
-    while iu <= last and _corrective_or_worse(rg[iu]):
-        iu = (0 if iu == last else iu + 1) if _to_the_left(trk, hi[iu]) else last + 1
-        if iu == idx:
-            iu = last + 1
-    if iu <= last and rg[iu] != UNKNOWN:
-        right = lo[iu]
-    return right, left, iu, il
 
 
 @njit(cache=True)
@@ -593,7 +562,7 @@ def stateful_step(alert: np.ndarray, rows: np.ndarray, scal: np.ndarray, edges: 
     idx = _index_of(lo, hi, rg, trk)
     if not math.isnan(scal[B_T_CR]):
         _remember_band(scal, lo, hi, rg, idx)
-    raw_r, raw_l, iu, il = _raw_resolutions(lo, hi, rg, trk, idx)
+    raw_r, raw_l, iu, il = resolution_indices(lo, hi, rg, trk, idx)
     scal[B_RAW_R] = raw_r
     scal[B_RAW_L] = raw_l
     _resolution_persistence(scal, lo, hi, rg, trk, t, nfactor, iu, il, p)
