@@ -11,8 +11,11 @@ from aamverify.cli.common import (
     EXIT_OK,
     VERDICT_EXIT,
     check_writable,
+    positive_int,
     print_json,
+    progress_bar,
     scenario_id,
+    workers_of,
 )
 from aamverify.errors import InputError
 
@@ -21,7 +24,7 @@ PROVE_EPILOG = EPILOG.replace("3 UNKNOWN", "3 UNKNOWN, 4 the engines disagree")
 
 
 def register(groups: dict) -> None:
-    """Add ``simulate collaborative`` and ``prove collaborative``."""
+    """Add ``simulate collaborative``, ``prove collaborative`` and ``check collaborative``."""
     p = groups["simulate"].add_parser(
         "collaborative", epilog=EPILOG,
         help="the discrete trace of one configuration (or replay a trace file)")
@@ -57,8 +60,30 @@ def register(groups: dict) -> None:
                    help="limit per symbolic engine in seconds; hitting it is UNKNOWN")
     p.add_argument("--out-dir", default="counterexamples", metavar="DIR",
                    help="where counterexample traces are written (default ./counterexamples)")
+    p.add_argument("--workers", type=positive_int, default=None, metavar="K",
+                   help="worker processes of the reference engine (default: every core)")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.set_defaults(func=cmd_prove)
+
+    p = groups["check"].add_parser(
+        "collaborative", epilog=EPILOG,
+        help="play configurations with the reference interpreter and compare every play's "
+             "events and outcome with the kernel's")
+    p.add_argument("--model", metavar="FILE",
+                   help="protocol file (default: models/collaborative.toml)")
+    p.add_argument("--set", default="collab_u", metavar="NAME",
+                   help="collab_u (default) or collab_rec")
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--all", action="store_true", help="every configuration (the default)")
+    which.add_argument("--sample", type=positive_int, metavar="N",
+                       help="N configurations drawn at random (with --seed)")
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="seed of --sample")
+    p.add_argument("--priorities", choices=("file", "all"), default="file",
+                   help="the file's priority order, or all permutations of the aircraft ids")
+    p.add_argument("--workers", type=positive_int, default=None, metavar="K",
+                   help="worker processes (default: every core)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of text")
+    p.set_defaults(func=cmd_check)
 
 
 def _protocol(args: argparse.Namespace):
@@ -224,3 +249,44 @@ def _print_prove(s: dict) -> None:
     for prop, paths in s.get("counterexample_traces", {}).items():
         for path in paths:
             print(f"  trace       {prop}: {path}")
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    from aamverify.collaborative.crosscheck import crosscheck, select, summary
+
+    protocol = _protocol(args)
+    configs, ids = select(protocol, args.set, args.sample, args.seed, args.priorities)
+    total = configs.coverage()["plays"]
+    with progress_bar(total, "play", f"check collaborative {args.set}") as bar:
+        check = crosscheck(protocol, configs, workers=workers_of(args), progress=bar.update,
+                           ids=ids)
+    s = summary(protocol, check)
+    if args.json:
+        print_json(s)
+    else:
+        _print_check(s)
+    return VERDICT_EXIT[check.verdict]
+
+
+def _print_check(s: dict) -> None:
+    c = s["coverage"]
+    what = "every configuration" if c["whole_set"] else "a sample"
+    print(f"check collaborative --set {s['set']} ({s['protocol']}: {s['protocol_file']}): "
+          f"{s['verdict']}")
+    print(f"  property    {s['property']}")
+    print(f"  covers      {c['configurations']:,} configurations ({what}) x {c['timings']} "
+          f"timings x {c['priority_orders']} priority order(s) = {c['plays']:,} plays")
+    print(f"  agreement   {s['agreeing_plays']:,} plays agree, {s['disagreeing_plays']:,} "
+          "disagree")
+    print("  outcomes    " + ", ".join(f"{k} {v:,}" for k, v in s["outcomes"].items())
+          + " (reference interpreter)")
+    print(f"  wall time   {s['wall_s']} s on {s['workers']} worker(s), {s['plays_per_s']} "
+          "plays/s")
+    d = s.get("first_disagreement")
+    if d is not None:
+        print(f"  first disagreement: scenario {d['scenario']} of {s['set']}, {d['timing']}, "
+              f"priority ranks {d['priority_ranks']}, at event {d['event_index']}: kernel "
+              f"{d['kernel']['status']}, reference {d['reference']['status']}")
+        for who in ("kernel", "reference"):
+            for e in d[who]["events"]:
+                print(f"    {who:9} tick {e[0]:>3} V{e[1]} {e[2]:<12} cell {e[3]} other {e[4]}")
