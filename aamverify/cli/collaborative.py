@@ -53,7 +53,10 @@ def register(groups: dict) -> None:
                    help="protocol file (default: models/collaborative.toml)")
     p.add_argument("--set", default="collab_u", metavar="NAME",
                    help="collab_u (default) or collab_rec")
-    p.add_argument("--engine", choices=("explicit", "z3", "cpsat", "all"), default="explicit")
+    p.add_argument("--engine", choices=("explicit", "z3", "cpsat", "reference", "all"),
+                   default="explicit",
+                   help="all = explicit, z3, cpsat and the reference interpreter: every part "
+                        "of every property needs two deciding engines to be PROVED")
     p.add_argument("--priorities", choices=("file", "all"), default="file",
                    help="the file's priority order, or all permutations of the aircraft ids")
     p.add_argument("--time-limit", type=float, default=600.0, metavar="S",
@@ -198,7 +201,16 @@ def cmd_prove(args: argparse.Namespace) -> int:
     if not args.time_limit > 0:
         raise InputError(f"--time-limit {args.time_limit}: allowed > 0 seconds")
     engines = ENGINES if args.engine == "all" else (args.engine,)
-    report = prove(protocol, args.set, engines, args.priorities, args.time_limit, args.out_dir)
+    if "reference" in engines:
+        from aamverify.collaborative.configs import build
+
+        plays = build(protocol, args.set, args.priorities).coverage()["plays"]
+        with progress_bar(plays, "play", f"reference interpreter {args.set}") as bar:
+            report = prove(protocol, args.set, engines, args.priorities, args.time_limit,
+                           args.out_dir, workers=workers_of(args), reference_progress=bar.update)
+    else:
+        report = prove(protocol, args.set, engines, args.priorities, args.time_limit,
+                       args.out_dir)
     s = report.summary()
     if args.json:
         print_json(s)
@@ -216,19 +228,14 @@ def _print_prove(s: dict) -> None:
     print(f"  covers      {c['configurations']:,} configurations x {c['timings']} timings x "
           f"{c['priority_orders']} priority order(s) = {c['plays']:,} plays; {c['horizon']}")
     print(f"  timing      {c['timing_family']}")
+    print(f"  rule        {s['rule']}")
     for prop, v in s["properties"].items():
         by = ", ".join(f"{e} {x}" for e, x in v["by_engine"].items())
         print(f"  {prop:12} {v['verdict']:15} ({by})")
         print(f"               {v['statement']}")
-        if prop == "termination":
-            for name, e in s["engines"].items():
-                parts = e.get("parts", {})
-                if "no-stuck" in parts:
-                    print(f"               of which no stuck state (deadlock): {name} "
-                          f"{parts['no-stuck']} by induction, unbounded")
-                if "arrival" in parts:
-                    print(f"               of which arrival within H (livelock): {name} "
-                          f"{parts['arrival']} by bounded search to H")
+        for part, pv in v["parts"].items():
+            name = {"no-stuck": "no stuck state", "arrival": "arrival within H"}.get(part, part)
+            print(f"               {name}: {pv['verdict']}, {pv['explain']}")
     for name, e in s["engines"].items():
         print(f"  engine      {name}: {e['verdict']} in {e['wall_s']} s — {e['detail']}")
     if len(s["engines"]) > 1:

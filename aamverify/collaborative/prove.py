@@ -1,8 +1,13 @@
 """``prove collaborative``: run the engines over a set, compare them, export counterexamples.
 
 The explicit engine plays every (configuration, timing, priority order); the Z3 and CP-SAT
-engines decide the same properties symbolically. Their verdicts must agree property by property;
-a disagreement is itself a finding (reported, and a distinct exit code), never hidden.
+engines decide the same properties symbolically; the reference interpreter plays every play
+again, independently of the kernel. The verdict follows the rule of :mod:`.rule`: every part of
+every property decided by at least two engines, none contradicting — a disagreement is itself a
+finding (reported, and a distinct exit code), never hidden, and a part that only one engine
+decides is UNKNOWN. Counterexamples of the other engines are replayed by the reference
+interpreter, so a real one is confirmed by two engines even when the reference did not run over
+the whole set.
 """
 
 from __future__ import annotations
@@ -19,11 +24,15 @@ from aamverify.collaborative.explicit import Exploration, explore, initial_headi
 from aamverify.collaborative.explicit import Instance as _Instance
 from aamverify.collaborative.protocol import Protocol
 from aamverify.collaborative.result import PROPERTIES, STATEMENTS, EngineResult
+from aamverify.collaborative.rule import PARTS, Ruling, rule
+from aamverify.collaborative.rule import STATEMENTS as PART_STATEMENTS
 from aamverify.collaborative.trace import Trace, make_trace, write_trace
 from aamverify.verdict import Verdict
 
-ENGINES = ("explicit", "z3", "cpsat")
+ENGINES = ("explicit", "z3", "cpsat", "reference")
 KINDS = {prop: tuple(k for k, v in sem.PROPERTY_OF.items() if v == prop) for prop in PROPERTIES}
+#: the violation kinds of termination's two parts
+PART_KINDS = {"no-stuck": ("stuck",), "arrival": ("late",)}
 
 
 @dataclass(frozen=True)
@@ -44,16 +53,20 @@ class CollaborativeReport:
     counterexamples: dict[str, list[Play]] = field(default_factory=dict)
     exported: dict[str, list[str]] = field(default_factory=dict)
 
+    @property
+    def ruling(self) -> Ruling:
+        """The verdict rule applied to the engines' results."""
+        return rule(self.results)
+
     def verdict_of(self, prop: str) -> Verdict:
-        return Verdict.combine(r.verdicts[prop] for r in self.results)
+        return self.ruling.properties[prop]
 
     @property
     def agree(self) -> bool:
-        """No engine contradicts another: the engines that decided a property (PROVED or
-        COUNTEREXAMPLE) gave the same verdict. An UNKNOWN is incompleteness, not a contradiction;
-        it still makes the combined verdict UNKNOWN."""
-        return all(len({r.verdicts[p] for r in self.results} - {Verdict.UNKNOWN}) <= 1
-                   for p in PROPERTIES)
+        """No engine contradicts another: the engines that decided a property or one of its
+        parts (PROVED or COUNTEREXAMPLE) gave the same verdict. An UNKNOWN is incompleteness,
+        not a contradiction; it still makes the combined verdict UNKNOWN."""
+        return self.ruling.agree
 
     def undecided(self) -> dict[str, list[str]]:
         """The engines that answered UNKNOWN, per property."""
@@ -63,10 +76,11 @@ class CollaborativeReport:
 
     @property
     def verdict(self) -> Verdict:
-        return Verdict.combine(self.verdict_of(p) for p in PROPERTIES)
+        return self.ruling.verdict
 
     def summary(self) -> dict:
         h = self.protocol.rules.horizon_cells
+        ruling = self.ruling
         out = {
             "protocol": self.protocol.name, "protocol_file": self.protocol.source,
             "set": self.configs.set_name, "verdict": str(self.verdict),
@@ -74,9 +88,20 @@ class CollaborativeReport:
             "coverage": {**self.configs.coverage(),
                          "horizon": f"H = {h} cell times "
                                     f"({h * self.protocol.timing.ticks_per_cell} ticks)"},
-            "properties": {p: {"statement": STATEMENTS[p], "verdict": str(self.verdict_of(p)),
-                               "by_engine": {r.engine: str(r.verdicts[p]) for r in self.results}}
+            "rule": "every part of every property decided by at least two independent "
+                    "engines, none contradicting; a part only one engine decides is UNKNOWN",
+            "properties": {p: {"statement": STATEMENTS[p], "verdict": str(ruling.properties[p]),
+                               "by_engine": {r.engine: str(r.verdicts[p]) for r in self.results},
+                               "parts": {q: {"statement": PART_STATEMENTS.get(q, STATEMENTS[p]),
+                                             "verdict": str(ruling.parts[q].verdict),
+                                             "by_engine": {e: str(v) for e, v in
+                                                           ruling.parts[q].by_engine.items()},
+                                             "decided_by": list(ruling.parts[q].decided_by),
+                                             "missing": list(ruling.parts[q].missing),
+                                             "explain": ruling.parts[q].explain()}
+                                         for q in PARTS[p]}}
                            for p in PROPERTIES},
+            "contradicted": list(ruling.contradicted),
             "engines": {r.engine: {"verdict": str(r.verdict), "wall_s": round(r.wall_s, 2),
                                    "queries": r.queries, "detail": r.detail,
                                    "parts": {k: str(v) for k, v in r.parts.items()}}
@@ -124,8 +149,83 @@ def explicit_engine(protocol: Protocol, configs: Configs) -> tuple[EngineResult,
             witnesses[prop] = None
     detail = (f"played all {configs.coverage()['plays']:,} (configuration, timing, priority) "
               "combinations to the end")
+    codes = {name: sem.EVENT_NAMES.index(name) for kinds in PART_KINDS.values() for name in kinds}
+    parts = {part: Verdict.COUNTEREXAMPLE
+             if np.isin(ex.status, [codes[k] for k in kinds]).any() else Verdict.PROVED
+             for part, kinds in PART_KINDS.items()}
     return (EngineResult("explicit", verdicts, witnesses, int(ex.status.size),
-                         time.perf_counter() - start, detail), ex)
+                         time.perf_counter() - start, detail, parts), ex)
+
+
+def _decisions(kinds: set[str]) -> tuple[dict[str, Verdict], dict[str, Verdict]]:
+    """Property and part verdicts of an engine that saw the violation ``kinds``."""
+    from aamverify.collaborative.reference import VIOLATIONS
+
+    props = {p: Verdict.COUNTEREXAMPLE if any(VIOLATIONS.get(k) == p for k in kinds)
+             else Verdict.PROVED for p in PROPERTIES}
+    parts = {part: Verdict.COUNTEREXAMPLE if kinds & set(ks) else Verdict.PROVED
+             for part, ks in PART_KINDS.items()}
+    return props, parts
+
+
+def reference_engine(protocol: Protocol, configs: Configs, workers: int = 1,
+                     progress=None) -> EngineResult:
+    """The reference interpreter over every play of the set (no kernel involved)."""
+    from aamverify.collaborative.crosscheck import crosscheck
+
+    check = crosscheck(protocol, configs, compare=False, workers=workers, progress=progress)
+    kinds = set(check.outcomes) - {"ok"}
+    verdicts, parts = _decisions(kinds)
+    witnesses: dict[str, dict | None] = dict.fromkeys(PROPERTIES)
+    for kind, (s, w, r) in sorted(check.first_of.items()):
+        prop = _property_of(kind)
+        if prop is not None and witnesses[prop] is None:
+            witnesses[prop] = {"missions": configs.missions[s].tolist(), "timing": w,
+                               "priority": r, "config": s}
+    detail = (f"the plain-Python reference interpreter played all {check.plays:,} plays to the "
+              f"end on {workers} worker(s): "
+              + ", ".join(f"{k} {v:,}" for k, v in sorted(check.outcomes.items())))
+    return EngineResult("reference", verdicts, witnesses, check.plays, check.wall_s, detail,
+                        parts)
+
+
+def _property_of(kind: str) -> str | None:
+    from aamverify.collaborative.reference import VIOLATIONS
+
+    return VIOLATIONS.get(kind)
+
+
+def replay_counterexamples(protocol: Protocol, configs: Configs,
+                           plays: dict[str, list[Play]]) -> EngineResult:
+    """The reference interpreter on the other engines' counterexample plays only: a part it
+    reproduces is a COUNTEREXAMPLE decided by a second engine; everything else it leaves
+    UNKNOWN (it did not run over the set)."""
+    from aamverify.collaborative import reference as ref
+    from aamverify.collaborative.crosscheck import setup_of
+
+    start = time.perf_counter()
+    rules = ref.rules_of(protocol)
+    kinds: set[str] = set()
+    witnesses: dict[str, dict | None] = dict.fromkeys(PROPERTIES)
+    tried = 0
+    for prop, found in plays.items():
+        for pl in found:
+            if pl.config < 0:
+                continue
+            tried += 1
+            status = ref.play(rules, setup_of(configs, pl.config, pl.timing, pl.priority)).status
+            if _property_of(status) == prop:
+                kinds.add(status)
+                witnesses[prop] = witnesses[prop] or {
+                    "missions": configs.missions[pl.config].tolist(), "timing": pl.timing,
+                    "priority": pl.priority, "config": pl.config}
+    props, parts = _decisions(kinds)
+    verdicts = {p: v if v == Verdict.COUNTEREXAMPLE else Verdict.UNKNOWN for p, v in props.items()}
+    parts = {p: v if v == Verdict.COUNTEREXAMPLE else Verdict.UNKNOWN for p, v in parts.items()}
+    detail = (f"not run over the set; replayed {tried} counterexample play(s) of the other "
+              f"engines, reproducing {', '.join(sorted(kinds)) or 'none'}")
+    return EngineResult("reference", verdicts, witnesses, tried, time.perf_counter() - start,
+                        detail, parts)
 
 
 def instance_of(protocol: Protocol, configs: Configs, play: Play) -> _Instance:
@@ -170,7 +270,7 @@ def smallest_counterexamples(protocol: Protocol, configs: Configs, ex: Explorati
 def prove(protocol: Protocol, set_name: str, engines: tuple[str, ...] = ("explicit",),
           priorities: str = "file", time_limit_s: float = 600.0,
           out_dir: str | Path | None = None, ids: np.ndarray | None = None,
-          progress=None) -> CollaborativeReport:
+          progress=None, workers: int = 1, reference_progress=None) -> CollaborativeReport:
     """Decide exclusivity, termination and legality of ``set_name`` with ``engines``."""
     configs = build(protocol, set_name, priorities, ids)
     results: list[EngineResult] = []
@@ -178,6 +278,8 @@ def prove(protocol: Protocol, set_name: str, engines: tuple[str, ...] = ("explic
     for engine in engines:
         if engine == "explicit":
             res, ex = explicit_engine(protocol, configs)
+        elif engine == "reference":
+            res = reference_engine(protocol, configs, workers, reference_progress)
         elif engine == "z3":
             from aamverify.collaborative import z3_engine
 
@@ -203,7 +305,10 @@ def prove(protocol: Protocol, set_name: str, engines: tuple[str, ...] = ("explic
                     break
         if plays:
             counterexamples[prop] = plays
-        if plays and out_dir is not None:
+    if "reference" not in engines and counterexamples:
+        results.append(replay_counterexamples(protocol, configs, counterexamples))
+    for prop, plays in counterexamples.items():
+        if out_dir is not None:
             folder = Path(out_dir)
             folder.mkdir(parents=True, exist_ok=True)
             for play in plays:
