@@ -145,13 +145,22 @@ def test_safe_variant_has_no_violation_on_a_slice_of_both_sets(safe):
     for name, ids in (("collab_u", np.arange(0, 122_415, 97)),
                       ("collab_rec", np.arange(0, 373_680, 499))):
         report = prove(safe, name, ("explicit",), ids=ids)
-        assert str(report.verdict) == "PROVED", report.summary()
+        explicit = report.results[0]
+        assert explicit.engine == "explicit"
+        assert str(explicit.verdict) == "PROVED", report.summary()
+        # one engine alone proves nothing under the verdict rule: UNKNOWN, naming the others
+        assert str(report.verdict) == "UNKNOWN"
+        assert report.summary()["properties"]["exclusivity"]["parts"]["exclusivity"][
+            "missing"] == ["z3", "cpsat"]
 
 
 def test_faithful_variant_gets_stuck(faithful):
     report = prove(faithful, "collab_u", ("explicit",), ids=np.arange(9000, 11000))
+    # the stuck plays are confirmed by the reference interpreter's replay: two engines
     assert str(report.verdict_of("termination")) == "COUNTEREXAMPLE"
-    assert str(report.verdict_of("exclusivity")) == "PROVED"
+    assert report.ruling.parts["no-stuck"].decided_by == ("explicit", "reference")
+    assert str(report.results[0].verdicts["exclusivity"]) == "PROVED"
+    assert str(report.verdict_of("exclusivity")) == "UNKNOWN"  # the explicit engine alone
 
 
 @pytest.mark.parametrize("path", MUTANTS, ids=lambda p: Path(p).stem)

@@ -201,16 +201,10 @@ def cmd_prove(args: argparse.Namespace) -> int:
     if not args.time_limit > 0:
         raise InputError(f"--time-limit {args.time_limit}: allowed > 0 seconds")
     engines = ENGINES if args.engine == "all" else (args.engine,)
-    if "reference" in engines:
-        from aamverify.collaborative.configs import build
-
-        plays = build(protocol, args.set, args.priorities).coverage()["plays"]
-        with progress_bar(plays, "play", f"reference interpreter {args.set}") as bar:
-            report = prove(protocol, args.set, engines, args.priorities, args.time_limit,
-                           args.out_dir, workers=workers_of(args), reference_progress=bar.update)
-    else:
-        report = prove(protocol, args.set, engines, args.priorities, args.time_limit,
-                       args.out_dir)
+    report = prove(protocol, args.set, engines, args.priorities, args.time_limit, args.out_dir,
+                   workers=workers_of(args),
+                   reference_bar=lambda total: progress_bar(total, "play",
+                                                            f"reference interpreter {args.set}"))
     s = report.summary()
     if args.json:
         print_json(s)

@@ -270,8 +270,11 @@ def smallest_counterexamples(protocol: Protocol, configs: Configs, ex: Explorati
 def prove(protocol: Protocol, set_name: str, engines: tuple[str, ...] = ("explicit",),
           priorities: str = "file", time_limit_s: float = 600.0,
           out_dir: str | Path | None = None, ids: np.ndarray | None = None,
-          progress=None, workers: int = 1, reference_progress=None) -> CollaborativeReport:
-    """Decide exclusivity, termination and legality of ``set_name`` with ``engines``."""
+          progress=None, workers: int = 1, reference_bar=None) -> CollaborativeReport:
+    """Decide exclusivity, termination and legality of ``set_name`` with ``engines``.
+
+    ``reference_bar(total)``, if given, is a context manager whose ``update(k)`` the reference
+    engine calls as plays finish (a progress bar)."""
     configs = build(protocol, set_name, priorities, ids)
     results: list[EngineResult] = []
     ex = None
@@ -279,7 +282,11 @@ def prove(protocol: Protocol, set_name: str, engines: tuple[str, ...] = ("explic
         if engine == "explicit":
             res, ex = explicit_engine(protocol, configs)
         elif engine == "reference":
-            res = reference_engine(protocol, configs, workers, reference_progress)
+            if reference_bar is None:
+                res = reference_engine(protocol, configs, workers)
+            else:
+                with reference_bar(configs.coverage()["plays"]) as bar:
+                    res = reference_engine(protocol, configs, workers, bar.update)
         elif engine == "z3":
             from aamverify.collaborative import z3_engine
 
