@@ -217,11 +217,16 @@ SLICE = np.arange(0, 373_680, 7477)  # 50 recovery configurations
 
 @pytest.fixture
 def small_set(monkeypatch):
-    """`prove collaborative` over a 50-configuration slice of collab_rec."""
+    """`prove collaborative` over a 50-configuration slice of collab_rec, the explicit engine
+    answering PROVED without being compiled (tests/test_collaborative.py runs the real one
+    alone: UNKNOWN under the rule); the reference interpreter runs for real."""
     real = prove_mod.build
     monkeypatch.setattr(prove_mod, "build",
                         lambda protocol, name, priorities="file", ids=None:
                         real(protocol, name, priorities, SLICE))
+    full = {"no-stuck": Verdict.PROVED, "arrival": Verdict.PROVED}
+    monkeypatch.setattr(prove_mod, "explicit_engine",
+                        lambda protocol, configs: (_res("explicit", parts=full), None))
 
 
 def _forced(engine, verdict, parts):
@@ -236,7 +241,7 @@ def _prove(capsys, *extra):
     return code, capsys.readouterr().out
 
 
-def test_prove_explicit_alone_is_unknown_exit_3(small_set, capsys):
+def test_prove_one_engine_alone_is_unknown_exit_3(small_set, capsys):
     code, out = _prove(capsys)
     assert code == 3
     assert "collab_rec" in out and "UNKNOWN" in out and "PROVED" not in out.splitlines()[0]
