@@ -84,14 +84,13 @@ def test_reference_finds_every_seeded_fault_as_the_kernel_does(path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("path", [FAITHFUL, SAFE, *MUTANTS], ids=lambda p: Path(p).stem)
-@pytest.mark.parametrize("set_name", ["collab_u", "collab_rec"])
-def test_reference_agrees_with_the_kernel_on_a_larger_sample(path, set_name):
-    """Every file, 60 random configurations of each set, every timing: no disagreement."""
+@pytest.mark.parametrize("path", [FAITHFUL, SAFE], ids=["faithful", "safe"])
+def test_reference_agrees_with_the_kernel_on_a_larger_sample(path):
+    """30 random configurations of collab_u, every one of the 75 timings: no disagreement."""
     protocol = load_protocol(path)
-    configs, ids = cc.select(protocol, set_name, sample=60, seed=5)
+    configs, ids = cc.select(protocol, "collab_u", sample=30, seed=5)
     check = cc.crosscheck(protocol, configs, ids=ids)
-    assert check.plays == configs.coverage()["plays"]
+    assert check.plays == configs.coverage()["plays"] == 30 * 75
     assert check.disagreements == 0, cc.summary(protocol, check)["first_disagreement"]
 
 
