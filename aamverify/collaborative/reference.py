@@ -2,7 +2,9 @@
 
 Written from ``docs/protocols/collaborative.md`` alone — R1–R9 and "One event (the step)" — as
 a second, independent semantics beside the numba kernel: it shares the lattice
-(:mod:`aamverify.airspace`) and the protocol loader with the kernel and nothing else. It is
+(:mod:`aamverify.airspace`) and the protocol loader with the kernel and nothing else. Where the
+document left a choice open, the comparison with the kernel found it; the document now states
+each ("Precisions that the reference interpreter needed") and this module follows it. It is
 slow (a fraction of a millisecond per play) and meant to be read against the document: each
 rule is one short function, labelled as the document labels it.
 
