@@ -52,14 +52,14 @@ def test_nmac_daa_u066(case: Case) -> None:
 
 
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason="known: timeout chains")
-@example(case=paper("daa_u0.66nmi", 0))
+@example(case=paper("daa_u0.66nmi", 149))  # a timeout of the stateful DAA's 4,000-sample
 @given(case=CASES["daa_u0.66nmi"])
 def test_timeout_daa_u066(case: Case) -> None:
     check("timeout", case)
 
 
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason="known: chains fly out")
-@example(case=paper("daa_u0.66nmi", 0, (0, 1, 2)))  # shrunk: 18,250 m from the centre
+@example(case=paper("daa_u0.66nmi", 15577))  # an excursion of the stateful DAA's sample
 @given(case=CASES["daa_u0.66nmi"])
 def test_excursion_daa_u066(case: Case) -> None:
     check("excursion", case)

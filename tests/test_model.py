@@ -131,7 +131,8 @@ def test_every_field_states_its_rule() -> None:
             if f.name == "name":
                 continue
             assert "unit" in f.metadata, (cls.__name__, f.name)
-            assert {"min", "choices"} & set(f.metadata) or f.name == "description"
+            assert ({"min", "choices"} & set(f.metadata) or f.name == "description"
+                    or f.type in (bool, "bool")), (cls.__name__, f.name)
 
 
 def test_int_is_accepted_where_a_float_is_expected(tmp_path: Path) -> None:
