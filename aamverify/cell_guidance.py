@@ -1,0 +1,155 @@
+"""Cell schedules of the cell methods, ready to fly with :mod:`aamverify.sim_cells`.
+
+- **Strategic** (``strategic_u``): the proved optimal plan of each scenario, obtained as
+  ``aamverify prove strategic`` obtains it — the plan of the scenario's orbit representative
+  (lower-bound plan, or CP-SAT optimum cross-checked by Z3), mapped through the symmetry and
+  re-checked by the plain-Python checker. Aircraft ``i`` passes the centroid of ``path[k]`` at
+  ``k·T``. Representatives' plans are kept for the process (10,310 orbits for the full set).
+- **Collaborative** (``collab_u``, ``collab_rec``): one play of the protocol file's kernel
+  (:func:`aamverify.collaborative.explicit.play`) — the paper's timing: every aircraft departs
+  at t = 0 (``collab_u``), the regulars at t = 0 on their proved strategic plans and the
+  intruder appearing at 30 s and retrying every 40 s (``collab_rec``, the *interleaved* phase);
+  priorities by the file. An aircraft's ``enter`` event at tick ``t`` puts it at that cell's
+  centroid at ``t·T/Q`` (regulars); the intruder's times count from its real appearance time
+  (the attempt whose tick the kernel played). A play that ends in a violation (the faithful
+  file's *stuck* plays) is flown up to it and reported with its status.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from aamverify.collaborative import semantics as sem
+from aamverify.collaborative.explicit import Instance, instance, play
+from aamverify.collaborative.protocol import Protocol
+from aamverify.errors import InputError
+from aamverify.scenarios import RecoveryFamily, Scenario, UniformFamily
+from aamverify.sim_cells import CellSchedule
+from aamverify.strategic.plan import Plan, check_plan
+from aamverify.verdict import Verdict
+
+__all__ = [
+    "CellPlay",
+    "collaborative_play",
+    "strategic_plan",
+    "strategic_schedules",
+]
+
+_REP_PLANS: dict = {}
+_INVERSE: dict = {}
+
+
+def strategic_plan(family: UniformFamily, scenario_id: int) -> Plan:
+    """The proved optimal plan of one scenario (its orbit representative's, mapped)."""
+    from aamverify.strategic.prove import map_plan, plan_scenario
+
+    lattice = family.lattice
+    reps, gs = family.orbit_table(lattice.symmetry_table, np.array([scenario_id]))
+    rep, g = int(reps[0]), int(gs[0])
+    key = (lattice.radius, family.n_aircraft, family.min_distance, rep)
+    if key not in _REP_PLANS:
+        outcome = plan_scenario(lattice, family.unrank(rep))
+        if outcome.verdict != Verdict.PROVED or outcome.plan is None:
+            raise InputError(f"scenario {scenario_id}: no proved strategic plan "
+                             f"({outcome.verdict}: {outcome.detail})")
+        _REP_PLANS[key] = outcome.plan
+    inv = _INVERSE.get(lattice.radius)
+    if inv is None:
+        inv = _INVERSE[lattice.radius] = np.argsort(lattice.symmetry_table, axis=1)
+    plan = map_plan(_REP_PLANS[key], inv[g])
+    scenario = family.unrank(scenario_id)
+    bad = check_plan(lattice, scenario, plan)
+    if bad:
+        raise InputError(f"scenario {scenario_id}: mapped plan fails the checker: "
+                         f"{bad[0].detail}")
+    return plan
+
+
+def strategic_schedules(plan: Plan, cell_time_s: float) -> tuple[CellSchedule, ...]:
+    """Aircraft ``i`` at the centroid of ``path[k]`` at ``k·T``."""
+    return tuple(CellSchedule(tuple(p), tuple(k * cell_time_s for k in range(len(p))))
+                 for p in plan.paths)
+
+
+@dataclass(frozen=True)
+class CellPlay:
+    """One Collaborative play: its status (``"ok"`` or the violation's event name), the
+    instance, the kernel's event rows and the schedules to fly."""
+
+    status: str
+    instance: Instance
+    events: np.ndarray
+    schedules: tuple[CellSchedule, ...]
+
+
+def collaborative_play(protocol: Protocol, family: UniformFamily | RecoveryFamily,
+                       scenario_id: int) -> CellPlay:
+    """Play one configuration at the paper's timing and turn its events into schedules."""
+    scenario = family.unrank(scenario_id)
+    plans = None
+    if isinstance(family, RecoveryFamily):
+        plans = _regular_plans(family, scenario_id, scenario)
+    inst = instance(protocol, scenario, None, None, plans, "interleaved")
+    status, events = play(protocol, inst)
+    model = protocol.model
+    scheds = schedules_of_play(events, inst, scenario, model.cell_time_s,
+                               protocol.timing.ticks_per_cell, model.intruder.appear_time_s,
+                               model.intruder.retry_wait_s, status != sem.OK)
+    name = "ok" if status == sem.OK else sem.EVENT_NAMES[status]
+    return CellPlay(name, inst, events, scheds)
+
+
+def _regular_plans(family: RecoveryFamily, scenario_id: int,
+                   scenario: Scenario) -> tuple[tuple[int, ...], ...]:
+    if family.rule != "opposite":
+        raise InputError("collab_rec supports the 'opposite' recovery rule only")
+    per = family.count // family.regular.count
+    plan = strategic_plan(family.regular, scenario_id // per)
+    regular = Scenario(scenario.missions[:-1])
+    if plan.paths[0][0] != regular.missions[0].origin:  # the triple's id order is the plan's
+        raise InputError(f"scenario {scenario_id}: regular plan does not match its triple")
+    return plan.paths
+
+
+def schedules_of_play(events: np.ndarray, inst: Instance, scenario: Scenario,
+                      cell_time_s: float, ticks_per_cell: int, appear_s: float, wait_s: float,
+                      failed: bool) -> tuple[CellSchedule, ...]:
+    """Each aircraft's entered cells and centroid times from a play's ``enter`` events."""
+    n = scenario.n_aircraft
+    tick_s = cell_time_s / ticks_per_cell
+    cells: list[list[int]] = [[] for _ in range(n)]
+    ticks: list[list[int]] = [[] for _ in range(n)]
+    for e in events:
+        if e[2] == sem.ENTER:
+            cells[int(e[1])].append(int(e[3]))
+            ticks[int(e[1])].append(int(e[0]))
+    out = []
+    for i in range(n):
+        if not cells[i]:  # never entered (a play stopped before the intruder appeared)
+            out.append(CellSchedule((scenario.missions[i].origin,), (math.inf,), True,
+                                    scenario.missions[i].destination))
+            continue
+        t0 = ticks[i][0] * tick_s
+        if inst.is_intruder[i]:
+            t0 = _real_attempt_time(ticks[i][0], cell_time_s, ticks_per_cell, appear_s, wait_s,
+                                    int(inst.attempts[i][inst.attempts[i] >= 0].max()))
+        times = tuple(t0 + (t - ticks[i][0]) * tick_s for t in ticks[i])
+        done = cells[i][-1] == scenario.missions[i].destination
+        out.append(CellSchedule(tuple(cells[i]), times, failed and not done,
+                                scenario.missions[i].destination))
+    return tuple(out)
+
+
+def _real_attempt_time(tick: int, cell_time_s: float, q: int, appear_s: float, wait_s: float,
+                       last_tick: int) -> float:
+    """The first real attempt time the kernel plays at ``tick`` (interleaved phase)."""
+    s = appear_s
+    while True:
+        if q * math.floor(s / cell_time_s) + 1 == tick:
+            return s
+        if wait_s <= 0 or q * math.floor(s / cell_time_s) > last_tick:
+            raise ValueError(f"no attempt time at tick {tick}")
+        s += wait_s
