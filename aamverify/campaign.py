@@ -14,10 +14,11 @@ import math
 import os
 import resource
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import closing
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -25,18 +26,28 @@ from aamverify.errors import InputError
 from aamverify.metrics import MetricParams, ScenarioMetrics, measure, metric_params
 from aamverify.model import FT_M, NMI_M, Model
 from aamverify.parallel import pool_map
-from aamverify.scenarios import UniformFamily, family_of
+from aamverify.scenarios import RecoveryFamily, UniformFamily, family_of
 from aamverify.sim import FlightParams, Guidance, flight_params, simulate
+
+if TYPE_CHECKING:
+    from aamverify.collaborative.protocol import Protocol
 
 __all__ = [
     "COLUMNS",
     "CSV_NAME",
     "SUMMARY_NAME",
+    "CELL_COLUMNS",
     "CampaignSetup",
+    "campaign_setup",
     "daa_family",
     "daa_setup",
+    "campaign_manifest",
     "metrics_row",
+    "run_batch",
+    "run_stored",
+    "summarise_columns",
     "run_campaign",
+    "scenario_row",
     "simulate_scenario",
     "summarise",
     "write_outputs",
@@ -59,22 +70,29 @@ def _columns(n: int) -> tuple[str, ...]:
 COLUMNS = _columns(4)
 """CSV columns for the paper's 4 aircraft (``v0_…`` to ``v3_…`` per aircraft)."""
 
+CELL_COLUMNS = ("status", "track_error_m", "contract_excess_m")
+"""Extra columns of the cell methods: the play's status (``ok``, or the Collaborative
+violation, e.g. ``stuck``), the largest tracking error and contract excess (m)."""
+
 
 @dataclass(frozen=True)
 class CampaignSetup:
     """Everything a worker needs to simulate and measure a scenario of one set."""
 
     set_name: str
-    dthr_nmi: float
-    family: UniformFamily
+    dthr_nmi: float | None
+    family: UniformFamily | RecoveryFamily
     flight: FlightParams
     metrics: MetricParams
     daa_params: np.ndarray | None
     guidance: Guidance
+    method: str = "daa"  # "daa" | "strategic" | "collaborative"
+    protocol: Protocol | None = None  # the Collaborative protocol file (collaborative only)
 
     @property
     def columns(self) -> tuple[str, ...]:
-        return _columns(self.family.n_aircraft)
+        base = _columns(self.family.n_aircraft)
+        return base if self.method == "daa" else base + CELL_COLUMNS
 
 
 def daa_family(model: Model, set_name: str) -> UniformFamily:
@@ -120,6 +138,75 @@ def simulate_scenario(setup: CampaignSetup, scenario_id: int):
     return scenario, traj, measure(traj, setup.metrics)
 
 
+DEFAULT_PROTOCOL = "collaborative-safe.toml"
+
+
+def campaign_setup(model: Model, set_name: str, dthr_nmi: float | None = None,
+                   protocol_file: str | None = None) -> CampaignSetup:
+    """The setup of any set of the model file: DAA uniform sets through the DAA kernel,
+    ``strategic`` and ``collaborative`` sets through the cell guidance
+    (:mod:`aamverify.cell_guidance`); the DAA recovery sets are not available yet."""
+    spec = model.set(set_name)
+    if spec.method == "daa":
+        if spec.family != "uniform":
+            raise InputError(f"set {set_name!r}: not yet: needs the recovery-set DAA (issue 11 "
+                             "item 2); allowed now: "
+                             + ", ".join(n for n, s in model.sets.items()
+                                         if not (s.method == "daa" and s.family != "uniform")))
+        return daa_setup(model, set_name, dthr_nmi)
+    if dthr_nmi is not None:
+        raise InputError(f"--dthr-nmi: set {set_name!r} flies no DAA: allowed only with the "
+                         "DAA sets")
+    family = family_of(model, set_name)
+    fp = flight_params(model)
+    mp = metric_params(model, family.lattice)
+    if spec.method == "strategic":
+        if not isinstance(family, UniformFamily):
+            raise InputError(f"set {set_name!r}: strategic campaigns fly uniform sets only")
+        return CampaignSetup(set_name, None, family, fp, mp, None, Guidance.DIRECT, "strategic")
+    from aamverify.collaborative.protocol import load_protocol
+    from aamverify.model import default_models_dir
+
+    path = protocol_file or str(default_models_dir() / DEFAULT_PROTOCOL)
+    protocol = load_protocol(path)
+    if (protocol.model.source and model.source
+            and Path(protocol.model.source).resolve() != Path(model.source).resolve()):
+        raise InputError(f"--protocol {path}: builds on {protocol.model.source}, not on the "
+                         f"model file {model.source}: allowed a protocol file of this model")
+    return CampaignSetup(set_name, None, family, fp, mp, None, Guidance.DIRECT, "collaborative",
+                         protocol)
+
+
+def scenario_row(setup: CampaignSetup, scenario_id: int) -> tuple:
+    """One metrics row (in ``setup.columns`` order) of one scenario of any method."""
+    if setup.method == "daa":
+        scenario, _, m = simulate_scenario(setup, scenario_id)
+        return metrics_row(scenario_id, scenario, m)
+    from aamverify.sim_cells import contract_excess, fly_schedules, measure_flight
+
+    scenario, status, schedules = cell_schedules(setup, scenario_id)
+    flight = fly_schedules(setup.family.lattice, schedules, setup.flight)
+    m = measure_flight(flight, setup.metrics)
+    excess = float(contract_excess(setup.family.lattice, flight, setup.metrics.substeps).max())
+    return metrics_row(scenario_id, scenario, m) + (status, flight.track_error_m, excess)
+
+
+def cell_schedules(setup: CampaignSetup, scenario_id: int):
+    """``(scenario, status, schedules)`` of a cell-method scenario."""
+    from aamverify import cell_guidance as cg
+
+    fam = setup.family
+    scenario = fam.unrank(scenario_id)
+    if setup.method == "strategic":
+        assert isinstance(fam, UniformFamily)
+        plan = cg.strategic_plan(fam, scenario_id)
+        return scenario, "ok", cg.strategic_schedules(plan, fam.lattice.spacing
+                                                      / setup.flight.speed_mps)
+    assert setup.protocol is not None
+    play = cg.collaborative_play(setup.protocol, fam, scenario_id)
+    return scenario, play.status, play.schedules
+
+
 def metrics_row(scenario_id: int, scenario, m: ScenarioMetrics) -> tuple:
     """One CSV row (in :func:`_columns` order) of a scenario's metrics."""
     row: list = [scenario_id, m.hmd_m, m.hmd_time_s, m.hmd_sampled_m, int(m.hmd_violation),
@@ -153,6 +240,58 @@ def _run_chunk(ids: Sequence[int]) -> list[tuple]:
     return out
 
 
+def run_batch(setup: CampaignSetup, ids: Sequence[int]) -> tuple[list[tuple], float]:
+    """Rows of a batch of ids and the CPU seconds they took (any executor's task)."""
+    cpu = time.process_time()
+    rows = [scenario_row(setup, int(i)) for i in ids]
+    return rows, time.process_time() - cpu
+
+
+def _run_batch(ids: Sequence[int]) -> tuple[list[tuple], float]:
+    assert _SETUP is not None
+    return run_batch(_SETUP, ids)
+
+
+def iter_local(setup: CampaignSetup, ids: Sequence[int], workers: int = 1,
+               chunk: int = CHUNK) -> Iterator[tuple[list[tuple], float]]:
+    """``(rows, cpu seconds)`` per chunk of ``ids`` over the forked worker pool, as chunks
+    finish. Consume it under ``contextlib.closing``."""
+    if len(ids):
+        scenario_row(setup, int(ids[0]))  # compile before forking
+    chunks = [list(ids[k:k + chunk]) for k in range(0, len(ids), chunk)]
+    with closing(pool_map(_run_batch, chunks, workers, _init, (setup,), chunksize=1,
+                          ordered=False)) as out:
+        yield from out
+
+
+def iter_dask(setup: CampaignSetup, ids: Sequence[int], scheduler: str,
+              batch: int = 256) -> Iterator[tuple[list[tuple], float]]:
+    """``(rows, cpu seconds)`` per task of ``batch`` ids on a Dask distributed cluster (the
+    scheduler at ``scheduler``, or a ``distributed.Client``), as tasks finish."""
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise InputError("--executor dask: the 'distributed' package is not installed: "
+                         "pip install 'dask[distributed]'") from None
+    own = not isinstance(scheduler, Client)
+    try:
+        client = Client(scheduler, timeout=30) if own else scheduler
+    except (OSError, TimeoutError) as exc:
+        raise InputError(f"--scheduler {scheduler}: cannot reach a Dask scheduler ({exc}): "
+                         "allowed the address a running dask scheduler prints, e.g. "
+                         "tcp://host:8786") from None
+    try:
+        remote = client.scatter(setup, broadcast=True)
+        batches = [list(map(int, ids[k:k + batch])) for k in range(0, len(ids), batch)]
+        futures = [client.submit(run_batch, remote, b, pure=False) for b in batches]
+        for fut in as_completed(futures):
+            yield fut.result()
+            fut.release()
+    finally:
+        if own:
+            client.close()
+
+
 def run_campaign(setup: CampaignSetup, ids: Sequence[int], workers: int = 1,
                  progress: Callable[[int], object] | None = None) -> list[tuple]:
     """Metrics rows of the scenarios ``ids``, in the order given."""
@@ -165,6 +304,116 @@ def run_campaign(setup: CampaignSetup, ids: Sequence[int], workers: int = 1,
             if progress is not None:
                 progress(len(chunk_rows))
     return rows
+
+
+# --- stored, resumable campaigns -------------------------------------------------------------
+
+#: The contract tolerance the cell flights are held to (m): docs/sim.md, tests/test_sim_cells.py.
+CONTRACT_TOLERANCE_M = 10.0
+
+
+def campaign_manifest(model: Model, setup: CampaignSetup, ids: Sequence[int],
+                      coverage: str) -> dict:
+    """What identifies a campaign: a ``--resume`` must match it field for field."""
+    from aamverify.campaign_store import code_version, file_sha256, ids_sha256
+
+    proto = setup.protocol
+    return {
+        "set": setup.set_name,
+        "method": setup.method,
+        "guidance": _guidance_name(setup),
+        "dthr_nmi": setup.dthr_nmi,
+        "model_file": model.source,
+        "model_sha256": file_sha256(model.source) if model.source else None,
+        "protocol_file": proto.source if proto else None,
+        "protocol_sha256": file_sha256(proto.source) if proto else None,
+        "code_version": code_version(),
+        "coverage": coverage,
+        "scenarios": len(ids),
+        "ids_sha256": ids_sha256(list(ids)),
+        "columns": list(setup.columns),
+    }
+
+
+def _guidance_name(setup: CampaignSetup) -> str:
+    if setup.method == "strategic":
+        return "strategic plans flown cell to cell"
+    if setup.method == "collaborative":
+        name = setup.protocol.name if setup.protocol else "?"
+        return f"collaborative ({name} protocol) flown cell to cell"
+    return "daa" if setup.guidance == Guidance.DAA else "direct (no DAA)"
+
+
+def run_stored(setup: CampaignSetup, ids: Sequence[int], out_dir: str | os.PathLike,
+               manifest: dict, resume: bool = False, fmt: str = "parquet",
+               executor: str = "local", workers: int | None = 1, scheduler=None,
+               batch: int | None = None, checkpoint_s: float = 10.0,
+               progress: Callable[[int, int], object] | None = None) -> tuple[dict, list[Path]]:
+    """Run (or resume) a campaign into ``out_dir``: committed chunks at least every
+    ``checkpoint_s`` seconds, then the final table and summary. On an interruption the
+    committed chunks stay for ``--resume`` (or, when there are none, nothing is left)."""
+    from aamverify.campaign_store import Store
+
+    store = Store(out_dir, manifest, setup.columns, resume)
+    start, cpu0 = time.perf_counter(), cpu_seconds()
+    try:
+        done = store.done_ids() if resume else set()
+        todo = [int(i) for i in ids if int(i) not in done]
+        if executor == "dask":
+            batches = iter_dask(setup, todo, scheduler, batch or 256)
+        else:
+            batches = iter_local(setup, todo, workers or 1, batch or CHUNK)
+        pending: list[tuple] = []
+        pending_cpu = 0.0
+        last = time.monotonic()
+        bar = progress(len(ids), len(ids) - len(todo)) if progress else None
+        with closing(batches), (bar if bar is not None else _Null()) as b:
+            for rows, cpu in batches:
+                pending.extend(rows)
+                pending_cpu += cpu
+                if b is not None:
+                    b.update(len(rows))
+                if time.monotonic() - last >= checkpoint_s:
+                    store.commit(pending, pending_cpu)
+                    pending, pending_cpu, last = [], 0.0, time.monotonic()
+        store.commit(pending, pending_cpu)
+    except BaseException:
+        store.abandon()
+        raise
+    table = store.final_table(ids)
+    wall = time.perf_counter() - start
+    local_cpu = cpu_seconds() - cpu0
+    summary = summarise_columns(setup, _table_columns(table), wall, workers,
+                                manifest["coverage"], store.committed_cpu_s())
+    summary.update({
+        "executor": executor, "scheduler": str(scheduler) if scheduler else None,
+        "rows_this_run": len(todo), "rows_resumed": len(ids) - len(todo),
+        "cpu_time_s_note": "CPU seconds of the simulations of every row (all runs, measured "
+                           "in the workers)",
+        "cpu_time_s_this_process_tree": round(local_cpu, 2),
+        "model_sha256": manifest["model_sha256"], "code_version": manifest["code_version"],
+        "load_average_1min_at_end": round(os.getloadavg()[0], 2),
+        "scenarios_per_s": round(len(todo) / wall, 1) if wall > 0 else None,
+    })
+    written = store.write_final(table, summary, fmt)
+    return summary, written
+
+
+class _Null:
+    def __enter__(self):
+        return None
+
+    def __exit__(self, *exc) -> bool:
+        return False
+
+
+def _table_columns(table) -> dict[str, np.ndarray]:
+    out = {}
+    for name in table.column_names:
+        col = table.column(name)
+        out[name] = (np.array(col.to_pylist(), dtype=object) if str(col.type) == "string"
+                     else col.to_numpy().astype(float))
+    return out
 
 
 # --- summary and output ----------------------------------------------------------------------
@@ -180,10 +429,19 @@ def summarise(setup: CampaignSetup, rows: list[tuple], wall_time_s: float | None
               cpu_time_s: float | None = None) -> dict:
     """The paper's Fig. 8–10 quantities over the rows (exact and sampled HMD side by side)."""
     cols = setup.columns
-    n = len(rows)
+    columns = {name: (np.array([r[k] for r in rows], dtype=object) if name == "status"
+                      else _col(rows, cols, name)) for k, name in enumerate(cols)}
+    return summarise_columns(setup, columns, wall_time_s, workers, coverage, cpu_time_s)
+
+
+def summarise_columns(setup: CampaignSetup, columns: dict[str, np.ndarray],
+                      wall_time_s: float | None = None, workers: int | None = None,
+                      coverage: str = "", cpu_time_s: float | None = None) -> dict:
+    """:func:`summarise` over named columns (numpy arrays, e.g. of a Parquet table)."""
+    n = len(columns["scenario"])
 
     def col(name: str) -> np.ndarray:
-        return _col(rows, cols, name)
+        return columns[name]
 
     def rate(name: str) -> dict:
         c = int(col(name).sum())
@@ -191,9 +449,11 @@ def summarise(setup: CampaignSetup, rows: list[tuple], wall_time_s: float | None
 
     hmd, hmd_s = col("hmd_m"), col("hmd_sampled_m")
     mp = setup.metrics
+    n_air = setup.family.n_aircraft
+    flight = np.concatenate([col(f"v{i}_flight_time_s") for i in range(n_air)])
     out = {
         "set": setup.set_name,
-        "guidance": "daa" if setup.guidance == Guidance.DAA else "direct (no DAA)",
+        "guidance": _guidance_name(setup),
         "dthr_nmi": setup.dthr_nmi,
         "scenarios": n,
         "coverage": coverage,
@@ -201,7 +461,7 @@ def summarise(setup: CampaignSetup, rows: list[tuple], wall_time_s: float | None
         "hmd_min_m": float(hmd.min()),
         "hmd_mean_nmi": float(hmd.mean() / NMI_M),
         "hmd_min_nmi": float(hmd.min() / NMI_M),
-        "hmd_min_scenario": int(rows[int(np.argmin(hmd))][0]),
+        "hmd_min_scenario": int(col("scenario")[int(np.argmin(hmd))]),
         "hmd_sampled_mean_m": float(hmd_s.mean()),
         "hmd_sampled_min_m": float(hmd_s.min()),
         "hmd_violation": rate("hmd_violation"),
@@ -214,12 +474,27 @@ def summarise(setup: CampaignSetup, rows: list[tuple], wall_time_s: float | None
         "pairs_under_500ft": int(col("pairs_under_500ft").sum()),
         "extra_distance_mean_m": float(col("extra_mean_m").mean()),
         "extra_distance_std_mean_m": float(col("extra_std_m").mean()),
+        "flight_time_mean_s": float(flight.mean()),
+        "flight_time_max_s": float(flight.max()),
         "thresholds_m": {"hmd_violation": mp.hmd_violation_m, "astm_2000ft": 2000 * FT_M,
                          "nmac_500ft": 500 * FT_M, "excursion_radius": mp.excursion_radius_m},
         "exact_min_error_bound_m": (setup.flight.decision_period_s / mp.substeps) ** 2
         * setup.flight.speed_mps * setup.flight.turn_rate_rad_s / 4.0,
         "definitions": "docs/sim.md",
     }
+    if setup.method != "daa":
+        status = col("status")
+        names, counts = np.unique(status.astype(str), return_counts=True)
+        excess = col("contract_excess_m")
+        out["cells"] = {
+            "status": {str(k): int(v) for k, v in zip(names, counts, strict=True)},
+            "track_error_max_m": float(col("track_error_m").max()),
+            "contract_excess_max_m": float(excess.max()),
+            "contract_tolerance_m": CONTRACT_TOLERANCE_M,
+            "scenarios_over_tolerance": int((excess > CONTRACT_TOLERANCE_M).sum()),
+        }
+        if setup.protocol is not None:
+            out["cells"]["protocol_file"] = setup.protocol.source
     if wall_time_s is not None:
         out["wall_time_s"] = round(wall_time_s, 2)
         out["scenarios_per_s"] = round(n / wall_time_s, 1) if wall_time_s > 0 else None

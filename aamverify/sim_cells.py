@@ -38,13 +38,14 @@ states, which the metrics skip.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cache
 
 import numpy as np
 from numba import njit
 
 from aamverify.airspace import HexLattice
+from aamverify.metrics import MetricParams, ScenarioMetrics, measure, sample_std
 from aamverify.sim import (
     FlightParams,
     Trajectory,
@@ -55,11 +56,13 @@ from aamverify.sim import (
 )
 
 __all__ = [
+    "CellFlight",
     "CellSchedule",
     "Corner",
     "contract_excess",
     "corner",
     "fly_schedules",
+    "measure_flight",
     "reference_segments",
 ]
 
@@ -424,3 +427,19 @@ def contract_excess(lattice: HexLattice, flight: CellFlight, substeps: int = 4) 
     normals = np.stack([np.sin(ang), np.cos(ang)], axis=1)
     return _excess(xy, times, cells, t_in, t_out, counts, lattice.centroids, normals,
                    lattice.spacing / 2)
+
+
+def measure_flight(flight: CellFlight, mp: MetricParams) -> ScenarioMetrics:
+    """The metrics of :func:`aamverify.metrics.measure`, with flight time and flown distance
+    counted from each aircraft's appearance (``collab_rec``'s intruder appears late)."""
+    m = measure(flight.trajectory, mp)
+    dt = flight.trajectory.params.decision_period_s
+    start = np.array([math.ceil(s.times[0] / dt - 1e-9) * dt if s.appears else 0.0
+                      for s in flight.schedules])
+    if not start.any():
+        return m
+    ft = np.maximum(m.flight_time_s - start, 0.0)
+    flown = np.maximum(m.flown_m - start * flight.trajectory.params.speed_mps, 0.0)
+    extra = flown - m.straight_m
+    return replace(m, flight_time_s=ft, flown_m=flown, extra_m=extra,
+                   extra_mean_m=float(extra.mean()), extra_std_m=sample_std(extra))

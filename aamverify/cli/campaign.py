@@ -38,22 +38,43 @@ def _workers(text: str) -> int:
     return value
 
 
+def _ids_file(text: str) -> str:
+    return text
+
+
 def register(groups: dict) -> None:
     """Add ``campaign run``."""
-    p = groups["campaign"].add_parser("run", epilog=EPILOG,
-                                      help="simulate a DAA set; per-scenario CSV and summary")
+    p = groups["campaign"].add_parser(
+        "run", epilog=EPILOG,
+        help="simulate a whole set (any method); per-scenario Parquet table and summary")
     cover = p.add_mutually_exclusive_group()
     cover.add_argument("--limit", type=_limit, default=None, metavar="N",
                        help="only the first N scenarios in id order (default: the whole set)")
     cover.add_argument("--sample", type=_limit, default=None, metavar="N",
                        help="N scenarios drawn uniformly with --seed (in id order)")
+    cover.add_argument("--ids", type=_ids_file, default=None, metavar="FILE",
+                       help="the scenario ids of a file, one a line (run in id order)")
     p.add_argument("--seed", type=int, default=0, help="seed of --sample (default 0)")
     p.add_argument("--workers", type=_workers, default=None, metavar="K",
-                   help="worker processes (default: all cores)")
+                   help="worker processes of the local executor (default: all cores)")
+    p.add_argument("--executor", choices=("local", "dask"), default="local",
+                   help="local forked workers (default) or a Dask distributed cluster")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="--executor dask: the scheduler's address (e.g. tcp://host:8786)")
+    p.add_argument("--batch", type=_limit, default=None, metavar="N",
+                   help="scenarios per task (default 32 local, 256 dask)")
+    p.add_argument("--checkpoint-s", type=float, default=10.0, metavar="S",
+                   help="commit finished rows to disk at least every S seconds (default 10)")
+    p.add_argument("--resume", action="store_true",
+                   help="finish the campaign already in --out (after a crash or kill)")
+    p.add_argument("--format", choices=("parquet", "csv", "both"), default="parquet",
+                   help="the per-scenario table: scenarios.parquet (default), .csv, or both")
     p.add_argument("--dthr-nmi", type=dthr_nmi, default=None, metavar="NMI",
-                   help="DAA well-clear distance, overriding the set's")
+                   help="DAA well-clear distance, overriding the set's (DAA sets only)")
+    p.add_argument("--protocol", metavar="FILE",
+                   help="Collaborative protocol file (default models/collaborative-safe.toml)")
     p.add_argument("--out", required=True, metavar="DIR",
-                   help="folder for scenarios.csv and summary.json (created if missing)")
+                   help="the campaign folder (created if missing)")
     add_common(p, "daa_u1.00nmi")
     p.set_defaults(func=cmd_run)
 
@@ -90,58 +111,102 @@ def _interrupt(signum, frame) -> None:
     raise KeyboardInterrupt
 
 
-def cmd_run(args: argparse.Namespace) -> int:
-    from aamverify.campaign import daa_family
+def _read_ids(path: str, count: int) -> list[int]:
+    try:
+        lines = Path(path).read_text(encoding="utf-8").split()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"--ids {path}: cannot read it ({exc}): allowed a text file of "
+                         "scenario ids, one a line") from None
+    ids = []
+    for k, text in enumerate(lines, start=1):
+        try:
+            value = int(text)
+        except ValueError:
+            raise InputError(f"--ids {path}: item {k} {text!r} is not an integer: allowed "
+                             f"scenario ids 0..{count - 1}, one a line") from None
+        if not 0 <= value < count:
+            raise InputError(f"--ids {path}: id {value} is out of range: allowed 0..{count - 1}")
+        ids.append(value)
+    if not ids:
+        raise InputError(f"--ids {path}: no ids: allowed scenario ids 0..{count - 1}, one a line")
+    if len(set(ids)) != len(ids):
+        dup = next(i for i in ids if ids.count(i) > 1)
+        raise InputError(f"--ids {path}: id {dup} is listed twice: allowed each id once")
+    return sorted(ids)
 
-    if args.aircraft is not None and args.aircraft != 4:
-        raise InputError(f"--aircraft {args.aircraft}: allowed 4 (the DAA sets fly 4 aircraft)")
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from aamverify.campaign import campaign_setup
+
     model = load_model_arg(args)
-    count = daa_family(model, args.set).count
+    model.set(args.set)
+    if args.aircraft is not None and args.aircraft != model.aircraft.count:
+        raise InputError(f"--aircraft {args.aircraft}: allowed {model.aircraft.count} (the "
+                         "model file's count)")
+    if args.executor == "dask" and not args.scheduler:
+        raise InputError("--executor dask needs --scheduler ADDRESS (e.g. tcp://host:8786)")
+    if args.scheduler and args.executor != "dask":
+        raise InputError("--scheduler: allowed only with --executor dask")
+    if not args.checkpoint_s > 0:
+        raise InputError(f"--checkpoint-s {args.checkpoint_s}: allowed > 0 seconds")
+    setup = campaign_setup(model, args.set, args.dthr_nmi, args.protocol)
+    count = setup.family.count
     for flag, value in (("--limit", args.limit), ("--sample", args.sample)):
         if value is not None and not 1 <= value <= count:
             raise InputError(f"{flag} {value} is out of range: allowed 1..{count}")
     created = prepare_out_dir(args.out)
     try:
-        return _run(args, model, count)
+        return _run(args, model, setup, count)
     except BaseException:
         remove_created(created)
         raise
 
 
-def _run(args: argparse.Namespace, model, count: int) -> int:
-    from aamverify.campaign import daa_setup, run_campaign, summarise, timed, write_outputs
-
-    setup = daa_setup(model, args.set, args.dthr_nmi)
+def _coverage(args: argparse.Namespace, count: int) -> tuple[list[int] | range, str]:
+    if args.ids is not None:
+        ids = _read_ids(args.ids, count)
+        return ids, f"{len(ids)} ids of {count} from {args.ids}"
     if args.sample is not None:
         ids = sorted(random.Random(args.seed).sample(range(count), args.sample))
-        coverage = f"random sample of {args.sample} of {count} (seed {args.seed})"
-    else:
-        ids = range(count if args.limit is None else args.limit)
-        coverage = ("all scenarios" if len(ids) == count
-                    else f"first {len(ids)} of {count} in id order")
-    n = len(ids)
-    workers = workers_of(args)
-    previous = signal.signal(signal.SIGTERM, _interrupt)  # stop the workers too, write nothing
+        return ids, f"random sample of {args.sample} of {count} (seed {args.seed})"
+    ids = range(count if args.limit is None else args.limit)
+    return ids, ("all scenarios" if len(ids) == count
+                 else f"first {len(ids)} of {count} in id order")
+
+
+def _run(args: argparse.Namespace, model, setup, count: int) -> int:
+    from aamverify.campaign import campaign_manifest, run_stored
+
+    ids, coverage = _coverage(args, count)
+    manifest = campaign_manifest(model, setup, ids, coverage)
+    workers = workers_of(args) if args.executor == "local" else None
+    previous = signal.signal(signal.SIGTERM, _interrupt)  # stop the workers, keep the chunks
     try:
-        with progress_bar(n, "scn", f"campaign {args.set}") as bar:
-            rows, wall, cpu = timed(lambda: run_campaign(setup, ids, workers, bar.update))
+        summary, written = run_stored(
+            setup, ids, args.out, manifest, resume=args.resume, fmt=args.format,
+            executor=args.executor, workers=workers, scheduler=args.scheduler,
+            batch=args.batch, checkpoint_s=args.checkpoint_s,
+            progress=lambda total, done: progress_bar(total, "scn", f"campaign {args.set}",
+                                                      initial=done))
     finally:
         signal.signal(signal.SIGTERM, previous)
-    summary = summarise(setup, rows, wall, workers, coverage, cpu)
-    try:
-        csv_path, summary_path = write_outputs(args.out, setup.columns, rows, summary)
-    except OSError as exc:
-        raise InputError(f"--out {args.out}: writing the results failed ({exc.strerror}); "
-                         "nothing was written") from None
     if args.json:
         print_json(summary)
         return EXIT_OK
-    s = summary
-    print(f"campaign {s['set']} (DTHR {s['dthr_nmi']:g} nmi): {s['scenarios']} scenarios "
-          f"({coverage}) in {s['wall_time_s']} s on {workers} workers "
-          f"({s['scenarios_per_s']} scenarios/s; {s['cpu_time_s']} CPU s, "
-          f"{s['scenarios_per_cpu_s']} scenarios per CPU second; load average "
-          f"{s['load_average_1min_at_end']})")
+    _print_summary(summary, written)
+    return EXIT_OK
+
+
+def _print_summary(s: dict, written) -> None:
+    where = (f"on {s['workers']} workers" if s.get("executor") == "local"
+             else f"on the Dask cluster {s.get('scheduler')}")
+    what = s["set"] + (f" (DTHR {s['dthr_nmi']:g} nmi)" if s.get("dthr_nmi") else
+                       f" ({s['guidance']})")
+    print(f"campaign {what}: {s['scenarios']} scenarios ({s['coverage']}; "
+          f"{s['rows_this_run']} simulated by this run, {s['rows_resumed']} resumed) in "
+          f"{s['wall_time_s']} s {where} ({s['scenarios_per_s']} scenarios/s; "
+          f"{s['cpu_time_s']} CPU s, {s['scenarios_per_cpu_s']} scenarios per CPU second; "
+          f"load average {s['load_average_1min_at_end']})")
     print(f"  HMD          mean {s['hmd_mean_m']:.1f} m ({s['hmd_mean_nmi']:.3f} nmi), min "
           f"{s['hmd_min_m']:.1f} m ({s['hmd_min_nmi']:.3f} nmi, scenario "
           f"{s['hmd_min_scenario']}); sampled mean {s['hmd_sampled_mean_m']:.1f} m, min "
@@ -152,6 +217,12 @@ def _run(args: argparse.Namespace, model, count: int) -> int:
           f"pairs; < 500 ft {s['scenarios_under_500ft']} scenarios, "
           f"{s['pairs_under_500ft']} pairs")
     print(f"  extra        mean {s['extra_distance_mean_m']:.1f} m, mean std across aircraft "
-          f"{s['extra_distance_std_mean_m']:.1f} m")
-    print(f"  wrote        {csv_path}, {summary_path}")
-    return EXIT_OK
+          f"{s['extra_distance_std_mean_m']:.1f} m; flight time mean "
+          f"{s['flight_time_mean_s']:.1f} s per aircraft")
+    if "cells" in s:
+        c = s["cells"]
+        status = ", ".join(f"{k} {v}" for k, v in c["status"].items())
+        print(f"  cells        plays: {status}; tracking error max {c['track_error_max_m']:.2f} m"
+              f"; contract excess max {c['contract_excess_max_m']:.2f} m (tolerance "
+              f"{c['contract_tolerance_m']:g} m)")
+    print(f"  wrote        {', '.join(str(p) for p in written)}")

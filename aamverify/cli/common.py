@@ -72,11 +72,13 @@ def workers_of(args: argparse.Namespace) -> int:
     return args.workers or os.cpu_count() or 1
 
 
-def progress_bar(total: int, unit: str, desc: str):
-    """A progress bar with ETA on stderr, shown only on a terminal."""
+def progress_bar(total: int, unit: str, desc: str, initial: int = 0):
+    """A progress bar with rate and ETA on stderr, shown only on a terminal; ``initial`` units
+    are already done (a resumed run)."""
     from tqdm import tqdm
 
-    return tqdm(total=total, unit=unit, desc=desc, file=sys.stderr, disable=None, smoothing=0.05)
+    return tqdm(total=total, unit=unit, desc=desc, file=sys.stderr, disable=None, smoothing=0.05,
+                initial=initial)
 
 
 def check_writable(path: str, flag: str = "--out") -> None:
