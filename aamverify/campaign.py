@@ -40,6 +40,7 @@ __all__ = [
     "CampaignSetup",
     "campaign_setup",
     "daa_family",
+    "fly_cell_scenario",
     "daa_setup",
     "campaign_manifest",
     "metrics_row",
@@ -182,13 +183,21 @@ def scenario_row(setup: CampaignSetup, scenario_id: int) -> tuple:
     if setup.method == "daa":
         scenario, _, m = simulate_scenario(setup, scenario_id)
         return metrics_row(scenario_id, scenario, m)
+    scenario, status, flight, m, excess = fly_cell_scenario(setup, scenario_id)
+    return metrics_row(scenario_id, scenario, m) + (status, flight.track_error_m,
+                                                    float(excess.max()))
+
+
+def fly_cell_scenario(setup: CampaignSetup, scenario_id: int, schedules=None):
+    """``(scenario, status, flight, metrics, contract excess per aircraft)`` of a cell-method
+    scenario (``schedules`` overrides the method's, e.g. a play at another timing)."""
     from aamverify.sim_cells import contract_excess, fly_schedules, measure_flight
 
-    scenario, status, schedules = cell_schedules(setup, scenario_id)
-    flight = fly_schedules(setup.family.lattice, schedules, setup.flight)
+    scenario, status, own = cell_schedules(setup, scenario_id)
+    flight = fly_schedules(setup.family.lattice, schedules or own, setup.flight)
     m = measure_flight(flight, setup.metrics)
-    excess = float(contract_excess(setup.family.lattice, flight, setup.metrics.substeps).max())
-    return metrics_row(scenario_id, scenario, m) + (status, flight.track_error_m, excess)
+    excess = contract_excess(setup.family.lattice, flight, setup.metrics.substeps)
+    return scenario, status, flight, m, excess
 
 
 def cell_schedules(setup: CampaignSetup, scenario_id: int):

@@ -131,8 +131,8 @@ class Store:
             if not resume:
                 raise InputError(f"--out {out_dir}: holds a campaign already ({found.get('set')}"
                                  f"): allowed --resume to finish it, or another folder")
-            diff = [k for k in sorted(set(found) | set(self.manifest))
-                    if found.get(k) != self.manifest.get(k)]
+            keys = list(self.manifest) + [k for k in found if k not in self.manifest]
+            diff = [k for k in keys if found.get(k) != self.manifest.get(k)]
             if diff:
                 k = diff[0]
                 raise InputError(f"--resume {out_dir}: made by another campaign ({k} "

@@ -73,18 +73,24 @@ def plot_plan(lattice: HexLattice, scenario: Scenario, plan: Plan, out: str | Pa
 
 
 def plot_trajectories(lattice: HexLattice, scenario: Scenario, traj, metrics, out: str | Path,
-                      title: str = "") -> Path:
+                      title: str = "", cell_paths=None) -> Path:
     """The paper's Fig. 5: each aircraft's flown track in its colour over the cells, origins as
-    circles, destinations as crosses, each aircraft's CPA as a dashed line between two stars."""
+    circles, destinations as crosses, each aircraft's CPA as a dashed line between two stars.
+    ``cell_paths`` (one cell sequence per aircraft) adds the centroid paths, dotted (Figs 6, 7)."""
     _, xy = traj.dense(4)
     fig, ax = plt.subplots(figsize=(8, 8), dpi=110)
     draw_lattice(ax, lattice)
     c = lattice.centroids
+    for i, path in enumerate(cell_paths or ()):
+        pts = c[list(path)]
+        ax.plot(pts[:, 0], pts[:, 1], ":", color=AIRCRAFT_COLOURS[i % len(AIRCRAFT_COLOURS)],
+                lw=1.0, alpha=0.6, zorder=2)
     for i, m in enumerate(scenario.missions):
         colour = AIRCRAFT_COLOURS[i % len(AIRCRAFT_COLOURS)]
         path = xy[:, i]
         path = path[np.isfinite(path[:, 0])]
-        end = "arrived" if traj.arrived[i] else "timeout"
+        end = "arrived" if traj.arrived[i] else ("left" if traj.end_step[i] < traj.turn.shape[0]
+                                                 else "timeout")
         ax.plot(path[:, 0], path[:, 1], "-", color=colour, lw=1.8, alpha=0.9, zorder=3,
                 label=f"V{i} {m.origin}→{m.destination}: {traj.end_time_s[i]:.0f} s ({end}), "
                       f"extra {round(metrics.extra_m[i] / 1000, 1) + 0.0:.1f} km")

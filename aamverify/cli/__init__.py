@@ -11,7 +11,15 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from aamverify.cli import campaign, collaborative, daa, scenarios, simulate_daa, strategic
+from aamverify.cli import (
+    campaign,
+    collaborative,
+    daa,
+    scenarios,
+    simulate_cells,
+    simulate_daa,
+    strategic,
+)
 from aamverify.cli.common import DESCRIPTION, EPILOG, EXIT_INPUT, Parser, version_text
 from aamverify.errors import InputError
 
@@ -23,7 +31,7 @@ GROUPS = {
     "campaign": "batch runs over a whole scenario set",
     "daa": "DAIDALUS-compatible DAA computations on encounter files",
 }
-MODULES = (scenarios, strategic, collaborative, daa, simulate_daa, campaign)
+MODULES = (scenarios, strategic, collaborative, daa, simulate_daa, simulate_cells, campaign)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -40,6 +40,9 @@ def register(groups: dict) -> None:
     p.add_argument("--model", metavar="FILE",
                    help="protocol file (default: models/collaborative.toml)")
     p.add_argument("--out", metavar="FILE", help="also write the trace as a JSON trace file")
+    p.add_argument("--plot", metavar="OUT.png",
+                   help="also fly the play continuously, cell to cell, and draw it (Fig. 7 "
+                        "style); prints the flight's metrics after the trace")
     p.add_argument("--json", action="store_true", help="print the trace as JSON")
     p.set_defaults(func=cmd_simulate)
 
@@ -83,6 +86,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
     if args.out:
         check_writable(args.out)
+    if args.plot:
+        if args.trace:
+            raise InputError("--plot: allowed with --scenario only")
+        check_writable(args.plot, "--plot")
     if args.trace:
         trace, recorded = read_trace(args.trace)
         same = trace.to_json()["events"] == recorded
@@ -140,10 +147,39 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     trace = make_trace(protocol, args.set, args.scenario, timing, inst)
     if args.out:
         write_trace(trace, args.out)
-    _print_trace(trace, args.json)
+    flight = _fly_trace(args, protocol, scenario, trace) if args.plot else None
+    if args.json and flight is not None:
+        print_json({**trace.to_json(), "flight": flight})
+    else:
+        _print_trace(trace, args.json)
+        if flight is not None:
+            from aamverify.cli.simulate_cells import print_flight
+
+            print_flight(flight)
+            print(f"plot: {args.plot}")
     if args.out:
         print(f"trace written to {args.out}", file=sys.stderr)
     return EXIT_OK if trace.violated is None else 1
+
+
+def _fly_trace(args: argparse.Namespace, protocol, scenario, trace) -> dict:
+    """Fly a play's cells continuously and draw it; the flight report."""
+    from aamverify.campaign import campaign_setup
+    from aamverify.cell_guidance import schedules_of_play
+    from aamverify.cli.simulate_cells import flight_report, plot_flight
+    from aamverify.collaborative import semantics as sem
+
+    model = protocol.model
+    setup = campaign_setup(model, args.set, protocol_file=protocol.source)
+    schedules = schedules_of_play(trace.events, trace.instance, scenario, model.cell_time_s,
+                                  protocol.timing.ticks_per_cell, model.intruder.appear_time_s,
+                                  model.intruder.retry_wait_s, trace.status != sem.OK)
+    data, flown = flight_report(setup, args.scenario, schedules)
+    data["status"] = "ok" if trace.status == sem.OK else sem.EVENT_NAMES[trace.status]
+    plot_flight(setup, data, flown, args.plot,
+                f"{args.set} scenario {args.scenario} ({protocol.name} protocol), flown cell "
+                "to cell")
+    return data
 
 
 def _print_trace(trace, as_json: bool) -> None:
