@@ -273,6 +273,9 @@ def iter_local(setup: CampaignSetup, ids: Sequence[int], workers: int = 1,
         yield from out
 
 
+DASK_CONNECT_TIMEOUT_S = 20.0
+
+
 def iter_dask(setup: CampaignSetup, ids: Sequence[int], scheduler: str,
               batch: int = 256) -> Iterator[tuple[list[tuple], float]]:
     """``(rows, cpu seconds)`` per task of ``batch`` ids on a Dask distributed cluster (the
@@ -284,7 +287,7 @@ def iter_dask(setup: CampaignSetup, ids: Sequence[int], scheduler: str,
                          "pip install 'dask[distributed]'") from None
     own = not isinstance(scheduler, Client)
     try:
-        client = Client(scheduler, timeout=30) if own else scheduler
+        client = Client(scheduler, timeout=DASK_CONNECT_TIMEOUT_S) if own else scheduler
     except (OSError, TimeoutError) as exc:
         raise InputError(f"--scheduler {scheduler}: cannot reach a Dask scheduler ({exc}): "
                          "allowed the address a running dask scheduler prints, e.g. "

@@ -46,6 +46,8 @@ FORMAT = "aamverify-campaign/1"
 MANIFEST = "campaign.json"
 CHUNKS = "chunks"
 PARQUET_NAME = "scenarios.parquet"
+#: Manifest fields a resume does not compare (the files are compared by their hashes).
+INFORMATIONAL = ("model_file", "protocol_file")
 
 _BOOL = {"hmd_violation", "hmd_violation_sampled", "excursion", "timeout", "arrived"}
 _INT = {"scenario", "pairs_under_2000ft", "pairs_under_500ft", "n_arrived", "origin",
@@ -122,6 +124,7 @@ class Store:
         self.committed_here = 0
         path = self.dir / MANIFEST
         flag = "--resume" if resume else "--out"
+        self.dir.mkdir(parents=True, exist_ok=True)
         if path.exists():
             try:
                 found = json.loads(path.read_text(encoding="utf-8"))
@@ -132,7 +135,8 @@ class Store:
                 raise InputError(f"--out {out_dir}: holds a campaign already ({found.get('set')}"
                                  f"): allowed --resume to finish it, or another folder")
             keys = list(self.manifest) + [k for k in found if k not in self.manifest]
-            diff = [k for k in keys if found.get(k) != self.manifest.get(k)]
+            diff = [k for k in keys if k not in INFORMATIONAL
+                    and found.get(k) != self.manifest.get(k)]
             if diff:
                 k = diff[0]
                 raise InputError(f"--resume {out_dir}: made by another campaign ({k} "

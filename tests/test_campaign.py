@@ -59,8 +59,8 @@ def test_nothing_partial_when_writing_fails(direct_setup, tmp_path):
 
 
 @pytest.mark.parametrize("argv, fragment", [
-    (["--set", "strategic_u"], "allowed DAA uniform sets"),
-    (["--set", "daa_rec1.00nmi"], "allowed DAA uniform sets"),
+    (["--set", "strategic_u", "--dthr-nmi", "1"], "flies no DAA"),  # now a valid set
+    (["--set", "daa_rec1.00nmi"], "not yet: needs the recovery-set DAA"),
     (["--set", "nope"], "unknown scenario set"),
     (["--limit", "0"], "allowed 1..122415"),
     (["--limit", "122416"], "allowed 1..122415"),
@@ -106,10 +106,11 @@ def test_simulate_bad_input(capsys, tmp_path):
 def test_campaign_cli_limit_writes_csv_and_consistent_summary(capsys, tmp_path):
     out = tmp_path / "camp"
     code = main(["campaign", "run", "--set", "daa_u1.00nmi", "--limit", "3", "--workers", "1",
-                 "--out", str(out), "--json"])
+                 "--out", str(out), "--json", "--format", "csv"])
     summary = json.loads(capsys.readouterr().out)
     assert code == 0
-    assert sorted(p.name for p in out.iterdir()) == ["scenarios.csv", "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == ["campaign.json", "chunks", "scenarios.csv",
+                                                      "summary.json"]
     with open(out / "scenarios.csv", newline="") as fh:
         table = list(csv.DictReader(fh))
     assert [int(r["scenario"]) for r in table] == [0, 1, 2]
