@@ -68,8 +68,9 @@ def _columns(n: int) -> tuple[str, ...]:
     return head + tuple(f"v{i}_{p}" for i in range(n) for p in per)
 
 
-COLUMNS = _columns(4)
-"""CSV columns for the paper's 4 aircraft (``v0_…`` to ``v3_…`` per aircraft)."""
+COLUMNS = _columns(4) + ("chain",)
+"""CSV columns for the paper's 4 aircraft (``v0_…`` to ``v3_…`` per aircraft), then the
+timeout chain's kind (:mod:`aamverify.chains`)."""
 
 CELL_COLUMNS = ("status", "track_error_m", "contract_excess_m")
 """Extra columns of the cell methods: the play's status (``ok``, or the Collaborative
@@ -93,7 +94,7 @@ class CampaignSetup:
     @property
     def columns(self) -> tuple[str, ...]:
         base = _columns(self.family.n_aircraft)
-        return base if self.method == "daa" else base + CELL_COLUMNS
+        return base + (("chain",) if self.method == "daa" else CELL_COLUMNS + ("chain",))
 
 
 def daa_family(model: Model, set_name: str) -> UniformFamily:
@@ -180,12 +181,17 @@ def campaign_setup(model: Model, set_name: str, dthr_nmi: float | None = None,
 
 def scenario_row(setup: CampaignSetup, scenario_id: int) -> tuple:
     """One metrics row (in ``setup.columns`` order) of one scenario of any method."""
+    from aamverify.chains import classify_chain
+
+    mp = setup.metrics
     if setup.method == "daa":
-        scenario, _, m = simulate_scenario(setup, scenario_id)
-        return metrics_row(scenario_id, scenario, m)
+        scenario, traj, m = simulate_scenario(setup, scenario_id)
+        return metrics_row(scenario_id, scenario, m) + (
+            classify_chain(traj, mp.excursion_radius_m, mp.centre),)
     scenario, status, flight, m, excess = fly_cell_scenario(setup, scenario_id)
-    return metrics_row(scenario_id, scenario, m) + (status, flight.track_error_m,
-                                                    float(excess.max()))
+    return metrics_row(scenario_id, scenario, m) + (
+        status, flight.track_error_m, float(excess.max()),
+        classify_chain(flight.trajectory, mp.excursion_radius_m, mp.centre))
 
 
 def fly_cell_scenario(setup: CampaignSetup, scenario_id: int, schedules=None):
@@ -242,11 +248,7 @@ def _init(setup: CampaignSetup) -> None:
 
 def _run_chunk(ids: Sequence[int]) -> list[tuple]:
     assert _SETUP is not None
-    out = []
-    for i in ids:
-        scenario, _, m = simulate_scenario(_SETUP, int(i))
-        out.append(metrics_row(int(i), scenario, m))
-    return out
+    return [scenario_row(_SETUP, int(i)) for i in ids]
 
 
 def run_batch(setup: CampaignSetup, ids: Sequence[int]) -> tuple[list[tuple], float]:
@@ -307,7 +309,7 @@ def iter_dask(setup: CampaignSetup, ids: Sequence[int], scheduler: str,
 def run_campaign(setup: CampaignSetup, ids: Sequence[int], workers: int = 1,
                  progress: Callable[[int], object] | None = None) -> list[tuple]:
     """Metrics rows of the scenarios ``ids``, in the order given."""
-    simulate_scenario(setup, int(ids[0]) if len(ids) else 0)  # compile before forking
+    scenario_row(setup, int(ids[0]) if len(ids) else 0)  # compile before forking
     chunks = [list(ids[k:k + CHUNK]) for k in range(0, len(ids), CHUNK)]
     rows: list[tuple] = []
     with closing(pool_map(_run_chunk, chunks, workers, _init, (setup,), chunksize=1)) as out:
@@ -441,8 +443,9 @@ def summarise(setup: CampaignSetup, rows: list[tuple], wall_time_s: float | None
               cpu_time_s: float | None = None) -> dict:
     """The paper's Fig. 8–10 quantities over the rows (exact and sampled HMD side by side)."""
     cols = setup.columns
-    columns = {name: (np.array([r[k] for r in rows], dtype=object) if name == "status"
-                      else _col(rows, cols, name)) for k, name in enumerate(cols)}
+    columns = {name: (np.array([r[k] for r in rows], dtype=object)
+                      if name in ("status", "chain") else _col(rows, cols, name))
+               for k, name in enumerate(cols)}
     return summarise_columns(setup, columns, wall_time_s, workers, coverage, cpu_time_s)
 
 
@@ -494,6 +497,12 @@ def summarise_columns(setup: CampaignSetup, columns: dict[str, np.ndarray],
         * setup.flight.speed_mps * setup.flight.turn_rate_rad_s / 4.0,
         "definitions": "docs/sim.md",
     }
+    if "chain" in columns:
+        from aamverify.chains import CHAIN_KINDS
+
+        kinds = col("chain").astype(str)
+        out["timeout_chains"] = {k: int((kinds == k).sum()) for k in CHAIN_KINDS[1:]}
+        out["timeout_chains"]["definitions"] = "aamverify/chains.py (paper Appendix A)"
     if setup.method != "daa":
         status = col("status")
         names, counts = np.unique(status.astype(str), return_counts=True)

@@ -433,7 +433,11 @@ def measure_flight(flight: CellFlight, mp: MetricParams) -> ScenarioMetrics:
     """The metrics of :func:`aamverify.metrics.measure`, with flight time and flown distance
     counted from each aircraft's appearance (``collab_rec``'s intruder appears late)."""
     m = measure(flight.trajectory, mp)
-    dt = flight.trajectory.params.decision_period_s
+    traj = flight.trajectory
+    # a timeout is an aircraft still flying at the timeout, not one a stuck play removed
+    still = ~traj.arrived & (traj.end_step >= traj.params.n_steps)
+    m = replace(m, timeout=bool(still.any()))
+    dt = traj.params.decision_period_s
     start = np.array([math.ceil(s.times[0] / dt - 1e-9) * dt if s.appears else 0.0
                       for s in flight.schedules])
     if not start.any():
