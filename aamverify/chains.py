@@ -6,8 +6,8 @@ side, each turning back toward its destination and away again, until the timeout
 *loop* — chains "of various shapes" that circle (its Fig. 13). Written down exactly here (the
 paper gives no rule):
 
-- ``linear``: at the timeout at least two aircraft that have not arrived are outside the
-  excursion disc (10,400 m from the centre);
+- ``linear``: at least two aircraft that have not arrived by the timeout have been outside the
+  excursion disc (10,400 m from the centre) — at the timeout or on an out-and-back leg;
 - ``loop``: not linear, and some aircraft that has not arrived has turned through a full circle
   or more, net (the sum of its signed track changes over the flight, ``|Σ s·ω·t_turn| ≥ 2π``);
 - ``other``: any other timeout;
@@ -43,8 +43,8 @@ def classify_chain(traj: Trajectory, excursion_radius_m: float,
     flying = np.flatnonzero(~traj.arrived & (traj.end_step >= k_max))
     if not len(flying) or k_max < traj.params.n_steps:
         return "none"
-    last = traj.state[traj.end_step[flying], flying, :2]
-    radius = np.hypot(last[:, 0] - centre[0], last[:, 1] - centre[1])
+    xy = traj.state[:, flying, :2]  # present to the timeout: every decision instant
+    radius = np.nanmax(np.hypot(xy[..., 0] - centre[0], xy[..., 1] - centre[1]), axis=0)
     if int((radius > excursion_radius_m).sum()) >= 2:
         return "linear"
     if (np.abs(net_turn_rad(traj)[flying]) >= 2 * math.pi - 1e-9).any():

@@ -27,6 +27,15 @@ def test_two_aircraft_flying_out_side_by_side_is_linear():
     assert classify_chain(t, EXC) == "linear"
 
 
+def test_two_out_and_back_is_linear():
+    # East from 5 km for 130 s (out to 10.8 km), a half turn, back West: inside at the timeout
+    turn = np.zeros((K, 2))
+    turn[130:158] = 1
+    t = _fly([[5000, 0], [5000, 1800]], [math.pi / 2] * 2, turn, turn.copy())
+    assert np.hypot(*t.state[-1, :, :2].T).max() < EXC
+    assert classify_chain(t, EXC) == "linear"
+
+
 def test_one_out_and_one_circling_is_a_loop():
     turn = np.zeros((K, 2))
     turn[:, 1] = 1  # the second circles clockwise the whole time: 1,950° net

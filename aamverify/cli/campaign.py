@@ -213,6 +213,10 @@ def _print_summary(s: dict, written) -> None:
           f"{s['hmd_sampled_min_m']:.1f} m")
     for key in ("hmd_violation", "excursion", "timeout"):
         print(f"  {key:12} {s[key]['count']} ({100 * s[key]['rate']:.3f} %)")
+    if "timeout_chains" in s:
+        c = s["timeout_chains"]
+        print(f"  chains       linear {c['linear']}, loop {c['loop']}, other {c['other']} "
+              "(paper Appendix A; aamverify/chains.py)")
     print(f"  < 2,000 ft   {s['scenarios_under_2000ft']} scenarios, {s['pairs_under_2000ft']} "
           f"pairs; < 500 ft {s['scenarios_under_500ft']} scenarios, "
           f"{s['pairs_under_500ft']} pairs")
