@@ -150,6 +150,8 @@ class Store:
             self._write_atomic(path, json.dumps(self.manifest, indent=2) + "\n")
             self.created_manifest = True
         self.chunk_dir.mkdir(exist_ok=True)
+        for stale in self.chunk_dir.glob("*.partial"):  # a chunk a kill interrupted
+            stale.unlink(missing_ok=True)
 
     # --- chunks ------------------------------------------------------------------------------
 
