@@ -278,6 +278,19 @@ def iter_local(setup: CampaignSetup, ids: Sequence[int], workers: int = 1,
 DASK_CONNECT_TIMEOUT_S = 20.0
 
 
+def check_worker_versions(versions: dict, local: str) -> None:
+    """Every Dask worker must run this code version (else its rows could differ silently)."""
+    if not versions:
+        raise InputError("--scheduler: the Dask cluster has no workers: start some with "
+                         "'dask worker ADDRESS'")
+    other = {w: v for w, v in versions.items() if v != local}
+    if other:
+        w, v = sorted(other.items())[0]
+        raise InputError(f"--scheduler: Dask worker {w} runs aamverify {v}, this run {local}: "
+                         "allowed workers with the same code (pip install the same aamverify "
+                         "on every machine)")
+
+
 def iter_dask(setup: CampaignSetup, ids: Sequence[int], scheduler: str,
               batch: int = 256) -> Iterator[tuple[list[tuple], float]]:
     """``(rows, cpu seconds)`` per task of ``batch`` ids on a Dask distributed cluster (the
@@ -295,6 +308,9 @@ def iter_dask(setup: CampaignSetup, ids: Sequence[int], scheduler: str,
                          "allowed the address a running dask scheduler prints, e.g. "
                          "tcp://host:8786") from None
     try:
+        from aamverify.campaign_store import code_version
+
+        check_worker_versions(client.run(code_version), code_version())
         remote = client.scatter(setup, broadcast=True)
         batches = [list(map(int, ids[k:k + batch])) for k in range(0, len(ids), batch)]
         futures = [client.submit(run_batch, remote, b, pure=False) for b in batches]

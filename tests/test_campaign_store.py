@@ -264,3 +264,14 @@ def test_unreachable_scheduler_one_line(tmp_path, capsys, monkeypatch):
                      "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path / "o"))
     assert code == 2 and "cannot reach a Dask scheduler" in cap.err
     assert len(cap.err.strip().splitlines()) == 1
+
+
+def test_dask_workers_of_another_code_version_are_refused():
+    from aamverify.campaign import check_worker_versions
+    from aamverify.errors import InputError
+
+    check_worker_versions({"tcp://a:1": "v1", "tcp://b:1": "v1"}, "v1")
+    with pytest.raises(InputError, match="tcp://b:1 runs aamverify v2, this run v1"):
+        check_worker_versions({"tcp://a:1": "v1", "tcp://b:1": "v2"}, "v1")
+    with pytest.raises(InputError, match="no workers"):
+        check_worker_versions({}, "v1")
