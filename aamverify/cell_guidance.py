@@ -40,6 +40,7 @@ __all__ = [
 
 _REP_PLANS: dict = {}
 _INVERSE: dict = {}
+_IMAGES: dict = {}
 
 
 def strategic_plan(family: UniformFamily, scenario_id: int) -> Plan:
@@ -47,8 +48,7 @@ def strategic_plan(family: UniformFamily, scenario_id: int) -> Plan:
     from aamverify.strategic.prove import map_plan, plan_scenario
 
     lattice = family.lattice
-    reps, gs = family.orbit_table(lattice.symmetry_table, np.array([scenario_id]))
-    rep, g = int(reps[0]), int(gs[0])
+    rep, g = _orbit(family, scenario_id)
     key = (lattice.radius, family.n_aircraft, family.min_distance, rep)
     if key not in _REP_PLANS:
         outcome = plan_scenario(lattice, family.unrank(rep))
@@ -66,6 +66,25 @@ def strategic_plan(family: UniformFamily, scenario_id: int) -> Plan:
         raise InputError(f"scenario {scenario_id}: mapped plan fails the checker: "
                          f"{bad[0].detail}")
     return plan
+
+
+def _orbit(family: UniformFamily, scenario_id: int) -> tuple[int, int]:
+    """``(representative, symmetry)`` of a scenario, as :meth:`UniformFamily.orbit_table`
+    computes them, with the mission images under the symmetries computed once per family."""
+    from aamverify.scenarios import Mission
+
+    key = (family.lattice.radius, family.n_aircraft, family.min_distance)
+    images = _IMAGES.get(key)
+    if images is None:
+        index = {m: k for k, m in enumerate(family.missions)}
+        images = _IMAGES[key] = np.array(
+            [[index[Mission(int(cmap[m.origin]), int(cmap[m.destination]))]
+              for m in family.missions] for cmap in family.lattice.symmetry_table],
+            dtype=np.int64)
+    sel = family.mission_array(np.array([scenario_id]))
+    ranks = family.rank_array(np.sort(images[:, sel], axis=2))
+    g = int(np.argmin(ranks[:, 0]))
+    return int(ranks[g, 0]), g
 
 
 def strategic_schedules(plan: Plan, cell_time_s: float) -> tuple[CellSchedule, ...]:

@@ -71,7 +71,7 @@ _GRID = 8
 #: Weight of the track error in the tracking cost, in (v·Δt)² per rad² (see docs/sim.md).
 LAM_SCALE = 64.0
 #: Cross-track error (m) below which a straight reference is flown straight without a search.
-_ON_LINE_M = 0.01
+_ON_LINE_M = 0.05
 
 
 @dataclass(frozen=True)
@@ -232,7 +232,7 @@ def _track_command(x, y, psi, ref, v, w, dt):
     # on a straight reference, on its line and track: straight on (an along-track error,
     # which no command at constant speed can remove, does not start a search)
     cross = (x - ref[0]) * math.cos(ref[2]) - (y - ref[1]) * math.sin(ref[2])
-    if (abs(_wrap_pi(psi - ref[2])) < 1e-6 and abs(_wrap_pi(ref[5] - ref[2])) < 1e-12
+    if (abs(_wrap_pi(psi - ref[2])) < 1e-5 and abs(_wrap_pi(ref[5] - ref[2])) < 1e-12
             and abs(cross) < _ON_LINE_M):
         return 0, 0.0
     best = _cost(x, y, psi, 0, 0.0, ref, v, w, dt, lam2)
