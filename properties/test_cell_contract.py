@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -88,3 +89,12 @@ def test_the_methods_schedules_are_flown_inside_their_cells(set_name, seed):
     assert status == "ok"  # the safe protocol never gets stuck
     worst, _ = _worst_outside(schedules)
     assert worst <= CONTRACT_TOLERANCE_M
+
+
+@pytest.mark.slow
+@settings(max_examples=400, deadline=None)
+@given(walks())
+def test_many_cell_walks_are_flown_inside_their_cells(schedule):
+    """The long profile of the first property (``-m slow``)."""
+    worst, err = _worst_outside((schedule,))
+    assert worst <= CONTRACT_TOLERANCE_M and err <= CONTRACT_TOLERANCE_M
