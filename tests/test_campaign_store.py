@@ -109,7 +109,7 @@ def test_resume_after_kill_9_gives_the_uninterrupted_rows(tmp_path, chunks_befor
     out, err = resumed.communicate(timeout=600)
     assert resumed.returncode == 0, err
     summary = json.loads(out)
-    assert 0 < summary["rows_resumed"] < N_KILL
+    assert 0 < summary["rows_resumed"] <= N_KILL  # all: killed before the final write
     assert summary["rows_this_run"] == N_KILL - summary["rows_resumed"]
     whole = tmp_path / "whole"  # uninterrupted, in this process
     assert main(["campaign", "run", "--set", "collab_u", "--sample", str(N_KILL), "--seed", "3",
