@@ -20,6 +20,7 @@ from aamverify.cli import (
     export,
     fuzz,
     scenarios,
+    simulate_cells,
     simulate_daa,
     strategic,
 )
@@ -41,7 +42,8 @@ GROUPS = {
     "campaign": "batch runs over a whole scenario set",
     "daa": "DAIDALUS-compatible DAA computations on encounter files",
 }
-MODULES = (scenarios, strategic, collaborative, daa, simulate_daa, campaign, fuzz, export)
+MODULES = (scenarios, strategic, collaborative, daa, simulate_daa, simulate_cells, campaign,
+           fuzz, export)
 
 
 def build_parser() -> argparse.ArgumentParser:
