@@ -174,8 +174,9 @@ def reference_segments(centroids: np.ndarray, sched: CellSchedule, fp: FlightPar
     rows: list[tuple] = []
     t = t0
     for k in range(n_legs):
-        a_in = corners[k].a if corners[k] else 0.0
-        a_out = corners[k + 1].a if corners[k + 1] else 0.0
+        c_in, c_out = corners[k], corners[k + 1]
+        a_in = c_in.a if c_in is not None else 0.0
+        a_out = c_out.a if c_out is not None else 0.0
         ux, uy = (pts[k + 1] - pts[k]) / legs[k]
         x, y = pts[k, 0] + a_in * ux, pts[k, 1] + a_in * uy  # on the leg: re-anchored exactly
         straight = legs[k] - a_in - a_out
