@@ -1,0 +1,46 @@
+"""Timeout chains of the DAA sets, stateful DAA against the earlier loop, on the committed
+sample (``--sample 4000 --seed 0``): how many timeouts, and how many of them are linear, loop
+or other (``aamverify.chains``, the paper's Appendix A).
+
+    python reports/daa/chains.py [--sample 4000] [--seed 0]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import random
+from collections import Counter
+
+from aamverify.campaign import daa_setup, simulate_scenario
+from aamverify.chains import classify_chain
+from aamverify.model import load_model
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sample", type=int, default=4000)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    base = load_model(None)
+    variants = {"stateful": base,
+                "alert-only": dataclasses.replace(
+                    base, daa=dataclasses.replace(base.daa, bands_hysteresis=False))}
+    radius = base.airspace.excursion_factor * base.airspace.cell_spacing_m
+    print("| set | DAA | scenarios | timeouts | linear | loop | other |")
+    print("|---|---|---|---|---|---|---|")
+    for set_name in ("daa_u1.00nmi", "daa_u0.66nmi"):
+        for label, model in variants.items():
+            setup = daa_setup(model, set_name)
+            count = setup.family.count
+            ids = sorted(random.Random(args.seed).sample(range(count), args.sample))
+            kinds = Counter(classify_chain(simulate_scenario(setup, i)[1], radius) for i in ids)
+            t = sum(v for k, v in kinds.items() if k != "none")
+            share = {k: f"{kinds[k]} ({100 * kinds[k] / t:.0f} %)" if t else "0"
+                     for k in ("linear", "loop", "other")}
+            print(f"| {set_name} | {label} | {len(ids)} | {t} ({100 * t / len(ids):.1f} %) | "
+                  f"{share['linear']} | {share['loop']} | {share['other']} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
