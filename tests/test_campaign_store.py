@@ -84,7 +84,7 @@ def _campaign(out: Path, *extra: str) -> subprocess.Popen:
         start_new_session=True)
 
 
-N_KILL = 300
+N_KILL = 2000  # a few seconds of work, so that even a fast machine is killed mid-run
 
 
 @pytest.mark.parametrize("chunks_before_kill", [2, pytest.param(1, marks=pytest.mark.slow),
