@@ -98,26 +98,35 @@ def read_cases(path: str | Path) -> list[Case]:
     return parse_cases(_read_text(path).splitlines(), str(path))
 
 
-def parse_cases(lines: Iterable[str], src: str = "<input>") -> list[Case]:
-    """Validate JSON lines (blank lines skipped) into cases."""
-    cases = []
+def _json_lines(lines: Iterable[str], src: str, what: str):
+    """``(line number, parsed JSON)`` of every non-blank line; InputError when none."""
+    count = 0
     for number, text in enumerate(lines, start=1):
         if not text.strip():
             continue
-        cases.append(_parse_case(text, number, src))
-    if not cases:
-        raise InputError(f"{src}: no encounters: allowed one JSON object per line with "
-                         f"'ownship' and 'traffic'")
-    return cases
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise InputError(f"{src} line {number}: not valid JSON ({exc.msg} at column "
+                             f"{exc.colno}); allowed one JSON object per line") from None
+        except ValueError as exc:  # e.g. an integer too long to convert
+            raise InputError(f"{src} line {number}: not allowed ({exc}); allowed one JSON "
+                             f"object per line") from None
+        count += 1
+        yield number, data
+    if not count:
+        raise InputError(f"{src}: no {what}: allowed one JSON object per line")
 
 
-def _parse_case(text: str, number: int, src: str) -> Case:
+def parse_cases(lines: Iterable[str], src: str = "<input>") -> list[Case]:
+    """Validate JSON lines (blank lines skipped) into cases."""
+    return [_parse_case(data, number, src)
+            for number, data in _json_lines(lines, src, "encounters with 'ownship' and "
+                                                         "'traffic'")]
+
+
+def _parse_case(data: Any, number: int, src: str) -> Case:
     where = f"{src} line {number}"
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{where}: not valid JSON ({exc.msg} at column {exc.colno}); "
-                         f"allowed one JSON object per line") from None
     if not isinstance(data, dict):
         raise InputError(f"{where}: a JSON {type(data).__name__} is not allowed: expected an "
                          f"object with 'ownship' and 'traffic'")
@@ -406,23 +415,13 @@ def _read_text(path: str | Path) -> str:
 def read_series(path: str | Path) -> list[Series]:
     """Read and validate a stateful conformance file (plain or gzipped JSON lines)."""
     src = str(path)
-    out = []
-    for number, text in enumerate(_read_text(path).splitlines(), start=1):
-        if text.strip():
-            out.append(_parse_series(text, number, src))
-    if not out:
-        raise InputError(f"{src}: no series: allowed one JSON object per line with 'series' and "
-                         f"'steps'")
-    return out
+    return [_parse_series(data, number, src)
+            for number, data in _json_lines(_read_text(path).splitlines(), src,
+                                            "series with 'series' and 'steps'")]
 
 
-def _parse_series(text: str, number: int, src: str) -> Series:
+def _parse_series(data: Any, number: int, src: str) -> Series:
     where = f"{src} line {number}"
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{where}: not valid JSON ({exc.msg} at column {exc.colno}); "
-                         f"allowed one JSON object per line") from None
     if not isinstance(data, dict) or not isinstance(data.get("steps"), list) \
             or not data["steps"]:
         raise InputError(f"{where}: expected an object with a non-empty list 'steps' (a "
