@@ -137,7 +137,7 @@ class Simulation:
 
 @dataclass(frozen=True)
 class Daa:
-    """DAIDALUS-compatible DAA parameters (DO-365B Phase I, horizontal plane); see daa-spec.md."""
+    """DAIDALUS-compatible DAA parameters (DO-365B Phase I, horizontal plane); see docs/daa.md."""
 
     dthr_nmi: tuple[float, ...] = _rule("nmi", gt=0, le=5, min_length=1, distinct=True)
     tthr_s: float = _rule("s", ge=0, le=300)

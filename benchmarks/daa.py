@@ -1,10 +1,10 @@
 """DAA benchmarks: band computations per second, and (part ``sim``) scenarios per second.
 
-    python benchmarks/daa.py [--part bands|stateful|sim|all] [--repeats N] [--shared DIR]
+    python benchmarks/daa.py [--part bands|stateful|sim|all] [--repeats N] [--data DIR]
                              [--variant stateful|alert-only]
 
-Part ``bands`` times, on the conformance encounters of ../shared (both DTHR files, 3,000
-encounters), single-threaded and after a warm-up that compiles every kernel:
+Part ``bands`` times, on the conformance encounters shipped in tests/data/daidalus (both DTHR
+files, 3,000 encounters), single-threaded and after a warm-up that compiles every kernel:
 
 * full band computations per second (alert levels + kinematic bands + recovery + resolutions)
   in a numba loop over the encounters, and through the Python API one call per encounter;
@@ -37,17 +37,11 @@ from numba import njit
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+DATA = ROOT / "tests" / "data" / "daidalus"
 
 from aamverify.daa import kernels as kx  # noqa: E402
 from aamverify.daa.conformance import read_cases  # noqa: E402
 from aamverify.model import load_model  # noqa: E402
-
-
-def shared_dir(arg: str | None) -> Path:
-    if arg:
-        return Path(arg)
-    env = os.environ.get("AAMVERIFY_SHARED")
-    return Path(env) if env else ROOT.parent / "shared"
 
 
 def pack(cases) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -104,9 +98,9 @@ def rate(fn, n: int, repeats: int) -> tuple[float, list[float]]:
 
 def part_bands(args) -> None:
     model = load_model(None)
-    folder = shared_dir(args.shared) / "conformance" / "daidalus"
+    folder = Path(args.data) if args.data else DATA
     groups = []
-    for dthr, name in ((0.66, "dthr-0.66nmi.jsonl"), (1.0, "dthr-1.00nmi.jsonl")):
+    for dthr, name in ((0.66, "dthr-0.66nmi.jsonl.gz"), (1.0, "dthr-1.00nmi.jsonl.gz")):
         cases = read_cases(folder / name)
         p = kx.params_array(model.daa, dthr, model.aircraft.ground_speed_mps,
                             model.aircraft.turn_rate_deg_s)
@@ -186,7 +180,7 @@ def part_stateful(args) -> None:
     from aamverify.daa.conformance import compute_series, read_series
 
     model = load_model(None)
-    data = ROOT / "tests" / "data" / "daidalus"
+    data = DATA
     for dthr, name in ((0.66, "hysteresis-0.66nmi.jsonl.gz"), (1.0, "hysteresis-1.00nmi.jsonl.gz")):
         series = read_series(data / name)
         p = kx.params_array(model.daa, dthr, model.aircraft.ground_speed_mps,
@@ -208,7 +202,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--part", choices=("bands", "stateful", "sim", "all"), default="all")
     ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--shared", help="the shared folder (default ../shared or $AAMVERIFY_SHARED)")
+    ap.add_argument("--data", help="the DAIDALUS conformance folder (default tests/data/daidalus)")
     ap.add_argument("--set", default="daa_u1.00nmi", help="part sim: the DAA set")
     ap.add_argument("--sample", type=int, default=100, help="part sim: scenario ids timed")
     ap.add_argument("--workers", type=int, default=2, help="part sim: workers of the projection")

@@ -91,7 +91,7 @@ def cmd_bands(args: argparse.Namespace) -> int:
             scores.append(compare(case.id, result, case.expected))
         except (KeyError, TypeError, IndexError, AttributeError):
             raise InputError(f"{args.input} line {case.line}: expected is malformed: allowed "
-                             f"the conformance format (see daa-spec.md)") from None
+                             f"the conformance format (see docs/daa.md)") from None
     if args.output:
         write_lines(args.output, (result_line(c, r) for c, r in zip(cases, results,
                                                                      strict=True)))

@@ -1,4 +1,4 @@
-"""DAIDALUS-compatible Detect-And-Avoid in the horizontal plane (see ../shared/daa-spec.md).
+"""DAIDALUS-compatible Detect-And-Avoid in the horizontal plane (see docs/daa.md).
 
 Modules: ``params`` (the kernels' parameter vector), ``wellclear`` (WCV_TAUMOD and cylinder
 detectors), ``alerting`` (levels, hysteresis), ``bands`` (kinematic track bands, recovery,

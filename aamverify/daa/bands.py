@@ -1,7 +1,7 @@
 """Kinematic direction (track) bands, recovery bands and resolutions, as numba kernels.
 
 The semantics are DAIDALUS v2.0.4's (DaidalusIntegerBands, DaidalusRealBands, DaidalusDirBands,
-ColorValue, BandsRange, BandsHysteresis) in the horizontal plane, see daa-spec.md:
+ColorValue, BandsRange, BandsHysteresis) in the horizontal plane, see docs/daa.md:
 
 * Tracks are examined on a *lattice* relative to the current track: offsets ``o = -maxk ... maxk``
   steps (negative = left, counter-clockwise), ``maxk = 180`` for 1 deg steps, so that offset

@@ -1,11 +1,11 @@
 """Conformance files: read encounters, compute DAIDALUS-format answers, score them.
 
-A conformance file (``../shared/conformance/daidalus/*.jsonl``) has one JSON object per line:
+A conformance file (``tests/data/daidalus/dthr-*.jsonl.gz``) has one JSON object per line:
 ``id``, ``config`` (e.g. ``"dthr-0.66nmi"``), ``ownship`` and ``traffic`` (each
 ``x_m, y_m, vx_mps, vy_mps``, plus an optional ``id``), and optionally ``expected``. This module
 reads and validates such files (one :class:`~aamverify.errors.InputError` naming the line and
 what is allowed), computes the ``expected`` structure with the numba kernels, and scores a
-result against an expected one with the tolerances of daa-spec.md.
+result against an expected one with the tolerances of docs/daa.md.
 """
 
 from __future__ import annotations
@@ -326,7 +326,7 @@ def _intervals_match(a: Sequence[Any], b: Sequence[Any]) -> bool:
 
 
 def compare(case_id: str, got: dict[str, Any], expected: dict[str, Any]) -> CaseScore:
-    """Score ``got`` against ``expected`` with daa-spec's tolerances."""
+    """Score ``got`` against ``expected`` with the tolerances of docs/daa.md."""
     gb, eb = got["direction_bands_deg"], expected["direction_bands_deg"]
     gr, er = got["resolution_deg"], expected["resolution_deg"]
     return CaseScore(
@@ -547,7 +547,7 @@ def series_line(series: Series, results: Sequence[dict[str, Any]]) -> str:
 
 def score_series(series: Sequence[Series],
                  results: Sequence[Sequence[dict[str, Any]]]) -> dict[str, Any]:
-    """Per-step grading of daa-spec (alerts exact; bands and resolutions within 1e-3 deg;
+    """Per-step grading of docs/daa.md (alerts exact; bands and resolutions within 1e-3 deg;
     recovery), with the series that miss each criterion and the conformance verdict."""
     keys = ("levels", "bands", "resolutions", "recovery", "decision")
     ok = dict.fromkeys(keys, 0)

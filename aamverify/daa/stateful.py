@@ -1,6 +1,6 @@
 """Stateful DAA: DAIDALUS's hysteresis of bands and resolutions, as numba kernels.
 
-The closed loop's default (daa-spec, "Hysteresis of bands and resolutions"). One ownship's
+The closed loop's default (docs/daa.md, "Hysteresis of bands and resolutions"). One ownship's
 DAIDALUS object is three things, all kept by the caller in arrays made here:
 
 * ``alert``: one alert-hysteresis row per intruder (:mod:`aamverify.daa.alerting`);

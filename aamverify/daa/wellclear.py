@@ -3,7 +3,7 @@
 All functions take the *relative* state of one ownship-intruder pair, ``s = s_own - s_int`` (m)
 and ``v = v_own - v_int`` (m/s), and return plain floats or booleans; intervals are
 ``(t_in, t_out)`` pairs in seconds and are a conflict when :func:`conflict` holds. The formulas
-are DAIDALUS v2.0.4's (WCV_TAUMOD, WCV_tvar, CD3D) at equal altitude, see daa-spec.md.
+are DAIDALUS v2.0.4's (WCV_TAUMOD, WCV_tvar, CD3D) at equal altitude, see docs/daa.md.
 """
 
 from __future__ import annotations
