@@ -45,16 +45,30 @@ def register(groups: dict) -> None:
     p.set_defaults(func=cmd_bands)
 
 
+def _dthr_params(args: argparse.Namespace, model, items: list, src: str):
+    """Each line's DTHR (``--dthr-nmi``, else its config, else the model's default) and the
+    parameter vector of each DTHR used."""
+    from aamverify.daa.conformance import config_dthr_nmi
+    from aamverify.daa.params import params_array
+
+    dthrs = []
+    for item in items:
+        d = args.dthr_nmi if args.dthr_nmi is not None else config_dthr_nmi(item)
+        where = f"{src} line {item.line}: config {item.config!r} names DTHR"
+        dthrs.append(model.daa.dthr_or_default(d, where))
+    params = {d: params_array(model.daa, d, model.aircraft.ground_speed_mps,
+                              model.aircraft.turn_rate_deg_s) for d in set(dthrs)}
+    return dthrs, params
+
+
 def cmd_bands(args: argparse.Namespace) -> int:
     from aamverify.daa.conformance import (
         compare,
         compute,
-        config_dthr_nmi,
         read_cases,
         result_line,
         summarize,
     )
-    from aamverify.daa.params import params_array
 
     if args.series is not None:
         return cmd_series(args)
@@ -64,13 +78,7 @@ def cmd_bands(args: argparse.Namespace) -> int:
     if args.output:
         check_writable(args.output, "--output")
     cases = read_cases(args.input)
-    dthrs = []
-    for case in cases:
-        d = args.dthr_nmi if args.dthr_nmi is not None else config_dthr_nmi(case)
-        where = f"{args.input} line {case.line}: config {case.config!r} names DTHR"
-        dthrs.append(model.daa.dthr_or_default(d, where))
-    params = {d: params_array(model.daa, d, model.aircraft.ground_speed_mps,
-                              model.aircraft.turn_rate_deg_s) for d in set(dthrs)}
+    dthrs, params = _dthr_params(args, model, cases, args.input)
     for case in cases:
         if case.expected is not None:
             missing = [k for k in _KEYS if k not in case.expected]
@@ -134,12 +142,10 @@ def cmd_series(args: argparse.Namespace) -> int:
     """``daa bands --series``: play each series through one stateful DAA; score it."""
     from aamverify.daa.conformance import (
         compute_series,
-        config_dthr_nmi,
         read_series,
         score_series,
         series_line,
     )
-    from aamverify.daa.params import params_array
 
     model = load_model_arg(args)
     if args.dthr_nmi is not None:
@@ -147,13 +153,7 @@ def cmd_series(args: argparse.Namespace) -> int:
     if args.output:
         check_writable(args.output, "--output")
     series = read_series(args.series)
-    dthrs = []
-    for s in series:
-        d = args.dthr_nmi if args.dthr_nmi is not None else config_dthr_nmi(s)
-        where = f"{args.series} line {s.line}: config {s.config!r} names DTHR"
-        dthrs.append(model.daa.dthr_or_default(d, where))
-    params = {d: params_array(model.daa, d, model.aircraft.ground_speed_mps,
-                              model.aircraft.turn_rate_deg_s) for d in set(dthrs)}
+    dthrs, params = _dthr_params(args, model, series, args.series)
     compute_series(series[0], params[dthrs[0]])  # load (or compile) the kernels
     start = time.perf_counter()
     results = [compute_series(s, params[d]) for s, d in zip(series, dthrs, strict=True)]

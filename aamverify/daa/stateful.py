@@ -421,24 +421,32 @@ def _resolution_persistence(scal: np.ndarray, lo: np.ndarray, hi: np.ndarray, rg
         scal[B_T_DIR] = math.nan
         return
     pref = scal[B_PREF] > 0.0
-    res = scal[B_RES_R]
-    idx = -1
-    if (math.isfinite(raw_r) and math.isfinite(res) and _to_the_left(trk, res)
-            and (t - t_dir < p[P_PERSISTENCE] or scal[B_NF_R] < nfactor
-                 or _lt5(_modulo(res - raw_r, TWO_PI), delta))):
-        idx = _index_of(lo, hi, rg, res)
-    if not (0 <= idx < rg.shape[0] and _contiguous(rg, pref, iu, idx)):
+    young = t - t_dir < p[P_PERSISTENCE]
+    if not _keeps(lo, hi, rg, trk, scal[B_RES_R], raw_r, 1.0,
+                  young or scal[B_NF_R] < nfactor, pref, iu, delta):
         scal[B_RES_R] = raw_r
         scal[B_NF_R] = nfactor
-    res = scal[B_RES_L]
-    idx = -1
-    if (math.isfinite(raw_l) and math.isfinite(res) and _to_the_left(res, trk)
-            and (t - t_dir < p[P_PERSISTENCE] or scal[B_NF_L] < nfactor
-                 or _lt5(_modulo(raw_l - res, TWO_PI), delta))):
-        idx = _index_of(lo, hi, rg, res)
-    if not (0 <= idx < rg.shape[0] and _contiguous(rg, pref, il, idx)):
+    if not _keeps(lo, hi, rg, trk, scal[B_RES_L], raw_l, -1.0,
+                  young or scal[B_NF_L] < nfactor, pref, il, delta):
         scal[B_RES_L] = raw_l
         scal[B_NF_L] = nfactor
+
+
+@njit(cache=True)
+def _keeps(lo: np.ndarray, hi: np.ndarray, rg: np.ndarray, trk: float, res: float, raw: float,
+           side: float, recent: bool, pref: bool, start: int, delta: float) -> bool:
+    """Whether the shown resolution ``res`` on one side (``side`` +1 right, -1 left) stays:
+    both it and the raw one exist, it is still on that side of the track, it is recent (young
+    or of a smaller n_factor) or lies less than ``delta`` beyond the raw one, and the walk from
+    the raw one's range (``start``) to its range in the preferred direction meets only free
+    ranges."""
+    if not (math.isfinite(raw) and math.isfinite(res)):
+        return False
+    on_side = _to_the_left(trk, res) if side > 0 else _to_the_left(res, trk)
+    if not (on_side and (recent or _lt5(_modulo(side * (res - raw), TWO_PI), delta))):
+        return False
+    idx = _index_of(lo, hi, rg, res)
+    return 0 <= idx < rg.shape[0] and _contiguous(rg, pref, start, idx)
 
 
 @njit(cache=True)
