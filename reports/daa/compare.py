@@ -22,12 +22,24 @@ ROWS = (
     ("scenarios under 500 ft (NMAC)", lambda s: f"{s['scenarios_under_500ft']}"),
     ("excursion rate", lambda s: f"{100 * s['excursion']['rate']:.1f} %"),
     ("timeout rate", lambda s: f"{100 * s['timeout']['rate']:.1f} %"),
+    ("timeouts: linear / loop / other", lambda s: _chains(s)),
     ("extra distance, mean (m)", lambda s: f"{s['extra_distance_mean_m']:.0f}"),
     ("extra distance, per-scenario std, mean (m)",
      lambda s: f"{s['extra_distance_std_mean_m']:.0f}"),
     ("CPU s (scenarios per CPU s)",
      lambda s: f"{s['cpu_time_s']:.0f} ({s['scenarios_per_cpu_s']:.1f})"),
 )
+
+
+def _chains(s: dict) -> str:
+    """Shares of the timeouts per chain class (aamverify.chains), when the summary has them."""
+    c = s.get("timeout_chains")
+    n = s["timeout"]["count"]
+    if not c or not n:
+        return ""
+    return " / ".join(f"{100 * c[k] / n:.0f} %" for k in ("linear", "loop", "other"))
+
+
 PAPER = {
     "daa_u1.00nmi": {"HMD violations (< 0.66 nmi)": "4 instances (of 122,415)",
                      "scenarios under 2,000 ft": "1 (1,725 ft)",
