@@ -437,7 +437,8 @@ def fly_commands(origins: np.ndarray, tracks: np.ndarray, turn: np.ndarray,
     v, w, dt = params.speed_mps, params.turn_rate_rad_s, params.decision_period_s
     for k in range(k_max):
         for i in range(n):
-            state[k + 1, i] = position_in_interval(*state[k, i], int(turn[k, i]),
+            x, y, psi = state[k, i]
+            state[k + 1, i] = position_in_interval(x, y, psi, int(turn[k, i]),
                                                    float(turn_time[k, i]), v, w, dt)
     d = o.copy() if destinations is None else np.ascontiguousarray(destinations, float)
     return Trajectory(params, o, d, state, np.asarray(turn, np.int8).copy(),

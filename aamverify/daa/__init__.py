@@ -39,7 +39,8 @@ def _use_versioned_numba_cache() -> None:
             probe.write_bytes(b"")
         except OSError:
             continue
-        numba.config.CACHE_DIR = str(target)
+        # numba sets it at run time from NUMBA_CACHE_DIR: not in the module as mypy reads it
+        numba.config.CACHE_DIR = str(target)  # type: ignore[attr-defined]
         return
 
 
