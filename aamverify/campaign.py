@@ -31,6 +31,7 @@ from aamverify.sim import FlightParams, Guidance, flight_params, simulate
 
 if TYPE_CHECKING:
     from aamverify.collaborative.protocol import Protocol
+    from aamverify.sim_rec import RecoveryRules
 
 __all__ = [
     "COLUMNS",
@@ -41,7 +42,10 @@ __all__ = [
     "campaign_setup",
     "daa_family",
     "fly_cell_scenario",
+    "fly_rec_scenario",
+    "REC_COLUMNS",
     "daa_setup",
+    "daa_rec_setup",
     "campaign_manifest",
     "metrics_row",
     "run_batch",
@@ -77,6 +81,13 @@ CELL_COLUMNS = ("status", "track_error_m", "contract_excess_m")
 violation, e.g. ``stuck``), the largest tracking error and contract excess (m)."""
 
 
+REC_COLUMNS = ("regulars_deviated", "resumes_criterion1", "resumes_criterion2",
+               "resumes_criterion3", "track_error_m")
+"""Extra columns of the DAA recovery sets: how many regulars left their plans for DAA, how
+many resumes each of the paper's three criteria chose (all aircraft), and the largest tracking
+error (m) while on plan."""
+
+
 @dataclass(frozen=True)
 class CampaignSetup:
     """Everything a worker needs to simulate and measure a scenario of one set."""
@@ -90,10 +101,18 @@ class CampaignSetup:
     guidance: Guidance
     method: str = "daa"  # "daa" | "strategic" | "collaborative"
     protocol: Protocol | None = None  # the Collaborative protocol file (collaborative only)
+    rules: RecoveryRules | None = None  # the DAA recovery sets' loop (daa_rec only)
+
+    @property
+    def recovery(self) -> bool:
+        """A DAA recovery set (regulars on strategic plans with DAA, a late intruder)."""
+        return self.method == "daa" and isinstance(self.family, RecoveryFamily)
 
     @property
     def columns(self) -> tuple[str, ...]:
         base = _columns(self.family.n_aircraft)
+        if self.recovery:
+            return base + REC_COLUMNS + ("chain",)
         return base + (("chain",) if self.method == "daa" else CELL_COLUMNS + ("chain",))
 
 
@@ -139,6 +158,53 @@ def simulate_scenario(setup: CampaignSetup, scenario_id: int):
     return scenario, traj, measure(traj, setup.metrics)
 
 
+def daa_rec_setup(model: Model, set_name: str, dthr_nmi: float | None = None,
+                  rules: RecoveryRules | None = None) -> CampaignSetup:
+    """The setup of a ``daa_rec*`` set (:mod:`aamverify.sim_rec`); ``dthr_nmi`` overrides the
+    set's DTHR, ``rules`` the recovery loop's choices (default: the paper's, with the
+    intruder's appearance from ``[intruder] appear_time_s``)."""
+    from aamverify.daa.kernels import params_array
+    from aamverify.sim_rec import RecoveryRules
+
+    spec = model.set(set_name)
+    family = family_of(model, set_name)
+    if spec.method != "daa" or not isinstance(family, RecoveryFamily):
+        allowed = [n for n, s in model.sets.items() if s.method == "daa" and s.family != "uniform"]
+        raise InputError(f"set {set_name!r} is a {spec.method} {spec.family} set: allowed DAA "
+                         f"recovery sets ({', '.join(allowed)})")
+    if family.rule != "opposite":
+        raise InputError(f"set {set_name!r}: recovery rule {family.rule!r}: the DAA recovery "
+                         "sets fly the 'opposite' rule only (their regulars' triples)")
+    dthr = spec.dthr_nmi if dthr_nmi is None else dthr_nmi
+    dthr = model.daa.check_dthr(dthr, "DTHR" if dthr_nmi is None else "--dthr-nmi")
+    fp = flight_params(model)
+    rules = rules or RecoveryRules(appear_time_s=model.intruder.appear_time_s)
+    rules.check(fp)
+    daa_p = params_array(model.daa, dthr, model.aircraft.ground_speed_mps,
+                         model.aircraft.turn_rate_deg_s)
+    return CampaignSetup(set_name, float(dthr), family, fp, metric_params(model, family.lattice),
+                         daa_p, Guidance.DAA, "daa", rules=rules)
+
+
+def fly_rec_scenario(setup: CampaignSetup, scenario_id: int):
+    """``(scenario, flight, metrics)`` of a DAA recovery scenario: the regulars on their
+    triple's proved plan, the intruder from its mission's centroids."""
+    from aamverify.cell_guidance import recovery_schedules
+    from aamverify.sim_rec import fly_recovery, measure_recovery
+
+    fam = setup.family
+    assert isinstance(fam, RecoveryFamily) and setup.rules is not None
+    assert setup.daa_params is not None
+    scenario = fam.unrank(scenario_id)
+    lat = fam.lattice
+    scheds = recovery_schedules(fam, scenario_id, lat.spacing / setup.flight.speed_mps)
+    intruder = scenario.missions[-1]
+    c = lat.centroids
+    flight = fly_recovery(lat, scheds, (c[intruder.origin], c[intruder.destination]),
+                          setup.flight, setup.daa_params, setup.rules)
+    return scenario, flight, measure_recovery(flight, setup.metrics)
+
+
 DEFAULT_PROTOCOL = "collaborative-safe.toml"
 
 
@@ -146,14 +212,11 @@ def campaign_setup(model: Model, set_name: str, dthr_nmi: float | None = None,
                    protocol_file: str | None = None) -> CampaignSetup:
     """The setup of any set of the model file: DAA uniform sets through the DAA kernel,
     ``strategic`` and ``collaborative`` sets through the cell guidance
-    (:mod:`aamverify.cell_guidance`); the DAA recovery sets are not available yet."""
+    (:mod:`aamverify.cell_guidance`), DAA recovery sets through :mod:`aamverify.sim_rec`."""
     spec = model.set(set_name)
     if spec.method == "daa":
         if spec.family != "uniform":
-            raise InputError(f"set {set_name!r}: not yet: needs the recovery-set DAA (issue 11 "
-                             "item 2); allowed now: "
-                             + ", ".join(n for n, s in model.sets.items()
-                                         if not (s.method == "daa" and s.family != "uniform")))
+            return daa_rec_setup(model, set_name, dthr_nmi)
         return daa_setup(model, set_name, dthr_nmi)
     if dthr_nmi is not None:
         raise InputError(f"--dthr-nmi: set {set_name!r} flies no DAA: allowed only with the "
@@ -183,6 +246,13 @@ def scenario_row(setup: CampaignSetup, scenario_id: int) -> tuple:
     from aamverify.chains import classify_chain
 
     mp = setup.metrics
+    if setup.recovery:
+        scenario, flight, m = fly_rec_scenario(setup, scenario_id)
+        res = flight.resumes.sum(axis=0)
+        return metrics_row(scenario_id, scenario, m) + (
+            int(flight.deviated.sum()), int(res[0]), int(res[1]), int(res[2]),
+            flight.track_error_m,
+            classify_chain(flight.trajectory, mp.excursion_radius_m, mp.centre))
     if setup.method == "daa":
         scenario, traj, m = simulate_scenario(setup, scenario_id)
         return metrics_row(scenario_id, scenario, m) + (
@@ -370,6 +440,13 @@ def _guidance_name(setup: CampaignSetup) -> str:
     if setup.method == "collaborative":
         name = setup.protocol.name if setup.protocol else "?"
         return f"collaborative ({name} protocol) flown cell to cell"
+    if setup.recovery:
+        r = setup.rules
+        assert r is not None
+        fail = ("" if math.isinf(r.central_failure_s)
+                else f", central failure at {r.central_failure_s:g} s")
+        return (f"daa recovery: strategic plans with DAA, intruder at {r.appear_time_s:g} s, "
+                f"alerts obeyed {r.obey}{fail}")
     return "daa" if setup.guidance == Guidance.DAA else "direct (no DAA)"
 
 
@@ -518,6 +595,16 @@ def summarise_columns(setup: CampaignSetup, columns: dict[str, np.ndarray],
         kinds = col("chain").astype(str)
         out["timeout_chains"] = {k: int((kinds == k).sum()) for k in CHAIN_KINDS[1:]}
         out["timeout_chains"]["definitions"] = "aamverify/chains.py (paper Appendix A)"
+    if "regulars_deviated" in columns:
+        dev = col("regulars_deviated")
+        out["recovery"] = {
+            "scenarios_with_a_deviation": int((dev > 0).sum()),
+            "regulars_deviated": int(dev.sum()),
+            "resumes": {f"criterion{k}": int(col(f"resumes_criterion{k}").sum())
+                        for k in (1, 2, 3)},
+            "track_error_max_m": float(col("track_error_m").max()),
+            "definitions": "docs/sim.md, daa_rec choices",
+        }
     if setup.method != "daa":
         status = col("status")
         names, counts = np.unique(status.astype(str), return_counts=True)

@@ -34,6 +34,7 @@ from aamverify.verdict import Verdict
 __all__ = [
     "CellPlay",
     "collaborative_play",
+    "recovery_schedules",
     "strategic_plan",
     "strategic_schedules",
 ]
@@ -121,10 +122,19 @@ def collaborative_play(protocol: Protocol, family: UniformFamily | RecoveryFamil
     return CellPlay(name, inst, events, scheds)
 
 
+def recovery_schedules(family: RecoveryFamily, scenario_id: int,
+                       cell_time_s: float) -> tuple[CellSchedule, ...]:
+    """The regulars' schedules of a recovery scenario (``daa_rec*``): the proved optimal plan
+    of its regular triple (the same plans as ``collab_rec``'s regulars), from t = 0."""
+    plans = _regular_plans(family, scenario_id, family.unrank(scenario_id))
+    return tuple(CellSchedule(tuple(p), tuple(k * cell_time_s for k in range(len(p))))
+                 for p in plans)
+
+
 def _regular_plans(family: RecoveryFamily, scenario_id: int,
                    scenario: Scenario) -> tuple[tuple[int, ...], ...]:
     if family.rule != "opposite":
-        raise InputError("collab_rec supports the 'opposite' recovery rule only")
+        raise InputError("the recovery sets support the 'opposite' recovery rule only")
     per = family.count // family.regular.count
     plan = strategic_plan(family.regular, scenario_id // per)
     regular = Scenario(scenario.missions[:-1])

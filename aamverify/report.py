@@ -75,10 +75,13 @@ def plot_plan(lattice: HexLattice, scenario: Scenario, plan: Plan, out: str | Pa
 
 
 def plot_trajectories(lattice: HexLattice, scenario: Scenario, traj, metrics, out: str | Path,
-                      title: str = "", cell_paths=None) -> Path:
+                      title: str = "", cell_paths=None, marks=None,
+                      marks_label: str = "") -> Path:
     """The paper's Fig. 5: each aircraft's flown track in its colour over the cells, origins as
     circles, destinations as crosses, each aircraft's CPA as a dashed line between two stars.
-    ``cell_paths`` (one cell sequence per aircraft) adds the centroid paths, dotted (Figs 6, 7)."""
+    ``cell_paths`` (one cell sequence per aircraft) adds the centroid paths, dotted (Figs 6, 7);
+    ``marks`` (a ``(K+1, n)`` bool array over the decision instants) dots the instants it
+    flags, e.g. the recovery sets' obeyed DAA alerts (``marks_label`` in the legend)."""
     _, xy = traj.dense(4)
     fig, ax = plt.subplots(figsize=(8, 8), dpi=110)
     draw_lattice(ax, lattice)
@@ -98,6 +101,12 @@ def plot_trajectories(lattice: HexLattice, scenario: Scenario, traj, metrics, ou
                       f"extra {round(metrics.extra_m[i] / 1000, 1) + 0.0:.1f} km")
         ax.plot(*c[m.origin], "o", ms=10, mfc="none", mec=colour, mew=2, zorder=4)
         ax.plot(*c[m.destination], "x", ms=11, color=colour, mew=2.5, zorder=4)
+        if marks is not None:
+            k = np.flatnonzero(marks[:, i])
+            ax.plot(traj.state[k, i, 0], traj.state[k, i, 1], ".", ms=3, color="k", alpha=0.5,
+                    zorder=4)
+    if marks is not None and marks.any():
+        ax.plot([], [], ".", ms=5, color="k", alpha=0.5, label=marks_label or "marked")
     for i, cpa in enumerate(metrics.cpa):
         if cpa.other < 0:
             continue

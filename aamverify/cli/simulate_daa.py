@@ -1,5 +1,7 @@
 """``aamverify simulate daa``: fly one scenario of a DAA set and print its trajectories and
-metrics; ``--plot`` draws it like the paper's Fig. 5."""
+metrics; ``--plot`` draws it like the paper's Fig. 5. A recovery set (``daa_rec*``) flies the
+regulars on their strategic plans with DAA and the late intruder (:mod:`aamverify.sim_rec`);
+its rows add each aircraft's mode (plan, daa, or the resume criterion) per instant."""
 
 from __future__ import annotations
 
@@ -50,19 +52,42 @@ def _num(v: float, nd: int = 3) -> float | str | None:
     return round(v, nd) + 0.0 if math.isfinite(v) else str(v)  # + 0.0: no "-0.0"
 
 
+def _fly(model, args):
+    """``(setup, scenario, trajectory, metrics, recovery flight or None)``."""
+    from aamverify.campaign import (
+        daa_family,
+        daa_rec_setup,
+        daa_setup,
+        fly_rec_scenario,
+        simulate_scenario,
+    )
+
+    spec = model.set(args.set)
+    if spec.method == "daa" and spec.family == "recovery":
+        setup = daa_rec_setup(model, args.set, args.dthr_nmi)
+        setup.family.check_id(args.scenario)
+        if args.plot:
+            check_writable(args.plot, "--plot")
+        scenario, flight, m = fly_rec_scenario(setup, args.scenario)
+        return setup, scenario, flight.trajectory, m, flight
+    daa_family(model, args.set).check_id(args.scenario)
+    if args.plot:
+        check_writable(args.plot, "--plot")
+    setup = daa_setup(model, args.set, args.dthr_nmi)
+    scenario, traj, m = simulate_scenario(setup, args.scenario)
+    return setup, scenario, traj, m, None
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from aamverify.campaign import daa_family, daa_setup, simulate_scenario
+    from aamverify.sim_rec import MODE_NAMES
 
     if args.aircraft is not None and args.aircraft != 4:
         raise InputError(f"--aircraft {args.aircraft}: allowed 4 (the DAA sets fly 4 aircraft)")
     model = load_model_arg(args)
     if args.dthr_nmi is not None:
         model.daa.check_dthr(args.dthr_nmi, "--dthr-nmi")
-    daa_family(model, args.set).check_id(args.scenario)
-    if args.plot:
-        check_writable(args.plot, "--plot")
-    setup = daa_setup(model, args.set, args.dthr_nmi)
-    scenario, traj, m = simulate_scenario(setup, args.scenario)
+    setup, scenario, traj, m, rec = _fly(model, args)
+    columns = ["t_s", "x_m", "y_m", "track_deg", "alert"] + (["mode"] if rec else [])
     aircraft = []
     for i, mission in enumerate(scenario.missions):
         c = m.cpa[i]
@@ -76,17 +101,29 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                     "own_xy_m": _xy(c.own_xy), "other": f"V{c.other}" if c.other >= 0 else None,
                     "other_xy_m": _xy(c.other_xy)},
             "trajectory": {
-                "columns": ["t_s", "x_m", "y_m", "track_deg", "alert"],
+                "columns": columns,
                 "rows": [[round(k * setup.flight.decision_period_s, 3),
                           round(float(traj.state[k, i, 0]), 3),
                           round(float(traj.state[k, i, 1]), 3),
                           round(math.degrees(float(traj.state[k, i, 2])), 4),
-                          int(traj.alert[k, i])] for k in range(e + 1)],
+                          int(traj.alert[k, i])]
+                         + ([MODE_NAMES[int(rec.mode[k, i])].split(" (")[0]] if rec else [])
+                         for k in range(int(traj.start_step[i]), e + 1)],
             },
         })
+        if rec is not None:
+            intruder = i == len(scenario.missions) - 1
+            aircraft[-1].update({
+                "role": "intruder" if intruder else "regular",
+                "appears_s": float(rec.start_s[i]),
+                "flight_time_s": _num(float(m.flight_time_s[i])),
+                "cells": None if intruder else list(rec.schedules[i].cells),
+                "deviated": bool(rec.deviated[i]),
+                "resumes": {f"criterion{k + 1}": int(rec.resumes[i, k]) for k in range(3)},
+            })
     data = {
         "set": args.set, "scenario": args.scenario, "dthr_nmi": setup.dthr_nmi,
-        "guidance": "daa",
+        "guidance": "daa" if rec is None else "daa recovery (strategic plans with DAA)",
         "hmd_m": _num(m.hmd_m), "hmd_time_s": _num(m.hmd_time_s),
         "hmd_sampled_m": _num(m.hmd_sampled_m), "hmd_violation": m.hmd_violation,
         "pairs_under_2000ft": m.pairs_under_astm, "pairs_under_500ft": m.pairs_under_nmac,
@@ -98,9 +135,15 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.plot:
         from aamverify.report import plot_trajectories
 
+        extra = {}
+        if rec is not None:
+            from aamverify.sim_rec import MODE_DAA
+
+            extra = {"cell_paths": [s.cells for s in rec.schedules],
+                     "marks": rec.mode == MODE_DAA, "marks_label": "obeyed DAA alert"}
         plot_trajectories(setup.family.lattice, scenario, traj, m, args.plot,
                           title=f"{args.set} scenario {args.scenario} "
-                                f"(DTHR {setup.dthr_nmi:g} nmi)")
+                                f"(DTHR {setup.dthr_nmi:g} nmi)", **extra)
         data["plot"] = args.plot
     if args.json:
         print_json(data)
@@ -110,7 +153,15 @@ def cmd_simulate(args: argparse.Namespace) -> int:
           f"{', '.join(flags) if flags else 'no unsafe event'}")
     for a in aircraft:
         cpa = a["cpa"]
-        print(f"  {a['id']} {a['origin']}->{a['destination']}: "
+        role = ""
+        if rec is not None:
+            r = a["resumes"]
+            role = (f" [intruder from {a['appears_s']:g} s]" if a["role"] == "intruder" else
+                    f" [regular, cells {' '.join(map(str, a['cells']))}; "
+                    + ("deviated, resumes by criteria 1/2/3: "
+                       f"{r['criterion1']}/{r['criterion2']}/{r['criterion3']}]"
+                       if a["deviated"] else "on plan throughout]"))
+        print(f"  {a['id']} {a['origin']}->{a['destination']}{role}: "
               f"{'arrived' if a['arrived'] else 'TIMEOUT'} at {a['end_time_s']} s, "
               f"extra {a['extra_m']} m; CPA {cpa['distance_m']} m with {cpa['other']} at "
               f"{cpa['time_s']} s")

@@ -1,0 +1,409 @@
+"""The DAA recovery sets (``daa_rec*``, paper §IV.C): regulars on their strategic plans with DAA
+active, and an intruder that appears late and flies straight for its destination.
+
+Aircraft ``0 … n−2`` are *regulars*: from t = 0 each tracks its proved optimal strategic plan
+exactly as :mod:`aamverify.sim_cells` flies ``strategic_u`` (the same reference, the same
+tracking command), so a regular that never obeys a DAA alert flies its plan bit for bit. The last
+aircraft is the *intruder*: absent (NaN states, nobody's traffic) until ``appear_time_s``, then at
+its origin centroid on the track to its destination, flying the paper's Fig. 4 DAA logic
+(DAA-cooperative) and resuming straight toward its destination, as in the ``daa_u`` sets.
+
+DAA is always active: every present aircraft calls its stateful DAIDALUS
+(:func:`aamverify.daa.kernels.stateful_step`) at every decision step with all other present
+aircraft, wherever they are (inside the lattice or out of it), as :mod:`aamverify.sim_daa`
+does. Whether an alert is *obeyed* follows the paper's assumptions 1–5 (rules in
+``docs/sim.md``, "daa_rec choices"): by default (``obey = "global"``) alerts are ignored while
+the central system is working and every present aircraft verifiably follows its strategic plan,
+and obeyed by every aircraft otherwise — while the intruder is present, while a regular that has
+deviated is still flying, and for ever after a central-system failure (assumption 2). With
+``obey = "pairwise"`` an alert between two aircraft is obeyed only when one of them is the
+intruder or has deviated (a sensitivity variant).
+
+An obeyed alert (level ≥ 2) is flown as Fig. 4: clockwise to the right resolution, else
+counter-clockwise to the left one, else hold the track. A regular that obeys one has *deviated*
+for the rest of its flight (its 4D plan is lost: constant speed, no catching up). When its alerts
+clear it picks a resume path by the paper's three criteria:
+
+1. its current cell is in the rest of its path: continue on the path from that cell on, i.e. fly
+   to the next path cell's centroid and on centroid to centroid;
+2. else a neighbour of its current cell is in the rest of its path and its centroid lies ahead
+   (within 90° of the track, no "going back"): seek that centroid (the one furthest along the
+   path) and continue on the path from there;
+3. else seek the destination centroid directly.
+
+Centroids are sought with the DAA resume manoeuvre (:func:`aamverify.sim._resume_command`) and
+reached within the capture radius ``v·Δt``, as destinations are.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numba import njit
+
+from aamverify.airspace import HexLattice
+from aamverify.daa.kernels import (
+    EDGE_WIDTH,
+    MAX_EDGES,
+    NB,
+    K,
+    band_state_reset,
+    hysteresis_init,
+    stateful_step,
+)
+from aamverify.errors import InputError
+from aamverify.metrics import MetricParams, ScenarioMetrics, measure
+from aamverify.sim import (
+    FlightParams,
+    Trajectory,
+    _arrivals,
+    _resume_command,
+    _turn_toward,
+    _wrap_2pi,
+    _wrap_pi,
+    position_in_interval,
+)
+from aamverify.sim_cells import CellSchedule, _ref_state, _track_command, reference_segments
+
+__all__ = [
+    "MODE_ABSENT",
+    "MODE_DAA",
+    "MODE_DESTINATION",
+    "MODE_NAMES",
+    "MODE_NEIGHBOUR",
+    "MODE_PATH",
+    "MODE_PLAN",
+    "OBEY_RULES",
+    "RecoveryFlight",
+    "RecoveryRules",
+    "fly_recovery",
+    "measure_recovery",
+]
+
+MODE_ABSENT = -1  # not appeared yet, or arrived
+MODE_PLAN = 0  # a regular tracking its strategic plan (on schedule)
+MODE_DAA = 1  # flying an obeyed DAA alert (Fig. 4)
+MODE_PATH = 2  # resume criterion 1: on the path from the current cell on
+MODE_NEIGHBOUR = 3  # resume criterion 2: seeking a neighbour cell of the path ahead
+MODE_DESTINATION = 4  # resume criterion 3 (a regular), or the intruder's resume
+MODE_NAMES = {MODE_ABSENT: "absent", MODE_PLAN: "plan", MODE_DAA: "daa",
+              MODE_PATH: "criterion 1 (path from the current cell)",
+              MODE_NEIGHBOUR: "criterion 2 (a neighbour cell of the path ahead)",
+              MODE_DESTINATION: "criterion 3 (straight to the destination)"}
+
+OBEY_RULES = ("global", "pairwise")
+
+
+@dataclass(frozen=True)
+class RecoveryRules:
+    """The choices of the recovery loop the paper leaves open (docs/sim.md "daa_rec choices").
+
+    ``appear_time_s``: the intruder's appearance (paper: 30 s, ``[intruder] appear_time_s``);
+    ``obey``: ``"global"`` (default: every aircraft obeys every alert whenever not all present
+    aircraft follow their plans) or ``"pairwise"`` (an alert is obeyed only when the pair
+    includes the intruder or a deviated regular); ``central_failure_s``: time of a major failure
+    of the central coordination (assumption 2: DAA has top priority from then on; ``inf``, the
+    paper's sets, never).
+    """
+
+    appear_time_s: float = 30.0
+    obey: str = "global"
+    central_failure_s: float = math.inf
+
+    def check(self, fp: FlightParams) -> None:
+        if self.obey not in OBEY_RULES:
+            raise InputError(f"recovery obey rule {self.obey!r}: allowed "
+                             f"{', '.join(map(repr, OBEY_RULES))}")
+        if not (math.isfinite(self.appear_time_s) and 0 <= self.appear_time_s < fp.timeout_s):
+            raise InputError(f"intruder appear time {self.appear_time_s} s: allowed 0 <= t < "
+                             f"the timeout ({fp.timeout_s:g} s)")
+        if math.isnan(self.central_failure_s) or self.central_failure_s < 0:
+            raise InputError(f"central failure time {self.central_failure_s} s: allowed >= 0 "
+                             "or inf (no failure)")
+
+    def as_array(self) -> np.ndarray:
+        return np.array([self.appear_time_s, float(OBEY_RULES.index(self.obey)),
+                         self.central_failure_s], dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class RecoveryFlight:
+    """A flown recovery scenario: the trajectory, the regulars' schedules and references, each
+    aircraft's mode at every decision instant (``MODE_*``), which regulars deviated, the number
+    of resumes by each criterion per aircraft (``(n, 3)``), the intruder's appearance time and
+    the largest tracking error (m) while on plan."""
+
+    trajectory: Trajectory
+    schedules: tuple[CellSchedule, ...]
+    references: tuple[np.ndarray, ...]
+    mode: np.ndarray
+    deviated: np.ndarray
+    resumes: np.ndarray
+    appear_s: float
+    track_error_m: float
+
+    @property
+    def start_s(self) -> np.ndarray:
+        """Each aircraft's appearance time (0 for the regulars)."""
+        n = self.trajectory.n_aircraft
+        out = np.zeros(n)
+        out[n - 1] = self.trajectory.start_step[n - 1] * self.trajectory.params.decision_period_s
+        return out
+
+
+@njit(cache=True)
+def _cell_of(x: float, y: float, centroids: np.ndarray, half: float) -> int:
+    """The cell containing ``(x, y)`` (the nearest centroid, if the point is inside its
+    hexagon of inradius ``half``), −1 outside the lattice."""
+    best, c = np.inf, -1
+    for q in range(centroids.shape[0]):
+        d = (x - centroids[q, 0]) ** 2 + (y - centroids[q, 1]) ** 2
+        if d < best:
+            best, c = d, q
+    for j in range(6):
+        a = j * math.pi / 3.0
+        if (math.sin(a) * (x - centroids[c, 0]) + math.cos(a) * (y - centroids[c, 1])
+                > half + 1e-9):
+            return -1
+    return c
+
+
+@njit(cache=True)
+def _choose_resume(x, y, psi, prog, path, npath, centroids, neigh, half):
+    """The paper's three resume criteria: ``(mode, target path index, new progress)``."""
+    cur = _cell_of(x, y, centroids, half)
+    if cur < 0:
+        return MODE_DESTINATION, npath - 1, prog
+    for j in range(prog, npath):  # criterion 1
+        if path[j] == cur:
+            return MODE_PATH, min(j + 1, npath - 1), j
+    best = -1
+    for d in range(6):  # criterion 2
+        nb = neigh[cur, d]
+        if nb < 0:
+            continue
+        bearing = math.atan2(centroids[nb, 0] - x, centroids[nb, 1] - y)
+        if abs(_wrap_pi(bearing - psi)) > math.pi / 2:
+            continue
+        for j in range(prog, npath):
+            if path[j] == nb and j > best:
+                best = j
+    if best >= 0:
+        return MODE_NEIGHBOUR, best, prog
+    return MODE_DESTINATION, npath - 1, prog
+
+
+@njit(cache=True)
+def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, neigh, half,
+                        cell_time, fp, p, rules):
+    """Fly one recovery scenario (module docstring). Returns ``(state, turn, turn_time,
+    end_step, arrived, alert, mode, deviated, resumes, track error)``."""
+    v, w, dt, timeout, capture = fp[0], fp[1], fp[2], fp[3], fp[4]
+    n = origins.shape[0]
+    ni = n - 1  # the intruder
+    k_max = int(math.ceil(timeout / dt - 1e-9))
+    state = np.full((k_max + 1, n, 3), np.nan)
+    turn = np.zeros((k_max, n), dtype=np.int8)
+    turn_time = np.zeros((k_max, n))
+    alert = np.zeros((k_max + 1, n), dtype=np.int8)
+    mode = np.full((k_max + 1, n), MODE_ABSENT, dtype=np.int8)
+    end_step = np.full(n, k_max, dtype=np.int64)
+    arrived = np.zeros(n, dtype=np.bool_)  # also "absent" for the intruder before it appears
+    deviated = np.zeros(n, dtype=np.bool_)
+    resumes = np.zeros((n, 3), dtype=np.int64)
+    md = np.zeros(n, dtype=np.int64)
+    tgt = np.zeros(n, dtype=np.int64)
+    prog = np.zeros(n, dtype=np.int64)
+    appear = int(math.ceil(rules[0] / dt - 1e-9))
+    pairwise = rules[1] > 0.0
+    failure = rules[2]
+    for i in range(ni):
+        xr, yr, pr = _ref_state(segs[i], nseg[i], 0.0, v, w)
+        state[0, i, 0], state[0, i, 1], state[0, i, 2] = xr, yr, pr
+    first = np.array([origins[ni, 0], origins[ni, 1],
+                      _wrap_2pi(math.atan2(dests[ni, 0] - origins[ni, 0],
+                                           dests[ni, 1] - origins[ni, 1]))])
+    md[ni] = MODE_DESTINATION
+    if appear == 0:
+        state[0, ni] = first
+    else:
+        arrived[ni] = True
+    hyst = np.empty((n, n, K))
+    scal = np.empty((n, NB))
+    edges = np.empty((n, MAX_EDGES, EDGE_WIDTH))
+    for i in range(n):
+        hyst[i] = hysteresis_init(n)
+        band_state_reset(scal[i])
+    rows = np.empty((n, 4))
+    own = np.empty(4)
+    ref = np.empty(6)
+    dev_snap = np.zeros(n, dtype=np.bool_)
+    err = 0.0
+    k_end = k_max
+    for k in range(k_max):
+        t = k * dt
+        if k == appear and appear > 0:
+            state[k, ni] = first
+            arrived[ni] = False
+        for i in range(n):
+            psi = state[k, i, 2]
+            rows[i, 0] = state[k, i, 0]
+            rows[i, 1] = state[k, i, 1]
+            rows[i, 2] = v * math.sin(psi)
+            rows[i, 3] = v * math.cos(psi)
+        # one snapshot of who deviates, for every decision of this instant
+        failed = t >= failure
+        obey_all = failed or not arrived[ni]
+        for i in range(n):
+            dev_snap[i] = deviated[i] and not arrived[i]
+            if dev_snap[i]:
+                obey_all = True
+        for i in range(n):
+            x, y, psi = state[k, i, 0], state[k, i, 1], state[k, i, 2]
+            if arrived[i]:
+                state[k + 1, i, 0], state[k + 1, i, 1], state[k + 1, i, 2] = x, y, psi
+                continue
+            m = 0
+            for j in range(n):
+                if j != i and not arrived[j]:
+                    m += 1
+            traffic = np.empty((m, 4))
+            ids = np.empty(m, dtype=np.int64)
+            q = 0
+            for j in range(n):
+                if j != i and not arrived[j]:
+                    traffic[q] = rows[j]
+                    ids[q] = j
+                    q += 1
+            top = 0
+            obeyed = 0
+            right, left = math.nan, math.nan
+            if m > 0:
+                for c in range(4):
+                    own[c] = rows[i, c]
+                out = stateful_step(hyst[i], ids, scal[i], edges[i], own, traffic, t, p)
+                levels, right, left = out[0], out[4], out[5]
+                for q in range(m):
+                    top = max(top, levels[q])
+                    if pairwise:
+                        j = ids[q]
+                        if failed or i == ni or j == ni or dev_snap[i] or dev_snap[j]:
+                            obeyed = max(obeyed, levels[q])
+                if not pairwise and obey_all:
+                    obeyed = top
+            alert[k, i] = top
+            s, tt = 0, 0.0
+            if obeyed >= 2:
+                if math.isfinite(right):
+                    s, tt = _turn_toward(psi, right, 1, w, dt)
+                elif math.isfinite(left):
+                    s, tt = _turn_toward(psi, left, -1, w, dt)
+                if i != ni and md[i] == MODE_PLAN:
+                    held = int(math.floor(t / cell_time + 0.5))
+                    prog[i] = min(max(held, 0), npath[i] - 1)
+                md[i] = MODE_DAA
+                if i != ni:
+                    deviated[i] = True
+            elif i == ni:
+                md[i] = MODE_DESTINATION
+                s, tt = _resume_command(x, y, psi, dests[i, 0], dests[i, 1], v, w, dt)
+            elif md[i] == MODE_PLAN:
+                xr, yr, pr = _ref_state(segs[i], nseg[i], t + dt, v, w)
+                ref[0], ref[1], ref[2] = xr, yr, pr
+                ref[3], ref[4], ref[5] = _ref_state(segs[i], nseg[i], t + 2 * dt, v, w)
+                s, tt = _track_command(x, y, psi, ref, v, w, dt)
+            else:
+                if md[i] == MODE_DAA:  # alerts cleared: choose the resume path
+                    mnew, tgt[i], prog[i] = _choose_resume(x, y, psi, prog[i], paths[i],
+                                                           npath[i], centroids, neigh, half)
+                    md[i] = mnew
+                    resumes[i, mnew - MODE_PATH] += 1
+                if md[i] == MODE_DESTINATION:
+                    s, tt = _resume_command(x, y, psi, dests[i, 0], dests[i, 1], v, w, dt)
+                else:
+                    c = paths[i, tgt[i]]
+                    s, tt = _resume_command(x, y, psi, centroids[c, 0], centroids[c, 1], v, w,
+                                            dt)
+            mode[k, i] = md[i]
+            turn[k, i] = s
+            turn_time[k, i] = tt
+            x1, y1, p1 = position_in_interval(x, y, psi, s, tt, v, w, dt)
+            state[k + 1, i, 0], state[k + 1, i, 1], state[k + 1, i, 2] = x1, y1, p1
+            if md[i] == MODE_PLAN:
+                e = math.hypot(x1 - ref[0], y1 - ref[1])
+                if e > err:
+                    err = e
+        for i in range(ni):  # a sought centroid reached: on to the next cell of the path
+            if not arrived[i] and (md[i] == MODE_PATH or md[i] == MODE_NEIGHBOUR):
+                c = paths[i, tgt[i]]
+                ex, ey = state[k + 1, i, 0] - centroids[c, 0], state[k + 1, i, 1] - centroids[c, 1]
+                if ex * ex + ey * ey <= capture * capture and tgt[i] < npath[i] - 1:
+                    prog[i] = tgt[i]
+                    tgt[i] += 1
+                    md[i] = MODE_PATH
+        if _arrivals(state, k + 1, dests, capture, arrived, end_step) and k + 1 > appear:
+            k_end = k + 1
+            break
+    return (state[: k_end + 1].copy(), turn[:k_end].copy(), turn_time[:k_end].copy(), end_step,
+            arrived, alert[: k_end + 1].copy(), mode[: k_end + 1].copy(), deviated, resumes,
+            err)
+
+
+def fly_recovery(lattice: HexLattice, schedules: tuple[CellSchedule, ...],
+                 intruder_xy: tuple[tuple[float, float], tuple[float, float]],
+                 fp: FlightParams, daa_params: np.ndarray,
+                 rules: RecoveryRules = RecoveryRules()) -> RecoveryFlight:
+    """Fly the regulars' ``schedules`` (each from t = 0) and the intruder from
+    ``intruder_xy = (origin, destination)`` (m; any points, inside the lattice or not)."""
+    rules.check(fp)
+    if not schedules:
+        raise InputError("a recovery scenario needs at least one regular aircraft")
+    for i, s in enumerate(schedules):
+        if s.times[0] != 0.0 or s.stuck:
+            raise InputError(f"regular V{i}: its plan must start at t = 0 (got "
+                             f"{s.times[0]} s): allowed a strategic plan's schedule")
+        for c in s.cells:
+            lattice.check_cell(c)
+    if daa_params is None:
+        raise InputError("fly_recovery needs the DAA parameters (daa.kernels.params_array)")
+    c = lattice.centroids
+    refs = tuple(reference_segments(c, s, fp) for s in schedules)
+    nr = len(schedules)
+    width = max(len(r) for r in refs)
+    segs = np.zeros((nr, width, 6))
+    nseg = np.zeros(nr, dtype=np.int64)
+    plen = max(len(s.cells) for s in schedules)
+    paths = np.full((nr, plen), -1, dtype=np.int64)
+    npath = np.zeros(nr, dtype=np.int64)
+    for i, (r, s) in enumerate(zip(refs, schedules, strict=True)):
+        segs[i, : len(r)] = r
+        nseg[i] = len(r)
+        paths[i, : len(s.cells)] = s.cells
+        npath[i] = len(s.cells)
+    (o_xy, d_xy) = intruder_xy
+    origins = np.vstack([c[[s.cells[0] for s in schedules]], np.asarray(o_xy, float)[None]])
+    dests = np.vstack([c[[s.dest for s in schedules]], np.asarray(d_xy, float)[None]])
+    origins = np.ascontiguousarray(origins, dtype=np.float64)
+    dests = np.ascontiguousarray(dests, dtype=np.float64)
+    if not np.isfinite(origins).all() or not np.isfinite(dests).all():
+        raise InputError("intruder origin and destination must be finite points (m)")
+    cell_time = lattice.spacing / fp.speed_mps
+    out = simulate_rec_kernel(origins, dests, segs, nseg, paths, npath,
+                              np.ascontiguousarray(c, dtype=np.float64),
+                              np.ascontiguousarray(lattice.neighbour_table, dtype=np.int64),
+                              lattice.spacing / 2.0, cell_time, fp.as_array(), daa_params,
+                              rules.as_array())
+    state, turn, turn_time, end_step, arrived, alert, mode, deviated, resumes, err = out
+    traj = Trajectory(fp, origins, dests, state, turn, turn_time, end_step, arrived, alert)
+    mode.setflags(write=False)
+    return RecoveryFlight(traj, tuple(schedules), refs, mode, deviated, resumes,
+                          float(rules.appear_time_s), float(err))
+
+
+def measure_recovery(flight: RecoveryFlight, mp: MetricParams) -> ScenarioMetrics:
+    """:func:`aamverify.metrics.measure`, with the intruder's flight time and flown distance
+    counted from its appearance."""
+    m = measure(flight.trajectory, mp)  # flown distance already counts from appearance
+    return replace(m, flight_time_s=np.maximum(m.flight_time_s - flight.start_s, 0.0))
