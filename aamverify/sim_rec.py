@@ -131,14 +131,16 @@ class RecoveryRules:
 @dataclass(frozen=True)
 class RecoveryFlight:
     """A flown recovery scenario: the trajectory, the regulars' schedules and references, each
-    aircraft's mode at every decision instant (``MODE_*``), which regulars deviated, the number
-    of resumes by each criterion per aircraft (``(n, 3)``), the intruder's appearance time and
-    the largest tracking error (m) while on plan."""
+    aircraft's mode at every decision instant (``MODE_*``) and whether its DAA alerts were
+    obeyed then (``obey``: by the rule, alert or not; pairwise: for some traffic aircraft),
+    which regulars deviated, the number of resumes by each criterion per aircraft (``(n, 3)``),
+    the intruder's appearance time and the largest tracking error (m) while on plan."""
 
     trajectory: Trajectory
     schedules: tuple[CellSchedule, ...]
     references: tuple[np.ndarray, ...]
     mode: np.ndarray
+    obey: np.ndarray
     deviated: np.ndarray
     resumes: np.ndarray
     appear_s: float
@@ -199,7 +201,7 @@ def _choose_resume(x, y, psi, prog, path, npath, centroids, neigh, half):
 def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, neigh, half,
                         cell_time, fp, p, rules):
     """Fly one recovery scenario (module docstring). Returns ``(state, turn, turn_time,
-    end_step, arrived, alert, mode, deviated, resumes, track error)``."""
+    end_step, arrived, alert, mode, obey, deviated, resumes, track error)``."""
     v, w, dt, timeout, capture = fp[0], fp[1], fp[2], fp[3], fp[4]
     n = origins.shape[0]
     ni = n - 1  # the intruder
@@ -209,6 +211,7 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
     turn_time = np.zeros((k_max, n))
     alert = np.zeros((k_max + 1, n), dtype=np.int8)
     mode = np.full((k_max + 1, n), MODE_ABSENT, dtype=np.int8)
+    obey = np.zeros((k_max + 1, n), dtype=np.bool_)
     end_step = np.full(n, k_max, dtype=np.int64)
     arrived = np.zeros(n, dtype=np.bool_)  # also "absent" for the intruder before it appears
     deviated = np.zeros(n, dtype=np.bool_)
@@ -280,6 +283,10 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
             top = 0
             obeyed = 0
             right, left = math.nan, math.nan
+            if pairwise:
+                obey[k, i] = failed or i == ni or dev_snap[i]
+            else:
+                obey[k, i] = obey_all
             if m > 0:
                 for c in range(4):
                     own[c] = rows[i, c]
@@ -291,6 +298,7 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
                         j = ids[q]
                         if failed or i == ni or j == ni or dev_snap[i] or dev_snap[j]:
                             obeyed = max(obeyed, levels[q])
+                            obey[k, i] = True
                 if not pairwise and obey_all:
                     obeyed = top
             alert[k, i] = top
@@ -347,8 +355,8 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
             k_end = k + 1
             break
     return (state[: k_end + 1].copy(), turn[:k_end].copy(), turn_time[:k_end].copy(), end_step,
-            arrived, alert[: k_end + 1].copy(), mode[: k_end + 1].copy(), deviated, resumes,
-            err)
+            arrived, alert[: k_end + 1].copy(), mode[: k_end + 1].copy(),
+            obey[: k_end + 1].copy(), deviated, resumes, err)
 
 
 def fly_recovery(lattice: HexLattice, schedules: tuple[CellSchedule, ...],
@@ -395,10 +403,11 @@ def fly_recovery(lattice: HexLattice, schedules: tuple[CellSchedule, ...],
                               np.ascontiguousarray(lattice.neighbour_table, dtype=np.int64),
                               lattice.spacing / 2.0, cell_time, fp.as_array(), daa_params,
                               rules.as_array())
-    state, turn, turn_time, end_step, arrived, alert, mode, deviated, resumes, err = out
+    state, turn, turn_time, end_step, arrived, alert, mode, obey, deviated, resumes, err = out
     traj = Trajectory(fp, origins, dests, state, turn, turn_time, end_step, arrived, alert)
-    mode.setflags(write=False)
-    return RecoveryFlight(traj, tuple(schedules), refs, mode, deviated, resumes,
+    for a in (mode, obey, deviated, resumes):
+        a.setflags(write=False)
+    return RecoveryFlight(traj, tuple(schedules), refs, mode, obey, deviated, resumes,
                           float(rules.appear_time_s), float(err))
 
 

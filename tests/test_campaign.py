@@ -60,7 +60,7 @@ def test_nothing_partial_when_writing_fails(direct_setup, tmp_path):
 
 @pytest.mark.parametrize("argv, fragment", [
     (["--set", "strategic_u", "--dthr-nmi", "1"], "flies no DAA"),  # now a valid set
-    (["--set", "daa_rec1.00nmi"], "not yet: needs the recovery-set DAA"),
+    (["--set", "daa_rec1.00nmi", "--limit", "373681"], "allowed 1..373680"),
     (["--set", "nope"], "unknown scenario set"),
     (["--limit", "0"], "allowed 1..122415"),
     (["--limit", "122416"], "allowed 1..122415"),

@@ -227,7 +227,7 @@ def test_ids_file_and_its_errors(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("argv, fragment", [
-    (["--set", "daa_rec1.00nmi"], "not yet: needs the recovery-set DAA"),
+    (["--set", "daa_rec1.00nmi", "--dthr-nmi", "0.5"], "--dthr-nmi"),
     (["--set", "strategic_u", "--dthr-nmi", "1.0"], "flies no DAA"),
     (["--set", "collab_u", "--executor", "dask"], "needs --scheduler"),
     (["--set", "collab_u", "--scheduler", "tcp://x:1"], "only with --executor dask"),

@@ -229,4 +229,10 @@ def _print_summary(s: dict, written) -> None:
         print(f"  cells        plays: {status}; tracking error max {c['track_error_max_m']:.2f} m"
               f"; contract excess max {c['contract_excess_max_m']:.2f} m (tolerance "
               f"{c['contract_tolerance_m']:g} m)")
+    if "recovery" in s:
+        r = s["recovery"]
+        res = r["resumes"]
+        print(f"  recovery     {r['scenarios_with_a_deviation']} scenarios with a regular off "
+              f"its plan ({r['regulars_deviated']} regulars); resumes by criterion 1/2/3: "
+              f"{res['criterion1']}/{res['criterion2']}/{res['criterion3']}")
     print(f"  wrote        {', '.join(str(p) for p in written)}")
