@@ -372,8 +372,8 @@ def fly_recovery(lattice: HexLattice, schedules: tuple[CellSchedule, ...],
         if s.times[0] != 0.0 or s.stuck:
             raise InputError(f"regular V{i}: its plan must start at t = 0 (got "
                              f"{s.times[0]} s): allowed a strategic plan's schedule")
-        for c in s.cells:
-            lattice.check_cell(c)
+        for cell in s.cells:
+            lattice.check_cell(cell)
     if daa_params is None:
         raise InputError("fly_recovery needs the DAA parameters (daa.kernels.params_array)")
     c = lattice.centroids
