@@ -100,7 +100,8 @@ def test_simulate_bad_input(capsys, tmp_path):
     err = capsys.readouterr().err
     assert code == 2 and "0..122414" in err and len(err.strip().splitlines()) == 1
     code = main(["simulate", "daa", "--scenario", "1", "--set", "strategic_u"])
-    assert code == 2 and "allowed DAA uniform sets" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert code == 2 and "allowed DAA sets" in err and "daa_rec1.00nmi" in err
 
 
 def test_campaign_cli_limit_writes_csv_and_consistent_summary(capsys, tmp_path):

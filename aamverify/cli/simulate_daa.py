@@ -63,7 +63,11 @@ def _fly(model, args):
     )
 
     spec = model.set(args.set)
-    if spec.method == "daa" and spec.family == "recovery":
+    if spec.method != "daa":
+        allowed = [n for n, s in model.sets.items() if s.method == "daa"]
+        raise InputError(f"--set {args.set}: a {spec.method} set: allowed DAA sets "
+                         f"({', '.join(allowed)})")
+    if spec.family == "recovery":
         setup = daa_rec_setup(model, args.set, args.dthr_nmi)
         setup.family.check_id(args.scenario)
         if args.plot:
