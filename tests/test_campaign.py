@@ -60,7 +60,7 @@ def test_nothing_partial_when_writing_fails(direct_setup, tmp_path):
 
 @pytest.mark.parametrize("argv, fragment", [
     (["--set", "strategic_u", "--dthr-nmi", "1"], "flies no DAA"),  # now a valid set
-    (["--set", "daa_rec1.00nmi"], "not yet: needs the recovery-set DAA"),
+    (["--set", "daa_rec1.00nmi", "--limit", "373681"], "allowed 1..373680"),
     (["--set", "nope"], "unknown scenario set"),
     (["--limit", "0"], "allowed 1..122415"),
     (["--limit", "122416"], "allowed 1..122415"),
@@ -100,7 +100,8 @@ def test_simulate_bad_input(capsys, tmp_path):
     err = capsys.readouterr().err
     assert code == 2 and "0..122414" in err and len(err.strip().splitlines()) == 1
     code = main(["simulate", "daa", "--scenario", "1", "--set", "strategic_u"])
-    assert code == 2 and "allowed DAA uniform sets" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert code == 2 and "allowed DAA sets" in err and "daa_rec1.00nmi" in err
 
 
 def test_campaign_cli_limit_writes_csv_and_consistent_summary(capsys, tmp_path):
