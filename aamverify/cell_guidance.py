@@ -6,8 +6,8 @@
   re-checked by the plain-Python checker. Aircraft ``i`` passes the centroid of ``path[k]`` at
   ``k·T``. Representatives' plans are kept for the process (10,310 orbits for the full set).
 - **Collaborative** (``collab_u``, ``collab_rec``): one play of the protocol file's kernel
-  (:func:`aamverify.collaborative.explicit.play`) — the paper's timing: every aircraft departs
-  at t = 0 (``collab_u``), the regulars at t = 0 on their proved strategic plans and the
+  (:func:`aamverify.collaborative.explicit.engine.play`) — the paper's timing: every aircraft
+  departs at t = 0 (``collab_u``), the regulars at t = 0 on their proved strategic plans and the
   intruder appearing at 30 s and retrying every 40 s (``collab_rec``, the *interleaved* phase);
   priorities by the file. An aircraft's ``enter`` event at tick ``t`` puts it at that cell's
   centroid at ``t·T/Q`` (regulars); the intruder's times count from its real appearance time
@@ -22,8 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from aamverify.collaborative import semantics as sem
-from aamverify.collaborative.explicit import Instance, instance, play
+from aamverify.collaborative.explicit import semantics as sem
+from aamverify.collaborative.explicit.engine import play
+from aamverify.collaborative.explicit.instance import Instance, instance
 from aamverify.collaborative.protocol import Protocol
 from aamverify.errors import InputError
 from aamverify.scenarios import RecoveryFamily, Scenario, UniformFamily
@@ -115,7 +116,7 @@ def collaborative_play(protocol: Protocol, family: UniformFamily | RecoveryFamil
     status, events = play(protocol, inst)
     model = protocol.model
     scheds = schedules_of_play(events, inst, scenario, model.cell_time_s,
-                               protocol.timing.ticks_per_cell, model.intruder.appear_time_s,
+                               protocol.ticks.q, model.intruder.appear_time_s,
                                model.intruder.retry_wait_s, status != sem.OK)
     name = "ok" if status == sem.OK else sem.EVENT_NAMES[status]
     return CellPlay(name, inst, events, scheds)

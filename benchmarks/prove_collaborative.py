@@ -26,16 +26,12 @@ from aamverify.collaborative.protocol import load_protocol  # noqa: E402
 
 def _engine(name: str):
     if name == "explicit":
-        from aamverify.collaborative.prove import explicit_engine
+        from aamverify.collaborative.explicit.engine import explicit_engine
 
         return lambda protocol, cfg: explicit_engine(protocol, cfg)[0]
-    if name == "z3":
-        from aamverify.collaborative import z3_engine
+    from aamverify.collaborative.prove import symbolic_engine  # induction, then bounded search
 
-        return lambda protocol, cfg: z3_engine.check(protocol, cfg)
-    from aamverify.collaborative import cpsat_engine
-
-    return lambda protocol, cfg: cpsat_engine.check(protocol, cfg)
+    return lambda protocol, cfg: symbolic_engine(name, protocol, cfg)
 
 
 def main() -> None:
@@ -55,7 +51,7 @@ def main() -> None:
         cfg = configs.build(protocol, set_name)
         setup = time.perf_counter() - t0
         if args.engine == "explicit":  # compile outside the timed runs
-            from aamverify.collaborative.explicit import explore
+            from aamverify.collaborative.explicit.engine import explore
 
             explore(protocol, cfg.missions[:10], cfg.attempts, cfg.is_intruder, cfg.ranks,
                     None if cfg.plans is None else cfg.plans[:10])

@@ -1,4 +1,5 @@
-"""Wall time of the CP-SAT engine on collab_u and collab_rec, safe protocol file (2 workers).
+"""Wall time of the CP-SAT engine (induction, then bounded search) on collab_u and collab_rec,
+safe protocol file (2 workers).
 
     python benchmarks/prove_collaborative_cpsat.py [--limit SECONDS] [--runs K] [--set NAME]
 
@@ -12,9 +13,9 @@ import argparse
 import statistics
 import time
 
-from aamverify.collaborative import cpsat_engine
 from aamverify.collaborative.configs import build
 from aamverify.collaborative.protocol import load_protocol
+from aamverify.collaborative.prove import symbolic_engine
 from aamverify.model import default_models_dir
 
 
@@ -32,8 +33,8 @@ def main() -> None:
         walls = []
         for _ in range(args.runs):
             rows = [0]
-            res = cpsat_engine.check(protocol, configs, args.limit,
-                                     progress=lambda k, rows=rows: rows.__setitem__(0, k))
+            res = symbolic_engine("cpsat", protocol, configs, args.limit,
+                                  progress=lambda k, rows=rows: rows.__setitem__(0, k))
             walls.append(res.wall_s)
         print(f"{name}: {configs.count} configurations x {configs.attempts.shape[0]} timings x "
               f"{configs.ranks.shape[0]} priorities; setup {setup:.1f} s; wall median "

@@ -34,7 +34,7 @@ def main() -> None:
           f"{os.getloadavg()[0]:.2f}")
     for engine in args.engines.split(","):
         try:
-            mod = importlib.import_module(f"aamverify.collaborative.induction_{engine}")
+            mod = importlib.import_module(f"aamverify.collaborative.induction.{engine}_step")
         except ImportError as exc:
             print(f"{engine}: not available ({exc})")
             continue

@@ -1,5 +1,6 @@
-"""Wall time of the Z3 engine on the safe protocol: collab_u (75 timing rows, every
-configuration symbolic per query) and collab_rec (one query per regular triple and row).
+"""Wall time of the Z3 engine (induction, then bounded search) on the safe protocol: collab_u
+(75 timing rows, every configuration symbolic per query) and collab_rec (one query per regular
+triple and row).
 
     python benchmarks/prove_collaborative_z3.py [--limit SECONDS] [--runs N]
     python benchmarks/prove_collaborative_z3.py --cubes K [--row W] [--seed S]
@@ -21,8 +22,9 @@ import statistics
 import time
 
 from aamverify.collaborative import configs as cfg
-from aamverify.collaborative import z3_engine as ze
+from aamverify.collaborative.bounded import z3_engine as ze
 from aamverify.collaborative.protocol import load_protocol
+from aamverify.collaborative.prove import symbolic_engine
 from aamverify.model import default_models_dir
 
 
@@ -47,7 +49,8 @@ def main() -> None:
         walls = []
         for _ in range(args.runs):
             done = [0]
-            res = ze.check(p, c, args.limit, progress=lambda k, d=done: d.__setitem__(0, d[0] + k))
+            res = symbolic_engine("z3", p, c, args.limit,
+                                  progress=lambda k, d=done: d.__setitem__(0, d[0] + k))
             walls.append(res.wall_s)
             print(f"  {res.wall_s:.1f} s  {dict((k, str(v)) for k, v in res.verdicts.items())}  "
                   f"covered {done[0]:,} plays  {res.detail}", flush=True)

@@ -13,11 +13,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from aamverify.cli import main
-from aamverify.collaborative import configs, explicit
-from aamverify.collaborative import semantics as sem
+from aamverify.collaborative import configs
+from aamverify.collaborative.configs import Play
+from aamverify.collaborative.explicit import engine as xe
+from aamverify.collaborative.explicit import instance as xi
+from aamverify.collaborative.explicit import semantics as sem
+from aamverify.collaborative.explicit.engine import KIND_CODES
+from aamverify.collaborative.explicit.trace import read_trace, write_trace
 from aamverify.collaborative.protocol import load_protocol
-from aamverify.collaborative.prove import KINDS, Play, prove, trace_of
-from aamverify.collaborative.trace import read_trace, write_trace
+from aamverify.collaborative.prove import prove, trace_of
 from aamverify.errors import InputError
 from aamverify.scenarios import Mission, Scenario
 
@@ -40,7 +44,7 @@ def safe():
 
 def _play(protocol, missions, offsets=None, ranks=None):
     sc = Scenario(tuple(Mission(o, d) for o, d in missions))
-    return explicit.play(protocol, explicit.instance(protocol, sc, offsets, ranks))
+    return xe.play(protocol, xi.instance(protocol, sc, offsets, ranks))
 
 
 def _holds(log, q):
@@ -85,7 +89,7 @@ def test_blocked_low_priority_aircraft_takes_its_next_best_cell(faithful):
     reserves = [(int(e[1]), int(e[3])) for e in log if e[2] == sem.RESERVE and e[0] == 0]
     first = dict(reserves)
     assert first[0] != first[1]
-    tb = explicit.tables_of(faithful)
+    tb = xi.tables_of(faithful)
     assert tb.distance[9, first[1]] == 1  # still a neighbour of V1's origin
 
 
@@ -107,7 +111,7 @@ def test_a_stuck_aircraft_really_had_every_neighbour_taken(faithful):
                 reserved[int(e[1])] = int(e[3])
             elif e[2] == sem.ENTER:
                 reserved.pop(int(e[1]), None) if reserved.get(int(e[1])) == e[3] else None
-        tb = explicit.tables_of(faithful)
+        tb = xi.tables_of(faithful)
         lattice_nbrs = {int(x) for x in tb.candidates[cell] if x >= 0 and tb.inside[x]}
         taken = {c for a, c in reserved.items() if a != who}
         assert lattice_nbrs <= taken, (sid, tick, lattice_nbrs, taken)
@@ -261,7 +265,7 @@ def test_bad_flags_are_one_clear_error(capsys):
 
 
 def test_kinds_cover_every_violation_once():
-    kinds = [k for ks in KINDS.values() for k in ks]
+    kinds = [k for ks in KIND_CODES.values() for k in ks]
     assert sorted(kinds) == sorted(sem.PROPERTY_OF)
 
 

@@ -14,10 +14,10 @@ from hypothesis import strategies as st
 from ortools.sat.python import cp_model
 
 from aamverify.airspace import HexLattice
-from aamverify.collaborative import cpsat_engine as ce
-from aamverify.collaborative import explicit
-from aamverify.collaborative import semantics as sem
-from aamverify.collaborative.configs import Configs, build
+from aamverify.collaborative.bounded import cpsat_engine as ce
+from aamverify.collaborative.configs import Configs, build, mission_cells, offsets_table
+from aamverify.collaborative.explicit import engine as xe
+from aamverify.collaborative.explicit import semantics as sem
 from aamverify.collaborative.protocol import load_protocol
 from aamverify.scenarios import UniformFamily
 from aamverify.verdict import Verdict
@@ -32,8 +32,8 @@ FEW = settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck
 def small(protocol, n: int) -> Configs:
     """The uniform family of ``n`` aircraft on the protocol's lattice, every weak order."""
     fam = UniformFamily(HexLattice(protocol.model.airspace.radius), n)
-    offs = explicit.offsets_table(protocol, n)
-    return Configs("small", fam, explicit.mission_cells(fam), None, offs[:, :, None],
+    offs = offsets_table(protocol, n)
+    return Configs("small", fam, mission_cells(fam), None, offs[:, :, None],
                    tuple(map(str, offs)), np.zeros(n, dtype=np.int64),
                    protocol.priority_ranks(n)[None, :], "weak orders", "file")
 
@@ -47,7 +47,7 @@ def restrict(configs: Configs, rows, timing=None) -> Configs:
 
 
 def statuses(protocol, configs):
-    return explicit.explore(protocol, configs.missions, configs.attempts, configs.is_intruder,
+    return xe.explore(protocol, configs.missions, configs.attempts, configs.is_intruder,
                             configs.ranks, configs.plans).status
 
 

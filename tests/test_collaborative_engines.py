@@ -11,12 +11,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from aamverify.collaborative import configs, cpsat_engine, z3_engine
-from aamverify.collaborative import semantics as sem
-from aamverify.collaborative.explicit import explore
+from aamverify.collaborative import configs
+from aamverify.collaborative.bounded import cpsat_engine, z3_engine
+from aamverify.collaborative.explicit import semantics as sem
+from aamverify.collaborative.explicit.engine import KIND_CODES, explicit_engine, explore
 from aamverify.collaborative.protocol import load_protocol
-from aamverify.collaborative.prove import KINDS, explicit_engine
-from aamverify.collaborative.result import PROPERTIES
+from aamverify.collaborative.vocabulary import PROPERTIES
 
 #: Minutes per protocol file on the shared 2-core machine: CI runs them, -m "not slow" does not.
 pytestmark = pytest.mark.slow
@@ -57,7 +57,7 @@ def test_three_engines_agree(path):
     explicit, ex = explicit_engine(protocol, cfg)
     expected = {p: explicit.verdicts[p] for p in PROPERTIES}
     if "safe" not in Path(path).stem:
-        assert any(np.isin(ex.status, KINDS[p]).any() for p in PROPERTIES), "slice too easy"
+        assert any(np.isin(ex.status, KIND_CODES[p]).any() for p in PROPERTIES), "slice too easy"
     for engine in (z3_engine, cpsat_engine):
         got = engine.check(protocol, cfg, time_limit_s=300.0)
         assert got.verdicts == expected, (engine.__name__, got.verdicts, expected, got.detail)

@@ -14,9 +14,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from aamverify.collaborative import configs as cfg
-from aamverify.collaborative import explicit
-from aamverify.collaborative import semantics as sem
-from aamverify.collaborative import z3_engine as ze
+from aamverify.collaborative.bounded import z3_engine as ze
+from aamverify.collaborative.explicit import engine as xe
+from aamverify.collaborative.explicit import instance as xi
+from aamverify.collaborative.explicit import semantics as sem
 from aamverify.collaborative.protocol import load_protocol
 from aamverify.scenarios import Mission, Scenario, UniformFamily
 from aamverify.verdict import Verdict
@@ -38,7 +39,7 @@ def one_row(configs, w):
 
 
 def expected(protocol, configs):
-    e = explicit.explore(protocol, configs.missions, configs.attempts, configs.is_intruder,
+    e = xe.explore(protocol, configs.missions, configs.attempts, configs.is_intruder,
                          configs.ranks, configs.plans)
     return {p: Verdict.COUNTEREXAMPLE if np.isin(e.status, k).any() else Verdict.PROVED
             for p, k in ze.KINDS.items()}
@@ -58,9 +59,9 @@ def replay(protocol, configs, wit):
     phase = "interleaved"
     if configs.is_intruder[-1]:
         phase = configs.timing_names[wit["timing"]].split()[-1]
-    inst = explicit.instance(protocol, sc, offsets=offs[:sc.n_aircraft - sc.intruder],
+    inst = xi.instance(protocol, sc, offsets=offs[:sc.n_aircraft - sc.intruder],
                              ranks=configs.ranks[wit["priority"]], plans=plans, phase=phase)
-    status, _ = explicit.play(protocol, inst)
+    status, _ = xe.play(protocol, inst)
     return sem.PROPERTY_OF.get(int(status))
 
 
@@ -86,7 +87,7 @@ def test_two_aircraft_slice_agrees_with_explicit(path):
     c = one_row(cfg.build(p, "collab_u", ids=np.arange(0, 1050, 7)[:120]), 0)
     res = ze.check(p, c, 300)
     assert res.verdicts == expected(p, c)
-    assert "termination: 1 BMC queries" in res.detail  # one query covers the slice
+    assert "termination, legality: 1 BMC queries" in res.detail  # one query covers the slice
 
 
 @functools.cache
@@ -102,7 +103,7 @@ def test_single_configurations_agree_with_the_kernel(s, w, faithful):
     # three aircraft; the faithful protocol's first stuck play is scenario 820 under row 9
     p, built = _built(faithful, w)
     c = cfg.build(p, "collab_u", ids=np.array([s]))
-    status, _ = explicit.play(p, explicit.instance(
+    status, _ = xe.play(p, xi.instance(
         p, c.family.unrank(s), offsets=tuple(int(x) for x in c.attempts[w, :, 0])))
     assert ze.first_violation(p, c, 0, w, 0, built) == status
 

@@ -9,13 +9,14 @@ import dataclasses
 import numpy as np
 import pytest
 
-from aamverify.collaborative import induction_z3
-from aamverify.collaborative import semantics as sem
-from aamverify.collaborative.configs import build
-from aamverify.collaborative.explicit import play
-from aamverify.collaborative.induction import InductionResult, init_violations, termination_parts
+from aamverify.collaborative.configs import Play, build
+from aamverify.collaborative.explicit import semantics as sem
+from aamverify.collaborative.explicit.engine import play
+from aamverify.collaborative.explicit.instance import instance_of
+from aamverify.collaborative.induction import z3_step as induction_z3
+from aamverify.collaborative.induction.invariant import InductionResult, init_violations
 from aamverify.collaborative.protocol import load_protocol
-from aamverify.collaborative.prove import Play, instance_of
+from aamverify.collaborative.prove import termination_parts
 from aamverify.errors import InputError
 from aamverify.model import default_models_dir
 from aamverify.verdict import Verdict

@@ -16,12 +16,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from aamverify.collaborative import explicit
-from aamverify.collaborative import induction_cpsat as ic
-from aamverify.collaborative import semantics as sem
-from aamverify.collaborative.configs import build
+from aamverify.collaborative.configs import Play, build
+from aamverify.collaborative.explicit import engine as xe
+from aamverify.collaborative.explicit import instance as xi
+from aamverify.collaborative.explicit import semantics as sem
+from aamverify.collaborative.explicit.instance import instance_of
+from aamverify.collaborative.induction import cpsat_harness as ich
+from aamverify.collaborative.induction import cpsat_step as ic
 from aamverify.collaborative.protocol import load_protocol
-from aamverify.collaborative.prove import Play, instance_of
+from aamverify.collaborative.vocabulary import TimingView
 from aamverify.errors import InputError
 from aamverify.scenarios import Mission, Scenario
 from aamverify.verdict import Verdict
@@ -77,7 +80,7 @@ def test_no_stuck_needs_w_mission_and_the_exact_pick():
     cell an origin, an aircraft departs a corner whose three neighbours are other regulars'
     filed origins; with the coarse pick, a rescue taken while a free cell exists leaves its
     owner stuck."""
-    tb = explicit.tables_of(SAFE)
+    tb = xi.tables_of(SAFE)
     res = ic.prove_step(SAFE, "no-stuck", N, 60.0)
     assert res.verdict is Verdict.UNKNOWN and res.cti["violation"].startswith("stuck"), res.detail
     who = res.cti["pre"][int(res.cti["decisions"][-1]["decider"][1:])]
@@ -113,7 +116,7 @@ def test_each_mutant_breaks_the_induction_of_its_property(name):
     cti = res.cti
     assert cti["property"] == prop
     text = cti["violation"]
-    tb = explicit.tables_of(MUTANTS[name])
+    tb = xi.tables_of(MUTANTS[name])
     if prop == "legality":
         # W-leg holds before the step, so the step itself moves legally; what breaks is the
         # pend just reserved, and in the way the mutant allows.
@@ -155,25 +158,26 @@ def test_unknown_property_is_one_clear_error():
     with pytest.raises(InputError, match="allowed exclusivity, legality"):
         ic.prove_step(SAFE, "termination")
     with pytest.raises(ValueError, match="induction property 'bogus'"):
-        ic.Checker(SAFE, "bogus", N)
+        ich.Checker(SAFE, "bogus", N)
 
 
 def test_time_scale_is_the_documented_one():
-    sc = ic.time_scale(4, early=True)
+    sc = ic.time_scale(4, TimingView(4, 12, early_release=True))
     assert sc.n_times == 9 and sc.q == 4 * (2 * 9 + 1) and sc.e == sc.q // 2
-    assert sc.bound == 2 * sc.q * 10 and ic.time_scale(4, early=False).e == 0
+    late = ic.time_scale(4, TimingView(4, 12, early_release=False))
+    assert sc.bound == 2 * sc.q * 10 and late.e == 0
 
 
 # --- the encoding held to the kernel ----------------------------------------------------------
 
 @cache
-def _checker(protocol, prop: str, doc_intruder: bool = False, mission=None) -> ic.Checker:
-    return ic.Checker(protocol, prop, N, doc_intruder=doc_intruder, origins=mission,
+def _checker(protocol, prop: str, doc_intruder: bool = False, mission=None) -> ich.Checker:
+    return ich.Checker(protocol, prop, N, doc_intruder=doc_intruder, origins=mission,
                       dests=mission)
 
 
 def _plays(protocol, set_name: str, k: int, seed: int, keep=None, limit: int | None = None
-           ) -> list[list[ic.KernelEvent]]:
+           ) -> list[list[ich.KernelEvent]]:
     """``k`` random configurations of ``set_name`` (collab_rec: all 27 of ``k // 27`` regular
     triples, so that few strategic plans are needed), each under a random timing row
     and a random priority order, played by the kernel and rebuilt from their logs (those
@@ -191,21 +195,21 @@ def _plays(protocol, set_name: str, k: int, seed: int, keep=None, limit: int | N
         play = Play(s, int(rng.integers(cf.attempts.shape[0])),
                     int(rng.integers(cf.ranks.shape[0])))
         inst = instance_of(protocol, cf, play)
-        status, log = explicit.play(protocol, inst)
+        status, log = xe.play(protocol, inst)
         if keep is not None and not keep(status, log):
             continue
         if limit is not None and len(out) >= limit:
             break
-        out.append(ic.kernel_states(inst, log, protocol.timing.ticks_per_cell,
+        out.append(ich.kernel_states(inst, log, protocol.ticks.q,
                                     _checker(protocol, "exclusivity").scale.q))
     return out
 
 
 def _rare(protocol, kind: int, cap: int, sets=(("collab_u", 6_000), ("collab_rec", 300))
-          ) -> list[ic.KernelEvent]:
+          ) -> list[ich.KernelEvent]:
     """Up to ``cap`` events logging ``kind`` (complete ones, unless ``kind`` ends a play), from
     up to ``k`` plays of each ``(set, k)``."""
-    out: list[ic.KernelEvent] = []
+    out: list[ich.KernelEvent] = []
     for seed, (set_name, k) in enumerate(sets, 17):
         for events in _plays(protocol, set_name, k, seed,
                              lambda status, log: bool((log[:, 2] == kind).any()), cap):
@@ -217,7 +221,7 @@ def _rare(protocol, kind: int, cap: int, sets=(("collab_u", 6_000), ("collab_rec
     return out
 
 
-def _sample(events: list[ic.KernelEvent], rng, k: int = 3) -> list[ic.KernelEvent]:
+def _sample(events: list[ich.KernelEvent], rng, k: int = 3) -> list[ich.KernelEvent]:
     """Every complete event with a re-negotiation or a wait, and ``k`` others."""
     done = [e for e in events if e.complete]
     rare = [e for e in done if sem.PREEMPTED in e.kinds or sem.WAIT in e.kinds]
@@ -226,7 +230,7 @@ def _sample(events: list[ic.KernelEvent], rng, k: int = 3) -> list[ic.KernelEven
     return rare + [rest[int(i)] for i in picked]
 
 
-def _shift(a: ic.Aircraft, **kw) -> ic.Aircraft:
+def _shift(a: ich.Aircraft, **kw) -> ich.Aircraft:
     return dataclasses.replace(a, **kw)
 
 
@@ -249,7 +253,7 @@ def test_kernel_states_satisfy_w_and_kernel_events_are_steps(protocol):
     chk = _checker(protocol, "exclusivity")
     nostuck = _checker(protocol, "no-stuck", mission=RING)
     # W-stuck is W of both other properties (the same patterns) and W-depart, W-mission.
-    own = [e.pre for e in nostuck.rescale([ic.KernelEvent(s, s, (), ()) for s in states],
+    own = [e.pre for e in nostuck.rescale([ich.KernelEvent(s, s, (), ()) for s in states],
                                           chk.scale.q)]
     if not nostuck.satisfies(own):  # name the first state outside W-stuck
         bad = next(s for s in own if not nostuck.satisfies([s]))
@@ -281,7 +285,7 @@ def test_kernel_states_satisfy_w_and_kernel_events_are_steps(protocol):
             assert not chk.are_steps([(e.pre, tuple(hover))])
     two = [s for s in states if sum(a.phase == "flying" for a in s) >= 2][:6]
     assert two
-    tb = explicit.tables_of(protocol)
+    tb = xi.tables_of(protocol)
     for s in two:
         i, j = [k for k, a in enumerate(s) if a.phase == "flying"][:2]
         clash = list(s)
@@ -326,8 +330,8 @@ def test_the_documents_w_intruder_fails_at_the_aligned_start_of_collab_rec():
     cf = build(SAFE, "collab_rec", "file", ids=np.array([0]))
     aligned = cf.timing_names.index("intruder aligned")
     inst = instance_of(SAFE, cf, Play(0, aligned, 0))
-    _, log = explicit.play(SAFE, inst)
-    start = ic.kernel_states(inst, log, 4, _checker(SAFE, "exclusivity").scale.q)[0].pre
+    _, log = xe.play(SAFE, inst)
+    start = ich.kernel_states(inst, log, 4, _checker(SAFE, "exclusivity").scale.q)[0].pre
     assert _checker(SAFE, "exclusivity").satisfies([start])
     assert not _checker(SAFE, "exclusivity", doc_intruder=True).satisfies([start])
 
@@ -339,16 +343,16 @@ def test_an_intruder_waits_for_an_entry_cell_that_is_only_reserved():
     the intruder's cell, and the model's monitor says so."""
     sc = Scenario((Mission(7, 9), Mission(8, 7)), intruder=True)
     for protocol in (SAFE, MUTANTS["intruder-no-wait"]):
-        chk = ic.Checker(protocol, "exclusivity", 2, batch=1)
-        inst = explicit.instance(protocol, sc, (0,), None, None, "interleaved")
-        status, log = explicit.play(protocol, inst)
-        events = ic.kernel_states(inst, log, 4, chk.scale.q)
+        chk = ich.Checker(protocol, "exclusivity", 2, batch=1)
+        inst = xi.instance(protocol, sc, (0,), None, None, "interleaved")
+        status, log = xe.play(protocol, inst)
+        events = ich.kernel_states(inst, log, 4, chk.scale.q)
         done = [e for e in events if e.complete]
         assert chk.are_steps([(e.pre, e.post, e.picks) for e in done])
         if protocol is SAFE:
             assert status == sem.OK
             wait = next(e for e in events if sem.WAIT in e.kinds)
-            tb = explicit.tables_of(protocol)
+            tb = xi.tables_of(protocol)
             for x in tb.candidates[8]:
                 if x < 0 or not tb.inside[x]:
                     continue
@@ -365,7 +369,7 @@ def test_the_exact_step_rejects_a_rescue_while_a_cell_is_free():
     peer has reserved (a rescue) completes in the coarse step but not in the exact one."""
     chk = _checker(SAFE, "exclusivity")
     exact = _checker(SAFE, "no-stuck", mission=RING)
-    tb = explicit.tables_of(SAFE)
+    tb = xi.tables_of(SAFE)
     for events in _plays(SAFE, "collab_u", 25 * SCALE, 11):
         for e in events:
             if not e.complete or not e.picks or sem.PREEMPTED in e.kinds:

@@ -14,11 +14,12 @@ import pytest
 from aamverify.cli import main
 from aamverify.collaborative import crosscheck as cc
 from aamverify.collaborative import prove as prove_mod
-from aamverify.collaborative import reference as ref
 from aamverify.collaborative.configs import build
 from aamverify.collaborative.protocol import load_protocol
-from aamverify.collaborative.result import PROPERTIES, EngineResult
+from aamverify.collaborative.reference import interpreter as ref
+from aamverify.collaborative.result import EngineResult
 from aamverify.collaborative.rule import rule
+from aamverify.collaborative.vocabulary import PROPERTIES
 from aamverify.verdict import Verdict
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -95,9 +96,11 @@ def test_reference_agrees_with_the_kernel_on_a_larger_sample(path):
 
 
 def test_the_two_interpreters_are_independent():
-    """The reference imports neither the kernel nor the engines built on it."""
-    text = (ROOT / "aamverify" / "collaborative" / "reference.py").read_text()
-    imports = [ln for ln in text.splitlines() if ln.startswith(("import ", "from "))]
+    """The reference imports neither the kernel nor the engines built on it (the layering of
+    every proof method is tests/test_collaborative_layers.py's)."""
+    folder = ROOT / "aamverify" / "collaborative" / "reference"
+    imports = [ln for f in sorted(folder.glob("*.py")) for ln in f.read_text().splitlines()
+               if ln.startswith(("import ", "from "))]
     assert not [ln for ln in imports
                 if any(m in ln for m in ("semantics", "explicit", "numba", "trace", "prove"))]
     assert any("aamverify.airspace" in ln for ln in imports)
@@ -228,10 +231,13 @@ def small_set(monkeypatch):
                         lambda protocol, configs: (_res("explicit", parts=full), None))
 
 
-def _forced(engine, verdict, parts):
-    def check(protocol, configs, *args, **kwargs):
-        return _res(engine, verdict, parts=parts)
-    return check
+def _force(monkeypatch, **answers):
+    """Replace the Z3 and CP-SAT engines (induction and bounded search together) by fixed
+    answers: ``z3=(verdict, parts)``, ``cpsat=(verdict, parts)``."""
+    def symbolic(solver, protocol, configs, *args, **kwargs):
+        verdict, parts = answers[solver]
+        return _res(solver, verdict, parts=parts)
+    monkeypatch.setattr(prove_mod, "symbolic_engine", symbolic)
 
 
 def _prove(capsys, *extra):
@@ -248,11 +254,8 @@ def test_prove_one_engine_alone_is_unknown_exit_3(small_set, capsys):
 
 
 def test_prove_all_engines_agreeing_is_proved_exit_0(small_set, monkeypatch, capsys):
-    from aamverify.collaborative import cpsat_engine, z3_engine
-
     parts = {"no-stuck": Verdict.PROVED}
-    monkeypatch.setattr(z3_engine, "check", _forced("z3", Verdict.PROVED, parts))
-    monkeypatch.setattr(cpsat_engine, "check", _forced("cpsat", Verdict.PROVED, parts))
+    _force(monkeypatch, z3=(Verdict.PROVED, parts), cpsat=(Verdict.PROVED, parts))
     code, out = _prove(capsys, "--engine", "all")
     assert code == 0, out
     assert out.splitlines()[0].endswith("PROVED")
@@ -260,12 +263,8 @@ def test_prove_all_engines_agreeing_is_proved_exit_0(small_set, monkeypatch, cap
 
 
 def test_prove_a_contradiction_exits_4(small_set, monkeypatch, capsys):
-    from aamverify.collaborative import cpsat_engine, z3_engine
-
-    monkeypatch.setattr(z3_engine, "check",
-                        _forced("z3", Verdict.COUNTEREXAMPLE, {"no-stuck": Verdict.PROVED}))
-    monkeypatch.setattr(cpsat_engine, "check",
-                        _forced("cpsat", Verdict.PROVED, {"no-stuck": Verdict.PROVED}))
+    _force(monkeypatch, z3=(Verdict.COUNTEREXAMPLE, {"no-stuck": Verdict.PROVED}),
+           cpsat=(Verdict.PROVED, {"no-stuck": Verdict.PROVED}))
     # z3 alone, with no replayable witness: an unconfirmed counterexample is one decision
     code, out = _prove(capsys, "--engine", "z3")
     assert code == 3 and "UNKNOWN" in out.splitlines()[0]

@@ -107,8 +107,8 @@ def _parse_list(text: str, flag: str, kind=float) -> list:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from aamverify.collaborative.configs import one_configuration
-    from aamverify.collaborative.trace import (
+    from aamverify.collaborative.explicit.instance import one_configuration
+    from aamverify.collaborative.explicit.trace import (
         load_trace,
         make_trace,
         recorded_differences,
@@ -165,12 +165,12 @@ def _fly_trace(args: argparse.Namespace, protocol, scenario, trace) -> dict:
     from aamverify.campaign import campaign_setup
     from aamverify.cell_guidance import schedules_of_play
     from aamverify.cli.simulate_cells import flight_report, plot_flight
-    from aamverify.collaborative import semantics as sem
+    from aamverify.collaborative.explicit import semantics as sem
 
     model = protocol.model
     setup = campaign_setup(model, args.set, protocol_file=protocol.source)
     schedules = schedules_of_play(trace.events, trace.instance, scenario, model.cell_time_s,
-                                  protocol.timing.ticks_per_cell, model.intruder.appear_time_s,
+                                  protocol.ticks.q, model.intruder.appear_time_s,
                                   model.intruder.retry_wait_s, trace.status != sem.OK)
     data, flown = flight_report(setup, args.scenario, schedules)
     data["status"] = "ok" if trace.status == sem.OK else sem.EVENT_NAMES[trace.status]

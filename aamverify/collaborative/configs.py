@@ -9,21 +9,23 @@ t = 0, and the intruder (lowest priority, last) tries to enter on the retry sche
 from __future__ import annotations
 
 import itertools
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from aamverify.collaborative.explicit import Instance, mission_cells, offsets_table
 from aamverify.collaborative.protocol import Protocol
 from aamverify.collaborative.timing import (
     describe_intruder,
     describe_uniform,
     intruder_attempts,
+    uniform_offsets,
 )
 from aamverify.errors import InputError
-from aamverify.scenarios import RecoveryFamily, Scenario, UniformFamily, family_of
+from aamverify.scenarios import RecoveryFamily, UniformFamily, family_of
 from aamverify.verdict import Verdict
+
+__all__ = ["Configs", "Play", "build", "mission_cells", "offsets_table", "priority_table",
+           "strategic_plans"]
 
 
 @dataclass(frozen=True)
@@ -50,6 +52,26 @@ class Configs:
                 "timings": int(self.attempts.shape[0]), "timing_family": self.timing,
                 "priority_orders": int(self.ranks.shape[0]), "priorities": self.priorities,
                 "plays": int(self.count * self.attempts.shape[0] * self.ranks.shape[0])}
+
+
+@dataclass(frozen=True)
+class Play:
+    """One (configuration, timing row, priority row) of a set."""
+
+    config: int
+    timing: int
+    priority: int
+
+
+def mission_cells(family, ids: np.ndarray | None = None) -> np.ndarray:
+    """(S, n, 2) origin and destination cells of a uniform family's scenarios."""
+    table = np.array([(m.origin, m.destination) for m in family.missions], dtype=np.int64)
+    return table[family.mission_array(ids)]
+
+
+def offsets_table(protocol: Protocol, n: int) -> np.ndarray:
+    """(W, n) departure ticks of the uniform family's timing rows."""
+    return np.array(uniform_offsets(protocol.timing.uniform_offsets, n), dtype=np.int64)
 
 
 def priority_table(protocol: Protocol, n: int, which: str) -> np.ndarray:
@@ -102,9 +124,9 @@ def build(protocol: Protocol, set_name: str, priorities: str = "file",
     length = triple_plans.shape[2]
     plans = np.full((len(sel), n, length), -1, dtype=np.int64)
     plans[:, :n - 1, :] = triple_plans[inverse]
-    intr, q = model.intruder, protocol.timing.ticks_per_cell
-    schedules = [intruder_attempts(intr.appear_time_s, intr.retry_wait_s, model.cell_time_s, q,
-                                   ph, protocol.rules.horizon_cells)
+    intr, t = model.intruder, protocol.ticks
+    schedules = [intruder_attempts(intr.appear_time_s, intr.retry_wait_s, model.cell_time_s, t.q,
+                                   ph, t.horizon_cells)
                  for ph in protocol.timing.intruder_phases]
     width = max(len(s) for s in schedules)
     attempts = np.full((len(schedules), n, width), -1, dtype=np.int64)
@@ -148,55 +170,3 @@ def _plan_triples(regular: UniformFamily, triple_ids: np.ndarray) -> np.ndarray:
         for i, path in enumerate(by_id[tid]):
             out[row, i, :len(path)] = path
     return out
-
-
-def one_configuration(protocol: Protocol, set_name: str, scenario_id: int,
-                      offsets_s: Sequence[float] | None = None,
-                      order: Sequence[int] | None = None,
-                      phase: str = "interleaved") -> tuple[Scenario, Instance]:
-    """The scenario and kernel instance of one configuration of a Collaborative set.
-
-    ``offsets_s``: each regular aircraft's departure offset in seconds, in ``[0, T)`` (default:
-    all 0); only their weak order matters (``timing.py``), so that is what is played.
-    ``order``: the priority order, highest first, a permutation of the aircraft ids (default:
-    the protocol file's). In ``collab_rec`` the regulars fly their proved strategic plans.
-    """
-    from aamverify.collaborative.explicit import instance
-    from aamverify.collaborative.timing import weak_orders
-    from aamverify.strategic.prove import plan_scenario
-
-    model = protocol.model
-    spec = model.set(set_name)
-    if spec.method != "collaborative":
-        allowed = [n for n, s in model.sets.items() if s.method == "collaborative"]
-        raise InputError(f"set {set_name}: a {spec.method} set: allowed {', '.join(allowed)}")
-    family = family_of(model, set_name)
-    scenario = family.unrank(family.check_id(scenario_id))
-    n = scenario.n_aircraft
-    regular = n - (1 if scenario.intruder else 0)
-    offsets = None
-    if offsets_s is not None:
-        cell = model.cell_time_s
-        if len(offsets_s) != regular or not all(0 <= s < cell for s in offsets_s):
-            shown = ",".join(f"{s:g}" for s in offsets_s)
-            raise InputError(f"offsets {shown}: allowed {regular} offsets in seconds, each in "
-                             f"[0, {cell:.3f}) (one cell time)")
-        distinct = sorted(set(offsets_s))
-        offsets = tuple(distinct.index(s) for s in offsets_s)
-        assert offsets in weak_orders(regular)
-    ranks = None
-    if order is not None:
-        if sorted(order) != list(range(n)):
-            shown = ",".join(str(a) for a in order)
-            raise InputError(f"priority {shown}: allowed a permutation of 0..{n - 1}")
-        ranks = [0] * n
-        for rank, a in enumerate(order):
-            ranks[a] = rank
-    plans = None
-    if scenario.intruder:
-        outcome = plan_scenario(family.lattice, Scenario(scenario.missions[:-1]))
-        if outcome.verdict != Verdict.PROVED or outcome.plan is None:
-            raise InputError(f"no proved strategic plan for the regular aircraft: "
-                             f"{outcome.verdict}")
-        plans = outcome.plan.paths
-    return scenario, instance(protocol, scenario, offsets, ranks, plans, phase)

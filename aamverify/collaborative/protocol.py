@@ -9,11 +9,12 @@ naming the file, the key, the value and what is allowed.
 from __future__ import annotations
 
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from aamverify.collaborative.vocabulary import TimingView
 from aamverify.errors import InputError
 from aamverify.model import Model, _build, _rule, default_models_dir, load_model
 
@@ -64,6 +65,13 @@ class Protocol:
     model: Model
     source: str
     description: str = ""
+    #: the tick view of time (Q, H, E), derived once from ``rules`` and ``timing``
+    ticks: TimingView = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "ticks", TimingView(self.timing.ticks_per_cell,
+                                                     self.rules.horizon_cells,
+                                                     self.rules.release == "early"))
 
     @property
     def name(self) -> str:

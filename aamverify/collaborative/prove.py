@@ -1,47 +1,53 @@
 """``prove collaborative``: run the engines over a set, compare them, export counterexamples.
 
-The explicit engine plays every (configuration, timing, priority order); the Z3 and CP-SAT
-engines decide the same properties symbolically; the reference interpreter plays every play
-again, independently of the kernel. The verdict follows the rule of :mod:`.rule`: every part of
-every property decided by at least two engines, none contradicting — a disagreement is itself a
-finding (reported, and a distinct exit code), never hidden, and a part that only one engine
-decides is UNKNOWN. Counterexamples of the other engines are replayed by the reference
-interpreter, so a real one is confirmed by two engines even when the reference did not run over
-the whole set.
+This module sits above the four proof methods (each a subpackage that imports no other) and
+combines them: the explicit engine plays every (configuration, timing, priority order); each of
+Z3 and CP-SAT decides exclusivity, legality and (over a whole set) no-stuck by induction and the
+rest by bounded search, the one engine result per solver being the two combined here; the
+reference interpreter plays every play again, independently of the kernel. The verdict follows
+the rule of :mod:`.rule`: every part of every property decided by at least two engines, none
+contradicting — a disagreement is itself a finding (reported, and a distinct exit code), never
+hidden, and a part that only one engine decides is UNKNOWN. Counterexamples of the other
+engines are replayed by the reference interpreter, so a real one is confirmed by two engines
+even when the reference did not run over the whole set.
 """
 
 from __future__ import annotations
 
+import importlib
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from aamverify.collaborative import semantics as sem
-from aamverify.collaborative.configs import Configs, build
-from aamverify.collaborative.explicit import Exploration, explore, initial_headings, tables_of
-from aamverify.collaborative.explicit import Instance as _Instance
+from aamverify.collaborative.configs import Configs, Play, build
+from aamverify.collaborative.explicit.engine import (
+    KIND_CODES,
+    Exploration,
+    explicit_engine,
+    exploration_summary,
+)
+from aamverify.collaborative.explicit.instance import instance_of
+from aamverify.collaborative.explicit.trace import Trace, make_trace, write_trace
+from aamverify.collaborative.induction.invariant import InductionResult, by_induction
 from aamverify.collaborative.protocol import Protocol
-from aamverify.collaborative.result import PROPERTIES, STATEMENTS, EngineResult
-from aamverify.collaborative.rule import PARTS, Ruling, rule
-from aamverify.collaborative.rule import STATEMENTS as PART_STATEMENTS
-from aamverify.collaborative.trace import Trace, make_trace, write_trace
+from aamverify.collaborative.reference.engine import reference_engine, replay_counterexamples
+from aamverify.collaborative.result import EngineResult
+from aamverify.collaborative.rule import Ruling, rule
+from aamverify.collaborative.vocabulary import PART_STATEMENTS, PARTS, PROPERTIES, STATEMENTS
+from aamverify.errors import InputError
 from aamverify.verdict import Verdict
 
+__all__ = ["ENGINES", "CollaborativeReport", "Play", "prove", "smallest_counterexamples",
+           "symbolic_engine", "termination_parts", "trace_of"]
+
 ENGINES = ("explicit", "z3", "cpsat", "reference")
-KINDS = {prop: tuple(k for k, v in sem.PROPERTY_OF.items() if v == prop) for prop in PROPERTIES}
-#: the violation kinds of termination's two parts
-PART_KINDS = {"no-stuck": ("stuck",), "arrival": ("late",)}
-
-
-@dataclass(frozen=True)
-class Play:
-    """One (configuration, timing row, priority row) of a set."""
-
-    config: int
-    timing: int
-    priority: int
+#: The bounded search of each solver (its module, imported when used: Z3 and OR-Tools load
+#: slowly).
+BOUNDED = {"z3": "aamverify.collaborative.bounded.z3_engine",
+           "cpsat": "aamverify.collaborative.bounded.cpsat_engine"}
 
 
 @dataclass(frozen=True)
@@ -79,15 +85,14 @@ class CollaborativeReport:
         return self.ruling.verdict
 
     def summary(self) -> dict:
-        h = self.protocol.rules.horizon_cells
+        h = self.protocol.ticks.horizon_cells
         ruling = self.ruling
         out = {
             "protocol": self.protocol.name, "protocol_file": self.protocol.source,
             "set": self.configs.set_name, "verdict": str(self.verdict),
             "engines_agree": self.agree, "undecided_by": self.undecided(),
             "coverage": {**self.configs.coverage(),
-                         "horizon": f"H = {h} cell times "
-                                    f"({h * self.protocol.timing.ticks_per_cell} ticks)"},
+                         "horizon": f"H = {h} cell times ({self.protocol.ticks.h} ticks)"},
             "rule": "every part of every property decided by at least two independent "
                     "engines, none contradicting; a part only one engine decides is UNKNOWN",
             "properties": {p: {"statement": STATEMENTS[p], "verdict": str(ruling.properties[p]),
@@ -114,129 +119,41 @@ class CollaborativeReport:
         return out
 
 
-def exploration_summary(ex: Exploration, configs: Configs) -> dict:
-    """Counts by outcome and the cost of the plays that completed."""
-    st = ex.status
-    outcomes = {}
-    for k in np.unique(st):
-        name = "ok" if k == sem.OK else sem.EVENT_NAMES[int(k)]
-        outcomes[name] = {"plays": int((st == k).sum()),
-                          "configurations": int((st == k).any(axis=(1, 2)).sum())}
-    ok = st == sem.OK
-    n = configs.missions.shape[1]
-    cost = {}
-    if ok.any():
-        cost = {"mean_extra_cells_per_aircraft": round(float(ex.extra_cells[ok].mean()) / n, 4),
-                "worst_extra_cells_one_aircraft": int(ex.worst_cells[ok].max()),
-                "completed_plays": int(ok.sum())}
-    return {"outcomes": outcomes, "cost": cost}
+def termination_parts(induction: dict[str, InductionResult], termination: Verdict
+                      ) -> dict[str, Verdict]:
+    """Termination's two parts as one solver decided them: "no-stuck" by induction and, once
+    that is proved (so the bounded search can only find someone late), "arrival" within H by
+    the bounded search."""
+    if "no-stuck" not in induction:
+        return {}
+    parts = {"no-stuck": induction["no-stuck"].verdict}
+    if parts["no-stuck"] == Verdict.PROVED:
+        parts["arrival"] = termination
+    return parts
 
 
-def explicit_engine(protocol: Protocol, configs: Configs) -> tuple[EngineResult, Exploration]:
+def symbolic_engine(solver: str, protocol: Protocol, configs: Configs,
+                    time_limit_s: float = 600.0, progress: Callable[[int], None] | None = None,
+                    no_stuck: bool = False) -> EngineResult:
+    """One solver's ("z3" or "cpsat") answer over a set: exclusivity and legality (and with
+    ``no_stuck`` the deadlock part of termination, minutes) by induction where the step is
+    inductive and the set's initial states are in W; every property the induction did not
+    prove by bounded search to H, in the time left of ``time_limit_s``."""
     start = time.perf_counter()
-    ex = explore(protocol, configs.missions, configs.attempts, configs.is_intruder,
-                 configs.ranks, configs.plans)
-    verdicts, witnesses = {}, {}
-    for prop in PROPERTIES:
-        hits = np.argwhere(np.isin(ex.status, KINDS[prop]))
-        if len(hits):
-            s, w, r = (int(x) for x in hits[0])
-            verdicts[prop] = Verdict.COUNTEREXAMPLE
-            witnesses[prop] = {"missions": configs.missions[s].tolist(), "timing": w,
-                               "priority": r, "config": s}
-        else:
-            verdicts[prop] = Verdict.PROVED
-            witnesses[prop] = None
-    detail = (f"played all {configs.coverage()['plays']:,} (configuration, timing, priority) "
-              "combinations to the end")
-    codes = {name: sem.EVENT_NAMES.index(name) for kinds in PART_KINDS.values() for name in kinds}
-    parts = {part: Verdict.COUNTEREXAMPLE
-             if np.isin(ex.status, [codes[k] for k in kinds]).any() else Verdict.PROVED
-             for part, kinds in PART_KINDS.items()}
-    return (EngineResult("explicit", verdicts, witnesses, int(ex.status.size),
-                         time.perf_counter() - start, detail, parts), ex)
-
-
-def _decisions(kinds: set[str]) -> tuple[dict[str, Verdict], dict[str, Verdict]]:
-    """Property and part verdicts of an engine that saw the violation ``kinds``."""
-    from aamverify.collaborative.reference import VIOLATIONS
-
-    props = {p: Verdict.COUNTEREXAMPLE if any(VIOLATIONS.get(k) == p for k in kinds)
-             else Verdict.PROVED for p in PROPERTIES}
-    parts = {part: Verdict.COUNTEREXAMPLE if kinds & set(ks) else Verdict.PROVED
-             for part, ks in PART_KINDS.items()}
-    return props, parts
-
-
-def reference_engine(protocol: Protocol, configs: Configs, workers: int = 1,
-                     progress=None) -> EngineResult:
-    """The reference interpreter over every play of the set (no kernel involved)."""
-    from aamverify.collaborative.crosscheck import crosscheck
-
-    check = crosscheck(protocol, configs, compare=False, workers=workers, progress=progress)
-    kinds = set(check.outcomes) - {"ok"}
-    verdicts, parts = _decisions(kinds)
-    witnesses: dict[str, dict | None] = dict.fromkeys(PROPERTIES)
-    for kind, (s, w, r) in sorted(check.first_of.items()):
-        prop = _property_of(kind)
-        if prop is not None and witnesses[prop] is None:
-            witnesses[prop] = {"missions": configs.missions[s].tolist(), "timing": w,
-                               "priority": r, "config": s}
-    detail = (f"the plain-Python reference interpreter played all {check.plays:,} plays to the "
-              f"end on {workers} worker(s): "
-              + ", ".join(f"{k} {v:,}" for k, v in sorted(check.outcomes.items())))
-    return EngineResult("reference", verdicts, witnesses, check.plays, check.wall_s, detail,
-                        parts)
-
-
-def _property_of(kind: str) -> str | None:
-    from aamverify.collaborative.reference import VIOLATIONS
-
-    return VIOLATIONS.get(kind)
-
-
-def replay_counterexamples(protocol: Protocol, configs: Configs,
-                           plays: dict[str, list[Play]]) -> EngineResult:
-    """The reference interpreter on the other engines' counterexample plays only: a part it
-    reproduces is a COUNTEREXAMPLE decided by a second engine; everything else it leaves
-    UNKNOWN (it did not run over the set)."""
-    from aamverify.collaborative import reference as ref
-    from aamverify.collaborative.crosscheck import setup_of
-
-    start = time.perf_counter()
-    rules = ref.rules_of(protocol)
-    kinds: set[str] = set()
-    witnesses: dict[str, dict | None] = dict.fromkeys(PROPERTIES)
-    tried = 0
-    for prop, found in plays.items():
-        for pl in found:
-            if pl.config < 0:
-                continue
-            tried += 1
-            status = ref.play(rules, setup_of(configs, pl.config, pl.timing, pl.priority)).status
-            if _property_of(status) == prop:
-                kinds.add(status)
-                witnesses[prop] = witnesses[prop] or {
-                    "missions": configs.missions[pl.config].tolist(), "timing": pl.timing,
-                    "priority": pl.priority, "config": pl.config}
-    props, parts = _decisions(kinds)
-    verdicts = {p: v if v == Verdict.COUNTEREXAMPLE else Verdict.UNKNOWN for p, v in props.items()}
-    parts = {p: v if v == Verdict.COUNTEREXAMPLE else Verdict.UNKNOWN for p, v in parts.items()}
-    detail = (f"not run over the set; replayed {tried} counterexample play(s) of the other "
-              f"engines, reproducing {', '.join(sorted(kinds)) or 'none'}")
-    return EngineResult("reference", verdicts, witnesses, tried, time.perf_counter() - start,
-                        detail, parts)
-
-
-def instance_of(protocol: Protocol, configs: Configs, play: Play) -> _Instance:
-    """The kernel instance of one play of a set."""
-    origin = configs.missions[play.config, :, 0].copy()
-    dest = configs.missions[play.config, :, 1].copy()
-    plan = (configs.plans[play.config].copy() if configs.plans is not None
-            else np.full((len(origin), 1), -1, dtype=np.int64))
-    return _Instance(origin, dest, initial_headings(tables_of(protocol), origin, dest),
-                     configs.ranks[play.priority].copy(), configs.attempts[play.timing].copy(),
-                     configs.is_intruder.copy(), plan)
+    induction = by_induction(solver, protocol, configs, time_limit_s,
+                             ("exclusivity", "legality") + (("no-stuck",) if no_stuck else ()))
+    inductive = {p for p, r in induction.items() if r.verdict == Verdict.PROVED}
+    search = importlib.import_module(BOUNDED[solver]).check(
+        protocol, configs, time_limit_s - (time.perf_counter() - start), progress,
+        skip=inductive)
+    verdicts = {p: Verdict.PROVED if p in inductive else search.verdicts[p]
+                for p in PROPERTIES}
+    witnesses = {p: search.witnesses.get(p) for p in PROPERTIES}
+    detail = "; ".join([f"{p}: {r.detail}" for p, r in induction.items()]
+                       + ([search.detail] if search.detail else []))
+    queries = search.queries + sum(r.queries for r in induction.values())
+    return EngineResult(solver, verdicts, witnesses, queries, time.perf_counter() - start,
+                        detail, termination_parts(induction, verdicts["termination"]))
 
 
 def scenario_id(configs: Configs, index: int, ids: np.ndarray | None) -> int:
@@ -253,7 +170,7 @@ def smallest_counterexamples(protocol: Protocol, configs: Configs, ex: Explorati
                              k: int = 3, scan: int = 400) -> list[Play]:
     """Up to ``k`` violating plays of ``prop``, of different configurations, with the shortest
     traces (earliest violation), chosen among the first ``scan`` violating plays in id order."""
-    hits = np.argwhere(np.isin(ex.status, KINDS[prop]))[:scan]
+    hits = np.argwhere(np.isin(ex.status, KIND_CODES[prop]))[:scan]
     scored = []
     for s, w, r in hits:
         play = Play(int(s), int(w), int(r))
@@ -287,22 +204,17 @@ def prove(protocol: Protocol, set_name: str, engines: tuple[str, ...] = ("explic
             else:
                 with reference_bar(configs.coverage()["plays"]) as bar:
                     res = reference_engine(protocol, configs, workers, bar.update)
-        elif engine == "z3":
-            from aamverify.collaborative import z3_engine
-
-            res = z3_engine.check(protocol, configs, time_limit_s, progress,
+        elif engine in BOUNDED:
+            res = symbolic_engine(engine, protocol, configs, time_limit_s, progress,
                                   no_stuck=ids is None)
         else:
-            from aamverify.collaborative import cpsat_engine
-
-            res = cpsat_engine.check(protocol, configs, time_limit_s, progress,
-                                     no_stuck=ids is None)
+            raise InputError(f"engine {engine!r}: allowed {', '.join(ENGINES)}")
         results.append(res)
     counterexamples: dict[str, list[Play]] = {}
     exported: dict[str, list[str]] = {}
     for prop in PROPERTIES:
         plays: list[Play] = []
-        if ex is not None and np.isin(ex.status, KINDS[prop]).any():
+        if ex is not None and np.isin(ex.status, KIND_CODES[prop]).any():
             plays = smallest_counterexamples(protocol, configs, ex, prop)
         else:
             for r in results:

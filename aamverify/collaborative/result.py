@@ -1,5 +1,6 @@
 """What an engine answers about a set: a verdict per property, with a witness for each
-counterexample. Shared by the explicit, Z3 and CP-SAT engines so that they compare directly."""
+counterexample. Shared by every proof method so that their answers compare directly (the
+properties are the vocabulary's)."""
 
 from __future__ import annotations
 
@@ -7,16 +8,7 @@ from dataclasses import dataclass, field
 
 from aamverify.verdict import Verdict
 
-PROPERTIES = ("exclusivity", "termination", "legality")
-STATEMENTS = {
-    "exclusivity": "no cell is held by two aircraft over overlapping intervals, and no edge is "
-                   "crossed by two aircraft in opposite directions at the same instant",
-    "termination": "every aircraft reaches its destination within H cell times of its first "
-                   "entry attempt; no aircraft is ever left without a legal next cell (no "
-                   "deadlock, no livelock, no stuck state)",
-    "legality": "every move is to a neighbouring cell inside the airspace (a fixed-wing aircraft "
-                "neither hovers, jumps nor leaves the lattice)",
-}
+__all__ = ["EngineResult"]
 
 
 @dataclass(frozen=True)

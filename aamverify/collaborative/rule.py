@@ -14,21 +14,16 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from aamverify.collaborative.result import PROPERTIES, EngineResult
+from aamverify.collaborative.result import EngineResult
+from aamverify.collaborative.vocabulary import PARTS, PROPERTIES
 from aamverify.verdict import Verdict
 
-__all__ = ["EXPECTED", "MIN_ENGINES", "PARTS", "PartVerdict", "Ruling", "engine_part", "rule"]
+__all__ = ["EXPECTED", "MIN_ENGINES", "PartVerdict", "Ruling", "engine_part", "rule"]
 
-#: The parts of each property, each decided on its own.
-PARTS = {"exclusivity": ("exclusivity",), "termination": ("no-stuck", "arrival"),
-         "legality": ("legality",)}
 #: The engines expected to decide each part (named when one is missing).
 EXPECTED = {"exclusivity": ("explicit", "z3", "cpsat"), "legality": ("explicit", "z3", "cpsat"),
             "no-stuck": ("explicit", "z3", "cpsat"), "arrival": ("explicit", "reference")}
 MIN_ENGINES = 2
-STATEMENTS = {"no-stuck": "no aircraft is ever left without a legal next cell (no deadlock)",
-              "arrival": "every aircraft arrives within H cell times of its first entry attempt "
-                         "(no livelock)"}
 
 
 def engine_part(result: EngineResult, part: str) -> Verdict:

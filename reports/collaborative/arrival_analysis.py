@@ -12,10 +12,10 @@ Plays the safe protocol on N random collab_u configurations under all 75 timing 
 2. the change of the summed distance of all aircraft over each global cell time: the obvious
    ranking function (sum of distances) does not decrease every cell time;
 3. the distinct states between two events (the induction encodings' state as
-   :func:`~aamverify.collaborative.induction_cpsat.kernel_states` rebuilds it from a kernel log:
-   times relative to the event, departure time included) against their visits, at doubling
-   sample sizes: if they grow linearly, the reachable set is too large to hand to a solver as an
-   inductive certificate.
+   :func:`~aamverify.collaborative.induction.cpsat_harness.kernel_states` rebuilds it from a
+   kernel log: times relative to the event, departure time included) against their visits, at
+   doubling sample sizes: if they grow linearly, the reachable set is too large to hand to a
+   solver as an inductive certificate.
 
 See "Arrival within H" in docs/protocols/collaborative.md.
 """
@@ -34,9 +34,11 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 from aamverify.collaborative import configs  # noqa: E402
-from aamverify.collaborative import explicit as ex  # noqa: E402
-from aamverify.collaborative import semantics as sem  # noqa: E402
-from aamverify.collaborative.induction_cpsat import kernel_states  # noqa: E402
+from aamverify.collaborative.explicit import semantics as sem  # noqa: E402
+from aamverify.collaborative.explicit.engine import play  # noqa: E402
+from aamverify.collaborative.explicit.instance import Instance, tables_of  # noqa: E402
+from aamverify.collaborative.induction.cpsat_harness import kernel_states  # noqa: E402
+from aamverify.collaborative.lattice import bearing_table  # noqa: E402
 from aamverify.collaborative.protocol import load_protocol  # noqa: E402
 
 
@@ -47,9 +49,9 @@ def main() -> None:
     args = ap.parse_args()
     p = load_protocol(ROOT / "models" / "collaborative-safe.toml")
     c = configs.build(p, "collab_u")
-    tb = ex.tables_of(p)
-    bearing = ex.bearing_table(tb)
-    q = p.timing.ticks_per_cell
+    tb = tables_of(p)
+    bearing = bearing_table(tb)
+    q = p.ticks.q
     no_plan = np.full((c.missions.shape[1], 1), -1, dtype=np.int64)
     deltas, runs, windows = Counter(), Counter(), Counter()
     lead_deltas, lead_runs = Counter(), Counter()
@@ -61,9 +63,9 @@ def main() -> None:
         origin, dest = c.missions[s, :, 0].copy(), c.missions[s, :, 1].copy()
         head0 = np.array([bearing[o, d] for o, d in zip(origin, dest, strict=True)])
         for w in range(c.attempts.shape[0]):
-            inst = ex.Instance(origin, dest, head0, c.ranks[0], c.attempts[w], c.is_intruder,
+            inst = Instance(origin, dest, head0, c.ranks[0], c.attempts[w], c.is_intruder,
                                no_plan)
-            _, log = ex.play(p, inst)
+            _, log = play(p, inst)
             plays += 1
             for event in kernel_states(inst, log, q, q):
                 seen.add(event.pre)

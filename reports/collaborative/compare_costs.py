@@ -16,8 +16,8 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 from aamverify.collaborative import configs  # noqa: E402
-from aamverify.collaborative import semantics as sem  # noqa: E402
-from aamverify.collaborative.explicit import explore  # noqa: E402
+from aamverify.collaborative.explicit import semantics as sem  # noqa: E402
+from aamverify.collaborative.explicit.engine import explore  # noqa: E402
 from aamverify.collaborative.protocol import load_protocol  # noqa: E402
 
 

@@ -2,11 +2,11 @@
 configuration of a family at once.
 
 A second, independent semantics of the protocol (the numba kernel in
-:mod:`aamverify.collaborative.semantics` is the first; nothing here calls it). For one timing row
-and one priority row the schedule of *possible* events is static: aircraft ``i`` acts only at the
-ticks ``first_i + kQ`` and, at equal ticks, in priority order (R2). So the play is unrolled over
-that static schedule to the horizon, every event guarded by "the play has not stopped and this
-event happens", over symbolic state:
+:mod:`aamverify.collaborative.explicit.semantics` is the first; nothing here calls it). For one
+timing row and one priority row the schedule of *possible* events is static: aircraft ``i`` acts
+only at the ticks ``first_i + kQ`` and, at equal ticks, in priority order (R2). So the play is
+unrolled over that static schedule to the horizon, every event guarded by "the play has not stopped
+and this event happens", over symbolic state:
 
 - the configuration is a vector of unknowns: each aircraft's mission index (into the family's
   mission table), constrained to the family (origins distinct and in increasing id order, or the
@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import dataclass
 from typing import Any
 
@@ -37,18 +37,19 @@ import numpy as np
 import z3
 
 from aamverify.airspace import HexLattice
-from aamverify.collaborative import semantics as sem
+from aamverify.collaborative import vocabulary as voc
 from aamverify.collaborative.configs import Configs
-from aamverify.collaborative.induction import by_induction, termination_parts
+from aamverify.collaborative.lattice import bearing, tables
 from aamverify.collaborative.protocol import Protocol
 from aamverify.collaborative.result import EngineResult
+from aamverify.collaborative.vocabulary import OK, PROPERTIES
 from aamverify.scenarios import RecoveryFamily, UniformFamily
 from aamverify.verdict import Verdict
 
-PROPERTIES = ("exclusivity", "termination", "legality")
-#: Kinds of first violation of each property (the kernel's event codes).
-KINDS = {"exclusivity": (sem.CELL_CLASH, sem.EDGE_CLASH), "termination": (sem.STUCK, sem.LATE),
-         "legality": (sem.ILLEGAL_MOVE, sem.LEFT_LATTICE)}
+__all__ = ["Encoding", "Geometry", "check", "encoding", "first_violation", "geometry"]
+
+#: Kinds of first violation of each property (the vocabulary's event codes).
+KINDS = {p: tuple(voc.EVENTS.index(k) for k in kinds) for p, kinds in voc.KINDS.items()}
 _W = 6  # bits of an axial coordinate (and of doubled distances): signed, |value| <= 31
 _KW = 4  # bits of the violation kind
 _NONE = 15  # kind value of "no violation"
@@ -245,7 +246,7 @@ class Geometry:
 
 def geometry(protocol: Protocol) -> Geometry:
     radius = protocol.model.airspace.radius
-    tb = sem.tables(radius, protocol.rules.candidates)
+    tb = tables(radius, protocol.rules.candidates)
     big = HexLattice(radius + 1)
     axial = {c: (int(big.axial_table[c][0]), int(big.axial_table[c][1]))
              for c in range(big.n_cells)}
@@ -275,7 +276,7 @@ def geometry(protocol: Protocol) -> Geometry:
     tracks = tuple(track_of[u] for u in offsets)
     # Heading values: initial bearings of every outer-to-outer mission, and every track.
     outer = HexLattice(radius).outer_cells
-    values = {sem.bearing(tb.centroids[o], tb.centroids[d]) for o in outer for d in outer
+    values = {bearing(tb.centroids[o], tb.centroids[d]) for o in outer for d in outer
               if o != d}
     values |= set(tracks)
     sigs: dict[tuple, int] = {}
@@ -337,14 +338,14 @@ class Encoding:
     def __init__(self, protocol: Protocol, geo: Geometry, mission_table: np.ndarray,
                  attempts: np.ndarray, is_intruder: np.ndarray, rank: np.ndarray,
                  plan_len: int = 0, name: str = ""):
-        r, t = protocol.rules, protocol.timing
+        r, t = protocol.rules, protocol.ticks
         self.geo = geo
-        self.q = q = t.ticks_per_cell
-        self.hticks = r.horizon_cells * q
+        self.q = t.q
+        self.hticks = t.h
         self.preempt, self.notify = r.preemption, r.notify_preempted
         self.edge, self.leave, self.hover = r.edge_reservations, r.may_leave_lattice, r.may_hover
         self.waits, self.rescue = r.intruder_waits, r.rescue
-        self.early = q // 2 if r.release == "early" else 0
+        self.early = t.e
         self.n = n = attempts.shape[0]
         self.rank = [int(x) for x in rank]
         self.is_intruder = [bool(x) for x in is_intruder]
@@ -364,8 +365,8 @@ class Encoding:
         ob = [ax[int(o)][1] for o, _ in mission_table]
         da = [ax[int(d)][0] for _, d in mission_table]
         db = [ax[int(d)][1] for _, d in mission_table]
-        h0 = [geo.cls(sem.bearing(sem.tables(geo.radius).centroids[int(o)],
-                                  sem.tables(geo.radius).centroids[int(d)]))
+        h0 = [geo.cls(bearing(tables(geo.radius).centroids[int(o)],
+                              tables(geo.radius).centroids[int(d)]))
               for o, d in mission_table]
         self.origin = [(_table(mi, oa, _W), _table(mi, ob, _W)) for mi in self.m]
         self.dest = [(_table(mi, da, _W), _table(mi, db, _W)) for mi in self.m]
@@ -487,7 +488,7 @@ class Encoding:
             late = k + 1 >= len(self.attempts[i]) or (
                 self.attempts[i][k + 1] - self.first[i] >= self.hticks)
             if late:
-                self._violate(g, taken, sem.LATE)
+                self._violate(g, taken, voc.LATE)
         g = _and(g, _not(taken))
         a.appeared = _ite_b(g, True, a.appeared)
         a.fly = _ite_b(g, True, a.fly)
@@ -495,7 +496,7 @@ class Encoding:
         a.cur = _ite_c(g, o, a.cur)
         a.prev_ok = _ite_b(g, False, a.prev_ok)
         if t - self.first[i] >= self.hticks:  # R9
-            g = self._violate(g, True, sem.LATE)
+            g = self._violate(g, True, voc.LATE)
         self._negotiate(t, i, g)
 
     def _move(self, t, i, g):
@@ -515,7 +516,7 @@ class Encoding:
         a.arr_now = _ite_b(ga, True, a.arr_now)
         g = _and(g, _not(arrive))
         if t - self.first[i] >= self.hticks:  # R9: the termination bound H
-            g = self._violate(g, True, sem.LATE)
+            g = self._violate(g, True, voc.LATE)
         self._negotiate(t, i, g)
 
     def _monitor(self, t, i, cell, frm, g):
@@ -523,17 +524,17 @@ class Encoding:
         if frm is not None:
             rel = _rel(cell, frm)
             step = _eq(_dist2(rel[0], rel[1]), 2)
-            g = self._violate(g, _not(step), sem.ILLEGAL_MOVE)
-        g = self._violate(g, _not(self._inside(cell, self.geo.radius)), sem.LEFT_LATTICE)
+            g = self._violate(g, _not(step), voc.ILLEGAL_MOVE)
+        g = self._violate(g, _not(self._inside(cell, self.geo.radius)), voc.LEFT_LATTICE)
         for j in range(self.n):
             b = self.air[j]
             if j == i or b.last is None or not t < b.last + self.q:
                 continue  # never entered, or its hold [last, last + Q) is over
             held = self._held(j, t)
-            g = self._violate(g, _and(held, _eqc(b.cur, cell)), sem.CELL_CLASH)
+            g = self._violate(g, _and(held, _eqc(b.cur, cell)), voc.CELL_CLASH)
             if frm is not None and b.last == t:
                 g = self._violate(g, _and(held, _eqc(b.cur, frm), b.prev_ok, _eqc(b.prev, cell)),
-                                  sem.EDGE_CLASH)
+                                  voc.EDGE_CLASH)
         return g
 
     # --- R4-R6: reservation and the negotiation round ---------------------------------------
@@ -675,7 +676,7 @@ class Encoding:
             chosen = [_ite_b(any0, c0, c1) for c0, c1 in zip(chosen, chosen1, strict=True)]
             anyok = _or(any0, *ok[1])
         chosen = [self._name(ch, "b") for ch in chosen]
-        g = self._violate(g, _not(anyok), sem.STUCK)
+        g = self._violate(g, _not(anyok), voc.STUCK)
         if g is False:
             return
         best = (0, 0)
@@ -766,23 +767,23 @@ def _solver(time_left_s: float) -> z3.Solver:
 
 
 def check(protocol: Protocol, configs: Configs, time_limit_s: float = 600.0,
-          progress: Callable[[int], None] | None = None, no_stuck: bool = False
+          progress: Callable[[int], None] | None = None, skip: Collection[str] = ()
           ) -> EngineResult:
-    """Decide exclusivity, termination and legality over every configuration of ``configs``.
+    """Decide the properties not in ``skip`` (exclusivity, termination, legality by default)
+    over every configuration of ``configs`` by bounded search to the horizon.
 
     One encoding per (timing row, priority row); ``progress`` is called with the number of
-    plays (configuration x timing x priority) each finished query covers.
+    plays (configuration x timing x priority) each finished query covers. The verdicts and
+    witnesses cover the searched properties only.
     """
     start = time.monotonic()
     deadline = start + time_limit_s
-    induction = by_induction("z3", protocol, configs, time_limit_s,
-                             ("exclusivity", "legality") + (("no-stuck",) if no_stuck else ()))
-    inductive = {p: r for p, r in induction.items() if r.verdict == Verdict.PROVED}
+    props = [p for p in PROPERTIES if p not in skip]
     geo = geometry(protocol)
     table = _mission_table(configs)
     index = {(int(o), int(d)): k for k, (o, d) in enumerate(table.tolist())}
-    verdicts = dict.fromkeys(PROPERTIES, Verdict.PROVED)
-    witnesses: dict[str, dict | None] = dict.fromkeys(PROPERTIES)
+    verdicts = dict.fromkeys(props, Verdict.PROVED)
+    witnesses: dict[str, dict | None] = dict.fromkeys(props)
     undecided: set[str] = set()
     queries = 0
     decided = 0  # (timing, priority) rows every open property was decided on
@@ -790,8 +791,7 @@ def check(protocol: Protocol, configs: Configs, time_limit_s: float = 600.0,
     rows = [(w, r) for w in range(configs.attempts.shape[0])
             for r in range(configs.ranks.shape[0])]
     for w, r in rows:
-        open_props = [p for p in PROPERTIES
-                      if verdicts[p] != Verdict.COUNTEREXAMPLE and p not in inductive]
+        open_props = [p for p in props if verdicts[p] != Verdict.COUNTEREXAMPLE]
         if not open_props:
             break
         if time.monotonic() >= deadline:
@@ -814,21 +814,12 @@ def check(protocol: Protocol, configs: Configs, time_limit_s: float = 600.0,
     for p in undecided:
         if verdicts[p] != Verdict.COUNTEREXAMPLE:
             verdicts[p] = Verdict.UNKNOWN
-    wall = time.monotonic() - start
-    h = protocol.rules.horizon_cells * protocol.timing.ticks_per_cell
     how = ("one query per regular triple (its missions and plans fixed; a fresh solver each), "
            "intruder mission symbolic" if rec else "all configurations symbolic in each query")
-    bmc = [p for p in PROPERTIES if p not in inductive]
-    notes = [f"{p}: {r.detail}" for p, r in induction.items()]
-    if bmc:
-        notes.append(f"{', '.join(bmc)}: {queries} BMC queries to H={h} ticks, {decided} of "
-                     f"{len(rows)} (timing, priority) rows decided; {how}"
-                     + ("; time limit reached" if undecided else ""))
-    detail = "; ".join(notes)
-    parts = termination_parts(induction, verdicts["termination"])
-    return EngineResult("z3", verdicts, witnesses, queries + sum(r.queries for r in
-                                                                induction.values()),
-                        wall, detail, parts)
+    detail = (f"{', '.join(props)}: {queries} BMC queries to H={protocol.ticks.h} ticks, "
+              f"{decided} of {len(rows)} (timing, priority) rows decided; {how}"
+              + ("; time limit reached" if undecided else "")) if props else ""
+    return EngineResult("z3", verdicts, witnesses, queries, time.monotonic() - start, detail)
 
 
 def _witness(enc: Encoding, model, table, w, r) -> dict:
@@ -948,7 +939,7 @@ def _check_rec(protocol, configs, geo, table, index, w, r, props, deadline, prog
 
 def first_violation(protocol: Protocol, configs: Configs, s: int, w: int, r: int,
                     built: tuple[Encoding, list] | None = None) -> int:
-    """The encoding's answer for one play: the kind of its first violation (``sem.OK`` if
+    """The encoding's answer for one play: the kind of its first violation (``OK`` if
     none), by solving with configuration ``s`` fixed — the per-configuration cross-check."""
     geo = geometry(protocol)
     table = _mission_table(configs)
@@ -974,5 +965,5 @@ def first_violation(protocol: Protocol, configs: Configs, s: int, w: int, r: int
     kind = model.eval(_bv(enc.kind, _KW), model_completion=True).as_long()
     if kind == _NONE:
         arrived = z3.is_true(model.eval(_zb(enc.all_arrived), model_completion=True))
-        return sem.OK if arrived else -2  # -2: ended without a violation, someone not arrived
+        return OK if arrived else -2  # -2: ended without a violation, someone not arrived
     return kind

@@ -1,7 +1,7 @@
 """What the induction proofs of exclusivity and legality state, and the ``Init ⇒ W`` check.
 
-The inductive step is decided by two independent encodings (:mod:`.induction_z3`,
-:mod:`.induction_cpsat`); a step proves a property of a set only together with this module's
+The inductive step is decided by two independent encodings (:mod:`.z3_step`,
+:mod:`.cpsat_step`); a step proves a property of a set only together with this module's
 check that the set's initial states satisfy W (``docs/protocols/collaborative.md``).
 """
 
@@ -13,11 +13,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from aamverify.collaborative import semantics as sem
 from aamverify.collaborative.configs import Configs
+from aamverify.collaborative.lattice import tables
+from aamverify.collaborative.protocol import Protocol
 from aamverify.errors import InputError
 from aamverify.verdict import Verdict
 
+__all__ = ["PROVABLE", "InductionResult", "by_induction", "check_property_name",
+           "depart_violations", "init_violations"]
+
+#: What the inductions prove: exclusivity, legality and termination's no-stuck part.
 PROVABLE = ("exclusivity", "legality", "no-stuck")
 
 
@@ -41,7 +46,7 @@ def check_property_name(prop: str) -> None:
 
 def init_violations(configs: Configs, radius: int) -> list[str]:
     """Why the set's initial states are not all in W (empty: ``Init ⇒ W`` holds)."""
-    tb = sem.tables(radius)
+    tb = tables(radius)
     reg = configs.is_intruder == 0
     origins = configs.missions[:, :, 0]
     out = []
@@ -86,20 +91,19 @@ def depart_violations(configs: Configs, q: int) -> list[str]:
     return out
 
 
-def by_induction(engine: str, protocol, configs: Configs, time_limit_s: float,
+def by_induction(engine: str, protocol: Protocol, configs: Configs, time_limit_s: float,
                  props: tuple[str, ...] = ("exclusivity", "legality")
                  ) -> dict[str, InductionResult]:
     """The induction verdicts of ``engine`` ("z3" or "cpsat") for a set: the inductive step of
     each of ``props`` the engine encodes, valid for the set only when its initial states are
     in W (checked here). ``no-stuck`` costs minutes; the others seconds."""
     start = time.perf_counter()
-    name = "induction_z3" if engine == "z3" else "induction_cpsat"
-    mod = importlib.import_module(f"aamverify.collaborative.{name}")
+    mod = importlib.import_module(f"aamverify.collaborative.induction.{engine}_step")
     n = configs.missions.shape[1]
     bad = init_violations(configs, protocol.model.airspace.radius)
     out = {}
     for p in (p for p in props if p in mod.PROPS):
-        why = bad + (depart_violations(configs, protocol.timing.ticks_per_cell)
+        why = bad + (depart_violations(configs, protocol.ticks.q)
                      if p == "no-stuck" else [])
         left = time_limit_s - (time.perf_counter() - start)
         if why or left <= 0:
@@ -114,16 +118,3 @@ def by_induction(engine: str, protocol, configs: Configs, time_limit_s: float,
         else:
             out[p] = mod.prove_step(protocol, p, n, left)
     return out
-
-
-def termination_parts(induction: dict[str, InductionResult], termination: Verdict
-                      ) -> dict[str, Verdict]:
-    """Termination's two parts as an engine decided them: "no-stuck" by induction and, once that
-    is proved (so the bounded search can only find someone late), "arrival" within H by the
-    bounded search."""
-    if "no-stuck" not in induction:
-        return {}
-    parts = {"no-stuck": induction["no-stuck"].verdict}
-    if parts["no-stuck"] == Verdict.PROVED:
-        parts["arrival"] = termination
-    return parts

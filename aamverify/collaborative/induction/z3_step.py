@@ -5,13 +5,17 @@ The state between two events is a vector of unknowns — ranks, intruder flags, 
 cells and real-valued times — constrained only by the invariant ``W``; one event step (actor,
 monitor, decision with any admissible pick, re-negotiation cascade) is encoded over it, and Z3
 is asked for a step that violates the property or leaves ``W``. UNSAT for every actor and event
-kind is the inductive step: with ``Init ⇒ W`` (:mod:`aamverify.collaborative.induction`) the
+kind is the inductive step: with ``Init ⇒ W`` (:mod:`.invariant`) the
 property holds for every play from ``Init`` — every configuration, real timing and priority
 order, with no horizon. A SAT answer is a counterexample *to induction* (a state that need not
 be reachable), never reported as a counterexample of the protocol.
 
 This encoding reads the protocol file and the lattice tables only; it shares no code with the
-numba kernel, the bounded Z3 engine or the CP-SAT induction.
+numba kernel, the bounded Z3 engine or the CP-SAT induction. The rules are labelled as the
+document labels them (R1–R9). Two are over-approximated, which a proof may do: R4's preference
+order (and R8's strategic plans, one of its keys) is left open — the pick is *any* admissible
+candidate — and R9's horizon is not part of the step: an unbounded proof needs none (arrival
+within H is the bounded engines' and the explicit kernel's part).
 """
 
 from __future__ import annotations
@@ -22,13 +26,28 @@ from typing import Any
 
 import z3
 
-from aamverify.collaborative import semantics as sem
-from aamverify.collaborative.induction import InductionResult, check_property_name
+from aamverify.collaborative.induction.invariant import (
+    PROVABLE,
+    InductionResult,
+    check_property_name,
+)
+from aamverify.collaborative.lattice import tables
 from aamverify.collaborative.protocol import Protocol
+from aamverify.collaborative.vocabulary import (
+    ARRIVED,
+    FLYING,
+    KINDS,
+    MONITOR_KINDS,
+    PHASES,
+    WAITING,
+)
 from aamverify.verdict import Verdict
 
-PROPS = ("exclusivity", "legality", "no-stuck")
-WAIT, FLY, ARR = 0, 1, 2
+__all__ = ["FIELDS", "MONITORED", "PROPS", "Q", "Replayer", "prove_step"]
+
+PROPS = PROVABLE
+#: The phases (the vocabulary's codes).
+WAIT, FLY, ARR = WAITING, FLYING, ARRIVED
 Q = 4  # one cell time; any positive constant gives the same answers (times are real)
 
 
@@ -72,7 +91,7 @@ def _relation(rows, c, x):
 
 
 def _geometry(protocol: Protocol) -> _Geometry:
-    tb = sem.tables(protocol.model.airspace.radius, protocol.rules.candidates)
+    tb = tables(protocol.model.airspace.radius, protocol.rules.candidates)
     n = tb.inside.shape[0]
     cand = tuple(tuple(sorted(int(x) for x in tb.candidates[c] if x >= 0)) for c in range(n))
     nbr = tuple(tuple(int(x) for x in range(n) if tb.distance[c, x] == 1) for c in range(n))
@@ -114,10 +133,12 @@ def _overlap(a0, a1, b0, b1):
 
 
 def _holds(a: _Air, early) -> list[tuple]:
-    """``(guard, cell, start, end)`` of every hold of ``a`` (the reservation table)."""
-    return [(a.entered(), a.cur, a.t, a.t + Q - early),
-            (a.ph == FLY, a.pend, a.t + Q, a.t + 2 * Q - early),
-            (z3.And(a.ph == WAIT, z3.Not(a.intr)), a.origin, a.nx, a.nx + Q - early)]
+    """``(guard, cell, start, end)`` of every hold of ``a`` (the reservation table), each
+    released ``early`` ticks before its end (R7)."""
+    return [(a.entered(), a.cur, a.t, a.t + Q - early),  # R1: the cell it entered
+            (a.ph == FLY, a.pend, a.t + Q, a.t + 2 * Q - early),  # R4: its reserved next cell
+            (z3.And(a.ph == WAIT, z3.Not(a.intr)), a.origin, a.nx,
+             a.nx + Q - early)]  # R3: a waiting regular's filed origin
 
 
 def _domain(g: _Geometry, air: list[_Air]) -> list:
@@ -205,7 +226,8 @@ def _invariant(g: _Geometry, air: list[_Air], tau, prop: str, origins=(), dests=
 
 
 def _monitor(g: _Geometry, air: list[_Air], i: int, x, c, now) -> dict:
-    """The monitor's violations at ``air[i]`` entering ``x`` from ``c`` (None: from outside)."""
+    """The monitor's violations at ``air[i]`` entering ``x`` from ``c`` (None: from outside):
+    R1's holds against the physical occupancy (no early release, R7), and legality."""
     others = [b for b in air if b.i != i]
     v = {"left-lattice": z3.Not(g.inside(x)),
          "cell-clash": z3.Or([z3.And(b.entered(), b.cur == x, now < b.t + Q) for b in others])}
@@ -224,13 +246,14 @@ class _Step:
         r = protocol.rules
         self.exact_modes = exact_modes
         self.g, self.r, self.n = g, r, len(pre)
-        self.early = Q / 2 if r.release == "early" else 0
+        self.early = protocol.ticks.at(Q).e  # R7: early release, E = Q/2 at this scale
         self.constraints: list = []  # always satisfiable (fresh unknowns' ranges)
         self.pick_ok: list = []  # the picks are admissible: only when the round completes
         self.stuck: list = []  # per pick, in round order: its aircraft has no admissible cell
         self.fresh = 0
         now = 0
         act = pre[a]
+        # R2: the actor's event is the earliest; at equal times, the higher priority first
         self.guards = [act.ph == (WAIT if kind == "waiting" else FLY), act.event_time() == now]
         for b in pre:
             if b.i != a:
@@ -239,7 +262,7 @@ class _Step:
                                               z3.Or(tb > now, z3.And(tb == now,
                                                                      b.rank > act.rank))))
         air = list(pre)
-        if kind == "waiting":
+        if kind == "waiting":  # R8: entry, the intruder waiting while its entry cell is held
             taken = z3.Or([z3.Or(z3.And(b.entered(), b.cur == act.origin,
                                         _overlap(now, now + Q, b.t, b.t + Q - self.early)),
                                  z3.And(b.ph == FLY, b.pend == act.origin,
@@ -258,7 +281,7 @@ class _Step:
             post_dec = self._round(air, a, decides, now)
             self.post = [_merge(waits, pre[k].copy_with(nx=later) if k == a else pre[k],
                                 post_dec[k]) for k in range(self.n)]
-        else:
+        else:  # R1: it enters its reserved cell at the end of its hold, arrives or decides
             x = act.pend
             self.violations = _monitor(g, pre, a, x, act.cur, now)
             arrives = x == act.dest
@@ -275,7 +298,7 @@ class _Step:
         reservations; 1: R6' rescue too), and which aircraft's reservations the pick takes."""
         g, r = self.g, self.r
         me = air[i]
-        req = me.t + Q
+        req = me.t + Q  # R4: the request is for [t + Q, t + 2Q)
         options = [g.cand(me.cur, x)]
         if r.may_hover:
             options.append(x == me.cur)
@@ -287,15 +310,17 @@ class _Step:
             if b.i == i:
                 soft.append(z3.BoolVal(False))
                 continue
-            hard = [z3.And(b.ph == WAIT, z3.Not(b.intr), b.origin == x,
+            hard = [z3.And(b.ph == WAIT, z3.Not(b.intr), b.origin == x,  # R3
                            _overlap(req, req + Q, b.nx, b.nx + Q - self.early)),
-                    z3.And(b.entered(), b.cur == x,
+                    z3.And(b.entered(), b.cur == x,  # R1, R7
                            _overlap(req, req + Q, b.t, b.t + Q - self.early))]
+            # R4: b's reservation of x, or (edge reservations) the opposite crossing
             hit = z3.And(b.ph == FLY, b.pend >= 0, b.pend == x,
                          _overlap(req, req + Q, b.t + Q, b.t + 2 * Q - self.early))
             if r.edge_reservations:
                 hit = z3.Or(hit, z3.And(b.ph == FLY, b.pend >= 0, b.pend == me.cur, b.cur == x,
                                         b.t + Q == req))
+            # R5: lower-priority and not yet started; R6: rescue takes any peer's
             by = [z3.And(r.preemption, b.rank > me.rank)] + ([r.rescue] if mode == 1 else [])
             takeable = z3.And(b.t + Q > now, z3.Not(locked[b.i]), z3.Or(by))
             hard.append(z3.And(hit, z3.Not(takeable)))
@@ -320,11 +345,12 @@ class _Step:
         some0 = z3.Or(ok0)
         self.pick_ok.append(z3.Implies(guard, z3.Or([z3.And(x == c, z3.If(some0, ok0[k], ok1[k]))
                                                      for k, c in enumerate(cells)])))
-        self.stuck.append(z3.And(guard, z3.Not(z3.Or(ok1))))
+        self.stuck.append(z3.And(guard, z3.Not(z3.Or(ok1))))  # R6: no free candidate
         return x, soft
 
     def _round(self, air: list[_Air], a: int, guard, now) -> list[_Air]:
-        """The actor's decision and the cascade, unrolled over n - 1 re-negotiation slots."""
+        """The actor's decision and the cascade (R5), unrolled over n - 1 re-negotiation
+        slots; each aircraft decides at most once per round (R6's ``locked``)."""
         n = self.n
         locked = [z3.BoolVal(False)] * n
         x, soft = self._pick(air, a, guard, locked, now)
@@ -363,8 +389,9 @@ def _merge(c, a: _Air, b: _Air) -> _Air:
     return a.copy_with(**{f: z3.If(c, getattr(a, f), getattr(b, f)) for f in fields})
 
 
-KINDS = {"exclusivity": ("cell-clash", "edge-clash"), "legality": ("illegal-move", "left-lattice"),
-         "no-stuck": ("cell-clash", "edge-clash", "illegal-move", "left-lattice")}
+#: The monitor kinds each property's step must exclude (no-stuck: every monitor kind).
+MONITORED = {"exclusivity": KINDS["exclusivity"], "legality": KINDS["legality"],
+             "no-stuck": MONITOR_KINDS}
 
 
 def prove_step(protocol: Protocol, prop: str, n_aircraft: int = 4, time_limit_s: float = 300.0,
@@ -382,7 +409,7 @@ def prove_step(protocol: Protocol, prop: str, n_aircraft: int = 4, time_limit_s:
     exact = prop == "no-stuck"
     queries = 0
     for a in range(n_aircraft):
-        for kind in ("waiting", "flying"):
+        for kind in PHASES[:2]:  # an event of a waiting or of a flying actor
             pre = [_Air(i, "") for i in range(n_aircraft)]
             step = _Step(protocol, g, pre, a, kind, exact_modes=exact)
             post = step.post
@@ -403,7 +430,7 @@ def prove_step(protocol: Protocol, prop: str, n_aircraft: int = 4, time_limit_s:
             solver.add(z3.Implies(z3.Or(active), z3.Or([z3.And(active[k],
                                                                 tau == post[k].event_time())
                                                         for k in range(n_aircraft)])))
-            bad_now = z3.Or([step.violations[k] for k in KINDS[prop] if k in step.violations])
+            bad_now = z3.Or([step.violations[k] for k in MONITORED[prop] if k in step.violations])
             bad_next = z3.And(z3.Or(active), z3.Not(z3.And(_invariant(g, post, tau, prop,
                                                                   origins, dests))))
             # a monitor violation needs no decision; leaving W needs the round to complete (a
@@ -454,7 +481,7 @@ def _cti(m: z3.ModelRef, pre: list[_Air], post: list[_Air], step: _Step, a: int,
         return [{f: val(getattr(b, f)) for f in FIELDS} for b in air]
 
     return {"actor": a, "event": kind, "pre": state(pre), "post": state(post),
-            "violations": [k for k in KINDS[prop] if k in step.violations
+            "violations": [k for k in MONITORED[prop] if k in step.violations
                            and val(step.violations[k])]
             + (["stuck"] if any(val(x) for x in step.stuck) else []),
             "leftover_displaced": val(step.leftover)}

@@ -1,108 +1,60 @@
 """The explicit engine: play every configuration under every timing of the family.
 
-One configuration is one call of :func:`aamverify.collaborative.semantics.run`; the exhaustive
-loops run inside numba over the family's mission array, so 122,415 configurations × 75 weak
-orders take seconds, not hours. Each (configuration, timing, priority order) is played from the
+One configuration is one call of :func:`aamverify.collaborative.explicit.semantics.run`; the
+exhaustive loops run inside numba over the family's mission array, so 122,415 configurations × 75
+weak orders take seconds, not hours. Each (configuration, timing, priority order) is played from the
 start; no symmetry or caching argument is involved.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import time
 from dataclasses import dataclass
 from functools import cache
 
 import numba
 import numpy as np
 
-from aamverify.collaborative import semantics as sem
+from aamverify.collaborative.configs import Configs
+from aamverify.collaborative.explicit import semantics as sem
+from aamverify.collaborative.explicit.instance import Instance, tables_of
+from aamverify.collaborative.lattice import bearing_table, tables
 from aamverify.collaborative.protocol import Protocol
-from aamverify.collaborative.timing import intruder_attempts, uniform_offsets
-from aamverify.scenarios import Scenario
+from aamverify.collaborative.result import EngineResult
+from aamverify.collaborative.vocabulary import KINDS, PART_KINDS, PROPERTIES
+from aamverify.verdict import Verdict
+
+__all__ = ["KIND_CODES", "MAX_EVENTS", "Exploration", "explicit_engine", "exploration_summary",
+           "explore", "kind_codes", "params", "play"]
 
 MAX_EVENTS = 512
 
 
+def kind_codes(kinds: tuple[str, ...]) -> tuple[int, ...]:
+    """The kernel's status codes of violation ``kinds`` (the vocabulary's names)."""
+    return tuple(sem.EVENT_NAMES.index(k) for k in kinds)
+
+
+
+#: The kernel's status codes of each property's violations.
+KIND_CODES = {p: kind_codes(KINDS[p]) for p in PROPERTIES}
+
+
 def params(protocol: Protocol) -> np.ndarray:
     """The kernel's parameter vector for a protocol."""
-    r, t = protocol.rules, protocol.timing
+    r, t = protocol.rules, protocol.ticks
     p = np.zeros(sem.N_PARAMS, dtype=np.int64)
-    p[sem.P_Q] = t.ticks_per_cell
+    p[sem.P_Q] = t.q
     p[sem.P_H] = r.horizon_cells
     p[sem.P_PREEMPT] = int(r.preemption)
     p[sem.P_NOTIFY] = int(r.notify_preempted)
     p[sem.P_EDGE] = int(r.edge_reservations)
-    p[sem.P_EARLY] = t.ticks_per_cell // 2 if r.release == "early" else 0
+    p[sem.P_EARLY] = t.e
     p[sem.P_LEAVE] = int(r.may_leave_lattice)
     p[sem.P_HOVER] = int(r.may_hover)
     p[sem.P_WAITS] = int(r.intruder_waits)
     p[sem.P_RESCUE] = int(r.rescue)
     return p
-
-
-@dataclass(frozen=True)
-class Instance:
-    """Everything one play needs: missions, timing, priorities, plans, as kernel arrays."""
-
-    origin: np.ndarray
-    dest: np.ndarray
-    head0: np.ndarray
-    rank: np.ndarray
-    attempts: np.ndarray
-    is_intruder: np.ndarray
-    plan: np.ndarray
-
-    def to_json(self) -> dict:
-        return {"offsets_ticks": [int(a[0]) for a in self.attempts],
-                "intruder_attempts_ticks": [int(x) for x in self.attempts[-1] if x >= 0]
-                if self.is_intruder[-1] else None,
-                "priority_rank": [int(x) for x in self.rank],
-                "plans": [[int(c) for c in row if c >= 0] for row in self.plan]
-                if (self.plan >= 0).any() else None}
-
-
-def initial_headings(tb: sem.Tables, origin: np.ndarray, dest: np.ndarray) -> np.ndarray:
-    """Each aircraft starts heading for its destination (R4's tie-break reference)."""
-    return np.array([sem.bearing(tb.centroids[o], tb.centroids[d])
-                     for o, d in zip(origin, dest, strict=True)], dtype=np.float64)
-
-
-def instance(protocol: Protocol, scenario: Scenario, offsets: tuple[int, ...] | None = None,
-             ranks: np.ndarray | Sequence[int] | None = None,
-             plans: tuple[tuple[int, ...], ...] | None = None,
-             phase: str = "interleaved") -> Instance:
-    """The kernel arrays for one configuration of ``scenario``."""
-    tb = tables_of(protocol)
-    n = scenario.n_aircraft
-    origin = np.array(scenario.origins, dtype=np.int64)
-    dest = np.array(scenario.destinations, dtype=np.int64)
-    rank = protocol.priority_ranks(n) if ranks is None else np.asarray(ranks, dtype=np.int64)
-    regular = n - 1 if scenario.intruder else n
-    offs = (0,) * regular if offsets is None else tuple(offsets)
-    schedule = None
-    if scenario.intruder:
-        m, intr, r = protocol.model, protocol.model.intruder, protocol.rules
-        schedule = intruder_attempts(intr.appear_time_s, intr.retry_wait_s, m.cell_time_s,
-                                     protocol.timing.ticks_per_cell, phase, r.horizon_cells)
-    width = 1 if schedule is None else len(schedule)
-    attempts = np.full((n, width), -1, dtype=np.int64)
-    for i in range(regular):
-        attempts[i, 0] = offs[i]
-    if schedule is not None:
-        attempts[n - 1, :] = schedule
-    is_intruder = np.zeros(n, dtype=np.int64)
-    if scenario.intruder:
-        is_intruder[n - 1] = 1
-    length = 1 + max((len(p) for p in plans), default=0) if plans else 1
-    plan = np.full((n, length), -1, dtype=np.int64)
-    for i, path in enumerate(plans or ()):
-        plan[i, :len(path)] = path
-    return Instance(origin, dest, initial_headings(tb, origin, dest), rank, attempts,
-                    is_intruder, plan)
-
-
-def tables_of(protocol: Protocol) -> sem.Tables:
-    return sem.tables(protocol.model.airspace.radius, protocol.rules.candidates)
 
 
 def play(protocol: Protocol, inst: Instance) -> tuple[int, np.ndarray]:
@@ -113,10 +65,6 @@ def play(protocol: Protocol, inst: Instance) -> tuple[int, np.ndarray]:
                    inst.head0, inst.rank, inst.attempts, inst.is_intruder, inst.plan,
                    params(protocol), log)
     return int(status), log[:min(m, MAX_EVENTS)].copy()
-
-
-def offsets_table(protocol: Protocol, n: int) -> np.ndarray:
-    return np.array(uniform_offsets(protocol.timing.uniform_offsets, n), dtype=np.int64)
 
 
 @numba.njit(parallel=True)  # not cached: numba cannot see edits to the kernel it inlines
@@ -154,12 +102,6 @@ def _explore(cand, heads, dist, inside, bearing, missions, plans, attempts, is_i
                     worst[s, w, r] = most
 
 
-def bearing_table(tb: sem.Tables) -> np.ndarray:
-    n = tb.centroids.shape[0]
-    return np.array([[sem.bearing(tb.centroids[a], tb.centroids[b]) if a != b else 0.0
-                      for b in range(n)] for a in range(n)], dtype=np.float64)
-
-
 @dataclass(frozen=True)
 class Exploration:
     """Statuses and costs of every play: arrays indexed (configuration, timing, priority)."""
@@ -192,14 +134,53 @@ def explore(protocol: Protocol, missions: np.ndarray, attempts: np.ndarray,
 
 @cache
 def _bearing_table(radius: int, candidates: str) -> np.ndarray:
-    return bearing_table(sem.tables(radius, candidates))
+    return bearing_table(tables(radius, candidates))
 
 
 def _bearings(protocol: Protocol) -> np.ndarray:
     return _bearing_table(protocol.model.airspace.radius, protocol.rules.candidates)
 
 
-def mission_cells(family, ids: np.ndarray | None = None) -> np.ndarray:
-    """(S, n, 2) origin and destination cells of a uniform family's scenarios."""
-    table = np.array([(m.origin, m.destination) for m in family.missions], dtype=np.int64)
-    return table[family.mission_array(ids)]
+def explicit_engine(protocol: Protocol, configs: Configs) -> tuple[EngineResult, Exploration]:
+    """Every play of ``configs`` by the kernel: a verdict per property and per part of
+    termination, the first violating play of each property as its witness."""
+    start = time.perf_counter()
+    ex = explore(protocol, configs.missions, configs.attempts, configs.is_intruder,
+                 configs.ranks, configs.plans)
+    verdicts: dict[str, Verdict] = {}
+    witnesses: dict[str, dict | None] = {}
+    for prop in PROPERTIES:
+        hits = np.argwhere(np.isin(ex.status, KIND_CODES[prop]))
+        if len(hits):
+            s, w, r = (int(x) for x in hits[0])
+            verdicts[prop] = Verdict.COUNTEREXAMPLE
+            witnesses[prop] = {"missions": configs.missions[s].tolist(), "timing": w,
+                               "priority": r, "config": s}
+        else:
+            verdicts[prop] = Verdict.PROVED
+            witnesses[prop] = None
+    detail = (f"played all {configs.coverage()['plays']:,} (configuration, timing, priority) "
+              "combinations to the end")
+    parts = {part: Verdict.COUNTEREXAMPLE
+             if np.isin(ex.status, kind_codes(kinds)).any() else Verdict.PROVED
+             for part, kinds in PART_KINDS.items()}
+    return (EngineResult("explicit", verdicts, witnesses, int(ex.status.size),
+                         time.perf_counter() - start, detail, parts), ex)
+
+
+def exploration_summary(ex: Exploration, configs: Configs) -> dict:
+    """Counts by outcome and the cost of the plays that completed."""
+    st = ex.status
+    outcomes = {}
+    for k in np.unique(st):
+        name = "ok" if k == sem.OK else sem.EVENT_NAMES[int(k)]
+        outcomes[name] = {"plays": int((st == k).sum()),
+                          "configurations": int((st == k).any(axis=(1, 2)).sum())}
+    ok = st == sem.OK
+    n = configs.missions.shape[1]
+    cost = {}
+    if ok.any():
+        cost = {"mean_extra_cells_per_aircraft": round(float(ex.extra_cells[ok].mean()) / n, 4),
+                "worst_extra_cells_one_aircraft": int(ex.worst_cells[ok].max()),
+                "completed_plays": int(ok.sum())}
+    return {"outcomes": outcomes, "cost": cost}

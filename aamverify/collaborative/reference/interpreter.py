@@ -22,18 +22,10 @@ from functools import cache
 
 from aamverify.airspace import HexLattice
 from aamverify.collaborative.protocol import Protocol
+from aamverify.collaborative.vocabulary import ARRIVED, EVENTS, FLYING, VIOLATIONS, WAITING
 
 __all__ = ["EVENTS", "VIOLATIONS", "Outcome", "Rules", "Setup", "play", "rules_of"]
 
-#: Every kind of event a play records, in the order the document lists them.
-EVENTS = ("appear", "enter", "reserve", "pre-empted", "wait", "arrive", "stuck", "late",
-          "cell-clash", "edge-clash", "illegal-move", "left-lattice")
-#: The violation kinds (a play stops at the first) and the property each breaks.
-VIOLATIONS = {"stuck": "termination", "late": "termination", "cell-clash": "exclusivity",
-              "edge-clash": "exclusivity", "illegal-move": "legality",
-              "left-lattice": "legality"}
-
-WAITING, FLYING, ARRIVED = 0, 1, 2
 NONE = -1
 
 Event = tuple[int, int, str, int, int]
@@ -60,11 +52,9 @@ class Rules:
 
 def rules_of(protocol: Protocol) -> Rules:
     """The interpreter's view of a loaded protocol file."""
-    r, t = protocol.rules, protocol.timing
-    q = t.ticks_per_cell
-    return Rules(q=q, h=r.horizon_cells * q, e=q // 2 if r.release == "early" else 0,
-                 radius=protocol.model.airspace.radius, preemption=r.preemption,
-                 notify=r.notify_preempted, edges=r.edge_reservations,
+    r, t = protocol.rules, protocol.ticks
+    return Rules(q=t.q, h=t.h, e=t.e, radius=protocol.model.airspace.radius,
+                 preemption=r.preemption, notify=r.notify_preempted, edges=r.edge_reservations,
                  within2=r.candidates == "within-2", leave=r.may_leave_lattice,
                  hover=r.may_hover, waits=r.intruder_waits, rescue=r.rescue)
 

@@ -15,10 +15,14 @@ from pathlib import Path
 import numpy as np
 
 from aamverify.airspace import HexLattice
-from aamverify.collaborative import semantics as sem
-from aamverify.collaborative.explicit import Instance, initial_headings, play, tables_of
+from aamverify.collaborative.explicit import semantics as sem
+from aamverify.collaborative.explicit.engine import play
+from aamverify.collaborative.explicit.instance import Instance, initial_headings, tables_of
 from aamverify.collaborative.protocol import Protocol, load_protocol
 from aamverify.errors import InputError
+
+__all__ = ["FORMAT", "Trace", "load_trace", "make_trace", "read_trace", "recorded_differences",
+           "write_trace"]
 
 FORMAT = "aamverify-collaborative-trace/1"
 
@@ -53,7 +57,7 @@ class Trace:
     def extra_cells(self) -> list[int | None]:
         """Cells flown beyond each aircraft's hex distance (None if it did not arrive)."""
         tb = tables_of(self.protocol)
-        q = self.protocol.timing.ticks_per_cell
+        q = self.protocol.ticks.q
         start = {int(e[1]): int(e[0]) for e in self.events if e[2] == sem.APPEAR}
         arr = self.arrivals()
         out: list[int | None] = []
@@ -66,7 +70,7 @@ class Trace:
         return out
 
     def to_json(self) -> dict:
-        q = self.protocol.timing.ticks_per_cell
+        q = self.protocol.ticks.q
         tick_s = self.protocol.model.cell_time_s / q
         inst = self.instance
         return {
@@ -142,7 +146,7 @@ def _instance(protocol: Protocol, aircraft: object, src: str) -> Instance:
     tb = tables_of(protocol)
     n_cells = HexLattice(protocol.model.airspace.radius).n_cells
     # the intruder's last retry can fall one tick past H (timing.intruder_attempts)
-    horizon = protocol.rules.horizon_cells * protocol.timing.ticks_per_cell + 1
+    horizon = protocol.ticks.h + 1
     if not isinstance(aircraft, list) or not 1 <= len(aircraft) <= n_cells:
         raise InputError(f"{src}: aircraft: allowed a list of 1..{n_cells} aircraft")
     n = len(aircraft)

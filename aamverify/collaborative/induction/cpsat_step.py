@@ -12,12 +12,15 @@ state after the step is outside ``W``". INFEASIBLE: the step is inductive. FEASI
 counterexample to induction (a CTI: a state in ``W`` that leaves it or violates the property;
 it need not be reachable, so it proves nothing about the protocol and the verdict is UNKNOWN).
 
-Times are integers; the argument that this loses nothing is in :func:`time_scale`.
+Times are integers; the argument that this loses nothing is in :func:`time_scale`. The rules
+are labelled as the document labels them (R1–R9); as in the Z3 induction, R4's preference order
+(with R8's strategic plans) is left open — the pick is any admissible candidate, exact on the
+modes of R6 in the no-stuck model — and R9's horizon is not part of an unbounded step.
+:mod:`.cpsat_harness` checks kernel plays against this encoding.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -25,18 +28,19 @@ from fractions import Fraction
 import numpy as np
 from ortools.sat.python import cp_model
 
-from aamverify.collaborative import semantics as sem
-from aamverify.collaborative.induction import InductionResult
+from aamverify.collaborative.induction.invariant import PROVABLE, InductionResult
+from aamverify.collaborative.lattice import tables
 from aamverify.collaborative.protocol import Protocol
+from aamverify.collaborative.vocabulary import KINDS, MONITOR_KINDS, PHASES, TimingView
 from aamverify.errors import InputError
 from aamverify.verdict import Verdict
 
-PROPS = ("exclusivity", "legality", "no-stuck")
-PHASES = ("waiting", "flying", "arrived")
-#: Monitor kinds of each property (the kernel's names).
-MONITOR = {"exclusivity": ("cell-clash", "edge-clash"),
-           "legality": ("illegal-move", "left-lattice"),
-           "no-stuck": ("cell-clash", "edge-clash", "illegal-move", "left-lattice")}
+__all__ = ["DOC_GAPS", "MONITOR", "PHASES", "PROPS", "Scale", "prove_step", "time_scale"]
+
+PROPS = PROVABLE
+#: Monitor kinds of each property (the vocabulary's names; no-stuck: every monitor kind).
+MONITOR = {"exclusivity": KINDS["exclusivity"], "legality": KINDS["legality"],
+           "no-stuck": MONITOR_KINDS}
 NONE = -1  # no cell (no prev, no pend, not appeared)
 #: Where this encoding departs from the document's text, and why.
 DOC_GAPS = (
@@ -62,8 +66,9 @@ class Scale:
     n_times: int
 
 
-def time_scale(n_aircraft: int, early: bool, dep: bool = False) -> Scale:
-    """The integer scale at which the model is exact for real-valued times.
+def time_scale(n_aircraft: int, view: TimingView, dep: bool = False) -> Scale:
+    """The integer scale at which the model is exact for real-valued times (the protocol's
+    ``view`` counted at this scale's ``q``: its early release ``e``).
 
     Every time comparison of the model is a difference constraint ``x - y < c`` or
     ``x - y <= c`` (``y`` possibly the event time ``tau = 0``) with ``c`` a multiple of
@@ -89,7 +94,7 @@ def time_scale(n_aircraft: int, early: bool, dep: bool = False) -> Scale:
     n_times = (4 if dep else 2) * n_aircraft + 1
     m = 2 * n_times + 1
     q = 4 * m
-    return Scale(q, q // 2 if early else 0, 2 * q * (n_times + 1), n_times)
+    return Scale(q, view.at(q).e, 2 * q * (n_times + 1), n_times)
 
 
 @dataclass
@@ -144,12 +149,12 @@ class _Builder:
         self.stuck = stuck  # the no-stuck model: departure times, stuck decisions
         self.exact = stuck and exact  # the decision exact on modes
         self.rules = r
-        self.tb = sem.tables(protocol.model.airspace.radius, r.candidates)
+        self.tb = tables(protocol.model.airspace.radius, r.candidates)
         self.cells = int(self.tb.inside.shape[0])
         airspace = tuple(int(c) for c in np.flatnonzero(self.tb.inside))
         self.mission = {"origin": _cell_set(origins, airspace, "origins"),
                         "dest": _cell_set(dests, airspace, "dests")}
-        self.sc = time_scale(n, r.release == "early", stuck)
+        self.sc = time_scale(n, protocol.ticks, stuck)
         self.q, self.e = self.sc.q, self.sc.e
         self.m = cp_model.CpModel()
         self.true = self.m.new_bool_var("true")
@@ -352,9 +357,11 @@ def _holds(b: _Builder, st: _Static, s: _State, i: int, e: int) -> list[tuple]:
     """The holds of aircraft ``i`` (doc, "State between events"): (exists, cell, start, end)
     with start and end offsets from ``s.time[i]``; ``e`` the early release (0 for W-res)."""
     q = b.q
-    return [(b.or_(s.f[i], s.a[i]), s.cur[i], 0, q - e),
-            (b.and_(s.f[i], b.ceq(s.pend[i], NONE).negated()), s.pend[i], q, 2 * q - e),
-            (b.and_(s.w[i], st.intruder[i].negated()), st.origin[i], 0, q - e)]
+    return [(b.or_(s.f[i], s.a[i]), s.cur[i], 0, q - e),  # R1, R7: the cell it entered
+            (b.and_(s.f[i], b.ceq(s.pend[i], NONE).negated()), s.pend[i], q,
+             2 * q - e),  # R4: its reserved next cell
+            (b.and_(s.w[i], st.intruder[i].negated()), st.origin[i], 0,
+             q - e)]  # R3: a waiting regular's filed origin
 
 
 def _w_patterns(b: _Builder, st: _Static, s: _State, tau, has_event, prop: str
@@ -470,7 +477,7 @@ def _step(b: _Builder, st: _Static, s: _State) -> _Step:
     ``b.exact``, the decision exact on modes (doc, "No stuck state")."""
     m, n, q, e, r = b.m, b.n, b.q, b.e, b.rules
     t = s.time
-    # The actor: the smallest event time (0), then the smallest rank.
+    # R2: the actor has the smallest event time (0), then the smallest rank.
     act = [m.new_bool_var(f"act{i}") for i in range(n)]
     m.add_exactly_one(act)
     zero = []
@@ -493,7 +500,8 @@ def _step(b: _Builder, st: _Static, s: _State) -> _Step:
             if j == i:
                 continue
             busy = b.or_(s.f[j], s.a[j])
-            # holds of j over [t_j, t_j + Q - E) and [t_j + Q, t_j + 2Q - E) against [0, Q)
+            # R8: the intruder's entry cell taken by a hold of j over [t_j, t_j + Q - E) or
+            # [t_j + Q, t_j + 2Q - E) against [0, Q) (R1, R4, R7)
             taken.append(b.and_(busy, b.ceq(s.cur[j], st.origin[i]),
                                 b.lt(None, t[j], q - e), b.lt(t[j], None, q)))
             taken.append(b.and_(busy, b.ceq(s.pend[j], NONE).negated(),
@@ -513,12 +521,12 @@ def _step(b: _Builder, st: _Static, s: _State) -> _Step:
         m.add(p.cur[i] == NONE).only_enforce_if(wa)
         m.add(p.prev[i] == NONE).only_enforce_if(wa)
         m.add(p.time[i] >= 1).only_enforce_if(wa)  # retries at any later time
-        ap = [act[i], appears[i]]
+        ap = [act[i], appears[i]]  # R3, R8: it enters its origin
         m.add(p.f[i] == 1).only_enforce_if(ap)
         m.add(p.cur[i] == st.origin[i]).only_enforce_if(ap)
         m.add(p.prev[i] == NONE).only_enforce_if(ap)
         m.add(p.time[i] == 0).only_enforce_if(ap)
-        fl = [act[i], s.f[i]]
+        fl = [act[i], s.f[i]]  # R1: at the end of its hold it enters its reserved cell
         m.add(p.prev[i] == s.cur[i]).only_enforce_if(fl)
         m.add(p.cur[i] == s.pend[i]).only_enforce_if(fl)
         m.add(p.time[i] == 0).only_enforce_if(fl)
@@ -532,7 +540,8 @@ def _step(b: _Builder, st: _Static, s: _State) -> _Step:
             now = b.and_(act[i], appears[i])
             m.add(p.dep[i] == 0).only_enforce_if(now)
             m.add(p.dep[i] == s.dep[i]).only_enforce_if(now.negated())
-    # The monitor at the actor entering cur' from prev' at 0, against the others' state.
+    # The monitor (R1, R7) at the actor entering cur' from prev' at 0, against the others'
+    # state: legality, then the physical holds (no early release).
     kinds: dict[str, list] = {k: [] for k in ("illegal-move", "left-lattice", "cell-clash",
                                               "edge-clash")}
     for i in range(n):
@@ -554,7 +563,7 @@ def _step(b: _Builder, st: _Static, s: _State) -> _Step:
     ok = m.new_bool_var("ok")
     for v in flags.values():
         m.add_implication(ok, v.negated())
-    # Decisions: slot 0 the actor, then the displaced, highest priority first.
+    # Decisions (R4-R6): slot 0 the actor, then the displaced, highest priority first (R5).
     pt = p.time
     pend = [b.cell(f"pend0_{j}") for j in range(n)]
     for j in range(n):
@@ -580,7 +589,7 @@ def _step(b: _Builder, st: _Static, s: _State) -> _Step:
 
     def blocks(i: int, j: int, z, pend: list) -> tuple:
         """``(hard, pend block)`` of ``j`` against ``i``'s candidate ``z``: a hold of its
-        cell or filed origin; its pend or the opposite crossing."""
+        cell (R1, R7) or filed origin (R3); its pend or the opposite crossing (R4)."""
         has_p = b.ceq(pend[j], NONE).negated()
         hit = b.and_(has_p, b.ceq(pend[j], z), b.lt(pt[i], pt[j], q - e),
                      b.lt(pt[j], pt[i], q))
@@ -609,7 +618,8 @@ def _step(b: _Builder, st: _Static, s: _State) -> _Step:
         stuck_here: list = []
         sel: list = []  # no-stuck: the candidate slot picked
         for i in range(n):
-            # soft[mode][j]: j's pend block does not count in mode 0 (pre-emption) / 1 (rescue)
+            # soft[mode][j]: j's pend block does not count in mode 0 (R5: pre-emption) / 1 (R6:
+            # rescue); locked: each aircraft decides at most once per round (R6)
             free = [b.and_(ns[j], locked[j].negated()) if j != i else b.false for j in range(n)]
             soft = [[b.and_(free[j], b.flag(r.preemption), higher[i][j]) for j in range(n)],
                     [b.and_(free[j], b.or_(b.and_(b.flag(r.preemption), higher[i][j]),
@@ -646,7 +656,7 @@ def _step(b: _Builder, st: _Static, s: _State) -> _Step:
                 any0 = b.or_(*adm[0])
                 for k in range(len(cands)):
                     m.add_implication(b.and_(en[slot], d[i], sel[k], any0), adm[0][k])
-            stuck_here.append(b.and_(d[i], b.or_(*adm[1]).negated()))
+            stuck_here.append(b.and_(d[i], b.or_(*adm[1]).negated()))  # R6: stuck
         if b.stuck:
             m.add_implication(stuck[slot], b.or_(*stuck_here))
         new = [b.or_(*disp_by[j]) for j in range(n)]
@@ -836,304 +846,3 @@ def _cti(b: _Builder, solver, st: _Static, pre: _State, step: _Step,
             "rules": {k: getattr(rules, k) for k in (
                 "preemption", "notify_preempted", "edge_reservations", "release", "candidates",
                 "may_leave_lattice", "may_hover", "intruder_waits", "rescue")}}
-
-
-# --- concrete states: the differential check against the kernel ---------------------------
-
-@dataclass(frozen=True)
-class Aircraft:
-    """One aircraft of a concrete state; ``time`` in model ticks with the event at 0."""
-
-    rank: int
-    intruder: bool
-    origin: int
-    dest: int
-    phase: str
-    cur: int = NONE
-    prev: int = NONE
-    pend: int = NONE
-    time: int = 0
-    dep: int = 0  # when it entered the airspace (no-stuck models only; free when waiting)
-
-
-@dataclass
-class _Fixable:
-    """A model built once, whose state variables are fixed per query by copying it and
-    narrowing their domains."""
-
-    builder: _Builder
-    slots: list = field(default_factory=list)  # (static, state) pairs, in query order
-
-
-    def solve(self, states: list[tuple[Aircraft, ...]], extra: tuple = ()
-              ) -> cp_model.CpSolver | None:
-        """The solver after a feasible solve with ``states`` (one per slot) and ``extra``
-        (variable, value) pairs fixed; None when infeasible."""
-        model = self.builder.m.clone()
-        proto = model.proto
-        fixes = list(extra)
-        for (st, s), rows in zip(self.slots, states, strict=True):
-            for i, a in enumerate(rows):
-                fixes += [(st.rank[i], a.rank), (st.intruder[i], int(a.intruder)),
-                          (st.origin[i], a.origin), (st.dest[i], a.dest),
-                          (s.w[i], int(a.phase == "waiting")),
-                          (s.f[i], int(a.phase == "flying")),
-                          (s.a[i], int(a.phase == "arrived")), (s.cur[i], a.cur),
-                          (s.prev[i], a.prev), (s.pend[i], a.pend), (s.time[i], a.time)]
-                if s.dep is not None:
-                    fixes.append((s.dep[i], a.dep))
-        for var, val in fixes:
-            dom = proto.variables[var.index].domain
-            if len(dom) != 2 or not dom[0] <= val <= dom[1]:
-                raise ValueError(f"{var.name} = {val} outside its domain")
-            dom[0] = val
-            dom[1] = val
-        solver = _solver(10.0, 1)
-        status = solver.solve(model)
-        if status == cp_model.UNKNOWN:
-            raise RuntimeError("CP-SAT gave up on a fixed state")
-        return solver if status in (cp_model.FEASIBLE, cp_model.OPTIMAL) else None
-
-    def holds(self, states: list[tuple[Aircraft, ...]], extra: tuple = ()) -> bool:
-        return self.solve(states, extra) is not None
-
-
-class Checker:
-    """The encoding's ``W`` and step on concrete states, for testing it against the kernel.
-
-    Each query fixes the state variables of a model built once (``batch`` copies, so that one
-    solve checks ``batch`` states or steps): :meth:`satisfies` (every state is in ``W``, both
-    as ``W`` is enforced before a step and as its violation is looked for after one),
-    :meth:`are_steps` (each ``pre -> post`` is a violation-free step of the model, with the
-    kernel's picks if given). For ``no-stuck``: W-stuck (with ``origins``, ``dests``) and the
-    step exact on modes, with departure times (its own time scale: :meth:`rescale` states to
-    it)."""
-
-    def __init__(self, protocol: Protocol, prop: str, n_aircraft: int, batch: int = 8,
-                 doc_intruder: bool = False, origins: tuple[int, ...] | None = None,
-                 dests: tuple[int, ...] | None = None):
-        _check_prop(prop)
-        stuck = prop == "no-stuck"
-        self.scale = time_scale(n_aircraft, protocol.rules.release == "early", stuck)
-        self.batch = batch
-
-        def builder(doc: bool = False) -> _Builder:
-            return _Builder(protocol, n_aircraft, doc, stuck, origins, dests)
-
-        self._in = {k: self._w_model(builder(doc_intruder), prop, k, True) for k in {1, batch}}
-        self._out = {k: self._w_model(builder(doc_intruder), prop, k, False)
-                     for k in {1, batch}}
-        self._step = {k: self._step_model(builder(), k) for k in {1, batch}}
-        b = builder()
-        st = b.static()
-        pre = b.state("")
-        b.represent(pre)
-        self._free_step = _step(b, st, pre)
-        self._free = _Fixable(b, [(st, pre)])
-
-    @staticmethod
-    def _w_model(b: _Builder, prop: str, copies: int, enforce: bool) -> _Fixable:
-        fx = _Fixable(b)
-        viol = []
-        for _ in range(copies):
-            st = b.static()
-            s = b.state("")
-            b.represent(s)
-            tau, has = _next_event(b, s)
-            pats = _w_patterns(b, st, s, tau, has, prop)
-            if enforce:
-                _forbid(b, pats)
-            else:
-                viol += _violations(b, pats)
-            fx.slots.append((st, s))
-        if not enforce:
-            b.m.add_bool_or(viol)
-        return fx
-
-    @staticmethod
-    def _step_model(b: _Builder, copies: int) -> tuple[_Fixable, list]:
-        fx, picks = _Fixable(b), []
-        for _ in range(copies):
-            st = b.static()
-            pre = b.state("")
-            b.represent(pre)
-            step = _step(b, st, pre)
-            b.m.add(step.ok == 1)
-            picks.append(step.picks)
-            fx.slots += [(st, pre), (st, step.post)]
-        return fx, picks
-
-    def _chunks(self, items: list) -> list[tuple[int, list]]:
-        """``(copies, chunk)``: full batches, then the rest one by one."""
-        full = len(items) - len(items) % self.batch
-        return ([(self.batch, items[k:k + self.batch]) for k in range(0, full, self.batch)]
-                + [(1, [x]) for x in items[full:]])
-
-    def satisfies(self, states: list[tuple[Aircraft, ...]]) -> bool:
-        """Is every state in ``W``? (The two encodings of ``W`` must agree.)"""
-        for k, chunk in self._chunks(list(states)):
-            inside = self._in[k].holds(chunk)
-            if inside == self._out[k].holds(chunk):
-                raise AssertionError("the two encodings of W disagree on a state")
-            if not inside:
-                return False
-        return True
-
-    def monitor(self, pre: tuple[Aircraft, ...]) -> set[str]:
-        """The monitor's verdicts on the event from ``pre`` (they depend on ``pre`` alone)."""
-        solver = self._free.solve([pre])
-        assert solver is not None, "every state has a next event"
-        return {k for k, v in self._free_step.flags.items() if solver.boolean_value(v)}
-
-    def can_complete(self, pre: tuple[Aircraft, ...], picks: tuple[int, ...]) -> bool:
-        """Can the event from ``pre`` end without a violation or a stuck decision, with its
-        first decisions picking ``picks``?"""
-        step = self._free_step
-        extra = ((step.ok, 1), *zip(step.picks, picks, strict=False))
-        return self._free.holds([pre], extra)
-
-    def can_be_stuck(self, pre: tuple[Aircraft, ...], picks: tuple[int, ...]) -> bool:
-        """(no-stuck) Can the event from ``pre`` have a stuck decision right after decisions
-        that picked ``picks`` (admissibly)?"""
-        step = self._free_step
-        if not step.stuck:
-            raise ValueError("stuck decisions are in the no-stuck model only")
-        extra = ((step.stuck[len(picks)], 1), *zip(step.picks, picks, strict=False))
-        return self._free.holds([pre], extra)
-
-    def rescale(self, events: list[KernelEvent], q_from: int) -> list[KernelEvent]:
-        """``events`` (times in ``q_from`` ticks per cell) in this checker's ticks."""
-        def shift(s: tuple[Aircraft, ...]) -> tuple[Aircraft, ...]:
-            return tuple(dataclasses.replace(a, time=self._tick(a.time, q_from),
-                                             dep=self._tick(a.dep, q_from)) for a in s)
-        return [KernelEvent(shift(e.pre), shift(e.post), e.kinds, e.picks) for e in events]
-
-    def _tick(self, v: int, q_from: int) -> int:
-        f = Fraction(v * self.scale.q, q_from)
-        if f.denominator != 1:
-            raise ValueError(f"time {v} / {q_from} is no whole tick at Q = {self.scale.q}")
-        return int(f)
-
-    def are_steps(self, steps: list[tuple]) -> bool:
-        """Is every ``(pre, post)`` or ``(pre, post, picks)`` a violation-free step?"""
-        for k, chunk in self._chunks(list(steps)):
-            fx, slot_picks = self._step[k]
-            states, extra = [], []
-            for c, (pre, post, *picks) in enumerate(chunk):
-                states += [pre, post]
-                if picks and picks[0] is not None:
-                    extra += list(zip(slot_picks[c], picks[0], strict=False))
-            if not fx.holds(states, tuple(extra)):
-                return False
-        return True
-
-
-_ENTRY = (sem.ENTER, sem.ILLEGAL_MOVE, sem.LEFT_LATTICE, sem.CELL_CLASH, sem.EDGE_CLASH)
-
-
-@dataclass(frozen=True)
-class KernelEvent:
-    """One event of a kernel play: the states before and after it (times shifted so that the
-    event is at 0, in model ticks), the kinds it logged and the cells its decisions picked."""
-
-    pre: tuple[Aircraft, ...]
-    post: tuple[Aircraft, ...]
-    kinds: tuple[int, ...]
-    picks: tuple[int, ...]
-
-    @property
-    def complete(self) -> bool:
-        """The play went on after it (no violation, STUCK or LATE)."""
-        return not set(self.kinds) & set(sem.PROPERTY_OF)
-
-
-def kernel_states(inst, log: np.ndarray, q_kernel: int, q_model: int) -> list[KernelEvent]:
-    """The between-event states of a kernel play, rebuilt from its event log alone."""
-    if q_model % q_kernel:
-        raise InputError(f"model Q = {q_model} is not a multiple of the kernel's {q_kernel}")
-    k = q_model // q_kernel
-    n = len(inst.origin)
-    phase = ["waiting"] * n
-    cur, prev, pend = [NONE] * n, [NONE] * n, [NONE] * n
-    tm = [int(inst.attempts[i, 0]) for i in range(n)]
-    dep = list(tm)  # the departure once appeared (before: the first attempt, unused)
-    tries = [0] * n
-
-    def snap(at: int) -> tuple[Aircraft, ...]:
-        return tuple(Aircraft(int(inst.rank[i]), bool(inst.is_intruder[i]),
-                              int(inst.origin[i]), int(inst.dest[i]), phase[i], cur[i],
-                              prev[i], pend[i], (tm[i] - at) * k, (dep[i] - at) * k)
-                     for i in range(n))
-
-    events: list[list] = []
-    for row in log:
-        kind = int(row[2])
-        after_appear = bool(events) and events[-1][-1][2] == sem.APPEAR
-        if not events or kind in (sem.WAIT, sem.APPEAR) or (kind in _ENTRY and not after_appear):
-            events.append([])
-        events[-1].append(tuple(int(v) for v in row))
-    out = []
-    for ev in events:
-        at = ev[0][0]
-        before = snap(at)
-        for tick, i, kind, cell, other in ev:
-            if kind == sem.WAIT:
-                tries[i] += 1
-                if tries[i] < inst.attempts.shape[1] and inst.attempts[i, tries[i]] >= 0:
-                    tm[i] = int(inst.attempts[i, tries[i]])
-            elif kind == sem.APPEAR:
-                phase[i] = "flying"
-                dep[i] = tick
-            elif kind == sem.ENTER:
-                prev[i], cur[i], pend[i], tm[i] = other, cell, NONE, tick
-            elif kind == sem.ARRIVE:
-                phase[i] = "arrived"
-            elif kind == sem.RESERVE:
-                pend[i] = cell
-        out.append(KernelEvent(before, snap(at), tuple(r[2] for r in ev),
-                               tuple(r[3] for r in ev if r[2] == sem.RESERVE)))
-    return out
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m aamverify.collaborative.induction_cpsat FILE...``: every property of each
-    protocol file (or those of ``--prop``), one line each (and the CTI as JSON with
-    ``--cti``); ``--mission 7..18`` sets no-stuck's origin and destination cells."""
-    import argparse
-    import json
-
-    from aamverify.collaborative.protocol import load_protocol
-
-    ap = argparse.ArgumentParser(prog="python -m aamverify.collaborative.induction_cpsat")
-    ap.add_argument("files", nargs="+")
-    ap.add_argument("--aircraft", type=int, default=4)
-    ap.add_argument("--time-limit", type=float, default=60.0)
-    ap.add_argument("--cti", action="store_true", help="print each CTI as JSON")
-    ap.add_argument("--prop", action="append", choices=PROPS)
-    ap.add_argument("--mission", help="no-stuck's origin and destination cells, e.g. 7..18")
-    ap.add_argument("--coarse", action="store_true", help="no-stuck with the coarse pick")
-    ap.add_argument("--workers", type=int, default=1)
-    args = ap.parse_args(argv)
-    cells = None
-    if args.mission:
-        lo, _, hi = args.mission.partition("..")
-        cells = tuple(range(int(lo), int(hi or lo) + 1))
-    for path in args.files:
-        try:
-            protocol = load_protocol(path)
-        except InputError as exc:
-            print(f"{path}: {exc}")
-            continue
-        for prop in args.prop or PROPS:
-            res = prove_step(protocol, prop, args.aircraft, args.time_limit,
-                             workers=args.workers, origins=cells, dests=cells,
-                             exact_modes=not args.coarse)
-            why = res.cti["violation"] if res.cti else res.detail.rsplit(": ", 1)[-1]
-            print(f"{path}  {prop:<11}  {res.verdict:<7}  {res.wall_s:6.2f} s  {why}", flush=True)
-            if args.cti and res.cti:
-                print(json.dumps(res.cti, indent=1))
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -1,11 +1,11 @@
 """The CP-SAT engine: bounded model checking of the Collaborative protocol over a whole family.
 
-An independent second semantics of :mod:`aamverify.collaborative.semantics` (it reads only the
-lattice tables, never the kernel's code paths): one CP-SAT model per (timing row, priority row)
+An independent second semantics of :mod:`aamverify.collaborative.explicit.semantics` (it reads only
+the lattice tables, never the kernel's code paths): one CP-SAT model per (timing row, priority row)
 whose unknowns are the configuration's missions, constrained to the family; the protocol's
-deterministic execution up to the horizon is a circuit of guarded updates over one-hot state;
-"the first violation of the play is of kind P" is a constraint. INFEASIBLE proves that no
-configuration of the family violates P first within H under that row; a solution is a witness.
+deterministic execution up to the horizon is a circuit of guarded updates over one-hot state; "the
+first violation of the play is of kind P" is a constraint. INFEASIBLE proves that no configuration
+of the family violates P first within H under that row; a solution is a witness.
 
 Why the unrolling is static. For a fixed timing row, aircraft ``i`` acts only at the ticks
 ``base_i + s·Q`` (``s`` = 0…H; a regular's base is its departure tick, the intruder's is its first
@@ -34,24 +34,25 @@ the per-aircraft distance-to-destination table.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from ortools.sat.python import cp_model
 
-from aamverify.collaborative import semantics as sem
 from aamverify.collaborative.configs import Configs
-from aamverify.collaborative.explicit import bearing_table
-from aamverify.collaborative.induction import by_induction, termination_parts
+from aamverify.collaborative.lattice import bearing_table, tables
 from aamverify.collaborative.protocol import Protocol
 from aamverify.collaborative.result import EngineResult
+from aamverify.collaborative.vocabulary import ARRIVED, FLYING, PROPERTIES, WAITING
 from aamverify.scenarios import UniformFamily
 from aamverify.verdict import Verdict
 
-PROPERTIES = ("exclusivity", "termination", "legality")
-NA, FLY, ARR, GONE = 0, 1, 2, 3
+__all__ = ["check", "family_model", "first_violation"]
+
+#: Statuses of an aircraft: the vocabulary's phases, and gone (its destination hold is over).
+NA, FLY, ARR, GONE = WAITING, FLYING, ARRIVED, 3
 SMALL_GROUP = 64
 
 
@@ -232,8 +233,8 @@ def _turn(heading: float, track: float) -> float:
 
 
 def _static(protocol: Protocol, bearings: np.ndarray) -> _Static:
-    r, t = protocol.rules, protocol.timing
-    tb = sem.tables(protocol.model.airspace.radius, r.candidates)
+    r, t = protocol.rules, protocol.ticks
+    tb = tables(protocol.model.airspace.radius, r.candidates)
     n_cells, k = tb.candidates.shape
     values: dict[float, int] = {}
 
@@ -266,9 +267,8 @@ def _static(protocol: Protocol, bearings: np.ndarray) -> _Static:
                 fkeys[d, hi, ti] = d * 1000.0 + abs(turn) * 2.0 + (1.0 if turn < 0 else 0.0)
     order = {v: i for i, v in enumerate(sorted(set(fkeys.values())))}
     key_rank = {k: order[v] for k, v in fkeys.items()}
-    return _Static(t.ticks_per_cell, r.horizon_cells * t.ticks_per_cell, r.preemption,
-                   r.notify_preempted, r.edge_reservations,
-                   t.ticks_per_cell // 2 if r.release == "early" else 0, r.may_leave_lattice,
+    return _Static(t.q, t.h, r.preemption, r.notify_preempted, r.edge_reservations, t.e,
+                   r.may_leave_lattice,
                    r.may_hover, r.intruder_waits, r.rescue, tb.candidates, track_id,
                    tb.distance.astype(np.int64), tb.inside, heads, key_rank, max_d,
                    len(order))
@@ -780,20 +780,18 @@ def _groups(configs: Configs) -> list[np.ndarray | None]:
 
 
 def check(protocol: Protocol, configs: Configs, time_limit_s: float = 600.0,
-          progress: Callable[[int], None] | None = None, no_stuck: bool = False
+          progress: Callable[[int], None] | None = None, skip: Collection[str] = ()
           ) -> EngineResult:
     """Per-property verdicts over every (configuration, timing row, priority row) of
-    ``configs``: exclusivity and legality by induction when it goes through
-    (:mod:`.induction_cpsat`), the rest by bounded model checking to the protocol's horizon;
-    ``no_stuck`` also proves the deadlock part of termination by induction (minutes)."""
+    ``configs`` by bounded model checking to the protocol's horizon, for the properties not in
+    ``skip`` (exclusivity, termination, legality by default); the verdicts and witnesses
+    cover the searched properties only."""
     t0 = time.perf_counter()
-    induction = by_induction("cpsat", protocol, configs, time_limit_s,
-                             ("exclusivity", "legality") + (("no-stuck",) if no_stuck else ()))
-    inductive = {p for p, r in induction.items() if r.verdict == Verdict.PROVED}
-    tb = sem.tables(protocol.model.airspace.radius, protocol.rules.candidates)
+    props = [p for p in PROPERTIES if p not in skip]
+    tb = tables(protocol.model.airspace.radius, protocol.rules.candidates)
     bearings = bearing_table(tb)
     st = _static(protocol, bearings)
-    witnesses: dict[str, dict | None] = {p: None for p in PROPERTIES}
+    witnesses: dict[str, dict | None] = dict.fromkeys(props)
     undecided: set[str] = set()
     queries = 0
     groups = _groups(configs)
@@ -802,8 +800,7 @@ def check(protocol: Protocol, configs: Configs, time_limit_s: float = 600.0,
     for w in range(configs.attempts.shape[0]):
         for r in range(configs.ranks.shape[0]):
             for rows in groups:
-                open_props = [p for p in PROPERTIES
-                              if witnesses[p] is None and p not in inductive]
+                open_props = [p for p in props if witnesses[p] is None]
                 if not open_props:
                     break
                 left = time_limit_s - (time.perf_counter() - t0)
@@ -846,9 +843,9 @@ def check(protocol: Protocol, configs: Configs, time_limit_s: float = 600.0,
         if timed_out:
             break
     if timed_out:
-        undecided.update(p for p in PROPERTIES if witnesses[p] is None and p not in inductive)
+        undecided.update(p for p in props if witnesses[p] is None)
     verdicts = {}
-    for p in PROPERTIES:
+    for p in props:
         if witnesses[p] is not None:
             verdicts[p] = Verdict.COUNTEREXAMPLE
         elif p in undecided:
@@ -856,21 +853,18 @@ def check(protocol: Protocol, configs: Configs, time_limit_s: float = 600.0,
         else:
             verdicts[p] = Verdict.PROVED
     wall = time.perf_counter() - t0
-    detail = "; ".join(f"{p}: {r.detail}" for p, r in induction.items()) + "; " + (
-              f"{', '.join(p for p in PROPERTIES if p not in inductive)}: "
-              f"{queries} CP-SAT BMC queries to H = {st.horizon} ticks over "
+    detail = (f"{', '.join(props)}: {queries} CP-SAT BMC queries to H = {st.horizon} ticks over "
               f"{configs.attempts.shape[0]} timing x {configs.ranks.shape[0]} priority rows"
               f" x {len(groups)} configuration group(s)"
               + ("; time limit reached" if timed_out else ""))
-    parts = termination_parts(induction, verdicts["termination"])
-    return EngineResult("cpsat", verdicts, witnesses, queries, wall, detail, parts)
+    return EngineResult("cpsat", verdicts, witnesses, queries, wall, detail)
 
 
 def first_violation(protocol: Protocol, configs: Configs, s: int, w: int, r: int,
                     time_limit_s: float = 60.0) -> str | None:
     """The property the play of configuration ``s`` under rows ``w``, ``r`` violates first,
     or None (one query over the one configuration; for cross-checks against the kernel)."""
-    tb = sem.tables(protocol.model.airspace.radius, protocol.rules.candidates)
+    tb = tables(protocol.model.airspace.radius, protocol.rules.candidates)
     bearings = bearing_table(tb)
     st = _static(protocol, bearings)
     cx, _, goals = _build(protocol, st, configs, bearings, w, r, np.array([s]))
@@ -889,7 +883,7 @@ def first_violation(protocol: Protocol, configs: Configs, s: int, w: int, r: int
 def family_model(protocol: Protocol, configs: Configs) -> tuple[cp_model.CpModel, list]:
     """The family constraint alone (no dynamics): its solutions are the configurations of
     ``configs``, one each; returns the model and the per-aircraft mission literals."""
-    tb = sem.tables(protocol.model.airspace.radius, protocol.rules.candidates)
+    tb = tables(protocol.model.airspace.radius, protocol.rules.candidates)
     bearings = bearing_table(tb)
     st = _static(protocol, bearings)
     cx = _Circuit()

@@ -6,84 +6,54 @@ aircraft ``i`` holds the cell it entered at tick ``t`` over ``[t, t + Q)``. One 
 :func:`run` plays one configuration under one timing to the end and returns the first violated
 property, if any, together with the event log — the discrete trace.
 
-The kernel is written over small integer arrays and compiled by numba; the exhaustive engine,
-``simulate collaborative`` and the tests all call this one kernel, so there is one executable
-semantics, not two. The monitor (:func:`_enter`) checks exclusivity and
-legality independently of how the protocol chose its moves.
+The kernel is written over small integer arrays and compiled by numba; the explicit engine
+(:mod:`.engine`), ``simulate collaborative`` and the trace replay all call this one kernel. The
+monitor (:func:`_enter`) checks exclusivity and legality independently of how the protocol
+chose its moves. The rules, event kinds and phases are the vocabulary's
+(:mod:`aamverify.collaborative.vocabulary`); the lattice tables are :mod:`..lattice`'s.
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
-from functools import cache
-
 import numba
 import numpy as np
 
-from aamverify.airspace import HexLattice
+from aamverify.collaborative.lattice import Tables, bearing, tables
+from aamverify.collaborative.vocabulary import (
+    APPEAR,
+    ARRIVE,
+    ARRIVED,
+    CELL_CLASH,
+    EDGE_CLASH,
+    ENTER,
+    EVENTS,
+    FLYING,
+    ILLEGAL_MOVE,
+    LATE,
+    LEFT_LATTICE,
+    OK,
+    PREEMPTED,
+    PROPERTY_OF,
+    RESERVE,
+    STUCK,
+    WAIT,
+    WAITING,
+)
 
-# Event kinds of the log (one row: tick, aircraft, kind, cell, other).
-APPEAR, ENTER, RESERVE, PREEMPTED, WAIT, ARRIVE = 0, 1, 2, 3, 4, 5
-STUCK, LATE, CELL_CLASH, EDGE_CLASH, ILLEGAL_MOVE, LEFT_LATTICE = 6, 7, 8, 9, 10, 11
-EVENT_NAMES = ("appear", "enter", "reserve", "pre-empted", "wait", "arrive", "stuck", "late",
-               "cell-clash", "edge-clash", "illegal-move", "left-lattice")
-#: Which property each failing event violates.
-PROPERTY_OF = {STUCK: "termination", LATE: "termination", CELL_CLASH: "exclusivity",
-               EDGE_CLASH: "exclusivity", ILLEGAL_MOVE: "legality", LEFT_LATTICE: "legality"}
-OK = -1
+__all__ = ["APPEAR", "ARRIVE", "CELL_CLASH", "EDGE_CLASH", "ENTER", "EVENT_NAMES", "ILLEGAL_MOVE",
+           "LATE", "LEFT_LATTICE", "N_PARAMS", "OK", "PREEMPTED", "PROPERTY_OF", "RESERVE",
+           "STUCK", "Tables", "WAIT", "bearing", "run", "tables"]
+
+#: The event kinds of the log (one row: tick, aircraft, kind, cell, other) are the vocabulary's
+#: codes; numba freezes them (and the phase codes) into the compiled kernel.
+EVENT_NAMES = EVENTS
 
 # Parameter vector layout.
 P_Q, P_H, P_PREEMPT, P_NOTIFY, P_EDGE, P_EARLY, P_LEAVE, P_HOVER, P_WAITS, P_RESCUE = range(10)
 N_PARAMS = 10
 
-_NOT_APPEARED, _FLYING, _ARRIVED, _FAILED = 0, 1, 2, 3
-
-
-@dataclass(frozen=True)
-class Tables:
-    """Lattice tables the kernel reads: the lattice plus one ring, so leaving it is expressible."""
-
-    radius: int
-    candidates: np.ndarray  # (cells, K) candidate next cells, -1 padded
-    headings: np.ndarray  # (cells, K) track in degrees of the move to each candidate
-    distance: np.ndarray  # (cells, cells) hex distance
-    inside: np.ndarray  # (cells,) 1 when the cell belongs to the airspace
-    centroids: np.ndarray  # (cells, 2)
-
-
-@cache
-def tables(radius: int, candidates: str = "neighbours") -> Tables:
-    """Tables for a lattice of ``radius`` rings; ``candidates`` is the protocol's rule."""
-    big = HexLattice(radius + 1)
-    n = big.n_cells
-    inside = np.array([big.ring_index(c)[0] <= radius for c in range(n)], dtype=np.int64)
-    dist = big.distance_table.astype(np.int64)
-    reach = 1 if candidates == "neighbours" else 2
-    rows, heads = [], []
-    for c in range(n):
-        if reach == 1:
-            cells = [int(x) for x in big.neighbour_table[c]]
-            hs = [60.0 * d for d in range(6)]
-        else:
-            cells = [x for x in range(n) if 1 <= dist[c, x] <= 2]
-            hs = [bearing(big.centroids[c], big.centroids[x]) for x in cells]
-        rows.append(cells)
-        heads.append(hs)
-    k = max(len(r) for r in rows)
-    cand = np.full((n, k), -1, dtype=np.int64)
-    head = np.zeros((n, k), dtype=np.float64)
-    for c, (r, h) in enumerate(zip(rows, heads, strict=True)):
-        cand[c, :len(r)] = r
-        head[c, :len(h)] = h
-    return Tables(radius, cand, head, dist, inside, big.centroids.copy())
-
-
-def bearing(a: np.ndarray, b: np.ndarray) -> float:
-    """Track from ``a`` to ``b`` in degrees [0, 360), rounded to 1e-6° so that rotated
-    configurations compare exactly."""
-    deg = math.degrees(math.atan2(b[0] - a[0], b[1] - a[1])) % 360.0
-    return round(deg, 6) % 360.0
+# Phases of an aircraft (the vocabulary's).
+_NOT_APPEARED, _FLYING, _ARRIVED = WAITING, FLYING, ARRIVED
 
 
 @numba.njit(cache=True, nogil=True)
@@ -143,11 +113,13 @@ def _decide(i, now, t_req, cur, prev, pend, pend_head, cur_t, phase, origin, des
                             t_req, t_req + q, next_try[j], next_try[j] + q - early):
                         blocked = True
                     continue
+                # R1, R7: j holds its current cell over [cur_t, cur_t + Q - E)
                 if cur[j] == x and _overlap(t_req, t_req + q, cur_t[j], cur_t[j] + q - early):
                     blocked = True
                     continue
                 if pend[j] < 0:
                     continue
+                # R4: j's reserved next cell, or (edge reservations) the opposite crossing
                 hit = pend[j] == x and _overlap(t_req, t_req + q, cur_t[j] + q,
                                                 cur_t[j] + 2 * q - early)
                 swap = (p[P_EDGE] == 1 and pend[j] == c and cur[j] == x
@@ -155,7 +127,7 @@ def _decide(i, now, t_req, cur, prev, pend, pend_head, cur_t, phase, origin, des
                 if hit or swap:
                     if (p[P_PREEMPT] == 1 and rank[j] > rank[i] and cur_t[j] + q > now
                             and locked[j] == 0):
-                        continue  # pre-emptable (lower, not yet started); resolved once x is chosen
+                        continue  # R5: pre-emptable (lower, not yet started); taken below
                     if mode == 1 and cur_t[j] + q > now and locked[j] == 0:
                         continue  # R6': rescue: any not-yet-started, unlocked reservation
                     blocked = True
@@ -163,7 +135,7 @@ def _decide(i, now, t_req, cur, prev, pend, pend_head, cur_t, phase, origin, des
                 continue
             if x == planned:
                 key = -1.0  # R4: a regular of collab_rec keeps to its strategic plan when it can
-            else:
+            else:  # R4: nearest to the destination, then the smaller turn, clockwise first
                 turn = _turn(head[i], track)
                 key = tb_dist[x, dest[i]] * 1000.0 + abs(turn) * 2.0 + (1.0 if turn < 0 else 0.0)
                 if x == c:  # a hover ranks after every move that does not lead away
@@ -173,10 +145,10 @@ def _decide(i, now, t_req, cur, prev, pend, pend_head, cur_t, phase, origin, des
                 best = x
                 best_head = track
     if best < 0:
-        return -1
+        return -1  # R6: no free candidate: stuck
     if best != planned:
-        on_plan[i] = 0
-    locked[i] = 1  # one decision per aircraft per negotiation round: rounds terminate
+        on_plan[i] = 0  # R8: it had to leave its plan, for good
+    locked[i] = 1  # R6: one decision per aircraft per negotiation round: rounds terminate
     for j in range(n):  # R5: take the cell from lower-priority aircraft (or any, by R6')
         if j == i or phase[j] != _FLYING or pend[j] < 0:
             continue

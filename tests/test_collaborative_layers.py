@@ -1,0 +1,135 @@
+"""The layout of ``aamverify/collaborative/``: one subpackage per proof method, none importing
+another; the shared modules below them import none; every semantics labels the document's
+rules R1–R9 (the vocabulary's) and reads the timing view instead of the protocol's raw ticks.
+
+Imports are read with :mod:`ast` (every ``import`` and ``from ... import``, at any depth, so a
+function-local import counts too)."""
+
+from __future__ import annotations
+
+import ast
+import re
+from pathlib import Path
+
+import pytest
+
+from aamverify.collaborative.vocabulary import RULES
+
+ROOT = Path(__file__).resolve().parents[1]
+PKG = ROOT / "aamverify" / "collaborative"
+NAME = "aamverify.collaborative"
+METHODS = ("explicit", "bounded", "induction", "reference")
+#: Above the methods: they combine them (and may import any).
+COMBINERS = ("prove", "crosscheck")
+#: Every encoding of the protocol's rules.
+SEMANTICS = ("explicit/semantics.py", "bounded/z3_engine.py", "bounded/cpsat_engine.py",
+             "induction/z3_step.py", "induction/cpsat_step.py", "reference/interpreter.py")
+
+
+def _imports(path: Path, root: Path = ROOT) -> set[str]:
+    """Every module ``path`` imports (relative imports resolved against its package under
+    ``root``), including ``importlib.import_module`` of a constant or f-string prefix."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    package = ".".join(path.relative_to(root).with_suffix("").parts[:-1])
+    out: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                parts = package.split(".")[:len(package.split(".")) - node.level + 1]
+                base = ".".join(parts + ([base] if base else []))
+            out.add(base)
+            out.update(f"{base}.{a.name}" for a in node.names)  # `from pkg import module`
+        elif isinstance(node, ast.Call) and getattr(node.func, "attr", "") == "import_module":
+            arg = node.args[0] if node.args else None
+            if isinstance(arg, ast.Constant) and isinstance(arg.value, str):
+                out.add(arg.value)
+            elif isinstance(arg, ast.JoinedStr):  # f"aamverify.collaborative.x.{...}"
+                head = "".join(v.value for v in arg.values if isinstance(v, ast.Constant))
+                out.add(head.rstrip("."))
+    return out
+
+
+def _layer(module: str) -> str | None:
+    """The part of the package a module name belongs to: a method, a combiner, "shared"."""
+    if not module.startswith(NAME + "."):
+        return None
+    first = module[len(NAME) + 1:].split(".")[0]
+    if first in METHODS or first in COMBINERS:
+        return first
+    return "shared"
+
+
+def _modules() -> list[Path]:
+    return sorted(p for p in PKG.rglob("*.py") if "__pycache__" not in p.parts)
+
+
+def test_the_layout_is_one_subpackage_per_method():
+    assert {p.name for p in PKG.iterdir() if p.is_dir() and p.name != "__pycache__"} \
+        == set(METHODS)
+    for m in METHODS:
+        assert (PKG / m / "__init__.py").exists()
+
+
+@pytest.mark.parametrize("path", _modules(), ids=lambda p: str(p.relative_to(PKG)))
+def test_no_method_imports_another_and_shared_modules_import_none(path):
+    here = _layer(".".join(path.relative_to(ROOT).with_suffix("").parts))
+    if here in COMBINERS:
+        return
+    bad = sorted(m for m in _imports(path)
+                 if _layer(m) not in (None, "shared", here))
+    assert not bad, f"{path.relative_to(ROOT)} ({here}) imports {bad}"
+
+
+def test_the_layering_check_sees_each_form_of_import(tmp_path):
+    """A probe module in ``bounded/`` importing three other methods, each a different way: the
+    parser finds all three (so the test above can fail)."""
+    probe = tmp_path / "aamverify" / "collaborative" / "bounded" / "probe.py"
+    probe.parent.mkdir(parents=True)
+    probe.write_text("import aamverify.collaborative.explicit.semantics\n"
+                     "def f(x):\n"
+                     "    from ..induction.invariant import by_induction\n"
+                     "    importlib.import_module(f'aamverify.collaborative.reference.{x}')\n")
+    assert {_layer(m) for m in _imports(probe, tmp_path)} >= {"explicit", "induction",
+                                                              "reference"}
+
+
+@pytest.mark.parametrize("name", SEMANTICS)
+def test_every_semantics_labels_every_rule(name):
+    text = (PKG / name).read_text(encoding="utf-8")
+    labels = set(re.findall(r"\bR([1-9])\b", text))
+    assert labels == {k[1:] for k in RULES}, f"{name} lacks {sorted(set('123456789') - labels)}"
+    assert not re.search(r"\bR(?:[1-9]\d|0)\b", text), "a rule label the document does not have"
+
+
+def test_the_vocabulary_has_the_documents_rules():
+    doc = (ROOT / "docs" / "protocols" / "collaborative.md").read_text(encoding="utf-8")
+    assert sorted(RULES) == [f"R{k}" for k in range(1, 10)]
+    for label in RULES:
+        assert f"**{label} (" in doc, f"{label} is not a rule of the document"
+
+
+@pytest.mark.parametrize("path", _modules(), ids=lambda p: str(p.relative_to(PKG)))
+def test_ticks_are_read_through_the_timing_view(path):
+    """Q is read from the protocol once (``Protocol.ticks``); only the loader reads the raw key."""
+    if path.name == "protocol.py":
+        return
+    assert ".ticks_per_cell" not in path.read_text(encoding="utf-8")
+
+
+def test_the_vocabulary_has_the_documents_violations_and_events():
+    """Each violation kind is named in the bullet of the property it breaks (the document's
+    "Properties"), and every event kind is one of the document's "Events"."""
+    from aamverify.collaborative.vocabulary import EVENTS, VIOLATIONS
+
+    doc = (ROOT / "docs" / "protocols" / "collaborative.md").read_text(encoding="utf-8")
+    props = doc[doc.index("## Properties"):doc.index("## Timing families")]
+    bullets = {m.group(1).lower(): m.group(2)
+               for m in re.finditer(r"- \*\*(\w+)\*\*:(.*?)(?=\n- |\n\n)", props, re.S)}
+    for kind, prop in VIOLATIONS.items():
+        assert f"`{kind}`" in bullets[prop], (kind, prop)
+    events = doc[doc.index("## Events"):doc.index("### Precisions")]
+    assert [k for k in EVENTS if f"`{k}`" not in events] == []
+    assert len(set(EVENTS)) == len(EVENTS) and set(VIOLATIONS) < set(EVENTS)
