@@ -48,11 +48,14 @@ from aamverify.airspace import HexLattice
 from aamverify.metrics import MetricParams, ScenarioMetrics, measure, sample_std
 from aamverify.sim import (
     FlightParams,
+    Perturbation,
     Trajectory,
     _arrivals,
+    _resume_command,
+    _wrap_2pi,
     _wrap_pi,
     arc_end,
-    position_in_interval,
+    fly,
 )
 
 __all__ = [
@@ -210,22 +213,23 @@ def _ref_state(seg: np.ndarray, m: int, t: float, v: float, w: float):
 
 
 @njit(cache=True)
-def _cost(x, y, psi, s, tt, ref, v, w, dt, lam2):
+def _cost(x, y, psi, s, tt, ref, v, w, dt, lam2, wx, wy):
     """Squared distance to the reference one period ahead, plus that of a second period flown
     turning the shortest way toward the reference track two periods ahead (a preview: a track
     lag going into a turn at the rate limit cannot be made up during it), plus the track error
-    at the end weighted by ``lam2``."""
-    x1, y1, p1 = position_in_interval(x, y, psi, s, tt, v, w, dt)
+    at the end weighted by ``lam2``. Positions are predicted with the wind ``(wx, wy)`` (the
+    tracker knows it; without wind exactly the calm prediction)."""
+    x1, y1, p1 = fly(x, y, psi, s, tt, v, w, wx, wy, dt)
     d = _wrap_pi(ref[5] - p1)
     s2 = 0 if abs(d) < 1e-12 else (1 if d > 0 else -1)
-    x2, y2, p2 = position_in_interval(x1, y1, p1, s2, min(dt, abs(d) / w), v, w, dt)
+    x2, y2, p2 = fly(x1, y1, p1, s2, min(dt, abs(d) / w), v, w, wx, wy, dt)
     dp = _wrap_pi(p2 - ref[5])
     return ((x1 - ref[0]) ** 2 + (y1 - ref[1]) ** 2 + (x2 - ref[3]) ** 2 + (y2 - ref[4]) ** 2
             + lam2 * dp * dp)
 
 
 @njit(cache=True)
-def _track_command(x, y, psi, ref, v, w, dt):
+def _track_command(x, y, psi, ref, v, w, dt, wx, wy):
     """The command ``(s, turn time)`` of least :func:`_cost`; ``ref`` holds the reference
     states one and two periods ahead."""
     lam2 = LAM_SCALE * (v * dt) ** 2
@@ -236,13 +240,13 @@ def _track_command(x, y, psi, ref, v, w, dt):
     if (abs(_wrap_pi(psi - ref[2])) < 1e-5 and abs(_wrap_pi(ref[5] - ref[2])) < 1e-12
             and abs(cross) < _ON_LINE_M):
         return 0, 0.0
-    best = _cost(x, y, psi, 0, 0.0, ref, v, w, dt, lam2)
+    best = _cost(x, y, psi, 0, 0.0, ref, v, w, dt, lam2, wx, wy)
     for s in (-1, 1):
         # grid, then golden-section refinement around the best grid point
         gb, gt = np.inf, 0.0
         for q in range(1, _GRID + 1):
             tt = dt * q / _GRID
-            c = _cost(x, y, psi, s, tt, ref, v, w, dt, lam2)
+            c = _cost(x, y, psi, s, tt, ref, v, w, dt, lam2, wx, wy)
             if c < gb:
                 gb, gt = c, tt
         lo = max(0.0, gt - dt / _GRID)
@@ -250,17 +254,17 @@ def _track_command(x, y, psi, ref, v, w, dt):
         phi = 0.6180339887498949
         a = hi - phi * (hi - lo)
         b = lo + phi * (hi - lo)
-        ca = _cost(x, y, psi, s, a, ref, v, w, dt, lam2)
-        cb = _cost(x, y, psi, s, b, ref, v, w, dt, lam2)
+        ca = _cost(x, y, psi, s, a, ref, v, w, dt, lam2, wx, wy)
+        cb = _cost(x, y, psi, s, b, ref, v, w, dt, lam2, wx, wy)
         for _ in range(16):
             if ca < cb:
                 hi, b, cb = b, a, ca
                 a = hi - phi * (hi - lo)
-                ca = _cost(x, y, psi, s, a, ref, v, w, dt, lam2)
+                ca = _cost(x, y, psi, s, a, ref, v, w, dt, lam2, wx, wy)
             else:
                 lo, a, ca = a, b, cb
                 b = lo + phi * (hi - lo)
-                cb = _cost(x, y, psi, s, b, ref, v, w, dt, lam2)
+                cb = _cost(x, y, psi, s, b, ref, v, w, dt, lam2, wx, wy)
         for tt, c in ((a, ca), (b, cb), (gt, gb)):
             if c < best:
                 best, best_s, best_t = c, s, tt
@@ -268,12 +272,26 @@ def _track_command(x, y, psi, ref, v, w, dt):
 
 
 @njit(cache=True)
+def _ref_time(t: float, t0: float, ratio: float) -> float:
+    """The reference time an aircraft flying ``ratio`` times the nominal speed has reached at
+    time ``t`` (its reference starts at ``t0``): ``t`` itself at the nominal speed."""
+    if ratio == 1.0:
+        return t
+    return t0 + (t - t0) * ratio
+
+
+@njit(cache=True)
 def _fly(segs: np.ndarray, nseg: np.ndarray, start: np.ndarray, dests: np.ndarray,
-         last: np.ndarray, fp: np.ndarray):
+         last: np.ndarray, fp: np.ndarray, speed: np.ndarray, heading_error: np.ndarray,
+         wind: np.ndarray):
     """Track every aircraft's reference; the :class:`Trajectory` arrays plus the largest
     tracking error (m) at a decision instant. ``start[i]``: first decision step present;
-    ``last[i]``: for a stuck schedule, the step it leaves at (else −1)."""
+    ``last[i]``: for a stuck schedule, the step it leaves at (else −1). ``speed[i]``: its
+    airspeed (a speed error flies the reference path at that speed, so it runs ahead of or
+    behind its schedule); ``heading_error[i]``: added to its track when it appears; ``wind``:
+    a constant wind (m/s East, North) that carries every aircraft and that the tracker knows."""
     v, w, dt, timeout, capture = fp[0], fp[1], fp[2], fp[3], fp[4]
+    wx, wy = wind[0], wind[1]
     n = dests.shape[0]
     k_max = int(math.ceil(timeout / dt - 1e-9))
     state = np.full((k_max + 1, n, 3), np.nan)
@@ -291,6 +309,8 @@ def _fly(segs: np.ndarray, nseg: np.ndarray, start: np.ndarray, dests: np.ndarra
             end_step[i] = 0
         elif start[i] == 0:
             xr, yr, pr = _ref_state(segs[i], nseg[i], 0.0, v, w)
+            if heading_error[i] != 0.0:
+                pr = _wrap_2pi(pr + heading_error[i])
             state[0, i, 0], state[0, i, 1], state[0, i, 2] = xr, yr, pr
     k_end = k_max
     for k in range(k_max):
@@ -303,16 +323,30 @@ def _fly(segs: np.ndarray, nseg: np.ndarray, start: np.ndarray, dests: np.ndarra
                 continue
             if k + 1 == start[i]:  # appears on its reference at the next instant
                 xr, yr, pr = _ref_state(segs[i], nseg[i], t + dt, v, w)
+                if heading_error[i] != 0.0:
+                    pr = _wrap_2pi(pr + heading_error[i])
                 state[k + 1, i, 0], state[k + 1, i, 1], state[k + 1, i, 2] = xr, yr, pr
                 continue
+            vi = speed[i]
+            ratio = vi / v
+            t0 = segs[i, 0, 0]
             x, y, psi = state[k, i, 0], state[k, i, 1], state[k, i, 2]
-            xr, yr, pr = _ref_state(segs[i], nseg[i], t + dt, v, w)
+            t_ref = _ref_time(t + dt, t0, ratio)
+            xr, yr, pr = _ref_state(segs[i], nseg[i], t_ref, v, w)
             ref[0], ref[1], ref[2] = xr, yr, pr
-            ref[3], ref[4], ref[5] = _ref_state(segs[i], nseg[i], t + 2 * dt, v, w)
-            s, tt = _track_command(x, y, psi, ref, v, w, dt)
+            ref[3], ref[4], ref[5] = _ref_state(segs[i], nseg[i],
+                                                _ref_time(t + 2 * dt, t0, ratio), v, w)
+            tail = segs[i, nseg[i] - 1]
+            if t_ref > tail[0] + tail[5]:
+                # past the reference's end and not arrived (only a perturbed flight gets
+                # here: on schedule it arrives within half a period of its centroid time):
+                # straight for the destination, as the DIRECT guidance flies
+                s, tt = _resume_command(x, y, psi, dests[i, 0], dests[i, 1], vi, w, dt)
+            else:
+                s, tt = _track_command(x, y, psi, ref, vi, w, dt, wx, wy)
             turn[k, i] = s
             turn_time[k, i] = tt
-            x1, y1, p1 = position_in_interval(x, y, psi, s, tt, v, w, dt)
+            x1, y1, p1 = fly(x, y, psi, s, tt, vi, w, wx, wy, dt)
             state[k + 1, i, 0], state[k + 1, i, 1], state[k + 1, i, 2] = x1, y1, p1
             e = math.hypot(x1 - xr, y1 - yr)
             if e > err:
@@ -350,11 +384,31 @@ class CellFlight:
 
 
 def fly_schedules(lattice: HexLattice, schedules: tuple[CellSchedule, ...],
-                  fp: FlightParams) -> CellFlight:
-    """Fly every aircraft's schedule from its appearance (its origin centroid time)."""
+                  fp: FlightParams, perturbation: Perturbation | None = None) -> CellFlight:
+    """Fly every aircraft's schedule from its appearance (its origin centroid time).
+
+    ``perturbation`` departs from the schedule (all zero: flown bit for bit as without it):
+    ``delay_s`` shifts an aircraft's whole schedule later (it flies its cells late),
+    ``speed_error_mps`` flies its reference path at another airspeed (ahead of or behind the
+    schedule), ``heading_error_rad`` turns its initial track, ``wind_mps`` carries every
+    aircraft (the tracker knows it). The returned :class:`CellFlight` keeps the *planned*
+    schedules, so :func:`contract_excess` measures the flight against the cells held by plan.
+    Sensor noise has no meaning here (nothing is sensed): a non-zero one is a ValueError.
+    """
     c = lattice.centroids
-    refs = tuple(reference_segments(c, s, fp) for s in schedules)
     n = len(schedules)
+    pert = perturbation or Perturbation()
+    delay, speed_err, hdg_err = (pert._column(name, n) for name in
+                                 ("delay_s", "speed_error_mps", "heading_error_rad"))
+    if pert._column("position_noise_m", n).any() or pert._column("velocity_noise_mps", n).any():
+        raise ValueError("a cell flight senses nothing: Perturbation noise must be zero")
+    if (delay < 0).any() or (delay >= fp.timeout_s).any():
+        raise ValueError("Perturbation.delay_s must be in [0, timeout)")
+    if (fp.speed_mps + speed_err <= 0).any():
+        raise ValueError("Perturbation.speed_error_mps leaves a speed <= 0")
+    flown = tuple(s if d == 0.0 else replace(s, times=tuple(t + d for t in s.times))
+                  for s, d in zip(schedules, delay, strict=True))
+    refs = tuple(reference_segments(c, s, fp) for s in flown)
     width = max(len(r) for r in refs)
     segs = np.zeros((n, width, 6))
     nseg = np.zeros(n, dtype=np.int64)
@@ -364,14 +418,17 @@ def fly_schedules(lattice: HexLattice, schedules: tuple[CellSchedule, ...],
     dt = fp.decision_period_s
     never = fp.n_steps + 2
     start = np.array([int(math.ceil(s.times[0] / dt - 1e-9)) if s.appears else never
-                      for s in schedules], np.int64)
+                      for s in flown], np.int64)
     last = np.array([(int(math.floor(s.times[-1] / dt + 1e-9)) if s.appears else 0)
-                     if s.stuck else -1 for s in schedules], np.int64)
+                     if s.stuck else -1 for s in flown], np.int64)
     dests = np.ascontiguousarray(c[[s.dest for s in schedules]], dtype=np.float64)
     origins = np.ascontiguousarray(c[[s.cells[0] for s in schedules]], dtype=np.float64)
+    speed = fp.speed_mps + speed_err
+    wind = np.asarray(pert.wind_mps, dtype=np.float64).reshape(2)
     state, turn, turn_time, end_step, arrived, alert, err = _fly(
-        segs, nseg, start, dests, last, fp.as_array())
-    traj = Trajectory(fp, origins, dests, state, turn, turn_time, end_step, arrived, alert)
+        segs, nseg, start, dests, last, fp.as_array(), speed, hdg_err, wind)
+    traj = Trajectory(fp, origins, dests, state, turn, turn_time, end_step, arrived, alert,
+                      speed, (float(wind[0]), float(wind[1])))
     return CellFlight(traj, tuple(schedules), refs, float(err))
 
 
@@ -439,8 +496,8 @@ def measure_flight(flight: CellFlight, mp: MetricParams) -> ScenarioMetrics:
     still = ~traj.arrived & (traj.end_step >= traj.params.n_steps)
     m = replace(m, timeout=bool(still.any()))
     dt = traj.params.decision_period_s
-    start = np.array([math.ceil(s.times[0] / dt - 1e-9) * dt if s.appears else 0.0
-                      for s in flight.schedules])
+    # each aircraft's appearance as flown (a delayed one appears after its planned time)
+    start = np.where([s.appears for s in flight.schedules], traj.start_step * dt, 0.0)
     if not start.any():
         return m
     ft = np.maximum(m.flight_time_s - start, 0.0)
