@@ -1,0 +1,67 @@
+"""Safety of Strategic plans flown continuously (``strategic_u``) under the perturbations of
+:data:`aamverify.fuzz_cells.CELL_PERTURBATIONS` (documented ranges; zero = the paper's scenario,
+the campaign's flight bit for bit).
+
+A proved plan keeps the aircraft apart *if they keep to it*; a late or slow aircraft does not,
+and these suites say so: with the full ranges, HMD, NMAC and the held-cell contract have known
+counterexamples (``xfail(strict=True)``: the test passes only when the violation is found, its
+``@example`` first). Timeout and excursion, and HMD under small perturbations, have none known:
+plain tests, evidence within the profile's budget, not proof.
+"""
+
+from __future__ import annotations
+
+import pytest
+from cells_common import EXAMPLES, FULL, SMALL, cases, check, delayed, slow_in_wind
+from hypothesis import example, given, settings
+
+from aamverify.fuzz_cells import CellCase
+
+S = "strategic_u"
+# `benchmarks/fuzz.py --goal cells`: V3 of scenario 0 departing 35.1 s late loses 0.66 nmi
+# (bisected: holds at 35.0 s); 90 s late it comes within 500 ft.
+LATE = delayed(S, 0, 35.1)
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="known: a late departure")
+@settings(max_examples=EXAMPLES)
+@example(case=LATE)
+@given(case=cases(S, FULL))
+def test_hmd_strategic(case: CellCase) -> None:
+    check("hmd", case)
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="known: a late departure")
+@settings(max_examples=EXAMPLES)
+@example(case=delayed(S, 0, 90.0))  # 14.6 m at the crossing
+@example(case=slow_in_wind(S, 12345, 0.0))
+@given(case=cases(S, FULL))
+def test_nmac_strategic(case: CellCase) -> None:
+    check("nmac", case)
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="known: a late aircraft is not "
+                   "in the cell its plan holds")
+@settings(max_examples=EXAMPLES)
+@example(case=delayed(S, 0, 30.0))  # 1.3 km outside
+@given(case=cases(S, FULL))
+def test_cell_contract_strategic(case: CellCase) -> None:
+    check("cell", case)
+
+
+@settings(max_examples=EXAMPLES)
+@given(case=cases(S, FULL))
+def test_timeout_strategic(case: CellCase) -> None:
+    check("timeout", case)
+
+
+@settings(max_examples=EXAMPLES)
+@given(case=cases(S, FULL))
+def test_excursion_strategic(case: CellCase) -> None:
+    check("excursion", case)
+
+
+@settings(max_examples=EXAMPLES)
+@given(case=cases(S, SMALL))
+def test_hmd_strategic_small_perturbations(case: CellCase) -> None:
+    check("hmd", case)
