@@ -1,5 +1,6 @@
-"""Trajectory export in the formats air-traffic tools open: plain CSV, KML (Google Earth) and
-DAIDALUS's ``.daa`` traffic files.
+"""Trajectory export in the formats air-traffic tools open: plain CSV, KML (Google Earth),
+DAIDALUS's ``.daa`` traffic files, GeoJSON (RFC 7946) and BlueSky scenarios (``.scn``).
+(The replayable ``json`` and the ``png`` picture are :mod:`aamverify.replay`'s.)
 
 Rows are the states at the decision instants (every ``Δt``, 1 s in the paper) of every aircraft
 present then (from its departure to its arrival or the timeout). Geodesy: the simulator's plane
@@ -34,13 +35,17 @@ __all__ = [
     "EPOCH",
     "FORMATS",
     "REFERENCE_LAT_LON",
+    "SCN_TYPE",
+    "TEXT_FORMATS",
     "Sample",
     "export_scenario",
     "projection",
     "samples",
     "to_csv",
     "to_daa",
+    "to_geojson",
     "to_kml",
+    "to_scn",
     "write",
 ]
 
@@ -49,6 +54,12 @@ REFERENCE_LAT_LON = (47.6, -122.3)
 EPOCH = datetime(2000, 1, 1, tzinfo=UTC)
 """KML ``<when>`` of simulated time 0."""
 FORMATS = ("csv", "kml", "daa")
+"""The formats of a fuzz counterexample's folder and of ``export --scenario`` before issue 12
+item 5 (their output is unchanged)."""
+TEXT_FORMATS = ("csv", "kml", "daa", "geojson", "scn")
+SCN_TYPE = "EC35"
+"""BlueSky aircraft type of the ``.scn`` files: a light helicopter BlueSky's performance model
+knows (cruise above the paper's 86 kt; an unknown type gets BlueSky's defaults)."""
 CSV_COLUMNS = ("time_s", "aircraft", "x_m", "y_m", "lat_deg", "lon_deg", "track_deg",
                "ground_speed_mps", "alert")
 DAA_COLUMNS = ("NAME", "lat", "lon", "alt", "trk", "gs", "vs", "time")
@@ -167,9 +178,124 @@ def to_kml(rows: list[Sample], title: str = "aamverify trajectories",
     return "\n".join(out) + "\n"
 
 
+def _iso(t: float) -> str:
+    return (EPOCH + timedelta(seconds=t)).isoformat().replace("+00:00", "Z")
+
+
+def _ring(xy: np.ndarray, reference: tuple[float, float]) -> list[list[float]]:
+    """A closed, counter-clockwise (RFC 7946 §3.1.6) lon/lat ring of plane vertices."""
+    lon, lat = projection(reference).transform(xy[:, 0], xy[:, 1], direction="INVERSE")
+    pts = [[round(float(a), 8), round(float(b), 8)] for a, b in zip(lon, lat, strict=True)]
+    area = sum(p[0] * q[1] - q[0] * p[1] for p, q in zip(pts, pts[1:] + pts[:1], strict=True))
+    if area < 0:
+        pts.reverse()
+    return pts + [pts[0]]
+
+
+def to_geojson(rows: list[Sample], lattice=None, held=None,
+               reference: tuple[float, float] = REFERENCE_LAT_LON, title: str = "") -> str:
+    """GeoJSON (RFC 7946): a FeatureCollection with, per aircraft, a ``LineString`` of its
+    decision-instant positions (``[lon, lat]``, WGS 84) whose properties carry the times
+    (``times_s`` from 0, ``start``/``end`` as ISO times from :data:`EPOCH`), tracks, ground
+    speeds and alert levels; every cell of ``lattice`` as a ``Polygon`` (``kind: "cell"``);
+    and ``held`` — ``(aircraft, cell, from_s, until_s)`` rows — as ``kind: "held"`` polygons."""
+    import json
+
+    tracks: dict[str, list[Sample]] = {}
+    for r in rows:
+        tracks.setdefault(r.aircraft, []).append(r)
+    features: list[dict] = []
+    for name, rs in tracks.items():
+        geom: dict = ({"type": "LineString",
+                       "coordinates": [[round(r.lon_deg, 10), round(r.lat_deg, 10)] for r in rs]}
+                      if len(rs) > 1 else
+                      {"type": "Point", "coordinates": [round(rs[0].lon_deg, 10),
+                                                        round(rs[0].lat_deg, 10)]})
+        features.append({"type": "Feature", "geometry": geom, "properties": {
+            "kind": "track", "aircraft": name, "start": _iso(rs[0].time_s),
+            "end": _iso(rs[-1].time_s), "times_s": [r.time_s for r in rs],
+            "track_deg": [round(r.track_deg, 6) for r in rs],
+            "ground_speed_mps": [round(r.ground_speed_mps, 6) for r in rs],
+            "alert": [r.alert for r in rs]}})
+    if lattice is not None:
+        for c in range(lattice.n_cells):
+            features.append({"type": "Feature", "properties": {"kind": "cell", "cell": c},
+                             "geometry": {"type": "Polygon",
+                                          "coordinates": [_ring(lattice.polygon(c), reference)]}})
+        for name, cell, t0, t1 in held or ():
+            features.append({"type": "Feature", "properties": {
+                "kind": "held", "aircraft": name, "cell": int(cell), "from_s": float(t0),
+                "until_s": float(t1)}, "geometry": {
+                "type": "Polygon", "coordinates": [_ring(lattice.polygon(cell), reference)]}})
+    doc = {"type": "FeatureCollection", "name": title or "aamverify trajectories",
+           "features": features}
+    return json.dumps(doc, indent=1) + "\n"
+
+
+def _hms(t: float) -> str:
+    cs = int(round(t * 100))
+    return f"{cs // 360000:02d}:{cs // 6000 % 60:02d}:{cs // 100 % 60:02d}.{cs % 100:02d}"
+
+
+def cas_knots(tas_mps: float, alt_ft: float) -> float:
+    """Calibrated airspeed (kt) of a true airspeed at an altitude of the ISA troposphere, in
+    the incompressible approximation (error < 0.1 % below 100 m/s): CAS = TAS·√(ρ/ρ₀) with
+    ρ/ρ₀ = (1 − 6.8756e-6·h[ft])^4.2559."""
+    sigma = (1.0 - 6.8756e-6 * alt_ft) ** 4.2559
+    return tas_mps * math.sqrt(sigma) / KNOT_MPS
+
+
+def to_scn(traj: Trajectory, rows: list[Sample], names: Sequence[str] | None = None,
+           alt_ft: float = 1000.0, reference: tuple[float, float] = REFERENCE_LAT_LON,
+           title: str = "", actype: str = SCN_TYPE) -> str:
+    """A BlueSky scenario: ``HH:MM:SS.hh>CMD`` lines. At its departure each aircraft is created
+    (``CRE id type lat lon hdg alt spd``: true heading, ft, calibrated kt at ``alt_ft``), at
+    every decision instant after that it is given the heading it flies to by the next one
+    (``HDG``, when it changes), and it is deleted at its arrival (``DEL``); a constant wind is a
+    ``WIND`` over the whole airspace. BlueSky turns at its own bank angle, so its flight follows
+    ours to within the turn's lag."""
+    dt = traj.params.decision_period_s
+    head: dict[str, Sample] = {}
+    for r in rows:
+        head.setdefault(r.aircraft, r)
+    names = list(names) if names is not None else [f"V{i}" for i in range(traj.n_aircraft)]
+    lines = [f"# {title or 'aamverify trajectories'} (aamverify)",
+             f"# {len(head)} aircraft, decision period {dt:g} s, {alt_ft:g} ft"]
+    wx, wy = traj.wind
+    if wx or wy:
+        w_from = math.degrees(math.atan2(-wx, -wy)) % 360.0
+        lat0, lon0 = reference
+        lines.append(f"{_hms(0.0)}>WIND {lat0:.6f} {lon0:.6f} {alt_ft:.0f} {w_from:.4f} "
+                     f"{math.hypot(wx, wy) / KNOT_MPS:.4f}")
+    events: list[tuple[float, int, str]] = []
+    start, end = traj.start_step, traj.end_step
+    for i, name in enumerate(names):
+        if name not in head:  # never present
+            continue
+        r0 = head[name]
+        k0, k1 = int(start[i]), int(end[i])
+        hdg = math.degrees(float(traj.state[k0, i, 2])) % 360.0
+        spd = cas_knots(float(traj.speed[i]), alt_ft)
+        events.append((k0 * dt, 0, f"CRE {name} {actype} {r0.lat_deg:.8f} {r0.lon_deg:.8f} "
+                                   f"{hdg:.4f} {alt_ft:.0f} {spd:.4f}"))
+        last = hdg
+        for k in range(k0, min(k1, traj.turn.shape[0])):
+            nxt = math.degrees(float(traj.state[k + 1, i, 2])) % 360.0
+            if abs((nxt - last + 180.0) % 360.0 - 180.0) > 1e-3:
+                events.append((k * dt, 1, f"HDG {name} {nxt:.4f}"))
+                last = nxt
+        if traj.arrived[i]:
+            events.append((k1 * dt, 2, f"DEL {name}"))
+    for t, _, cmd in sorted(events, key=lambda e: (e[0], e[1])):
+        lines.append(f"{_hms(t)}>{cmd}")
+    return "\n".join(lines) + "\n"
+
+
 def write(traj: Trajectory, fmt: str, path: str, names: Sequence[str] | None = None,
-          reference: tuple[float, float] = REFERENCE_LAT_LON, title: str = "") -> None:
-    """Write a trajectory as ``fmt`` (one of :data:`FORMATS`), whole or not at all."""
+          reference: tuple[float, float] = REFERENCE_LAT_LON, title: str = "",
+          lattice=None, held=None) -> None:
+    """Write a trajectory as ``fmt`` (one of :data:`TEXT_FORMATS`), whole or not at all;
+    ``lattice`` and ``held`` are the GeoJSON's cell polygons."""
     import os
 
     rows = samples(traj, names, reference)
@@ -179,8 +305,12 @@ def write(traj: Trajectory, fmt: str, path: str, names: Sequence[str] | None = N
         text = to_kml(rows, title or "aamverify trajectories")
     elif fmt == "daa":
         text = to_daa(rows)
+    elif fmt == "geojson":
+        text = to_geojson(rows, lattice, held, reference, title)
+    elif fmt == "scn":
+        text = to_scn(traj, rows, names, reference=reference, title=title)
     else:
-        raise ValueError(f"format {fmt!r}: allowed {', '.join(FORMATS)}")
+        raise ValueError(f"format {fmt!r}: allowed {', '.join(TEXT_FORMATS)}")
     tmp = f"{path}.partial"
     with open(tmp, "w", encoding="utf-8", newline="") as fh:
         fh.write(text)

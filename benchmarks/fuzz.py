@@ -1,6 +1,6 @@
 """Falsifier benchmarks (issue 12's goals), each search from an empty database:
 
-    python benchmarks/fuzz.py [--goal g066|g100|all] [--seeds 0,1,2] [--workers K]
+    python benchmarks/fuzz.py [--goal g066|g100|cells|all] [--seeds 0,1,2] [--workers K]
 
 * ``g066``: time to find *and shrink* a ``daa_u0.66nmi`` HMD violation over the documented
   perturbation ranges (goal: <= 60 s on 2 cores); one search per seed, wall time and examples
@@ -9,6 +9,14 @@
   speed error <= 2 m/s, heading error <= 5 deg, position noise <= 30 m, velocity noise <= 1 m/s,
   wind <= 5 m/s, decision period 1 s) within 10 minutes (``--budget``), or the smallest margin
   reached.
+* ``cells``: for ``strategic_u``, ``collab_u`` and ``collab_rec`` flown continuously, the
+  smallest size of each perturbation (departure delay, airspeed error, initial heading error,
+  wind; the others zero) at which HMD falls below 0.66 nmi: a seeded Hypothesis search
+  (``--cell-examples`` per search, targeting the margin, shrinking), then a bisection on the
+  violating case's perturbation size, then a search below it, until one finds nothing
+  (:func:`aamverify.fuzz_cells.threshold`). The crossing's delay for ``strategic_u`` is goal 6's
+  "smallest departure delay at which Strategic plans lose 0.66 nmi". ``--cell-sets`` and
+  ``--cell-perturbations`` narrow it.
 """
 
 from __future__ import annotations
@@ -24,6 +32,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from aamverify.fuzz import parse_ranges, search  # noqa: E402
+from aamverify.fuzz_cells import CELL_SETS, SIZED, threshold  # noqa: E402
 from aamverify.model import load_model  # noqa: E402
 
 SMALL = ["delay_s=0:30", "speed_error_mps=-2:2", "heading_error_deg=-5:5",
@@ -46,13 +55,18 @@ def _one(model, set_name: str, ranges, seed: int, workers: int, budget_s: float)
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--goal", choices=("g066", "g100", "all"), default="g066")
+    ap.add_argument("--goal", choices=("g066", "g100", "cells", "all"), default="g066")
+    ap.add_argument("--cell-examples", type=int, default=1000, help="examples per search")
+    ap.add_argument("--cell-sets", default=",".join(CELL_SETS))
+    ap.add_argument("--cell-perturbations", default=",".join(SIZED))
     ap.add_argument("--seeds", default="0,1,2")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--budget", type=float, default=600.0, help="g100 budget, s")
     args = ap.parse_args()
     model = load_model(None)
     seeds = [int(s) for s in args.seeds.split(",")]
+    if args.goal == "cells":
+        return _cells(model, args, seeds)
     search(model, "daa_u0.66nmi", "hmd", parse_ranges([]), examples=1, db_dir=None)  # compile
     if args.goal in ("g066", "all"):
         runs = [_one(model, "daa_u0.66nmi", parse_ranges([]), s, args.workers, 120.0)
@@ -69,6 +83,30 @@ def main() -> int:
         print(f"g100 seed {r['seed']}: found={r['found']} in {r['wall_s']:.1f} s, "
               f"{r['examples']} examples; shrunk margin {r['shrunk_margin_m']}; smallest "
               f"margin reached {r['worst_margin_m']} m")
+    if args.goal == "all":
+        _cells(model, args, seeds)
+    return 0
+
+
+def _cells(model, args, seeds: list[int]) -> int:
+    for set_name in args.cell_sets.split(","):
+        for name in args.cell_perturbations.split(","):
+            best = None
+            for seed in seeds:
+                t0 = time.perf_counter()
+                r = threshold(model, set_name, name, "hmd", examples=args.cell_examples,
+                              seed=seed)
+                wall = time.perf_counter() - t0
+                where = ("none within the range" if r.size is None else
+                         f"fails at {r.size:.3f}, holds at {r.below:.3f} (scenario "
+                         f"{r.case.scenario}, {r.case.values}, HMD margin {r.margin_at:.2f} m)")
+                print(f"cells {set_name} {name} seed {seed}: {where}; {r.examples} examples, "
+                      f"{r.searches} searches, {wall:.1f} s", flush=True)
+                if r.size is not None and (best is None or r.size < best.size):
+                    best = r
+            print(f"cells {set_name} {name}: smallest crossing "
+                  f"{'none' if best is None else f'{best.size:.3f}'} over seeds {seeds}",
+                  flush=True)
     return 0
 
 

@@ -19,6 +19,7 @@ from aamverify.cli import (
     daa,
     export,
     fuzz,
+    replay,
     scenarios,
     simulate_cells,
     simulate_daa,
@@ -58,7 +59,11 @@ def build_parser() -> argparse.ArgumentParser:
     groups = {"root": root}
     for name, text in GROUPS.items():
         group = root.add_parser(name, help=text)
-        groups[name] = group.add_subparsers(dest="method", required=True, parser_class=Parser)
+        replayable = name == "simulate"
+        if replayable:  # ``simulate --replay FILE``: a replay file of ``export --format json``
+            replay.add_group_flags(group)
+        groups[name] = group.add_subparsers(dest="method", required=not replayable,
+                                            parser_class=Parser)
     for module in MODULES:
         module.register(groups)
     return parser

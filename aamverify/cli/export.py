@@ -1,5 +1,6 @@
-"""``aamverify export``: one simulated scenario's trajectories (a scenario of a set, or a fuzz
-counterexample file replayed) as CSV, KML or a DAIDALUS ``.daa`` file."""
+"""``aamverify export``: one flight's trajectories — a scenario of a set, a fuzz counterexample,
+a strategic plan, a collaborative trace, or a replay file, flown again — as a replay file
+(``json``), CSV, KML, DAIDALUS ``.daa``, GeoJSON, a BlueSky ``.scn`` or a PNG picture."""
 
 from __future__ import annotations
 
@@ -25,17 +26,21 @@ def _lat_lon(text: str) -> tuple[float, float]:
 
 def register(groups: dict) -> None:
     """Add ``export``."""
-    from aamverify.export import FORMATS, REFERENCE_LAT_LON
+    from aamverify.export import REFERENCE_LAT_LON
+    from aamverify.replay import ALLOWED_FILES, EXPORT_FORMATS
 
     p = groups["root"].add_parser("export", epilog=EPILOG,
-                                  help="a scenario's trajectories as csv, kml or daa")
+                                  help="a flight's trajectories as " + ", ".join(EXPORT_FORMATS))
     src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("source", nargs="?", metavar="SOURCE",
+                     help=f"a file: {ALLOWED_FILES}")
     src.add_argument("--scenario", type=scenario_arg, metavar="ID",
-                     help="a scenario of --set, unperturbed")
+                     help="a scenario of --set, unperturbed (any set: the cell methods are "
+                          "flown cell to cell)")
     src.add_argument("--case", metavar="FILE.json",
-                     help="a counterexample file written by aamverify fuzz (replayed)")
+                     help="a counterexample file written by aamverify fuzz (as SOURCE)")
     p.add_argument("--format", required=True, metavar="F",
-                   help=f"one of {', '.join(FORMATS)}")
+                   help=f"one of {', '.join(EXPORT_FORMATS)}")
     p.add_argument("--reference", type=_lat_lon, default=REFERENCE_LAT_LON, metavar="LAT,LON",
                    help="geodetic anchor of the lattice centre (default %(default)s)")
     p.add_argument("--out", required=True, metavar="FILE")
@@ -44,18 +49,17 @@ def register(groups: dict) -> None:
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    from aamverify.export import FORMATS, export_scenario
-    from aamverify.fuzz import export_case
+    from aamverify.replay import EXPORT_FORMATS, export_source, load_source, scenario_source
 
-    if args.format not in FORMATS:
-        raise InputError(f"--format {args.format!r}: allowed {', '.join(FORMATS)}")
+    if args.format not in EXPORT_FORMATS:
+        raise InputError(f"--format {args.format!r}: allowed {', '.join(EXPORT_FORMATS)}")
     check_writable(args.out)
-    if args.case is not None:
-        what = export_case(load_model_arg(args), args.case, args.format, args.out,
-                           args.reference)
+    model = load_model_arg(args)
+    if args.scenario is not None:
+        source = scenario_source(model, args.set, args.scenario)
     else:
-        export_scenario(load_model_arg(args), args.set, args.scenario, args.format, args.out,
-                        args.reference)
-        what = f"{args.set} scenario {args.scenario}"
-    print(f"{what}: {args.format} written to {args.out}")
+        source = load_source(args.case if args.case is not None else args.source)
+    flown = export_source(model, source, args.format, args.out, args.reference)
+    m = flown.metrics
+    print(f"{flown.title}: HMD {m.hmd_m:.3f} m; {args.format} written to {args.out}")
     return EXIT_OK
