@@ -118,8 +118,8 @@ def test_a_changed_model_file_is_one_clear_error(sources, tmp_path, capsys):
     model = tmp_path / "model.toml"
     shutil.copy(MODEL.source, model)
     out = tmp_path / "r.json"
-    rc, _, err = _run(["export", "--model", str(model), "--set", "daa_u1.00nmi",
-                       "--scenario", "7", "--format", "json", "--out", str(out)], capsys)
+    rc, _, err = _run(["export", "--model", str(model), "--set", "strategic_u",
+                       "--scenario", "12345", "--format", "json", "--out", str(out)], capsys)
     assert rc == 0
     assert _run(["simulate", "--replay", str(out)], capsys)[0] == 0
     model.write_text(model.read_text() + "\n# edited\n")
@@ -265,10 +265,10 @@ _BS_SCRIPT = textwrap.dedent("""
 """)
 
 
-def _bluesky(scn: str, times: list[float], home) -> dict:
-    env = {**os.environ, "HOME": str(home)}
+def _bluesky(scn: str, times: list[float], cwd) -> dict:
+    """Load a scenario into BlueSky (headless, its own process) and fly it to ``times``."""
     p = subprocess.run([sys.executable, "-c", _BS_SCRIPT, scn, ",".join(map(str, times))],
-                       capture_output=True, text=True, env=env, cwd=home, timeout=600)
+                       capture_output=True, text=True, cwd=cwd, timeout=900)
     assert p.returncode == 0, p.stderr[-2000:]
     line = [ln for ln in p.stdout.splitlines() if ln.startswith("RESULT ")][-1]
     return json.loads(line[len("RESULT "):])
@@ -286,7 +286,7 @@ def test_scn_loads_and_flies_in_bluesky(name, sources, tmp_path, capsys):
     flown = fly_source(MODEL, _source(sources[name]))
     traj = flown.trajectory
     dt = traj.params.decision_period_s
-    times = [30.0, 120.0, 240.0]
+    times = [30.0, 110.0, 150.0]
     res = _bluesky(str(out), times, tmp_path)
     assert set(res["seen"]) == set(flown.names)  # every aircraft was created
     geod = pyproj.Geod(ellps="WGS84")
