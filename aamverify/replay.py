@@ -109,8 +109,8 @@ def _read_json(path: str) -> object:
     except FileNotFoundError:
         raise InputError(f"{path}: no such file: allowed {ALLOWED_FILES}") from None
     except (OSError, ValueError) as exc:  # also UnicodeDecodeError
-        raise InputError(f"{path}: not an aamverify file ({type(exc).__name__}): allowed "
-                         f"{ALLOWED_FILES}") from None
+        raise InputError(f"{path}: not a source aamverify export reads "
+                         f"({type(exc).__name__}): allowed {ALLOWED_FILES}") from None
 
 
 def load_source(path: str) -> Source:
@@ -147,7 +147,7 @@ def load_source(path: str) -> Source:
                              "allowed a plan with a path for every aircraft")
         return Source("strategic-plan", {"set": str(data["set"]),
                                          "scenario": data["scenario"], "paths": paths}, path)
-    raise InputError(f"{path}: not an aamverify file: allowed {ALLOWED_FILES}")
+    raise InputError(f"{path}: not a source aamverify export reads: allowed {ALLOWED_FILES}")
 
 
 # --- flying a source ---------------------------------------------------------------------------

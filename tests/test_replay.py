@@ -235,7 +235,8 @@ def test_a_file_that_is_no_source_is_one_clear_error(tmp_path, capsys):
         f = tmp_path / "x.json"
         f.write_text(text)
         rc, err = _export(str(f), "csv", tmp_path / "o.csv", capsys)
-        assert rc == 2 and "not an aamverify file" in err and len(err.strip().splitlines()) == 1
+        assert rc == 2 and "not a source aamverify export reads" in err
+        assert len(err.strip().splitlines()) == 1
     rc, err = _export(str(tmp_path / "missing.json"), "csv", tmp_path / "o.csv", capsys)
     assert rc == 2 and "no such file" in err
     rc, err = _export(str(tmp_path / "x.json"), "gpx", tmp_path / "o", capsys)
