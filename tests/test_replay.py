@@ -28,8 +28,10 @@ from aamverify.fuzz import Case
 from aamverify.fuzz_cells import CellCase
 from aamverify.model import load_model
 from aamverify.replay import fly_source, load_source, scenario_source, trajectory_digest
+from aamverify.scenarios import family_of
 
 MODEL = load_model(None)
+LATTICE = family_of(MODEL, "strategic_u").lattice
 KML = {"k": "http://www.opengis.net/kml/2.2", "gx": "http://www.google.com/kml/ext/2.2"}
 # the wind case of properties/test_daa.py (two aircraft, a delay, a 14 m/s wind, Δt = 2 s)
 FUZZ_CASE = Case("daa_u1.00nmi", 0, (2, 3), {"delay_s": (0.0, 95.0), "wind_speed_mps": 14.0,
@@ -178,7 +180,7 @@ def test_geojson_is_valid_rfc7946(name, sources, tmp_path, capsys):
     doc = geojson.loads(out.read_text())
     assert isinstance(doc, geojson.FeatureCollection) and doc.is_valid, doc.errors()
     kinds = [f["properties"]["kind"] for f in doc["features"]]
-    assert kinds.count("cell") == 37
+    assert kinds.count("cell") == LATTICE.n_cells
     tracks = [f for f in doc["features"] if f["properties"]["kind"] == "track"]
     csv_out = tmp_path / "t.csv"
     _export(sources[name], "csv", csv_out, capsys)
