@@ -177,8 +177,9 @@ def test_geojson_is_valid_rfc7946(name, sources, tmp_path, capsys):
     geojson = pytest.importorskip("geojson")
     out = tmp_path / "t.geojson"
     assert _export(sources[name], "geojson", out, capsys)[0] == 0
-    doc = geojson.loads(out.read_text())
-    assert isinstance(doc, geojson.FeatureCollection) and doc.is_valid, doc.errors()
+    parsed = geojson.loads(out.read_text())
+    assert isinstance(parsed, geojson.FeatureCollection) and parsed.is_valid, parsed.errors()
+    doc = json.loads(out.read_text())  # geojson.loads rounds coordinates to 6 decimals
     kinds = [f["properties"]["kind"] for f in doc["features"]]
     assert kinds.count("cell") == LATTICE.n_cells
     tracks = [f for f in doc["features"] if f["properties"]["kind"] == "track"]
