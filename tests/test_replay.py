@@ -307,3 +307,12 @@ def test_scn_loads_and_flies_in_bluesky(name, sources, tmp_path, capsys):
             # BlueSky turns at its own bank angle: its flight follows ours within the lag
             assert dist < 400.0, (t, a, dist)
             assert abs(tas - float(traj.speed[flown.names.index(a)])) < 1.0
+
+
+def test_simulate_without_a_method_or_replay_is_one_clear_error(capsys, tmp_path):
+    rc, _, err = _run(["simulate"], capsys)
+    assert rc == 2 and "--replay" in err and len(err.strip().splitlines()) == 1
+    f = tmp_path / "x.json"
+    f.write_text(json.dumps({"case": FUZZ_CASE.to_json()}))  # a source, but no replay file
+    rc, _, err = _run(["simulate", "--replay", str(f)], capsys)
+    assert rc == 2 and "not a replay file" in err
