@@ -33,7 +33,7 @@ def test_hmd_strategic(case: CellCase) -> None:
 
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason="known: a late departure")
 @settings(max_examples=EXAMPLES)
-@example(case=delayed(S, 0, 90.0))  # 14.6 m at the crossing
+@example(case=delayed(S, 0, 90.0))  # HMD 14.5 m
 @example(case=slow_in_wind(S, 12345, 0.0))
 @given(case=cases(S, FULL))
 def test_nmac_strategic(case: CellCase) -> None:
