@@ -116,7 +116,7 @@ def _read_json(path: str) -> object:
 def load_source(path: str) -> Source:
     """The source a file describes; one InputError for a file that is none of
     :data:`ALLOWED_FILES`."""
-    from aamverify.collaborative.trace import FORMAT as TRACE_FORMAT
+    from aamverify.collaborative.explicit.trace import FORMAT as TRACE_FORMAT
     from aamverify.fuzz_cells import CELL_SETS
 
     data = _read_json(path)
@@ -253,8 +253,8 @@ def _fly_plan(model: Model, sp: dict, origin: str) -> Flown:
 def _fly_trace(sp: dict, origin: str) -> Flown:
     from aamverify.campaign import campaign_setup
     from aamverify.cell_guidance import schedules_of_play
-    from aamverify.collaborative import semantics as sem
-    from aamverify.collaborative.trace import load_trace, recorded_differences
+    from aamverify.collaborative.explicit import semantics as sem
+    from aamverify.collaborative.explicit.trace import load_trace, recorded_differences
     from aamverify.scenarios import Mission
     from aamverify.sim_cells import fly_schedules, measure_flight
 
