@@ -49,6 +49,7 @@ __all__ = [
     "summarise_columns",
     "run_campaign",
     "scenario_row",
+    "select_ids",
     "simulate_scenario",
     "summarise",
     "write_outputs",
@@ -333,6 +334,20 @@ def run_campaign(setup: CampaignSetup, ids: Sequence[int], workers: int = 1,
             if progress is not None:
                 progress(len(chunk_rows))
     return rows
+
+
+def select_ids(count: int, limit: int | None = None, sample: int | None = None,
+               seed: int = 0) -> tuple[list[int] | range, str]:
+    """The scenario ids of a campaign and its coverage text: the first ``limit`` in id order,
+    a uniform ``sample`` drawn with ``seed`` (in id order), or all ``count``."""
+    import random
+
+    if sample is not None:
+        ids = sorted(random.Random(seed).sample(range(count), sample))
+        return ids, f"random sample of {sample} of {count} (seed {seed})"
+    ids = range(count if limit is None else limit)
+    return ids, ("all scenarios" if len(ids) == count
+                 else f"first {len(ids)} of {count} in id order")
 
 
 # --- stored, resumable campaigns -------------------------------------------------------------

@@ -23,6 +23,7 @@ from aamverify.cli import (
     simulate_cells,
     simulate_daa,
     strategic,
+    study,
 )
 from aamverify.cli.common import (
     DESCRIPTION,
@@ -43,7 +44,7 @@ GROUPS = {
     "daa": "DAIDALUS-compatible DAA computations on encounter files",
 }
 MODULES = (scenarios, strategic, collaborative, daa, simulate_daa, simulate_cells, campaign,
-           fuzz, export)
+           fuzz, export, study)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -4,7 +4,6 @@ metrics row per scenario plus the paper's Fig. 8–10 summary."""
 from __future__ import annotations
 
 import argparse
-import random
 import signal
 from pathlib import Path
 
@@ -166,12 +165,9 @@ def _coverage(args: argparse.Namespace, count: int) -> tuple[list[int] | range, 
     if args.ids is not None:
         ids = _read_ids(args.ids, count)
         return ids, f"{len(ids)} ids of {count} from {args.ids}"
-    if args.sample is not None:
-        ids = sorted(random.Random(args.seed).sample(range(count), args.sample))
-        return ids, f"random sample of {args.sample} of {count} (seed {args.seed})"
-    ids = range(count if args.limit is None else args.limit)
-    return ids, ("all scenarios" if len(ids) == count
-                 else f"first {len(ids)} of {count} in id order")
+    from aamverify.campaign import select_ids
+
+    return select_ids(count, args.limit, args.sample, args.seed)
 
 
 def _run(args: argparse.Namespace, model, setup, count: int) -> int:
