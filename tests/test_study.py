@@ -152,6 +152,32 @@ def test_resume_continues_and_rewrites_the_same_rows(study_dir, capsys):
     assert {s: (study_dir / s / "scenarios.parquet").read_bytes() for s in SETS} == before
 
 
+def test_resume_of_an_interrupted_study_finishes_with_the_same_rows(tmp_path, capsys):
+    """A study stopped inside a set (its final table not written, only some chunks committed,
+    as a kill leaves it) finishes under --resume with the rows of an uninterrupted run."""
+    argv = ["study", "--out", str(tmp_path), "--sets", "collab_u", "--sample", "40", "--seed",
+            "1", "--workers", "1"]
+    assert main(argv) == 0
+    whole = (tmp_path / "collab_u" / "scenarios.parquet").read_bytes()
+    chunks = sorted((tmp_path / "collab_u" / "chunks").glob("part-*.parquet"))
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.concat_tables([pq.read_table(c) for c in chunks])
+    for c in chunks:
+        c.unlink()
+    pq.write_table(table.slice(0, 15), chunks[0])  # 15 of the 40 rows committed
+    for name in ("scenarios.parquet", "summary.json", "README.md", "study.json"):
+        (tmp_path / name if name in ("README.md", "study.json") else
+         tmp_path / "collab_u" / name).unlink()
+    capsys.readouterr()
+    assert main([*argv, "--resume", "--json"]) == 0
+    (result,) = json.loads(capsys.readouterr().out)["sets"]
+    assert result["rows_resumed"] == 15 and result["scenarios"] == 40
+    assert (tmp_path / "collab_u" / "scenarios.parquet").read_bytes() == whole
+    assert (tmp_path / "README.md").exists()
+
+
 def test_rerun_without_resume_is_refused_before_anything_runs(study_dir, capsys):
     code = main(["study", "--out", str(study_dir), "--sets", "collab_u", "--sample",
                  str(SAMPLE), "--seed", str(SEED)])
