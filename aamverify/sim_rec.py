@@ -321,7 +321,7 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
                 xr, yr, pr = _ref_state(segs[i], nseg[i], t + dt, v, w)
                 ref[0], ref[1], ref[2] = xr, yr, pr
                 ref[3], ref[4], ref[5] = _ref_state(segs[i], nseg[i], t + 2 * dt, v, w)
-                s, tt = _track_command(x, y, psi, ref, v, w, dt)
+                s, tt = _track_command(x, y, psi, ref, v, w, dt, 0.0, 0.0)
             else:
                 if md[i] == MODE_DAA:  # alerts cleared: choose the resume path
                     mnew, tgt[i], prog[i] = _choose_resume(x, y, psi, prog[i], paths[i],
