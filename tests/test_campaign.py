@@ -157,6 +157,28 @@ def test_terminated_campaign_leaves_nothing_and_no_workers(tmp_path, delay_s):
         os.killpg(proc.pid, 0)
 
 
+@pytest.mark.parametrize("delay_s", [2.0, 2.7, 3.4])
+def test_terminated_single_process_campaign_is_interrupted_not_a_bug(tmp_path, delay_s):
+    """With ``--workers 1`` the SIGTERM handler can raise while a numba kernel is being entered
+    or left, which Python reports as a SystemError caused by the KeyboardInterrupt: still exit
+    130 with one line, never exit 70 ("internal error")."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    simulate_scenario(daa_setup(load_model(None), "daa_u1.00nmi"), 0)  # warm numba cache
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "aamverify", "campaign", "run", "--limit", "2000", "--workers",
+         "1", "--out", str(tmp_path / "camp")], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    time.sleep(delay_s)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert err.decode().strip().splitlines()[-1] == "aamverify: interrupted"
+    assert b"Traceback" not in err
+
+
 def _children(pid: int) -> list[int]:
     """Ids of the live child processes of ``pid`` (Linux /proc)."""
     from pathlib import Path

@@ -88,16 +88,30 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("aamverify: interrupted", file=sys.stderr)
         return 130
+    except SystemError as err:
+        # a SIGINT/SIGTERM handler that raised while a numba kernel was being entered or left
+        # surfaces as a chain of SystemErrors caused by the KeyboardInterrupt: an interrupt
+        cause: BaseException | None = err
+        while isinstance(cause, SystemError):
+            cause = cause.__cause__
+        if isinstance(cause, KeyboardInterrupt):
+            print("aamverify: interrupted", file=sys.stderr)
+            return 130
+        return _internal_error(err, debug)
     except BrokenPipeError:  # the reader went away (``aamverify ... | head``)
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
     except Exception as err:  # noqa: BLE001 - the one place that turns a bug into exit 70
-        if debug:
-            traceback.print_exc()
-        text = " ".join(str(err).split())[:300]
-        print(f"aamverify: internal error (a bug, not a verdict): {type(err).__name__}: {text} "
-              "(rerun with --debug for the traceback)", file=sys.stderr)
-        return EXIT_INTERNAL
+        return _internal_error(err, debug)
+
+
+def _internal_error(err: BaseException, debug: bool) -> int:
+    if debug:
+        traceback.print_exception(err)
+    text = " ".join(str(err).split())[:300]
+    print(f"aamverify: internal error (a bug, not a verdict): {type(err).__name__}: {text} "
+          "(rerun with --debug for the traceback)", file=sys.stderr)
+    return EXIT_INTERNAL
 
 
 if __name__ == "__main__":
