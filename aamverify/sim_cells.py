@@ -45,7 +45,7 @@ import numpy as np
 from numba import njit
 
 from aamverify.airspace import HexLattice
-from aamverify.metrics import MetricParams, ScenarioMetrics, measure, sample_std
+from aamverify.metrics import MetricParams, ScenarioMetrics, measure
 from aamverify.sim import (
     FlightParams,
     Perturbation,
@@ -488,8 +488,9 @@ def contract_excess(lattice: HexLattice, flight: CellFlight, substeps: int = 4) 
 
 
 def measure_flight(flight: CellFlight, mp: MetricParams) -> ScenarioMetrics:
-    """The metrics of :func:`aamverify.metrics.measure`, with flight time and flown distance
-    counted from each aircraft's appearance (``collab_rec``'s intruder appears late)."""
+    """The metrics of :func:`aamverify.metrics.measure`, with flight time counted from each
+    aircraft's appearance (``collab_rec``'s intruder appears late); the flown distance already
+    is (:func:`aamverify.metrics.measure` counts it from the trajectory's start steps)."""
     m = measure(flight.trajectory, mp)
     traj = flight.trajectory
     # a timeout is an aircraft still flying at the timeout, not one a stuck play removed
@@ -500,8 +501,4 @@ def measure_flight(flight: CellFlight, mp: MetricParams) -> ScenarioMetrics:
     start = np.where([s.appears for s in flight.schedules], traj.start_step * dt, 0.0)
     if not start.any():
         return m
-    ft = np.maximum(m.flight_time_s - start, 0.0)
-    flown = np.maximum(m.flown_m - start * flight.trajectory.params.speed_mps, 0.0)
-    extra = flown - m.straight_m
-    return replace(m, flight_time_s=ft, flown_m=flown, extra_m=extra,
-                   extra_mean_m=float(extra.mean()), extra_std_m=sample_std(extra))
+    return replace(m, flight_time_s=np.maximum(m.flight_time_s - start, 0.0))

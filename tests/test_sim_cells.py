@@ -80,6 +80,20 @@ def test_intruder_absent_before_it_appears_and_timed_from_then():
     assert m.flight_time_s[3] == math.floor(sched.times[-1]) - k0
 
 
+@pytest.mark.parametrize("sid", [0, 5, 3737, 200_000, 373_679])
+def test_late_intruder_flown_distance_counts_from_its_appearance_once(sid):
+    """Flown distance is airspeed × time present (+ the capture gap), never less than the
+    straight line: the late intruder's is not shortened by its appearance time twice."""
+    setup = campaign_setup(MODEL, "collab_rec")
+    _, _, flight, m, _ = fly_cell_scenario(setup, sid)
+    t = flight.trajectory
+    present = (t.end_step - t.start_step) * t.params.decision_period_s * t.params.speed_mps
+    assert t.start_step[3] > 0
+    assert np.all(m.flown_m >= present - 1e-6)
+    assert np.all(m.flown_m <= present + t.params.speed_mps * t.params.decision_period_s)
+    assert np.all(m.extra_m >= -1e-6)
+
+
 def test_faithful_stuck_play_is_reported_and_flown_up_to_the_violation():
     setup = campaign_setup(MODEL, "collab_rec", protocol_file="models/collaborative.toml")
     scenario, status, schedules = cell_schedules(setup, 229172)

@@ -20,8 +20,10 @@ FP = SETUPS["strategic_u"].flight
 T = MODEL.cell_time_s
 IDS = (0, 5, 12345, 99991, 300001)
 # sha256 of the flights below as flown by the code before perturbations existed (commit
-# 1a6e916, the same script on that checkout): zero perturbation must not move a bit.
-PRE_PERTURBATION_DIGEST = "4d2b010f3ae7fec47b86634b77529a3453b9d78ee2a1ab570f5c616b582f120d"
+# 1a6e916, the same script on that checkout): zero perturbation must not move a bit. The
+# extra distance is left out: a late intruder's was shortened twice by its appearance time
+# before the fix that followed (test_sim_cells checks the flown distance).
+PRE_PERTURBATION_DIGEST = "f0c0d4ebde50bce679e7421aaa3bbecdb86c55152978b3af55c19cbd2f0bf0aa"
 
 
 def _digest(perturbation: Perturbation | None) -> str:
@@ -34,7 +36,7 @@ def _digest(perturbation: Perturbation | None) -> str:
             for a in (t.state, t.turn, t.turn_time, t.end_step, t.arrived, t.speed):
                 h.update(np.ascontiguousarray(a).tobytes())
             m = measure_flight(f, setup.metrics)
-            h.update(np.array([m.hmd_m, f.track_error_m, *m.flight_time_s, *m.extra_m]).tobytes())
+            h.update(np.array([m.hmd_m, f.track_error_m, *m.flight_time_s]).tobytes())
             h.update(contract_excess(setup.family.lattice, f).tobytes())
     return h.hexdigest()
 
