@@ -157,7 +157,7 @@ def test_terminated_campaign_leaves_nothing_and_no_workers(tmp_path, delay_s):
         os.killpg(proc.pid, 0)
 
 
-@pytest.mark.parametrize("delay_s", [2.0, 2.7, 3.4])
+@pytest.mark.parametrize("delay_s", [0.5, 1.2, 2.0])
 def test_terminated_single_process_campaign_is_interrupted_not_a_bug(tmp_path, delay_s):
     """With ``--workers 1`` the SIGTERM handler can raise while a numba kernel is being entered
     or left, which Python reports as a SystemError caused by the KeyboardInterrupt: still exit
@@ -168,9 +168,15 @@ def test_terminated_single_process_campaign_is_interrupted_not_a_bug(tmp_path, d
     import time
 
     simulate_scenario(daa_setup(load_model(None), "daa_u1.00nmi"), 0)  # warm numba cache
+    out = tmp_path / "camp"
     proc = subprocess.Popen(
         [sys.executable, "-m", "aamverify", "campaign", "run", "--limit", "2000", "--workers",
-         "1", "--out", str(tmp_path / "camp")], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+         "1", "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 300
+    # the campaign folder exists once the handler is installed and the run has begun
+    while not (out / "campaign.json").exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert (out / "campaign.json").exists(), "the campaign never started"
     time.sleep(delay_s)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
