@@ -387,6 +387,26 @@ def _simulate_direct(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray):
             arrived, alert[: k_end + 1].copy())
 
 
+@njit(cache=True, inline="always")
+def _traffic_of(rows: np.ndarray, arrived: np.ndarray, i: int) -> tuple[np.ndarray, np.ndarray]:
+    """The other unarrived aircraft's DAA rows, in id order, and their ids: aircraft ``i``'s
+    traffic at this instant."""
+    n = rows.shape[0]
+    m = 0
+    for j in range(n):
+        if j != i and not arrived[j]:
+            m += 1
+    traffic = np.empty((m, 4))
+    ids = np.empty(m, dtype=np.int64)
+    q = 0
+    for j in range(n):
+        if j != i and not arrived[j]:
+            traffic[q] = rows[j]
+            ids[q] = j
+            q += 1
+    return traffic, ids
+
+
 @njit(cache=True)
 def _arrivals(state: np.ndarray, k: int, dests: np.ndarray, capture: float,
               arrived: np.ndarray, end_step: np.ndarray) -> bool:

@@ -46,6 +46,7 @@ from aamverify.sim import (
     _perturb_start,
     _resume_command,
     _start,
+    _traffic_of,
     _turn_toward,
     fly,
 )
@@ -96,18 +97,8 @@ def simulate_daa_kernel(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray, 
                 state[k + 1, i, 0], state[k + 1, i, 1], state[k + 1, i, 2] = x, y, psi
                 continue
             # the other active aircraft, in id order, and this ownship's hysteresis rows for them
-            m = 0
-            for j in range(n):
-                if j != i and not arrived[j]:
-                    m += 1
-            traffic = np.empty((m, 4))
-            ids = np.empty(m, dtype=np.int64)
-            q = 0
-            for j in range(n):
-                if j != i and not arrived[j]:
-                    traffic[q] = rows[j]
-                    ids[q] = j
-                    q += 1
+            traffic, ids = _traffic_of(rows, arrived, i)
+            m = traffic.shape[0]
             s, tt = 0, 0.0
             top = 0
             if m > 0:

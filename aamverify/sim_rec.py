@@ -60,6 +60,7 @@ from aamverify.sim import (
     Trajectory,
     _arrivals,
     _resume_command,
+    _traffic_of,
     _turn_toward,
     _wrap_2pi,
     _wrap_pi,
@@ -268,18 +269,8 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
             if arrived[i]:
                 state[k + 1, i, 0], state[k + 1, i, 1], state[k + 1, i, 2] = x, y, psi
                 continue
-            m = 0
-            for j in range(n):
-                if j != i and not arrived[j]:
-                    m += 1
-            traffic = np.empty((m, 4))
-            ids = np.empty(m, dtype=np.int64)
-            q = 0
-            for j in range(n):
-                if j != i and not arrived[j]:
-                    traffic[q] = rows[j]
-                    ids[q] = j
-                    q += 1
+            traffic, ids = _traffic_of(rows, arrived, i)
+            m = traffic.shape[0]
             top = 0
             obeyed = 0
             right, left = math.nan, math.nan
