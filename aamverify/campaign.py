@@ -14,11 +14,11 @@ import math
 import os
 import resource
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Generator, Sequence
 from contextlib import closing
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -128,6 +128,18 @@ def daa_family(model: Model, set_name: str) -> UniformFamily:
     return family
 
 
+def _dthr_of(model: Model, set_dthr: float | None, override: float | None,
+             set_name: str) -> float:
+    """The DTHR a DAA set flies: ``override`` (``--dthr-nmi``) or the set's own, checked
+    against the model's variants."""
+    if override is not None:
+        return model.daa.check_dthr(override, "--dthr-nmi")
+    if set_dthr is None:
+        raise InputError(f"set {set_name!r} has no dthr_nmi: allowed a DAA set of the model "
+                         "(its [sets.*] table names dthr_nmi)")
+    return model.daa.check_dthr(set_dthr, "DTHR")
+
+
 def daa_setup(model: Model, set_name: str, dthr_nmi: float | None = None,
               guidance: Guidance = Guidance.DAA) -> CampaignSetup:
     """The setup of a ``daa_u*`` set; ``dthr_nmi`` overrides the set's DTHR.
@@ -136,8 +148,7 @@ def daa_setup(model: Model, set_name: str, dthr_nmi: float | None = None,
     """
     spec = model.set(set_name)
     family = daa_family(model, set_name)
-    dthr = spec.dthr_nmi if dthr_nmi is None else dthr_nmi
-    dthr = model.daa.check_dthr(dthr, "DTHR" if dthr_nmi is None else "--dthr-nmi")
+    dthr = _dthr_of(model, spec.dthr_nmi, dthr_nmi, set_name)
     fp = flight_params(model)
     mp = metric_params(model, family.lattice)
     daa_p = None
@@ -176,8 +187,7 @@ def daa_rec_setup(model: Model, set_name: str, dthr_nmi: float | None = None,
     if family.rule != "opposite":
         raise InputError(f"set {set_name!r}: recovery rule {family.rule!r}: the DAA recovery "
                          "sets fly the 'opposite' rule only (their regulars' triples)")
-    dthr = spec.dthr_nmi if dthr_nmi is None else dthr_nmi
-    dthr = model.daa.check_dthr(dthr, "DTHR" if dthr_nmi is None else "--dthr-nmi")
+    dthr = _dthr_of(model, spec.dthr_nmi, dthr_nmi, set_name)
     fp = flight_params(model)
     rules = rules or RecoveryRules(appear_time_s=model.intruder.appear_time_s)
     rules.check(fp)
@@ -333,8 +343,12 @@ def _run_batch(ids: Sequence[int]) -> tuple[list[tuple], float]:
     return run_batch(_SETUP, ids)
 
 
+#: ``(rows, cpu seconds)`` per finished batch; closed (``contextlib.closing``) to stop early.
+Batches = Generator[tuple[list[tuple], float], None, None]
+
+
 def iter_local(setup: CampaignSetup, ids: Sequence[int], workers: int = 1,
-               chunk: int = CHUNK) -> Iterator[tuple[list[tuple], float]]:
+               chunk: int = CHUNK) -> Batches:
     """``(rows, cpu seconds)`` per chunk of ``ids`` over the forked worker pool, as chunks
     finish. Consume it under ``contextlib.closing``."""
     if len(ids):
@@ -361,8 +375,8 @@ def check_worker_versions(versions: dict, local: str) -> None:
                          "on every machine)")
 
 
-def iter_dask(setup: CampaignSetup, ids: Sequence[int], scheduler: str,
-              batch: int = 256) -> Iterator[tuple[list[tuple], float]]:
+def iter_dask(setup: CampaignSetup, ids: Sequence[int], scheduler: Any,
+              batch: int = 256) -> Batches:
     """``(rows, cpu seconds)`` per task of ``batch`` ids on a Dask distributed cluster (the
     scheduler at ``scheduler``, or a ``distributed.Client``), as tasks finish."""
     try:
@@ -372,7 +386,8 @@ def iter_dask(setup: CampaignSetup, ids: Sequence[int], scheduler: str,
                          "pip install 'dask[distributed]'") from None
     own = not isinstance(scheduler, Client)
     try:
-        client = Client(scheduler, timeout=DASK_CONNECT_TIMEOUT_S) if own else scheduler
+        client: Client = (Client(scheduler, timeout=DASK_CONNECT_TIMEOUT_S) if own
+                          else scheduler)
     except (OSError, TimeoutError) as exc:
         raise InputError(f"--scheduler {scheduler}: cannot reach a Dask scheduler ({exc}): "
                          "allowed the address a running dask scheduler prints, e.g. "
@@ -415,9 +430,9 @@ def select_ids(count: int, limit: int | None = None, sample: int | None = None,
     if sample is not None:
         ids = sorted(random.Random(seed).sample(range(count), sample))
         return ids, f"random sample of {sample} of {count} (seed {seed})"
-    ids = range(count if limit is None else limit)
-    return ids, ("all scenarios" if len(ids) == count
-                 else f"first {len(ids)} of {count} in id order")
+    first = range(count if limit is None else limit)
+    return first, ("all scenarios" if len(first) == count
+                   else f"first {len(first)} of {count} in id order")
 
 
 # --- stored, resumable campaigns -------------------------------------------------------------
@@ -469,7 +484,7 @@ def run_stored(setup: CampaignSetup, ids: Sequence[int], out_dir: str | os.PathL
                manifest: dict, resume: bool = False, fmt: str = "parquet",
                executor: str = "local", workers: int | None = 1, scheduler=None,
                batch: int | None = None, checkpoint_s: float = 10.0,
-               progress: Callable[[int, int], object] | None = None) -> tuple[dict, list[Path]]:
+               progress: Callable[[int, int], Any] | None = None) -> tuple[dict, list[Path]]:
     """Run (or resume) a campaign into ``out_dir``: committed chunks at least every
     ``checkpoint_s`` seconds, then the final table and summary. On an interruption the
     committed chunks stay for ``--resume`` (or, when there are none, nothing is left)."""
@@ -521,11 +536,11 @@ def run_stored(setup: CampaignSetup, ids: Sequence[int], out_dir: str | os.PathL
 
 
 class _Null:
-    def __enter__(self):
+    def __enter__(self) -> None:
         return None
 
-    def __exit__(self, *exc) -> bool:
-        return False
+    def __exit__(self, *exc: object) -> None:
+        return None
 
 
 def _table_columns(table) -> dict[str, np.ndarray]:
@@ -573,7 +588,7 @@ def summarise_columns(setup: CampaignSetup, columns: dict[str, np.ndarray],
     mp = setup.metrics
     n_air = setup.family.n_aircraft
     flight = np.concatenate([col(f"v{i}_flight_time_s") for i in range(n_air)])
-    out = {
+    out: dict[str, Any] = {
         "set": setup.set_name,
         "guidance": _guidance_name(setup),
         "dthr_nmi": setup.dthr_nmi,

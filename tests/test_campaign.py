@@ -198,3 +198,34 @@ def _children(pid: int) -> list[int]:
         if int(fields[1]) == pid:
             out.append(int(stat.parent.name))
     return out
+
+
+def test_a_termination_lost_in_a_finaliser_is_raised_at_the_next_progress_update():
+    """Python ignores an exception raised while ``__del__`` runs; a SIGTERM landing there must
+    still stop the run (the flake seen in the single-process SIGTERM test)."""
+    from aamverify.cli.common import Termination
+
+    terminate = Termination()
+    updates = []
+
+    class Bar:
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return None
+
+        def update(self, n):
+            updates.append(n)
+
+    class Finalised:
+        def __del__(self):
+            terminate(15, None)  # raises KeyboardInterrupt, which Python ignores here
+
+    with terminate.bar(Bar()) as bar:
+        bar.update(3)
+        Finalised()  # collected at once: the handler runs inside __del__
+        assert terminate.requested
+        with pytest.raises(KeyboardInterrupt):
+            bar.update(4)
+    assert updates == [3]

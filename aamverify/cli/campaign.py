@@ -10,6 +10,7 @@ from pathlib import Path
 from aamverify.cli.common import (
     EPILOG,
     EXIT_OK,
+    Termination,
     add_common,
     load_model_arg,
     print_json,
@@ -106,10 +107,6 @@ def remove_created(created: list[Path]) -> None:
             return
 
 
-def _interrupt(signum, frame) -> None:
-    raise KeyboardInterrupt
-
-
 def _read_ids(path: str, count: int) -> list[int]:
     try:
         lines = Path(path).read_text(encoding="utf-8").split()
@@ -176,14 +173,15 @@ def _run(args: argparse.Namespace, model, setup, count: int) -> int:
     ids, coverage = _coverage(args, count)
     manifest = campaign_manifest(model, setup, ids, coverage)
     workers = workers_of(args) if args.executor == "local" else None
-    previous = signal.signal(signal.SIGTERM, _interrupt)  # stop the workers, keep the chunks
+    terminate = Termination()
+    previous = signal.signal(signal.SIGTERM, terminate)  # stop the workers, keep the chunks
     try:
         summary, written = run_stored(
             setup, ids, args.out, manifest, resume=args.resume, fmt=args.format,
             executor=args.executor, workers=workers, scheduler=args.scheduler,
             batch=args.batch, checkpoint_s=args.checkpoint_s,
-            progress=lambda total, done: progress_bar(total, "scn", f"campaign {args.set}",
-                                                      initial=done))
+            progress=lambda total, done: terminate.bar(
+                progress_bar(total, "scn", f"campaign {args.set}", initial=done)))
     finally:
         signal.signal(signal.SIGTERM, previous)
     if args.json:

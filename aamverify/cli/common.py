@@ -127,3 +127,33 @@ def load_model_arg(args: argparse.Namespace):
     return load_model(args.model)
 
 
+class Termination:
+    """SIGTERM as a KeyboardInterrupt, remembered: Python ignores an exception raised while a
+    finaliser (``__del__``) runs, so a signal landing there is raised again at the next
+    progress update instead of being lost."""
+
+    def __init__(self) -> None:
+        self.requested = False
+
+    def __call__(self, signum: int, frame: object) -> None:
+        self.requested = True
+        raise KeyboardInterrupt
+
+    def bar(self, bar):
+        """``bar`` (a progress bar) with updates that raise a remembered termination."""
+        outer = self
+
+        class Checked:
+            def __enter__(self):
+                bar.__enter__()
+                return self
+
+            def __exit__(self, *exc: object) -> None:
+                bar.__exit__(*exc)
+
+            def update(self, n: int) -> None:
+                if outer.requested:
+                    raise KeyboardInterrupt
+                bar.update(n)
+
+        return Checked()

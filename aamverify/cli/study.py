@@ -10,6 +10,7 @@ import signal
 from aamverify.cli.common import (
     EPILOG,
     EXIT_OK,
+    Termination,
     load_model_arg,
     positive_int,
     print_json,
@@ -66,10 +67,6 @@ def command_line(args: argparse.Namespace) -> str:
     return shlex.join(argv)
 
 
-def _interrupt(signum, frame) -> None:
-    raise KeyboardInterrupt
-
-
 def cmd_study(args: argparse.Namespace) -> int:
     from aamverify.cli.campaign import prepare_out_dir, remove_created
     from aamverify.study import plan_study, run_study, study_dict
@@ -78,11 +75,12 @@ def cmd_study(args: argparse.Namespace) -> int:
     model = load_model_arg(args)
     plan = plan_study(model, _sets(args.sets), args.sample, args.seed)
     created = prepare_out_dir(args.out)
-    previous = signal.signal(signal.SIGTERM, _interrupt)  # keep the committed chunks
+    terminate = Termination()
+    previous = signal.signal(signal.SIGTERM, terminate)  # keep the committed chunks
     try:
         study = run_study(model, plan, args.out, workers_of(args), args.resume,
-                          progress=lambda name, total, done: progress_bar(
-                              total, "scn", f"study {name}", initial=done))
+                          progress=lambda name, total, done: terminate.bar(progress_bar(
+                              total, "scn", f"study {name}", initial=done)))
         written = write_report(study, args.out, command_line(args))
     except BaseException:
         remove_created(created)
