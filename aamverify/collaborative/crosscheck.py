@@ -31,7 +31,8 @@ CrossCheck = SetRun
 def kernel_outcome(protocol: Protocol, configs: Configs, s: int, w: int, r: int) -> Outcome:
     """The kernel's events and outcome for play (s, w, r), in the trace vocabulary."""
     status, log = play(protocol, instance_of(protocol, configs, Play(s, w, r)))
-    events = tuple((int(t), int(a), sem.EVENT_NAMES[k], int(c), int(o)) for t, a, k, c, o in log)
+    names = sem.EVENT_NAMES
+    events = tuple((t, a, names[k], c, o) for t, a, k, c, o in log.tolist())
     return Outcome(events, "ok" if status == sem.OK else sem.EVENT_NAMES[status])
 
 
