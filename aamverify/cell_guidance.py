@@ -30,7 +30,6 @@ from aamverify.errors import InputError
 from aamverify.scenarios import RecoveryFamily, Scenario, UniformFamily
 from aamverify.sim_cells import CellSchedule
 from aamverify.strategic.plan import Plan, check_plan
-from aamverify.verdict import Verdict
 
 __all__ = [
     "CellPlay",
@@ -46,18 +45,20 @@ _IMAGES: dict = {}
 
 
 def strategic_plan(family: UniformFamily, scenario_id: int) -> Plan:
-    """The proved optimal plan of one scenario (its orbit representative's, mapped)."""
-    from aamverify.strategic.prove import map_plan, plan_scenario
+    """The optimal plan of one scenario (its orbit representative's, mapped): the plan
+    ``prove strategic`` proves optimal, without redoing Z3's optimality proof here (that is
+    the proof's work, over the whole set; it cost three quarters of a strategic flight)."""
+    from aamverify.strategic.prove import candidate_plan, map_plan
 
     lattice = family.lattice
     rep, g = _orbit(family, scenario_id)
     key = (lattice.radius, family.n_aircraft, family.min_distance, rep)
     if key not in _REP_PLANS:
-        outcome = plan_scenario(lattice, family.unrank(rep))
-        if outcome.verdict != Verdict.PROVED or outcome.plan is None:
-            raise InputError(f"scenario {scenario_id}: no proved strategic plan "
-                             f"({outcome.verdict}: {outcome.detail})")
-        _REP_PLANS[key] = outcome.plan
+        c = candidate_plan(lattice, family.unrank(rep))
+        if c.status not in ("SHORTEST", "OPTIMAL") or c.plan is None:
+            raise InputError(f"scenario {scenario_id}: no optimal strategic plan (CP-SAT "
+                             f"{c.status})")
+        _REP_PLANS[key] = c.plan
     inv = _INVERSE.get(lattice.radius)
     if inv is None:
         inv = _INVERSE[lattice.radius] = np.argsort(lattice.symmetry_table, axis=1)

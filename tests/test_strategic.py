@@ -15,7 +15,7 @@ from aamverify.strategic.encodings import (
 )
 from aamverify.strategic.explicit import optimal_plan
 from aamverify.strategic.plan import Plan, check_plan, lower_bound
-from aamverify.strategic.prove import map_plan, plan_scenario, prove_set
+from aamverify.strategic.prove import candidate_plan, map_plan, plan_scenario, prove_set
 
 LAT = HexLattice(2)
 PAPER = UniformFamily(LAT)
@@ -61,6 +61,18 @@ def test_head_on_pair_needs_a_detour_and_all_engines_agree():
     assert outcome.objective == explicit.objective > lb
     assert z3_no_plan_within(LAT, HEAD_ON, outcome.objective - 1) == "unsat"
     assert z3_no_plan_within(LAT, HEAD_ON, outcome.objective) == "sat"
+
+
+def test_the_flown_plan_is_the_plan_the_proof_proves():
+    """Campaigns fly ``candidate_plan`` (no Z3 per orbit); it must be the plan that
+    ``plan_scenario`` then proves optimal, for a detour (CP-SAT) and a shortest-path case."""
+    for scenario in (HEAD_ON, PAPER.unrank(0), PAPER.unrank(150)):
+        flown = candidate_plan(LAT, scenario)
+        proved = plan_scenario(LAT, scenario)
+        assert proved.verdict == "PROVED"
+        assert flown.plan == proved.plan and flown.method == proved.method
+    assert [candidate_plan(LAT, s).status for s in (HEAD_ON, PAPER.unrank(150))] == [
+        "OPTIMAL", "SHORTEST"]
 
 
 @st.composite

@@ -41,11 +41,13 @@ from aamverify.verdict import Verdict
 __all__ = [
     "BUDGET_STEPS",
     "COUNTEREXAMPLE",
+    "Candidate",
     "Outcome",
     "PROVED",
     "ProofReport",
     "ScenarioRecord",
     "UNKNOWN",
+    "candidate_plan",
     "map_plan",
     "plan_scenario",
     "prove_set",
@@ -70,29 +72,60 @@ class Outcome:
         return None if self.plan is None else self.plan.objective
 
 
-def plan_scenario(lattice: HexLattice, scenario: Scenario, table: ShortestPathTable | None = None,
-                  time_limit_s: float = 30.0) -> Outcome:
-    """Plan one scenario and establish optimality as the module docstring describes."""
+@dataclass(frozen=True)
+class Candidate:
+    """The plan :func:`plan_scenario` examines, before any proof: a conflict-free choice of
+    shortest paths, or CP-SAT's answer over the budgets of step 2 (``status`` is CP-SAT's,
+    ``"OPTIMAL"`` when it proved its optimum, or ``"SHORTEST"`` for step 1)."""
+
+    plan: Plan | None
+    lower_bound: int
+    status: str
+    budget_step: int | None = None
+
+    @property
+    def method(self) -> str:
+        return "lower-bound" if self.status == "SHORTEST" else "cpsat+z3"
+
+
+def candidate_plan(lattice: HexLattice, scenario: Scenario,
+                   table: ShortestPathTable | None = None,
+                   time_limit_s: float = 30.0) -> Candidate:
+    """Steps 1 and 2 without the cross-checks: the plan a campaign flies (``prove strategic``
+    proves the same plan optimal with Z3 over the whole set)."""
     table = table or ShortestPathTable(lattice, tuple(scenario.missions))
     lb = lower_bound(lattice, scenario)
     plan = table.find(scenario)
     if plan is not None:
+        return Candidate(plan, lb, "SHORTEST")
+    dists = [lattice.distance(m.origin, m.destination) for m in scenario.missions]
+    for k in BUDGET_STEPS:
+        tx = time_expansion(lattice, scenario, tuple(d + k for d in dists))
+        status, plan = solve_cpsat(lattice, scenario, tx, budget=lb + k, time_limit_s=time_limit_s)
+        if status != "INFEASIBLE":
+            return Candidate(plan, lb, status, k)
+    return Candidate(None, lb, "INFEASIBLE", BUDGET_STEPS[-1])
+
+
+def plan_scenario(lattice: HexLattice, scenario: Scenario, table: ShortestPathTable | None = None,
+                  time_limit_s: float = 30.0) -> Outcome:
+    """Plan one scenario and establish optimality as the module docstring describes."""
+    c = candidate_plan(lattice, scenario, table, time_limit_s)
+    plan, lb = c.plan, c.lower_bound
+    if c.status == "SHORTEST":
+        assert plan is not None
         problem = (f"shortest-path plan has objective {plan.objective}, not the bound {lb}"
                    if plan.objective != lb else _rejection(lattice, scenario, plan))
         if problem:
             return Outcome(COUNTEREXAMPLE, plan, lb, "lower-bound", problem)
         return Outcome(PROVED, plan, lb, "lower-bound",
                        "objective equals the lower bound; checker and Z3 accept the plan")
-    dists = [lattice.distance(m.origin, m.destination) for m in scenario.missions]
-    for k in BUDGET_STEPS:
-        tx = time_expansion(lattice, scenario, tuple(d + k for d in dists))
-        status, plan = solve_cpsat(lattice, scenario, tx, budget=lb + k, time_limit_s=time_limit_s)
-        if status == "INFEASIBLE":
-            continue
-        if status != "OPTIMAL" or plan is None:
-            return Outcome(UNKNOWN, plan, lb, "cpsat+z3", f"CP-SAT {status} at budget LB+{k}")
-        return _cross_check(lattice, scenario, plan, lb, time_limit_s)
-    return Outcome(UNKNOWN, None, lb, "cpsat+z3", f"no plan within LB+{BUDGET_STEPS[-1]}")
+    if c.status == "INFEASIBLE":
+        return Outcome(UNKNOWN, None, lb, "cpsat+z3", f"no plan within LB+{BUDGET_STEPS[-1]}")
+    if c.status != "OPTIMAL" or plan is None:
+        return Outcome(UNKNOWN, plan, lb, "cpsat+z3",
+                       f"CP-SAT {c.status} at budget LB+{c.budget_step}")
+    return _cross_check(lattice, scenario, plan, lb, time_limit_s)
 
 
 def _rejection(lattice: HexLattice, scenario: Scenario, plan: Plan) -> str | None:
