@@ -225,6 +225,9 @@ def campaign_setup(model: Model, set_name: str, dthr_nmi: float | None = None,
     ``strategic`` and ``collaborative`` sets through the cell guidance
     (:mod:`aamverify.cell_guidance`), DAA recovery sets through :mod:`aamverify.sim_rec`."""
     spec = model.set(set_name)
+    if protocol_file is not None and spec.method != "collaborative":
+        raise InputError(f"--protocol: set {set_name!r} flies no Collaborative protocol "
+                         f"(method {spec.method}): allowed only with the collaborative sets")
     if spec.method == "daa":
         if spec.family != "uniform":
             return daa_rec_setup(model, set_name, dthr_nmi)

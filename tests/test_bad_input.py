@@ -227,3 +227,21 @@ def test_a_crash_is_an_internal_error_not_a_verdict(capsys, monkeypatch):
     assert "--debug" in err and "Traceback" not in err
     assert main(["scenarios", "count", "--set", "strategic_u", "--debug"]) == EXIT_INTERNAL
     assert "Traceback" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("set_name", ["daa_u1.00nmi", "strategic_u", "daa_rec0.66nmi"])
+def test_a_protocol_file_for_a_set_without_a_protocol_is_refused(capsys, tmp_path, set_name):
+    """``--protocol`` was silently ignored for the DAA and Strategic sets."""
+    err = bad(capsys, "campaign", "run", "--set", set_name, "--protocol",
+              str(ROOT / "models" / "collaborative.toml"), "--limit", "1",
+              "--out", str(tmp_path / "c"))
+    assert "--protocol" in err and "collaborative sets" in err
+    assert not (tmp_path / "c").exists()
+
+
+@pytest.mark.parametrize("flags", [["--json"], ["--model", "models/paper.toml"],
+                                   ["--replay", "x.json"]])
+def test_simulate_group_flags_before_a_method_are_refused(capsys, flags):
+    """``simulate --json daa ...`` printed text: the group's flags belong to ``--replay``."""
+    err = bad(capsys, "simulate", *flags, "daa", "--scenario", "1")
+    assert flags[0] in err and "after the method" in err

@@ -81,6 +81,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args_in = [a for a in args_in if a != "--debug"]
     try:
         args = build_parser().parse_args(args_in)
+        replay.check_group_flags(args)
         return args.func(args)
     except InputError as err:
         print(f"aamverify: error: {err}", file=sys.stderr)

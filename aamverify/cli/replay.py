@@ -20,6 +20,20 @@ def add_group_flags(group: argparse.ArgumentParser) -> None:
     group.set_defaults(func=cmd_replay)
 
 
+def check_group_flags(args: argparse.Namespace) -> None:
+    """The group's flags belong to ``--replay``: before a method they would be ignored."""
+    from aamverify.errors import InputError
+
+    if getattr(args, "command", None) != "simulate" or getattr(args, "method", None) is None:
+        return
+    given = [flag for flag, value in (("--replay", args.replay), ("--model", args.replay_model),
+                                      ("--json", args.replay_json)) if value]
+    if given:
+        raise InputError(f"simulate {' '.join(given)} {args.method}: before the method these "
+                         f"flags belong to --replay: allowed after the method (simulate "
+                         f"{args.method} {' '.join(given)} ...), or --replay FILE.json alone")
+
+
 def register(groups: dict) -> None:
     """Nothing to add: ``--replay`` sits on the ``simulate`` group (``add_group_flags``)."""
 
