@@ -150,6 +150,8 @@ def test_resume_continues_and_rewrites_the_same_rows(study_dir, capsys):
     assert code == 0
     assert [s["rows_resumed"] for s in out["sets"]] == [SAMPLE] * len(SETS)
     assert {s: (study_dir / s / "scenarios.parquet").read_bytes() for s in SETS} == before
+    made_by = (study_dir / "README.md").read_text().split("Made by:")[1].split("\n- ")[0]
+    assert "aamverify study --out" in made_by and "--resume" not in made_by
 
 
 def test_resume_of_an_interrupted_study_finishes_with_the_same_rows(tmp_path, capsys):

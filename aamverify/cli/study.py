@@ -50,7 +50,8 @@ def register(groups: dict) -> None:
 
 
 def command_line(args: argparse.Namespace) -> str:
-    """The command that reproduces this study, as the README records it."""
+    """The command that reproduces this study, as the README records it (a resume is
+    recorded by the table's "rows resumed" column, not in the command)."""
     argv = ["aamverify", "study", "--out", args.out]
     if args.sets:
         argv += ["--sets", ",".join(_sets(args.sets) or [])]
@@ -62,9 +63,7 @@ def command_line(args: argparse.Namespace) -> str:
         argv += ["--workers", str(args.workers)]
     if args.model:
         argv += ["--model", args.model]
-    if args.resume:
-        argv.append("--resume")
-    return shlex.join(argv)
+    return shlex.join(argv)  # without --resume: a resumed run gives the same rows
 
 
 def cmd_study(args: argparse.Namespace) -> int:
