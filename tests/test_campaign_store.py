@@ -199,11 +199,19 @@ def test_commit_turns_an_os_error_into_one_input_error(tmp_path, monkeypatch, co
     assert not list((tmp_path / "c" / "chunks").iterdir())
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
-def test_read_only_folder_one_line(tmp_path, capsys):
+def test_read_only_folder_one_line(tmp_path, capsys, monkeypatch):
     ro = tmp_path / "ro"
     ro.mkdir()
     ro.chmod(0o500)
+    if os.geteuid() == 0:  # root writes into read-only folders: refuse the write as the OS would
+        real = Path.write_text
+
+        def refuse(self, *args, **kwargs):
+            if self.parent == ro:
+                raise PermissionError(13, "Permission denied", str(self))
+            return real(self, *args, **kwargs)
+
+        monkeypatch.setattr(Path, "write_text", refuse)
     code, cap = _run(capsys, "--set", "collab_u", "--limit", "2", "--out", str(ro))
     assert code == 2 and "cannot write there" in cap.err
     assert len(cap.err.strip().splitlines()) == 1
