@@ -20,6 +20,12 @@ into the next round. A violation is shrunk by Hypothesis (fewest aircraft, small
 perturbations, lowest scenario id); the search reports both the shrunk case and the worst
 margin seen. Workers run rounds in parallel, each with a database of its own; the databases
 are merged at the end (:func:`merge_databases`).
+
+The search runs over any set of the model (:func:`fuzz_set`): the ``daa_u*`` cases here, the
+recovery cases of :mod:`aamverify.fuzz_rec` (``daa_rec*``: the intruder's appearance time and
+the decision period) and the cell cases of :mod:`aamverify.fuzz_cells` (``strategic_u``,
+``collab_u``, ``collab_rec``: the schedules flown late, fast or slow, in a wind); each kind has
+its own perturbation vocabulary and properties.
 """
 
 from __future__ import annotations
@@ -30,15 +36,16 @@ import math
 import os
 import shutil
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import closing
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from aamverify.errors import InputError
-from aamverify.metrics import ScenarioMetrics, measure
+from aamverify.metrics import MetricParams, ScenarioMetrics, measure
 from aamverify.model import Model
 from aamverify.sim import Perturbation, Trajectory, simulate
 
@@ -46,16 +53,20 @@ __all__ = [
     "PERTURBATIONS",
     "PROPERTIES",
     "Case",
+    "FuzzSet",
     "Outcome",
     "PerturbationSpec",
     "SearchResult",
     "case_strategy",
+    "daa_margins",
     "evaluate",
-    "export_case",
+    "evaluate_case",
+    "fuzz_set",
     "merge_databases",
     "parse_budget",
     "parse_ranges",
     "search",
+    "write_counterexample",
 ]
 
 PROPERTIES = ("hmd", "nmac", "timeout", "excursion")
@@ -93,15 +104,20 @@ PERTURBATIONS: dict[str, PerturbationSpec] = {s.name: s for s in (
 )}
 
 
-def parse_ranges(items: list[str] | None) -> dict[str, tuple[float, float]]:
-    """``NAME=LO:HI`` overrides over the documented ranges (the default for every name)."""
-    ranges = {n: (s.lo, s.hi) for n, s in PERTURBATIONS.items()}
+def parse_ranges(items: list[str] | None,
+                 vocabulary: Mapping[str, PerturbationSpec] | None = None,
+                 where: str = "") -> dict[str, tuple[float, float]]:
+    """``NAME=LO:HI`` overrides over the documented ranges (the default for every name) of a
+    perturbation ``vocabulary`` (default: the ``daa_u`` sets', :data:`PERTURBATIONS`);
+    ``where`` names the set in the error of an unknown name."""
+    vocab = PERTURBATIONS if vocabulary is None else vocabulary
+    ranges = {n: (s.lo, s.hi) for n, s in vocab.items()}
     for item in items or ():
         name, sep, rng = item.partition("=")
-        if name not in PERTURBATIONS:
-            raise InputError(f"--perturb {item!r}: unknown perturbation {name!r}: allowed "
-                             f"{', '.join(PERTURBATIONS)}")
-        spec = PERTURBATIONS[name]
+        if name not in vocab:
+            raise InputError(f"--perturb {item!r}: unknown perturbation {name!r}"
+                             f"{' for ' + where if where else ''}: allowed {', '.join(vocab)}")
+        spec = vocab[name]
         lo_s, sep2, hi_s = rng.partition(":")
         try:
             lo, hi = float(lo_s), float(hi_s)
@@ -225,19 +241,25 @@ def fly_case(model: Model, case: Case, mutant: str | None = None
     return setup, traj, measure(traj, setup.metrics)
 
 
-def evaluate(model: Model, case: Case, mutant: str | None = None) -> Outcome:
-    """Fly and measure a case; every property's margin."""
-    setup, traj, m = fly_case(model, case, mutant)
-    mp = setup.metrics
+def daa_margins(traj: Trajectory, m: ScenarioMetrics, timeout_s: float,
+                mp: MetricParams) -> dict[str, float]:
+    """The margins of ``hmd``, ``nmac``, ``timeout`` and ``excursion`` of a flight (negative
+    exactly when violated; module docstring)."""
     if traj.arrived.all():
-        t_margin = setup.flight.timeout_s - float(traj.end_time_s.max())
+        t_margin = timeout_s - float(traj.end_time_s.max())
     else:
         last = traj.state[traj.end_step, np.arange(traj.n_aircraft), :2]
         togo = np.hypot(*(last - traj.destinations).T) / traj.speed
         t_margin = -float(togo[~traj.arrived].max())
     hmd = m.hmd_m if math.isfinite(m.hmd_m) else 1e9
-    margins = {"hmd": hmd - mp.hmd_violation_m, "nmac": hmd - mp.nmac_m, "timeout": t_margin,
-               "excursion": mp.excursion_radius_m - m.max_radius_m}
+    return {"hmd": hmd - mp.hmd_violation_m, "nmac": hmd - mp.nmac_m, "timeout": t_margin,
+            "excursion": mp.excursion_radius_m - m.max_radius_m}
+
+
+def evaluate(model: Model, case: Case, mutant: str | None = None) -> Outcome:
+    """Fly and measure a case; every property's margin."""
+    setup, traj, m = fly_case(model, case, mutant)
+    margins = daa_margins(traj, m, setup.flight.timeout_s, setup.metrics)
     return Outcome(margins, m.hmd_m, m.hmd_time_s, m.timeout, m.excursion, m.max_radius_m,
                    int(m.arrived.sum()))
 
@@ -282,6 +304,113 @@ def case_strategy(set_name: str, n_scenarios: int, n_aircraft: int,
     return draw_case()
 
 
+# --- the sets a search can run over ---------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class FuzzSet:
+    """What a search needs of one set: its kind (``daa``: a ``daa_u*`` set; ``rec``: a
+    ``daa_rec*`` set; ``cell``: a Strategic or Collaborative set), its perturbation vocabulary,
+    its properties, its size and which of its aircraft a case flies."""
+
+    name: str
+    kind: str
+    perturbations: Mapping[str, PerturbationSpec]
+    properties: tuple[str, ...]
+    count: int
+    n_aircraft: int
+    flies: str  # which aircraft a case flies, in words
+
+    @property
+    def mutants(self) -> tuple[str, ...]:
+        """The seeded faults a search of this set can fly (the DAA sets')."""
+        return () if self.kind == "cell" else ("no-resolutions",)
+
+
+def fuzz_set(model: Model, set_name: str) -> FuzzSet:
+    """The :class:`FuzzSet` of a set of the model; InputError naming the sets otherwise."""
+    from aamverify.scenarios import RecoveryFamily, UniformFamily, family_of
+
+    spec = model.set(set_name)
+    family = family_of(model, set_name)
+    if spec.method == "daa" and isinstance(family, UniformFamily):
+        return FuzzSet(set_name, "daa", PERTURBATIONS, PROPERTIES, family.count,
+                       family.n_aircraft, "2 or more of its aircraft")
+    if spec.method == "daa" and isinstance(family, RecoveryFamily):
+        from aamverify.fuzz_rec import REC_PERTURBATIONS, REC_PROPERTIES, rec_family
+
+        fam = rec_family(model, set_name)
+        return FuzzSet(set_name, "rec", REC_PERTURBATIONS, REC_PROPERTIES, fam.count,
+                       fam.n_aircraft, "the intruder and 1 or more of its regulars")
+    from aamverify.fuzz_cells import CELL_PERTURBATIONS, CELL_PROPERTIES, CELL_SETS, n_aircraft
+
+    if set_name not in CELL_SETS:
+        raise InputError(f"set {set_name!r} ({spec.method} {spec.family}): allowed the DAA "
+                         f"sets and the cell sets {', '.join(CELL_SETS)}")
+    return FuzzSet(set_name, "cell", CELL_PERTURBATIONS, CELL_PROPERTIES, family.count,
+                   n_aircraft(model, set_name), "all its aircraft")
+
+
+def check_property(fs: FuzzSet, prop: str) -> str:
+    """``prop`` if ``fs`` has it, else one InputError naming the set's properties."""
+    if prop not in fs.properties:
+        raise InputError(f"--property {prop!r}: set {fs.name} ({fs.kind} set) allowed "
+                         f"{', '.join(fs.properties)}")
+    return prop
+
+
+def case_strategy_of(fs: FuzzSet, ranges: dict[str, tuple[float, float]],
+                     scenarios: tuple[int, ...] | None = None):
+    """The Hypothesis strategy of a set's cases (the kind's own)."""
+    if fs.kind == "daa":
+        return case_strategy(fs.name, fs.count, fs.n_aircraft, ranges, scenarios)
+    if fs.kind == "rec":
+        from aamverify.fuzz_rec import rec_case_strategy
+
+        return rec_case_strategy(fs.name, fs.count, fs.n_aircraft - 1, ranges, scenarios)
+    from aamverify.fuzz_cells import cell_case_strategy
+
+    return cell_case_strategy(fs.name, fs.count, fs.n_aircraft, ranges, scenarios)
+
+
+def zero_case(fs: FuzzSet, scenario: int = 0) -> Any:
+    """The paper's own scenario as a case of the set (every aircraft, no perturbation)."""
+    if fs.kind == "daa":
+        return Case(fs.name, scenario, tuple(range(fs.n_aircraft)))
+    if fs.kind == "rec":
+        from aamverify.fuzz_rec import RecCase
+
+        return RecCase(fs.name, scenario, tuple(range(fs.n_aircraft - 1)))
+    from aamverify.fuzz_cells import CellCase
+
+    return CellCase(fs.name, scenario)
+
+
+def evaluate_case(model: Model, case: Any, mutant: str | None = None) -> Outcome:
+    """:func:`evaluate` of a case of any kind (a :class:`Case`, a
+    :class:`~aamverify.fuzz_rec.RecCase` or a :class:`~aamverify.fuzz_cells.CellCase`)."""
+    from aamverify.fuzz_cells import CellCase, evaluate_cell
+    from aamverify.fuzz_rec import RecCase, evaluate_rec
+
+    if isinstance(case, RecCase):
+        return evaluate_rec(model, case, mutant)
+    if isinstance(case, CellCase):
+        if mutant is not None:
+            raise InputError(f"mutant {mutant!r}: the cell sets fly none")
+        return evaluate_cell(model, case)
+    return evaluate(model, case, mutant)
+
+
+def source_kind(case: Any) -> str:
+    """The :mod:`aamverify.replay` source kind of a case."""
+    from aamverify.fuzz_cells import CellCase
+    from aamverify.fuzz_rec import RecCase
+
+    if isinstance(case, RecCase):
+        return "rec-case"
+    return "cell-case" if isinstance(case, CellCase) else "fuzz-case"
+
+
 # --- the search ------------------------------------------------------------------------------
 
 
@@ -289,15 +418,22 @@ def case_strategy(set_name: str, n_scenarios: int, n_aircraft: int,
 class Found:
     """A case and what it did."""
 
-    case: Case
+    case: Any  # Case | RecCase | CellCase
     outcome: Outcome
 
-    def to_json(self, prop: str) -> dict:
+    def to_json(self, prop: str) -> dict[str, Any]:
         o = self.outcome
         return {"case": self.case.to_json(), "property": prop, "margin": o.margins[prop],
                 "margins": o.margins, "hmd_m": o.hmd_m, "hmd_time_s": o.hmd_time_s,
                 "timeout": o.timeout, "excursion": o.excursion, "max_radius_m": o.max_radius_m,
                 "n_arrived": o.n_arrived}
+
+    def aircraft(self) -> str:
+        """The aircraft the case flies, in words."""
+        ac = getattr(self.case, "aircraft", None)
+        if ac is None:
+            return "all aircraft"
+        return "aircraft " + ", ".join("intruder" if i < 0 else f"V{i}" for i in ac)
 
 
 @dataclass(frozen=True)
@@ -321,16 +457,19 @@ class SearchResult:
     wall_s: float = 0.0
     best: Found | None = None
     counterexamples: list[Found] = field(default_factory=list)
+    flies: str = "2 or more of its aircraft"
+    perturbations: Mapping[str, PerturbationSpec] = field(default_factory=lambda: PERTURBATIONS)
 
     def statement(self) -> str:
         """What was searched, in one sentence."""
-        active = [f"{n} in [{lo:g}, {hi:g}] {PERTURBATIONS[n].unit}"
+        vocab = self.perturbations
+        active = [f"{n} in [{lo:g}, {hi:g}] {vocab[n].unit}"
                   for n, (lo, hi) in self.ranges.items()
-                  if (lo, hi) != (PERTURBATIONS[n].zero,) * 2]
+                  if (lo, hi) != (vocab[n].zero,) * 2]
         ids = ("scenario ids" if not self.scenarios else
                f"scenarios {', '.join(map(str, self.scenarios))}")
-        return (f"{self.examples} examples of {self.set_name} ({ids}, 2 or more of its "
-                f"aircraft; perturbations {'; '.join(active) or 'none'}) in {self.rounds} "
+        return (f"{self.examples} examples of {self.set_name} ({ids}, {self.flies}; "
+                f"perturbations {'; '.join(active) or 'none'}) in {self.rounds} "
                 f"rounds, {self.wall_s:.1f} s, seed {self.seed}, property {self.prop}")
 
 
@@ -338,18 +477,15 @@ class _Violation(AssertionError):
     """The property failed for the example (Hypothesis shrinks it)."""
 
 
-_WORKER: dict = {}
+_WORKER: dict[str, Any] = {}
 
 
-def _init(model: Model, set_name: str, prop: str, ranges: dict, seed: int, db_root: str | None,
-          deadline: float | None, round_size: int, mutant: str | None,
-          scenarios: tuple[int, ...] | None) -> None:
-    from aamverify.campaign import daa_family
-
-    fam = daa_family(model, set_name)
-    _WORKER.update(model=model, set_name=set_name, prop=prop, ranges=ranges, seed=seed,
-                   deadline=deadline, round_size=round_size, mutant=mutant, scenarios=scenarios,
-                   count=fam.count, n=fam.n_aircraft,
+def _init(model: Model, set_name: str, prop: str, ranges: dict[str, tuple[float, float]],
+          seed: int, db_root: str | None, deadline: float | None, round_size: int,
+          mutant: str | None, scenarios: tuple[int, ...] | None) -> None:
+    _WORKER.update(model=model, fs=fuzz_set(model, set_name), prop=prop, ranges=ranges,
+                   seed=seed, deadline=deadline, round_size=round_size, mutant=mutant,
+                   scenarios=scenarios,
                    db=None if db_root is None else str(Path(db_root) / f"worker-{os.getpid()}"))
 
 
@@ -362,11 +498,11 @@ def _run_round(index: int) -> RoundResult:
     w = _WORKER
     if w["deadline"] is not None and time.time() >= w["deadline"]:
         return RoundResult(0, None, None)
-    prop, model, mutant = w["prop"], w["model"], w["mutant"]
-    state: dict = {"n": 0, "best": None, "last_fail": None}
+    prop, model, mutant, fs = w["prop"], w["model"], w["mutant"], w["fs"]
+    state: dict[str, Any] = {"n": 0, "best": None, "last_fail": None}
 
-    def body(case: Case) -> None:
-        out = evaluate(model, case, mutant)
+    def body(case: Any) -> None:
+        out = evaluate_case(model, case, mutant)
         state["n"] += 1
         f = Found(case, out)
         if state["best"] is None or out.margins[prop] < state["best"].outcome.margins[prop]:
@@ -377,10 +513,10 @@ def _run_round(index: int) -> RoundResult:
             raise _Violation(f"{prop} margin {out.margins[prop]:.3f}")
 
     db = None if w["db"] is None else DirectoryBasedExampleDatabase(w["db"])
-    strategy = case_strategy(w["set_name"], w["count"], w["n"], w["ranges"], w["scenarios"])
+    strategy = case_strategy_of(fs, w["ranges"], w["scenarios"])
     # one database key per set, property, ranges and mutant (Hypothesis hashes the body)
     body._hypothesis_internal_add_digest = json.dumps(  # type: ignore[attr-defined]
-        [w["set_name"], prop, sorted(w["ranges"].items()), mutant, w["scenarios"]]).encode()
+        [fs.name, prop, sorted(w["ranges"].items()), mutant, w["scenarios"]]).encode()
     # the seed first: @seed drops the database of the settings it finds, these come after
     test = hseed(_round_seed(w["seed"], index))(given(strategy)(body))
     test = settings(max_examples=w["round_size"], database=db, deadline=None,
@@ -399,24 +535,33 @@ def _round_seed(seed: int, index: int) -> int:
 
 def search(model: Model, set_name: str, prop: str, ranges: dict[str, tuple[float, float]],
            *, examples: int | None = None, budget_s: float | None = None, seed: int = 0,
-           workers: int = 1, db_dir: str | os.PathLike | None = None, round_size: int = 200,
+           workers: int = 1, db_dir: str | os.PathLike[str] | None = None, round_size: int = 200,
            stop_at_first: bool = True, mutant: str | None = None,
            scenarios: tuple[int, ...] | None = None,
            progress: Callable[[SearchResult], object] | None = None) -> SearchResult:
-    """Search for a violation of ``prop``: ``examples`` in all, or rounds until ``budget_s``
-    seconds have passed (a round under way then runs to its end); ``scenarios`` restricts the
+    """Search a set of any kind (:func:`fuzz_set`) for a violation of ``prop``: ``examples``
+    in all, or rounds until ``budget_s`` seconds have passed (a round under way then runs to
+    its end); ``ranges`` are over the set's perturbation vocabulary; ``scenarios`` restricts the
     scenario ids (e.g. a campaign's worst). Each worker keeps its own database under ``db_dir``
     (merged into ``db_dir/merged`` at the end)."""
-    from aamverify.campaign import daa_family
+    fs = fuzz_set(model, set_name)
+    check_property(fs, prop)
+    unknown = sorted(set(ranges) - set(fs.perturbations))
+    if unknown:
+        raise InputError(f"perturbation {unknown[0]!r} for {set_name}: allowed "
+                         f"{', '.join(fs.perturbations)}")
+    if mutant is not None and mutant not in fs.mutants:
+        raise InputError(f"mutant {mutant!r} for {set_name}: allowed "
+                         f"{', '.join(fs.mutants) or 'none'}")
+    from aamverify.scenarios import family_of
 
-    if prop not in PROPERTIES:
-        raise InputError(f"property {prop!r}: allowed {', '.join(PROPERTIES)}")
-    fam = daa_family(model, set_name)
+    fam = family_of(model, set_name)
     for sid in scenarios or ():
         fam.check_id(sid)
     if (examples is None) == (budget_s is None):
         raise InputError("give exactly one of examples or budget")
-    res = SearchResult(set_name, prop, dict(ranges), seed, scenarios or None)
+    res = SearchResult(set_name, prop, dict(ranges), seed, scenarios or None, flies=fs.flies,
+                       perturbations=fs.perturbations)
     start = time.time()
     deadline = None if budget_s is None else start + budget_s
     if examples is not None:
@@ -428,7 +573,7 @@ def search(model: Model, set_name: str, prop: str, ranges: dict[str, tuple[float
         items = iter(range(10**9))
     db_root = None if db_dir is None else str(db_dir)
     # compile the kernels before forking
-    evaluate(model, Case(set_name, 0, (0, 1)), mutant)
+    evaluate_case(model, zero_case(fs, scenarios[0] if scenarios else 0), mutant)
     init_args = (model, set_name, prop, dict(ranges), seed, db_root, deadline, round_size,
                  mutant, tuple(scenarios) if scenarios else None)
     with closing(_pool(workers, items, init_args)) as out:
@@ -452,66 +597,57 @@ def search(model: Model, set_name: str, prop: str, ranges: dict[str, tuple[float
     return res
 
 
-def _pool(workers: int, items: Iterator[int], init_args: tuple) -> Iterator[RoundResult]:
+def _pool(workers: int, items: Iterator[int], init_args: tuple[Any, ...]
+          ) -> Iterator[RoundResult]:
     from aamverify.parallel import pool_map
 
     return pool_map(_run_round, items, workers, _init, init_args, chunksize=1, ordered=False)
 
 
-def merge_databases(root: str | os.PathLike, target: str | os.PathLike) -> int:
+def merge_databases(root: str | os.PathLike[str], target: str | os.PathLike[str]) -> int:
     """Merge the worker databases under ``root`` (``worker-*``) into ``target``: a
     :class:`~hypothesis.database.DirectoryBasedExampleDatabase` is content-addressed (a folder
     per key, a file per value), so the union of the files is the merged database. Returns the
     number of entries in ``target``."""
-    root, target = Path(root), Path(target)
-    target.mkdir(parents=True, exist_ok=True)
-    for wdir in sorted(root.glob("worker-*")):
+    root_p, target_p = Path(root), Path(target)
+    target_p.mkdir(parents=True, exist_ok=True)
+    for wdir in sorted(root_p.glob("worker-*")):
         for f in wdir.rglob("*"):
             if f.is_file():
-                dest = target / f.relative_to(wdir)
+                dest = target_p / f.relative_to(wdir)
                 dest.parent.mkdir(parents=True, exist_ok=True)
                 if not dest.exists():
                     shutil.copy2(f, dest)
         shutil.rmtree(wdir)
-    return sum(1 for f in target.rglob("*") if f.is_file())
+    return sum(1 for f in target_p.rglob("*") if f.is_file())
 
 
-def write_counterexample(model: Model, found: Found, prop: str, out_dir: str | os.PathLike,
+#: The trajectory formats of a counterexample's folder: a DAA case's, a cell case's (DAIDALUS's
+#: traffic file is a DAA encounter; the cell flights get their cells as GeoJSON polygons).
+DAA_CASE_FORMATS = ("csv", "kml", "daa")
+CELL_CASE_FORMATS = ("csv", "kml", "geojson")
+
+
+def write_counterexample(model: Model, found: Found, prop: str, out_dir: str | os.PathLike[str],
                          stem: str, mutant: str | None = None) -> list[Path]:
-    """A counterexample as ``stem.json`` (the case, replayable by :func:`evaluate`, and what it
-    did) plus its trajectory as ``stem.csv``, ``stem.kml`` and ``stem.daa``."""
-    from aamverify.export import FORMATS, write
+    """A counterexample as ``stem.json`` (the case, replayable by :func:`evaluate_case` and by
+    ``aamverify export``, and what it did) plus its trajectory in :data:`DAA_CASE_FORMATS` (a
+    DAA case) or :data:`CELL_CASE_FORMATS` (a cell case), flown by :mod:`aamverify.replay`."""
+    from aamverify.export import REFERENCE_LAT_LON, write
+    from aamverify.replay import Source, fly_source
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    _, traj, _ = fly_case(model, found.case, mutant)
-    names = [f"V{i}" for i in found.case.aircraft]
+    kind = source_kind(found.case)
+    flown = fly_source(model, Source(kind, {"case": found.case.to_json(), "mutant": mutant}))
     paths = [out / f"{stem}.json"]
     data = found.to_json(prop) | {"mutant": mutant}
     paths[0].write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
-    for fmt in FORMATS:
+    formats = CELL_CASE_FORMATS if kind == "cell-case" else DAA_CASE_FORMATS
+    for fmt in formats:
         p = out / f"{stem}.{fmt}"
-        write(traj, fmt, str(p), names, title=f"{found.case.set_name} {prop} counterexample")
+        write(flown.trajectory, fmt, str(p), flown.names, REFERENCE_LAT_LON,
+              title=f"{found.case.set_name} {prop} counterexample", lattice=flown.lattice,
+              held=flown.held)
         paths.append(p)
     return paths
-
-
-def export_case(model, case_file: str, fmt: str, path: str,
-                reference: tuple[float, float] | None = None) -> str:
-    """Replay a fuzz counterexample file (``counterexample-K.json`` of ``aamverify fuzz``) and
-    write its trajectory as ``fmt``; returns a one-line description of the case."""
-    from aamverify.export import FORMATS, REFERENCE_LAT_LON, write
-
-    if fmt not in FORMATS:
-        raise InputError(f"--format {fmt!r}: allowed {', '.join(FORMATS)}")
-    try:
-        data = json.loads(Path(case_file).read_text(encoding="utf-8"))
-        case = Case.from_json(data["case"])
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise InputError(f"--case {case_file}: not a counterexample file of aamverify fuzz "
-                         f"({type(exc).__name__}: {exc})") from None
-    _, traj, m = fly_case(model, case, data.get("mutant"))
-    write(traj, fmt, path, [f"V{i}" for i in case.aircraft], reference or REFERENCE_LAT_LON,
-          title=f"{case.set_name} scenario {case.scenario} counterexample (aamverify)")
-    return (f"{case.set_name} scenario {case.scenario}, aircraft {list(case.aircraft)}, "
-            f"HMD {m.hmd_m:.3f} m")

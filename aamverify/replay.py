@@ -53,8 +53,9 @@ __all__ = [
 
 FORMAT = "aamverify-replay/1"
 EXPORT_FORMATS = ("json", "csv", "kml", "daa", "geojson", "scn", "png")
-KINDS = ("scenario", "fuzz-case", "cell-case", "strategic-plan", "collaborative-trace")
-_DAA_KINDS = ("fuzz-case",)
+KINDS = ("scenario", "fuzz-case", "rec-case", "cell-case", "strategic-plan",
+         "collaborative-trace")
+_DAA_KINDS = ("fuzz-case", "rec-case")
 ALLOWED_FILES = ("a replay file (export --format json), a counterexample of aamverify fuzz, a "
                  "plan of plan strategic --json, a trace of simulate collaborative --out")
 
@@ -118,6 +119,7 @@ def load_source(path: str) -> Source:
     :data:`ALLOWED_FILES`."""
     from aamverify.collaborative.explicit.trace import FORMAT as TRACE_FORMAT
     from aamverify.fuzz_cells import CELL_SETS
+    from aamverify.fuzz_rec import is_rec_case
 
     data = _read_json(path)
     if isinstance(data, dict) and data.get("format") == FORMAT:
@@ -131,7 +133,8 @@ def load_source(path: str) -> Source:
         return Source("collaborative-trace", {"trace": data}, path)
     if isinstance(data, dict) and isinstance(data.get("case"), dict):
         case = data["case"]
-        kind = "cell-case" if case.get("set_name") in CELL_SETS else "fuzz-case"
+        kind = ("rec-case" if is_rec_case(case) else
+                "cell-case" if case.get("set_name") in CELL_SETS else "fuzz-case")
         return Source(kind, {"case": case, "mutant": data.get("mutant")}, path)
     if (isinstance(data, dict) and {"set", "scenario", "verdict", "aircraft"} <= set(data)
             and isinstance(data["aircraft"], list)
@@ -174,6 +177,8 @@ def fly_source(model: Model, source: Source) -> Flown:
             return _fly_scenario(model, sp)
         if k == "fuzz-case":
             return _fly_fuzz(model, sp)
+        if k == "rec-case":
+            return _fly_rec(model, sp)
         if k == "cell-case":
             return _fly_cell_case(model, sp)
         if k == "strategic-plan":
@@ -193,6 +198,12 @@ def _fly_scenario(model: Model, sp: dict) -> Flown:
     setup = campaign_setup(model, set_name)
     setup.family.check_id(sid)
     title = f"{set_name} scenario {sid} (aamverify)"
+    if setup.recovery:
+        from aamverify.fuzz_rec import RecCase
+
+        n_reg = setup.family.n_aircraft - 1
+        return _fly_rec(model, {"case": RecCase(set_name, sid, tuple(range(n_reg))).to_json()},
+                        title)
     if setup.method == "daa":
         scenario, traj, m = simulate_scenario(setup, sid)
         return Flown(traj, tuple(f"V{i}" for i in range(traj.n_aircraft)),
@@ -215,6 +226,20 @@ def _fly_fuzz(model: Model, sp: dict) -> Flown:
     return Flown(traj, tuple(f"V{i}" for i in case.aircraft), family.lattice, scenario,
                  m, None, (), f"{case.set_name} scenario {case.scenario} counterexample "
                  "(aamverify)", model)
+
+
+def _fly_rec(model: Model, sp: dict, title: str | None = None) -> Flown:
+    from aamverify.fuzz_rec import RecCase, fly_rec_case
+
+    case = RecCase.from_json(sp["case"])
+    setup, full, flight, m = fly_rec_case(model, case, sp.get("mutant"))
+    n = full.n_aircraft
+    scenario = Scenario(tuple(full.missions[i] for i in case.regulars) + (full.missions[-1],),
+                        True)
+    return Flown(flight.trajectory, tuple(f"V{i}" for i in case.regulars) + (f"V{n - 1}",),
+                 setup.family.lattice, scenario, m, None, (),
+                 title or f"{case.set_name} scenario {case.scenario} counterexample (aamverify)",
+                 model)
 
 
 def _fly_cell_case(model: Model, sp: dict) -> Flown:

@@ -1,0 +1,73 @@
+"""Recovery cases (``aamverify.fuzz_rec``): the zero perturbation is the campaign's flight bit
+for bit, the intruder's appearance time and the decision period do what they say, fewer
+regulars fly fewer aircraft, and bad cases are one clear error."""
+
+import math
+
+import numpy as np
+import pytest
+
+from aamverify.campaign import campaign_setup, fly_rec_scenario
+from aamverify.errors import InputError
+from aamverify.fuzz import fuzz_set, zero_case
+from aamverify.fuzz_rec import REC_PERTURBATIONS, RecCase, evaluate_rec, fly_rec_case
+from aamverify.model import load_model
+from aamverify.replay import fly_source, scenario_source, trajectory_digest
+
+MODEL = load_model(None)
+ZERO = {n: s.zero for n, s in REC_PERTURBATIONS.items()}
+
+
+@pytest.mark.parametrize("set_name, sid", [("daa_rec1.00nmi", 5), ("daa_rec1.00nmi", 123456),
+                                           ("daa_rec0.66nmi", 0), ("daa_rec0.66nmi", 373679)])
+def test_zero_perturbation_is_the_campaigns_flight_bit_for_bit(set_name, sid):
+    _, flight, m = fly_rec_scenario(campaign_setup(MODEL, set_name), sid)
+    want = trajectory_digest(flight.trajectory)
+    for case in (RecCase(set_name, sid, (0, 1, 2)), RecCase(set_name, sid, (0, 1, 2), ZERO),
+                 zero_case(fuzz_set(MODEL, set_name), sid)):
+        _, _, again, m2 = fly_rec_case(MODEL, case)
+        assert trajectory_digest(again.trajectory) == want
+        assert np.array_equal(again.mode, flight.mode) and m2.hmd_m == m.hmd_m
+    # and the export of the unperturbed scenario flies the recovery loop too (the intruder late)
+    flown = fly_source(MODEL, scenario_source(MODEL, set_name, sid))
+    assert trajectory_digest(flown.trajectory) == want
+    assert flown.trajectory.start_step[-1] == 30 and len(flown.names) == 4
+
+
+@pytest.mark.parametrize("t, dt", [(0.0, 1.0), (71.3, 1.0), (300.0, 2.0), (45.2, 0.5)])
+def test_the_intruder_appears_at_the_perturbed_time_rounded_up_to_a_decision(t, dt):
+    case = RecCase("daa_rec1.00nmi", 5, (0, 1, 2),
+                   {"appear_time_s": t, "decision_period_s": dt})
+    _, _, flight, _ = fly_rec_case(MODEL, case)
+    tr = flight.trajectory
+    assert tr.params.decision_period_s == dt
+    assert tr.params.capture_radius_m == pytest.approx(tr.params.speed_mps * dt)
+    assert tr.start_step[-1] == math.ceil(t / dt - 1e-9)
+    assert (tr.start_step[:-1] == 0).all()
+
+
+def test_fewer_regulars_fly_fewer_aircraft_and_the_intruder_always():
+    _, scenario, flight, m = fly_rec_case(MODEL, RecCase("daa_rec0.66nmi", 9, (2,)))
+    assert flight.trajectory.n_aircraft == 2
+    c = flight.trajectory.origins
+    lat = campaign_setup(MODEL, "daa_rec0.66nmi").family.lattice
+    assert np.array_equal(c[0], lat.centroids[scenario.missions[2].origin])
+    assert np.array_equal(c[1], lat.centroids[scenario.missions[-1].origin])
+    assert m.arrived.shape == (2,)
+    out = evaluate_rec(MODEL, RecCase("daa_rec0.66nmi", 9, (2,)))
+    assert set(out.margins) == {"hmd", "nmac", "timeout", "excursion"}
+
+
+def test_json_round_trip_and_bad_cases():
+    case = RecCase("daa_rec1.00nmi", 7, (0, 2), {"appear_time_s": 55.5})
+    assert RecCase.from_json(case.to_json()) == case
+    with pytest.raises(InputError, match="unknown perturbation 'delay_s'"):
+        RecCase.from_json({"set_name": "daa_rec1.00nmi", "scenario": 1, "regulars": [0],
+                           "values": {"delay_s": 3.0}})
+    for regs in ((), (3,), (0, 0)):
+        with pytest.raises(InputError, match="allowed distinct indices 0..2"):
+            fly_rec_case(MODEL, RecCase("daa_rec1.00nmi", 1, regs))
+    with pytest.raises(InputError, match="allowed 0 <= t <"):
+        fly_rec_case(MODEL, RecCase("daa_rec1.00nmi", 1, (0,), {"appear_time_s": 1000.0}))
+    with pytest.raises(InputError, match="allowed DAA recovery sets"):
+        fly_rec_case(MODEL, RecCase("daa_u1.00nmi", 1, (0,)))
