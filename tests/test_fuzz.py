@@ -8,7 +8,9 @@ import pytest
 
 from aamverify.cli import main
 from aamverify.errors import InputError
-from aamverify.fuzz import PERTURBATIONS, Case, evaluate, parse_budget, parse_ranges
+from aamverify.fuzz import PERTURBATIONS, Case, evaluate, evaluate_case, parse_budget, parse_ranges
+from aamverify.fuzz_cells import CELL_PERTURBATIONS, CellCase
+from aamverify.fuzz_rec import REC_PERTURBATIONS, RecCase
 from aamverify.model import load_model
 
 ZERO = [f"{n}={s.zero:g}:{s.zero:g}" for n, s in PERTURBATIONS.items()]
@@ -63,8 +65,17 @@ def test_fuzz_restricted_to_given_scenarios(tmp_path, capsys):
     (["--perturb", "delay_s=5"], "LO:HI"),
     (["--budget", "ten"], "--budget"),
     (["--budget", "-1m"], "--budget"),
-    (["--property", "cell"], "invalid choice"),
-    (["--set", "strategic_u"], "allowed DAA"),
+    (["--property", "cell"], "allowed hmd, nmac, timeout, excursion"),
+    (["--property", "speed"], "allowed hmd, nmac, timeout, excursion"),
+    (["--set", "strategic_u", "--property", "speed"],
+     "allowed hmd, nmac, timeout, excursion, cell"),
+    (["--set", "strategic_u", "--perturb", "position_noise_m=0:1"], "allowed delay_s"),
+    (["--set", "collab_rec", "--perturb", "appear_time_s=0:10"], "unknown perturbation"),
+    (["--set", "daa_rec1.00nmi", "--property", "cell"], "allowed hmd, nmac, timeout, excursion"),
+    (["--set", "daa_rec1.00nmi", "--perturb", "delay_s=0:1"], "allowed appear_time_s"),
+    (["--set", "daa_rec1.00nmi", "--perturb", "appear_time_s=0:1000"], "0 <= LO <= HI <= 300"),
+    (["--set", "daa_rec1.00nmi", "--perturb", "appear_time_s=40:30"], "LO <= HI"),
+    (["--set", "nope"], "unknown scenario set"),
     (["--scenarios", "5,x"], "--scenarios"),
     (["--scenarios", "200000"], "200000"),
 ])
@@ -83,3 +94,66 @@ def test_parse_budget_and_ranges():
     assert r["wind_speed_mps"] == (2.0, 5.0) and r["delay_s"] == (0.0, 120.0)
     with pytest.raises(InputError):
         parse_ranges(["decision_period_s=0.1:1"])
+
+
+def _export_again(tmp_path, out, stem, fmt):
+    again = tmp_path / f"again.{fmt}"
+    assert main(["export", "--case", str(out / f"{stem}.json"), "--format", fmt,
+                 "--out", str(again)]) == 0
+    return again.read_text() == (out / f"{stem}.{fmt}").read_text()
+
+
+def test_fuzz_daa_rec_finds_writes_and_exits_1(tmp_path, capsys):
+    out = tmp_path / "run"
+    code = main(["fuzz", "--set", "daa_rec0.66nmi", "--examples", "60", "--seed", "0",
+                 "--out", str(out), "--json"])
+    summary = json.loads(capsys.readouterr().out)
+    assert code == 1 and summary["counterexamples"]
+    assert "the intruder and 1 or more of its regulars" in summary["statement"]
+    assert "appear_time_s in [0, 300] s" in summary["statement"]
+    for ext in ("json", "csv", "kml", "daa"):
+        assert (out / f"counterexample-0.{ext}").stat().st_size > 100
+    ET.parse(out / "counterexample-0.kml")
+    ce = json.loads((out / "counterexample-0.json").read_text())
+    case = RecCase.from_json(ce["case"])
+    assert evaluate_case(load_model(None), case).margins["hmd"] == ce["margin"] < 0
+    assert _export_again(tmp_path, out, "counterexample-0", "daa")
+
+
+def test_fuzz_a_cell_set_finds_a_contract_violation_and_exports_it(tmp_path, capsys):
+    import geojson
+
+    out = tmp_path / "run"
+    code = main(["fuzz", "--set", "strategic_u", "--property", "cell", "--scenarios", "0",
+                 "--examples", "40", "--seed", "0", "--out", str(out), "--json"])
+    summary = json.loads(capsys.readouterr().out)
+    assert code == 1 and summary["property"] == "cell"
+    assert "all its aircraft" in summary["statement"]
+    ce = json.loads((out / "counterexample-0.json").read_text())
+    case = CellCase.from_json(ce["case"])
+    assert evaluate_case(load_model(None), case).margins["cell"] == ce["margin"] < 0
+    doc = geojson.loads((out / "counterexample-0.geojson").read_text())
+    assert doc.is_valid and any(f["properties"]["kind"] == "cell" for f in doc["features"])
+    assert not (out / "counterexample-0.daa").exists()  # a cell flight has no DAA
+    assert _export_again(tmp_path, out, "counterexample-0", "csv")
+
+
+def test_fuzz_collab_rec_with_nothing_found_exits_0(tmp_path, capsys):
+    zero = [a for n, s in CELL_PERTURBATIONS.items()
+            for a in ("--perturb", f"{n}={s.zero:g}:{s.zero:g}")]
+    code = main(["fuzz", "--set", "collab_rec", "--property", "timeout", "--examples", "3",
+                 "--scenarios", "777", *zero, "--out", str(tmp_path / "r")])
+    text = capsys.readouterr().out
+    assert code == 0
+    assert "searched: " in text and "of collab_rec (scenarios 777" in text
+    assert "perturbations none" in text and "no counterexample of timeout" in text
+
+
+def test_every_vocabulary_documents_a_range_around_its_paper_value():
+    model = load_model(None)
+    for vocab in (PERTURBATIONS, REC_PERTURBATIONS, CELL_PERTURBATIONS):
+        for s in vocab.values():
+            assert s.lo <= s.zero <= s.hi and s.lo < s.hi and s.doc
+    assert REC_PERTURBATIONS["appear_time_s"].zero == model.intruder.appear_time_s
+    assert REC_PERTURBATIONS["decision_period_s"].zero == model.simulation.decision_period_s
+    assert REC_PERTURBATIONS["appear_time_s"].hi < model.simulation.timeout_s

@@ -1,5 +1,6 @@
-"""``aamverify fuzz``: search perturbed DAA scenarios for a property violation with
-Hypothesis; the shrunk counterexamples go to ``--out`` (exit 1), none found is exit 0."""
+"""``aamverify fuzz``: search perturbed scenarios of any set (the DAA sets, the DAA recovery
+sets, the cell sets flown continuously) for a property violation with Hypothesis; the shrunk
+counterexamples go to ``--out`` (exit 1), none found is exit 0."""
 
 from __future__ import annotations
 
@@ -22,17 +23,27 @@ from aamverify.errors import InputError
 def register(groups: dict) -> None:
     """Add ``fuzz``."""
     from aamverify.fuzz import PERTURBATIONS, PROPERTIES
+    from aamverify.fuzz_cells import CELL_PERTURBATIONS, CELL_PROPERTIES
+    from aamverify.fuzz_rec import REC_PERTURBATIONS
 
-    ranges = "; ".join(f"{s.name} {s.lo:g}:{s.hi:g} {s.unit} (paper {s.zero:g})"
-                       for s in PERTURBATIONS.values())
+    def ranges(vocab) -> str:
+        return "; ".join(f"{s.name} {s.lo:g}:{s.hi:g} {s.unit} (paper {s.zero:g})"
+                         for s in vocab.values())
+
     p = groups["root"].add_parser(
-        "fuzz", epilog=f"perturbations and their documented ranges: {ranges}. {EPILOG}",
-        help="search perturbed DAA scenarios for a violation (Hypothesis)")
-    p.add_argument("--property", default="hmd", choices=PROPERTIES,
-                   help="property to falsify (default hmd)")
+        "fuzz", epilog=(f"perturbations and their documented ranges: daa_u* sets: "
+                        f"{ranges(PERTURBATIONS)}. daa_rec* sets: {ranges(REC_PERTURBATIONS)}. "
+                        f"Cell sets (strategic_u, collab_u, collab_rec): "
+                        f"{ranges(CELL_PERTURBATIONS)}. {EPILOG}"),
+        help="search perturbed scenarios of a set for a violation (Hypothesis)")
+    p.add_argument("--property", default="hmd", metavar="P",
+                   help=f"property to falsify (default hmd): {'|'.join(PROPERTIES)}, and "
+                        f"for the cell sets also {CELL_PROPERTIES[-1]} (the held-cell "
+                        "contract)")
     p.add_argument("--perturb", action="append", default=[], metavar="NAME=LO:HI",
-                   help="search NAME within LO:HI (inside its documented range; NAME=0:0 "
-                        "switches it off); default: every documented range")
+                   help="search NAME (one of the set's perturbations) within LO:HI (inside "
+                        "its documented range; LO = HI = its paper value switches it off); "
+                        "default: every documented range of the set")
     budget = p.add_mutually_exclusive_group()
     budget.add_argument("--budget", default=None, metavar="TIME",
                         help="wall-time budget such as 90s, 10m, 1h (default 60s)")
@@ -69,18 +80,29 @@ def _progress(res) -> None:
 
 
 def cmd_fuzz(args: argparse.Namespace) -> int:
-    from aamverify.campaign import daa_family
     from aamverify.cli.campaign import prepare_out_dir
-    from aamverify.fuzz import parse_budget, parse_ranges, search, write_counterexample
+    from aamverify.fuzz import (
+        CELL_CASE_FORMATS,
+        DAA_CASE_FORMATS,
+        check_property,
+        fuzz_set,
+        parse_budget,
+        parse_ranges,
+        search,
+        write_counterexample,
+    )
+    from aamverify.scenarios import family_of
 
     if args.aircraft is not None and args.aircraft != 4:
-        raise InputError(f"--aircraft {args.aircraft}: allowed 4 (the DAA sets fly 4 aircraft)")
+        raise InputError(f"--aircraft {args.aircraft}: allowed 4 (the sets fly 4 aircraft)")
     if args.workers > 256:
         raise InputError(f"--workers {args.workers} is out of range: allowed 1..256")
-    ranges = parse_ranges(args.perturb)
     budget_s = None if args.examples is not None else parse_budget(args.budget or "60s")
     model = load_model_arg(args)
-    fam = daa_family(model, args.set)
+    fs = fuzz_set(model, args.set)
+    check_property(fs, args.property)
+    ranges = parse_ranges(args.perturb, fs.perturbations, f"set {fs.name}")
+    fam = family_of(model, args.set)
     for sid in args.scenarios or ():
         fam.check_id(sid)
     prepare_out_dir(args.out)
@@ -113,13 +135,14 @@ def cmd_fuzz(args: argparse.Namespace) -> int:
         if res.best is not None:
             o = res.best.outcome
             print(f"worst case: margin {o.margins[res.prop]:.3f} (scenario {res.best.case.scenario}"
-                  f", aircraft {list(res.best.case.aircraft)}, HMD {o.hmd_m:.3f} m)")
+                  f", {res.best.aircraft()}, HMD {o.hmd_m:.3f} m)")
+        exts = ",".join(("json",) + (CELL_CASE_FORMATS if fs.kind == "cell"
+                                     else DAA_CASE_FORMATS))
         for k, f in enumerate(res.counterexamples):
             o = f.outcome
-            print(f"COUNTEREXAMPLE {k} (shrunk): scenario {f.case.scenario}, aircraft "
-                  f"{list(f.case.aircraft)}, margin {o.margins[res.prop]:.3f}, HMD "
-                  f"{o.hmd_m:.3f} m at {o.hmd_time_s:.1f} s; files "
-                  f"{args.out}/counterexample-{k}.{{json,csv,kml,daa}}")
+            print(f"COUNTEREXAMPLE {k} (shrunk): scenario {f.case.scenario}, {f.aircraft()}, "
+                  f"margin {o.margins[res.prop]:.3f}, HMD {o.hmd_m:.3f} m at "
+                  f"{o.hmd_time_s:.1f} s; files {args.out}/counterexample-{k}.{{{exts}}}")
         if not res.counterexamples:
             print(f"no counterexample of {res.prop} within the budget")
     return EXIT_COUNTEREXAMPLE if res.counterexamples else EXIT_OK
