@@ -5,10 +5,11 @@ DAIDALUS's ``.daa`` traffic files, GeoJSON (RFC 7946) and BlueSky scenarios (``.
 Rows are the states at the decision instants (every ``Δt``, 1 s in the paper) of every aircraft
 present then (from its departure to its arrival or the timeout). Geodesy: the simulator's plane
 (x East, y North, metres) is mapped to WGS 84 latitude/longitude by an azimuthal equidistant
-projection centred on a reference point (:data:`REFERENCE_LAT_LON`, the lattice's centre cell;
+projection centred on a reference point, the centre cell's centroid (the model file's
+``[airspace] anchor_lat_deg``, ``anchor_lon_deg``; default :data:`REFERENCE_LAT_LON`;
 pyproj/PROJ ``+proj=aeqd``): the local tangent-plane map whose distances and bearings from the
-centre are exact, with a scale error below 1e-5 within the 10.4 km airspace. The reference point
-is arbitrary (the paper gives none); every writer takes another one.
+centre are exact, with a scale error below 1e-5 within the 10.4 km airspace. The anchor is
+arbitrary (the paper gives none); every writer takes another one.
 
 Track is the ground track (clockwise from North, degrees) and ground speed the norm of the
 ground velocity (airspeed along the heading plus the wind), as DAIDALUS expects them.
@@ -26,6 +27,7 @@ from xml.sax.saxutils import escape
 
 import numpy as np
 
+from aamverify.model import DEFAULT_ANCHOR
 from aamverify.sim import Trajectory
 
 __all__ = [
@@ -49,8 +51,10 @@ __all__ = [
     "write",
 ]
 
-REFERENCE_LAT_LON = (47.6, -122.3)
-"""Default geodetic anchor of the lattice centre (deg): an arbitrary point, documented."""
+REFERENCE_LAT_LON = DEFAULT_ANCHOR
+"""Default geodetic anchor of the lattice centre (deg): a model file's ``[airspace]
+anchor_lat_deg``/``anchor_lon_deg`` when it names none (:data:`aamverify.model.DEFAULT_ANCHOR`);
+the exports of a model's flights use that model's anchor."""
 EPOCH = datetime(2000, 1, 1, tzinfo=UTC)
 """KML ``<when>`` of simulated time 0."""
 FORMATS = ("csv", "kml", "daa")
@@ -323,8 +327,9 @@ def degrees_ok(lat: float, lon: float) -> bool:
 
 
 def export_scenario(model, set_name: str, scenario_id: int, fmt: str, path: str,
-                    reference: tuple[float, float] = REFERENCE_LAT_LON) -> None:
-    """Simulate one scenario of a ``daa_u*`` set (unperturbed) and write it as ``fmt``."""
+                    reference: tuple[float, float] | None = None) -> None:
+    """Simulate one scenario of a ``daa_u*`` set (unperturbed) and write it as ``fmt`` (about
+    ``reference``, default the model's anchor)."""
     from aamverify.campaign import daa_family, daa_setup, simulate_scenario
     from aamverify.errors import InputError
 
@@ -332,6 +337,6 @@ def export_scenario(model, set_name: str, scenario_id: int, fmt: str, path: str,
         raise InputError(f"--format {fmt!r}: allowed {', '.join(FORMATS)}")
     daa_family(model, set_name).check_id(scenario_id)
     _, traj, _ = simulate_scenario(daa_setup(model, set_name), scenario_id)
-    write(traj, fmt, path, reference=reference,
+    write(traj, fmt, path, reference=reference or model.airspace.anchor,
           title=f"{set_name} scenario {scenario_id} (aamverify)")
 

@@ -633,7 +633,7 @@ def write_counterexample(model: Model, found: Found, prop: str, out_dir: str | o
     """A counterexample as ``stem.json`` (the case, replayable by :func:`evaluate_case` and by
     ``aamverify export``, and what it did) plus its trajectory in :data:`DAA_CASE_FORMATS` (a
     DAA case) or :data:`CELL_CASE_FORMATS` (a cell case), flown by :mod:`aamverify.replay`."""
-    from aamverify.export import REFERENCE_LAT_LON, write
+    from aamverify.export import write
     from aamverify.replay import Source, fly_source
 
     out = Path(out_dir)
@@ -646,7 +646,7 @@ def write_counterexample(model: Model, found: Found, prop: str, out_dir: str | o
     formats = CELL_CASE_FORMATS if kind == "cell-case" else DAA_CASE_FORMATS
     for fmt in formats:
         p = out / f"{stem}.{fmt}"
-        write(flown.trajectory, fmt, str(p), flown.names, REFERENCE_LAT_LON,
+        write(flown.trajectory, fmt, str(p), flown.names, model.airspace.anchor,
               title=f"{found.case.set_name} {prop} counterexample", lattice=flown.lattice,
               held=flown.held)
         paths.append(p)

@@ -26,6 +26,7 @@ from typing import Any, TypeVar
 from aamverify.errors import InputError
 
 __all__ = [
+    "DEFAULT_ANCHOR",
     "DEFAULT_MODEL",
     "FT_M",
     "MODELS_ENV",
@@ -50,6 +51,9 @@ MODELS_ENV = "AAMVERIFY_MODELS"
 """Environment variable naming the models folder, overriding the packaged one."""
 DEFAULT_MODEL = "paper.toml"
 """The model file loaded when none is named."""
+DEFAULT_ANCHOR = (47.6, -122.3)
+"""Latitude and longitude (deg, WGS 84) of the centre cell when a model file names none: an
+arbitrary point (the paper gives none), documented."""
 
 _T = TypeVar("_T")
 
@@ -66,8 +70,11 @@ def _rule(
     min_length: int | None = None,
     distinct: bool = False,
     optional: bool = False,
+    default: float | None = None,
 ) -> Any:
-    """A dataclass field whose metadata states what the validator allows for it."""
+    """A dataclass field whose metadata states what the validator allows for it; ``optional``
+    fields default to None, or to ``default`` when one is given (a key a model file may
+    omit)."""
     md: dict[str, Any] = {"unit": unit}
     if gt is not None or ge is not None:
         md["min"] = gt if gt is not None else ge
@@ -83,6 +90,8 @@ def _rule(
         md["min_length"] = min_length
     if distinct:
         md["distinct"] = True
+    if default is not None:
+        return field(default=default, metadata=md)
     if optional:
         return field(default=None, metadata=md)
     return field(metadata=md)
@@ -100,11 +109,19 @@ class Airspace:
     cell_spacing_m: float = _rule("m", gt=0)
     excursion_factor: float = _rule("cell spacings", gt=0, le=10)
     min_mission_distance: int = _rule("cells of hex distance", ge=1)
+    anchor_lat_deg: float = _rule("deg", ge=-89, le=89, default=DEFAULT_ANCHOR[0])
+    anchor_lon_deg: float = _rule("deg", ge=-180, le=180, default=DEFAULT_ANCHOR[1])
 
     @property
     def excursion_radius_m(self) -> float:
         """Radius of the excursion disc about the centre (2.6 x 4000 m = 10,400 m in the paper)."""
         return self.excursion_factor * self.cell_spacing_m
+
+    @property
+    def anchor(self) -> tuple[float, float]:
+        """``(latitude, longitude)`` in degrees of the centre cell's centroid: the geodetic
+        anchor every export maps the plane about (:mod:`aamverify.export`)."""
+        return (self.anchor_lat_deg, self.anchor_lon_deg)
 
 
 @dataclass(frozen=True)

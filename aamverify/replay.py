@@ -385,8 +385,9 @@ def replay(path: str, model_file: str | None = None) -> tuple[dict, Flown]:
 
 def export_source(model: Model, source: Source, fmt: str, path: str,
                   reference: tuple[float, float] | None = None) -> Flown:
-    """Fly a source and write it as ``fmt``; InputError for a format it cannot give."""
-    from aamverify.export import REFERENCE_LAT_LON, TEXT_FORMATS, write
+    """Fly a source and write it as ``fmt`` (geodesy about ``reference``, default the model
+    file's ``[airspace]`` anchor); InputError for a format it cannot give."""
+    from aamverify.export import TEXT_FORMATS, write
 
     allowed = formats_of(source)
     if fmt not in allowed:
@@ -395,7 +396,7 @@ def export_source(model: Model, source: Source, fmt: str, path: str,
         raise InputError(f"--format {fmt!r}: a {source.kind} source gives {', '.join(allowed)}"
                          f"{why}")
     flown = fly_source(model, source)
-    ref = reference or REFERENCE_LAT_LON
+    ref = reference or flown.model.airspace.anchor  # the model file's geodetic anchor
     if fmt == "json":
         text = json.dumps(replay_record(source, flown), indent=1) + "\n"
         tmp = f"{path}.partial"

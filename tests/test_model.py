@@ -341,3 +341,25 @@ def test_any_float_speed_loads_exactly_or_is_an_input_error(
     else:
         assert loaded == speed
         assert 0 < speed <= 200
+
+
+def test_geodetic_anchor_is_optional_with_the_documented_default(tmp_path: Path) -> None:
+    m = load_model()
+    assert m.airspace.anchor == model_mod.DEFAULT_ANCHOR
+    text = edited("anchor_lat_deg = 47.6\n", "")
+    text = text.replace("anchor_lon_deg = -122.3\n", "")
+    path = tmp_path / "no-anchor.toml"
+    path.write_text(text, encoding="utf-8")
+    assert load_model(path).airspace == m.airspace
+
+
+@pytest.mark.parametrize("old, new, expected", [
+    ("anchor_lat_deg = 47.6", "anchor_lat_deg = 95.0",
+     "[airspace] anchor_lat_deg = 95.0 is out of range"),
+    ("anchor_lon_deg = -122.3", "anchor_lon_deg = -190",
+     "[airspace] anchor_lon_deg = -190 is out of range"),
+    ("anchor_lat_deg = 47.6", 'anchor_lat_deg = "47.6N"',
+     "[airspace] anchor_lat_deg = \"47.6N\" has the wrong type"),
+])
+def test_bad_geodetic_anchor(tmp_path: Path, old: str, new: str, expected: str) -> None:
+    assert expected in load_error(tmp_path, edited(old, new))

@@ -26,7 +26,6 @@ def _lat_lon(text: str) -> tuple[float, float]:
 
 def register(groups: dict) -> None:
     """Add ``export``."""
-    from aamverify.export import REFERENCE_LAT_LON
     from aamverify.replay import ALLOWED_FILES, EXPORT_FORMATS
 
     p = groups["root"].add_parser("export", epilog=EPILOG,
@@ -41,8 +40,9 @@ def register(groups: dict) -> None:
                      help="a counterexample file written by aamverify fuzz (as SOURCE)")
     p.add_argument("--format", required=True, metavar="F",
                    help=f"one of {', '.join(EXPORT_FORMATS)}")
-    p.add_argument("--reference", type=_lat_lon, default=REFERENCE_LAT_LON, metavar="LAT,LON",
-                   help="geodetic anchor of the lattice centre (default %(default)s)")
+    p.add_argument("--reference", type=_lat_lon, default=None, metavar="LAT,LON",
+                   help="geodetic anchor of the lattice centre, overriding the model file's "
+                        "[airspace] anchor_lat_deg, anchor_lon_deg (paper.toml: 47.6,-122.3)")
     p.add_argument("--out", required=True, metavar="FILE")
     add_common(p, "daa_u1.00nmi")
     p.set_defaults(func=cmd_export)
