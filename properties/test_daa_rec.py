@@ -57,7 +57,18 @@ def test_hmd_daa_rec066(case: RecCase) -> None:
     check("hmd", case)
 
 
+# `aamverify fuzz --set daa_rec1.00nmi --budget 5m --seed 1` (423 examples, 67 s): an intruder
+# appearing at its origin centroid just as a regular's plan takes it through that cell. At
+# 270 s V0 of scenario 0 is at cell 10's centroid, the intruder's origin: 9.2 m apart on
+# appearance, nothing a DAA can resolve; at 241 s, 5 s of warning: 1209 m.
+POP_UP = {"appear_time_s": 270.0}
+LATE_WARNING = {"appear_time_s": 241.0}
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="known under perturbation: the intruder appears on a regular")
 @settings(max_examples=EXAMPLES)
+@example(case=RecCase(R066, 0, (0,), POP_UP))
 @given(case=cases(R066))
 def test_nmac_daa_rec066(case: RecCase) -> None:
     check("nmac", case)
@@ -80,15 +91,20 @@ def test_excursion_daa_rec066(case: RecCase) -> None:
 
 # --- daa_rec1.00nmi --------------------------------------------------------------------------
 
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="known under perturbation: a late intruder appearing near a regular")
 @settings(max_examples=EXAMPLES)
+@example(case=RecCase(R100, 0, (0,), LATE_WARNING))  # shrunk: 1209.0 m at 246.5 s
 @given(case=cases(R100))
 def test_hmd_daa_rec100(case: RecCase) -> None:
-    # none known: the study's minimum is 1,774 m; an intruder appearing at 300 s brought it
-    # down to 1,320 m in a 150-example search (reports/fuzz/README.md)
+    # unperturbed none is known: the 1,000-scenario study's minimum is 1,774 m
     check("hmd", case)
 
 
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="known under perturbation: the intruder appears on a regular")
 @settings(max_examples=EXAMPLES)
+@example(case=RecCase(R100, 0, (0,), POP_UP))
 @given(case=cases(R100))
 def test_nmac_daa_rec100(case: RecCase) -> None:
     check("nmac", case)
