@@ -13,7 +13,8 @@ a strategic plan, a collaborative trace), flown in the continuous simulator, wri
   and compares the digest: the same bits, or an InputError naming what differs; a model file
   whose hash no longer matches is refused before anything is flown.
 - **Formats**: ``json`` (the replay file), the text formats of :mod:`aamverify.export`
-  (``csv``, ``kml``, ``daa``, ``geojson``, ``scn``) and ``png`` (the paper's Fig. 5 picture).
+  (``csv``, ``kml``, ``daa``, ``geojson``, ``scn``), ``png`` (the paper's Fig. 5 picture) and
+  ``gif`` (the same flight animated, :func:`aamverify.report.animate_trajectories`).
   ``daa`` (DAIDALUS's traffic file, for ``DaidalusAlerting``) is for the DAA sources only.
 """
 
@@ -52,7 +53,7 @@ __all__ = [
 ]
 
 FORMAT = "aamverify-replay/1"
-EXPORT_FORMATS = ("json", "csv", "kml", "daa", "geojson", "scn", "png")
+EXPORT_FORMATS = ("json", "csv", "kml", "daa", "geojson", "scn", "png", "gif")
 KINDS = ("scenario", "fuzz-case", "rec-case", "cell-case", "strategic-plan",
          "collaborative-trace")
 _DAA_KINDS = ("fuzz-case", "rec-case")
@@ -405,6 +406,13 @@ def export_source(model: Model, source: Source, fmt: str, path: str,
     elif fmt in TEXT_FORMATS:
         write(flown.trajectory, fmt, path, flown.names, ref, flown.title,
               lattice=flown.lattice, held=flown.held)
+    elif fmt == "gif":
+        from aamverify.report import animate_trajectories
+
+        tmp = f"{path}.partial.gif"
+        animate_trajectories(flown.lattice, flown.trajectory, tmp, flown.names, flown.title,
+                             flown.cell_paths)
+        os.replace(tmp, path)
     else:  # png
         from aamverify.report import plot_trajectories
 

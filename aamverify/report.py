@@ -1,10 +1,13 @@
-"""Figures: the cell lattice and a strategic plan over it, in the style of the paper's Fig. 6.
+"""Figures: the cell lattice and a strategic plan over it, in the style of the paper's Fig. 6;
+flown trajectories as the paper's Fig. 5, still (PNG) or animated (GIF).
 
-matplotlib with the non-interactive Agg backend, so figures render on a machine with no screen.
+matplotlib with the non-interactive Agg backend, so figures render on a machine with no screen;
+the GIF through matplotlib's animation with its Pillow writer.
 """
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import matplotlib
@@ -19,7 +22,8 @@ from aamverify.airspace import HexLattice  # noqa: E402
 from aamverify.scenarios import Scenario  # noqa: E402
 from aamverify.strategic.plan import Plan  # noqa: E402
 
-__all__ = ["AIRCRAFT_COLOURS", "draw_lattice", "plot_plan", "plot_trajectories"]
+__all__ = ["AIRCRAFT_COLOURS", "GIF_FPS", "GIF_FRAME_S", "GIF_PIXELS", "animate_trajectories",
+           "draw_lattice", "gif_frame_steps", "plot_plan", "plot_trajectories"]
 
 #: The paper's aircraft colours: V0 red, V1 green, V2 blue, V3 magenta, then more.
 AIRCRAFT_COLOURS = ("tab:red", "tab:green", "tab:blue", "m", "tab:orange", "tab:cyan",
@@ -133,5 +137,94 @@ def plot_trajectories(lattice: HexLattice, scenario: Scenario, traj, metrics, ou
     ax.set_title((title + "\n" if title else "") + sub, fontsize=10)
     out = Path(out)
     fig.savefig(out, bbox_inches="tight")
+    plt.close(fig)
+    return out
+
+
+GIF_FRAME_S = 10.0
+"""Simulated seconds between two frames of an animated GIF."""
+GIF_FPS = 10
+"""Frames per second of an animated GIF (so 100 s of flight play in one second)."""
+GIF_PIXELS = 480
+"""Width and height of an animated GIF's frames (px)."""
+
+
+def gif_frame_steps(traj, frame_s: float = GIF_FRAME_S) -> np.ndarray:
+    """The decision instants an animation draws: every ``frame_s`` of simulated time (at least
+    every instant), and always the last one."""
+    dt = traj.params.decision_period_s
+    stride = max(1, int(round(frame_s / dt)))
+    last = traj.state.shape[0] - 1
+    steps = list(range(0, last + 1, stride))
+    if steps[-1] != last:
+        steps.append(last)
+    return np.array(steps, dtype=np.int64)
+
+
+def animate_trajectories(lattice: HexLattice, traj, out: str | Path, names=None,
+                         title: str = "", cell_paths=None, frame_s: float = GIF_FRAME_S,
+                         fps: int = GIF_FPS, pixels: int = GIF_PIXELS) -> Path:
+    """An animated GIF of a flight over the cells: one frame per :func:`gif_frame_steps`
+    instant, each aircraft in its colour as a dot at its position with its track flown so far
+    behind it (absent before its departure or appearance and after its arrival), the simulated
+    time and the least distance between two present aircraft in the title; ``cell_paths``
+    dotted, as in the still picture. ``pixels`` square frames, ``fps`` frames per second."""
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    n = traj.n_aircraft
+    names = list(names) if names is not None else [f"V{i}" for i in range(n)]
+    substeps = 4
+    _, xy = traj.dense(substeps)
+    steps = gif_frame_steps(traj, frame_s)
+    dt = traj.params.decision_period_s
+    dpi = 80
+    fig, ax = plt.subplots(figsize=(pixels / dpi, pixels / dpi), dpi=dpi)
+    draw_lattice(ax, lattice, label_cells=False)
+    c = lattice.centroids
+    for i, path in enumerate(cell_paths or ()):
+        pts = c[list(path)]
+        ax.plot(pts[:, 0], pts[:, 1], ":", color=AIRCRAFT_COLOURS[i % len(AIRCRAFT_COLOURS)],
+                lw=0.8, alpha=0.6, zorder=2)
+    trails, dots = [], []
+    for i in range(n):
+        colour = AIRCRAFT_COLOURS[i % len(AIRCRAFT_COLOURS)]
+        (trail,) = ax.plot([], [], "-", color=colour, lw=1.4, alpha=0.85, zorder=3)
+        (dot,) = ax.plot([], [], "o", ms=6, color=colour, mec="k", mew=0.5, zorder=4,
+                         label=names[i])
+        trails.append(trail)
+        dots.append(dot)
+    finite = xy[np.isfinite(xy[..., 0])]
+    r = max(lattice.excursion_radius * 1.05, float(np.abs(finite).max()) * 1.05)
+    ax.set_xlim(-r, r)
+    ax.set_ylim(-r, r)
+    ax.legend(loc="lower left", fontsize=7, framealpha=0.9)
+    ax.tick_params(labelsize=6)
+    ax.xaxis.label.set_size(7)
+    ax.yaxis.label.set_size(7)
+    fig.subplots_adjust(left=0.12, right=0.97, bottom=0.1, top=0.9)
+    start, end = traj.start_step, traj.end_step
+
+    def frame(q: int) -> list:
+        k = int(steps[q])
+        pos = []
+        for i in range(n):
+            trails[i].set_data(xy[: k * substeps + 1, i, 0], xy[: k * substeps + 1, i, 1])
+            if start[i] <= k <= end[i]:
+                x, y = traj.state[k, i, :2]
+                dots[i].set_data([x], [y])
+                pos.append((x, y))
+            else:
+                dots[i].set_data([], [])
+        p = np.array(pos).reshape(-1, 2)
+        d = np.hypot(*(p[:, None, :] - p[None, :, :]).transpose(2, 0, 1))
+        least = float(d[np.triu_indices(len(p), 1)].min()) if len(p) > 1 else math.inf
+        sep = f", least separation {least:.0f} m" if math.isfinite(least) else ""
+        ax.set_title(f"{title}\nt = {k * dt:.0f} s{sep}" if title else f"t = {k * dt:.0f} s{sep}",
+                     fontsize=8)
+        return trails + dots
+
+    anim = FuncAnimation(fig, frame, frames=len(steps), blit=False)
+    out = Path(out)
+    anim.save(str(out), writer=PillowWriter(fps=fps), dpi=dpi)
     plt.close(fig)
     return out

@@ -12,6 +12,7 @@ import csv
 import importlib.util
 import io
 import json
+import math
 import os
 import shutil
 import subprocess
@@ -209,6 +210,31 @@ def test_png_is_a_picture(name, sources, tmp_path, capsys):
     assert _export(sources[name], "png", out, capsys)[0] == 0
     with Image.open(out) as im:
         assert im.format == "PNG" and min(im.size) > 400
+
+
+@pytest.mark.parametrize("name", [pytest.param("fuzz", marks=pytest.mark.slow),
+                                  pytest.param("strategic_scenario", marks=pytest.mark.slow),
+                                  "rec_scenario"])
+def test_gif_is_an_animation_of_the_flight(name, sources, tmp_path, capsys):
+    from PIL import Image, ImageChops
+
+    from aamverify.report import GIF_FRAME_S, GIF_PIXELS
+
+    src = sources.get(name, "daa_rec1.00nmi:5")
+    out = tmp_path / "t.gif"
+    assert _export(src, "gif", out, capsys)[0] == 0
+    traj = fly_source(MODEL, _source(src)).trajectory
+    dt = traj.params.decision_period_s
+    instants = traj.state.shape[0]  # 0 .. last, one frame every GIF_FRAME_S and the last
+    want = math.ceil(instants / max(1, round(GIF_FRAME_S / dt)))
+    want += (instants - 1) % max(1, round(GIF_FRAME_S / dt)) != 0
+    with Image.open(out) as im:
+        assert im.format == "GIF" and im.size == (GIF_PIXELS, GIF_PIXELS)
+        assert im.n_frames == want and im.is_animated
+        first = im.convert("RGB")
+        im.seek(im.n_frames - 1)
+        last = im.convert("RGB")
+    assert ImageChops.difference(first, last).getbbox() is not None  # the aircraft moved
 
 
 def _parse_daa(text: str):
