@@ -65,7 +65,8 @@ def sources(tmp_path_factory) -> dict[str, str]:
                     "--set", "collab_rec", "--scenario", "777", "--out", str(trace)],
                    check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     return {"fuzz": str(fuzz), "cell": str(cell), "plan": str(plan), "trace": str(trace),
-            "daa_scenario": "daa_u1.00nmi:7", "strategic_scenario": "strategic_u:12345"}
+            "daa_scenario": "daa_u1.00nmi:7", "strategic_scenario": "strategic_u:12345",
+            "rec_scenario": "daa_rec1.00nmi:5"}
 
 
 def _export(src: str, fmt: str, out, capsys) -> tuple[int, str]:
@@ -88,7 +89,7 @@ def _source(src: str):
 ALL = ("fuzz", "cell", "plan", "trace", "daa_scenario", "strategic_scenario")
 
 
-@pytest.mark.parametrize("name", ALL)
+@pytest.mark.parametrize("name", (*ALL, "rec_scenario"))
 def test_json_replays_bit_for_bit(name, sources, tmp_path, capsys):
     out = tmp_path / "r.json"
     assert _export(sources[name], "json", out, capsys)[0] == 0
@@ -220,7 +221,7 @@ def test_gif_is_an_animation_of_the_flight(name, sources, tmp_path, capsys):
 
     from aamverify.report import GIF_FRAME_S, GIF_PIXELS
 
-    src = sources.get(name, "daa_rec1.00nmi:5")
+    src = sources[name]
     out = tmp_path / "t.gif"
     assert _export(src, "gif", out, capsys)[0] == 0
     traj = fly_source(MODEL, _source(src)).trajectory
@@ -244,7 +245,7 @@ def _parse_daa(text: str):
                                              strict=True)) for ln in lines[2:]]
 
 
-@pytest.mark.parametrize("name", ["fuzz", "daa_scenario"])
+@pytest.mark.parametrize("name", ["fuzz", "daa_scenario", "rec_scenario"])
 def test_daa_traffic_file_of_the_daa_sources(name, sources, tmp_path, capsys):
     out = tmp_path / "t.daa"
     assert _export(sources[name], "daa", out, capsys)[0] == 0
