@@ -117,8 +117,9 @@ def samples(traj: Trajectory, names: Sequence[str] | None = None,
     x = traj.state[ks_a, ids_a, 0]
     y = traj.state[ks_a, ids_a, 1]
     psi = traj.state[ks_a, ids_a, 2]
-    vx = traj.speed[ids_a] * np.sin(psi) + traj.wind[0]
-    vy = traj.speed[ids_a] * np.cos(psi) + traj.wind[1]
+    speed = np.asarray(traj.speed)  # set by Trajectory itself when not given
+    vx = speed[ids_a] * np.sin(psi) + traj.wind[0]
+    vy = speed[ids_a] * np.cos(psi) + traj.wind[1]
     lon, lat = projection(reference).transform(x, y, direction="INVERSE")
     trk = np.degrees(np.arctan2(vx, vy)) % 360.0
     gs = np.hypot(vx, vy)
@@ -279,7 +280,7 @@ def to_scn(traj: Trajectory, rows: list[Sample], names: Sequence[str] | None = N
         r0 = head[name]
         k0, k1 = int(start[i]), int(end[i])
         hdg = math.degrees(float(traj.state[k0, i, 2])) % 360.0
-        spd = cas_knots(float(traj.speed[i]), alt_ft)
+        spd = cas_knots(float(np.asarray(traj.speed)[i]), alt_ft)
         events.append((k0 * dt, 0, f"CRE {name} {actype} {r0.lat_deg:.8f} {r0.lon_deg:.8f} "
                                    f"{hdg:.4f} {alt_ft:.0f} {spd:.4f}"))
         last = hdg

@@ -33,14 +33,15 @@ from __future__ import annotations
 import functools
 import json
 import math
+import operator
 import os
 import shutil
 import time
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Generator, Iterator, Mapping
 from contextlib import closing
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -48,6 +49,9 @@ from aamverify.errors import InputError
 from aamverify.metrics import MetricParams, ScenarioMetrics, measure
 from aamverify.model import Model
 from aamverify.sim import Perturbation, Trajectory, simulate
+
+if TYPE_CHECKING:
+    from aamverify.campaign import CampaignSetup
 
 __all__ = [
     "PERTURBATIONS",
@@ -210,7 +214,8 @@ def perturbation_of(case: Case) -> Perturbation:
 
 
 @functools.lru_cache(maxsize=16)
-def _setup(model: Model, set_name: str, decision_period_s: float, mutant: str | None):
+def _setup(model: Model, set_name: str, decision_period_s: float,
+           mutant: str | None) -> CampaignSetup:
     from aamverify.campaign import daa_setup
 
     setup = daa_setup(model, set_name)
@@ -221,6 +226,7 @@ def _setup(model: Model, set_name: str, decision_period_s: float, mutant: str | 
     if mutant == "no-resolutions":
         from aamverify.daa.params import P_DTHR
 
+        assert setup.daa_params is not None  # a DAA set's setup has them
         p = setup.daa_params.copy()
         p[P_DTHR] = 1e-3  # a well-clear of 1 mm: never an alert, so never a resolution
         setup = replace(setup, daa_params=p)
@@ -230,7 +236,7 @@ def _setup(model: Model, set_name: str, decision_period_s: float, mutant: str | 
 
 
 def fly_case(model: Model, case: Case, mutant: str | None = None
-             ) -> tuple[object, Trajectory, ScenarioMetrics]:
+             ) -> tuple[CampaignSetup, Trajectory, ScenarioMetrics]:
     """``(setup, trajectory, metrics)`` of a case."""
     setup = _setup(model, case.set_name, float(case.value("decision_period_s")), mutant)
     scenario = setup.family.unrank(case.scenario)
@@ -284,14 +290,14 @@ def case_strategy(set_name: str, n_scenarios: int, n_aircraft: int,
         if lo == hi:
             return st.just(lo)
         return st.floats(lo - spec.zero, hi - spec.zero, allow_nan=False).map(
-            lambda x, z=spec.zero: x + z)
+            functools.partial(operator.add, spec.zero))
 
     @st.composite
     def draw_case(draw) -> Case:
         sid = draw(ids)
         ac = tuple(sorted(draw(st.lists(st.integers(0, n_aircraft - 1), min_size=2,
                                         max_size=n_aircraft, unique=True))))
-        values = {}
+        values: dict[str, Any] = {}
         for name, spec in PERTURBATIONS.items():
             if spec.per_aircraft:
                 values[name] = tuple(draw(value(name)) for _ in ac)
@@ -598,7 +604,7 @@ def search(model: Model, set_name: str, prop: str, ranges: dict[str, tuple[float
 
 
 def _pool(workers: int, items: Iterator[int], init_args: tuple[Any, ...]
-          ) -> Iterator[RoundResult]:
+          ) -> Generator[RoundResult, None, None]:
     from aamverify.parallel import pool_map
 
     return pool_map(_run_round, items, workers, _init, init_args, chunksize=1, ordered=False)

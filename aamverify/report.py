@@ -199,8 +199,8 @@ def animate_trajectories(lattice: HexLattice, traj, out: str | Path, names=None,
     ax.set_ylim(-r, r)
     ax.legend(loc="lower left", fontsize=7, framealpha=0.9)
     ax.tick_params(labelsize=6)
-    ax.xaxis.label.set_size(7)
-    ax.yaxis.label.set_size(7)
+    ax.xaxis.label.set_fontsize(7)
+    ax.yaxis.label.set_fontsize(7)
     fig.subplots_adjust(left=0.12, right=0.97, bottom=0.1, top=0.9)
     start, end = traj.start_step, traj.end_step
 
