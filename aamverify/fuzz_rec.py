@@ -65,7 +65,11 @@ class RecCase:
 
     @staticmethod
     def from_json(d: dict[str, Any]) -> RecCase:
-        values = {str(k): float(v) for k, v in d.get("values", {}).items()}
+        try:
+            values = {str(k): float(v) for k, v in d.get("values", {}).items()}
+        except (TypeError, ValueError):
+            raise InputError(f"recovery case values {d.get('values')!r}: allowed numbers "
+                             f"for {', '.join(REC_PERTURBATIONS)}") from None
         unknown = sorted(set(values) - set(REC_PERTURBATIONS))
         if unknown:
             raise InputError(f"recovery case: unknown perturbation {unknown[0]!r}: allowed "

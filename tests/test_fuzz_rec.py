@@ -67,7 +67,26 @@ def test_json_round_trip_and_bad_cases():
     for regs in ((), (3,), (0, 0)):
         with pytest.raises(InputError, match="allowed distinct indices 0..2"):
             fly_rec_case(MODEL, RecCase("daa_rec1.00nmi", 1, regs))
+    with pytest.raises(InputError, match="allowed numbers"):
+        RecCase.from_json({"set_name": "daa_rec1.00nmi", "scenario": 1, "regulars": [0],
+                           "values": {"appear_time_s": "soon"}})
     with pytest.raises(InputError, match="allowed 0 <= t <"):
         fly_rec_case(MODEL, RecCase("daa_rec1.00nmi", 1, (0,), {"appear_time_s": 1000.0}))
     with pytest.raises(InputError, match="allowed DAA recovery sets"):
         fly_rec_case(MODEL, RecCase("daa_u1.00nmi", 1, (0,)))
+
+
+def test_a_bad_recovery_counterexample_file_is_one_clear_error(tmp_path, capsys):
+    import json
+
+    from aamverify.cli import main
+
+    f = tmp_path / "counterexample-0.json"
+    for case in ({"set_name": "daa_rec1.00nmi", "scenario": 1, "regulars": [0],
+                  "values": {"appear_time_s": "soon"}},
+                 {"set_name": "daa_rec1.00nmi", "scenario": 1, "regulars": 0},
+                 {"set_name": "daa_rec1.00nmi", "scenario": 10**9, "regulars": [0]}):
+        f.write_text(json.dumps({"case": case, "property": "hmd"}))
+        assert main(["export", str(f), "--format", "csv", "--out", str(tmp_path / "o.csv")]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err and "\n" not in err and "Traceback" not in err
