@@ -13,7 +13,8 @@ a strategic plan, a collaborative trace), flown in the continuous simulator, wri
   and compares the digest: the same bits, or an InputError naming what differs; a model file
   whose hash no longer matches is refused before anything is flown.
 - **Formats**: ``json`` (the replay file), the text formats of :mod:`aamverify.export`
-  (``csv``, ``kml``, ``daa``, ``geojson``, ``scn``) and ``png`` (the paper's Fig. 5 picture).
+  (``csv``, ``kml``, ``daa``, ``geojson``, ``scn``), ``png`` (the paper's Fig. 5 picture) and
+  ``gif`` (the same flight animated, :func:`aamverify.report.animate_trajectories`).
   ``daa`` (DAIDALUS's traffic file, for ``DaidalusAlerting``) is for the DAA sources only.
 """
 
@@ -52,9 +53,10 @@ __all__ = [
 ]
 
 FORMAT = "aamverify-replay/1"
-EXPORT_FORMATS = ("json", "csv", "kml", "daa", "geojson", "scn", "png")
-KINDS = ("scenario", "fuzz-case", "cell-case", "strategic-plan", "collaborative-trace")
-_DAA_KINDS = ("fuzz-case",)
+EXPORT_FORMATS = ("json", "csv", "kml", "daa", "geojson", "scn", "png", "gif")
+KINDS = ("scenario", "fuzz-case", "rec-case", "cell-case", "strategic-plan",
+         "collaborative-trace")
+_DAA_KINDS = ("fuzz-case", "rec-case")
 ALLOWED_FILES = ("a replay file (export --format json), a counterexample of aamverify fuzz, a "
                  "plan of plan strategic --json, a trace of simulate collaborative --out")
 
@@ -118,6 +120,7 @@ def load_source(path: str) -> Source:
     :data:`ALLOWED_FILES`."""
     from aamverify.collaborative.explicit.trace import FORMAT as TRACE_FORMAT
     from aamverify.fuzz_cells import CELL_SETS
+    from aamverify.fuzz_rec import is_rec_case
 
     data = _read_json(path)
     if isinstance(data, dict) and data.get("format") == FORMAT:
@@ -131,7 +134,8 @@ def load_source(path: str) -> Source:
         return Source("collaborative-trace", {"trace": data}, path)
     if isinstance(data, dict) and isinstance(data.get("case"), dict):
         case = data["case"]
-        kind = "cell-case" if case.get("set_name") in CELL_SETS else "fuzz-case"
+        kind = ("rec-case" if is_rec_case(case) else
+                "cell-case" if case.get("set_name") in CELL_SETS else "fuzz-case")
         return Source(kind, {"case": case, "mutant": data.get("mutant")}, path)
     if (isinstance(data, dict) and {"set", "scenario", "verdict", "aircraft"} <= set(data)
             and isinstance(data["aircraft"], list)
@@ -174,6 +178,8 @@ def fly_source(model: Model, source: Source) -> Flown:
             return _fly_scenario(model, sp)
         if k == "fuzz-case":
             return _fly_fuzz(model, sp)
+        if k == "rec-case":
+            return _fly_rec(model, sp)
         if k == "cell-case":
             return _fly_cell_case(model, sp)
         if k == "strategic-plan":
@@ -193,6 +199,12 @@ def _fly_scenario(model: Model, sp: dict) -> Flown:
     setup = campaign_setup(model, set_name)
     setup.family.check_id(sid)
     title = f"{set_name} scenario {sid} (aamverify)"
+    if setup.recovery:
+        from aamverify.fuzz_rec import RecCase
+
+        n_reg = setup.family.n_aircraft - 1
+        return _fly_rec(model, {"case": RecCase(set_name, sid, tuple(range(n_reg))).to_json()},
+                        title)
     if setup.method == "daa":
         scenario, traj, m = simulate_scenario(setup, sid)
         return Flown(traj, tuple(f"V{i}" for i in range(traj.n_aircraft)),
@@ -215,6 +227,20 @@ def _fly_fuzz(model: Model, sp: dict) -> Flown:
     return Flown(traj, tuple(f"V{i}" for i in case.aircraft), family.lattice, scenario,
                  m, None, (), f"{case.set_name} scenario {case.scenario} counterexample "
                  "(aamverify)", model)
+
+
+def _fly_rec(model: Model, sp: dict, title: str | None = None) -> Flown:
+    from aamverify.fuzz_rec import RecCase, fly_rec_case
+
+    case = RecCase.from_json(sp["case"])
+    setup, full, flight, m = fly_rec_case(model, case, sp.get("mutant"))
+    n = full.n_aircraft
+    scenario = Scenario(tuple(full.missions[i] for i in case.regulars) + (full.missions[-1],),
+                        True)
+    return Flown(flight.trajectory, tuple(f"V{i}" for i in case.regulars) + (f"V{n - 1}",),
+                 setup.family.lattice, scenario, m, None, (),
+                 title or f"{case.set_name} scenario {case.scenario} counterexample (aamverify)",
+                 model)
 
 
 def _fly_cell_case(model: Model, sp: dict) -> Flown:
@@ -360,8 +386,9 @@ def replay(path: str, model_file: str | None = None) -> tuple[dict, Flown]:
 
 def export_source(model: Model, source: Source, fmt: str, path: str,
                   reference: tuple[float, float] | None = None) -> Flown:
-    """Fly a source and write it as ``fmt``; InputError for a format it cannot give."""
-    from aamverify.export import REFERENCE_LAT_LON, TEXT_FORMATS, write
+    """Fly a source and write it as ``fmt`` (geodesy about ``reference``, default the model
+    file's ``[airspace]`` anchor); InputError for a format it cannot give."""
+    from aamverify.export import TEXT_FORMATS, write
 
     allowed = formats_of(source)
     if fmt not in allowed:
@@ -370,7 +397,7 @@ def export_source(model: Model, source: Source, fmt: str, path: str,
         raise InputError(f"--format {fmt!r}: a {source.kind} source gives {', '.join(allowed)}"
                          f"{why}")
     flown = fly_source(model, source)
-    ref = reference or REFERENCE_LAT_LON
+    ref = reference or flown.model.airspace.anchor  # the model file's geodetic anchor
     if fmt == "json":
         text = json.dumps(replay_record(source, flown), indent=1) + "\n"
         tmp = f"{path}.partial"
@@ -379,6 +406,13 @@ def export_source(model: Model, source: Source, fmt: str, path: str,
     elif fmt in TEXT_FORMATS:
         write(flown.trajectory, fmt, path, flown.names, ref, flown.title,
               lattice=flown.lattice, held=flown.held)
+    elif fmt == "gif":
+        from aamverify.report import animate_trajectories
+
+        tmp = f"{path}.partial.gif"
+        animate_trajectories(flown.lattice, flown.trajectory, tmp, flown.names, flown.title,
+                             flown.cell_paths)
+        os.replace(tmp, path)
     else:  # png
         from aamverify.report import plot_trajectories
 

@@ -12,6 +12,7 @@ import csv
 import importlib.util
 import io
 import json
+import math
 import os
 import shutil
 import subprocess
@@ -64,7 +65,8 @@ def sources(tmp_path_factory) -> dict[str, str]:
                     "--set", "collab_rec", "--scenario", "777", "--out", str(trace)],
                    check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     return {"fuzz": str(fuzz), "cell": str(cell), "plan": str(plan), "trace": str(trace),
-            "daa_scenario": "daa_u1.00nmi:7", "strategic_scenario": "strategic_u:12345"}
+            "daa_scenario": "daa_u1.00nmi:7", "strategic_scenario": "strategic_u:12345",
+            "rec_scenario": "daa_rec1.00nmi:5"}
 
 
 def _export(src: str, fmt: str, out, capsys) -> tuple[int, str]:
@@ -87,7 +89,7 @@ def _source(src: str):
 ALL = ("fuzz", "cell", "plan", "trace", "daa_scenario", "strategic_scenario")
 
 
-@pytest.mark.parametrize("name", ALL)
+@pytest.mark.parametrize("name", (*ALL, "rec_scenario"))
 def test_json_replays_bit_for_bit(name, sources, tmp_path, capsys):
     out = tmp_path / "r.json"
     assert _export(sources[name], "json", out, capsys)[0] == 0
@@ -211,6 +213,31 @@ def test_png_is_a_picture(name, sources, tmp_path, capsys):
         assert im.format == "PNG" and min(im.size) > 400
 
 
+@pytest.mark.parametrize("name", [pytest.param("fuzz", marks=pytest.mark.slow),
+                                  pytest.param("strategic_scenario", marks=pytest.mark.slow),
+                                  "rec_scenario"])
+def test_gif_is_an_animation_of_the_flight(name, sources, tmp_path, capsys):
+    from PIL import Image, ImageChops
+
+    from aamverify.report import GIF_FRAME_S, GIF_PIXELS
+
+    src = sources[name]
+    out = tmp_path / "t.gif"
+    assert _export(src, "gif", out, capsys)[0] == 0
+    traj = fly_source(MODEL, _source(src)).trajectory
+    dt = traj.params.decision_period_s
+    instants = traj.state.shape[0]  # 0 .. last, one frame every GIF_FRAME_S and the last
+    want = math.ceil(instants / max(1, round(GIF_FRAME_S / dt)))
+    want += (instants - 1) % max(1, round(GIF_FRAME_S / dt)) != 0
+    with Image.open(out) as im:
+        assert im.format == "GIF" and im.size == (GIF_PIXELS, GIF_PIXELS)
+        assert im.n_frames == want and im.is_animated
+        first = im.convert("RGB")
+        im.seek(im.n_frames - 1)
+        last = im.convert("RGB")
+    assert ImageChops.difference(first, last).getbbox() is not None  # the aircraft moved
+
+
 def _parse_daa(text: str):
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.startswith("#")]
     cols = lines[0].split()
@@ -218,7 +245,7 @@ def _parse_daa(text: str):
                                              strict=True)) for ln in lines[2:]]
 
 
-@pytest.mark.parametrize("name", ["fuzz", "daa_scenario"])
+@pytest.mark.parametrize("name", ["fuzz", "daa_scenario", "rec_scenario"])
 def test_daa_traffic_file_of_the_daa_sources(name, sources, tmp_path, capsys):
     out = tmp_path / "t.daa"
     assert _export(sources[name], "daa", out, capsys)[0] == 0
