@@ -44,7 +44,7 @@ from aamverify.model import load_model  # noqa: E402
 def _lines(own, traffic, p):
     maxk = B._maxk(p)
     lat, _ = B._lattice(own, p, maxk)
-    we, _ = B._wcv_lines(B._relative(lat, traffic), p[B.P_DTHR], p[B.P_TTHR])
+    we, _ = B._wcv_lines_of(lat, traffic, p[B.P_DTHR], p[B.P_TTHR])
     return we[0, 0]
 
 

@@ -105,6 +105,28 @@ def _maxk(p: np.ndarray) -> int:
     return k
 
 
+def _turn_table_py(step: float, maxk: int) -> np.ndarray:
+    """cos and sin of 0 ... maxk lattice steps (shape (2, maxk + 1)) by rotation, exact trig
+    every 16 steps: what :func:`_lattice` uses, in the same operations."""
+    tab = np.empty((2, maxk + 1), dtype=np.float64)
+    cd, sd = math.cos(step), math.sin(step)
+    ck, sk = 1.0, 0.0
+    tab[0, 0], tab[1, 0] = ck, sk
+    for k in range(1, maxk + 1):
+        if k % 16 == 0:
+            ck, sk = math.cos(k * step), math.sin(k * step)
+        else:
+            ck, sk = ck * cd - sk * sd, sk * cd + ck * sd
+        tab[0, k], tab[1, k] = ck, sk
+    return tab
+
+
+_turn_table = njit(cache=True)(_turn_table_py)
+_TABLE_STEP = math.radians(1.0)
+_TABLE = _turn_table_py(_TABLE_STEP, 180)
+"""The table of the usual 1 deg step, made once (a constant of the compiled kernels)."""
+
+
 @njit(cache=True)
 def _lattice(own: np.ndarray, p: np.ndarray, maxk: int) -> tuple[np.ndarray, np.ndarray]:
     """Ownship states along the lattice: columns ``[x0, y0, vx, vy]`` (shape (4, points)) of the
@@ -113,6 +135,17 @@ def _lattice(own: np.ndarray, p: np.ndarray, maxk: int) -> tuple[np.ndarray, np.
     n = 2 * maxk + 1
     out = np.empty((4, n), dtype=np.float64)
     tsk = np.empty(n, dtype=np.float64)
+    step = p[P_STEP]
+    if step == _TABLE_STEP and maxk < _TABLE.shape[1]:
+        _fill_lattice(out, tsk, own, p, maxk, _TABLE)
+    else:
+        _fill_lattice(out, tsk, own, p, maxk, _turn_table(step, maxk))
+    return out, tsk
+
+
+@njit(cache=True)
+def _fill_lattice(out: np.ndarray, tsk: np.ndarray, own: np.ndarray, p: np.ndarray, maxk: int,
+                  tab: np.ndarray) -> None:
     x0, y0, vx0, vy0 = own[0], own[1], own[2], own[3]
     gs = math.sqrt(vx0 * vx0 + vy0 * vy0)
     trk = _track(vx0, vy0)
@@ -121,15 +154,10 @@ def _lattice(own: np.ndarray, p: np.ndarray, maxk: int) -> tuple[np.ndarray, np.
     radius = gs / omega
     tstep = step / omega
     ct, st = math.cos(trk), math.sin(trk)
-    cd, sd = math.cos(step), math.sin(step)
     out[0, maxk], out[1, maxk], out[2, maxk], out[3, maxk] = x0, y0, vx0, vy0
     tsk[maxk] = 0.0
-    ck, sk = 1.0, 0.0  # cos and sin of k steps, by rotation (exact trig every 16 steps)
     for k in range(1, maxk + 1):
-        if k % 16 == 0:
-            ck, sk = math.cos(k * step), math.sin(k * step)
-        else:
-            ck, sk = ck * cd - sk * sd, sk * cd + ck * sd
+        ck, sk = tab[0, k], tab[1, k]
         t = k * tstep
         for side in (1, -1):
             cth = ct * ck - side * st * sk
@@ -144,7 +172,6 @@ def _lattice(own: np.ndarray, p: np.ndarray, maxk: int) -> tuple[np.ndarray, np.
             out[2, i] = vx
             out[3, i] = vy
             tsk[i] = t
-    return out, tsk
 
 
 @njit(cache=True)
@@ -248,24 +275,86 @@ def _wcv_lines(rel: np.ndarray, d: float, tthr: float) -> tuple[np.ndarray, np.n
 
 
 @njit(cache=True, error_model="numpy")
+def _wcv_lines_of(lat: np.ndarray, traffic: np.ndarray, d: float,
+                  tthr: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_wcv_lines` of ``_relative(lat, traffic)``, the relative states formed on the
+    fly: a vectorised pass finds the points whose line meets the loss volume (the others get
+    the empty interval, as there), and only those take the square roots and divisions."""
+    n, m = traffic.shape[0], lat.shape[1]
+    e = np.empty((n, m), dtype=np.float64)
+    x = np.empty((n, m), dtype=np.float64)
+    hit = np.empty(m, dtype=np.int64)
+    sqd = d * d
+    still = False
+    for a in range(n):
+        tx, ty, tvx, tvy = traffic[a, 0], traffic[a, 1], traffic[a, 2], traffic[a, 3]
+        c = 0
+        for i in range(m):
+            sx, sy = lat[0, i] - tx, lat[1, i] - ty
+            vx, vy = lat[2, i] - tvx, lat[3, i] - tvy
+            aa = vx * vx + vy * vy
+            delta = sqd * aa - (sx * vy - sy * vx) ** 2
+            sdotv = sx * vx + sy * vy
+            bq = 2.0 * sdotv + tthr * aa
+            cq = sx * sx + sy * sy + tthr * sdotv - sqd
+            discr = bq * bq - 4.0 * aa * cq
+            e[a, i] = math.inf
+            x[a, i] = -math.inf
+            hit[c] = i
+            c += not ((delta < 0.0) | (discr < 0.0))
+            still |= aa < 1e-200
+        for q in range(c):
+            i = hit[q]
+            sx, sy = lat[0, i] - tx, lat[1, i] - ty
+            vx, vy = lat[2, i] - tvx, lat[3, i] - tvy
+            aa = vx * vx + vy * vy
+            delta = sqd * aa - (sx * vy - sy * vx) ** 2
+            sdotv = sx * vx + sy * vy
+            bq = 2.0 * sdotv + tthr * aa
+            cq = sx * sx + sy * sy + tthr * sdotv - sqd
+            discr = bq * bq - 4.0 * aa * cq
+            e[a, i] = (-bq - math.sqrt(discr)) / (2.0 * aa)
+            x[a, i] = (-sdotv + math.sqrt(delta)) / aa
+    if still:  # (almost) no relative motion: the general formula handles the rest
+        for a in range(n):
+            for i in range(m):
+                sx, sy = lat[0, i] - traffic[a, 0], lat[1, i] - traffic[a, 1]
+                vx, vy = lat[2, i] - traffic[a, 2], lat[3, i] - traffic[a, 3]
+                if vx * vx + vy * vy < 1e-200:
+                    e[a, i], x[a, i] = _wcv_line(sx, sy, vx, vy, d, tthr)
+    return e, x
+
+
+@njit(cache=True, error_model="numpy")
 def _cylinder_lines(rel: np.ndarray, d: float, e: np.ndarray, x: np.ndarray) -> None:
     """[E, X] of :func:`_cylinder_line` for every intruder and lattice point, into e and x
-    (vectorised like :func:`_wcv_lines`)."""
+    (vectorised like :func:`_wcv_lines`; only the points whose line enters the cylinder take
+    the square root and the divisions, as in :func:`_wcv_lines_of`)."""
     n, m = rel.shape[0], rel.shape[2]
+    hit = np.empty(m, dtype=np.int64)
     sqd = d * d
     still = False
     for a in range(n):
         r = rel[a]
+        c = 0
         for i in range(m):
+            sx, sy, vx, vy = r[0, i], r[1, i], r[2, i], r[3, i]
+            aa = vx * vx + vy * vy
+            delta = sqd * aa - (sx * vy - sy * vx) ** 2
+            e[a, i] = math.inf
+            x[a, i] = -math.inf
+            hit[c] = i
+            c += not (delta <= 0.0)
+            still |= aa < 1e-200
+        for q in range(c):
+            i = hit[q]
             sx, sy, vx, vy = r[0, i], r[1, i], r[2, i], r[3, i]
             aa = vx * vx + vy * vy
             delta = sqd * aa - (sx * vy - sy * vx) ** 2
             sdotv = sx * vx + sy * vy
             root = math.sqrt(delta)
-            none = delta <= 0.0
-            e[a, i] = math.inf if none else (-sdotv - root) / aa
-            x[a, i] = -math.inf if none else (-sdotv + root) / aa
-            still |= aa < 1e-200
+            e[a, i] = (-sdotv - root) / aa
+            x[a, i] = (-sdotv + root) / aa
     if still:
         for a in range(n):
             for i in range(m):
@@ -595,6 +684,106 @@ def _kinematic_conflict(e: np.ndarray, x: np.ndarray, tsk: np.ndarray, alert_tim
 
 
 # ------------------------------------------------------------------------------------------
+# The same on the points that matter. A lattice point whose interval [E, X] is empty (E >= X),
+# ends before 0 or starts after every window's end (``_window_end``) is in conflict over no
+# window DAIDALUS asks about (all lie in [0, lookahead + step time], or [b, b + 1] with
+# b <= lookahead): it is free for that aircraft wherever it is examined, and never in loss.
+# The band scans below visit only the other points, in the order the dense ones do.
+
+
+@njit(cache=True, inline="always")
+def _window_end(lookahead: float, tstep: float) -> float:
+    return lookahead + 1.0 + tstep
+
+
+@njit(cache=True)
+def _points(e: np.ndarray, x: np.ndarray, tmax: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per intruder, the lattice points (ascending) whose interval can meet a window ending
+    by ``tmax``: rows of ``pts``, ``cnt`` of them each (NaN bounds count as such points)."""
+    n, m = e.shape
+    pts = np.empty((n, m), dtype=np.int64)
+    cnt = np.empty(n, dtype=np.int64)
+    for a in range(n):
+        c = 0
+        for i in range(m):
+            pts[a, c] = i
+            c += not (e[a, i] >= x[a, i] or x[a, i] < 0.0 or e[a, i] > tmax)
+        cnt[a] = c
+    return pts, cnt
+
+
+@njit(cache=True)
+def _examined_pts(e: np.ndarray, x: np.ndarray, a: int, pts: np.ndarray, cnt: np.ndarray,
+                  tsk: np.ndarray, maxk: int, tstep: float, b: float, lookahead: float,
+                  side: int) -> int:
+    """:func:`_examined` without the recovery cylinder, on the points of ``pts``."""
+    first_k = int(math.ceil(b / tstep))
+    last_k = min(int(math.floor(lookahead / tstep)), maxk)
+    n = cnt[a]
+    for q in range(n):
+        i = pts[a, q] if side > 0 else pts[a, n - 1 - q]
+        k = side * (i - maxk)
+        if k < first_k:
+            continue
+        if k > last_k:
+            break
+        if _los_at(e[a, i], x[a, i], tsk[i], tstep, lookahead):
+            return k
+    return maxk + 1
+
+
+@njit(cache=True)
+def _free_pts(free: np.ndarray, e: np.ndarray, x: np.ndarray, a: int, pts: np.ndarray,
+              cnt: np.ndarray, tsk: np.ndarray, maxk: int, tstep: float, th: float,
+              lookahead: float) -> None:
+    """:func:`_free_points` without the recovery cylinder and with b = 0, on the points of
+    ``pts``: every examined point is free but those of ``pts`` in conflict."""
+    right = _examined_pts(e, x, a, pts, cnt, tsk, maxk, tstep, 0.0, lookahead, 1)
+    left = _examined_pts(e, x, a, pts, cnt, tsk, maxk, tstep, 0.0, lookahead, -1)
+    free[:] = False
+    for k in range(right):
+        free[maxk + k] = True
+    for k in range(left):
+        free[maxk - k] = True
+    for q in range(cnt[a]):
+        i = pts[a, q]
+        k = i - maxk
+        if (k > 0 and k < right) or (k < 0 and -k < left) or (k == 0 and max(right, left) > 0):
+            t = tsk[i]
+            free[i] = not _cd_future(e[a, i], x[a, i], 0.0, th + t, t, lookahead)
+
+
+@njit(cache=True)
+def _region_gaps_pts(gaps: np.ndarray, members: np.ndarray, horizons: np.ndarray, count: int,
+                     e: np.ndarray, x: np.ndarray, pts: np.ndarray, cnt: np.ndarray,
+                     tsk: np.ndarray, maxk: int, tstep: float, lookahead: float,
+                     work: np.ndarray) -> bool:
+    """:func:`_region_gaps` without the recovery cylinder and with b = 0, on the points of
+    ``pts``."""
+    gaps[:] = True
+    any_free = gaps.shape[0] > 0
+    for j in range(count):
+        _free_pts(work, e, x, members[j], pts, cnt, tsk, maxk, tstep, horizons[j], lookahead)
+        any_free = _and_gaps(gaps, work)
+        if not any_free:
+            break
+    return any_free
+
+
+@njit(cache=True)
+def _kinematic_conflict_pts(e: np.ndarray, x: np.ndarray, a: int, pts: np.ndarray,
+                            cnt: np.ndarray, tsk: np.ndarray, alert_time: float,
+                            lookahead: float) -> bool:
+    """:func:`_kinematic_conflict` of intruder ``a`` on the points of ``pts``."""
+    for q in range(cnt[a]):
+        i = pts[a, q]
+        t = tsk[i]
+        if _cd_future(e[a, i], x[a, i], 0.0, alert_time + t, t, lookahead):
+            return True
+    return False
+
+
+# ------------------------------------------------------------------------------------------
 # Recovery bands.
 
 
@@ -658,7 +847,8 @@ def _recovery(gaps: np.ndarray, members: np.ndarray, horizons: np.ndarray, count
 @njit(cache=True)
 def _members(levels: np.ndarray, iv: np.ndarray, we: np.ndarray, wx: np.ndarray,
              tsk: np.ndarray, level: int, alert_time: float, early_time: float,
-             p: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+             p: np.ndarray, pts: np.ndarray | None = None,
+             cnt: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, int]:
     """Aircraft of the region of ``level``: conflict aircraft (horizon = lookahead) then
     peripheral aircraft (horizon = alerting time). A conflict aircraft's conflict starts
     before the alerting time, or before the early alerting time while ``level`` is the level
@@ -679,7 +869,11 @@ def _members(levels: np.ndarray, iv: np.ndarray, we: np.ndarray, wx: np.ndarray,
     for a in range(n):
         if is_conflict[a]:
             continue
-        if _kinematic_conflict(we[a], wx[a], tsk, alert_time, lookahead):
+        if pts is None or cnt is None:
+            kinematic = _kinematic_conflict(we[a], wx[a], tsk, alert_time, lookahead)
+        else:
+            kinematic = _kinematic_conflict_pts(we, wx, a, pts, cnt, tsk, alert_time, lookahead)
+        if kinematic:
             members[count] = a
             horizons[count] = alert_time
             count += 1
@@ -702,33 +896,35 @@ def band_gaps(own: np.ndarray, traffic: np.ndarray, levels: np.ndarray,
     ng = 2 * maxk if closed else 2 * maxk + 1
     tstep = step / p[P_TURN_RATE]
     lat, tsk = _lattice(own, p, maxk)
-    rel = _relative(lat, traffic)
-    we, wx = _wcv_lines(rel, p[P_DTHR], p[P_TTHR])
+    we, wx = _wcv_lines_of(lat, traffic, p[P_DTHR], p[P_TTHR])
     iv = conflict_intervals(own, traffic, p)
     lookahead = p[P_LOOKAHEAD]
+    pts, cnt = _points(we, wx, _window_end(lookahead, tstep))
     work = np.empty(2 * maxk + 1, dtype=np.bool_)
     near = np.empty(ng, dtype=np.bool_)
     mid = np.empty(ng, dtype=np.bool_)
     rec = np.zeros(ng, dtype=np.bool_)
     regions = np.zeros(ng, dtype=np.int64)
 
-    m3, h3, c3 = _members(levels, iv, we, wx, tsk, 3, p[P_ALERT3], p[P_EARLY3], p)
-    near_ok = _region_gaps(near, m3, h3, c3, we, wx, we, wx, False, tsk, maxk, tstep, 0.0,
-                           lookahead, work)
-    m2, h2, c2 = _members(levels, iv, we, wx, tsk, 2, p[P_ALERT2], p[P_EARLY2], p)
+    m3, h3, c3 = _members(levels, iv, we, wx, tsk, 3, p[P_ALERT3], p[P_EARLY3], p, pts, cnt)
+    near_ok = _region_gaps_pts(near, m3, h3, c3, we, wx, pts, cnt, tsk, maxk, tstep,
+                               lookahead, work)
+    m2, h2, c2 = _members(levels, iv, we, wx, tsk, 2, p[P_ALERT2], p[P_EARLY2], p, pts, cnt)
     recovery = False
     rtime, rdist, nfactor = math.nan, math.nan, -1
     if not near_ok:
         recovery = True
+        rel = _relative(lat, traffic)  # only the recovery's cylinders need it
         rtime, rdist, nfactor = _recovery(rec, m2, h2, c2, rel, we, wx, tsk, maxk, tstep, p,
                                           work)
         for g in range(ng):
             regions[g] = RECOVERY if rec[g] else NEAR
         return regions, maxk, closed, recovery, rtime, rdist, nfactor
-    mid_ok = _region_gaps(mid, m2, h2, c2, we, wx, we, wx, False, tsk, maxk, tstep, 0.0,
-                          lookahead, work)
+    mid_ok = _region_gaps_pts(mid, m2, h2, c2, we, wx, pts, cnt, tsk, maxk, tstep,
+                              lookahead, work)
     if not mid_ok:
         recovery = True
+        rel = _relative(lat, traffic)  # only the recovery's cylinders need it
         rtime, rdist, nfactor = _recovery(rec, m2, h2, c2, rel, we, wx, tsk, maxk, tstep, p,
                                           work)
     for g in range(ng):
