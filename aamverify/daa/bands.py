@@ -238,6 +238,19 @@ def _cylinder_line(sx: float, sy: float, vx: float, vy: float, d: float) -> tupl
     return (-sdotv - root) / a, (-sdotv + root) / a
 
 
+@njit(cache=True, inline="always")
+def _wcv_terms(sx: float, sy: float, vx: float, vy: float, sqd: float,
+               tthr: float) -> tuple[float, float, float, float, float]:
+    """The terms of the well-clear line of one relative state (``sqd`` = DTHR²): |v|², the
+    cylinder's discriminant, s·v, and the TCPA quadratic's linear term and discriminant."""
+    aa = vx * vx + vy * vy
+    delta = sqd * aa - (sx * vy - sy * vx) ** 2
+    sdotv = sx * vx + sy * vy
+    bq = 2.0 * sdotv + tthr * aa
+    cq = sx * sx + sy * sy + tthr * sdotv - sqd
+    return aa, delta, sdotv, bq, bq * bq - 4.0 * aa * cq
+
+
 @njit(cache=True, error_model="numpy")
 def _wcv_lines(rel: np.ndarray, d: float, tthr: float) -> tuple[np.ndarray, np.ndarray]:
     """[E, X] of :func:`_wcv_line` for every intruder and lattice point of ``rel``
@@ -253,12 +266,7 @@ def _wcv_lines(rel: np.ndarray, d: float, tthr: float) -> tuple[np.ndarray, np.n
         r = rel[a]
         for i in range(m):
             sx, sy, vx, vy = r[0, i], r[1, i], r[2, i], r[3, i]
-            aa = vx * vx + vy * vy
-            delta = sqd * aa - (sx * vy - sy * vx) ** 2
-            sdotv = sx * vx + sy * vy
-            bq = 2.0 * sdotv + tthr * aa
-            cq = sx * sx + sy * sy + tthr * sdotv - sqd
-            discr = bq * bq - 4.0 * aa * cq
+            aa, delta, sdotv, bq, discr = _wcv_terms(sx, sy, vx, vy, sqd, tthr)
             ei = (-bq - math.sqrt(discr)) / (2.0 * aa)
             xi = (-sdotv + math.sqrt(delta)) / aa
             none = (delta < 0.0) | (discr < 0.0)
@@ -292,12 +300,7 @@ def _wcv_lines_of(lat: np.ndarray, traffic: np.ndarray, d: float,
         for i in range(m):
             sx, sy = lat[0, i] - tx, lat[1, i] - ty
             vx, vy = lat[2, i] - tvx, lat[3, i] - tvy
-            aa = vx * vx + vy * vy
-            delta = sqd * aa - (sx * vy - sy * vx) ** 2
-            sdotv = sx * vx + sy * vy
-            bq = 2.0 * sdotv + tthr * aa
-            cq = sx * sx + sy * sy + tthr * sdotv - sqd
-            discr = bq * bq - 4.0 * aa * cq
+            aa, delta, sdotv, bq, discr = _wcv_terms(sx, sy, vx, vy, sqd, tthr)
             e[a, i] = math.inf
             x[a, i] = -math.inf
             hit[c] = i
@@ -307,12 +310,7 @@ def _wcv_lines_of(lat: np.ndarray, traffic: np.ndarray, d: float,
             i = hit[q]
             sx, sy = lat[0, i] - tx, lat[1, i] - ty
             vx, vy = lat[2, i] - tvx, lat[3, i] - tvy
-            aa = vx * vx + vy * vy
-            delta = sqd * aa - (sx * vy - sy * vx) ** 2
-            sdotv = sx * vx + sy * vy
-            bq = 2.0 * sdotv + tthr * aa
-            cq = sx * sx + sy * sy + tthr * sdotv - sqd
-            discr = bq * bq - 4.0 * aa * cq
+            aa, delta, sdotv, bq, discr = _wcv_terms(sx, sy, vx, vy, sqd, tthr)
             e[a, i] = (-bq - math.sqrt(discr)) / (2.0 * aa)
             x[a, i] = (-sdotv + math.sqrt(delta)) / aa
     if still:  # (almost) no relative motion: the general formula handles the rest
