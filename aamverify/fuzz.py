@@ -54,11 +54,11 @@ if TYPE_CHECKING:
     from aamverify.campaign import CampaignSetup
 
 __all__ = [
-    "PERTURBATIONS",
-    "PROPERTIES",
     "Case",
     "FuzzSet",
     "Outcome",
+    "PERTURBATIONS",
+    "PROPERTIES",
     "PerturbationSpec",
     "SearchResult",
     "case_strategy",
@@ -67,8 +67,10 @@ __all__ = [
     "evaluate_case",
     "fuzz_set",
     "merge_databases",
+    "outcome_of",
     "parse_budget",
     "parse_ranges",
+    "perturbation_values",
     "search",
     "write_counterexample",
 ]
@@ -265,9 +267,25 @@ def daa_margins(traj: Trajectory, m: ScenarioMetrics, timeout_s: float,
 def evaluate(model: Model, case: Case, mutant: str | None = None) -> Outcome:
     """Fly and measure a case; every property's margin."""
     setup, traj, m = fly_case(model, case, mutant)
+    return outcome_of(setup, traj, m)
+
+
+def outcome_of(setup, traj, m) -> Outcome:
+    """The outcome of one DAA flight (uniform or recovery set): every property's margin."""
     margins = daa_margins(traj, m, setup.flight.timeout_s, setup.metrics)
     return Outcome(margins, m.hmd_m, m.hmd_time_s, m.timeout, m.excursion, m.max_radius_m,
                    int(m.arrived.sum()))
+
+
+def perturbation_values(spec: PerturbationSpec, lo: float, hi: float):
+    """A Hypothesis strategy of one perturbation in [lo, hi], drawn as an offset from its zero
+    point so that it shrinks toward the paper's value (or the range's nearest end)."""
+    from hypothesis import strategies as st
+
+    if lo == hi:
+        return st.just(lo)
+    return st.floats(lo - spec.zero, hi - spec.zero, allow_nan=False).map(
+        functools.partial(operator.add, spec.zero))
 
 
 # --- the Hypothesis strategy -----------------------------------------------------------------
@@ -285,12 +303,7 @@ def case_strategy(set_name: str, n_scenarios: int, n_aircraft: int,
     ids = st.integers(0, n_scenarios - 1) if not scenarios else st.sampled_from(scenarios)
 
     def value(name: str):
-        spec = PERTURBATIONS[name]
-        lo, hi = ranges[name]
-        if lo == hi:
-            return st.just(lo)
-        return st.floats(lo - spec.zero, hi - spec.zero, allow_nan=False).map(
-            functools.partial(operator.add, spec.zero))
+        return perturbation_values(PERTURBATIONS[name], *ranges[name])
 
     @st.composite
     def draw_case(draw) -> Case:

@@ -21,14 +21,13 @@ from __future__ import annotations
 import contextlib
 import functools
 import math
-import operator
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
 from aamverify.errors import InputError
-from aamverify.fuzz import Outcome, PerturbationSpec
+from aamverify.fuzz import Outcome, PerturbationSpec, perturbation_values
 from aamverify.model import Model
 from aamverify.sim import Perturbation
 
@@ -181,11 +180,7 @@ def cell_case_strategy(set_name: str, n_scenarios: int, n: int,
 
     def value(name: str):
         spec = CELL_PERTURBATIONS[name]
-        lo, hi = ranges.get(name, (spec.zero, spec.zero))
-        if lo == hi:
-            return st.just(lo)
-        return st.floats(lo - spec.zero, hi - spec.zero, allow_nan=False).map(
-            functools.partial(operator.add, spec.zero))
+        return perturbation_values(spec, *ranges.get(name, (spec.zero, spec.zero)))
 
     @st.composite
     def draw_case(draw) -> CellCase:

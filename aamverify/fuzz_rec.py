@@ -22,8 +22,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 from aamverify.errors import InputError
-from aamverify.fuzz import Outcome, PerturbationSpec, daa_margins
-from aamverify.metrics import ScenarioMetrics
+from aamverify.fuzz import Outcome, PerturbationSpec, outcome_of, perturbation_values
 from aamverify.model import Model
 
 __all__ = [
@@ -148,13 +147,7 @@ def fly_rec_case(model: Model, case: RecCase, mutant: str | None = None):
 def evaluate_rec(model: Model, case: RecCase, mutant: str | None = None) -> Outcome:
     """Fly and measure a recovery case; every property's margin (negative = violated)."""
     setup, _, flight, m = fly_rec_case(model, case, mutant)
-    return _outcome(setup, flight.trajectory, m)
-
-
-def _outcome(setup, traj, m: ScenarioMetrics) -> Outcome:
-    margins = daa_margins(traj, m, setup.flight.timeout_s, setup.metrics)
-    return Outcome(margins, m.hmd_m, m.hmd_time_s, m.timeout, m.excursion, m.max_radius_m,
-                   int(m.arrived.sum()))
+    return outcome_of(setup, flight.trajectory, m)
 
 
 def rec_case_strategy(set_name: str, n_scenarios: int, n_regulars: int,
@@ -170,11 +163,7 @@ def rec_case_strategy(set_name: str, n_scenarios: int, n_regulars: int,
 
     def value(name: str):
         spec = REC_PERTURBATIONS[name]
-        lo, hi = ranges.get(name, (spec.zero, spec.zero))
-        if lo == hi:
-            return st.just(lo)
-        return st.floats(lo - spec.zero, hi - spec.zero, allow_nan=False).map(
-            functools.partial(_shift, spec.zero))
+        return perturbation_values(spec, *ranges.get(name, (spec.zero, spec.zero)))
 
     @st.composite
     def draw_case(draw) -> RecCase:
@@ -185,10 +174,6 @@ def rec_case_strategy(set_name: str, n_scenarios: int, n_regulars: int,
         return RecCase(set_name, sid, regs, values)
 
     return draw_case()
-
-
-def _shift(zero: float, x: float) -> float:
-    return zero + x
 
 
 def is_rec_case(d: object) -> bool:
