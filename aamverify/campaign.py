@@ -447,7 +447,7 @@ CONTRACT_TOLERANCE_M = 10.0
 def campaign_manifest(model: Model, setup: CampaignSetup, ids: Sequence[int],
                       coverage: str) -> dict:
     """What identifies a campaign: a ``--resume`` must match it field for field."""
-    from aamverify.campaign_store import code_version, file_sha256, ids_sha256
+    from aamverify.campaign_store import code_version, file_sha256, ids_sha256, libraries
 
     proto = setup.protocol
     return {
@@ -464,6 +464,7 @@ def campaign_manifest(model: Model, setup: CampaignSetup, ids: Sequence[int],
         "scenarios": len(ids),
         "ids_sha256": ids_sha256(list(ids)),
         "columns": list(setup.columns),
+        "libraries": libraries(),
     }
 
 
@@ -497,6 +498,8 @@ def run_stored(setup: CampaignSetup, ids: Sequence[int], out_dir: str | os.PathL
     start, cpu0 = time.perf_counter(), cpu_seconds()
     try:
         done = store.done_ids() if resume else set()
+        if done:
+            spot_check(setup, store, sorted(done))
         todo = [int(i) for i in ids if int(i) not in done]
         if executor == "dask":
             batches = iter_dask(setup, todo, scheduler, batch or 256)
@@ -536,6 +539,28 @@ def run_stored(setup: CampaignSetup, ids: Sequence[int], out_dir: str | os.PathL
     })
     written = store.write_final(table, summary, fmt)
     return summary, written
+
+
+def spot_check(setup: CampaignSetup, store, done: Sequence[int]) -> None:
+    """Fly the first, middle and last committed ids again and refuse the resume (nothing
+    changed) if a row differs from the stored one: the rows of one campaign must come from
+    one arithmetic, and another machine's libraries (or a broken cache) can change it."""
+    from aamverify.campaign_store import SPOT_CHECKS, libraries, same_value, table_of
+
+    picks = sorted({done[0], done[len(done) // 2], done[-1]})[:SPOT_CHECKS]
+    stored = store.rows_of(picks)
+    for sid in picks:
+        fresh = table_of([scenario_row(setup, sid)], setup.columns).to_pylist()[0]
+        diff = [c for c in setup.columns if not same_value(fresh[c], stored[sid][c])]
+        if diff:
+            c = diff[0]
+            made = store.found_manifest.get("libraries") or "not recorded"
+            raise InputError(
+                f"--resume {store.dir}: scenario {sid} flies differently here than in the "
+                f"committed rows ({len(diff)} column(s) differ; {c}: {fresh[c]!r} here, "
+                f"{stored[sid][c]!r} stored): allowed resuming only where the committed rows "
+                f"fly again bit for bit (libraries of the run: {made}; here: {libraries()}); "
+                "nothing was changed")
 
 
 class _Null:

@@ -47,7 +47,9 @@ MANIFEST = "campaign.json"
 CHUNKS = "chunks"
 PARQUET_NAME = "scenarios.parquet"
 #: Manifest fields a resume does not compare (the files are compared by their hashes).
-INFORMATIONAL = ("model_file", "protocol_file")
+INFORMATIONAL = ("model_file", "protocol_file", "libraries")
+#: Committed rows a ``--resume`` flies again and compares, bit for bit, before it goes on.
+SPOT_CHECKS = 3
 
 _BOOL = {"hmd_violation", "hmd_violation_sampled", "excursion", "timeout", "arrived"}
 _INT = {"scenario", "pairs_under_2000ft", "pairs_under_500ft", "n_arrived", "origin",
@@ -89,6 +91,20 @@ def table_of(rows: Sequence[tuple], columns: Sequence[str]):
     return pa.Table.from_arrays(arrays, schema=sch)
 
 
+def pa_array(values: Sequence[int]):
+    """An int64 Arrow array (for ``is_in`` filters)."""
+    import pyarrow as pa
+
+    return pa.array(list(values), type=pa.int64())
+
+
+def same_value(a: object, b: object) -> bool:
+    """Equality of two stored values, NaN equal to NaN (rows are compared bit for bit)."""
+    if isinstance(a, float) and isinstance(b, float):
+        return a == b or (math.isnan(a) and math.isnan(b))
+    return a == b
+
+
 def file_sha256(path: str | os.PathLike) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
@@ -98,6 +114,21 @@ def ids_sha256(ids: Sequence[int]) -> str:
 
 
 @cache
+def libraries() -> dict[str, str]:
+    """Versions of the interpreter and the numeric libraries the rows depend on (recorded in
+    the manifest for the reader; a resume compares rows, not these, see :meth:`Store.rows_of`)."""
+    import platform
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {"python": platform.python_version()}
+    for name in ("numpy", "numba", "llvmlite", "ortools", "z3-solver", "pyarrow"):
+        try:
+            out[name] = version(name)
+        except PackageNotFoundError:
+            out[name] = "absent"
+    return out
+
+
 def code_version() -> str:
     """``VERSION+src.HASH``: the package version and a hash of every source file of the
     installed package, so that a resume never mixes rows of two versions of the code."""
@@ -122,6 +153,7 @@ class Store:
         self.chunk_dir = self.dir / CHUNKS
         self.created_manifest = False
         self.committed_here = 0
+        self.found_manifest: dict = {}
         path = self.dir / MANIFEST
         flag = "--resume" if resume else "--out"
         self.dir.mkdir(parents=True, exist_ok=True)
@@ -131,6 +163,7 @@ class Store:
             except (OSError, json.JSONDecodeError) as exc:
                 raise InputError(f"{flag} {out_dir}: {MANIFEST} is unreadable ({exc}): allowed "
                                  "a folder of this campaign or a new one") from None
+            self.found_manifest = found if isinstance(found, dict) else {}
             if not resume:
                 raise InputError(f"--out {out_dir}: holds a campaign already ({found.get('set')}"
                                  f"): allowed --resume to finish it, or another folder")
@@ -166,6 +199,20 @@ class Store:
         for f in self._chunk_files():
             done.update(pq.read_table(f, columns=["scenario"]).column(0).to_pylist())
         return done
+
+    def rows_of(self, ids: Sequence[int]) -> dict[int, dict]:
+        """The committed rows of ``ids`` (those present), as column-to-value mappings."""
+        import pyarrow.compute as pc
+        import pyarrow.parquet as pq
+
+        want = {int(i) for i in ids}
+        out: dict[int, dict] = {}
+        for f in self._chunk_files():
+            t = pq.read_table(f)
+            t = t.filter(pc.is_in(t.column("scenario"), value_set=pa_array(sorted(want))))
+            for row in t.to_pylist():
+                out[int(row["scenario"])] = row
+        return out
 
     def committed_cpu_s(self) -> float:
         """CPU seconds recorded by every committed chunk (all runs)."""

@@ -147,6 +147,37 @@ def test_resume_of_another_campaign_is_refused_and_nothing_changes(tmp_path, cap
     assert _tree(out) == before
 
 
+def test_resume_refuses_rows_that_no_longer_fly_bit_for_bit(tmp_path, capsys, monkeypatch):
+    """Another machine's arithmetic (one ulp of HMD in one committed scenario) is found by the
+    resume's spot check before anything runs, and nothing changes."""
+    import math
+
+    import aamverify.campaign as campaign
+
+    out = tmp_path / "camp"
+    assert _run(capsys, "--set", "collab_u", "--limit", "9", "--out", str(out))[0] == 0
+    before = _tree(out)
+    manifest = json.loads((out / "campaign.json").read_text())
+    assert manifest["libraries"]["numpy"] and "python" in manifest["libraries"]
+    real = campaign.scenario_row
+    hmd = campaign_setup(load_model(None), "collab_u").columns.index("hmd_m")
+
+    def drifted(setup, sid):
+        row = list(real(setup, sid))
+        if sid == 4:  # the middle committed id of 0..8
+            row[hmd] = math.nextafter(row[hmd], math.inf)
+        return tuple(row)
+
+    monkeypatch.setattr(campaign, "scenario_row", drifted)
+    code, cap = _run(capsys, "--set", "collab_u", "--limit", "9", "--resume", "--out", str(out))
+    assert code == 2 and "scenario 4 flies differently" in cap.err and "hmd_m" in cap.err
+    assert len(cap.err.strip().splitlines()) == 1 and "Traceback" not in cap.err
+    assert _tree(out) == before
+    monkeypatch.setattr(campaign, "scenario_row", real)
+    code, cap = _run(capsys, "--set", "collab_u", "--limit", "9", "--resume", "--out", str(out))
+    assert code == 0
+
+
 def test_resume_of_a_finished_campaign_rewrites_the_same_table(tmp_path, capsys):
     out = tmp_path / "camp"
     assert _run(capsys, "--set", "strategic_u", "--limit", "4", "--out", str(out))[0] == 0
