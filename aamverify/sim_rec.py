@@ -57,6 +57,7 @@ from aamverify.errors import InputError
 from aamverify.metrics import MetricParams, ScenarioMetrics, measure
 from aamverify.sim import (
     FlightParams,
+    Perturbation,
     Trajectory,
     _arrivals,
     _resume_command,
@@ -64,9 +65,15 @@ from aamverify.sim import (
     _turn_toward,
     _wrap_2pi,
     _wrap_pi,
-    position_in_interval,
+    fly,
 )
-from aamverify.sim_cells import CellSchedule, _ref_state, _track_command, reference_segments
+from aamverify.sim_cells import (
+    CellSchedule,
+    _ref_state,
+    _ref_time,
+    _track_command,
+    reference_segments,
+)
 
 __all__ = [
     "MODE_ABSENT",
@@ -149,11 +156,9 @@ class RecoveryFlight:
 
     @property
     def start_s(self) -> np.ndarray:
-        """Each aircraft's appearance time (0 for the regulars)."""
-        n = self.trajectory.n_aircraft
-        out = np.zeros(n)
-        out[n - 1] = self.trajectory.start_step[n - 1] * self.trajectory.params.decision_period_s
-        return out
+        """Each aircraft's appearance time (0 for the regulars unless delayed)."""
+        tr = self.trajectory
+        return tr.start_step * tr.params.decision_period_s
 
 
 @njit(cache=True)
@@ -200,10 +205,18 @@ def _choose_resume(x, y, psi, prog, path, npath, centroids, neigh, half):
 
 @njit(cache=True)
 def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, neigh, half,
-                        cell_time, fp, p, rules):
+                        cell_time, fp, p, rules, pert, wind, noise):
     """Fly one recovery scenario (module docstring). Returns ``(state, turn, turn_time,
-    end_step, arrived, alert, mode, obey, deviated, resumes, track error)``."""
+    end_step, arrived, alert, mode, obey, deviated, resumes, track error)``.
+
+    The perturbation inputs are those of :meth:`aamverify.sim.Perturbation.kernel_arrays`:
+    ``pert`` rows ``[delay, speed error, heading error]`` (a regular's delay is already in its
+    reference ``segs``, which starts at it; the intruder's row has no delay, its appearance is
+    ``rules[0]``), ``wind`` (East, North), ``noise`` ``(K, n, 4)`` or ``(0, n, 4)``. All zero,
+    the kernel flies exactly the unperturbed scenario."""
     v, w, dt, timeout, capture = fp[0], fp[1], fp[2], fp[3], fp[4]
+    wx, wy = wind[0], wind[1]
+    windy = wx != 0.0 or wy != 0.0
     n = origins.shape[0]
     ni = n - 1  # the intruder
     k_max = int(math.ceil(timeout / dt - 1e-9))
@@ -223,12 +236,25 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
     appear = int(math.ceil(rules[0] / dt - 1e-9))
     pairwise = rules[1] > 0.0
     failure = rules[2]
+    # each regular's first decision step (its delay rounded up to a decision instant); absent,
+    # like the intruder before it appears, until then (flagged in ``arrived``: nobody's traffic)
+    start = np.zeros(n, dtype=np.int64)
+    last_start = appear
     for i in range(ni):
-        xr, yr, pr = _ref_state(segs[i], nseg[i], 0.0, v, w)
-        state[0, i, 0], state[0, i, 1], state[0, i, 2] = xr, yr, pr
-    first = np.array([origins[ni, 0], origins[ni, 1],
-                      _wrap_2pi(math.atan2(dests[ni, 0] - origins[ni, 0],
-                                           dests[ni, 1] - origins[ni, 1]))])
+        if pert[i, 0] > 0.0:
+            start[i] = int(math.ceil(pert[i, 0] / dt - 1e-9))
+        last_start = max(last_start, start[i])
+        if start[i] == 0:
+            xr, yr, pr = _ref_state(segs[i], nseg[i], 0.0, v, w)
+            if pert[i, 2] != 0.0:
+                pr = _wrap_2pi(pr + pert[i, 2])
+            state[0, i, 0], state[0, i, 1], state[0, i, 2] = xr, yr, pr
+        else:
+            arrived[i] = True
+    psi0 = _wrap_2pi(math.atan2(dests[ni, 0] - origins[ni, 0], dests[ni, 1] - origins[ni, 1]))
+    if pert[ni, 2] != 0.0:
+        psi0 = _wrap_2pi(psi0 + pert[ni, 2])
+    first = np.array([origins[ni, 0], origins[ni, 1], psi0])
     md[ni] = MODE_DESTINATION
     if appear == 0:
         state[0, ni] = first
@@ -251,12 +277,26 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
         if k == appear and appear > 0:
             state[k, ni] = first
             arrived[ni] = False
+        for i in range(ni):
+            if k == start[i] and k > 0:  # a late regular appears on its (late) reference
+                xr, yr, pr = _ref_state(segs[i], nseg[i], t, v, w)
+                if pert[i, 2] != 0.0:
+                    pr = _wrap_2pi(pr + pert[i, 2])
+                state[k, i, 0], state[k, i, 1], state[k, i, 2] = xr, yr, pr
+                arrived[i] = False
         for i in range(n):
             psi = state[k, i, 2]
+            vi = v + pert[i, 1]
             rows[i, 0] = state[k, i, 0]
             rows[i, 1] = state[k, i, 1]
-            rows[i, 2] = v * math.sin(psi)
-            rows[i, 3] = v * math.cos(psi)
+            rows[i, 2] = vi * math.sin(psi)
+            rows[i, 3] = vi * math.cos(psi)
+            if windy:
+                rows[i, 2] += wx
+                rows[i, 3] += wy
+            if noise.shape[0] > 0:
+                for c in range(4):
+                    rows[i, c] += noise[k, i, c]
         # one snapshot of who deviates, for every decision of this instant
         failed = t >= failure
         obey_all = failed or not arrived[ni]
@@ -269,6 +309,9 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
             if arrived[i]:
                 state[k + 1, i, 0], state[k + 1, i, 1], state[k + 1, i, 2] = x, y, psi
                 continue
+            vi = v + pert[i, 1]
+            ratio = vi / v  # a regular's reference time runs at its airspeed (sim_cells)
+            t0 = segs[i, 0, 0] if i != ni else 0.0
             traffic, ids = _traffic_of(rows, arrived, i)
             m = traffic.shape[0]
             top = 0
@@ -300,19 +343,27 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
                 elif math.isfinite(left):
                     s, tt = _turn_toward(psi, left, -1, w, dt)
                 if i != ni and md[i] == MODE_PLAN:
-                    held = int(math.floor(t / cell_time + 0.5))
+                    held = int(math.floor((_ref_time(t, t0, ratio) - t0) / cell_time + 0.5))
                     prog[i] = min(max(held, 0), npath[i] - 1)
                 md[i] = MODE_DAA
                 if i != ni:
                     deviated[i] = True
             elif i == ni:
                 md[i] = MODE_DESTINATION
-                s, tt = _resume_command(x, y, psi, dests[i, 0], dests[i, 1], v, w, dt)
+                s, tt = _resume_command(x, y, psi, dests[i, 0], dests[i, 1], vi, w, dt)
             elif md[i] == MODE_PLAN:
-                xr, yr, pr = _ref_state(segs[i], nseg[i], t + dt, v, w)
+                t_ref = _ref_time(t + dt, t0, ratio)
+                xr, yr, pr = _ref_state(segs[i], nseg[i], t_ref, v, w)
                 ref[0], ref[1], ref[2] = xr, yr, pr
-                ref[3], ref[4], ref[5] = _ref_state(segs[i], nseg[i], t + 2 * dt, v, w)
-                s, tt = _track_command(x, y, psi, ref, v, w, dt, 0.0, 0.0)
+                ref[3], ref[4], ref[5] = _ref_state(segs[i], nseg[i],
+                                                    _ref_time(t + 2 * dt, t0, ratio), v, w)
+                tail = segs[i, nseg[i] - 1]
+                if t_ref > tail[0] + tail[5]:
+                    # past its reference's end and not arrived (a fast regular, as in
+                    # sim_cells): straight for the destination
+                    s, tt = _resume_command(x, y, psi, dests[i, 0], dests[i, 1], vi, w, dt)
+                else:
+                    s, tt = _track_command(x, y, psi, ref, vi, w, dt, wx, wy)
             else:
                 if md[i] == MODE_DAA:  # alerts cleared: choose the resume path
                     mnew, tgt[i], prog[i] = _choose_resume(x, y, psi, prog[i], paths[i],
@@ -320,15 +371,15 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
                     md[i] = mnew
                     resumes[i, mnew - MODE_PATH] += 1
                 if md[i] == MODE_DESTINATION:
-                    s, tt = _resume_command(x, y, psi, dests[i, 0], dests[i, 1], v, w, dt)
+                    s, tt = _resume_command(x, y, psi, dests[i, 0], dests[i, 1], vi, w, dt)
                 else:
                     c = paths[i, tgt[i]]
-                    s, tt = _resume_command(x, y, psi, centroids[c, 0], centroids[c, 1], v, w,
+                    s, tt = _resume_command(x, y, psi, centroids[c, 0], centroids[c, 1], vi, w,
                                             dt)
             mode[k, i] = md[i]
             turn[k, i] = s
             turn_time[k, i] = tt
-            x1, y1, p1 = position_in_interval(x, y, psi, s, tt, v, w, dt)
+            x1, y1, p1 = fly(x, y, psi, s, tt, vi, w, wx, wy, dt)
             state[k + 1, i, 0], state[k + 1, i, 1], state[k + 1, i, 2] = x1, y1, p1
             if md[i] == MODE_PLAN:
                 e = math.hypot(x1 - ref[0], y1 - ref[1])
@@ -342,7 +393,7 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
                     prog[i] = tgt[i]
                     tgt[i] += 1
                     md[i] = MODE_PATH
-        if _arrivals(state, k + 1, dests, capture, arrived, end_step) and k + 1 > appear:
+        if _arrivals(state, k + 1, dests, capture, arrived, end_step) and k + 1 > last_start:
             k_end = k + 1
             break
     return (state[: k_end + 1].copy(), turn[:k_end].copy(), turn_time[:k_end].copy(), end_step,
@@ -353,9 +404,19 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
 def fly_recovery(lattice: HexLattice, schedules: tuple[CellSchedule, ...],
                  intruder_xy: tuple[tuple[float, float], tuple[float, float]],
                  fp: FlightParams, daa_params: np.ndarray,
-                 rules: RecoveryRules = RecoveryRules()) -> RecoveryFlight:
+                 rules: RecoveryRules = RecoveryRules(),
+                 perturbation: Perturbation | None = None) -> RecoveryFlight:
     """Fly the regulars' ``schedules`` (each from t = 0) and the intruder from
-    ``intruder_xy = (origin, destination)`` (m; any points, inside the lattice or not)."""
+    ``intruder_xy = (origin, destination)`` (m; any points, inside the lattice or not).
+
+    ``perturbation`` (per aircraft: the regulars in order, then the intruder; all zero flies
+    bit for bit as without it): ``delay_s`` flies a regular's whole plan that much later
+    (absent until then; the intruder's must be 0, its appearance is ``rules.appear_time_s``),
+    ``speed_error_mps`` its airspeed (a regular on plan runs ahead of or behind its schedule),
+    ``heading_error_rad`` its initial track, ``wind_mps`` carries everyone (the plan tracker
+    knows it), ``position_noise_m`` and ``velocity_noise_mps`` perturb what the DAA sees
+    (seeded by ``noise_seed``). The central system does not see the perturbations: a regular
+    counts as on plan until it obeys an alert (docs/sim.md, "daa_rec choices")."""
     rules.check(fp)
     if not schedules:
         raise InputError("a recovery scenario needs at least one regular aircraft")
@@ -367,9 +428,20 @@ def fly_recovery(lattice: HexLattice, schedules: tuple[CellSchedule, ...],
             lattice.check_cell(cell)
     if daa_params is None:
         raise InputError("fly_recovery needs the DAA parameters (daa.kernels.params_array)")
-    c = lattice.centroids
-    refs = tuple(reference_segments(c, s, fp) for s in schedules)
     nr = len(schedules)
+    try:
+        pert, wind, noise = (perturbation or Perturbation()).kernel_arrays(nr + 1, fp)
+    except ValueError as exc:
+        raise InputError(f"recovery perturbation: {exc}") from None
+    if pert[nr, 0] != 0.0:
+        raise InputError(f"intruder delay {pert[nr, 0]} s: allowed 0 (its appearance is the "
+                         "recovery rules' appear time)")
+    if not (np.isfinite(pert).all() and np.isfinite(wind).all()):
+        raise InputError("recovery perturbation: allowed finite values")
+    c = lattice.centroids
+    flown = tuple(s if d == 0.0 else replace(s, times=tuple(t + d for t in s.times))
+                  for s, d in zip(schedules, pert[:nr, 0], strict=True))
+    refs = tuple(reference_segments(c, s, fp) for s in flown)
     width = max(len(r) for r in refs)
     segs = np.zeros((nr, width, 6))
     nseg = np.zeros(nr, dtype=np.int64)
@@ -393,9 +465,10 @@ def fly_recovery(lattice: HexLattice, schedules: tuple[CellSchedule, ...],
                               np.ascontiguousarray(c, dtype=np.float64),
                               np.ascontiguousarray(lattice.neighbour_table, dtype=np.int64),
                               lattice.spacing / 2.0, cell_time, fp.as_array(), daa_params,
-                              rules.as_array())
+                              rules.as_array(), pert, wind, noise)
     state, turn, turn_time, end_step, arrived, alert, mode, obey, deviated, resumes, err = out
-    traj = Trajectory(fp, origins, dests, state, turn, turn_time, end_step, arrived, alert)
+    traj = Trajectory(fp, origins, dests, state, turn, turn_time, end_step, arrived, alert,
+                      fp.speed_mps + pert[:, 1], (float(wind[0]), float(wind[1])))
     for a in (mode, obey, deviated, resumes):
         a.setflags(write=False)
     return RecoveryFlight(traj, tuple(schedules), refs, mode, obey, deviated, resumes,
