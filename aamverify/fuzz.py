@@ -72,6 +72,8 @@ __all__ = [
     "parse_ranges",
     "perturbation_values",
     "search",
+    "values_from_json",
+    "wind_vector",
     "write_counterexample",
 ]
 
@@ -195,16 +197,63 @@ class Outcome:
     excursion: bool
     max_radius_m: float
     n_arrived: int
+    #: per property (``hmd``, ``nmac``), the pairs that were already within its threshold at
+    #: the first instant both were present (a recovery set's intruder appearing on a regular):
+    #: ``(aircraft, other, separation then m, closest while not yet separated m)``; their
+    #: separation counts from their first separation beyond the threshold (docs/sim.md)
+    appeared_in_conflict: dict[str, tuple[tuple[int, int, float, float], ...]] = field(
+        default_factory=dict)
 
     def violated(self, prop: str) -> bool:
         return self.margins[prop] < 0.0
 
 
+def wind_vector(speed_mps: float, from_deg: float) -> tuple[float, float]:
+    """The wind (m/s East, North) of a speed blowing from a direction (clockwise from
+    North); ``(0, 0)`` for no speed."""
+    ws, wf = float(speed_mps), math.radians(float(from_deg))
+    return (-ws * math.sin(wf), -ws * math.cos(wf)) if ws > 0 else (0.0, 0.0)
+
+
+def values_from_json(raw: object, vocabulary: Mapping[str, PerturbationSpec],
+                     what: str) -> dict[str, Any]:
+    """A case's ``values`` read from JSON: a finite number for each perturbation of
+    ``vocabulary``, a list of them for a per-aircraft one (a tuple here); one InputError
+    naming the field and what is allowed otherwise."""
+    if not isinstance(raw, dict):
+        raise InputError(f"{what} values {raw!r}: allowed an object of perturbations "
+                         f"({', '.join(vocabulary)})")
+    out: dict[str, Any] = {}
+    for name, v in raw.items():
+        spec = vocabulary.get(str(name))
+        if spec is None:
+            raise InputError(f"{what}: unknown perturbation {name!r}: allowed "
+                             f"{', '.join(vocabulary)}")
+        shape = "a list of numbers, one per aircraft" if spec.per_aircraft else "a number"
+        try:
+            if spec.per_aircraft:
+                if not isinstance(v, (list, tuple)):
+                    raise TypeError
+                value: Any = tuple(float(x) for x in v)
+                ok = all(math.isfinite(x) for x in value)
+            else:
+                if isinstance(v, (list, tuple, dict, str)):
+                    raise TypeError
+                value = float(v)
+                ok = math.isfinite(value)
+        except (TypeError, ValueError, OverflowError):
+            ok = False
+        if not ok:
+            raise InputError(f"{what} value {name}={v!r}: allowed {shape} (finite, "
+                             f"{spec.unit}; documented range {spec.lo:g} … {spec.hi:g})")
+        out[str(name)] = value
+    return out
+
+
 def perturbation_of(case: Case) -> Perturbation:
     """The simulator's :class:`Perturbation` of a case (degrees to radians, wind from
     speed and direction)."""
-    ws, wf = float(case.value("wind_speed_mps")), math.radians(float(case.value("wind_from_deg")))
-    wind = (-ws * math.sin(wf), -ws * math.cos(wf)) if ws > 0 else (0.0, 0.0)
+    wind = wind_vector(case.value("wind_speed_mps"), case.value("wind_from_deg"))
     n = len(case.aircraft)
     return Perturbation(
         delay_s=tuple(float(v) for v in case.value("delay_s")),
@@ -445,7 +494,11 @@ class Found:
         return {"case": self.case.to_json(), "property": prop, "margin": o.margins[prop],
                 "margins": o.margins, "hmd_m": o.hmd_m, "hmd_time_s": o.hmd_time_s,
                 "timeout": o.timeout, "excursion": o.excursion, "max_radius_m": o.max_radius_m,
-                "n_arrived": o.n_arrived}
+                "n_arrived": o.n_arrived,
+                "appeared_in_conflict": [
+                    {"aircraft": a, "other": b, "separation_on_appearance_m": d0,
+                     "closest_before_separating_m": dmin}
+                    for a, b, d0, dmin in o.appeared_in_conflict.get(prop, ())]}
 
     def aircraft(self) -> str:
         """The aircraft the case flies, in words."""
@@ -457,9 +510,14 @@ class Found:
 
 @dataclass(frozen=True)
 class RoundResult:
+    """One round: the examples it tried (generated or replayed, up to and including its first
+    violation), the shrinker's calls after that violation (its final replay of the shrunk case
+    included), the lowest margin seen and the minimal counterexample, if one was found."""
+
     examples: int
     best: Found | None  # lowest margin seen
     shrunk: Found | None  # the minimal counterexample, if one was found
+    shrink_steps: int = 0
 
 
 @dataclass
@@ -472,6 +530,7 @@ class SearchResult:
     seed: int
     scenarios: tuple[int, ...] | None = None
     examples: int = 0
+    shrink_steps: int = 0
     rounds: int = 0
     wall_s: float = 0.0
     best: Found | None = None
@@ -487,7 +546,8 @@ class SearchResult:
                   if (lo, hi) != (vocab[n].zero,) * 2]
         ids = ("scenario ids" if not self.scenarios else
                f"scenarios {', '.join(map(str, self.scenarios))}")
-        return (f"{self.examples} examples of {self.set_name} ({ids}, {self.flies}; "
+        shrunk = f" (and {self.shrink_steps} shrink steps)" if self.shrink_steps else ""
+        return (f"{self.examples} examples{shrunk} of {self.set_name} ({ids}, {self.flies}; "
                 f"perturbations {'; '.join(active) or 'none'}) in {self.rounds} "
                 f"rounds, {self.wall_s:.1f} s, seed {self.seed}, property {self.prop}")
 
@@ -518,11 +578,13 @@ def _run_round(index: int) -> RoundResult:
     if w["deadline"] is not None and time.time() >= w["deadline"]:
         return RoundResult(0, None, None)
     prop, model, mutant, fs = w["prop"], w["model"], w["mutant"], w["fs"]
-    state: dict[str, Any] = {"n": 0, "best": None, "last_fail": None}
+    # "n": examples tried until the first violation (inclusive); "shrink": calls after it,
+    # which are Hypothesis's shrinker (report_multiple_bugs=False stops generation there)
+    state: dict[str, Any] = {"n": 0, "shrink": 0, "best": None, "last_fail": None}
 
     def body(case: Any) -> None:
         out = evaluate_case(model, case, mutant)
-        state["n"] += 1
+        state["shrink" if state["last_fail"] is not None else "n"] += 1
         f = Found(case, out)
         if state["best"] is None or out.margins[prop] < state["best"].outcome.margins[prop]:
             state["best"] = f
@@ -544,8 +606,8 @@ def _run_round(index: int) -> RoundResult:
     try:
         test()
     except _Violation:
-        return RoundResult(state["n"], state["best"], state["last_fail"])
-    return RoundResult(state["n"], state["best"], None)
+        return RoundResult(state["n"], state["best"], state["last_fail"], state["shrink"])
+    return RoundResult(state["n"], state["best"], None, state["shrink"])
 
 
 def _round_seed(seed: int, index: int) -> int:
@@ -599,6 +661,7 @@ def search(model: Model, set_name: str, prop: str, ranges: dict[str, tuple[float
         for r in out:
             res.rounds += r.examples > 0
             res.examples += r.examples
+            res.shrink_steps += r.shrink_steps
             res.wall_s = time.time() - start
             if r.best is not None and (res.best is None or r.best.outcome.margins[prop]
                                        < res.best.outcome.margins[prop]):

@@ -42,6 +42,27 @@ def test_search_finds_and_shrinks_a_daa_u066_hmd_violation(tmp_path):
     assert any(p.is_file() for p in (tmp_path / "merged").rglob("*"))
 
 
+def test_examples_tried_and_shrink_steps_are_counted_apart(tmp_path, monkeypatch):
+    """The examples a search reports are those tried up to its violation; the shrinker's calls
+    after it are reported as shrink steps, and the two add up to every flight it flew."""
+    import aamverify.fuzz as fz
+
+    calls: list[int] = []
+    real = fz.evaluate_case
+
+    def counting(*a, **k):
+        calls.append(1)
+        return real(*a, **k)
+
+    monkeypatch.setattr(fz, "evaluate_case", counting)
+    res = search(MODEL, "daa_u0.66nmi", "hmd", RANGES, examples=300, seed=0,
+                 db_dir=tmp_path, round_size=300)
+    assert res.counterexamples, res.statement()
+    assert res.shrink_steps > 0 and res.examples <= 300
+    assert res.examples + res.shrink_steps == len(calls) - 1  # one flight compiles the kernels
+    assert f"{res.examples} examples (and {res.shrink_steps} shrink steps)" in res.statement()
+
+
 @pytest.mark.parametrize("set_name, prop", [("daa_u1.00nmi", "timeout"),
                                             ("daa_u1.00nmi", "excursion"),
                                             ("daa_u0.66nmi", "excursion")])

@@ -10,12 +10,19 @@ import pytest
 from aamverify.campaign import campaign_setup, fly_rec_scenario
 from aamverify.errors import InputError
 from aamverify.fuzz import fuzz_set, zero_case
-from aamverify.fuzz_rec import REC_PERTURBATIONS, RecCase, evaluate_rec, fly_rec_case
+from aamverify.fuzz_rec import (
+    PER_REGULAR,
+    REC_PERTURBATIONS,
+    RecCase,
+    evaluate_rec,
+    fly_rec_case,
+)
 from aamverify.model import load_model
 from aamverify.replay import fly_source, scenario_source, trajectory_digest
 
 MODEL = load_model(None)
-ZERO = {n: s.zero for n, s in REC_PERTURBATIONS.items()}
+ZERO = {n: ((s.zero,) * (3 + (n not in PER_REGULAR)) if s.per_aircraft else s.zero)
+        for n, s in REC_PERTURBATIONS.items()}
 
 
 @pytest.mark.parametrize("set_name, sid", [("daa_rec1.00nmi", 5), ("daa_rec1.00nmi", 123456),
@@ -61,13 +68,27 @@ def test_fewer_regulars_fly_fewer_aircraft_and_the_intruder_always():
 def test_json_round_trip_and_bad_cases():
     case = RecCase("daa_rec1.00nmi", 7, (0, 2), {"appear_time_s": 55.5})
     assert RecCase.from_json(case.to_json()) == case
-    with pytest.raises(InputError, match="unknown perturbation 'delay_s'"):
+    with pytest.raises(InputError, match="unknown perturbation 'gust_mps'"):
+        RecCase.from_json({"set_name": "daa_rec1.00nmi", "scenario": 1, "regulars": [0],
+                           "values": {"gust_mps": 3.0}})
+    with pytest.raises(InputError, match="allowed a list of numbers, one per aircraft"):
         RecCase.from_json({"set_name": "daa_rec1.00nmi", "scenario": 1, "regulars": [0],
                            "values": {"delay_s": 3.0}})
+    with pytest.raises(InputError, match="allowed one per flying regular"):
+        fly_rec_case(MODEL, RecCase("daa_rec1.00nmi", 1, (0,), {"delay_s": (3.0, 1.0)}))
+    with pytest.raises(InputError, match="allowed one per flying aircraft"):
+        fly_rec_case(MODEL, RecCase("daa_rec1.00nmi", 1, (0,), {"speed_error_mps": (1.0,)}))
+    with pytest.raises(InputError, match="noise_seed"):
+        RecCase.from_json({"set_name": "daa_rec1.00nmi", "scenario": 1, "regulars": [0],
+                           "noise_seed": "x"})
+    noisy = RecCase("daa_rec1.00nmi", 7, (1,), {"delay_s": (4.0,),
+                                                "speed_error_mps": (1.0, -2.0),
+                                                "position_noise_m": 30.0}, 123)
+    assert RecCase.from_json(noisy.to_json()) == noisy
     for regs in ((), (3,), (0, 0)):
         with pytest.raises(InputError, match="allowed distinct indices 0..2"):
             fly_rec_case(MODEL, RecCase("daa_rec1.00nmi", 1, regs))
-    with pytest.raises(InputError, match="allowed numbers"):
+    with pytest.raises(InputError, match="allowed a number"):
         RecCase.from_json({"set_name": "daa_rec1.00nmi", "scenario": 1, "regulars": [0],
                            "values": {"appear_time_s": "soon"}})
     with pytest.raises(InputError, match="allowed 0 <= t <"):
@@ -90,3 +111,63 @@ def test_a_bad_recovery_counterexample_file_is_one_clear_error(tmp_path, capsys)
         assert main(["export", str(f), "--format", "csv", "--out", str(tmp_path / "o.csv")]) == 2
         err = capsys.readouterr().err.strip()
         assert err and "\n" not in err and "Traceback" not in err
+
+
+def _counted_oracle(traj, i, j, thr, substeps=64):
+    """Independent oracle by dense sampling (no piecewise-linear minimum): a pair's separation
+    on appearance, and its closest re-approach once it has reached ``thr`` and stopped
+    opening (inf if it never does)."""
+    _, xy = traj.dense(substeps)
+    d = np.hypot(*(xy[:, i] - xy[:, j]).T)
+    d = d[np.isfinite(d)]
+    for q in range(len(d)):
+        if d[q] >= thr:
+            for r in range(q, len(d) - 1):
+                if d[r + 1] < d[r]:
+                    return d[0], d[r:].min()
+            return d[0], math.inf
+    return d[0], math.inf
+
+
+@pytest.mark.parametrize("set_name", ["daa_rec1.00nmi", "daa_rec0.66nmi"])
+def test_an_intruder_appearing_on_a_regular_is_appeared_in_conflict_not_a_violation(set_name):
+    """At 270 s scenario 0's V0 is at the intruder's origin centroid: the pair starts metres
+    apart. It is reported as appeared in conflict, with its separation on appearance, and its
+    separation counts only once it has first reached the threshold."""
+    case = RecCase(set_name, 0, (0,), {"appear_time_s": 270.0})
+    _, _, flight, m = fly_rec_case(MODEL, case)
+    out = evaluate_rec(MODEL, case)
+    mp = campaign_setup(MODEL, set_name).metrics
+    assert out.hmd_m < mp.nmac_m  # the raw minimum is the pop-up itself
+    for prop, thr in (("hmd", mp.hmd_violation_m), ("nmac", mp.nmac_m)):
+        (pair,) = out.appeared_in_conflict[prop]
+        assert pair[:2] == (0, 1)
+        d0, after = _counted_oracle(flight.trajectory, 0, 1, thr)
+        assert pair[2] == pytest.approx(d0, abs=1e-6) and pair[2] < thr
+        assert pair[3] <= pair[2]
+        want = (after if math.isfinite(after) else 1e9) - thr  # as the margins write inf
+        assert out.margins[prop] == pytest.approx(want, abs=0.1)
+    assert not out.violated("hmd") and not out.violated("nmac")
+
+
+def test_an_intruder_appearing_just_clear_still_counts_its_violation():
+    """Appearing at 241 s the intruder is beyond 0.66 nmi of V0 on appearance, then within it
+    5 s later: a violation of the loop, reported as one (nothing appeared in conflict)."""
+    case = RecCase("daa_rec1.00nmi", 0, (0,), {"appear_time_s": 241.0})
+    _, _, flight, m = fly_rec_case(MODEL, case)
+    out = evaluate_rec(MODEL, case)
+    mp = campaign_setup(MODEL, "daa_rec1.00nmi").metrics
+    d0, _ = _counted_oracle(flight.trajectory, 0, 1, mp.hmd_violation_m)
+    assert d0 >= mp.hmd_violation_m
+    assert out.appeared_in_conflict == {}
+    assert out.violated("hmd") and out.margins["hmd"] == m.hmd_m - mp.hmd_violation_m
+
+
+@pytest.mark.parametrize("set_name, sid", [("daa_rec1.00nmi", 5), ("daa_rec0.66nmi", 0)])
+def test_unperturbed_cases_have_nothing_appeared_in_conflict(set_name, sid):
+    from aamverify.fuzz import outcome_of
+
+    setup, _, flight, m = fly_rec_case(MODEL, RecCase(set_name, sid, (0, 1, 2)))
+    out = evaluate_rec(MODEL, RecCase(set_name, sid, (0, 1, 2)))
+    assert out.appeared_in_conflict == {}
+    assert out.margins == outcome_of(setup, flight.trajectory, m).margins

@@ -74,7 +74,8 @@ def _ids(text: str) -> tuple[int, ...]:
 def _progress(res) -> None:
     best = "-" if res.best is None else f"{res.best.outcome.margins[res.prop]:.3f}"
     end = "\r" if sys.stderr.isatty() else "\n"
-    print(f"fuzz {res.set_name} {res.prop}: {res.examples} examples, best margin {best}, "
+    print(f"fuzz {res.set_name} {res.prop}: {res.examples} examples, "
+          f"{res.shrink_steps} shrink steps, best margin {best}, "
           f"{len(res.counterexamples)} counterexamples, {res.wall_s:.0f} s", end=end,
           file=sys.stderr, flush=True)
 
@@ -120,6 +121,7 @@ def cmd_fuzz(args: argparse.Namespace) -> int:
     summary = {"statement": res.statement(), "set": res.set_name, "property": res.prop,
                "scenarios": None if res.scenarios is None else list(res.scenarios),
                "ranges": res.ranges, "seed": res.seed, "examples": res.examples,
+               "shrink_steps": res.shrink_steps,
                "rounds": res.rounds, "wall_s": round(res.wall_s, 2),
                "best_margin": None if res.best is None else res.best.outcome.margins[res.prop],
                "counterexamples": [f.to_json(res.prop) for f in res.counterexamples],
