@@ -546,10 +546,10 @@ class SearchResult:
                   if (lo, hi) != (vocab[n].zero,) * 2]
         ids = ("scenario ids" if not self.scenarios else
                f"scenarios {', '.join(map(str, self.scenarios))}")
-        shrunk = f" (and {self.shrink_steps} shrink steps)" if self.shrink_steps else ""
-        return (f"{self.examples} examples{shrunk} of {self.set_name} ({ids}, {self.flies}; "
+        shrunk = f" and {self.shrink_steps} shrink steps" if self.shrink_steps else ""
+        return (f"{self.examples} examples of {self.set_name} ({ids}, {self.flies}; "
                 f"perturbations {'; '.join(active) or 'none'}) in {self.rounds} "
-                f"rounds, {self.wall_s:.1f} s, seed {self.seed}, property {self.prop}")
+                f"rounds{shrunk}, {self.wall_s:.1f} s, seed {self.seed}, property {self.prop}")
 
 
 class _Violation(AssertionError):

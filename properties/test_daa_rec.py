@@ -1,7 +1,16 @@
 """Safety properties of the DAA recovery sets (``daa_rec0.66nmi``, ``daa_rec1.00nmi``: regulars
 on their strategic plans with DAA, a DAA-cooperative intruder) under the perturbations of
 :data:`aamverify.fuzz_rec.REC_PERTURBATIONS` — the intruder's appearance time (0 … 300 s,
-paper 30 s) and the decision period (0.5 … 2 s, paper 1 s) — and with fewer regulars.
+paper 30 s), the decision period (0.5 … 2 s, paper 1 s), and the ``daa_u`` perturbations: a
+departure delay per regular (0 … 120 s), airspeed (±4.44 m/s) and initial heading (±15°)
+errors per aircraft, position (≤ 200 m) and velocity (≤ 5 m/s) sensor noise, a wind up to
+15 m/s — and with fewer regulars.
+
+A pair already within a property's threshold when it first exists (an intruder appearing on a
+regular) is *appeared in conflict*: its separation counts only once it has separated
+(``aamverify.fuzz_rec.appeared_in_conflict``, docs/sim.md), so such pop-ups are not
+violations of the loop; ``test_a_pop_up_is_appeared_in_conflict`` keeps the one the search
+found.
 
 Known counterexamples are ``xfail(strict=True)`` (the test passes only when the violation is
 found, its ``@example`` first); the others are plain tests: evidence within the profile's
@@ -57,20 +66,29 @@ def test_hmd_daa_rec066(case: RecCase) -> None:
     check("hmd", case)
 
 
-# `aamverify fuzz --set daa_rec1.00nmi --budget 5m --seed 1` (423 examples, 67 s): an intruder
-# appearing at its origin centroid just as a regular's plan takes it through that cell. At
-# 270 s V0 of scenario 0 is at cell 10's centroid, the intruder's origin: 9.2 m apart on
-# appearance, nothing a DAA can resolve; at 241 s, 5 s of warning: 1209 m.
+# `aamverify fuzz --set daa_rec1.00nmi --budget 5m --seed 1` (423 examples, 67 s, before the
+# appeared-in-conflict rule): an intruder appearing at its origin centroid just as a regular's
+# plan takes it through that cell. At 270 s V0 of scenario 0 is at cell 10's centroid, the
+# intruder's origin: 11.5 m apart on appearance (9.2 m closest), nothing a DAA can resolve —
+# appeared in conflict; at 241 s, beyond 0.66 nmi on appearance with 5 s of warning: 1209 m,
+# a violation of the loop.
 POP_UP = {"appear_time_s": 270.0}
 LATE_WARNING = {"appear_time_s": 241.0}
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="known under perturbation: the intruder appears on a regular")
+@pytest.mark.parametrize("set_name", [R066, R100])
+def test_a_pop_up_is_appeared_in_conflict(set_name: str) -> None:
+    out = evaluate_rec(MODEL, RecCase(set_name, 0, (0,), POP_UP))
+    assert out.hmd_m < 152.4  # the raw minimum: the pop-up itself
+    for prop in ("hmd", "nmac"):
+        assert [p[:2] for p in out.appeared_in_conflict[prop]] == [(0, 1)]
+        assert not out.violated(prop)
+
+
 @settings(max_examples=EXAMPLES)
-@example(case=RecCase(R066, 0, (0,), POP_UP))
 @given(case=cases(R066))
 def test_nmac_daa_rec066(case: RecCase) -> None:
+    # none known once pop-ups are appeared in conflict (test_a_pop_up_is_appeared_in_conflict)
     check("nmac", case)
 
 
@@ -82,10 +100,22 @@ def test_timeout_daa_rec066(case: RecCase) -> None:
     check("timeout", case)
 
 
+# found by this test's own ci-profile search once the daa_u perturbations were added: two
+# regulars 54 and 74 s late, one 2 m/s fast, 45 m of position noise, a 12.75 m/s wind: 11.3 km
+# from the centre. Each of the four is needed (without any one: inside, 8.0 km).
+LATE_IN_WIND = RecCase(R066, 612, (0, 1, 2), {
+    "delay_s": (54.3125, 74.5, 0.0), "speed_error_mps": (0.0, 2.0, 0.0, 0.0),
+    "position_noise_m": 45.0, "wind_speed_mps": 12.75, "wind_from_deg": 8.0}, 5424310)
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="known under perturbation: late regulars in a wind fly out")
 @settings(max_examples=EXAMPLES)
+@example(case=LATE_IN_WIND)
 @given(case=cases(R066))
 def test_excursion_daa_rec066(case: RecCase) -> None:
-    # the 1,000-scenario study saw 18 excursions (1.8 %); the bounded search meets none
+    # the 1,000-scenario study saw 18 excursions (1.8 %); unperturbed, a bounded search meets
+    # none
     check("excursion", case)
 
 
@@ -101,12 +131,10 @@ def test_hmd_daa_rec100(case: RecCase) -> None:
     check("hmd", case)
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="known under perturbation: the intruder appears on a regular")
 @settings(max_examples=EXAMPLES)
-@example(case=RecCase(R100, 0, (0,), POP_UP))
 @given(case=cases(R100))
 def test_nmac_daa_rec100(case: RecCase) -> None:
+    # none known once pop-ups are appeared in conflict (test_a_pop_up_is_appeared_in_conflict)
     check("nmac", case)
 
 

@@ -60,7 +60,9 @@ def test_examples_tried_and_shrink_steps_are_counted_apart(tmp_path, monkeypatch
     assert res.counterexamples, res.statement()
     assert res.shrink_steps > 0 and res.examples <= 300
     assert res.examples + res.shrink_steps == len(calls) - 1  # one flight compiles the kernels
-    assert f"{res.examples} examples (and {res.shrink_steps} shrink steps)" in res.statement()
+    text = res.statement()
+    assert text.startswith(f"{res.examples} examples of daa_u0.66nmi")
+    assert f"rounds and {res.shrink_steps} shrink steps" in text
 
 
 @pytest.mark.parametrize("set_name, prop", [("daa_u1.00nmi", "timeout"),

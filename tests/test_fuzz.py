@@ -72,7 +72,8 @@ def test_fuzz_restricted_to_given_scenarios(tmp_path, capsys):
     (["--set", "strategic_u", "--perturb", "position_noise_m=0:1"], "allowed delay_s"),
     (["--set", "collab_rec", "--perturb", "appear_time_s=0:10"], "unknown perturbation"),
     (["--set", "daa_rec1.00nmi", "--property", "cell"], "allowed hmd, nmac, timeout, excursion"),
-    (["--set", "daa_rec1.00nmi", "--perturb", "delay_s=0:1"], "allowed appear_time_s"),
+    (["--set", "daa_rec1.00nmi", "--perturb", "altitude_ft=0:1"], "allowed appear_time_s"),
+    (["--set", "daa_rec1.00nmi", "--perturb", "delay_s=0:121"], "allowed delay_s=LO:HI"),
     (["--set", "daa_rec1.00nmi", "--perturb", "appear_time_s=0:1000"], "0 <= LO <= HI <= 300"),
     (["--set", "daa_rec1.00nmi", "--perturb", "appear_time_s=40:30"], "LO <= HI"),
     (["--set", "nope"], "unknown scenario set"),
@@ -111,6 +112,10 @@ def test_fuzz_daa_rec_finds_writes_and_exits_1(tmp_path, capsys):
     assert code == 1 and summary["counterexamples"]
     assert "the intruder and 1 or more of its regulars" in summary["statement"]
     assert "appear_time_s in [0, 300] s" in summary["statement"]
+    for text in ("delay_s in [0, 120] s", "speed_error_mps in [-4.44, 4.44] m/s",
+                 "heading_error_deg in [-15, 15] deg", "position_noise_m in [0, 200] m",
+                 "velocity_noise_mps in [0, 5] m/s", "wind_speed_mps in [0, 15] m/s"):
+        assert text in summary["statement"]
     for ext in ("json", "csv", "kml", "daa"):
         assert (out / f"counterexample-0.{ext}").stat().st_size > 100
     ET.parse(out / "counterexample-0.kml")
@@ -118,6 +123,28 @@ def test_fuzz_daa_rec_finds_writes_and_exits_1(tmp_path, capsys):
     case = RecCase.from_json(ce["case"])
     assert evaluate_case(load_model(None), case).margins["hmd"] == ce["margin"] < 0
     assert _export_again(tmp_path, out, "counterexample-0", "daa")
+
+
+def test_fuzz_daa_rec_perturb_narrows_the_new_perturbations(tmp_path, capsys):
+    from aamverify.fuzz_rec import PER_REGULAR, REC_PERTURBATIONS
+
+    fixed = {"delay_s": "10:20", "wind_speed_mps": "3:4", "wind_from_deg": "90:90"}
+    args = [a for n, s in REC_PERTURBATIONS.items()
+            for a in ("--perturb", f"{n}={fixed.get(n, f'{s.zero:g}:{s.zero:g}')}")]
+    out = tmp_path / "r"
+    code = main(["fuzz", "--set", "daa_rec1.00nmi", "--property", "nmac", "--examples", "4",
+                 "--scenarios", "5", "--seed", "0", *args, "--out", str(out), "--json"])
+    summary = json.loads(capsys.readouterr().out)
+    assert code == 0 and not summary["counterexamples"]
+    assert "delay_s in [10, 20] s; wind_speed_mps in [3, 4] m/s" in summary["statement"]
+    case = RecCase.from_json(summary["worst"]["case"])
+    assert len(case.values["delay_s"]) == len(case.regulars)
+    assert all(10 <= d <= 20 for d in case.values["delay_s"])
+    assert 3 <= case.values["wind_speed_mps"] <= 4 and case.values["wind_from_deg"] == 90
+    for name, spec in REC_PERTURBATIONS.items():
+        if spec.per_aircraft and name not in PER_REGULAR:
+            assert len(case.values[name]) == len(case.regulars) + 1
+    assert evaluate_case(load_model(None), case).margins == summary["worst"]["margins"]
 
 
 def test_fuzz_a_cell_set_finds_a_contract_violation_and_exports_it(tmp_path, capsys):
