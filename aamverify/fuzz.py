@@ -174,9 +174,17 @@ class Case:
 
     @staticmethod
     def from_json(d: dict) -> Case:
-        values = {k: tuple(v) if isinstance(v, list) else v for k, v in d["values"].items()}
-        return Case(d["set_name"], int(d["scenario"]), tuple(d["aircraft"]), values,
-                    int(d.get("noise_seed", 0)))
+        """A case from its JSON object; one InputError naming the field otherwise."""
+        values = values_from_json(d["values"], PERTURBATIONS, "fuzz case")
+        try:
+            scenario, seed = int(d["scenario"]), int(d.get("noise_seed", 0))
+            aircraft = tuple(int(i) for i in d["aircraft"])
+        except (TypeError, ValueError, OverflowError):
+            raise InputError("fuzz case: scenario, aircraft and noise_seed must be integers "
+                             "(an id, a list of aircraft indices, a seed)") from None
+        if not 0 <= seed < 2**32:
+            raise InputError(f"fuzz case noise_seed {seed}: allowed 0 … 2**32 − 1")
+        return Case(d["set_name"], scenario, aircraft, values, seed)
 
     def value(self, name: str):
         spec = PERTURBATIONS[name]
@@ -294,7 +302,12 @@ def fly_case(model: Model, case: Case, mutant: str | None = None
     c = setup.family.lattice.centroids
     o = c[[scenario.origins[i] for i in case.aircraft]]
     d = c[[scenario.destinations[i] for i in case.aircraft]]
-    traj = simulate(o, d, setup.flight, setup.guidance, setup.daa_params, perturbation_of(case))
+    try:
+        traj = simulate(o, d, setup.flight, setup.guidance, setup.daa_params,
+                        perturbation_of(case))
+    except ValueError as exc:  # the perturbation's own checks (lengths, ranges)
+        raise InputError(f"fuzz case: {exc}: allowed one value per flying aircraft, delays in "
+                         "[0, timeout), a positive airspeed") from None
     return setup, traj, measure(traj, setup.metrics)
 
 

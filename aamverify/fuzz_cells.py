@@ -27,7 +27,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from aamverify.errors import InputError
-from aamverify.fuzz import Outcome, PerturbationSpec, perturbation_values
+from aamverify.fuzz import Outcome, PerturbationSpec, perturbation_values, values_from_json
 from aamverify.model import Model
 from aamverify.sim import Perturbation
 
@@ -87,13 +87,14 @@ class CellCase:
 
     @staticmethod
     def from_json(d: dict) -> CellCase:
-        values = {k: tuple(float(x) for x in v) if isinstance(v, list) else float(v)
-                  for k, v in d.get("values", {}).items()}
-        unknown = sorted(set(values) - set(CELL_PERTURBATIONS))
-        if unknown:
-            raise InputError(f"cell case: unknown perturbation {unknown[0]!r}: allowed "
-                             f"{', '.join(CELL_PERTURBATIONS)}")
-        return CellCase(str(d["set_name"]), int(d["scenario"]), values)
+        """A case from its JSON object; one InputError naming the field otherwise."""
+        values = values_from_json(d.get("values", {}), CELL_PERTURBATIONS, "cell case")
+        try:
+            scenario = int(d["scenario"])
+        except (TypeError, ValueError, OverflowError):
+            raise InputError(f"cell case scenario {d.get('scenario')!r}: allowed a scenario "
+                             "id (an integer)") from None
+        return CellCase(str(d["set_name"]), scenario, values)
 
 
 def perturbation_of(case: CellCase, n: int) -> Perturbation:
@@ -135,11 +136,28 @@ def fly_cell_case(model: Model, case: CellCase):
     setup = _setup(model, case.set_name)
     _, status, schedules = _schedules(model, case.set_name, case.scenario)
     n = len(schedules)
+    _check_values(case, n, setup.flight)
     flight = fly_schedules(setup.family.lattice, schedules, setup.flight,
                            perturbation_of(case, n))
     m = measure_flight(flight, setup.metrics)
     excess = contract_excess(setup.family.lattice, flight, setup.metrics.substeps)
     return setup, status, flight, m, excess
+
+
+def _check_values(case: CellCase, n: int, fp) -> None:
+    """One InputError for values the flight cannot take: a per-aircraft value not one per
+    aircraft, a delay outside [0, timeout), a speed error leaving no speed."""
+    for name, spec in CELL_PERTURBATIONS.items():
+        v = case.value(name, n)
+        if spec.per_aircraft and len(v) != n:
+            raise InputError(f"cell case {name}: {len(v)} values: allowed one per aircraft "
+                             f"({n})")
+    if not all(0 <= d < fp.timeout_s for d in case.value("delay_s", n)):
+        raise InputError(f"cell case delay_s {case.value('delay_s', n)}: allowed 0 <= delay < "
+                         f"the timeout ({fp.timeout_s:g} s)")
+    if not all(fp.speed_mps + e > 0 for e in case.value("speed_error_mps", n)):
+        raise InputError(f"cell case speed_error_mps {case.value('speed_error_mps', n)}: "
+                         f"allowed > -{fp.speed_mps:g} m/s (a positive airspeed)")
 
 
 def evaluate_cell(model: Model, case: CellCase) -> Outcome:
