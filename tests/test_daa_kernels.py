@@ -272,3 +272,50 @@ def test_shown_level_uses_the_early_alerting_time_for_bands():
     assert math.isnan(fresh[0]) and math.isnan(fresh[1])
     shown = kx.resolutions(own, traffic, np.array([2]), p)
     assert 0 < math.degrees(shown[0]) < 30 and 330 < math.degrees(shown[1]) < 360
+
+
+# An encounter found by a random search over tiny speeds (1e-300 m/s): the intruder 1.49 km
+# away (outside DTHR), the two all but stationary and closing, so |v_rel|² underflows to 0 while
+# s·v stays negative; the TAUMOD entry time divided by that 0 (ZeroDivisionError in the
+# compiled kernel; DAIDALUS, in IEEE arithmetic, gets +inf or NaN: no loss).
+TINY_POS = (np.array([0.0, 0.0]), np.array([[1360.369, 604.656], [-89.881, 39.373]]))
+TINY_VEL = np.array([[-27.094, -35.175]])  # the second intruder's velocity (m/s)
+
+
+@pytest.mark.parametrize("tiny", [5e-324, 1e-300])
+@pytest.mark.parametrize("who", ["ownship", "intruder", "both"])
+def test_a_tiny_speed_gives_the_stationary_aircrafts_bands(tiny, who):
+    """Alert levels and band gaps with a subnormal or tiny speed do not raise and are those of
+    the same encounter with that aircraft exactly stationary (speed 0)."""
+    p = params()
+
+    def encounter(v: float):
+        own = np.array([*TINY_POS[0], v if who != "intruder" else 44.4, 0.0])
+        traffic = np.column_stack([TINY_POS[1], np.vstack([[0.0, v if who != "ownship"
+                                                            else -44.4], TINY_VEL])])
+        return own, np.ascontiguousarray(traffic)
+
+    got, still = encounter(tiny), encounter(0.0)
+    levels = kx.alert_levels_raw(*got, p)
+    assert list(levels) == list(kx.alert_levels_raw(*still, p))
+    from aamverify.daa.bands import band_gaps
+
+    regions = band_gaps(*got, levels, p)
+    expected = band_gaps(*still, levels, p)
+    assert np.array_equal(regions[0], expected[0])
+    assert regions[1:4] + regions[6:] == expected[1:4] + expected[6:]
+    assert np.array_equal(regions[4:6], expected[4:6], equal_nan=True)
+    got_b, still_b = bands_core(*got, levels, p), bands_core(*still, levels, p)
+    for a, b in zip(got_b, still_b, strict=True):
+        assert np.array_equal(a, b, equal_nan=True)
+
+
+def test_two_stationary_aircraft_outside_dthr_never_lose_well_clear():
+    """The mathematically right answer of the crashing case: at (near) zero relative speed a
+    pair 1.49 km apart stays 1.49 km apart, so no alert and no conflict interval."""
+    p = params()
+    own = np.array([0.0, 0.0, 1e-300, 0.0])
+    traffic = np.array([[1360.369, 604.656, 0.0, 1e-300]])
+    assert list(kx.alert_levels_raw(own, traffic, p)) == [0]
+    iv = kx.conflict_intervals(own, traffic, p)
+    assert not (iv[0, 0] < iv[0, 1])

@@ -111,7 +111,10 @@ def taumod_interval(sx: float, sy: float, vx: float, vy: float, dthr: float, tth
     if sqs <= sqd:
         return 0.0, min(t, _theta_exit(sx, sy, vx, vy, dthr))
     discr = b * b - 4.0 * a * c
-    if sdotv >= 0.0 or discr < 0.0:
+    if sdotv >= 0.0 or discr < 0.0 or a == 0.0:
+        # a == 0 with s·v < 0: a relative speed so small (below 1e-154 m/s) that |v|² is 0;
+        # outside DTHR such a pair never gets in. DAIDALUS's entry time is then +inf or NaN
+        # (IEEE division by 0), never <= t: no loss, as here (the kernel would raise)
         return t, 0.0
     tin = (-b - math.sqrt(discr)) / (2.0 * a)
     delta = sqd * a - (sx * vy - sy * vx) ** 2
