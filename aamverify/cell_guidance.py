@@ -18,7 +18,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -26,6 +26,7 @@ from aamverify.collaborative.explicit import semantics as sem
 from aamverify.collaborative.explicit.engine import play
 from aamverify.collaborative.explicit.instance import Instance, instance
 from aamverify.collaborative.protocol import Protocol
+from aamverify.collaborative.timing import attempt_tick
 from aamverify.errors import InputError
 from aamverify.scenarios import RecoveryFamily, Scenario, UniformFamily
 from aamverify.sim_cells import CellSchedule
@@ -108,18 +109,32 @@ class CellPlay:
 
 
 def collaborative_play(protocol: Protocol, family: UniformFamily | RecoveryFamily,
-                       scenario_id: int) -> CellPlay:
-    """Play one configuration at the paper's timing and turn its events into schedules."""
+                       scenario_id: int, appear_s: float | None = None) -> CellPlay:
+    """Play one configuration at the paper's timing and turn its events into schedules.
+
+    ``appear_s`` (``collab_rec``): the intruder appears at that real time instead of the
+    protocol's model's (its retries as the file says); each attempt is played in its own class
+    (:func:`~aamverify.collaborative.timing.attempt_tick`: on a cell boundary, as t = 0 is, it is
+    aligned with the regulars' moves, else between them). ``None``: the file's own time, in the
+    interleaved phase, as the campaign plays it."""
     scenario = family.unrank(scenario_id)
     plans = None
     if isinstance(family, RecoveryFamily):
         plans = _regular_plans(family, scenario_id, scenario)
-    inst = instance(protocol, scenario, None, None, plans, "interleaved")
+    phase = "interleaved"
+    if appear_s is not None:
+        if not isinstance(family, RecoveryFamily):
+            raise InputError("an appearance time needs a set with an intruder (collab_rec)")
+        m = protocol.model
+        protocol = replace(protocol, model=replace(
+            m, intruder=replace(m.intruder, appear_time_s=float(appear_s))))
+        phase = "as-timed"
+    inst = instance(protocol, scenario, None, None, plans, phase)
     status, events = play(protocol, inst)
     model = protocol.model
     scheds = schedules_of_play(events, inst, scenario, model.cell_time_s,
                                protocol.ticks.q, model.intruder.appear_time_s,
-                               model.intruder.retry_wait_s, status != sem.OK)
+                               model.intruder.retry_wait_s, status != sem.OK, phase)
     name = "ok" if status == sem.OK else sem.EVENT_NAMES[status]
     return CellPlay(name, inst, events, scheds)
 
@@ -147,8 +162,10 @@ def _regular_plans(family: RecoveryFamily, scenario_id: int,
 
 def schedules_of_play(events: np.ndarray, inst: Instance, scenario: Scenario,
                       cell_time_s: float, ticks_per_cell: int, appear_s: float, wait_s: float,
-                      failed: bool) -> tuple[CellSchedule, ...]:
-    """Each aircraft's entered cells and centroid times from a play's ``enter`` events."""
+                      failed: bool, phase: str = "interleaved"
+                      ) -> tuple[CellSchedule, ...]:
+    """Each aircraft's entered cells and centroid times from a play's ``enter`` events (the
+    intruder's from the real attempt time the kernel played, in ``phase``)."""
     n = scenario.n_aircraft
     tick_s = cell_time_s / ticks_per_cell
     cells: list[list[int]] = [[] for _ in range(n)]
@@ -166,7 +183,8 @@ def schedules_of_play(events: np.ndarray, inst: Instance, scenario: Scenario,
         t0 = ticks[i][0] * tick_s
         if inst.is_intruder[i]:
             t0 = _real_attempt_time(ticks[i][0], cell_time_s, ticks_per_cell, appear_s, wait_s,
-                                    int(inst.attempts[i][inst.attempts[i] >= 0].max()))
+                                    int(inst.attempts[i][inst.attempts[i] >= 0].max()),
+                                    phase)
         times = tuple(t0 + (t - ticks[i][0]) * tick_s for t in ticks[i])
         done = cells[i][-1] == scenario.missions[i].destination
         out.append(CellSchedule(tuple(cells[i]), times, failed and not done,
@@ -175,11 +193,11 @@ def schedules_of_play(events: np.ndarray, inst: Instance, scenario: Scenario,
 
 
 def _real_attempt_time(tick: int, cell_time_s: float, q: int, appear_s: float, wait_s: float,
-                       last_tick: int) -> float:
-    """The first real attempt time the kernel plays at ``tick`` (interleaved phase)."""
+                       last_tick: int, phase: str = "interleaved") -> float:
+    """The first real attempt time the kernel plays at ``tick`` (in ``phase``)."""
     s = appear_s
     while True:
-        if q * math.floor(s / cell_time_s) + 1 == tick:
+        if attempt_tick(s, cell_time_s, q, phase) == tick:
             return s
         if wait_s <= 0 or q * math.floor(s / cell_time_s) > last_tick:
             raise ValueError(f"no attempt time at tick {tick}")

@@ -423,12 +423,12 @@ def fuzz_set(model: Model, set_name: str) -> FuzzSet:
         fam = rec_family(model, set_name)
         return FuzzSet(set_name, "rec", REC_PERTURBATIONS, REC_PROPERTIES, fam.count,
                        fam.n_aircraft, "the intruder and 1 or more of its regulars")
-    from aamverify.fuzz_cells import CELL_PERTURBATIONS, CELL_PROPERTIES, CELL_SETS, n_aircraft
+    from aamverify.fuzz_cells import CELL_PROPERTIES, CELL_SETS, cell_perturbations, n_aircraft
 
     if set_name not in CELL_SETS:
         raise InputError(f"set {set_name!r} ({spec.method} {spec.family}): allowed the DAA "
                          f"sets and the cell sets {', '.join(CELL_SETS)}")
-    return FuzzSet(set_name, "cell", CELL_PERTURBATIONS, CELL_PROPERTIES, family.count,
+    return FuzzSet(set_name, "cell", cell_perturbations(set_name), CELL_PROPERTIES, family.count,
                    n_aircraft(model, set_name), "all its aircraft")
 
 

@@ -4,8 +4,10 @@
 A *cell case* is a scenario of a cell set and the perturbations of :data:`CELL_PERTURBATIONS`
 applied to its flight (:func:`aamverify.sim_cells.fly_schedules`): the method's schedule is
 computed as the campaign computes it (the proved Strategic plan; the Collaborative play at the
-paper's timing), then the aircraft fly it late, fast or slow, from a wrong initial heading or in
-a wind. Zero is the paper's scenario, flown bit for bit as the campaign flies it. Margins are
+paper's timing), then the aircraft fly it late, fast or slow, from a wrong initial heading, in
+a wind or with another decision period. ``collab_rec`` adds the intruder's appearance time
+(:data:`COLLAB_REC_PERTURBATIONS`), which changes the play: the kernel negotiates from it. Zero
+is the paper's scenario, flown bit for bit as the campaign flies it. Margins are
 those of :mod:`aamverify.fuzz` (negative exactly when violated), plus ``cell``: the contract
 tolerance minus the largest distance outside a cell held by plan.
 
@@ -22,12 +24,19 @@ import contextlib
 import functools
 import math
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
 from aamverify.errors import InputError
-from aamverify.fuzz import Outcome, PerturbationSpec, perturbation_values, values_from_json
+from aamverify.fuzz import (
+    PERTURBATIONS,
+    Outcome,
+    PerturbationSpec,
+    perturbation_values,
+    values_from_json,
+)
+from aamverify.fuzz_rec import REC_PERTURBATIONS
 from aamverify.model import Model
 from aamverify.sim import Perturbation
 
@@ -35,9 +44,11 @@ __all__ = [
     "CELL_PERTURBATIONS",
     "CELL_PROPERTIES",
     "CELL_SETS",
+    "COLLAB_REC_PERTURBATIONS",
     "CellCase",
     "Threshold",
     "cell_case_strategy",
+    "cell_perturbations",
     "evaluate_cell",
     "fly_cell_case",
     "perturbation_of",
@@ -59,7 +70,27 @@ CELL_PERTURBATIONS: dict[str, PerturbationSpec] = {s.name: s for s in (
     PerturbationSpec("wind_speed_mps", "m/s", 0.0, 15.0, 0.0, False, "constant wind speed"),
     PerturbationSpec("wind_from_deg", "deg", 0.0, 360.0, 0.0, False,
                      "direction the wind blows from, clockwise from North"),
+    replace(PERTURBATIONS["decision_period_s"],
+            doc="decision period Δt of the tracker (capture radius v·Δt follows); the "
+                "schedule is the method's, unchanged"),
 )}
+#: ``collab_rec``'s vocabulary: the cell perturbations and the intruder's appearance time
+#: (:data:`aamverify.fuzz_rec.REC_PERTURBATIONS`' range, the paper's 30 s as zero), which
+#: changes the play itself: the kernel negotiates the intruder's cells from that time on.
+COLLAB_REC_PERTURBATIONS: dict[str, PerturbationSpec] = {
+    "appear_time_s": replace(
+        REC_PERTURBATIONS["appear_time_s"],
+        doc="the intruder's appearance time (its retries every 40 s after it, as the protocol "
+            "file says): the play negotiates its cells from then on; an attempt exactly on a "
+            "cell boundary (t = 0 …) is played with the regulars' moves, any other between "
+            "them"),
+    **CELL_PERTURBATIONS}
+
+
+def cell_perturbations(set_name: str) -> dict[str, PerturbationSpec]:
+    """The perturbation vocabulary of a cell set (``collab_rec`` adds the appearance time)."""
+    return COLLAB_REC_PERTURBATIONS if set_name == "collab_rec" else CELL_PERTURBATIONS
+
 #: The perturbations :func:`threshold` sizes (the wind's direction goes with its speed).
 SIZED = ("delay_s", "speed_error_mps", "heading_error_deg", "wind_speed_mps")
 
@@ -74,7 +105,7 @@ class CellCase:
     values: dict = field(default_factory=dict)
 
     def value(self, name: str, n: int):
-        spec = CELL_PERTURBATIONS[name]
+        spec = cell_perturbations(self.set_name)[name]
         v = self.values.get(name)
         if v is None:
             return (spec.zero,) * n if spec.per_aircraft else spec.zero
@@ -88,7 +119,8 @@ class CellCase:
     @staticmethod
     def from_json(d: dict) -> CellCase:
         """A case from its JSON object; one InputError naming the field otherwise."""
-        values = values_from_json(d.get("values", {}), CELL_PERTURBATIONS, "cell case")
+        values = values_from_json(d.get("values", {}),
+                                  cell_perturbations(str(d.get("set_name"))), "cell case")
         try:
             scenario = int(d["scenario"])
         except (TypeError, ValueError, OverflowError):
@@ -111,30 +143,54 @@ def perturbation_of(case: CellCase, n: int) -> Perturbation:
         wind_mps=wind)
 
 
-@functools.lru_cache(maxsize=8)
-def _setup(model: Model, set_name: str):
+@functools.lru_cache(maxsize=16)
+def _setup(model: Model, set_name: str, decision_period_s: float | None = None):
     from aamverify.campaign import campaign_setup
 
     if set_name not in CELL_SETS:
         raise InputError(f"set {set_name!r}: allowed the cell sets {', '.join(CELL_SETS)}")
-    return campaign_setup(model, set_name)
+    setup = campaign_setup(model, set_name)
+    if decision_period_s is not None and decision_period_s != setup.flight.decision_period_s:
+        fp = replace(setup.flight, decision_period_s=decision_period_s,
+                     capture_radius_m=setup.flight.speed_mps * decision_period_s)
+        setup = replace(setup, flight=fp)
+    return setup
 
 
 @functools.lru_cache(maxsize=4096)
-def _schedules(model: Model, set_name: str, scenario: int):
+def _schedules(model: Model, set_name: str, scenario: int, appear_s: float | None = None):
     from aamverify.campaign import cell_schedules
+    from aamverify.cell_guidance import collaborative_play
 
     setup = _setup(model, set_name)
     setup.family.check_id(scenario)
-    return cell_schedules(setup, scenario)
+    if appear_s is None:
+        return cell_schedules(setup, scenario)
+    assert setup.protocol is not None
+    p = collaborative_play(setup.protocol, setup.family, scenario, appear_s)
+    return setup.family.unrank(scenario), p.status, p.schedules
 
 
 def fly_cell_case(model: Model, case: CellCase):
     """``(setup, status, flight, metrics, contract excess per aircraft)`` of a cell case."""
     from aamverify.sim_cells import contract_excess, fly_schedules, measure_flight
 
-    setup = _setup(model, case.set_name)
-    _, status, schedules = _schedules(model, case.set_name, case.scenario)
+    unknown = sorted(set(case.values) - set(cell_perturbations(case.set_name)))
+    if unknown:
+        raise InputError(f"cell case of {case.set_name}: perturbation {unknown[0]!r}: allowed "
+                         f"{', '.join(cell_perturbations(case.set_name))}")
+    dt = case.values.get("decision_period_s")
+    appear = case.values.get("appear_time_s")
+    timeout = _setup(model, case.set_name).flight.timeout_s
+    if dt is not None and not 0 < float(dt) <= timeout:
+        raise InputError(f"cell case decision_period_s {dt!r}: allowed 0 < Δt <= the timeout "
+                         f"({timeout:g} s)")
+    if appear is not None and not 0 <= float(appear) < timeout:
+        raise InputError(f"cell case appear_time_s {appear!r}: allowed 0 <= appearance < the "
+                         f"timeout ({timeout:g} s)")
+    setup = _setup(model, case.set_name, None if dt is None else float(dt))
+    _, status, schedules = _schedules(model, case.set_name, case.scenario,
+                                      None if appear is None else float(appear))
     n = len(schedules)
     _check_values(case, n, setup.flight)
     flight = fly_schedules(setup.family.lattice, schedules, setup.flight,
@@ -147,7 +203,7 @@ def fly_cell_case(model: Model, case: CellCase):
 def _check_values(case: CellCase, n: int, fp) -> None:
     """One InputError for values the flight cannot take: a per-aircraft value not one per
     aircraft, a delay outside [0, timeout), a speed error leaving no speed."""
-    for name, spec in CELL_PERTURBATIONS.items():
+    for name, spec in cell_perturbations(case.set_name).items():
         v = case.value(name, n)
         if spec.per_aircraft and len(v) != n:
             raise InputError(f"cell case {name}: {len(v)} values: allowed one per aircraft "
@@ -196,15 +252,17 @@ def cell_case_strategy(set_name: str, n_scenarios: int, n: int,
 
     ids = st.integers(0, n_scenarios - 1) if not scenarios else st.sampled_from(scenarios)
 
+    vocab = cell_perturbations(set_name)
+
     def value(name: str):
-        spec = CELL_PERTURBATIONS[name]
+        spec = vocab[name]
         return perturbation_values(spec, *ranges.get(name, (spec.zero, spec.zero)))
 
     @st.composite
     def draw_case(draw) -> CellCase:
         sid = draw(ids)
         values: dict = {}
-        for name, spec in CELL_PERTURBATIONS.items():
+        for name, spec in vocab.items():
             if name not in ranges:
                 continue
             values[name] = (tuple(draw(value(name)) for _ in range(n)) if spec.per_aircraft

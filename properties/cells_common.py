@@ -6,12 +6,27 @@ from __future__ import annotations
 
 from hypothesis import settings, target
 
-from aamverify.fuzz_cells import CELL_PERTURBATIONS, CellCase, cell_case_strategy, evaluate_cell
+from aamverify.fuzz_cells import (
+    CELL_PERTURBATIONS,
+    CellCase,
+    cell_case_strategy,
+    cell_perturbations,
+    evaluate_cell,
+)
 from aamverify.model import load_model
 from aamverify.scenarios import family_of
 
 MODEL = load_model(None)
 FULL = {n: (s.lo, s.hi) for n, s in CELL_PERTURBATIONS.items()}
+
+
+def full(set_name: str) -> dict[str, tuple[float, float]]:
+    """Every documented range of a set's vocabulary (``collab_rec`` adds the appearance
+    time)."""
+    return {n: (s.lo, s.hi) for n, s in cell_perturbations(set_name).items()}
+
+
+
 # Small perturbations, each below the smallest crossing `benchmarks/fuzz.py --goal cells`
 # found (reports/fuzz/README.md): delay 10 s, airspeed ±1 m/s, heading ±15°, wind 2 m/s.
 SMALL = {"delay_s": (0.0, 10.0), "speed_error_mps": (-1.0, 1.0),

@@ -1,7 +1,9 @@
 """Safety of Collaborative plays flown continuously (``collab_u``, ``collab_rec``; the safe
 protocol file at the paper's timing) under the perturbations of
 :data:`aamverify.fuzz_cells.CELL_PERTURBATIONS` (documented ranges; zero = the paper's scenario,
-the campaign's flight bit for bit).
+the campaign's flight bit for bit), ``collab_rec`` also under the intruder's appearance time
+(:data:`aamverify.fuzz_cells.COLLAB_REC_PERTURBATIONS`, 0 … 300 s, paper 30 s), which changes
+the play itself.
 
 The negotiated cells keep the aircraft apart if they keep to their schedule; perturbed flights
 do not. Known counterexamples are ``xfail(strict=True)`` (the test passes only when the violation
@@ -12,7 +14,7 @@ budget, not proof.
 from __future__ import annotations
 
 import pytest
-from cells_common import EXAMPLES, FULL, SMALL, cases, check, delayed, slow_in_wind
+from cells_common import EXAMPLES, FULL, SMALL, cases, check, delayed, full, slow_in_wind
 from hypothesis import example, given, settings
 
 from aamverify.fuzz_cells import CellCase
@@ -69,11 +71,16 @@ def test_hmd_collab_u_small_perturbations(case: CellCase) -> None:
 
 # --- collab_rec (the regulars on their strategic plans, the intruder negotiating) -------------
 
+FULL_REC = full(REC)
+#: Only the appearance time (0 … 300 s), the flight otherwise the paper's: the play negotiated
+#: from any appearance, flown on schedule.
+APPEAR = {"appear_time_s": FULL_REC["appear_time_s"]}
+
 
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason="known: slow in a wind")
 @settings(max_examples=EXAMPLES)
 @example(case=slow_in_wind(REC, 0, 0.0))
-@given(case=cases(REC, FULL))
+@given(case=cases(REC, FULL_REC))
 def test_hmd_collab_rec(case: CellCase) -> None:
     check("hmd", case)
 
@@ -81,7 +88,7 @@ def test_hmd_collab_rec(case: CellCase) -> None:
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason="known: slow in a wind")
 @settings(max_examples=EXAMPLES)
 @example(case=slow_in_wind(REC, 7, 0.0))
-@given(case=cases(REC, FULL))
+@given(case=cases(REC, FULL_REC))
 def test_nmac_collab_rec(case: CellCase) -> None:
     check("nmac", case)
 
@@ -90,19 +97,19 @@ def test_nmac_collab_rec(case: CellCase) -> None:
                    "in the cell it holds")
 @settings(max_examples=EXAMPLES)
 @example(case=delayed(REC, 0, 30.0))
-@given(case=cases(REC, FULL))
+@given(case=cases(REC, FULL_REC))
 def test_cell_contract_collab_rec(case: CellCase) -> None:
     check("cell", case)
 
 
 @settings(max_examples=EXAMPLES)
-@given(case=cases(REC, FULL))
+@given(case=cases(REC, FULL_REC))
 def test_timeout_collab_rec(case: CellCase) -> None:
     check("timeout", case)
 
 
 @settings(max_examples=EXAMPLES)
-@given(case=cases(REC, FULL))
+@given(case=cases(REC, FULL_REC))
 def test_excursion_collab_rec(case: CellCase) -> None:
     check("excursion", case)
 
@@ -111,3 +118,15 @@ def test_excursion_collab_rec(case: CellCase) -> None:
 @given(case=cases(REC, SMALL))
 def test_hmd_collab_rec_small_perturbations(case: CellCase) -> None:
     check("hmd", case)
+
+
+@settings(max_examples=EXAMPLES)
+@given(case=cases(REC, APPEAR))
+def test_hmd_collab_rec_any_appearance_time(case: CellCase) -> None:
+    check("hmd", case)
+
+
+@settings(max_examples=EXAMPLES)
+@given(case=cases(REC, APPEAR))
+def test_cell_contract_collab_rec_any_appearance_time(case: CellCase) -> None:
+    check("cell", case)

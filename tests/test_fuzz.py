@@ -9,7 +9,7 @@ import pytest
 from aamverify.cli import main
 from aamverify.errors import InputError
 from aamverify.fuzz import PERTURBATIONS, Case, evaluate, evaluate_case, parse_budget, parse_ranges
-from aamverify.fuzz_cells import CELL_PERTURBATIONS, CellCase
+from aamverify.fuzz_cells import CELL_PERTURBATIONS, CellCase, cell_perturbations
 from aamverify.fuzz_rec import REC_PERTURBATIONS, RecCase
 from aamverify.model import load_model
 
@@ -70,7 +70,8 @@ def test_fuzz_restricted_to_given_scenarios(tmp_path, capsys):
     (["--set", "strategic_u", "--property", "speed"],
      "allowed hmd, nmac, timeout, excursion, cell"),
     (["--set", "strategic_u", "--perturb", "position_noise_m=0:1"], "allowed delay_s"),
-    (["--set", "collab_rec", "--perturb", "appear_time_s=0:10"], "unknown perturbation"),
+    (["--set", "collab_u", "--perturb", "appear_time_s=0:10"], "unknown perturbation"),
+    (["--set", "collab_rec", "--perturb", "appear_time_s=0:301"], "0 <= LO <= HI <= 300"),
     (["--set", "daa_rec1.00nmi", "--property", "cell"], "allowed hmd, nmac, timeout, excursion"),
     (["--set", "daa_rec1.00nmi", "--perturb", "altitude_ft=0:1"], "allowed appear_time_s"),
     (["--set", "daa_rec1.00nmi", "--perturb", "delay_s=0:121"], "allowed delay_s=LO:HI"),
@@ -166,7 +167,7 @@ def test_fuzz_a_cell_set_finds_a_contract_violation_and_exports_it(tmp_path, cap
 
 
 def test_fuzz_collab_rec_with_nothing_found_exits_0(tmp_path, capsys):
-    zero = [a for n, s in CELL_PERTURBATIONS.items()
+    zero = [a for n, s in cell_perturbations("collab_rec").items()
             for a in ("--perturb", f"{n}={s.zero:g}:{s.zero:g}")]
     code = main(["fuzz", "--set", "collab_rec", "--property", "timeout", "--examples", "3",
                  "--scenarios", "777", *zero, "--out", str(tmp_path / "r")])
@@ -176,9 +177,26 @@ def test_fuzz_collab_rec_with_nothing_found_exits_0(tmp_path, capsys):
     assert "perturbations none" in text and "no counterexample of timeout" in text
 
 
+def test_fuzz_collab_rec_searches_the_intruders_appearance_time(tmp_path, capsys):
+    fixed = {"appear_time_s": "0:300"}
+    args = [a for n, s in cell_perturbations("collab_rec").items()
+            for a in ("--perturb", f"{n}={fixed.get(n, f'{s.zero:g}:{s.zero:g}')}")]
+    out = tmp_path / "r"
+    code = main(["fuzz", "--set", "collab_rec", "--property", "cell", "--examples", "4",
+                 "--scenarios", "12345", "--seed", "0", *args, "--out", str(out), "--json"])
+    summary = json.loads(capsys.readouterr().out)
+    # negotiated from its appearance, the unperturbed intruder keeps its cells
+    assert code == 0 and not summary["counterexamples"]
+    assert "perturbations appear_time_s in [0, 300] s)" in summary["statement"]
+    case = CellCase.from_json(summary["worst"]["case"])
+    assert 0 <= case.values["appear_time_s"] <= 300
+    assert evaluate_case(load_model(None), case).margins == summary["worst"]["margins"]
+
+
 def test_every_vocabulary_documents_a_range_around_its_paper_value():
     model = load_model(None)
-    for vocab in (PERTURBATIONS, REC_PERTURBATIONS, CELL_PERTURBATIONS):
+    for vocab in (PERTURBATIONS, REC_PERTURBATIONS, CELL_PERTURBATIONS,
+                  cell_perturbations("collab_rec")):
         for s in vocab.values():
             assert s.lo <= s.zero <= s.hi and s.lo < s.hi and s.doc
     assert REC_PERTURBATIONS["appear_time_s"].zero == model.intruder.appear_time_s

@@ -39,6 +39,9 @@ FUZZ_CASE = Case("daa_u1.00nmi", 0, (2, 3), {"delay_s": (0.0, 95.0), "wind_speed
                                             "wind_from_deg": 252.0, "decision_period_s": 2.0})
 CELL_CASE = CellCase("strategic_u", 12345, {"delay_s": (0.0, 20.0, 0.0, 0.0),
                                             "wind_speed_mps": 3.0, "wind_from_deg": 40.0})
+# collab_rec's own perturbations: the intruder appearing at 95 s, a 2 s decision period
+CELL_REC_CASE = CellCase("collab_rec", 12345, {"appear_time_s": 95.0,
+                                               "decision_period_s": 2.0})
 
 
 def _run(args: list[str], capsys) -> tuple[int, str, str]:
@@ -56,6 +59,8 @@ def sources(tmp_path_factory) -> dict[str, str]:
                                 "mutant": None}))
     cell = d / "cell-counterexample.json"
     cell.write_text(json.dumps({"case": CELL_CASE.to_json(), "property": "hmd"}))
+    cell_rec = d / "cell-rec-counterexample.json"
+    cell_rec.write_text(json.dumps({"case": CELL_REC_CASE.to_json(), "property": "cell"}))
     plan = d / "plan.json"
     with open(plan, "w") as fh:
         subprocess.run([sys.executable, "-m", "aamverify", "plan", "strategic", "--scenario",
@@ -64,7 +69,8 @@ def sources(tmp_path_factory) -> dict[str, str]:
     subprocess.run([sys.executable, "-m", "aamverify", "simulate", "collaborative",
                     "--set", "collab_rec", "--scenario", "777", "--out", str(trace)],
                    check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    return {"fuzz": str(fuzz), "cell": str(cell), "plan": str(plan), "trace": str(trace),
+    return {"fuzz": str(fuzz), "cell": str(cell), "cell_rec": str(cell_rec), "plan": str(plan),
+            "trace": str(trace),
             "daa_scenario": "daa_u1.00nmi:7", "strategic_scenario": "strategic_u:12345",
             "rec_scenario": "daa_rec1.00nmi:5"}
 
@@ -89,7 +95,7 @@ def _source(src: str):
 ALL = ("fuzz", "cell", "plan", "trace", "daa_scenario", "strategic_scenario")
 
 
-@pytest.mark.parametrize("name", (*ALL, "rec_scenario"))
+@pytest.mark.parametrize("name", (*ALL, "rec_scenario", "cell_rec"))
 def test_json_replays_bit_for_bit(name, sources, tmp_path, capsys):
     out = tmp_path / "r.json"
     assert _export(sources[name], "json", out, capsys)[0] == 0

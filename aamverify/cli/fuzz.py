@@ -23,7 +23,11 @@ from aamverify.errors import InputError
 def register(groups: dict) -> None:
     """Add ``fuzz``."""
     from aamverify.fuzz import PERTURBATIONS, PROPERTIES
-    from aamverify.fuzz_cells import CELL_PERTURBATIONS, CELL_PROPERTIES
+    from aamverify.fuzz_cells import (
+        CELL_PERTURBATIONS,
+        CELL_PROPERTIES,
+        COLLAB_REC_PERTURBATIONS,
+    )
     from aamverify.fuzz_rec import REC_PERTURBATIONS
 
     def ranges(vocab) -> str:
@@ -34,7 +38,9 @@ def register(groups: dict) -> None:
         "fuzz", epilog=(f"perturbations and their documented ranges: daa_u* sets: "
                         f"{ranges(PERTURBATIONS)}. daa_rec* sets: {ranges(REC_PERTURBATIONS)}. "
                         f"Cell sets (strategic_u, collab_u, collab_rec): "
-                        f"{ranges(CELL_PERTURBATIONS)}. {EPILOG}"),
+                        f"{ranges(CELL_PERTURBATIONS)}; collab_rec also "
+                        f"{ranges({k: COLLAB_REC_PERTURBATIONS[k] for k in ['appear_time_s']})}"
+                        f". {EPILOG}"),
         help="search perturbed scenarios of a set for a violation (Hypothesis)")
     p.add_argument("--property", default="hmd", metavar="P",
                    help=f"property to falsify (default hmd): {'|'.join(PROPERTIES)}, and "

@@ -38,6 +38,16 @@ def uniform_offsets(family: str, n: int) -> tuple[tuple[int, ...], ...]:
     return weak_orders(n)
 
 
+def attempt_tick(s: float, cell_time_s: float, ticks: int, phase: str) -> int:
+    """The tick an entry attempt at real time ``s`` is played at: ``Q·⌊s/T⌋ + 1``
+    ("interleaved", strictly between two boundaries), ``Q·⌊s/T⌋`` ("aligned", on the
+    boundary), or by the attempt's own class ("as-timed": aligned exactly when ``s`` is a
+    multiple of ``T``, as an appearance at t = 0 is; the falsifier's appearance times)."""
+    k = math.floor(s / cell_time_s)
+    on_boundary = s == k * cell_time_s if phase == "as-timed" else phase == "aligned"
+    return ticks * k + (0 if on_boundary else 1)
+
+
 def intruder_attempts(appear_s: float, wait_s: float, cell_time_s: float, ticks: int,
                       phase: str, horizon_cells: int) -> np.ndarray:
     """Ticks of the intruder's entry attempts up to the horizon.
@@ -46,15 +56,15 @@ def intruder_attempts(appear_s: float, wait_s: float, cell_time_s: float, ticks:
     on a boundary sees the same reservations as any other time strictly between the same two
     boundaries, so it is played at tick ``Q·⌊s/T⌋ + 1`` ("interleaved"; the paper's 30 s with
     40 s retries never lands on a boundary). The "aligned" phase plays the attempt on the
-    boundary itself (tick ``Q·⌊s/T⌋``), the other class of real appearance times. Repeated
-    attempts between the same two boundaries are identical and kept once.
+    boundary itself (tick ``Q·⌊s/T⌋``), the other class of real appearance times; "as-timed"
+    plays each attempt in its own class (:func:`attempt_tick`). Repeated attempts between the
+    same two boundaries are identical and kept once.
     """
     ticks_out: list[int] = []
     s = appear_s
     limit = horizon_cells * cell_time_s
     while s <= limit:
-        k = math.floor(s / cell_time_s)
-        tick = ticks * k + (1 if phase == "interleaved" else 0)
+        tick = attempt_tick(s, cell_time_s, ticks, phase)
         if not ticks_out or ticks_out[-1] != tick:
             ticks_out.append(tick)
         if wait_s <= 0:
