@@ -5,8 +5,9 @@ the campaign's flight bit for bit).
 A proved plan keeps the aircraft apart *if they keep to it*; a late or slow aircraft does not,
 and these suites say so: with the full ranges, HMD, NMAC and the held-cell contract have known
 counterexamples (``xfail(strict=True)``: the test passes only when the violation is found, its
-``@example`` first). Timeout and excursion, and HMD under small perturbations, have none known:
-plain tests, evidence within the profile's budget, not proof.
+``@example`` first), and so has excursion since the decision period is a perturbation (a long
+period in a strong wind). Timeout, and HMD under small perturbations, have none known: plain
+tests, evidence within the profile's budget, not proof.
 """
 
 from __future__ import annotations
@@ -55,7 +56,19 @@ def test_timeout_strategic(case: CellCase) -> None:
     check("timeout", case)
 
 
+# found by this test's ci-profile search once the decision period became a cell perturbation:
+# scenario 0 in a 12 m/s wind from the North with Δt = 2 s. Downwind V1 covers 111 m per
+# decision step, and its decision positions pass its destination (8 km from the centre) 158.7 m
+# away at 414 s, outside the capture radius v·Δt = 88.8 m (from airspeed); it loops 10.51 km
+# out and arrives at 548 s. With Δt = 1 s the same wind keeps it inside (10.02 km).
+LONG_PERIOD_IN_WIND = CellCase(S, 0, {"wind_speed_mps": 12.0, "wind_from_deg": 0.0,
+                                      "decision_period_s": 2.0})
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="known: a 2 s decision period in a 12 m/s wind misses a destination")
 @settings(max_examples=EXAMPLES)
+@example(case=LONG_PERIOD_IN_WIND)
 @given(case=cases(S, FULL))
 def test_excursion_strategic(case: CellCase) -> None:
     check("excursion", case)
