@@ -202,3 +202,30 @@ def test_every_vocabulary_documents_a_range_around_its_paper_value():
     assert REC_PERTURBATIONS["appear_time_s"].zero == model.intruder.appear_time_s
     assert REC_PERTURBATIONS["decision_period_s"].zero == model.simulation.decision_period_s
     assert REC_PERTURBATIONS["appear_time_s"].hi < model.simulation.timeout_s
+
+
+def test_per_worker_databases_are_merged(tmp_path):
+    """Two workers' databases become one (the union of their content-addressed files, a
+    value both hold once) and the worker folders are removed."""
+    from aamverify.fuzz import merge_databases
+
+    for w, values in (("worker-0", ("a", "b")), ("worker-1", ("b", "c"))):
+        for v in values:
+            f = tmp_path / w / "key1" / v
+            f.parent.mkdir(parents=True, exist_ok=True)
+            f.write_text(v)
+    assert merge_databases(tmp_path, tmp_path / "merged") == 3
+    assert sorted(p.name for p in (tmp_path / "merged" / "key1").iterdir()) == ["a", "b", "c"]
+    assert not list(tmp_path.glob("worker-*"))
+
+
+def test_a_search_on_two_workers_runs_every_round_and_merges(tmp_path):
+    from aamverify.fuzz import search
+
+    ranges = {n: (s.zero, s.zero) for n, s in PERTURBATIONS.items()}
+    ranges["delay_s"] = (0.0, 30.0)
+    res = search(load_model(None), "daa_u1.00nmi", "nmac", ranges, examples=24, workers=2,
+                 round_size=6, seed=3, db_dir=tmp_path, stop_at_first=False)
+    assert res.rounds == 4 and res.examples == 24 and not res.counterexamples
+    assert res.best is not None and res.best.outcome.margins["nmac"] > 0
+    assert (tmp_path / "merged").is_dir() and not list(tmp_path.glob("worker-*"))
