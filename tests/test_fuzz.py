@@ -9,7 +9,7 @@ import pytest
 from aamverify.cli import main
 from aamverify.errors import InputError
 from aamverify.fuzz import PERTURBATIONS, Case, evaluate, evaluate_case, parse_budget, parse_ranges
-from aamverify.fuzz_cells import CELL_PERTURBATIONS, CellCase
+from aamverify.fuzz_cells import CELL_PERTURBATIONS, CellCase, cell_perturbations
 from aamverify.fuzz_rec import REC_PERTURBATIONS, RecCase
 from aamverify.model import load_model
 
@@ -70,9 +70,11 @@ def test_fuzz_restricted_to_given_scenarios(tmp_path, capsys):
     (["--set", "strategic_u", "--property", "speed"],
      "allowed hmd, nmac, timeout, excursion, cell"),
     (["--set", "strategic_u", "--perturb", "position_noise_m=0:1"], "allowed delay_s"),
-    (["--set", "collab_rec", "--perturb", "appear_time_s=0:10"], "unknown perturbation"),
+    (["--set", "collab_u", "--perturb", "appear_time_s=0:10"], "unknown perturbation"),
+    (["--set", "collab_rec", "--perturb", "appear_time_s=0:301"], "0 <= LO <= HI <= 300"),
     (["--set", "daa_rec1.00nmi", "--property", "cell"], "allowed hmd, nmac, timeout, excursion"),
-    (["--set", "daa_rec1.00nmi", "--perturb", "delay_s=0:1"], "allowed appear_time_s"),
+    (["--set", "daa_rec1.00nmi", "--perturb", "altitude_ft=0:1"], "allowed appear_time_s"),
+    (["--set", "daa_rec1.00nmi", "--perturb", "delay_s=0:121"], "allowed delay_s=LO:HI"),
     (["--set", "daa_rec1.00nmi", "--perturb", "appear_time_s=0:1000"], "0 <= LO <= HI <= 300"),
     (["--set", "daa_rec1.00nmi", "--perturb", "appear_time_s=40:30"], "LO <= HI"),
     (["--set", "nope"], "unknown scenario set"),
@@ -111,6 +113,10 @@ def test_fuzz_daa_rec_finds_writes_and_exits_1(tmp_path, capsys):
     assert code == 1 and summary["counterexamples"]
     assert "the intruder and 1 or more of its regulars" in summary["statement"]
     assert "appear_time_s in [0, 300] s" in summary["statement"]
+    for text in ("delay_s in [0, 120] s", "speed_error_mps in [-4.44, 4.44] m/s",
+                 "heading_error_deg in [-15, 15] deg", "position_noise_m in [0, 200] m",
+                 "velocity_noise_mps in [0, 5] m/s", "wind_speed_mps in [0, 15] m/s"):
+        assert text in summary["statement"]
     for ext in ("json", "csv", "kml", "daa"):
         assert (out / f"counterexample-0.{ext}").stat().st_size > 100
     ET.parse(out / "counterexample-0.kml")
@@ -118,6 +124,28 @@ def test_fuzz_daa_rec_finds_writes_and_exits_1(tmp_path, capsys):
     case = RecCase.from_json(ce["case"])
     assert evaluate_case(load_model(None), case).margins["hmd"] == ce["margin"] < 0
     assert _export_again(tmp_path, out, "counterexample-0", "daa")
+
+
+def test_fuzz_daa_rec_perturb_narrows_the_new_perturbations(tmp_path, capsys):
+    from aamverify.fuzz_rec import PER_REGULAR, REC_PERTURBATIONS
+
+    fixed = {"delay_s": "10:20", "wind_speed_mps": "3:4", "wind_from_deg": "90:90"}
+    args = [a for n, s in REC_PERTURBATIONS.items()
+            for a in ("--perturb", f"{n}={fixed.get(n, f'{s.zero:g}:{s.zero:g}')}")]
+    out = tmp_path / "r"
+    code = main(["fuzz", "--set", "daa_rec1.00nmi", "--property", "nmac", "--examples", "4",
+                 "--scenarios", "5", "--seed", "0", *args, "--out", str(out), "--json"])
+    summary = json.loads(capsys.readouterr().out)
+    assert code == 0 and not summary["counterexamples"]
+    assert "delay_s in [10, 20] s; wind_speed_mps in [3, 4] m/s" in summary["statement"]
+    case = RecCase.from_json(summary["worst"]["case"])
+    assert len(case.values["delay_s"]) == len(case.regulars)
+    assert all(10 <= d <= 20 for d in case.values["delay_s"])
+    assert 3 <= case.values["wind_speed_mps"] <= 4 and case.values["wind_from_deg"] == 90
+    for name, spec in REC_PERTURBATIONS.items():
+        if spec.per_aircraft and name not in PER_REGULAR:
+            assert len(case.values[name]) == len(case.regulars) + 1
+    assert evaluate_case(load_model(None), case).margins == summary["worst"]["margins"]
 
 
 def test_fuzz_a_cell_set_finds_a_contract_violation_and_exports_it(tmp_path, capsys):
@@ -139,7 +167,7 @@ def test_fuzz_a_cell_set_finds_a_contract_violation_and_exports_it(tmp_path, cap
 
 
 def test_fuzz_collab_rec_with_nothing_found_exits_0(tmp_path, capsys):
-    zero = [a for n, s in CELL_PERTURBATIONS.items()
+    zero = [a for n, s in cell_perturbations("collab_rec").items()
             for a in ("--perturb", f"{n}={s.zero:g}:{s.zero:g}")]
     code = main(["fuzz", "--set", "collab_rec", "--property", "timeout", "--examples", "3",
                  "--scenarios", "777", *zero, "--out", str(tmp_path / "r")])
@@ -149,11 +177,55 @@ def test_fuzz_collab_rec_with_nothing_found_exits_0(tmp_path, capsys):
     assert "perturbations none" in text and "no counterexample of timeout" in text
 
 
+def test_fuzz_collab_rec_searches_the_intruders_appearance_time(tmp_path, capsys):
+    fixed = {"appear_time_s": "0:300"}
+    args = [a for n, s in cell_perturbations("collab_rec").items()
+            for a in ("--perturb", f"{n}={fixed.get(n, f'{s.zero:g}:{s.zero:g}')}")]
+    out = tmp_path / "r"
+    code = main(["fuzz", "--set", "collab_rec", "--property", "cell", "--examples", "4",
+                 "--scenarios", "12345", "--seed", "0", *args, "--out", str(out), "--json"])
+    summary = json.loads(capsys.readouterr().out)
+    # negotiated from its appearance, the unperturbed intruder keeps its cells
+    assert code == 0 and not summary["counterexamples"]
+    assert "perturbations appear_time_s in [0, 300] s)" in summary["statement"]
+    case = CellCase.from_json(summary["worst"]["case"])
+    assert 0 <= case.values["appear_time_s"] <= 300
+    assert evaluate_case(load_model(None), case).margins == summary["worst"]["margins"]
+
+
 def test_every_vocabulary_documents_a_range_around_its_paper_value():
     model = load_model(None)
-    for vocab in (PERTURBATIONS, REC_PERTURBATIONS, CELL_PERTURBATIONS):
+    for vocab in (PERTURBATIONS, REC_PERTURBATIONS, CELL_PERTURBATIONS,
+                  cell_perturbations("collab_rec")):
         for s in vocab.values():
             assert s.lo <= s.zero <= s.hi and s.lo < s.hi and s.doc
     assert REC_PERTURBATIONS["appear_time_s"].zero == model.intruder.appear_time_s
     assert REC_PERTURBATIONS["decision_period_s"].zero == model.simulation.decision_period_s
     assert REC_PERTURBATIONS["appear_time_s"].hi < model.simulation.timeout_s
+
+
+def test_per_worker_databases_are_merged(tmp_path):
+    """Two workers' databases become one (the union of their content-addressed files, a
+    value both hold once) and the worker folders are removed."""
+    from aamverify.fuzz import merge_databases
+
+    for w, values in (("worker-0", ("a", "b")), ("worker-1", ("b", "c"))):
+        for v in values:
+            f = tmp_path / w / "key1" / v
+            f.parent.mkdir(parents=True, exist_ok=True)
+            f.write_text(v)
+    assert merge_databases(tmp_path, tmp_path / "merged") == 3
+    assert sorted(p.name for p in (tmp_path / "merged" / "key1").iterdir()) == ["a", "b", "c"]
+    assert not list(tmp_path.glob("worker-*"))
+
+
+def test_a_search_on_two_workers_runs_every_round_and_merges(tmp_path):
+    from aamverify.fuzz import search
+
+    ranges = {n: (s.zero, s.zero) for n, s in PERTURBATIONS.items()}
+    ranges["delay_s"] = (0.0, 30.0)
+    res = search(load_model(None), "daa_u1.00nmi", "nmac", ranges, examples=24, workers=2,
+                 round_size=6, seed=3, db_dir=tmp_path, stop_at_first=False)
+    assert res.rounds == 4 and res.examples == 24 and not res.counterexamples
+    assert res.best is not None and res.best.outcome.margins["nmac"] > 0
+    assert (tmp_path / "merged").is_dir() and not list(tmp_path.glob("worker-*"))

@@ -23,7 +23,11 @@ from aamverify.errors import InputError
 def register(groups: dict) -> None:
     """Add ``fuzz``."""
     from aamverify.fuzz import PERTURBATIONS, PROPERTIES
-    from aamverify.fuzz_cells import CELL_PERTURBATIONS, CELL_PROPERTIES
+    from aamverify.fuzz_cells import (
+        CELL_PERTURBATIONS,
+        CELL_PROPERTIES,
+        COLLAB_REC_PERTURBATIONS,
+    )
     from aamverify.fuzz_rec import REC_PERTURBATIONS
 
     def ranges(vocab) -> str:
@@ -34,7 +38,9 @@ def register(groups: dict) -> None:
         "fuzz", epilog=(f"perturbations and their documented ranges: daa_u* sets: "
                         f"{ranges(PERTURBATIONS)}. daa_rec* sets: {ranges(REC_PERTURBATIONS)}. "
                         f"Cell sets (strategic_u, collab_u, collab_rec): "
-                        f"{ranges(CELL_PERTURBATIONS)}. {EPILOG}"),
+                        f"{ranges(CELL_PERTURBATIONS)}; collab_rec also "
+                        f"{ranges({k: COLLAB_REC_PERTURBATIONS[k] for k in ['appear_time_s']})}"
+                        f". {EPILOG}"),
         help="search perturbed scenarios of a set for a violation (Hypothesis)")
     p.add_argument("--property", default="hmd", metavar="P",
                    help=f"property to falsify (default hmd): {'|'.join(PROPERTIES)}, and "
@@ -74,7 +80,8 @@ def _ids(text: str) -> tuple[int, ...]:
 def _progress(res) -> None:
     best = "-" if res.best is None else f"{res.best.outcome.margins[res.prop]:.3f}"
     end = "\r" if sys.stderr.isatty() else "\n"
-    print(f"fuzz {res.set_name} {res.prop}: {res.examples} examples, best margin {best}, "
+    print(f"fuzz {res.set_name} {res.prop}: {res.examples} examples, "
+          f"{res.shrink_steps} shrink steps, best margin {best}, "
           f"{len(res.counterexamples)} counterexamples, {res.wall_s:.0f} s", end=end,
           file=sys.stderr, flush=True)
 
@@ -120,6 +127,7 @@ def cmd_fuzz(args: argparse.Namespace) -> int:
     summary = {"statement": res.statement(), "set": res.set_name, "property": res.prop,
                "scenarios": None if res.scenarios is None else list(res.scenarios),
                "ranges": res.ranges, "seed": res.seed, "examples": res.examples,
+               "shrink_steps": res.shrink_steps,
                "rounds": res.rounds, "wall_s": round(res.wall_s, 2),
                "best_margin": None if res.best is None else res.best.outcome.margins[res.prop],
                "counterexamples": [f.to_json(res.prop) for f in res.counterexamples],
