@@ -23,6 +23,16 @@ EXIT_DISAGREE = 4
 PROVE_EPILOG = EPILOG.replace("PROVED), 70", "PROVED), 4 the engines disagree, 70")
 
 
+def _add_size(p: argparse.ArgumentParser) -> None:
+    """``--radius`` and ``--aircraft``: judge the protocol on another lattice or fleet size than
+    its model file's (checked against the allowed ranges when the protocol is loaded)."""
+    p.add_argument("--radius", type=int, default=None, metavar="R",
+                   help="lattice radius in rings, 2..4 (default: the model file's, 2)")
+    p.add_argument("--aircraft", type=int, default=None, metavar="N",
+                   help="aircraft per scenario, 2..8; a recovery set has N-1 regulars and an "
+                        "intruder (default: the model file's, 4)")
+
+
 def register(groups: dict) -> None:
     """Add ``simulate collaborative``, ``prove collaborative`` and ``check collaborative``."""
     p = groups["simulate"].add_parser(
@@ -42,6 +52,7 @@ def register(groups: dict) -> None:
                    help="collab_rec: the intruder's phase against cell boundaries")
     p.add_argument("--model", metavar="FILE",
                    help="protocol file (default: models/collaborative.toml)")
+    _add_size(p)
     p.add_argument("--out", metavar="FILE", help="also write the trace as a JSON trace file")
     p.add_argument("--plot", metavar="OUT.png",
                    help="also fly the play continuously, cell to cell, and draw it (Fig. 7 "
@@ -54,6 +65,7 @@ def register(groups: dict) -> None:
         help="exclusivity, termination and legality over every configuration and timing")
     p.add_argument("--model", metavar="FILE",
                    help="protocol file (default: models/collaborative.toml)")
+    _add_size(p)
     p.add_argument("--set", default="collab_u", metavar="NAME",
                    help="collab_u (default) or collab_rec")
     p.add_argument("--engine", choices=("explicit", "z3", "cpsat", "reference", "all"),
@@ -77,6 +89,7 @@ def register(groups: dict) -> None:
              "events and outcome with the kernel's")
     p.add_argument("--model", metavar="FILE",
                    help="protocol file (default: models/collaborative.toml)")
+    _add_size(p)
     p.add_argument("--set", default="collab_u", metavar="NAME",
                    help="collab_u (default) or collab_rec")
     which = p.add_mutually_exclusive_group()
@@ -95,7 +108,7 @@ def register(groups: dict) -> None:
 def _protocol(args: argparse.Namespace):
     from aamverify.collaborative.protocol import load_protocol
 
-    return load_protocol(args.model)
+    return load_protocol(args.model, args.radius, args.aircraft)
 
 
 def _parse_list(text: str, flag: str, kind=float) -> list:

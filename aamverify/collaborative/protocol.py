@@ -8,6 +8,7 @@ naming the file, the key, the value and what is allowed.
 
 from __future__ import annotations
 
+import dataclasses
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -16,7 +17,14 @@ import numpy as np
 
 from aamverify.collaborative.vocabulary import TimingView
 from aamverify.errors import InputError
-from aamverify.model import Model, _build, _rule, default_models_dir, load_model
+from aamverify.model import (
+    Model,
+    _build,
+    _check_cross_fields,
+    _rule,
+    default_models_dir,
+    load_model,
+)
 
 DEFAULT_PROTOCOL = "collaborative.toml"
 PRIORITY_RULES = ("by-id", "order")
@@ -24,6 +32,11 @@ CANDIDATE_RULES = ("neighbours", "within-2")
 RELEASE_RULES = ("on-exit", "early")
 OFFSET_FAMILIES = ("synchronous", "weak-orders")
 INTRUDER_PHASES = ("interleaved", "aligned")
+#: The sizes a Collaborative protocol is judged on: lattice radius (rings) and aircraft per
+#: scenario, inclusive ranges (the model file's ``[airspace] radius`` and ``[aircraft] count``,
+#: or the ``--radius`` / ``--aircraft`` overrides).
+RADII = (2, 4)
+AIRCRAFT = (2, 8)
 
 
 @dataclass(frozen=True)
@@ -55,6 +68,14 @@ class Timing:
     intruder_phases: tuple[str, ...] = _rule("phases", choices=INTRUDER_PHASES, min_length=1,
                                        distinct=True)
 
+    def q_for(self, n: int) -> int:
+        """Ticks per cell time for ``n`` aircraft: the file's ``ticks_per_cell``, raised to
+        ``n`` under the weak-orders family, whose representatives play the ranks 0..n-1 as
+        ticks and are sound only while every rank stays below one cell time (``timing.py``)."""
+        if self.uniform_offsets == "weak-orders":
+            return max(self.ticks_per_cell, n)
+        return self.ticks_per_cell
+
 
 @dataclass(frozen=True)
 class Protocol:
@@ -69,7 +90,7 @@ class Protocol:
     ticks: TimingView = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "ticks", TimingView(self.timing.ticks_per_cell,
+        object.__setattr__(self, "ticks", TimingView(self.timing.q_for(self.model.aircraft.count),
                                                      self.rules.horizon_cells,
                                                      self.rules.release == "early"))
 
@@ -96,8 +117,40 @@ def default_protocol_path() -> Path:
     return default_models_dir() / DEFAULT_PROTOCOL
 
 
-def load_protocol(path: str | Path | None = None) -> Protocol:
-    """Load and validate a protocol file (default ``models/collaborative.toml``)."""
+def resized(model: Model, radius: int | None = None, aircraft: int | None = None) -> Model:
+    """``model`` on a lattice of ``radius`` rings with ``aircraft`` per scenario (None keeps
+    the file's value); the excursion disc scales with the radius (its margin beyond the outer
+    centroids stays the same fraction). One error naming the allowed range otherwise."""
+    for flag, value, (lo, hi), what in (("--radius", radius, RADII, "rings"),
+                                        ("--aircraft", aircraft, AIRCRAFT, "aircraft")):
+        if value is not None and not lo <= value <= hi:
+            raise InputError(f"{flag} {value}: allowed {lo}..{hi} ({what} of a Collaborative "
+                             "proof)")
+    a, c = model.airspace, model.aircraft
+    if radius is not None and radius != a.radius:
+        a = dataclasses.replace(a, radius=radius,
+                                excursion_factor=a.excursion_factor * radius / a.radius)
+    if aircraft is not None:
+        c = dataclasses.replace(c, count=aircraft)
+    out = dataclasses.replace(model, airspace=a, aircraft=c)
+    _check_cross_fields(out, model.source)
+    return out
+
+
+def _check_size(model: Model, src: str) -> None:
+    """The model's size must be one a Collaborative proof handles (``RADII``, ``AIRCRAFT``)."""
+    for where, value, (lo, hi), what in (
+            ("[airspace] radius", model.airspace.radius, RADII, "rings"),
+            ("[aircraft] count", model.aircraft.count, AIRCRAFT, "aircraft")):
+        if not lo <= value <= hi:
+            raise InputError(f"{src}: model {model.source}: {where} = {value}: allowed "
+                             f"{lo}..{hi} ({what} of a Collaborative proof)")
+
+
+def load_protocol(path: str | Path | None = None, radius: int | None = None,
+                  aircraft: int | None = None) -> Protocol:
+    """Load and validate a protocol file (default ``models/collaborative.toml``), optionally on
+    another lattice radius or fleet size than its model file's (``--radius``, ``--aircraft``)."""
     file = default_protocol_path() if path is None else Path(path)
     src = str(file)
     try:
@@ -123,7 +176,8 @@ def load_protocol(path: str | Path | None = None) -> Protocol:
     if not isinstance(data["model"], str):
         raise InputError(f"{src}: model = {data['model']!r} must be the path of a model file "
                          "(relative to this file)")
-    model = load_model(file.parent / data["model"])
+    model = resized(load_model(file.parent / data["model"]), radius, aircraft)
+    _check_size(model, src)
     rules = _build(Rules, data["protocol"], ("protocol",), src)
     timing = _build(Timing, data["timing"], ("timing",), src)
     n = model.aircraft.count
@@ -134,9 +188,6 @@ def load_protocol(path: str | Path | None = None) -> Protocol:
     elif rules.order is not None:
         raise InputError(f"{src}: [protocol] order is set but priority = {rules.priority!r}: "
                          "allowed only with priority = \"order\"")
-    if timing.uniform_offsets == "weak-orders" and timing.ticks_per_cell < n:
-        raise InputError(f"{src}: [timing] ticks_per_cell = {timing.ticks_per_cell}: the "
-                         f"weak-orders family of {n} aircraft needs >= {n} ticks per cell")
     if timing.ticks_per_cell < 2 and "interleaved" in timing.intruder_phases:
         raise InputError(f"{src}: [timing] ticks_per_cell = {timing.ticks_per_cell}: the "
                          "interleaved intruder phase needs >= 2 ticks per cell")

@@ -77,7 +77,9 @@ class Trace:
             "format": FORMAT,
             "protocol": {"file": self.protocol.source, "name": self.protocol.name,
                          "rules": _plain(self.protocol.rules.__dict__),
-                         "timing": _plain(self.protocol.timing.__dict__)},
+                         "timing": _plain(self.protocol.timing.__dict__),
+                         "radius": self.protocol.model.airspace.radius,
+                         "aircraft": self.protocol.model.aircraft.count},
             "set": self.set_name, "scenario": self.scenario_id, "timing": self.timing,
             "ticks_per_cell": q, "tick_s": round(tick_s, 6),
             "aircraft": [{"id": f"V{i}", "origin": int(inst.origin[i]),
@@ -214,7 +216,9 @@ def load_trace(path: str | Path) -> tuple[Trace, dict]:
     proto = data.get("protocol")
     if not isinstance(proto, dict) or not isinstance(proto.get("file"), str):
         raise InputError(f"{src}: protocol: allowed an object naming the protocol file")
-    protocol = load_protocol(proto["file"])
+    size = {k: _int(proto[k], f"{src}: protocol {k}", 1, 64) for k in ("radius", "aircraft")
+            if k in proto}  # absent in traces written before sizes were variable
+    protocol = load_protocol(proto["file"], **size)
     if _plain(protocol.rules.__dict__) != proto.get("rules"):
         raise InputError(f"{src}: the protocol file {proto['file']} has changed since the "
                          "trace was written: its rules differ")
