@@ -4,6 +4,7 @@ protocol file.
 
     python benchmarks/prove_collaborative_induction.py [--runs N] [--engines z3,cpsat]
         [--files collaborative-safe.toml,collaborative.toml] [--props exclusivity,legality,no-stuck]
+        [--radius 2,3] [--aircraft 2,3,4,5,6] [--time-limit S]
 
 ``no-stuck`` runs with the sets' mission cells (the outer ring) and takes minutes per run.
 
@@ -14,13 +15,18 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import itertools
 import os
 import statistics
+import time
 
 from aamverify.collaborative.protocol import load_protocol
 from aamverify.model import default_models_dir
 
-OUTER = tuple(range(7, 19))  # both sets' origin and destination cells
+
+def outer(radius: int) -> tuple[int, ...]:
+    """Both sets' origin and destination cells: the outer ring."""
+    return tuple(range(3 * radius * (radius - 1) + 1, 3 * radius * (radius + 1) + 1))
 
 
 def main() -> None:
@@ -29,6 +35,9 @@ def main() -> None:
     ap.add_argument("--engines", default="z3,cpsat")
     ap.add_argument("--files", default="collaborative-safe.toml,collaborative.toml")
     ap.add_argument("--props", default="exclusivity,legality")
+    ap.add_argument("--radius", default="2", help="lattice radii, comma-separated")
+    ap.add_argument("--aircraft", default="4", help="fleet sizes, comma-separated")
+    ap.add_argument("--time-limit", type=float, default=1800.0, help="per run, seconds")
     args = ap.parse_args()
     print(f"induction benchmark on {os.cpu_count()} cores; load average "
           f"{os.getloadavg()[0]:.2f}")
@@ -38,17 +47,25 @@ def main() -> None:
         except ImportError as exc:
             print(f"{engine}: not available ({exc})")
             continue
-        for name in args.files.split(","):
-            protocol = load_protocol(default_models_dir() / name)
+        for name, radius, n in itertools.product(args.files.split(","),
+                                                 map(int, args.radius.split(",")),
+                                                 map(int, args.aircraft.split(","))):
+            protocol = load_protocol(default_models_dir() / name, radius, n)
             for prop in args.props.split(","):
-                kw = {"origins": OUTER, "dests": OUTER} if prop == "no-stuck" else {}
-                runs = [mod.prove_step(protocol, prop, 4, 1800.0, **kw)
-                        for _ in range(args.runs)]
+                cells = outer(radius)
+                kw = {"origins": cells, "dests": cells} if prop == "no-stuck" else {}
+                runs, cpus = [], []
+                for _ in range(args.runs):
+                    cpu = time.process_time()
+                    runs.append(mod.prove_step(protocol, prop, n, args.time_limit, **kw))
+                    cpus.append(time.process_time() - cpu)
                 walls = [r.wall_s for r in runs]
                 verdicts = sorted({str(r.verdict) for r in runs})
-                print(f"{engine:6} {name:26} {prop:12} {'/'.join(verdicts):8} median "
-                      f"{statistics.median(walls):6.1f} s  (runs: "
-                      + ", ".join(f"{w:.1f}" for w in walls) + ")", flush=True)
+                print(f"{engine:6} {name:26} R={radius} N={n} {prop:12} {'/'.join(verdicts):8} "
+                      f"median {statistics.median(walls):6.1f} s wall, "
+                      f"{statistics.median(cpus):6.1f} s CPU (runs: "
+                      + ", ".join(f"{w:.1f}" for w in walls) + f"; load "
+                      f"{os.getloadavg()[0]:.1f})", flush=True)
 
 
 if __name__ == "__main__":

@@ -80,6 +80,14 @@ def register(groups: dict) -> None:
                    help="where counterexample traces are written (default ./counterexamples)")
     p.add_argument("--workers", type=positive_int, default=None, metavar="K",
                    help="worker processes of the reference engine (default: every core)")
+    p.add_argument("--max-plays", type=positive_int, default=None, metavar="P",
+                   help="a set of more plays than this is searched, not played in full: a "
+                        "random sample of about P plays and --examples Hypothesis-drawn plays, "
+                        "UNKNOWN unless a counterexample is found (default 30,000,000)")
+    p.add_argument("--seed", type=int, default=0, metavar="S",
+                   help="seed of the bounded search's sample and draws")
+    p.add_argument("--examples", type=int, default=300, metavar="E",
+                   help="Hypothesis-drawn plays of the bounded search (0: none)")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.set_defaults(func=cmd_prove)
 
@@ -219,9 +227,14 @@ def cmd_prove(args: argparse.Namespace) -> int:
     protocol = _protocol(args)
     if not args.time_limit > 0:
         raise InputError(f"--time-limit {args.time_limit}: allowed > 0 seconds")
+    from aamverify.collaborative.bounded_fallback import MAX_PLAYS
+
     engines = ENGINES if args.engine == "all" else (args.engine,)
+    if args.examples < 0:
+        raise InputError(f"--examples {args.examples}: allowed >= 0 Hypothesis-drawn plays")
     report = prove(protocol, args.set, engines, args.priorities, args.time_limit, args.out_dir,
-                   workers=workers_of(args),
+                   workers=workers_of(args), max_plays=args.max_plays or MAX_PLAYS,
+                   seed=args.seed, examples=args.examples,
                    reference_bar=lambda total: progress_bar(total, "play",
                                                             f"reference interpreter {args.set}"))
     s = report.summary()
@@ -238,8 +251,17 @@ def _print_prove(s: dict) -> None:
     c = s["coverage"]
     print(f"prove collaborative --set {s['set']} ({s['protocol']}: {s['protocol_file']}): "
           f"{s['verdict']}")
-    print(f"  covers      {c['configurations']:,} configurations x {c['timings']} timings x "
-          f"{c['priority_orders']} priority order(s) = {c['plays']:,} plays; {c['horizon']}")
+    size = (f"R = {c['radius']} ({3 * c['radius'] * (c['radius'] + 1) + 1} cells), "
+            f"{c['aircraft']} aircraft, {c['ticks_per_cell']} ticks per cell time")
+    if c["whole_set"]:
+        print(f"  covers      {c['configurations']:,} configurations x {c['timings']} timings x "
+              f"{c['priority_orders']} priority order(s) = {c['plays']:,} plays; {size}; "
+              f"{c['horizon']}")
+    else:
+        print(f"  covers      by induction only: the whole set of {c['set_configurations']:,} "
+              f"configurations x {c['timings']:,} timings x {c['priority_orders']} priority "
+              f"order(s); {size}; {c['horizon']}")
+        print(f"  searches    {c['bounded_search']}")
     print(f"  timing      {c['timing_family']}")
     print(f"  rule        {s['rule']}")
     for prop, v in s["properties"].items():

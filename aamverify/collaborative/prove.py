@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from aamverify.collaborative.bounded_fallback import MAX_PLAYS, Search, demote, timed_search
 from aamverify.collaborative.configs import Configs, Play, build
 from aamverify.collaborative.explicit.engine import (
     KIND_CODES,
@@ -58,6 +59,8 @@ class CollaborativeReport:
     exploration: Exploration | None
     counterexamples: dict[str, list[Play]] = field(default_factory=dict)
     exported: dict[str, list[str]] = field(default_factory=dict)
+    #: the bounded search that stood in for enumeration (a set too large to play in full)
+    search: Search | None = None
 
     @property
     def ruling(self) -> Ruling:
@@ -92,7 +95,16 @@ class CollaborativeReport:
             "set": self.configs.set_name, "verdict": str(self.verdict),
             "engines_agree": self.agree, "undecided_by": self.undecided(),
             "coverage": {**self.configs.coverage(),
-                         "horizon": f"H = {h} cell times ({self.protocol.ticks.h} ticks)"},
+                         "horizon": f"H = {h} cell times ({self.protocol.ticks.h} ticks)",
+                         "radius": self.protocol.model.airspace.radius,
+                         "aircraft": self.protocol.model.aircraft.count,
+                         "ticks_per_cell": self.protocol.ticks.q,
+                         "whole_set": self.search is None,
+                         **({} if self.search is None else
+                            {"set_configurations": self.search.total,
+                             "bounded_search": self.search.describe(self.configs),
+                             "hypothesis_plays": self.search.drawn,
+                             "sample_seed": self.search.seed})},
             "rule": "every part of every property decided by at least two independent "
                     "engines, none contradicting; a part only one engine decides is UNKNOWN",
             "properties": {p: {"statement": STATEMENTS[p], "verdict": str(ruling.properties[p]),
@@ -134,14 +146,17 @@ def termination_parts(induction: dict[str, InductionResult], termination: Verdic
 
 def symbolic_engine(solver: str, protocol: Protocol, configs: Configs,
                     time_limit_s: float = 600.0, progress: Callable[[int], None] | None = None,
-                    no_stuck: bool = False) -> EngineResult:
+                    no_stuck: bool = False, search: Search | None = None) -> EngineResult:
     """One solver's ("z3" or "cpsat") answer over a set: exclusivity and legality (and with
     ``no_stuck`` the deadlock part of termination, minutes) by induction where the step is
     inductive and the set's initial states are in W; every property the induction did not
-    prove by bounded search to H, in the time left of ``time_limit_s``."""
+    prove by bounded search to H (per timing row), in the time left of ``time_limit_s``.
+    With ``search`` (``configs`` a sample of a larger set) the inductions still cover the whole
+    set and the bounded search's PROVED over the sample is UNKNOWN."""
     start = time.perf_counter()
     induction = by_induction(solver, protocol, configs, time_limit_s,
-                             ("exclusivity", "legality") + (("no-stuck",) if no_stuck else ()))
+                             ("exclusivity", "legality") + (("no-stuck",) if no_stuck else ()),
+                             whole_family=search is not None)
     inductive = {p for p, r in induction.items() if r.verdict == Verdict.PROVED}
     search = importlib.import_module(BOUNDED[solver]).check(
         protocol, configs, time_limit_s - (time.perf_counter() - start), progress,
@@ -152,8 +167,12 @@ def symbolic_engine(solver: str, protocol: Protocol, configs: Configs,
     detail = "; ".join([f"{p}: {r.detail}" for p, r in induction.items()]
                        + ([search.detail] if search.detail else []))
     queries = search.queries + sum(r.queries for r in induction.values())
-    return EngineResult(solver, verdicts, witnesses, queries, time.perf_counter() - start,
-                        detail, termination_parts(induction, verdicts["termination"]))
+    result = EngineResult(solver, verdicts, witnesses, queries, time.perf_counter() - start,
+                          detail, termination_parts(induction, verdicts["termination"]))
+    if search is None:
+        return result
+    return demote(result, search, configs, frozenset(
+        [*inductive, *(["no-stuck"] if "no-stuck" in inductive else [])]))
 
 
 def scenario_id(configs: Configs, index: int, ids: np.ndarray | None) -> int:
@@ -187,11 +206,20 @@ def smallest_counterexamples(protocol: Protocol, configs: Configs, ex: Explorati
 def prove(protocol: Protocol, set_name: str, engines: tuple[str, ...] = ("explicit",),
           priorities: str = "file", time_limit_s: float = 600.0,
           out_dir: str | Path | None = None, ids: np.ndarray | None = None,
-          progress=None, workers: int = 1, reference_bar=None) -> CollaborativeReport:
+          progress=None, workers: int = 1, reference_bar=None, max_plays: int = MAX_PLAYS,
+          seed: int = 0, examples: int = 300) -> CollaborativeReport:
     """Decide exclusivity, termination and legality of ``set_name`` with ``engines``.
 
+    A whole set (``ids`` None) of more than ``max_plays`` plays is searched instead of played
+    in full (:mod:`.bounded_fallback`: a sample drawn with ``seed`` and ``examples``
+    Hypothesis-drawn plays); only the inductions can then prove anything.
     ``reference_bar(total)``, if given, is a context manager whose ``update(k)`` the reference
     engine calls as plays finish (a progress bar)."""
+    search = None
+    if ids is None:
+        search = timed_search(protocol, set_name, priorities, max_plays, seed, examples)
+        if search is not None:
+            ids = search.sample
     configs = build(protocol, set_name, priorities, ids)
     results: list[EngineResult] = []
     ex = None
@@ -206,9 +234,11 @@ def prove(protocol: Protocol, set_name: str, engines: tuple[str, ...] = ("explic
                     res = reference_engine(protocol, configs, workers, bar.update)
         elif engine in BOUNDED:
             res = symbolic_engine(engine, protocol, configs, time_limit_s, progress,
-                                  no_stuck=ids is None)
+                                  no_stuck=ids is None or search is not None, search=search)
         else:
             raise InputError(f"engine {engine!r}: allowed {', '.join(ENGINES)}")
+        if search is not None and engine not in BOUNDED:  # symbolic ones demote themselves
+            res = demote(res, search, configs)
         results.append(res)
     counterexamples: dict[str, list[Play]] = {}
     exported: dict[str, list[str]] = {}
@@ -225,7 +255,8 @@ def prove(protocol: Protocol, set_name: str, engines: tuple[str, ...] = ("explic
         if plays:
             counterexamples[prop] = plays
     if "reference" not in engines and counterexamples:
-        results.append(replay_counterexamples(protocol, configs, counterexamples))
+        replayed = replay_counterexamples(protocol, configs, counterexamples)
+        results.append(replayed if search is None else demote(replayed, search, configs))
     for prop, plays in counterexamples.items():
         if out_dir is not None:
             folder = Path(out_dir)
@@ -236,7 +267,8 @@ def prove(protocol: Protocol, set_name: str, engines: tuple[str, ...] = ("explic
                                  f"{trace.scenario_id}-t{play.timing}-p{play.priority}.json")
                 write_trace(trace, path)
                 exported.setdefault(prop, []).append(str(path))
-    return CollaborativeReport(protocol, configs, tuple(results), ex, counterexamples, exported)
+    return CollaborativeReport(protocol, configs, tuple(results), ex, counterexamples, exported,
+                               search)
 
 
 def _play_of_witness(configs: Configs, witness: dict) -> Play:

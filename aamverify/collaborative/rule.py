@@ -57,7 +57,8 @@ class PartVerdict:
         who = ", ".join(self.decided_by) or "no engine"
         if self.verdict != Verdict.UNKNOWN:
             return f"decided by {who}"
-        return (f"decided by {who} only; at least {MIN_ENGINES} needed; missing "
+        return (f"decided by {who}{' only' if self.decided_by else ''}; at least "
+                f"{MIN_ENGINES} needed; missing "
                 f"{', '.join(self.missing) or 'a second engine'}")
 
 

@@ -7,13 +7,15 @@ boundaries ``o_i + kT``. Two reservations of length ``T`` starting at ``o_i + aT
 when ``a = b`` and ``o_i = o_j``. So the protocol sees the offsets only through their *weak
 order* (which are equal, which smaller): every real offset vector in ``[0, T)^n`` behaves like
 the integer vector of its ranks, and the 75 weak orders of four offsets (ordered set
-partitions) cover all of them. ``tests/test_collaborative.py`` checks this on random real
-offsets.
+partitions) cover all of them. The representative plays the ranks ``0..m-1`` as ticks, which is
+sound only while every rank stays below one cell time ``Q``: so ``Q`` is at least the number of
+aircraft (``Timing.q_for``; 4 ticks for up to four aircraft, ``n`` beyond).
+``tests/test_collaborative.py`` and ``tests/test_collaborative_sizes.py`` (2..8 aircraft) check
+this on random real offsets.
 """
 
 from __future__ import annotations
 
-import itertools
 import math
 from functools import cache
 
@@ -22,13 +24,30 @@ import numpy as np
 
 @cache
 def weak_orders(n: int) -> tuple[tuple[int, ...], ...]:
-    """Every weak order of ``n`` offsets as the rank of each (ranks 0..m-1, all used)."""
-    out = []
-    for ranks in itertools.product(range(n), repeat=n):
-        used = set(ranks)
-        if used == set(range(len(used))):
-            out.append(ranks)
-    return tuple(sorted(out))
+    """Every weak order of ``n`` offsets as the rank of each (ranks 0..m-1, all used), in
+    lexicographic order (the Fubini numbers: 75 for four aircraft, 545,835 for eight)."""
+    return tuple(map(tuple, weak_order_array(n).tolist()))
+
+
+@cache
+def weak_order_array(n: int) -> np.ndarray:
+    """:func:`weak_orders` as an ``(W, n)`` array, built by adding the last offset to each
+    weak order of the first ``n - 1``: tied with one of their ``m`` ranks, or a new rank
+    between (ranks at and above it move up); each weak order arises exactly once."""
+    if n < 1:
+        return np.zeros((1, 0), dtype=np.int64)
+    rows = np.zeros((1, 1), dtype=np.int64)
+    for k in range(2, n + 1):
+        m = rows.max(axis=1) + 1
+        parts = []
+        for r in range(k):
+            tie = rows[m > r]
+            parts.append(np.column_stack([tie, np.full(len(tie), r)]))
+            new = rows[m >= r]
+            parts.append(np.column_stack([new + (new >= r), np.full(len(new), r)]))
+        rows = np.concatenate(parts)
+    order = np.lexsort(rows.T[::-1])
+    return np.ascontiguousarray(rows[order])
 
 
 def uniform_offsets(family: str, n: int) -> tuple[tuple[int, ...], ...]:

@@ -20,7 +20,7 @@ from aamverify.errors import InputError
 from aamverify.verdict import Verdict
 
 __all__ = ["PROVABLE", "InductionResult", "by_induction", "check_property_name",
-           "depart_violations", "init_violations"]
+           "depart_violations", "family_init_violations", "init_violations"]
 
 #: What the inductions prove: exclusivity, legality and termination's no-stuck part.
 PROVABLE = ("exclusivity", "legality", "no-stuck")
@@ -75,6 +75,25 @@ def init_violations(configs: Configs, radius: int) -> list[str]:
     return out
 
 
+def family_init_violations(configs: Configs, radius: int) -> list[str]:
+    """:func:`init_violations` for every configuration of ``configs``' family, not only its
+    rows (a sampled set): the families are built with distinct regular origins on the outer
+    ring and an intruder origin none of the regulars' (``scenarios.py``), so what is left to
+    check is that the outer ring lies in the airspace and that every aircraft has an entry
+    attempt in every timing row (all rows of the family are kept in a sample)."""
+    from aamverify.scenarios import RecoveryFamily, UniformFamily
+
+    out = []
+    fam = configs.family
+    if not isinstance(fam, UniformFamily | RecoveryFamily):
+        return ["not a uniform or recovery family"]
+    if not tables(radius).inside[list(fam.lattice.outer_cells)].all():
+        out.append("an origin lies outside the airspace")
+    if (configs.attempts[:, :, 0] < 0).any():
+        out.append("an aircraft has no entry attempt")
+    return out
+
+
 def depart_violations(configs: Configs, q: int) -> list[str]:
     """Why the set's initial states are not in W-depart (the no-stuck proof's extra part):
     the regulars depart within one cell time (``q`` ticks) of each other, and not after the
@@ -92,15 +111,19 @@ def depart_violations(configs: Configs, q: int) -> list[str]:
 
 
 def by_induction(engine: str, protocol: Protocol, configs: Configs, time_limit_s: float,
-                 props: tuple[str, ...] = ("exclusivity", "legality")
-                 ) -> dict[str, InductionResult]:
+                 props: tuple[str, ...] = ("exclusivity", "legality"),
+                 whole_family: bool = False) -> dict[str, InductionResult]:
     """The induction verdicts of ``engine`` ("z3" or "cpsat") for a set: the inductive step of
     each of ``props`` the engine encodes, valid for the set only when its initial states are
-    in W (checked here). ``no-stuck`` costs minutes; the others seconds."""
+    in W (checked here). ``no-stuck`` costs minutes; the others seconds. With
+    ``whole_family`` (``configs`` a sample of a set too large to list) ``Init ⇒ W`` is checked
+    over the whole family and W-mission allows the whole outer ring, so a proof still covers
+    the set."""
     start = time.perf_counter()
     mod = importlib.import_module(f"aamverify.collaborative.induction.{engine}_step")
     n = configs.missions.shape[1]
-    bad = init_violations(configs, protocol.model.airspace.radius)
+    radius = protocol.model.airspace.radius
+    bad = (family_init_violations if whole_family else init_violations)(configs, radius)
     out = {}
     for p in (p for p in props if p in mod.PROPS):
         why = bad + (depart_violations(configs, protocol.ticks.q)
@@ -112,9 +135,13 @@ def by_induction(engine: str, protocol: Protocol, configs: Configs, time_limit_s
                                      else "time limit reached", None)
         elif p == "no-stuck":
             cells = configs.missions
-            out[p] = mod.prove_step(protocol, p, n, left,
-                                    origins=tuple(sorted(set(cells[:, :, 0].ravel().tolist()))),
-                                    dests=tuple(sorted(set(cells[:, :, 1].ravel().tolist()))))
+            if whole_family:
+                ring = tuple(sorted(int(c) for c in configs.family.lattice.outer_cells))
+                origins, dests = ring, ring
+            else:
+                origins = tuple(sorted(set(cells[:, :, 0].ravel().tolist())))
+                dests = tuple(sorted(set(cells[:, :, 1].ravel().tolist())))
+            out[p] = mod.prove_step(protocol, p, n, left, origins=origins, dests=dests)
         else:
             out[p] = mod.prove_step(protocol, p, n, left)
     return out
