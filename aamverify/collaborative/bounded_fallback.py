@@ -58,7 +58,7 @@ class Search:
                 f"{len(self.sample):,} of its {self.total:,} configurations x {c['timings']:,} "
                 f"timings x {c['priority_orders']:,} priority order(s) = {c['plays']:,} plays, "
                 f"and {self.drawn:,} Hypothesis-drawn plays (real offsets, random priority "
-                f"orders){found}")
+                f"orders; shrinking included){found}")
 
 
 def set_plays(protocol: Protocol, set_name: str, priorities: str) -> tuple[int, int, int]:
