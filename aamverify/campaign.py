@@ -18,7 +18,7 @@ from collections.abc import Callable, Generator, Sequence
 from contextlib import closing
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
@@ -45,6 +45,7 @@ __all__ = [
     "fly_rec_scenario",
     "REC_COLUMNS",
     "daa_setup",
+    "dask_map",
     "daa_rec_setup",
     "campaign_manifest",
     "metrics_row",
@@ -318,6 +319,8 @@ def metrics_row(scenario_id: int, scenario, m: ScenarioMetrics) -> tuple:
     return tuple(row)
 
 
+_R = TypeVar("_R")
+
 # --- the worker pool -------------------------------------------------------------------------
 
 _SETUP: CampaignSetup | None = None
@@ -382,6 +385,16 @@ def iter_dask(setup: CampaignSetup, ids: Sequence[int], scheduler: Any,
               batch: int = 256) -> Batches:
     """``(rows, cpu seconds)`` per task of ``batch`` ids on a Dask distributed cluster (the
     scheduler at ``scheduler``, or a ``distributed.Client``), as tasks finish."""
+    batches = [list(map(int, ids[k:k + batch])) for k in range(0, len(ids), batch)]
+    yield from dask_map(run_batch, setup, batches, scheduler)
+
+
+def dask_map(task: Callable[[Any, Any], _R], shared: Any, items: Sequence[Any],
+             scheduler: Any) -> Generator[_R, None, None]:
+    """``task(shared, item)`` for every item, one Dask task each on the cluster whose
+    scheduler is at ``scheduler`` (or a ``distributed.Client``), yielded as tasks finish.
+    ``shared`` is sent to every worker once; every worker must run this code version. The
+    one executor of campaigns and of the collaborative engines' batched work."""
     try:
         from distributed import Client, as_completed
     except ImportError:
@@ -399,9 +412,8 @@ def iter_dask(setup: CampaignSetup, ids: Sequence[int], scheduler: Any,
         from aamverify.campaign_store import code_version
 
         check_worker_versions(client.run(code_version), code_version())
-        remote = client.scatter(setup, broadcast=True)
-        batches = [list(map(int, ids[k:k + batch])) for k in range(0, len(ids), batch)]
-        futures = [client.submit(run_batch, remote, b, pure=False) for b in batches]
+        remote = client.scatter(shared, broadcast=True)
+        futures = [client.submit(task, remote, item, pure=False) for item in items]
         for fut in as_completed(futures):
             yield fut.result()
             fut.release()

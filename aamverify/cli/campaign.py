@@ -12,6 +12,8 @@ from aamverify.cli.common import (
     EXIT_OK,
     Termination,
     add_common,
+    add_executor,
+    check_executor,
     load_model_arg,
     print_json,
     progress_bar,
@@ -57,12 +59,7 @@ def register(groups: dict) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of --sample (default 0)")
     p.add_argument("--workers", type=_workers, default=None, metavar="K",
                    help="worker processes of the local executor (default: all cores)")
-    p.add_argument("--executor", choices=("local", "dask"), default="local",
-                   help="local forked workers (default) or a Dask distributed cluster")
-    p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="--executor dask: the scheduler's address (e.g. tcp://host:8786)")
-    p.add_argument("--batch", type=_limit, default=None, metavar="N",
-                   help="scenarios per task (default 32 local, 256 dask)")
+    add_executor(p, "scenarios per task (default 32 local, 256 dask)")
     p.add_argument("--checkpoint-s", type=float, default=10.0, metavar="S",
                    help="commit finished rows to disk at least every S seconds (default 10)")
     p.add_argument("--resume", action="store_true",
@@ -139,10 +136,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.aircraft is not None and args.aircraft != model.aircraft.count:
         raise InputError(f"--aircraft {args.aircraft}: allowed {model.aircraft.count} (the "
                          "model file's count)")
-    if args.executor == "dask" and not args.scheduler:
-        raise InputError("--executor dask needs --scheduler ADDRESS (e.g. tcp://host:8786)")
-    if args.scheduler and args.executor != "dask":
-        raise InputError("--scheduler: allowed only with --executor dask")
+    check_executor(args)
     if not args.checkpoint_s > 0:
         raise InputError(f"--checkpoint-s {args.checkpoint_s}: allowed > 0 seconds")
     setup = campaign_setup(model, args.set, args.dthr_nmi, args.protocol)

@@ -10,6 +10,8 @@ from aamverify.cli.common import (
     EPILOG,
     EXIT_OK,
     VERDICT_EXIT,
+    add_executor,
+    check_executor,
     check_writable,
     positive_int,
     print_json,
@@ -88,6 +90,8 @@ def register(groups: dict) -> None:
                    help="seed of the bounded search's sample and draws")
     p.add_argument("--examples", type=int, default=300, metavar="E",
                    help="Hypothesis-drawn plays of the bounded search (0: none)")
+    add_executor(p, "--executor dask: configurations per explicit-engine task (default "
+                    "20,000); the bounded searches run one timing row or property per task")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.set_defaults(func=cmd_prove)
 
@@ -228,13 +232,17 @@ def cmd_prove(args: argparse.Namespace) -> int:
     if not args.time_limit > 0:
         raise InputError(f"--time-limit {args.time_limit}: allowed > 0 seconds")
     from aamverify.collaborative.bounded_fallback import MAX_PLAYS
+    from aamverify.collaborative.scale_out import Executor
 
     engines = ENGINES if args.engine == "all" else (args.engine,)
     if args.examples < 0:
         raise InputError(f"--examples {args.examples}: allowed >= 0 Hypothesis-drawn plays")
+    check_executor(args)
+    executor = Executor(args.executor, args.scheduler,
+                        **({"batch": args.batch} if args.batch else {}))
     report = prove(protocol, args.set, engines, args.priorities, args.time_limit, args.out_dir,
                    workers=workers_of(args), max_plays=args.max_plays or MAX_PLAYS,
-                   seed=args.seed, examples=args.examples,
+                   seed=args.seed, examples=args.examples, executor=executor,
                    reference_bar=lambda total: progress_bar(total, "play",
                                                             f"reference interpreter {args.set}"))
     s = report.summary()
@@ -263,6 +271,8 @@ def _print_prove(s: dict) -> None:
               f"order(s); {size}; {c['horizon']}")
         print(f"  searches    {c['bounded_search']}")
     print(f"  timing      {c['timing_family']}")
+    if s["executor"] != "local":
+        print(f"  executor    {s['executor']} (batched tasks)")
     print(f"  rule        {s['rule']}")
     for prop, v in s["properties"].items():
         by = ", ".join(f"{e} {x}" for e, x in v["by_engine"].items())

@@ -92,6 +92,24 @@ def workers_of(args: argparse.Namespace) -> int:
     return args.workers or os.cpu_count() or 1
 
 
+def add_executor(p: argparse.ArgumentParser, batch_help: str) -> None:
+    """``--executor``, ``--scheduler`` and ``--batch``: where batched work runs (one Dask
+    executor for campaigns and proofs)."""
+    p.add_argument("--executor", choices=("local", "dask"), default="local",
+                   help="local (default) or a Dask distributed cluster")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="--executor dask: the scheduler's address (e.g. tcp://host:8786)")
+    p.add_argument("--batch", type=positive_int, default=None, metavar="N", help=batch_help)
+
+
+def check_executor(args: argparse.Namespace) -> None:
+    """One clear error for ``--executor`` and ``--scheduler`` given apart."""
+    if args.executor == "dask" and not args.scheduler:
+        raise InputError("--executor dask needs --scheduler ADDRESS (e.g. tcp://host:8786)")
+    if args.scheduler and args.executor != "dask":
+        raise InputError("--scheduler: allowed only with --executor dask")
+
+
 def progress_bar(total: int, unit: str, desc: str, initial: int = 0):
     """A progress bar with rate and ETA on stderr, shown only on a terminal; ``initial`` units
     are already done (a resumed run)."""

@@ -26,6 +26,7 @@ import numpy as np
 from aamverify.collaborative.configs import Configs
 from aamverify.collaborative.protocol import Protocol
 from aamverify.collaborative.result import EngineResult
+from aamverify.collaborative.scale_out import LOCAL, Executor
 from aamverify.collaborative.timing import weak_order_array
 from aamverify.collaborative.vocabulary import PROPERTIES, VIOLATIONS
 from aamverify.scenarios import RecoveryFamily, UniformFamily, family_of
@@ -88,12 +89,22 @@ def plan(protocol: Protocol, set_name: str, priorities: str, max_plays: int = MA
     return ids
 
 
-def drawn_violations(protocol: Protocol, set_name: str, examples: int, seed: int = 0
-                     ) -> tuple[int, tuple[int, ...]]:
+def drawn_violations(protocol: Protocol, set_name: str, examples: int, seed: int = 0,
+                     executor: Executor = LOCAL) -> tuple[int, tuple[int, ...]]:
     """Hypothesis draws ``examples`` plays of the set — a configuration id, each regular's real
     departure offset in ``[0, T)`` (ties drawn too), a priority order, the intruder's phase —
     and plays them with the kernel; returns the plays drawn and the configuration ids of the
-    violations found, one per property, each shrunk by Hypothesis."""
+    violations found, one per property, each shrunk by Hypothesis. One search per property
+    (one task each on a Dask ``executor``), each seeded from ``seed`` and its index."""
+    per = max(1, examples // len(PROPERTIES))
+    out = sorted(executor.map(_draw_for, (protocol, set_name, per, seed),
+                              range(len(PROPERTIES))))
+    found = [sid for _, _, sid in out if sid is not None]
+    return sum(d for _, d, _ in out), tuple(dict.fromkeys(found))
+
+
+def _draw_for(shared: tuple[Protocol, str, int, int], k: int) -> tuple[int, int, int | None]:
+    """``(k, plays drawn, violating configuration id or None)`` of property ``k``'s search."""
     from hypothesis import HealthCheck, find, settings
     from hypothesis import strategies as st
     from hypothesis.errors import NoSuchExample
@@ -102,6 +113,7 @@ def drawn_violations(protocol: Protocol, set_name: str, examples: int, seed: int
     from aamverify.collaborative.explicit.engine import play
     from aamverify.collaborative.explicit.instance import one_configuration
 
+    protocol, set_name, per, seed = shared
     family = family_of(protocol.model, set_name)
     n = family.n_aircraft
     recovery = isinstance(family, RecoveryFamily)
@@ -125,19 +137,16 @@ def drawn_violations(protocol: Protocol, set_name: str, examples: int, seed: int
         _, inst = one_configuration(protocol, set_name, sid, offs, order, phase)
         return play(protocol, inst)[0]
 
-    found: list[int] = []
-    per = max(1, examples // len(PROPERTIES))
-    for k, prop in enumerate(PROPERTIES):
-        kinds = {sem.EVENT_NAMES.index(v) for v, p in VIOLATIONS.items() if p == prop}
-        try:
-            case = find(plays(), lambda c, kinds=kinds: status(c) in kinds,
-                        settings=settings(max_examples=per, database=None, deadline=None,
-                                          suppress_health_check=list(HealthCheck)),
-                        random=random.Random(seed * 31 + k))
-        except NoSuchExample:
-            continue
-        found.append(int(case[0]))
-    return drawn[0], tuple(dict.fromkeys(found))
+    prop = PROPERTIES[k]
+    kinds = {sem.EVENT_NAMES.index(v) for v, p in VIOLATIONS.items() if p == prop}
+    try:
+        case = find(plays(), lambda c: status(c) in kinds,
+                    settings=settings(max_examples=per, database=None, deadline=None,
+                                      suppress_health_check=list(HealthCheck)),
+                    random=random.Random(seed * 31 + k))
+    except NoSuchExample:
+        return k, drawn[0], None
+    return k, drawn[0], int(case[0])
 
 
 def demote(result: EngineResult, search: Search, configs: Configs,
@@ -157,13 +166,14 @@ def demote(result: EngineResult, search: Search, configs: Configs,
 
 
 def timed_search(protocol: Protocol, set_name: str, priorities: str, max_plays: int,
-                 seed: int, examples: int) -> Search | None:
+                 seed: int, examples: int, executor: Executor = LOCAL) -> Search | None:
     """The search plan of a set (None when it is small enough to play in full)."""
     start = time.perf_counter()
     ids = plan(protocol, set_name, priorities, max_plays, seed)
     if ids is None:
         return None
-    drawn, found = drawn_violations(protocol, set_name, examples, seed) if examples else (0, ())
+    drawn, found = (drawn_violations(protocol, set_name, examples, seed, executor) if examples
+                    else (0, ()))
     if found:
         ids = np.unique(np.concatenate([ids, np.array(found, dtype=np.int64)]))
     count = set_plays(protocol, set_name, priorities)[0]

@@ -14,7 +14,6 @@ even when the reference did not run over the whole set.
 
 from __future__ import annotations
 
-import importlib
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -37,6 +36,7 @@ from aamverify.collaborative.protocol import Protocol
 from aamverify.collaborative.reference.engine import reference_engine, replay_counterexamples
 from aamverify.collaborative.result import EngineResult
 from aamverify.collaborative.rule import Ruling, rule
+from aamverify.collaborative.scale_out import LOCAL, Executor, bounded_check
 from aamverify.collaborative.vocabulary import PART_STATEMENTS, PARTS, PROPERTIES, STATEMENTS
 from aamverify.errors import InputError
 from aamverify.verdict import Verdict
@@ -61,6 +61,8 @@ class CollaborativeReport:
     exported: dict[str, list[str]] = field(default_factory=dict)
     #: the bounded search that stood in for enumeration (a set too large to play in full)
     search: Search | None = None
+    #: where the batched work ran: "local", or "dask ADDRESS"
+    executor: str = "local"
 
     @property
     def ruling(self) -> Ruling:
@@ -94,6 +96,7 @@ class CollaborativeReport:
             "protocol": self.protocol.name, "protocol_file": self.protocol.source,
             "set": self.configs.set_name, "verdict": str(self.verdict),
             "engines_agree": self.agree, "undecided_by": self.undecided(),
+            "executor": self.executor,
             "coverage": {**self.configs.coverage(),
                          "horizon": f"H = {h} cell times ({self.protocol.ticks.h} ticks)",
                          "radius": self.protocol.model.airspace.radius,
@@ -146,27 +149,29 @@ def termination_parts(induction: dict[str, InductionResult], termination: Verdic
 
 def symbolic_engine(solver: str, protocol: Protocol, configs: Configs,
                     time_limit_s: float = 600.0, progress: Callable[[int], None] | None = None,
-                    no_stuck: bool = False, search: Search | None = None) -> EngineResult:
+                    no_stuck: bool = False, search: Search | None = None,
+                    executor: Executor = LOCAL) -> EngineResult:
     """One solver's ("z3" or "cpsat") answer over a set: exclusivity and legality (and with
     ``no_stuck`` the deadlock part of termination, minutes) by induction where the step is
     inductive and the set's initial states are in W; every property the induction did not
     prove by bounded search to H (per timing row), in the time left of ``time_limit_s``.
     With ``search`` (``configs`` a sample of a larger set) the inductions still cover the whole
-    set and the bounded search's PROVED over the sample is UNKNOWN."""
+    set and the bounded search's PROVED over the sample is UNKNOWN. On a Dask ``executor`` the
+    bounded search runs one timing row per task."""
     start = time.perf_counter()
     induction = by_induction(solver, protocol, configs, time_limit_s,
                              ("exclusivity", "legality") + (("no-stuck",) if no_stuck else ()),
                              whole_family=search is not None)
     inductive = {p for p, r in induction.items() if r.verdict == Verdict.PROVED}
-    search = importlib.import_module(BOUNDED[solver]).check(
-        protocol, configs, time_limit_s - (time.perf_counter() - start), progress,
-        skip=inductive)
-    verdicts = {p: Verdict.PROVED if p in inductive else search.verdicts[p]
+    bounded = bounded_check(BOUNDED[solver], protocol, configs,
+                            time_limit_s - (time.perf_counter() - start), progress, inductive,
+                            executor)
+    verdicts = {p: Verdict.PROVED if p in inductive else bounded.verdicts[p]
                 for p in PROPERTIES}
-    witnesses = {p: search.witnesses.get(p) for p in PROPERTIES}
+    witnesses = {p: bounded.witnesses.get(p) for p in PROPERTIES}
     detail = "; ".join([f"{p}: {r.detail}" for p, r in induction.items()]
-                       + ([search.detail] if search.detail else []))
-    queries = search.queries + sum(r.queries for r in induction.values())
+                       + ([bounded.detail] if bounded.detail else []))
+    queries = bounded.queries + sum(r.queries for r in induction.values())
     result = EngineResult(solver, verdicts, witnesses, queries, time.perf_counter() - start,
                           detail, termination_parts(induction, verdicts["termination"]))
     if search is None:
@@ -207,17 +212,21 @@ def prove(protocol: Protocol, set_name: str, engines: tuple[str, ...] = ("explic
           priorities: str = "file", time_limit_s: float = 600.0,
           out_dir: str | Path | None = None, ids: np.ndarray | None = None,
           progress=None, workers: int = 1, reference_bar=None, max_plays: int = MAX_PLAYS,
-          seed: int = 0, examples: int = 300) -> CollaborativeReport:
+          seed: int = 0, examples: int = 300, executor: Executor = LOCAL
+          ) -> CollaborativeReport:
     """Decide exclusivity, termination and legality of ``set_name`` with ``engines``.
 
     A whole set (``ids`` None) of more than ``max_plays`` plays is searched instead of played
     in full (:mod:`.bounded_fallback`: a sample drawn with ``seed`` and ``examples``
-    Hypothesis-drawn plays); only the inductions can then prove anything.
+    Hypothesis-drawn plays); only the inductions can then prove anything. ``executor`` runs the
+    explicit engine's plays, the symbolic bounded searches and the draws here or on the
+    campaigns' Dask cluster (:mod:`.scale_out`), with the same verdicts.
     ``reference_bar(total)``, if given, is a context manager whose ``update(k)`` the reference
     engine calls as plays finish (a progress bar)."""
     search = None
     if ids is None:
-        search = timed_search(protocol, set_name, priorities, max_plays, seed, examples)
+        search = timed_search(protocol, set_name, priorities, max_plays, seed, examples,
+                              executor)
         if search is not None:
             ids = search.sample
     configs = build(protocol, set_name, priorities, ids)
@@ -225,7 +234,7 @@ def prove(protocol: Protocol, set_name: str, engines: tuple[str, ...] = ("explic
     ex = None
     for engine in engines:
         if engine == "explicit":
-            res, ex = explicit_engine(protocol, configs)
+            res, ex = explicit_engine(protocol, configs, executor.explore)
         elif engine == "reference":
             if reference_bar is None:
                 res = reference_engine(protocol, configs, workers)
@@ -234,7 +243,8 @@ def prove(protocol: Protocol, set_name: str, engines: tuple[str, ...] = ("explic
                     res = reference_engine(protocol, configs, workers, bar.update)
         elif engine in BOUNDED:
             res = symbolic_engine(engine, protocol, configs, time_limit_s, progress,
-                                  no_stuck=ids is None or search is not None, search=search)
+                                  no_stuck=ids is None or search is not None, search=search,
+                                  executor=executor)
         else:
             raise InputError(f"engine {engine!r}: allowed {', '.join(ENGINES)}")
         if search is not None and engine not in BOUNDED:  # symbolic ones demote themselves
@@ -267,8 +277,9 @@ def prove(protocol: Protocol, set_name: str, engines: tuple[str, ...] = ("explic
                                  f"{trace.scenario_id}-t{play.timing}-p{play.priority}.json")
                 write_trace(trace, path)
                 exported.setdefault(prop, []).append(str(path))
+    where = f"dask {executor.scheduler}" if executor.distributed else "local"
     return CollaborativeReport(protocol, configs, tuple(results), ex, counterexamples, exported,
-                               search)
+                               search, where)
 
 
 def _play_of_witness(configs: Configs, witness: dict) -> Play:

@@ -9,6 +9,7 @@ start; no symmetry or caching argument is involved.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
 
@@ -141,12 +142,16 @@ def _bearings(protocol: Protocol) -> np.ndarray:
     return _bearing_table(protocol.model.airspace.radius, protocol.rules.candidates)
 
 
-def explicit_engine(protocol: Protocol, configs: Configs) -> tuple[EngineResult, Exploration]:
-    """Every play of ``configs`` by the kernel: a verdict per property and per part of
-    termination, the first violating play of each property as its witness."""
+def explicit_engine(protocol: Protocol, configs: Configs,
+                    explore_with: Callable[[Protocol, Configs], Exploration] | None = None
+                    ) -> tuple[EngineResult, Exploration]:
+    """Every play of ``configs`` by the kernel (here, or by ``explore_with``, e.g. batched on
+    a cluster): a verdict per property and per part of termination, the first violating play
+    of each property as its witness."""
     start = time.perf_counter()
-    ex = explore(protocol, configs.missions, configs.attempts, configs.is_intruder,
-                 configs.ranks, configs.plans)
+    ex = (explore_with(protocol, configs) if explore_with is not None else
+          explore(protocol, configs.missions, configs.attempts, configs.is_intruder,
+                  configs.ranks, configs.plans))
     verdicts: dict[str, Verdict] = {}
     witnesses: dict[str, dict | None] = {}
     for prop in PROPERTIES:
