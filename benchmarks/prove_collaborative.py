@@ -45,7 +45,8 @@ def main() -> None:
     protocol = load_protocol(args.model)
     run = _engine(args.engine)
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python "
-          f"{platform.python_version()}; protocol {protocol.name} ({args.model})")
+          f"{platform.python_version()}; protocol {protocol.name} ({args.model}); load average "
+          f"{os.getloadavg()[0]:.2f}")
     for set_name in args.sets.split(","):
         t0 = time.perf_counter()
         cfg = configs.build(protocol, set_name)
@@ -55,17 +56,20 @@ def main() -> None:
 
             explore(protocol, cfg.missions[:10], cfg.attempts, cfg.is_intruder, cfg.ranks,
                     None if cfg.plans is None else cfg.plans[:10])
-        times, verdict = [], None
+        times, cpus, verdict = [], [], None
         for _ in range(args.repeats):
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             res = run(protocol, cfg)
             times.append(time.perf_counter() - t)
+            cpus.append(time.process_time() - c)
             verdict = res.verdict
         cov = cfg.coverage()
         print(f"{args.engine:8} {set_name:10} {cov['plays']:>10,} plays "
               f"({cov['configurations']:,} configurations x {cov['timings']} timings): "
               f"median {statistics.median(times):7.1f} s over {len(times)} runs "
-              f"({', '.join(f'{x:.1f}' for x in times)}); set-up {setup:.1f} s; {verdict}")
+              f"({', '.join(f'{x:.1f}' for x in times)}), CPU {statistics.median(cpus):.1f} s (all "
+              f"threads); set-up {setup:.1f} s; {verdict}; load "
+              f"{os.getloadavg()[0]:.2f}")
 
 
 if __name__ == "__main__":
