@@ -10,6 +10,8 @@ from aamverify.cli.common import (
     EPILOG,
     EXIT_OK,
     VERDICT_EXIT,
+    add_executor,
+    check_executor,
     check_writable,
     positive_int,
     print_json,
@@ -21,6 +23,16 @@ from aamverify.errors import InputError
 
 EXIT_DISAGREE = 4
 PROVE_EPILOG = EPILOG.replace("PROVED), 70", "PROVED), 4 the engines disagree, 70")
+
+
+def _add_size(p: argparse.ArgumentParser) -> None:
+    """``--radius`` and ``--aircraft``: judge the protocol on another lattice or fleet size than
+    its model file's (checked against the allowed ranges when the protocol is loaded)."""
+    p.add_argument("--radius", type=int, default=None, metavar="R",
+                   help="lattice radius in rings, 2..4 (default: the model file's, 2)")
+    p.add_argument("--aircraft", type=int, default=None, metavar="N",
+                   help="aircraft per scenario, 2..8; a recovery set has N-1 regulars and an "
+                        "intruder (default: the model file's, 4)")
 
 
 def register(groups: dict) -> None:
@@ -42,6 +54,7 @@ def register(groups: dict) -> None:
                    help="collab_rec: the intruder's phase against cell boundaries")
     p.add_argument("--model", metavar="FILE",
                    help="protocol file (default: models/collaborative.toml)")
+    _add_size(p)
     p.add_argument("--out", metavar="FILE", help="also write the trace as a JSON trace file")
     p.add_argument("--plot", metavar="OUT.png",
                    help="also fly the play continuously, cell to cell, and draw it (Fig. 7 "
@@ -54,6 +67,7 @@ def register(groups: dict) -> None:
         help="exclusivity, termination and legality over every configuration and timing")
     p.add_argument("--model", metavar="FILE",
                    help="protocol file (default: models/collaborative.toml)")
+    _add_size(p)
     p.add_argument("--set", default="collab_u", metavar="NAME",
                    help="collab_u (default) or collab_rec")
     p.add_argument("--engine", choices=("explicit", "z3", "cpsat", "reference", "all"),
@@ -68,6 +82,16 @@ def register(groups: dict) -> None:
                    help="where counterexample traces are written (default ./counterexamples)")
     p.add_argument("--workers", type=positive_int, default=None, metavar="K",
                    help="worker processes of the reference engine (default: every core)")
+    p.add_argument("--max-plays", type=positive_int, default=None, metavar="P",
+                   help="a set of more plays than this is searched, not played in full: a "
+                        "random sample of about P plays and --examples Hypothesis-drawn plays, "
+                        "UNKNOWN unless a counterexample is found (default 30,000,000)")
+    p.add_argument("--seed", type=int, default=0, metavar="S",
+                   help="seed of the bounded search's sample and draws")
+    p.add_argument("--examples", type=int, default=300, metavar="E",
+                   help="Hypothesis-drawn plays of the bounded search (0: none)")
+    add_executor(p, "--executor dask: configurations per explicit-engine task (default "
+                    "20,000); the bounded searches run one timing row or property per task")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.set_defaults(func=cmd_prove)
 
@@ -77,6 +101,7 @@ def register(groups: dict) -> None:
              "events and outcome with the kernel's")
     p.add_argument("--model", metavar="FILE",
                    help="protocol file (default: models/collaborative.toml)")
+    _add_size(p)
     p.add_argument("--set", default="collab_u", metavar="NAME",
                    help="collab_u (default) or collab_rec")
     which = p.add_mutually_exclusive_group()
@@ -95,7 +120,7 @@ def register(groups: dict) -> None:
 def _protocol(args: argparse.Namespace):
     from aamverify.collaborative.protocol import load_protocol
 
-    return load_protocol(args.model)
+    return load_protocol(args.model, args.radius, args.aircraft)
 
 
 def _parse_list(text: str, flag: str, kind=float) -> list:
@@ -206,9 +231,18 @@ def cmd_prove(args: argparse.Namespace) -> int:
     protocol = _protocol(args)
     if not args.time_limit > 0:
         raise InputError(f"--time-limit {args.time_limit}: allowed > 0 seconds")
+    from aamverify.collaborative.bounded_fallback import MAX_PLAYS
+    from aamverify.collaborative.scale_out import Executor
+
     engines = ENGINES if args.engine == "all" else (args.engine,)
+    if args.examples < 0:
+        raise InputError(f"--examples {args.examples}: allowed >= 0 Hypothesis-drawn plays")
+    check_executor(args)
+    executor = Executor(args.executor, args.scheduler,
+                        **({"batch": args.batch} if args.batch else {}))
     report = prove(protocol, args.set, engines, args.priorities, args.time_limit, args.out_dir,
-                   workers=workers_of(args),
+                   workers=workers_of(args), max_plays=args.max_plays or MAX_PLAYS,
+                   seed=args.seed, examples=args.examples, executor=executor,
                    reference_bar=lambda total: progress_bar(total, "play",
                                                             f"reference interpreter {args.set}"))
     s = report.summary()
@@ -225,9 +259,20 @@ def _print_prove(s: dict) -> None:
     c = s["coverage"]
     print(f"prove collaborative --set {s['set']} ({s['protocol']}: {s['protocol_file']}): "
           f"{s['verdict']}")
-    print(f"  covers      {c['configurations']:,} configurations x {c['timings']} timings x "
-          f"{c['priority_orders']} priority order(s) = {c['plays']:,} plays; {c['horizon']}")
+    size = (f"R = {c['radius']} ({3 * c['radius'] * (c['radius'] + 1) + 1} cells), "
+            f"{c['aircraft']} aircraft, {c['ticks_per_cell']} ticks per cell time")
+    if c["whole_set"]:
+        print(f"  covers      {c['configurations']:,} configurations x {c['timings']} timings x "
+              f"{c['priority_orders']} priority order(s) = {c['plays']:,} plays; {size}; "
+              f"{c['horizon']}")
+    else:
+        print(f"  covers      by induction only: the whole set of {c['set_configurations']:,} "
+              f"configurations x {c['timings']:,} timings x {c['priority_orders']} priority "
+              f"order(s); {size}; {c['horizon']}")
+        print(f"  searches    {c['bounded_search']}")
     print(f"  timing      {c['timing_family']}")
+    if s["executor"] != "local":
+        print(f"  executor    {s['executor']} (batched tasks)")
     print(f"  rule        {s['rule']}")
     for prop, v in s["properties"].items():
         by = ", ".join(f"{e} {x}" for e, x in v["by_engine"].items())
