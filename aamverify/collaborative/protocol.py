@@ -24,6 +24,7 @@ CANDIDATE_RULES = ("neighbours", "within-2")
 RELEASE_RULES = ("on-exit", "early")
 OFFSET_FAMILIES = ("synchronous", "weak-orders")
 INTRUDER_PHASES = ("interleaved", "aligned")
+GUARD_RULES = ("off", "leader", "higher")
 
 
 @dataclass(frozen=True)
@@ -44,6 +45,9 @@ class Rules:
     horizon_cells: int = _rule("cell times", ge=1, le=200)
     order: tuple[int, ...] | None = _rule("aircraft ids, highest priority first", ge=0, le=7,
                                     distinct=True, optional=True)
+    #: R10, the progress variant's leader guard (``docs/protocols/collaborative.md``): "off"
+    #: (the default; the faithful and safe files), "leader" or "higher".
+    leader_guard: str = field(default="off", metadata={"unit": "rule", "choices": GUARD_RULES})
 
 
 @dataclass(frozen=True)
@@ -88,8 +92,11 @@ class Protocol:
         return ranks
 
     def to_json(self) -> dict:
+        rules = dict(self.rules.__dict__)
+        if rules["leader_guard"] == "off":
+            del rules["leader_guard"]  # the files without R10 print as before it existed
         return {"name": self.name, "source": self.source,
-                "rules": self.rules.__dict__, "timing": self.timing.__dict__}
+                "rules": rules, "timing": self.timing.__dict__}
 
 
 def default_protocol_path() -> Path:

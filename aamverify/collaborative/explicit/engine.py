@@ -29,6 +29,9 @@ __all__ = ["KIND_CODES", "MAX_EVENTS", "Exploration", "explicit_engine", "explor
 
 MAX_EVENTS = 512
 
+#: ``[protocol] leader_guard`` (the progress variant's R10) as the kernel's ``P_GUARD`` code.
+GUARD_CODES = {"off": 0, "leader": 1, "higher": 2}
+
 
 def kind_codes(kinds: tuple[str, ...]) -> tuple[int, ...]:
     """The kernel's status codes of violation ``kinds`` (the vocabulary's names)."""
@@ -54,6 +57,7 @@ def params(protocol: Protocol) -> np.ndarray:
     p[sem.P_HOVER] = int(r.may_hover)
     p[sem.P_WAITS] = int(r.intruder_waits)
     p[sem.P_RESCUE] = int(r.rescue)
+    p[sem.P_GUARD] = GUARD_CODES[r.leader_guard]
     return p
 
 

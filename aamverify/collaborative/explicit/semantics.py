@@ -50,7 +50,9 @@ EVENT_NAMES = EVENTS
 
 # Parameter vector layout.
 P_Q, P_H, P_PREEMPT, P_NOTIFY, P_EDGE, P_EARLY, P_LEAVE, P_HOVER, P_WAITS, P_RESCUE = range(10)
-N_PARAMS = 10
+# The progress variant's leader guard (0 off; 1 the leader's; 2 every higher-priority aircraft's).
+P_GUARD = 10
+N_PARAMS = 11
 
 # Phases of an aircraft (the vocabulary's).
 _NOT_APPEARED, _FLYING, _ARRIVED = WAITING, FLYING, ARRIVED
@@ -65,6 +67,73 @@ def _turn(heading: float, track: float) -> float:
 @numba.njit(cache=True, nogil=True)
 def _overlap(a0: int, a1: int, b0: int, b1: int) -> bool:
     return a0 < b1 and b0 < a1
+
+
+@numba.njit(cache=True, nogil=True)
+def _holds_for(j, y, r0, r1, cur, pend, cur_t, phase, origin, next_try, is_intruder, q, early):
+    """Whether aircraft ``j`` holds cell ``y`` over an interval overlapping ``[r0, r1)``."""
+    if phase[j] == _NOT_APPEARED:
+        return (is_intruder[j] == 0 and origin[j] == y
+                and _overlap(r0, r1, next_try[j], next_try[j] + q - early))
+    if cur[j] == y and _overlap(r0, r1, cur_t[j], cur_t[j] + q - early):
+        return True
+    return (phase[j] == _FLYING and pend[j] == y
+            and _overlap(r0, r1, cur_t[j] + q, cur_t[j] + 2 * q - early))
+
+
+@numba.njit(cache=True, nogil=True)
+def _guarded(i, x, t_req, cur, pend, cur_t, phase, origin, dest, rank, next_try, is_intruder,
+             tb_cand, tb_dist, tb_inside, p):
+    """R10 (progress variant): whether reserving ``x`` for ``[t_req, t_req + Q)`` would take
+    the last free *progress cell* of a higher-priority aircraft ``L`` — a neighbour of
+    ``pend[L]`` closer to ``dest[L]`` — for ``L``'s next request interval ``[r, r + Q)``,
+    ``r = cur_t[L] + 2Q``. ``p[P_GUARD]`` = 1 guards the leader (the highest-priority aircraft
+    in flight) only, 2 every higher-priority aircraft in flight. A guarded candidate ranks
+    after every unguarded one of its mode: a preference, never a block."""
+    q = p[P_Q]
+    early = p[P_EARLY]
+    n = cur.shape[0]
+    lead = -1
+    for j in range(n):
+        if phase[j] == _FLYING and (lead < 0 or rank[j] < rank[lead]):
+            lead = j
+    for g in range(n):
+        if g == i or phase[g] != _FLYING or rank[g] > rank[i] or pend[g] < 0:
+            continue
+        if p[P_GUARD] == 1 and g != lead:
+            continue
+        c = pend[g]
+        if c == dest[g]:
+            continue
+        r = cur_t[g] + 2 * q
+        if not _overlap(t_req, t_req + q, r, r + q):
+            continue
+        is_progress = False
+        others_free = False
+        for k in range(tb_cand.shape[1]):
+            y = tb_cand[c, k]
+            if y < 0 or tb_inside[y] == 0 or tb_dist[y, dest[g]] >= tb_dist[c, dest[g]]:
+                continue
+            if y == x:
+                is_progress = True
+                continue
+            free = True
+            for j in range(n):
+                if j == i or j == g:
+                    continue
+                if _holds_for(j, y, r, r + q, cur, pend, cur_t, phase, origin, next_try,
+                              is_intruder, q, early):
+                    free = False
+                    break
+                if (phase[j] == _FLYING and cur[j] == y and pend[j] == c
+                        and cur_t[j] + q == r):
+                    free = False  # the swap y -> c at g's crossing c -> y
+                    break
+            if free:
+                others_free = True
+        if is_progress and not others_free:
+            return True
+    return False
 
 
 @numba.njit(cache=True, nogil=True)
@@ -140,6 +209,10 @@ def _decide(i, now, t_req, cur, prev, pend, pend_head, cur_t, phase, origin, des
                 key = tb_dist[x, dest[i]] * 1000.0 + abs(turn) * 2.0 + (1.0 if turn < 0 else 0.0)
                 if x == c:  # a hover ranks after every move that does not lead away
                     key = tb_dist[x, dest[i]] * 1000.0 + 999.0
+            if p[P_GUARD] > 0 and _guarded(i, x, t_req, cur, pend, cur_t, phase, origin, dest,
+                                           rank, next_try, is_intruder, tb_cand, tb_dist,
+                                           tb_inside, p):
+                key += 1e7  # R10: after every candidate of the mode that leaves it a way on
             if key < best_key:
                 best_key = key
                 best = x
