@@ -48,6 +48,8 @@ class Rules:
     #: R10, the progress variant's leader guard (``docs/protocols/collaborative.md``): "off"
     #: (the default; the faithful and safe files), "leader" or "higher".
     leader_guard: str = field(default="off", metadata={"unit": "rule", "choices": GUARD_RULES})
+    #: R11, the progress variant's push with backtracking: off (false) by default.
+    leader_push: bool = field(default=False, metadata={"unit": "flag"})
 
 
 @dataclass(frozen=True)
@@ -93,8 +95,9 @@ class Protocol:
 
     def to_json(self) -> dict:
         rules = dict(self.rules.__dict__)
-        if rules["leader_guard"] == "off":
-            del rules["leader_guard"]  # the files without R10 print as before it existed
+        if rules["leader_guard"] == "off" and not rules["leader_push"]:
+            del rules["leader_guard"]  # the files without R10, R11 print as before they existed
+            del rules["leader_push"]
         return {"name": self.name, "source": self.source,
                 "rules": rules, "timing": self.timing.__dict__}
 

@@ -51,8 +51,9 @@ def leader_failures(log, m, dest, rank, dist):
     to a pre-emption is replaced by the next). Returns ``(in_window, after, first)``: failing
     decisions made while some aircraft has not appeared yet (``in_window``: the departure
     window, where a higher-priority aircraft may still appear and take the lead) and after
-    every aircraft has appeared (``after``), and the log row of the first ``after`` failure's
-    entry (-1 when none).
+    every aircraft has appeared (``after``), the log row of the first ``after`` failure's
+    entry (-1 when none), and the most failures of one aircraft in one tenure as leader
+    (``after`` ones; a tenure lasts from its first decision as leader to its arrival).
     """
     n = dest.shape[0]
     appeared = np.zeros(n, dtype=np.int64)
@@ -62,6 +63,8 @@ def leader_failures(log, m, dest, rank, dist):
     in_window = 0
     after = 0
     first = -1
+    tenure = np.zeros(n, dtype=np.int64)
+    most = 0
     for e in range(min(m, log.shape[0])):
         a = log[e, 1]
         kind = log[e, 2]
@@ -82,18 +85,20 @@ def leader_failures(log, m, dest, rank, dist):
             if log[e, 4] >= 0:
                 if verdict[a] == 2:
                     after += 1
+                    tenure[a] += 1
+                    most = max(most, tenure[a])
                     if first < 0:
                         first = e
                 elif verdict[a] == 1:
                     in_window += 1
             verdict[a] = 0
             cur[a] = log[e, 3]
-    return in_window, after, first
+    return in_window, after, first, most
 
 
 @numba.njit(parallel=True)
 def _explore(cand, heads, dist, inside, bearing, missions, plans, attempts, is_intruder, ranks,
-             p, status, window, after, flight):
+             p, status, window, after, flight, tenure):
     n_s, n = missions.shape[0], missions.shape[1]
     q = p[sem.P_Q]
     for s in numba.prange(n_s):
@@ -108,9 +113,10 @@ def _explore(cand, heads, dist, inside, bearing, missions, plans, attempts, is_i
                 st, m = sem.run(cand, heads, dist, inside, origin, dest, head0, ranks[r],
                                 attempts[w], is_intruder, plans[s], p, log)
                 status[s, w, r] = st
-                a, b, _ = leader_failures(log, m, dest, ranks[r], dist)
+                a, b, _, t = leader_failures(log, m, dest, ranks[r], dist)
                 window[s, w, r] = a
                 after[s, w, r] = b
+                tenure[s, w, r] = t
                 first = np.zeros(n, dtype=np.int64)
                 most = 0
                 for e in range(min(m, MAX_EVENTS)):
@@ -123,14 +129,15 @@ def _explore(cand, heads, dist, inside, bearing, missions, plans, attempts, is_i
 
 @dataclass(frozen=True)
 class RankingCounts:
-    """Per play (configuration, timing, priority): the kernel's status, the leader's entries
-    without progress in and after the departure window, and the longest flight (cell times
-    from appearing to arriving) of any aircraft of the play."""
+    """Per play (configuration, timing, priority): the kernel's status, the leader's decisions
+    without progress in and after the departure window, the longest flight (cell times from
+    appearing to arriving) of any aircraft, and the most failures in one leader tenure."""
 
     status: np.ndarray
     in_window: np.ndarray
     after: np.ndarray
     longest_flight: np.ndarray
+    tenure: np.ndarray
 
     def summary(self) -> dict:
         """Counts of plays and entries where the ranking fails, and the longest flight."""
@@ -141,6 +148,7 @@ class RankingCounts:
                 "leader_entries_failing_after_departures": int(self.after.sum()),
                 "plays_failing_in_departure_window": int((self.in_window > 0).sum()),
                 "leader_entries_failing_in_departure_window": int(self.in_window.sum()),
+                "most_failures_in_one_tenure": int(self.tenure.max()),
                 "longest_flight_cells": int(self.longest_flight[ok].max()) if ok.any() else -1}
 
 
@@ -155,10 +163,11 @@ def explore_ranking(protocol: Protocol, configs: Configs) -> RankingCounts:
     window = np.zeros(shape, dtype=np.int16)
     after = np.zeros(shape, dtype=np.int16)
     flight = np.zeros(shape, dtype=np.int16)
+    tenure = np.zeros(shape, dtype=np.int16)
     _explore(tb.candidates, tb.headings, tb.distance, tb.inside, _bearings(protocol),
              np.ascontiguousarray(configs.missions, dtype=np.int64), np.ascontiguousarray(plans),
              np.ascontiguousarray(configs.attempts, dtype=np.int64),
              configs.is_intruder.astype(np.int64), np.ascontiguousarray(configs.ranks,
                                                                       dtype=np.int64),
-             params(protocol), status, window, after, flight)
-    return RankingCounts(status, window, after, flight)
+             params(protocol), status, window, after, flight, tenure)
+    return RankingCounts(status, window, after, flight, tenure)

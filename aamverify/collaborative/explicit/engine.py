@@ -58,6 +58,7 @@ def params(protocol: Protocol) -> np.ndarray:
     p[sem.P_WAITS] = int(r.intruder_waits)
     p[sem.P_RESCUE] = int(r.rescue)
     p[sem.P_GUARD] = GUARD_CODES[r.leader_guard]
+    p[sem.P_PUSH] = int(r.leader_push)
     return p
 
 

@@ -52,7 +52,9 @@ EVENT_NAMES = EVENTS
 P_Q, P_H, P_PREEMPT, P_NOTIFY, P_EDGE, P_EARLY, P_LEAVE, P_HOVER, P_WAITS, P_RESCUE = range(10)
 # The progress variant's leader guard (0 off; 1 the leader's; 2 every higher-priority aircraft's).
 P_GUARD = 10
-N_PARAMS = 11
+# The progress variant's push with backtracking (R11): 0 off, 1 on.
+P_PUSH = 11
+N_PARAMS = 12
 
 # Phases of an aircraft (the vocabulary's).
 _NOT_APPEARED, _FLYING, _ARRIVED = WAITING, FLYING, ARRIVED
@@ -139,26 +141,33 @@ def _guarded(i, x, t_req, cur, pend, cur_t, phase, origin, dest, rank, next_try,
 @numba.njit(cache=True, nogil=True)
 def _decide(i, now, t_req, cur, prev, pend, pend_head, cur_t, phase, origin, dest, head, rank,
             on_plan, step, plan, next_try, is_intruder, tb_cand, tb_head, tb_dist,
-            tb_inside, p, displaced, locked):
+            tb_inside, p, displaced, locked, force, skip):
     """R4–R6: aircraft ``i`` reserves its next cell for ``[t_req, t_req + Q)``.
 
     Returns the chosen cell or -1 (stuck). Lower-priority aircraft whose reservations it takes
-    are marked in ``displaced`` (R5).
+    are marked in ``displaced`` (R5). ``skip = 0`` is the rule: the preferred candidate of
+    mode 0 (free), else of mode 1 (rescue). The progress variant's push (R11) calls it with
+    ``force`` >= 0 (that cell alone, taking not-yet-started reservations as a rescue does) and,
+    backtracking, with ``skip`` = k > 0: the (k+1)-th candidate of the list mode 0 then mode 1,
+    each in R4's order; -1 when the list is exhausted.
     """
     q = p[P_Q]
     early = p[P_EARLY]
     n = cur.shape[0]
     c = cur[i]
-    best = -1
-    best_key = 1e18
-    best_head = 0.0
     planned = -1
     if on_plan[i] == 1 and step[i] + 1 < plan.shape[1]:
         planned = plan[i, step[i] + 1]
+    slots = tb_cand.shape[1] + 1
+    keys = np.full((2, slots), 1e18)
+    cells = np.full(slots, -1, dtype=np.int64)
+    tracks = np.zeros(slots, dtype=np.float64)
     for mode in range(2):
-        if mode == 1 and (best >= 0 or p[P_RESCUE] == 0):
+        if force >= 0 and mode == 0:
+            continue  # R11: a push may take not-yet-started reservations, as a rescue does
+        if force < 0 and mode == 1 and p[P_RESCUE] == 0:
             break
-        for k in range(tb_cand.shape[1] + 1):
+        for k in range(slots):
             if k < tb_cand.shape[1]:
                 x = tb_cand[c, k]
                 track = tb_head[c, k]
@@ -167,11 +176,14 @@ def _decide(i, now, t_req, cur, prev, pend, pend_head, cur_t, phase, origin, des
                     break
                 x = c
                 track = head[i]
-            if x < 0:
+            if x < 0 or (force >= 0 and x != force):
                 continue
             if tb_inside[x] == 0 and p[P_LEAVE] == 0:
                 continue
+            if mode == 1 and keys[0, k] < 1e18:
+                continue  # admissible in mode 0 already
             blocked = False
+            owner = n  # the highest priority (smallest rank) whose reservation x takes
             for j in range(n):
                 if j == i:
                     continue
@@ -198,6 +210,7 @@ def _decide(i, now, t_req, cur, prev, pend, pend_head, cur_t, phase, origin, des
                             and locked[j] == 0):
                         continue  # R5: pre-emptable (lower, not yet started); taken below
                     if mode == 1 and cur_t[j] + q > now and locked[j] == 0:
+                        owner = min(owner, rank[j])
                         continue  # R6': rescue: any not-yet-started, unlocked reservation
                     blocked = True
             if blocked:
@@ -209,16 +222,40 @@ def _decide(i, now, t_req, cur, prev, pend, pend_head, cur_t, phase, origin, des
                 key = tb_dist[x, dest[i]] * 1000.0 + abs(turn) * 2.0 + (1.0 if turn < 0 else 0.0)
                 if x == c:  # a hover ranks after every move that does not lead away
                     key = tb_dist[x, dest[i]] * 1000.0 + 999.0
-            if p[P_GUARD] > 0 and _guarded(i, x, t_req, cur, pend, cur_t, phase, origin, dest,
-                                           rank, next_try, is_intruder, tb_cand, tb_dist,
-                                           tb_inside, p):
-                key += 1e7  # R10: after every candidate of the mode that leaves it a way on
-            if key < best_key:
-                best_key = key
-                best = x
-                best_head = track
-    if best < 0:
+            if p[P_GUARD] > 0:
+                if _guarded(i, x, t_req, cur, pend, cur_t, phase, origin, dest, rank, next_try,
+                            is_intruder, tb_cand, tb_dist, tb_inside, p):
+                    key += 1e7  # R10: after every candidate of the mode that leaves it a way on
+                if owner < n:
+                    key += 1e5 * (n - owner)  # R10: a rescue displaces the lowest priority
+            keys[mode, k] = key
+            cells[k] = x
+            tracks[k] = track
+    # R4: the order of preference; skip = 0 is the rule (mode 1 only when mode 0 is empty)
+    pick = -1
+    left = skip
+    for mode in range(2):
+        if mode == 1 and skip == 0 and pick >= 0:
+            break
+        used = np.zeros(slots, dtype=np.int64)
+        while True:
+            k = -1
+            for kk in range(slots):
+                if used[kk] == 0 and keys[mode, kk] < 1e18 and (
+                        k < 0 or keys[mode, kk] < keys[mode, k]):
+                    k = kk
+            if k < 0:
+                break
+            used[k] = 1
+            if left == 0:
+                pick = k
+                break
+            left -= 1
+        if pick >= 0:
+            break
+    if pick < 0:
         return -1  # R6: no free candidate: stuck
+    best = cells[pick]
     if best != planned:
         on_plan[i] = 0  # R8: it had to leave its plan, for good
     locked[i] = 1  # R6: one decision per aircraft per negotiation round: rounds terminate
@@ -231,7 +268,7 @@ def _decide(i, now, t_req, cur, prev, pend, pend_head, cur_t, phase, origin, des
         if (hit or swap) and cur_t[j] + q > now and locked[j] == 0:
             displaced[j] = 1
     pend[i] = best
-    pend_head[i] = best_head
+    pend_head[i] = tracks[pick]
     return best
 
 
@@ -333,33 +370,164 @@ def run(tb_cand, tb_head, tb_dist, tb_inside, origin, dest, head0, rank, attempt
             m = _log(log, m, when, i, LATE, cur[i], -1)
             return LATE, m
         # R4-R5: reserve the next cell; then let every displaced aircraft re-negotiate,
-        # highest priority first.
-        got = _decide(i, when, when + q, cur, prev, pend, pend_head, cur_t, phase, origin,
+        # highest priority first (R11: the leader first tries to push its way closer).
+        if p[P_PUSH] == 1 and _is_leader(i, phase, rank):
+            status = _push_round(i, when, cur, prev, pend, pend_head, cur_t, phase, origin,
+                                 dest, head, rank, on_plan, step, plan, next_try, is_intruder,
+                                 tb_cand, tb_head, tb_dist, tb_inside, p, displaced, locked,
+                                 log, m)
+        else:
+            status = _round(i, -1, when, cur, prev, pend, pend_head, cur_t, phase, origin, dest,
+                            head, rank, on_plan, step, plan, next_try, is_intruder, tb_cand,
+                            tb_head, tb_dist, tb_inside, p, displaced, locked, log, m)
+        m = status[1]
+        if status[0] != OK:
+            return status[0], m
+
+
+@numba.njit(cache=True, nogil=True)
+def _is_leader(i, phase, rank):
+    """Whether ``i`` is the leader: the highest-priority aircraft in flight."""
+    for j in range(rank.shape[0]):
+        if j != i and phase[j] == _FLYING and rank[j] < rank[i]:
+            return False
+    return True
+
+
+@numba.njit(cache=True, nogil=True)
+def _round(i, force, when, cur, prev, pend, pend_head, cur_t, phase, origin, dest, head, rank,
+           on_plan, step, plan, next_try, is_intruder, tb_cand, tb_head, tb_dist, tb_inside, p,
+           displaced, locked, log, m):
+    """One negotiation round (R4–R6): ``i`` decides, then every displaced aircraft
+    re-negotiates, highest priority first. Returns ``(status, m)``: ``OK`` or ``STUCK``
+    (logged).
+
+    ``force`` >= 0 is R11's push of the leader onto that cell, searched with backtracking:
+    when a displaced aircraft finds no candidate, the latest decision of the round that has
+    another candidate (mode 0, then mode 1, in R4's order) takes the next one, and the round
+    goes on from there; ``STUCK`` (not logged) when every combination fails.
+    """
+    q = p[P_Q]
+    n = cur.shape[0]
+    search = force >= 0
+    who = np.full(n + 1, -1, dtype=np.int64)
+    skips = np.zeros(n + 1, dtype=np.int64)
+    marks = np.zeros(n + 1, dtype=np.int64)
+    s_pend = np.zeros((n + 1, n), dtype=np.int64)
+    s_head = np.zeros((n + 1, n), dtype=np.float64)
+    s_plan = np.zeros((n + 1, n), dtype=np.int64)
+    s_disp = np.zeros((n + 1, n), dtype=np.int64)
+    s_lock = np.zeros((n + 1, n), dtype=np.int64)
+    d = 0
+    who[0] = i
+    j = i
+    while True:
+        if search:  # the state before decision d, to come back to
+            s_pend[d] = pend
+            s_head[d] = pend_head
+            s_plan[d] = on_plan
+            s_disp[d] = displaced
+            s_lock[d] = locked
+            marks[d] = m
+        t_req = when + q if j == i else cur_t[j] + q
+        got = _decide(j, when, t_req, cur, prev, pend, pend_head, cur_t, phase, origin,
                       dest, head, rank, on_plan, step, plan, next_try, is_intruder,
-                      tb_cand, tb_head, tb_dist, tb_inside, p, displaced, locked)
+                      tb_cand, tb_head, tb_dist, tb_inside, p, displaced, locked,
+                      force if j == i else -1, skips[d])
+        while got < 0 and search:
+            # backtrack: the latest earlier decision with another candidate takes it
+            d -= 1
+            if d < 0:
+                return STUCK, m
+            pend[:] = s_pend[d]
+            pend_head[:] = s_head[d]
+            on_plan[:] = s_plan[d]
+            displaced[:] = s_disp[d]
+            locked[:] = s_lock[d]
+            m = marks[d]
+            j = who[d]
+            skips[d] += 1
+            t_req = when + q if j == i else cur_t[j] + q
+            got = _decide(j, when, t_req, cur, prev, pend, pend_head, cur_t, phase, origin,
+                          dest, head, rank, on_plan, step, plan, next_try, is_intruder,
+                          tb_cand, tb_head, tb_dist, tb_inside, p, displaced, locked,
+                          force if j == i else -1, skips[d])
         if got < 0:
-            m = _log(log, m, when, i, STUCK, cur[i], -1)
+            m = _log(log, m, when, j, STUCK, cur[j], -1)
             return STUCK, m
-        m = _log(log, m, when, i, RESERVE, got, -1)
+        m = _log(log, m, when, j, RESERVE, got, -1)
         while True:
             j = -1
             for a in range(n):
                 if displaced[a] == 1 and (j < 0 or rank[a] < rank[j]):
                     j = a
             if j < 0:
-                break
+                return OK, m
             displaced[j] = 0
             m = _log(log, m, when, j, PREEMPTED, pend[j], i)
-            if p[P_NOTIFY] == 0:
-                continue  # mutant: the displaced aircraft is never told
-            pend[j] = -1
-            got = _decide(j, when, cur_t[j] + q, cur, prev, pend, pend_head, cur_t, phase, origin,
-                          dest, head, rank, on_plan, step, plan, next_try, is_intruder,
-                          tb_cand, tb_head, tb_dist, tb_inside, p, displaced, locked)
-            if got < 0:
-                m = _log(log, m, when, j, STUCK, cur[j], -1)
-                return STUCK, m
-            m = _log(log, m, when, j, RESERVE, got, -1)
+            if p[P_NOTIFY] == 1:
+                break
+            # mutant: the displaced aircraft is never told
+        pend[j] = -1
+        d += 1
+        who[d] = j
+        skips[d] = 0
+
+
+@numba.njit(cache=True, nogil=True)
+def _push_round(i, when, cur, prev, pend, pend_head, cur_t, phase, origin, dest, head, rank,
+                on_plan, step, plan, next_try, is_intruder, tb_cand, tb_head, tb_dist, tb_inside,
+                p, displaced, locked, log, m):
+    """R11 (progress variant): the leader's round, with priority inheritance and backtracking.
+
+    The ordinary round first; if it leaves the leader no closer to its destination, the round
+    is undone and the leader *pushes*: it takes a progress cell (a neighbour closer to its
+    destination, in R4's turn order) held only by not-yet-started reservations, whose owners
+    re-negotiate (with rescue, so the push is inherited down the chain). A push whose round
+    leaves someone stuck is undone (backtracking) and the next progress cell is tried; when
+    none succeeds, the ordinary round is played. Undone rounds leave no event in the log.
+    """
+    c = cur[i]
+    d = tb_dist[c, dest[i]]
+    s_pend = pend.copy()
+    s_head = pend_head.copy()
+    s_plan = on_plan.copy()
+    status = _round(i, -1, when, cur, prev, pend, pend_head, cur_t, phase, origin, dest, head,
+                    rank, on_plan, step, plan, next_try, is_intruder, tb_cand, tb_head, tb_dist,
+                    tb_inside, p, displaced, locked, log, m)
+    if status[0] == OK and tb_dist[pend[i], dest[i]] < d:
+        return status
+    # the progress cells in R4's order (smaller turn, clockwise first)
+    ncand = tb_cand.shape[1]
+    keys = np.full(ncand, 1e18)
+    for k in range(ncand):
+        y = tb_cand[c, k]
+        if y >= 0 and tb_inside[y] == 1 and tb_dist[y, dest[i]] < d:
+            turn = _turn(head[i], tb_head[c, k])
+            keys[k] = abs(turn) * 2.0 + (1.0 if turn < 0 else 0.0)
+    for _ in range(ncand):
+        k = int(np.argmin(keys))
+        if keys[k] >= 1e18:
+            break
+        keys[k] = 1e18
+        pend[:] = s_pend
+        pend_head[:] = s_head
+        on_plan[:] = s_plan
+        displaced[:] = 0
+        locked[:] = 0
+        status = _round(i, tb_cand[c, k], when, cur, prev, pend, pend_head, cur_t, phase, origin,
+                        dest, head, rank, on_plan, step, plan, next_try, is_intruder, tb_cand,
+                        tb_head, tb_dist, tb_inside, p, displaced, locked, log, m)
+        if status[0] == OK:
+            return status
+    pend[:] = s_pend
+    pend_head[:] = s_head
+    on_plan[:] = s_plan
+    displaced[:] = 0
+    locked[:] = 0
+    return _round(i, -1, when, cur, prev, pend, pend_head, cur_t, phase, origin, dest, head,
+                  rank, on_plan, step, plan, next_try, is_intruder, tb_cand, tb_head, tb_dist,
+                  tb_inside, p, displaced, locked, log, m)
 
 
 @numba.njit(cache=True, nogil=True)
