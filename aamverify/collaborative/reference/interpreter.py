@@ -48,6 +48,8 @@ class Rules:
     hover: bool
     waits: bool
     rescue: bool
+    guard: str = "off"  # R10: "off", "leader" or "higher"
+    push: bool = False  # R11
 
 
 def rules_of(protocol: Protocol) -> Rules:
@@ -56,7 +58,8 @@ def rules_of(protocol: Protocol) -> Rules:
     return Rules(q=t.q, h=t.h, e=t.e, radius=protocol.model.airspace.radius,
                  preemption=r.preemption, notify=r.notify_preempted, edges=r.edge_reservations,
                  within2=r.candidates == "within-2", leave=r.may_leave_lattice,
-                 hover=r.may_hover, waits=r.intruder_waits, rescue=r.rescue)
+                 hover=r.may_hover, waits=r.intruder_waits, rescue=r.rescue,
+                 guard=r.leader_guard, push=r.leader_push)
 
 
 @dataclass(frozen=True)
@@ -185,26 +188,71 @@ def play(rules: Rules, setup: Setup) -> Outcome:
         path, k = setup.plan[i], ac[i].step + 1
         return path[k] if ac[i].on_plan and k < len(path) else NONE
 
+    def r4_key(i: int, x: int) -> tuple[int, int, float, int, int]:
+        """R4's order: the planned cell, then distance, turn, clockwise first."""
+        a = ac[i]
+        plan_first = 0 if x == planned(i) else 1
+        if plan_first == 0:
+            return (0, 0, 0.0, 0, x)
+        if x == a.cur:  # a hover has no direction: after every move as close
+            return (1, geo.distance[x][setup.dest[i]], 360.0, 0, x)
+        turn = (geo.bearing[a.cur][x] - a.heading + 180.0) % 360.0 - 180.0
+        turn = round(turn, 6)
+        if turn == -180.0:
+            turn = 180.0
+        return (1, geo.distance[x][setup.dest[i]], abs(turn), 0 if turn >= 0 else 1, x)
+
     def prefer(i: int, options: list[int]) -> int:
         """R4's order among admissible candidates: plan, distance, turn, clockwise first."""
-        p = planned(i)
-        if p in options or len(options) == 1:
-            return p if p in options else options[0]
-        a = ac[i]
+        return min(options, key=lambda x: r4_key(i, x))
 
-        def key(x: int) -> tuple[int, float, int, int]:
-            if x == a.cur:  # a hover has no direction: after every move as close
-                return (geo.distance[x][setup.dest[i]], 360.0, 0, x)
-            turn = (geo.bearing[a.cur][x] - a.heading + 180.0) % 360.0 - 180.0
-            turn = round(turn, 6)
-            if turn == -180.0:
-                turn = 180.0
-            return (geo.distance[x][setup.dest[i]], abs(turn), 0 if turn >= 0 else 1, x)
+    def leader() -> int:
+        """R10, R11: the highest-priority aircraft in flight (-1: none)."""
+        flying = [j for j in range(n) if ac[j].phase == FLYING]
+        return min(flying, key=lambda j: setup.rank[j]) if flying else NONE
 
-        return min(options, key=key)
+    def progress_cells(cell: int, dest: int) -> list[int]:
+        """The neighbours of ``cell`` inside the lattice closer to ``dest``."""
+        return [y for y in range(len(geo.inside)) if geo.inside[y]
+                and geo.distance[cell][y] == 1 and geo.distance[y][dest] < geo.distance[cell][dest]]
 
-    def decide(tau: int, i: int, locked: set[int], displaced: set[int]) -> None:
-        """Step 4 (R4–R6): ``i`` reserves its next cell for ``[t_i + Q, t_i + 2Q)``."""
+    def guarded(i: int, x: int, r: int) -> bool:
+        """R10: reserving ``x`` for ``[r, r + Q)`` would take the last progress cell of a
+        higher-priority aircraft (the leader only, with ``leader_guard = "leader"``)."""
+        top = leader()
+        for g in range(n):
+            b = ac[g]
+            if (g == i or b.phase != FLYING or setup.rank[g] > setup.rank[i] or b.pend == NONE
+                    or b.pend == setup.dest[g] or (rules.guard == "leader" and g != top)):
+                continue
+            rg = b.t + 2 * q
+            if not _overlap(r, r + q, rg, rg + q):
+                continue
+            ys = progress_cells(b.pend, setup.dest[g])
+            if x not in ys:
+                continue
+
+            def held(y: int) -> bool:
+                for j in range(n):
+                    if j in (i, g):
+                        continue
+                    if any(cell == y and _overlap(h0, h1, rg, rg + q)
+                           for cell, h0, h1, _ in holds(j)):
+                        return True
+                    c = ac[j]
+                    if c.phase == FLYING and c.cur == y and c.pend == b.pend and c.t + q == rg:
+                        return True  # the swap y -> pend_g at g's crossing
+                return False
+
+            if all(held(y) for y in ys if y != x):
+                return True
+        return False
+
+    def options_of(tau: int, i: int, locked: set[int], force: int = NONE,
+                   ) -> tuple[list[int], list[int], dict[int, set[int]]]:
+        """Step 4 (R4–R6): ``i``'s admissible candidates for ``[t_i + Q, t_i + 2Q)`` — mode 0
+        and mode 1 (rescue), each in the order of preference (R10, then R4) — and whose
+        reservation each would take. ``force``: R11's push, that cell alone, as a rescue."""
         a = ac[i]
         r = a.t + q
         mode0: list[int] = []
@@ -219,13 +267,16 @@ def play(rules: Rules, setup: Setup) -> Outcome:
             b = ac[j]
             unstarted = b.phase == FLYING and b.t + q > tau and j not in locked
             s0 = unstarted and rules.preemption and setup.rank[j] > setup.rank[i]
-            s1 = unstarted and (s0 or rules.rescue)
+            s1 = unstarted and (s0 or rules.rescue or force != NONE)
             for cell, h0, h1, is_pend in holds(j):
                 if _overlap(h0, h1, r, r + q):
                     users.setdefault(cell, []).append((j, is_pend, s0, s1))
             if rules.edges and b.phase == FLYING and b.pend == a.cur and b.t + q == r:
                 users.setdefault(b.cur, []).append((j, True, s0, s1))  # the swap x -> cur_i
+        owner: dict[int, int] = {}
         for x in geo.candidates[a.cur]:
+            if force != NONE and x != force:
+                continue
             hard0 = hard1 = False
             soft: set[int] = set()
             for j, is_pend, s0, s1 in users.get(x, ()):
@@ -234,21 +285,40 @@ def play(rules: Rules, setup: Setup) -> Outcome:
                 hard1 |= not (is_pend and s1)
                 if is_pend and s1:
                     soft.add(j)
-            if not hard0:
+                    if not s0:  # taken by a rescue: the owner's priority orders it (R10)
+                        owner[x] = min(owner.get(x, n), setup.rank[j])
+            if not hard0 and force == NONE:
                 mode0.append(x)
-            elif rules.rescue and not hard1:
+            elif (rules.rescue or force != NONE) and not hard1:
                 mode1.append(x)
             blockers[x] = soft
-        options = mode0 or mode1
-        if not options:
-            violation(tau, i, "stuck", a.cur)  # R6
-        x = prefer(i, options)
+
+        def order(x: int) -> tuple:
+            if rules.guard == "off":
+                return r4_key(i, x)
+            return (guarded(i, x, r), n - owner.get(x, n), r4_key(i, x))
+
+        return sorted(mode0, key=order), sorted(mode1, key=order), blockers
+
+    def commit(tau: int, i: int, x: int, blockers: dict[int, set[int]], locked: set[int],
+               displaced: set[int]) -> None:
+        """``i`` reserves ``x``: logged, locked, the reservations it takes displaced."""
+        a = ac[i]
         if x != planned(i):
             a.on_plan = False  # R8: it had to leave its plan, for good
         log(tau, i, "reserve", x)
         locked.add(i)
         a.pend = x
         displaced.update(j for j in blockers[x] if j not in locked)
+
+    def decide(tau: int, i: int, locked: set[int], displaced: set[int]) -> None:
+        """Step 4 (R4–R6): ``i`` reserves its next cell: the preferred candidate of mode 0,
+        else of mode 1; none: stuck."""
+        mode0, mode1, blockers = options_of(tau, i, locked)
+        options = mode0 or mode1
+        if not options:
+            violation(tau, i, "stuck", ac[i].cur)  # R6
+        commit(tau, i, options[0], blockers, locked, displaced)
 
     def negotiate(tau: int, i: int) -> None:
         """One round (R5, R6): ``i`` decides, then every displaced aircraft, highest priority
@@ -265,6 +335,67 @@ def play(rules: Rules, setup: Setup) -> Outcome:
                 continue  # not told: keeps its reservation and flies on into the cell
             ac[j].pend = NONE
             decide(tau, j, locked, displaced)
+
+    def snapshot() -> tuple[list[tuple[int, bool]], int]:
+        return [(b.pend, b.on_plan) for b in ac], len(events)
+
+    def restore(state: tuple[list[tuple[int, bool]], int]) -> None:
+        for b, (pend, on_plan) in zip(ac, state[0], strict=True):
+            b.pend, b.on_plan = pend, on_plan
+        del events[state[1]:]
+
+    def pushed(tau: int, i: int, locked: set[int], displaced: set[int]) -> bool:
+        """R11's search: the displaced aircraft re-negotiate, highest priority first, each
+        trying its candidates (mode 0, then mode 1, in order) until the rest of the round
+        succeeds; False (the round's state restored) when no combination does."""
+        if not displaced:
+            return True
+        j = min(displaced, key=lambda k: setup.rank[k])
+        state = snapshot()
+        displaced.discard(j)
+        log(tau, j, "pre-empted", ac[j].pend, i)
+        ac[j].pend = NONE
+        mode0, mode1, blockers = options_of(tau, j, locked)
+        for x in mode0 + mode1:
+            inner = snapshot()
+            lk, dp = set(locked), set(displaced)
+            commit(tau, j, x, blockers, lk, dp)
+            if pushed(tau, i, lk, dp):
+                locked |= lk
+                displaced.clear()
+                return True
+            restore(inner)
+        restore(state)
+        displaced.add(j)
+        return False
+
+    def push_round(tau: int, i: int) -> None:
+        """R11: the leader's round. The ordinary round first; if it is stuck or leaves the
+        leader no closer, it is undone and the leader pushes onto each progress cell in turn
+        (R4's order), as a rescue, the displaced aircraft searching (``pushed``); the first
+        that succeeds is the round, else the ordinary round is played again."""
+        state = snapshot()
+        a = ac[i]
+        cur, d = a.cur, geo.distance[a.cur][setup.dest[i]]
+        try:
+            negotiate(tau, i)
+            if geo.distance[a.pend][setup.dest[i]] < d:
+                return
+        except _Stop as stop:
+            if str(stop) != "stuck":
+                raise
+        restore(state)
+        for y in sorted(progress_cells(cur, setup.dest[i]), key=lambda x: r4_key(i, x)):
+            _, mode1, blockers = options_of(tau, i, set(), force=y)
+            if not mode1:
+                continue
+            locked: set[int] = set()
+            displaced: set[int] = set()
+            commit(tau, i, y, blockers, locked, displaced)
+            if pushed(tau, i, locked, displaced):
+                return
+            restore(state)
+        negotiate(tau, i)
 
     def next_event() -> tuple[int, int] | None:
         """R2: the next (tick, aircraft): earliest tick, then highest priority."""
@@ -320,7 +451,10 @@ def play(rules: Rules, setup: Setup) -> Outcome:
                     continue
             if tau >= deadline[i]:  # R9: in a cell short of its destination at H: late
                 violation(tau, i, "late", a.cur)
-            negotiate(tau, i)
+            if rules.push and leader() == i:
+                push_round(tau, i)  # R11
+            else:
+                negotiate(tau, i)
     except _Stop as stop:
         return Outcome(tuple(events), str(stop))
     return Outcome(tuple(events), "ok")
