@@ -143,9 +143,12 @@ def symbolic_engine(solver: str, protocol: Protocol, configs: Configs,
     induction = by_induction(solver, protocol, configs, time_limit_s,
                              ("exclusivity", "legality") + (("no-stuck",) if no_stuck else ()))
     inductive = {p for p, r in induction.items() if r.verdict == Verdict.PROVED}
-    search = importlib.import_module(BOUNDED[solver]).check(
-        protocol, configs, time_limit_s - (time.perf_counter() - start), progress,
-        skip=inductive)
+    if protocol.rules.leader_guard != "off" or protocol.rules.leader_push:
+        search = _not_encoded(solver, inductive)
+    else:
+        search = importlib.import_module(BOUNDED[solver]).check(
+            protocol, configs, time_limit_s - (time.perf_counter() - start), progress,
+            skip=inductive)
     verdicts = {p: Verdict.PROVED if p in inductive else search.verdicts[p]
                 for p in PROPERTIES}
     witnesses = {p: search.witnesses.get(p) for p in PROPERTIES}
@@ -154,6 +157,16 @@ def symbolic_engine(solver: str, protocol: Protocol, configs: Configs,
     queries = search.queries + sum(r.queries for r in induction.values())
     return EngineResult(solver, verdicts, witnesses, queries, time.perf_counter() - start,
                         detail, termination_parts(induction, verdicts["termination"]))
+
+
+def _not_encoded(solver: str, inductive: set[str]) -> EngineResult:
+    """The bounded search's answer for a progress-variant file: it encodes R4's preference
+    order but not R10's guard or R11's push, so it decides nothing there (UNKNOWN). The
+    inductions cover the file (their step allows any admissible pick)."""
+    props = [p for p in PROPERTIES if p not in inductive]
+    return EngineResult(solver, dict.fromkeys(props, Verdict.UNKNOWN), dict.fromkeys(props),
+                        0, 0.0, "bounded search not run: it does not encode R10 (leader guard) "
+                        "or R11 (push with backtracking)" if props else "")
 
 
 def scenario_id(configs: Configs, index: int, ids: np.ndarray | None) -> int:

@@ -16,7 +16,7 @@ symbolic engines' ranking proof on ``collab_u``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numba
 import numpy as np
@@ -26,8 +26,10 @@ from aamverify.collaborative.explicit import semantics as sem
 from aamverify.collaborative.explicit.engine import MAX_EVENTS, _bearings, params
 from aamverify.collaborative.explicit.instance import tables_of
 from aamverify.collaborative.protocol import Protocol
+from aamverify.collaborative.vocabulary import PHASES
 
-__all__ = ["RankingCounts", "explore_ranking", "leader_failures"]
+__all__ = ["QueryCounts", "RankingCounts", "explore_ranking", "leader_failures", "next_actor",
+           "ranking_crosscheck", "z3_state"]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -171,3 +173,118 @@ def explore_ranking(protocol: Protocol, configs: Configs) -> RankingCounts:
                                                                       dtype=np.int64),
              params(protocol), status, window, after, flight, tenure)
     return RankingCounts(status, window, after, flight, tenure)
+
+
+@dataclass
+class QueryCounts:
+    """The symbolic ranking query against the kernel's plays (:func:`ranking_crosscheck`).
+
+    Over the leader's decisions at its own entries after the departures (every aircraft
+    appeared): ``decisions`` of them and ``failing``, those that leave it no closer (the
+    kernel's verdict); per engine, of the decisions put to it (``checked``: every failing one
+    and a sample of the others), those on which its query says the ranking *may fail*, split
+    by the kernel's verdict. A failing decision the query rules out would contradict the
+    engine (or the kernel). ``displaced_failing``: the leader's re-negotiations, in another
+    aircraft's round, that leave it no closer (outside the query). ``witnesses``: ``(s, w, r,
+    event, leader, cell entered, cell reserved)`` of failing decisions the first engine's
+    query admits."""
+
+    decisions: int = 0
+    failing: int = 0
+    checked: int = 0
+    query_failing: dict = field(default_factory=dict)
+    query_progressing: dict = field(default_factory=dict)
+    missed: dict = field(default_factory=dict)  # failing decisions the query rules out
+    displaced_failing: int = 0
+    witnesses: list = field(default_factory=list)
+
+
+def next_actor(state) -> int:
+    """The aircraft of the next event from a rebuilt state (smallest event time, then rank)."""
+    def key(i):
+        a = state[i]
+        return (a.time + (0 if a.phase == "waiting" else 1_000_000), a.rank)
+    live = [i for i, a in enumerate(state) if a.phase != "arrived"]
+    return min(live, key=key)
+
+
+def z3_state(state) -> list[dict]:
+    """A rebuilt state (times in kernel ticks, Q = 4) as the Z3 encoding's field dicts."""
+    return [{"rank": a.rank, "intr": a.intruder, "origin": a.origin, "dest": a.dest,
+             "ph": PHASES.index(a.phase), "cur": a.cur, "prev": a.prev, "pend": a.pend,
+             "t": a.time if a.phase != "waiting" else 0,
+             "nx": a.time if a.phase == "waiting" else 0, "dep": a.dep} for a in state]
+
+
+def ranking_crosscheck(protocol: Protocol, configs: Configs, engines: tuple[str, ...] = (
+        "z3", "cpsat"), every: int = 20, max_witnesses: int = 5) -> QueryCounts:
+    """Play every play of ``configs`` by the kernel; at each decision of the leader at its own
+    entry after the departures, ask each engine's ranking query (pinned to the state before
+    the event) whether the decision may leave the leader no closer. Every failing decision is
+    asked, and every ``every``-th other one."""
+    from aamverify.collaborative.configs import Play
+    from aamverify.collaborative.explicit.engine import play
+    from aamverify.collaborative.explicit.instance import instance_of
+    from aamverify.collaborative.induction import cpsat_harness, z3_step
+
+    q = protocol.ticks.q
+    if q != z3_step.Q:
+        raise ValueError(f"the kernel's Q = {q}; the Z3 replay expects {z3_step.Q}")
+    cells = configs.missions
+    origins = tuple(sorted(set(cells[:, :, 0].ravel().tolist())))
+    dests = tuple(sorted(set(cells[:, :, 1].ravel().tolist())))
+    n = cells.shape[1]
+    z3_check = z3_step.Replayer(protocol, n, origins, dests) if "z3" in engines else None
+    cp_check = (cpsat_harness.RankingQuery(protocol, n, origins, dests) if "cpsat" in engines
+                else None)
+    checks = [name for name in ("z3", "cpsat") if name in engines]
+    dist = tables_of(protocol).distance
+    out = QueryCounts(query_failing=dict.fromkeys(checks, 0),
+                      query_progressing=dict.fromkeys(checks, 0), missed=dict.fromkeys(checks, 0))
+    seen = 0
+    for s in range(configs.count):
+        for w in range(configs.attempts.shape[0]):
+            for r in range(configs.ranks.shape[0]):
+                inst = instance_of(protocol, configs, Play(s, w, r))
+                status, log = play(protocol, inst)
+                if status != sem.OK:
+                    continue
+                events = cpsat_harness.kernel_states(inst, log, q, q)
+                scaled = (cpsat_harness.kernel_states(inst, log, q, cp_check.scale.q)
+                          if cp_check is not None else [])
+                for k, ev in enumerate(events):
+                    pre, post = ev.pre, ev.post
+                    if any(a.phase == "waiting" for a in pre):
+                        continue
+                    i = next_actor(pre)
+                    flying = [j for j, b in enumerate(pre) if b.phase == "flying"]
+                    lead = min(flying, key=lambda j: pre[j].rank)
+                    if lead != i:
+                        b = post[lead]
+                        if (b.phase == "flying" and b.pend != pre[lead].pend
+                                and dist[b.pend, b.dest] >= dist[b.cur, b.dest]):
+                            out.displaced_failing += 1
+                        continue
+                    a = pre[i]
+                    if a.pend == a.dest:
+                        continue
+                    out.decisions += 1
+                    fail = bool(dist[post[i].pend, a.dest] >= dist[post[i].cur, a.dest])
+                    out.failing += int(fail)
+                    seen += 1
+                    if not fail and seen % every:
+                        continue
+                    out.checked += 1
+                    for name in checks:
+                        got = (z3_check.ranking_fails(z3_state(pre)) if z3_check and name == "z3"
+                               else cp_check is not None and cp_check.fails(scaled[k].pre))
+                        if got and fail:
+                            out.query_failing[name] += 1
+                            if name == checks[0] and len(out.witnesses) < max_witnesses:
+                                out.witnesses.append((s, w, r, k, i, post[i].cur,
+                                                      post[i].pend))
+                        elif got:
+                            out.query_progressing[name] += 1
+                        elif fail:
+                            out.missed[name] += 1
+    return out

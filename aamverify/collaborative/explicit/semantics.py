@@ -121,7 +121,7 @@ def _guarded(i, x, t_req, cur, pend, cur_t, phase, origin, dest, rank, next_try,
                 continue
             free = True
             for j in range(n):
-                if j == i or j == g:
+                if j in (i, g):
                     continue
                 if _holds_for(j, y, r, r + q, cur, pend, cur_t, phase, origin, next_try,
                               is_intruder, q, early):

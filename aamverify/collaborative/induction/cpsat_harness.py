@@ -27,6 +27,7 @@ from aamverify.collaborative.induction.cpsat_step import (
     _step,
     _violations,
     _w_patterns,
+    ranking_fails,
     time_scale,
 )
 from aamverify.collaborative.protocol import Protocol
@@ -44,7 +45,7 @@ from aamverify.collaborative.vocabulary import (
 )
 from aamverify.errors import InputError
 
-__all__ = ["Aircraft", "Checker", "KernelEvent", "kernel_states"]
+__all__ = ["Aircraft", "RankingQuery", "Checker", "KernelEvent", "kernel_states"]
 
 
 @dataclass(frozen=True)
@@ -233,6 +234,26 @@ class Checker:
             if not fx.holds(states, tuple(extra)):
                 return False
         return True
+
+
+class RankingQuery:
+    """The ranking query (:func:`.cpsat_step.ranking_fails`) on concrete states: may the next
+    event from a state be a decision of the leader that leaves it no closer? Times in
+    :attr:`scale` ticks (the no-stuck model's; :meth:`Checker.rescale`)."""
+
+    def __init__(self, protocol: Protocol, n_aircraft: int,
+                 origins: tuple[int, ...] | None = None, dests: tuple[int, ...] | None = None):
+        self.scale = time_scale(n_aircraft, protocol.ticks, True)
+        b = _Builder(protocol, n_aircraft, False, True, origins, dests, ranking=True)
+        st = b.static()
+        pre = b.state("")
+        b.represent(pre)
+        _forbid(b, _w_patterns(b, st, pre, None, b.true, "no-stuck"))
+        ranking_fails(b, st, pre, _step(b, st, pre))
+        self._fx = _Fixable(b, [(st, pre)])
+
+    def fails(self, pre: tuple[Aircraft, ...]) -> bool:
+        return self._fx.holds([pre])
 
 
 _ENTRY = (ENTER, ILLEGAL_MOVE, LEFT_LATTICE, CELL_CLASH, EDGE_CLASH)

@@ -24,6 +24,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 from fractions import Fraction
+from typing import Any
 
 import numpy as np
 from ortools.sat.python import cp_model
@@ -35,7 +36,9 @@ from aamverify.collaborative.vocabulary import KINDS, MONITOR_KINDS, PHASES, Tim
 from aamverify.errors import InputError
 from aamverify.verdict import Verdict
 
-__all__ = ["DOC_GAPS", "MONITOR", "PHASES", "PROPS", "Scale", "prove_step", "time_scale"]
+__all__ = ["DOC_GAPS", "MONITOR", "PHASES", "PROPS", "Scale", "prove_step",
+           "ranking_fails", "ranking_step", "time_scale",
+           "w_rank_step"]
 
 PROPS = PROVABLE
 #: Monitor kinds of each property (the vocabulary's names; no-stuck: every monitor kind).
@@ -135,6 +138,10 @@ class _Step:
     tau_post: object
     has_event_post: object
     stuck: list = field(default_factory=list)  # per slot (exact step): its decider is stuck
+    #: no-stuck model: per aircraft, its first decision's ``(cell, valid, admissible in mode
+    #: 0, in mode 1)`` candidate slots (slot 0: the actor's decision, nothing locked yet)
+    first: list = field(default_factory=list)
+    blocked: Any = None  # the ranking query: the leader is blocked (:func:`ranking_fails`)
 
 
 class _Builder:
@@ -142,8 +149,10 @@ class _Builder:
 
     def __init__(self, protocol: Protocol, n: int, doc_intruder: bool = False,
                  stuck: bool = False, origins: tuple[int, ...] | None = None,
-                 dests: tuple[int, ...] | None = None, exact: bool = True):
+                 dests: tuple[int, ...] | None = None, exact: bool = True,
+                 ranking: bool = False):
         r = protocol.rules
+        self.ranking = ranking  # the ranking query's push (:func:`ranking_fails`)
         self.n = n
         self.doc_intruder = doc_intruder
         self.stuck = stuck  # the no-stuck model: departure times, stuck decisions
@@ -171,6 +180,10 @@ class _Builder:
                 cand.add((c, c))
         adj = {(c, x) for c in range(self.cells) for x in range(self.cells)
                if self.tb.distance[c, x] == 1}
+        #: (cell, destination, progress cell) triples: the neighbours inside the airspace
+        #: closer to the destination (R11's progress cells)
+        self.closer = [(c, d, x) for c, x in sorted(adj) for d in range(self.cells)
+                       if self.tb.inside[x] and self.tb.distance[x, d] < self.tb.distance[c, d]]
         self.relations = {"cand": cand, "adj": adj,
                           "nb-in": {(c, x) for c, x in adj if self.tb.inside[x]}}
 
@@ -577,6 +590,7 @@ def _step(b: _Builder, st: _Static, s: _State) -> _Step:
     busy_p = [b.or_(p.f[j], p.a[j]) for j in range(n)]
     ns = [b.lt(None, pt[j], q) for j in range(n)]  # j's pend has not started: t_j + Q > 0
     deciders, picks, displaced = [], [], []
+    first: list = [[] for _ in range(n)]
     # en[slot]: the slot's pick must be admissible (a step without a stuck decision, or an
     # earlier slot than the stuck one); stuck[slot]: the slot's decider is stuck.
     en = [m.new_bool_var(f"en{k}") for k in range(slots)] if b.stuck else [ok] * slots
@@ -586,6 +600,21 @@ def _step(b: _Builder, st: _Static, s: _State) -> _Step:
         for k0 in range(k):
             m.add_implication(stuck[k], en[k0])
     higher = [[b.lt(st.rank[i], st.rank[j], 0) for j in range(n)] for i in range(n)]
+    # R11 (progress variant): the leader's round may instead be a push, in the no-stuck model
+    # only (a push round's picks are admissible in mode 1, which the coarse pick of the other
+    # two allows already): the leader takes a progress cell, every pick of the round is any
+    # admissible in mode 1 (the backtracking may try any), and a push that strands someone is
+    # undone in the protocol, so no decision of a push round is stuck.
+    # The ranking query (``b.ranking``) plays the push itself, the re-negotiations exact on
+    # modes (the protocol's first attempt) and their stuck decisions counted.
+    push = b.false
+    if b.exact and r.leader_push:
+        push = b.true if b.ranking else m.new_bool_var("push")
+        for i in range(n):
+            for j in range(n):
+                if j != i:  # only the leader, the highest priority in flight, pushes
+                    m.add_bool_or([s.f[j].negated(), higher[j][i].negated()]
+                                  ).only_enforce_if([push, act[i]])
 
     def blocks(i: int, j: int, z, pend: list) -> tuple:
         """``(hard, pend block)`` of ``j`` against ``i``'s candidate ``z``: a hold of its
@@ -646,17 +675,25 @@ def _step(b: _Builder, st: _Static, s: _State) -> _Step:
                     adm[mode].append(b.and_(valid, *[
                         b.or_(bl[j][0], b.and_(bl[j][1], soft[mode][j].negated())).negated()
                         for j in others]))
+                if slot == 0:
+                    first[i].append((y, valid, adm[0][k], adm[1][k]))
                 chosen = [en[slot], d[i], sel[k]]
                 m.add(x == y).only_enforce_if(chosen)
                 m.add_implication(b.and_(*chosen), adm[1][k])
                 for j in others:
                     disp_by[j].append(b.and_(*chosen, p.f[j], bl[j][1], ns[j],
                                              locked[j].negated()))
+            coarse = b.flag(slot == 0) if b.ranking and r.leader_push else push
             if b.exact:
                 any0 = b.or_(*adm[0])
                 for k in range(len(cands)):
-                    m.add_implication(b.and_(en[slot], d[i], sel[k], any0), adm[0][k])
-            stuck_here.append(b.and_(d[i], b.or_(*adm[1]).negated()))  # R6: stuck
+                    m.add_implication(b.and_(en[slot], d[i], sel[k], any0, coarse.negated()),
+                                      adm[0][k])
+                if slot == 0 and r.leader_push:  # R11: the pushing leader gets closer
+                    m.add_allowed_assignments([p.cur[i], st.dest[i], x], b.closer  # type: ignore[list-item]
+                                              ).only_enforce_if([en[slot], d[i], push])
+            counts = b.true if b.ranking else push.negated()  # a failed push is undone
+            stuck_here.append(b.and_(d[i], counts, b.or_(*adm[1]).negated()))  # R6: stuck
         if b.stuck:
             m.add_implication(stuck[slot], b.or_(*stuck_here))
         new = [b.or_(*disp_by[j]) for j in range(n)]
@@ -675,7 +712,142 @@ def _step(b: _Builder, st: _Static, s: _State) -> _Step:
         m.add(p.pend[j] == pend[j])
     tau_post, has_post = _next_event(b, p)
     return _Step(p, act, waits, entered, flags, ok, deciders, picks, displaced, overflow,
-                 tau_post, has_post, stuck)
+                 tau_post, has_post, stuck, first)
+
+
+def ranking_fails(b: _Builder, st: _Static, pre: _State, step: _Step) -> None:
+    """The ranking query (doc, "Termination by a ranking function"): the next event is a
+    decision of the leader after the departures (its entry into a cell other than its
+    destination, every aircraft appeared, none in flight of higher priority), and either every
+    progress cell of that cell is hard-blocked for its request (*blocked*: no admissible pick
+    in mode 1, so no rule can bring it closer) or its push (``step`` built with
+    ``b.ranking``) strands an aircraft whose re-negotiation takes its preferred mode, or
+    outruns the unrolling. Without R11 (``leader_push = false``): no progress cell is
+    admissible in mode 0, where R4 would pick the nearest. Needs the ranking builder."""
+    if not b.ranking:
+        raise ValueError("the ranking query needs a builder made with ranking=True")
+    m, n = b.m, b.n
+    higher = [[b.lt(st.rank[i], st.rank[j], 0) for j in range(n)] for i in range(n)]
+    _forbid(b, _rank_patterns(b, st, pre))  # W-rank
+    blocked = []
+    for i in range(n):
+        m.add(pre.w[i] == 0)  # after the departures
+        act = step.act[i]
+        m.add_implication(act, pre.f[i])
+        m.add(pre.pend[i] != st.dest[i]).only_enforce_if(act)
+        for j in range(n):
+            if j != i:
+                m.add_bool_or([pre.f[j].negated(), higher[j][i].negated()]).only_enforce_if(act)
+        clauses = []
+        for y, valid, adm0, adm1 in step.first[i]:
+            closer = m.new_bool_var("closer")
+            m.add_allowed_assignments([step.post.cur[i], st.dest[i], y], b.closer
+                                      ).only_enforce_if(closer)
+            m.add_forbidden_assignments([step.post.cur[i], st.dest[i], y], b.closer
+                                        ).only_enforce_if(closer.negated())
+            # without R11 the leader's pick is R4's, the nearest of mode 0 (R10 guards no one
+            # for the leader), so it fails when no progress cell is free in mode 0
+            adm = adm1 if b.rules.leader_push else adm0
+            clauses.append(b.or_(valid.negated(), closer.negated(), adm.negated()))
+        blocked.append(b.and_(act, *clauses))
+    step.blocked = b.or_(*blocked)
+    if b.rules.leader_push:
+        m.add_bool_or([step.blocked, *step.stuck, b.and_(step.ok, step.overflow)])
+    else:
+        m.add_bool_or([step.blocked])
+
+
+def _rank_patterns(b: _Builder, st: _Static, s: _State) -> list[tuple[str, list]]:
+    """W-rank's violations (doc, "Termination by a ranking function"): origin and destination
+    equal; an arrived aircraft away from its destination, a flying one at it; one that came
+    from a non-neighbour, from outside the airspace or less than one cell time after it
+    appeared; one that came from nowhere but is not in its origin or entered it later than it
+    appeared."""
+    assert s.dep is not None, "W-rank needs the no-stuck model's departure times"
+    out = []
+    for i in range(b.n):
+        at = b.ceq(s.cur[i], st.dest[i])
+        busy = b.or_(s.f[i], s.a[i])
+        came = b.and_(busy, b.ceq(s.prev[i], NONE).negated())
+        fresh = b.and_(busy, b.ceq(s.prev[i], NONE))
+        out += [("W-rank mission", [b.ceq(st.origin[i], st.dest[i])]),
+                ("W-rank arrived", [s.a[i], at.negated()]), ("W-rank flying", [s.f[i], at]),
+                ("W-rank prev", [came, b.rel("adj", s.prev[i], s.cur[i]).negated()]),
+                ("W-rank prev inside", [came, b.inside(s.prev[i]).negated()]),
+                ("W-rank dep", [came, b.le(s.dep[i], s.time[i], -b.q).negated()]),
+                ("W-rank origin", [fresh, b.ceq(s.cur[i], st.origin[i]).negated()]),
+                ("W-rank appeared", [fresh, b.teq(s.dep[i], s.time[i], 0).negated()])]
+    return out
+
+
+def w_rank_step(protocol: Protocol, n_aircraft: int = 4, time_limit_s: float = 60.0,
+                origins: tuple[int, ...] | None = None, dests: tuple[int, ...] | None = None,
+                workers: int = 1) -> InductionResult:
+    """W-rank is inductive relative to W-stuck: no W-stuck state satisfying W-rank has a
+    completed event (the coarse pick: any admissible, so R11's push rounds too) after which
+    W-rank fails. With the no-stuck proof and ``Init ⇒ W-rank`` it holds in every reachable
+    state."""
+    start = time.perf_counter()
+    b = _Builder(protocol, n_aircraft, False, True, origins, dests, exact=False)
+    st = b.static()
+    for i, r in enumerate(st.rank):
+        b.m.add(r == i)
+    pre = b.state("")
+    b.represent(pre)
+    _forbid(b, _w_patterns(b, st, pre, None, b.true, "no-stuck") + _rank_patterns(b, st, pre))
+    step = _step(b, st, pre)
+    b.m.add(step.ok == 1)
+    b.m.add_bool_or([step.overflow.negated()])  # type: ignore[attr-defined]
+    b.m.add_bool_or(_violations(b, _rank_patterns(b, st, step.post)))
+    solver = _solver(time_limit_s - (time.perf_counter() - start), workers)
+    status = solver.solve(b.m)
+    wall = time.perf_counter() - start
+    if status == cp_model.INFEASIBLE:
+        return InductionResult("cpsat", "w-rank", Verdict.PROVED, wall, 1,
+                               "W-rank relative to W-stuck: INFEASIBLE, inductive")
+    return InductionResult("cpsat", "w-rank", Verdict.UNKNOWN, wall, 1,
+                           f"W-rank relative to W-stuck: {solver.status_name(status)}")
+
+
+def ranking_step(protocol: Protocol, n_aircraft: int = 4, time_limit_s: float = 60.0,
+                 origins: tuple[int, ...] | None = None, dests: tuple[int, ...] | None = None,
+                 workers: int = 1) -> InductionResult:
+    """Is there a W-stuck state whose next event is a decision of the leader that may leave it
+    no closer (:func:`ranking_fails`)? PROVED (INFEASIBLE): at every decision of its own after
+    the departures the leader has a progress cell and its push onto any of them completes at
+    the first attempt. Otherwise UNKNOWN with the state, which need not be reachable (the
+    kernel's plays decide that)."""
+    start = time.perf_counter()
+    b = _Builder(protocol, n_aircraft, False, True, origins, dests, True, ranking=True)
+    st = b.static()
+    for i, r in enumerate(st.rank):
+        b.m.add(r == i)
+    pre = b.state("")
+    b.represent(pre)
+    _forbid(b, _w_patterns(b, st, pre, None, b.true, "no-stuck"))
+    step = _step(b, st, pre)
+    ranking_fails(b, st, pre, step)
+    solver = _solver(time_limit_s - (time.perf_counter() - start), workers)
+    status = solver.solve(b.m)
+    wall = time.perf_counter() - start
+    what = (f"the leader's decisions after the departures, over every W-stuck state of "
+            f"{n_aircraft} aircraft (Q = {b.q} ticks)")
+    if status == cp_model.INFEASIBLE:
+        return InductionResult("cpsat", "ranking", Verdict.PROVED, wall, 1,
+                               f"{what}: INFEASIBLE, the leader gets closer at each")
+    if status in (cp_model.FEASIBLE, cp_model.OPTIMAL):
+        actor = [solver.boolean_value(x) for x in step.act].index(True)
+        why = ("blocked" if solver.boolean_value(step.blocked)
+               else "its push strands an aircraft")
+        return InductionResult("cpsat", "ranking", Verdict.UNKNOWN, wall, 1,
+                               f"{what}: FEASIBLE, V{actor} {why} (a W-state; reachability "
+                               "is the kernel's)",
+                               {"actor": f"V{actor}", "why": why,
+                                "time_unit": f"Q = {b.q} ticks",
+                                "pre": _decode_state(solver, st, pre, b.q, b.n)})
+    return InductionResult("cpsat", "ranking", Verdict.UNKNOWN, wall, 1,
+                           f"{what}: solver {solver.status_name(status)} within "
+                           f"{time_limit_s:g} s")
 
 
 def _forbid(b: _Builder, patterns: list[tuple[str, list]]) -> None:

@@ -43,7 +43,8 @@ from aamverify.collaborative.vocabulary import (
 )
 from aamverify.verdict import Verdict
 
-__all__ = ["FIELDS", "MONITORED", "PROPS", "Q", "Replayer", "prove_step"]
+__all__ = ["FIELDS", "MONITORED", "PROPS", "Q", "Replayer", "prove_step", "ranking_step",
+           "w_rank_step"]
 
 PROPS = PROVABLE
 #: The phases (the vocabulary's codes).
@@ -62,6 +63,9 @@ class _Geometry:
     cand_rows: tuple[tuple[int, ...], ...]
     nbr_rows: tuple[tuple[int, ...], ...]
     inside_cells: tuple[int, ...]
+    #: ``closer_rows[d][c]``: the neighbours of ``c`` inside the airspace that are closer to
+    #: ``d`` than ``c`` is (the leader's progress cells, R11)
+    closer_rows: tuple[tuple[tuple[int, ...], ...], ...] = ()
 
     def cand(self, c, x):
         return _relation(self.cand_rows, c, x)
@@ -71,6 +75,11 @@ class _Geometry:
 
     def inside(self, c):
         return z3.Or([c == k for k in self.inside_cells])
+
+    def closer(self, c, d, x):
+        """``x`` is a progress cell of an aircraft in ``c`` bound for ``d`` (R11)."""
+        return z3.Or([z3.And(d == k, _relation(rows, c, x))
+                      for k, rows in enumerate(self.closer_rows)])
 
     def slots(self, c) -> list:
         """The candidate cells of ``c`` as terms, one per table column (``-1``: none)."""
@@ -95,7 +104,10 @@ def _geometry(protocol: Protocol) -> _Geometry:
     n = tb.inside.shape[0]
     cand = tuple(tuple(sorted(int(x) for x in tb.candidates[c] if x >= 0)) for c in range(n))
     nbr = tuple(tuple(int(x) for x in range(n) if tb.distance[c, x] == 1) for c in range(n))
-    return _Geometry(n, cand, nbr, tuple(int(c) for c in range(n) if tb.inside[c]))
+    closer = tuple(tuple(tuple(int(x) for x in nbr[c] if tb.inside[x]
+                               and tb.distance[x, d] < tb.distance[c, d]) for c in range(n))
+                   for d in range(n))
+    return _Geometry(n, cand, nbr, tuple(int(c) for c in range(n) if tb.inside[c]), closer)
 
 
 class _Air:
@@ -242,9 +254,10 @@ class _Step:
     """One event of actor ``a`` of kind ``kind`` ("waiting" or "flying") over the pre-state."""
 
     def __init__(self, protocol: Protocol, g: _Geometry, pre: list[_Air], a: int, kind: str,
-                 exact_modes: bool = False):
+                 exact_modes: bool = False, ranking: bool = False):
         r = protocol.rules
-        self.exact_modes = exact_modes
+        self.exact_modes = exact_modes or ranking
+        self.ranking = ranking
         self.g, self.r, self.n = g, r, len(pre)
         self.early = protocol.ticks.at(Q).e  # R7: early release, E = Q/2 at this scale
         self.constraints: list = []  # always satisfiable (fresh unknowns' ranges)
@@ -261,6 +274,19 @@ class _Step:
                 self.guards.append(z3.Implies(z3.Or(b.ph == WAIT, b.ph == FLY),
                                               z3.Or(tb > now, z3.And(tb == now,
                                                                      b.rank > act.rank))))
+        # R11 (progress variant): the leader's round may instead be a push. Only the no-stuck
+        # step needs it: a push round's picks are admissible in mode 1, which the coarse step
+        # of exclusivity and legality allows already. A push that leaves someone stuck is
+        # undone in the protocol (backtracking), so a push round is a step only when it
+        # completes; its picks are any admissible in mode 1 (the backtracking may try any).
+        # The ranking query (``ranking``) plays the push itself, with the re-negotiations
+        # exact on modes (as the protocol's first attempt: each displaced aircraft's preferred
+        # mode) and their stuck decisions counted.
+        self.push = z3.BoolVal(False)
+        if r.leader_push and self.exact_modes:
+            self.push = z3.BoolVal(True) if ranking else z3.Bool(f"push{a}")
+            self.constraints.append(z3.Implies(self.push, z3.And(
+                [z3.Not(z3.And(b.ph == FLY, b.rank < act.rank)) for b in pre if b.i != a])))
         air = list(pre)
         if kind == "waiting":  # R8: entry, the intruder waiting while its entry cell is held
             taken = z3.Or([z3.Or(z3.And(b.entered(), b.cur == act.origin,
@@ -328,7 +354,7 @@ class _Step:
             soft.append(hit)
         return z3.And(ok), soft
 
-    def _pick(self, air: list[_Air], i: int, guard, locked: list, now):
+    def _pick(self, air: list[_Air], i: int, guard, locked: list, now, first: bool = False):
         """A fresh pick for ``air[i]``, admissible under ``guard``. With ``exact_modes`` (the
         no-stuck proof): any candidate admissible in mode 0 if there is one, else any admissible
         in mode 1 — R4-R6 with only the preference order left open — and the pick records when
@@ -342,10 +368,15 @@ class _Step:
         cells = self.g.slots(air[i].cur) + ([air[i].cur] if self.r.may_hover else [])
         ok0 = [z3.And(c >= 0, self._admissible(air, i, c, locked, now, 0)[0]) for c in cells]
         ok1 = [z3.And(c >= 0, self._admissible(air, i, c, locked, now, 1)[0]) for c in cells]
-        some0 = z3.Or(ok0)
+        # R11: a push round's picks are coarse (the ranking query's: the leader's only)
+        coarse = z3.BoolVal(first) if self.ranking and self.r.leader_push else self.push
+        some0 = z3.And(z3.Or(ok0), z3.Not(coarse))
         self.pick_ok.append(z3.Implies(guard, z3.Or([z3.And(x == c, z3.If(some0, ok0[k], ok1[k]))
                                                      for k, c in enumerate(cells)])))
-        self.stuck.append(z3.And(guard, z3.Not(z3.Or(ok1))))  # R6: no free candidate
+        # R6: no free candidate (a push round that strands someone is undone: never stuck,
+        # except in the ranking query, which asks whether the first attempt strands anyone)
+        counts = z3.BoolVal(True) if self.ranking else z3.Not(self.push)
+        self.stuck.append(z3.And(guard, counts, z3.Not(z3.Or(ok1))))
         return x, soft
 
     def _round(self, air: list[_Air], a: int, guard, now) -> list[_Air]:
@@ -353,7 +384,10 @@ class _Step:
         slots; each aircraft decides at most once per round (R6's ``locked``)."""
         n = self.n
         locked = [z3.BoolVal(False)] * n
-        x, soft = self._pick(air, a, guard, locked, now)
+        x, soft = self._pick(air, a, guard, locked, now, first=True)
+        # R11: the pushing leader takes a progress cell (push is free: this only restricts it)
+        self.constraints.append(z3.Implies(z3.And(guard, self.push),
+                                           self.g.closer(air[a].cur, air[a].dest, x)))
         air = [b.copy_with(pend=z3.If(guard, x, b.pend)) if b.i == a else b for b in air]
         locked = [z3.Or(locked[k], guard) if k == a else locked[k] for k in range(n)]
         displaced = [z3.And(guard, soft[k]) for k in range(n)]
@@ -455,6 +489,144 @@ def prove_step(protocol: Protocol, prop: str, n_aircraft: int = 4, time_limit_s:
                            _detail(n_aircraft, queries, "inductive") + cells, None)
 
 
+def _w_rank(g: _Geometry, air: list[_Air]) -> list:
+    """W-rank: W-stuck's strengthening for the ranking query (doc, "Termination by a ranking
+    function"): origin and destination differ; an arrived aircraft is at its destination, a
+    flying one is not; one that came from a cell came from a neighbour inside the airspace at
+    least one cell time after it appeared, and one that did not is in its origin, entered when
+    it appeared."""
+    out = []
+    for b in air:
+        came = z3.And(b.entered(), b.prev >= 0)
+        out += [b.origin != b.dest, z3.Implies(b.ph == ARR, b.cur == b.dest),
+                z3.Implies(b.ph == FLY, b.cur != b.dest),
+                z3.Implies(came, z3.And(g.nbr(b.prev, b.cur), g.inside(b.prev),
+                                        b.dep + Q <= b.t)),
+                z3.Implies(z3.And(b.entered(), b.prev < 0),
+                           z3.And(b.cur == b.origin, b.dep == b.t))]
+    return out
+
+
+def w_rank_step(protocol: Protocol, n_aircraft: int = 4, time_limit_s: float = 300.0,
+                origins: tuple[int, ...] | None = None,
+                dests: tuple[int, ...] | None = None) -> InductionResult:
+    """W-rank is inductive relative to W-stuck: no W-stuck state satisfying W-rank has a
+    completed event (the coarse step: any admissible pick, so R11's push rounds too) after
+    which W-rank fails. With the no-stuck proof (W-stuck inductive) and ``Init ⇒ W-rank``
+    (nobody has entered), W-stuck ∧ W-rank holds in every reachable state."""
+    start = time.perf_counter()
+    g = _geometry(protocol)
+    origins = g.inside_cells if origins is None else tuple(origins)
+    dests = g.inside_cells if dests is None else tuple(dests)
+    for a in range(n_aircraft):
+        for kind in PHASES[:2]:
+            pre = [_Air(i, "") for i in range(n_aircraft)]
+            step = _Step(protocol, g, pre, a, kind)
+            left = time_limit_s - (time.perf_counter() - start)
+            solver = z3.Solver()
+            solver.set("timeout", max(1, int(left * 1000)))
+            solver.add(*_domain(g, pre), *_invariant(g, pre, 0, "no-stuck", origins, dests),
+                       *_w_rank(g, pre), *step.guards, *step.constraints, *step.pick_ok,
+                       z3.Not(step.leftover), z3.Not(z3.And(_w_rank(g, step.post))))
+            res = solver.check() if left > 0 else z3.unknown
+            if res != z3.unsat:
+                return InductionResult("z3", "w-rank", Verdict.UNKNOWN,
+                                       time.perf_counter() - start, 2 * a + 1,
+                                       f"W-rank relative to W-stuck: Z3 answered {res}", None)
+    return InductionResult("z3", "w-rank", Verdict.PROVED, time.perf_counter() - start,
+                           2 * n_aircraft, "W-rank relative to W-stuck: inductive")
+
+
+def _leader_decides(pre: list[_Air], a: int) -> list:
+    """Actor ``a``'s flying event is a decision of the leader after the departures: every
+    aircraft has appeared, none in flight has a higher priority, and it does not arrive."""
+    act = pre[a]
+    return ([b.ph != WAIT for b in pre] + [act.pend != act.dest]
+            + [z3.Not(z3.And(b.ph == FLY, b.rank < act.rank)) for b in pre if b.i != a])
+
+
+def _blocked(g: _Geometry, step: _Step, pre: list[_Air], a: int, mode: int = 1):
+    """Every progress cell of the cell ``a`` enters is hard-blocked for its request (no
+    admissible pick in mode 1): no rule (R4-R6, R10, R11) can bring it closer. ``mode`` 0: no
+    progress cell is admissible in mode 0."""
+    act = pre[a]
+    air = list(pre)
+    air[a] = act.copy_with(cur=act.pend, prev=act.cur, t=z3.RealVal(0), pend=z3.IntVal(-1))
+    locked = [z3.BoolVal(False)] * len(pre)
+    out = []
+    for y in g.slots(act.pend):
+        ok, _ = step._admissible(air, a, y, locked, 0, mode)
+        out.append(z3.Implies(z3.And(y >= 0, g.closer(act.pend, act.dest, y)), z3.Not(ok)))
+    return z3.And(out)
+
+
+def _ranking_fails(g: _Geometry, step: _Step, pre: list[_Air], a: int) -> list:
+    """The ranking query for actor ``a`` (doc, "Termination by a ranking function"): the
+    leader decides (:func:`_leader_decides`) and either it is blocked (:func:`_blocked`) or
+    its push onto a progress cell (``step`` built with ``ranking``) strands an aircraft whose
+    re-negotiation takes its preferred mode, or outruns the unrolling. Without R11
+    (``leader_push = false``): no progress cell is admissible in mode 0, where R4 would pick
+    the nearest (R10 guards no one for the leader)."""
+    if not step.r.leader_push:
+        return _leader_decides(pre, a) + [_blocked(g, step, pre, a, 0)]
+    stuck = [z3.And(step.stuck[m], *step.pick_ok[:m]) for m in range(len(step.stuck))]
+    return _leader_decides(pre, a) + [z3.Or(_blocked(g, step, pre, a), *stuck,
+                                            z3.And(*step.pick_ok, step.leftover))]
+
+
+def ranking_step(protocol: Protocol, n_aircraft: int = 4, time_limit_s: float = 300.0,
+                 origins: tuple[int, ...] | None = None,
+                 dests: tuple[int, ...] | None = None) -> InductionResult:
+    """Is there a W-stuck state whose next event is a decision of the leader that may leave it
+    no closer (:func:`_ranking_fails`)? PROVED (UNSAT for every actor): at every decision of
+    its own after the departures the leader has a progress cell, and its push onto any of
+    them completes at the first attempt, so the protocol's leader always gets closer at its
+    own decisions. Otherwise UNKNOWN with the state, which need not be reachable (the
+    kernel's plays decide that: :func:`aamverify.collaborative.ranking.ranking_crosscheck`)."""
+    start = time.perf_counter()
+    g = _geometry(protocol)
+    origins = g.inside_cells if origins is None else tuple(origins)
+    dests = g.inside_cells if dests is None else tuple(dests)
+    what = (f"the leader's decisions after the departures, over every W-stuck state of "
+            f"{n_aircraft} aircraft")
+    for a in range(n_aircraft):
+        pre = [_Air(i, "") for i in range(n_aircraft)]
+        step = _Step(protocol, g, pre, a, "flying", ranking=True)
+        left = time_limit_s - (time.perf_counter() - start)
+        solver = z3.Solver()
+        solver.set("timeout", max(1, int(left * 1000)))
+        solver.add(*_domain(g, pre), *_invariant(g, pre, 0, "no-stuck", origins, dests),
+                   *_w_rank(g, pre), *step.guards, *step.constraints,
+                   *_ranking_fails(g, step, pre, a))
+        res = solver.check() if left > 0 else z3.unknown
+        if res == z3.sat:
+            m = solver.model()
+            state = [{f: _value(m, getattr(b, f)) for f in FIELDS} for b in pre]
+            why = ("blocked" if z3.is_true(m.eval(_blocked(g, step, pre, a),
+                                                  model_completion=True))
+                   else "its push strands an aircraft")
+            return InductionResult("z3", "ranking", Verdict.UNKNOWN,
+                                   time.perf_counter() - start, a + 1,
+                                   f"{what}: SAT, V{a} {why} (a W-state; reachability is "
+                                   "the kernel's)", {"actor": f"V{a}", "why": why,
+                                                     "pre": state})
+        if res != z3.unsat:
+            return InductionResult("z3", "ranking", Verdict.UNKNOWN,
+                                   time.perf_counter() - start, a + 1,
+                                   f"{what}: Z3 answered {res}", None)
+    return InductionResult("z3", "ranking", Verdict.PROVED, time.perf_counter() - start,
+                           n_aircraft, f"{what}: UNSAT, the leader gets closer at each")
+
+
+def _value(m: z3.ModelRef, e):
+    v = m.eval(e, model_completion=True)
+    if z3.is_int_value(v):
+        return v.as_long()
+    if z3.is_rational_value(v):
+        return float(v.as_fraction())
+    return z3.is_true(v)
+
+
 def _span(cells: tuple[int, ...]) -> str:
     """``7..18`` for a run of consecutive cells, else the list."""
     c = sorted(cells)
@@ -470,12 +642,7 @@ def _cti(m: z3.ModelRef, pre: list[_Air], post: list[_Air], step: _Step, a: int,
          prop: str) -> dict:
     """A readable counterexample to induction."""
     def val(e):
-        v = m.eval(e, model_completion=True)
-        if z3.is_int_value(v):
-            return v.as_long()
-        if z3.is_rational_value(v):
-            return float(v.as_fraction())
-        return z3.is_true(v)
+        return _value(m, e)
 
     def state(air):
         return [{f: val(getattr(b, f)) for f in FIELDS} for b in air]
@@ -534,6 +701,27 @@ class Replayer:
                   z3.Not(step.leftover))
             self._steps[key] = (s, air, step)
         return self._steps[key]
+
+    def ranking_fails(self, state: list[dict]) -> bool:
+        """Does the ranking query (:func:`_ranking_fails`) hold of the event from ``state``?"""
+        for a in range(self.n):
+            if ("ranking", a) not in self._steps:
+                air = [_Air(i, "") for i in range(self.n)]
+                step = _Step(self.protocol, self.g, air, a, "flying", ranking=True)
+                s = z3.Solver()
+                s.add(*_domain(self.g, air),
+                      *_invariant(self.g, air, 0, "no-stuck", self.origins, self.dests),
+                      *_w_rank(self.g, air), *step.guards, *step.constraints,
+                      *_ranking_fails(self.g, step, air, a))
+                self._steps["ranking", a] = (s, air)
+            s, air = self._steps["ranking", a]
+            s.push()
+            s.add(*_pin(air, state))
+            out = s.check() == z3.sat
+            s.pop()
+            if out:
+                return True
+        return False
 
     def in_w(self, state: list[dict], prop: str) -> bool:
         check_property_name(prop)

@@ -232,7 +232,7 @@ def play(rules: Rules, setup: Setup) -> Outcome:
             if x not in ys:
                 continue
 
-            def held(y: int) -> bool:
+            def held(y: int, g: int, b: _Aircraft, rg: int) -> bool:
                 for j in range(n):
                     if j in (i, g):
                         continue
@@ -244,7 +244,7 @@ def play(rules: Rules, setup: Setup) -> Outcome:
                         return True  # the swap y -> pend_g at g's crossing
                 return False
 
-            if all(held(y) for y in ys if y != x):
+            if all(held(y, g, b, rg) for y in ys if y != x):
                 return True
         return False
 
