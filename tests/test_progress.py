@@ -26,7 +26,7 @@ from aamverify.collaborative.explicit import semantics as sem
 from aamverify.collaborative.explicit.engine import params, play
 from aamverify.collaborative.explicit.instance import instance_of, tables_of
 from aamverify.collaborative.induction import cpsat_harness as ich
-from aamverify.collaborative.induction import z3_step
+from aamverify.collaborative.induction import cpsat_step, z3_step
 from aamverify.collaborative.protocol import load_protocol
 from aamverify.collaborative.ranking import (
     explore_ranking,
@@ -223,17 +223,25 @@ def test_kernel_push_rounds_are_steps_of_both_exact_steps_and_not_of_the_safe_fi
     assert chk.are_steps([(e.pre, e.post, e.picks) for e in scaled])
 
 
+def _failing_configs(protocol, k: int) -> np.ndarray:
+    """The first ``k`` configurations of the sample on which the kernel's leader fails the
+    ranking after the departures in some timing."""
+    counts = explore_ranking(protocol, cfg.build(protocol, "collab_u", ids=IDS))
+    return IDS[np.flatnonzero((counts.after > 0).any(axis=(1, 2)))[:k]]
+
+
 @pytest.mark.slow
 def test_the_ranking_query_admits_every_failing_decision_and_the_engines_agree():
-    """Pinned to the states before the leader's own decisions in kernel plays, the Z3 and the
-    CP-SAT ranking queries answer alike, and neither rules out a decision on which the kernel's
-    leader got no closer (that would refute the engine or the kernel). On the no-push
-    weakening the query admits failing decisions, and the reference interpreter replays the
-    first: the leader enters the cell and reserves one no closer."""
+    """Pinned to the states before the leader's own decisions in kernel plays where the
+    kernel's ranking fails, the Z3 and the CP-SAT ranking queries answer alike, and neither
+    rules out a decision on which the kernel's leader got no closer (that would refute the
+    engine or the kernel). On the no-push weakening the query admits failing decisions, and
+    the reference interpreter replays the first: the leader enters the cell and reserves one
+    no closer."""
     dist = tables_of(PROGRESS).distance
     for protocol in (PROGRESS, NO_PUSH):
-        configs = cfg.build(protocol, "collab_u", ids=IDS[:2])
-        q = ranking_crosscheck(protocol, configs, every=25)
+        configs = cfg.build(protocol, "collab_u", ids=_failing_configs(protocol, 1))
+        q = ranking_crosscheck(protocol, configs, every=200)
         assert q.decisions > 0 and q.checked > 0
         assert q.missed == {"z3": 0, "cpsat": 0}
         assert q.query_failing["z3"] == q.query_failing["cpsat"]
@@ -246,3 +254,15 @@ def test_the_ranking_query_admits_every_failing_decision_and_the_engines_agree()
     steps = [(a, kind, c) for _, a, kind, c, _ in outcome.events]
     assert any(steps[e] == (leader, "enter", cell) and steps[e + 1] == (leader, "reserve", pick)
                for e in range(len(steps) - 1))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("engine", ["z3", "cpsat"])
+def test_w_rank_is_inductive_and_the_ranking_query_separates_the_files(engine):
+    """W-rank is inductive relative to W-stuck for the progress file; the ranking query is
+    satisfiable for the no-push weakening (the leader without a free progress cell picks
+    R4's nearest, no closer) — a verdict that can come out either way."""
+    mod = z3_step if engine == "z3" else cpsat_step
+    assert mod.w_rank_step(PROGRESS, 4, 1800.0, OUTER, OUTER).verdict == "PROVED"
+    weak = mod.ranking_step(NO_PUSH, 4, 1800.0, OUTER, OUTER)
+    assert weak.verdict == "UNKNOWN" and weak.cti is not None

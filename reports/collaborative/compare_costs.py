@@ -1,12 +1,13 @@
 """What the repair costs: extra cells flown by the safe protocol against the faithful one.
 
     python reports/collaborative/compare_costs.py [--set collab_u|collab_rec]
-        [--models A.toml B.toml]
+        [--models A.toml B.toml] [--limit N]
 
 Paired over the plays (configuration, timing) that both protocols complete (default: the
 faithful file and the safe one; ``--models models/collaborative-safe.toml
 models/collaborative-progress.toml`` for the progress variant's cost); also each over all its
-completed plays. Prints the figures quoted in reports/collaborative/README.md.
+completed plays (``--limit N``: only configurations 0, 7, 14, ... below 7N, a spread
+sample). Prints the figures quoted in reports/collaborative/README.md.
 """
 
 from __future__ import annotations
@@ -17,6 +18,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
+
+import numpy as np  # noqa: E402
 
 from aamverify.collaborative import configs  # noqa: E402
 from aamverify.collaborative.explicit import semantics as sem  # noqa: E402
@@ -29,9 +32,11 @@ def main() -> None:
     ap.add_argument("--set", default="collab_u")
     ap.add_argument("--models", nargs=2, default=[str(ROOT / "models" / "collaborative.toml"),
                                                   str(ROOT / "models" / "collaborative-safe.toml")])
+    ap.add_argument("--limit", type=int, default=0)
     args = ap.parse_args()
     first, second = (load_protocol(m) for m in args.models)
-    cfg = configs.build(first, args.set)
+    cfg = configs.build(first, args.set,
+                        ids=np.arange(args.limit) * 7 if args.limit else None)
     n = cfg.missions.shape[1]
     runs = {p.name: explore(p, cfg.missions, cfg.attempts, cfg.is_intruder, cfg.ranks,
                             cfg.plans) for p in (first, second)}

@@ -77,13 +77,18 @@ def symbolic(p, c, args) -> None:
     origins = tuple(sorted(set(cells[:, :, 0].ravel().tolist())))
     dests = tuple(sorted(set(cells[:, :, 1].ravel().tolist())))
     verdicts = {}
+    if (cells[:, :, 0] == cells[:, :, 1]).any():
+        raise SystemExit("W-rank assumes origin != destination; the set has such a mission")
     for mod in (z3_step, cpsat_step):
-        r = mod.ranking_step(p, cells.shape[1], args.time_limit, origins=origins, dests=dests)
+        for part in ("blocked", "all"):
+            r = mod.ranking_step(p, cells.shape[1], args.time_limit, origins=origins,
+                                 dests=dests, part=part)
+            print(json.dumps({"model": args.model, "engine": r.engine, "query": part,
+                              "verdict": r.verdict.value, "wall_s": round(r.wall_s, 1),
+                              "detail": r.detail, "state": r.cti,
+                              "load_average": [round(x, 2) for x in os.getloadavg()]}),
+                  flush=True)
         verdicts[r.engine] = r.verdict.value
-        print(json.dumps({"model": args.model, "engine": r.engine, "query": "ranking",
-                          "verdict": r.verdict.value, "wall_s": round(r.wall_s, 1),
-                          "detail": r.detail, "state": r.cti,
-                          "load_average": [round(x, 2) for x in os.getloadavg()]}), flush=True)
     start = time.perf_counter()
     q = ranking_crosscheck(p, c)
     # A failing decision of a kernel play that the engine's pinned query admits is a reachable

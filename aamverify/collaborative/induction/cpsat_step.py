@@ -715,7 +715,8 @@ def _step(b: _Builder, st: _Static, s: _State) -> _Step:
                  tau_post, has_post, stuck, first)
 
 
-def ranking_fails(b: _Builder, st: _Static, pre: _State, step: _Step) -> None:
+def ranking_fails(b: _Builder, st: _Static, pre: _State, step: _Step, part: str = "all"
+                  ) -> None:
     """The ranking query (doc, "Termination by a ranking function"): the next event is a
     decision of the leader after the departures (its entry into a cell other than its
     destination, every aircraft appeared, none in flight of higher priority), and either every
@@ -751,7 +752,7 @@ def ranking_fails(b: _Builder, st: _Static, pre: _State, step: _Step) -> None:
             clauses.append(b.or_(valid.negated(), closer.negated(), adm.negated()))
         blocked.append(b.and_(act, *clauses))
     step.blocked = b.or_(*blocked)
-    if b.rules.leader_push:
+    if b.rules.leader_push and part != "blocked":
         m.add_bool_or([step.blocked, *step.stuck, b.and_(step.ok, step.overflow)])
     else:
         m.add_bool_or([step.blocked])
@@ -811,9 +812,10 @@ def w_rank_step(protocol: Protocol, n_aircraft: int = 4, time_limit_s: float = 6
 
 def ranking_step(protocol: Protocol, n_aircraft: int = 4, time_limit_s: float = 60.0,
                  origins: tuple[int, ...] | None = None, dests: tuple[int, ...] | None = None,
-                 workers: int = 1) -> InductionResult:
+                 workers: int = 1, part: str = "all") -> InductionResult:
     """Is there a W-stuck state whose next event is a decision of the leader that may leave it
-    no closer (:func:`ranking_fails`)? PROVED (INFEASIBLE): at every decision of its own after
+    no closer (:func:`ranking_fails`; ``part = "blocked"``: the blocked half only)? PROVED
+    (INFEASIBLE): at every decision of its own after
     the departures the leader has a progress cell and its push onto any of them completes at
     the first attempt. Otherwise UNKNOWN with the state, which need not be reachable (the
     kernel's plays decide that)."""
@@ -826,7 +828,7 @@ def ranking_step(protocol: Protocol, n_aircraft: int = 4, time_limit_s: float = 
     b.represent(pre)
     _forbid(b, _w_patterns(b, st, pre, None, b.true, "no-stuck"))
     step = _step(b, st, pre)
-    ranking_fails(b, st, pre, step)
+    ranking_fails(b, st, pre, step, part)
     solver = _solver(time_limit_s - (time.perf_counter() - start), workers)
     status = solver.solve(b.m)
     wall = time.perf_counter() - start

@@ -385,9 +385,10 @@ class _Step:
         n = self.n
         locked = [z3.BoolVal(False)] * n
         x, soft = self._pick(air, a, guard, locked, now, first=True)
-        # R11: the pushing leader takes a progress cell (push is free: this only restricts it)
-        self.constraints.append(z3.Implies(z3.And(guard, self.push),
-                                           self.g.closer(air[a].cur, air[a].dest, x)))
+        if self.r.leader_push and self.exact_modes:
+            # R11: the pushing leader takes a progress cell (push is free: this restricts it)
+            self.constraints.append(z3.Implies(z3.And(guard, self.push),
+                                               self.g.closer(air[a].cur, air[a].dest, x)))
         air = [b.copy_with(pend=z3.If(guard, x, b.pend)) if b.i == a else b for b in air]
         locked = [z3.Or(locked[k], guard) if k == a else locked[k] for k in range(n)]
         displaced = [z3.And(guard, soft[k]) for k in range(n)]
@@ -560,7 +561,8 @@ def _blocked(g: _Geometry, step: _Step, pre: list[_Air], a: int, mode: int = 1):
     return z3.And(out)
 
 
-def _ranking_fails(g: _Geometry, step: _Step, pre: list[_Air], a: int) -> list:
+def _ranking_fails(g: _Geometry, step: _Step, pre: list[_Air], a: int,
+                   part: str = "all") -> list:
     """The ranking query for actor ``a`` (doc, "Termination by a ranking function"): the
     leader decides (:func:`_leader_decides`) and either it is blocked (:func:`_blocked`) or
     its push onto a progress cell (``step`` built with ``ranking``) strands an aircraft whose
@@ -569,6 +571,8 @@ def _ranking_fails(g: _Geometry, step: _Step, pre: list[_Air], a: int) -> list:
     the nearest (R10 guards no one for the leader)."""
     if not step.r.leader_push:
         return _leader_decides(pre, a) + [_blocked(g, step, pre, a, 0)]
+    if part == "blocked":  # the first half alone (doc: the leader is never blocked)
+        return _leader_decides(pre, a) + [_blocked(g, step, pre, a)]
     stuck = [z3.And(step.stuck[m], *step.pick_ok[:m]) for m in range(len(step.stuck))]
     return _leader_decides(pre, a) + [z3.Or(_blocked(g, step, pre, a), *stuck,
                                             z3.And(*step.pick_ok, step.leftover))]
@@ -576,9 +580,10 @@ def _ranking_fails(g: _Geometry, step: _Step, pre: list[_Air], a: int) -> list:
 
 def ranking_step(protocol: Protocol, n_aircraft: int = 4, time_limit_s: float = 300.0,
                  origins: tuple[int, ...] | None = None,
-                 dests: tuple[int, ...] | None = None) -> InductionResult:
+                 dests: tuple[int, ...] | None = None, part: str = "all") -> InductionResult:
     """Is there a W-stuck state whose next event is a decision of the leader that may leave it
-    no closer (:func:`_ranking_fails`)? PROVED (UNSAT for every actor): at every decision of
+    no closer (:func:`_ranking_fails`; ``part = "blocked"``: the blocked half only)? PROVED
+    (UNSAT for every actor): at every decision of
     its own after the departures the leader has a progress cell, and its push onto any of
     them completes at the first attempt, so the protocol's leader always gets closer at its
     own decisions. Otherwise UNKNOWN with the state, which need not be reachable (the
@@ -597,7 +602,7 @@ def ranking_step(protocol: Protocol, n_aircraft: int = 4, time_limit_s: float = 
         solver.set("timeout", max(1, int(left * 1000)))
         solver.add(*_domain(g, pre), *_invariant(g, pre, 0, "no-stuck", origins, dests),
                    *_w_rank(g, pre), *step.guards, *step.constraints,
-                   *_ranking_fails(g, step, pre, a))
+                   *_ranking_fails(g, step, pre, a, part))
         res = solver.check() if left > 0 else z3.unknown
         if res == z3.sat:
             m = solver.model()
