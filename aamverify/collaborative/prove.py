@@ -162,7 +162,8 @@ def symbolic_engine(solver: str, protocol: Protocol, configs: Configs,
 def _not_encoded(solver: str, inductive: set[str]) -> EngineResult:
     """The bounded search's answer for a progress-variant file: it encodes R4's preference
     order but not R10's guard or R11's push, so it decides nothing there (UNKNOWN). The
-    inductions cover the file (their step allows any admissible pick)."""
+    inductions cover the file: R10 only orders admissible picks, which their step leaves
+    open, and the no-stuck step has R11's push rounds (docs: "R11 in the step")."""
     props = [p for p in PROPERTIES if p not in inductive]
     return EngineResult(solver, dict.fromkeys(props, Verdict.UNKNOWN), dict.fromkeys(props),
                         0, 0.0, "bounded search not run: it does not encode R10 (leader guard) "
