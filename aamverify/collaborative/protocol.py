@@ -37,6 +37,7 @@ INTRUDER_PHASES = ("interleaved", "aligned")
 #: or the ``--radius`` / ``--aircraft`` overrides).
 RADII = (2, 4)
 AIRCRAFT = (2, 8)
+GUARD_RULES = ("off", "leader", "higher")
 
 
 @dataclass(frozen=True)
@@ -57,6 +58,11 @@ class Rules:
     horizon_cells: int = _rule("cell times", ge=1, le=200)
     order: tuple[int, ...] | None = _rule("aircraft ids, highest priority first", ge=0, le=7,
                                     distinct=True, optional=True)
+    #: R10, the progress variant's leader guard (``docs/protocols/collaborative.md``): "off"
+    #: (the default; the faithful and safe files), "leader" or "higher".
+    leader_guard: str = field(default="off", metadata={"unit": "rule", "choices": GUARD_RULES})
+    #: R11, the progress variant's push with backtracking: off (false) by default.
+    leader_push: bool = field(default=False, metadata={"unit": "flag"})
 
 
 @dataclass(frozen=True)
@@ -109,8 +115,12 @@ class Protocol:
         return ranks
 
     def to_json(self) -> dict:
+        rules = dict(self.rules.__dict__)
+        if rules["leader_guard"] == "off" and not rules["leader_push"]:
+            del rules["leader_guard"]  # the files without R10, R11 print as before they existed
+            del rules["leader_push"]
         return {"name": self.name, "source": self.source,
-                "rules": self.rules.__dict__, "timing": self.timing.__dict__}
+                "rules": rules, "timing": self.timing.__dict__}
 
 
 def default_protocol_path() -> Path:

@@ -163,9 +163,12 @@ def symbolic_engine(solver: str, protocol: Protocol, configs: Configs,
                              ("exclusivity", "legality") + (("no-stuck",) if no_stuck else ()),
                              whole_family=search is not None)
     inductive = {p for p, r in induction.items() if r.verdict == Verdict.PROVED}
-    bounded = bounded_check(BOUNDED[solver], protocol, configs,
-                            time_limit_s - (time.perf_counter() - start), progress, inductive,
-                            executor)
+    if protocol.rules.leader_guard != "off" or protocol.rules.leader_push:
+        bounded = _not_encoded(solver, inductive)
+    else:
+        bounded = bounded_check(BOUNDED[solver], protocol, configs,
+                                time_limit_s - (time.perf_counter() - start), progress,
+                                inductive, executor)
     verdicts = {p: Verdict.PROVED if p in inductive else bounded.verdicts[p]
                 for p in PROPERTIES}
     witnesses = {p: bounded.witnesses.get(p) for p in PROPERTIES}
@@ -178,6 +181,17 @@ def symbolic_engine(solver: str, protocol: Protocol, configs: Configs,
         return result
     return demote(result, search, configs, frozenset(
         [*inductive, *(["no-stuck"] if "no-stuck" in inductive else [])]))
+
+
+def _not_encoded(solver: str, inductive: set[str]) -> EngineResult:
+    """The bounded search's answer for a progress-variant file: it encodes R4's preference
+    order but not R10's guard or R11's push, so it decides nothing there (UNKNOWN). The
+    inductions cover the file: R10 only orders admissible picks, which their step leaves
+    open, and the no-stuck step has R11's push rounds (docs: "R11 in the step")."""
+    props = [p for p in PROPERTIES if p not in inductive]
+    return EngineResult(solver, dict.fromkeys(props, Verdict.UNKNOWN), dict.fromkeys(props),
+                        0, 0.0, "bounded search not run: it does not encode R10 (leader guard) "
+                        "or R11 (push with backtracking)" if props else "")
 
 
 def scenario_id(configs: Configs, index: int, ids: np.ndarray | None) -> int:
