@@ -1,6 +1,7 @@
 """The layout of ``aamverify/collaborative/``: one subpackage per proof method, none importing
 another; the shared modules below them import none; every semantics labels the document's
-rules R1–R9 (the vocabulary's) and reads the timing view instead of the protocol's raw ticks.
+rules R1–R11 (the vocabulary's; a semantics that does not encode the progress variant's R10 and
+R11 says so by name) and reads the timing view instead of the protocol's raw ticks.
 
 Imports are read with :mod:`ast` (every ``import`` and ``from ... import``, at any depth, so a
 function-local import counts too)."""
@@ -19,8 +20,9 @@ ROOT = Path(__file__).resolve().parents[1]
 PKG = ROOT / "aamverify" / "collaborative"
 NAME = "aamverify.collaborative"
 METHODS = ("explicit", "bounded", "induction", "reference")
-#: Above the methods: they combine them (and may import any).
-COMBINERS = ("prove", "crosscheck")
+#: Above the methods: they combine them (and may import any): the verdict, the cross-check,
+#: the bounded fallback past the play budget, its Dask split, the ranking measurements.
+COMBINERS = ("prove", "crosscheck", "bounded_fallback", "scale_out", "ranking")
 #: Every encoding of the protocol's rules.
 SEMANTICS = ("explicit/semantics.py", "bounded/z3_engine.py", "bounded/cpsat_engine.py",
              "induction/z3_step.py", "induction/cpsat_step.py", "reference/interpreter.py")
@@ -99,14 +101,15 @@ def test_the_layering_check_sees_each_form_of_import(tmp_path):
 @pytest.mark.parametrize("name", SEMANTICS)
 def test_every_semantics_labels_every_rule(name):
     text = (PKG / name).read_text(encoding="utf-8")
-    labels = set(re.findall(r"\bR([1-9])\b", text))
-    assert labels == {k[1:] for k in RULES}, f"{name} lacks {sorted(set('123456789') - labels)}"
-    assert not re.search(r"\bR(?:[1-9]\d|0)\b", text), "a rule label the document does not have"
+    labels = set(re.findall(r"\bR(\d+)\b", text))
+    rules = {k[1:] for k in RULES}
+    assert labels >= rules, f"{name} lacks {sorted(rules - labels, key=int)}"
+    assert labels <= rules, f"{name} has rule labels the document does not: {labels - rules}"
 
 
 def test_the_vocabulary_has_the_documents_rules():
     doc = (ROOT / "docs" / "protocols" / "collaborative.md").read_text(encoding="utf-8")
-    assert sorted(RULES) == [f"R{k}" for k in range(1, 10)]
+    assert list(RULES) == [f"R{k}" for k in range(1, 12)]
     for label in RULES:
         assert f"**{label} (" in doc, f"{label} is not a rule of the document"
 

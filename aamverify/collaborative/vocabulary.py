@@ -40,6 +40,11 @@ RULES = {
     "R8": "intruder: it waits outside while its entry cell is held and retries; the regulars "
           "keep to their strategic plans while the planned cell is free",
     "R9": "horizon: every aircraft arrives within H cell times of its first entry attempt",
+    # the progress variant's (models/collaborative-progress.toml); off in every other file
+    "R10": "guard: a candidate that would take the last free progress cell of a flying "
+           "higher-priority aircraft ranks after every unguarded one of its mode",
+    "R11": "push: a leader that its round leaves no closer takes a progress cell as a rescue "
+           "does, the displaced re-negotiating with backtracking",
 }
 
 PROPERTIES = ("exclusivity", "termination", "legality")

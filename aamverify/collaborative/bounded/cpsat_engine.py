@@ -29,6 +29,9 @@ R6 hovering as last resort (mutant); R6' rescue; R8 the intruder waiting at entr
 termination bound. The preference order is channelled into Booleans ``less[k][k']`` (candidate
 k strictly preferred to k') over integer keys computed with ``AddElement`` from the heading and
 the per-aircraft distance-to-destination table.
+
+The progress variant's rules R10 (guard) and R11 (push with backtracking) are not encoded here:
+for a file that turns them on, ``prove`` reports this search UNKNOWN and decides nothing by it.
 """
 
 from __future__ import annotations

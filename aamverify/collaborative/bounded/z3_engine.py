@@ -23,6 +23,9 @@ The query asks for a play whose first violation is of a given property (or, for 
 one that ends with someone not arrived); UNSAT over the whole family is a proof. Each play ends
 by construction (every aircraft arrives or hits R9's bound within the unrolled slots), and the
 "not everyone arrived" disjunct makes that a checked fact rather than an assumption.
+
+The progress variant's rules R10 (guard) and R11 (push with backtracking) are not encoded here:
+for a file that turns them on, ``prove`` reports this search UNKNOWN and decides nothing by it.
 """
 
 from __future__ import annotations
