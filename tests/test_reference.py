@@ -228,7 +228,8 @@ def small_set(monkeypatch):
                         real(protocol, name, priorities, SLICE))
     full = {"no-stuck": Verdict.PROVED, "arrival": Verdict.PROVED}
     monkeypatch.setattr(prove_mod, "explicit_engine",
-                        lambda protocol, configs: (_res("explicit", parts=full), None))
+                        lambda protocol, configs, *executor: (_res("explicit", parts=full),
+                                                              None))
 
 
 def _force(monkeypatch, **answers):
