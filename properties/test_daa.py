@@ -92,6 +92,7 @@ def test_nmac_daa_u100(case: Case) -> None:
     check("nmac", case)
 
 
+@pytest.mark.slow  # 20-35 s: every example flies 1,000 s chains
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason="known: timeout chains")
 @example(case=paper("daa_u1.00nmi", 1430, (0, 1)))  # shrunk: a two-aircraft chain
 @given(case=CASES["daa_u1.00nmi"])
@@ -99,6 +100,7 @@ def test_timeout_daa_u100(case: Case) -> None:
     check("timeout", case)
 
 
+@pytest.mark.slow  # 20-35 s: every example flies 1,000 s chains
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason="known: chains fly out")
 @example(case=paper("daa_u1.00nmi", 1430, (0, 1)))  # shrunk: 37.7 km from the centre
 @given(case=CASES["daa_u1.00nmi"])

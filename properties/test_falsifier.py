@@ -65,9 +65,10 @@ def test_examples_tried_and_shrink_steps_are_counted_apart(tmp_path, monkeypatch
     assert f"rounds and {res.shrink_steps} shrink steps" in text
 
 
-@pytest.mark.parametrize("set_name, prop", [("daa_u1.00nmi", "timeout"),
-                                            ("daa_u1.00nmi", "excursion"),
-                                            ("daa_u0.66nmi", "excursion")])
+@pytest.mark.parametrize("set_name, prop", [
+    pytest.param("daa_u1.00nmi", "timeout", marks=pytest.mark.slow),  # about 20-40 s each
+    pytest.param("daa_u1.00nmi", "excursion", marks=pytest.mark.slow),
+    ("daa_u0.66nmi", "excursion")])
 def test_search_finds_timeout_chains_and_excursions(tmp_path, set_name, prop):
     res = search(MODEL, set_name, prop, RANGES, examples=200, seed=0, db_dir=tmp_path,
                  round_size=200)
