@@ -167,7 +167,7 @@ def _run(args: argparse.Namespace, model, setup, count: int) -> int:
     ids, coverage = _coverage(args, count)
     manifest = campaign_manifest(model, setup, ids, coverage)
     workers = workers_of(args) if args.executor == "local" else None
-    terminate = Termination()
+    terminate = Termination(defer=args.executor == "local" and workers == 1)
     previous = signal.signal(signal.SIGTERM, terminate)  # stop the workers, keep the chunks
     try:
         summary, written = run_stored(

@@ -150,12 +150,17 @@ class Termination:
     finaliser (``__del__``) runs, so a signal landing there is raised again at the next
     progress update instead of being lost."""
 
-    def __init__(self) -> None:
+    def __init__(self, defer: bool = False) -> None:
         self.requested = False
+        self.defer = defer
 
     def __call__(self, signum: int, frame: object) -> None:
+        """With ``defer`` (one process, the kernels in this one) only remember it: raised inside
+        numba's dispatch or cache loading, the exception could crash the interpreter (SIGSEGV
+        seen); the next progress update raises it from plain Python."""
         self.requested = True
-        raise KeyboardInterrupt
+        if not self.defer:
+            raise KeyboardInterrupt
 
     def bar(self, bar):
         """``bar`` (a progress bar) with updates that raise a remembered termination."""
