@@ -91,8 +91,10 @@ def cell_perturbations(set_name: str) -> dict[str, PerturbationSpec]:
     """The perturbation vocabulary of a cell set (``collab_rec`` adds the appearance time)."""
     return COLLAB_REC_PERTURBATIONS if set_name == "collab_rec" else CELL_PERTURBATIONS
 
-#: The perturbations :func:`threshold` sizes (the wind's direction goes with its speed).
-SIZED = ("delay_s", "speed_error_mps", "heading_error_deg", "wind_speed_mps")
+#: The perturbations :func:`threshold` sizes, by their distance from the zero point (the
+#: wind's direction goes with its speed; the appearance time is ``collab_rec``'s only).
+SIZED = ("delay_s", "speed_error_mps", "heading_error_deg", "wind_speed_mps",
+         "decision_period_s", "appear_time_s")
 
 
 @dataclass(frozen=True)
@@ -276,25 +278,31 @@ def cell_case_strategy(set_name: str, n_scenarios: int, n: int,
 
 
 def size_of(case: CellCase, name: str) -> float:
-    """The size of one perturbation of a case: the largest magnitude over its aircraft (the
-    wind: its speed)."""
-    v = case.values.get(name, 0.0)
-    return float(max(abs(x) for x in v)) if isinstance(v, tuple) else abs(float(v))
+    """The size of one perturbation of a case: its largest distance from the zero point over
+    the aircraft (the wind: its speed; the decision period: |Δt − 1 s|)."""
+    zero = cell_perturbations(case.set_name)[name].zero
+    v = case.values.get(name, zero)
+    return (float(max(abs(x - zero) for x in v)) if isinstance(v, tuple)
+            else abs(float(v) - zero))
 
 
 def scaled(case: CellCase, name: str, factor: float) -> CellCase:
-    """The case with perturbation ``name`` scaled by ``factor`` (the others unchanged)."""
-    v = case.values.get(name, 0.0)
-    new = tuple(x * factor for x in v) if isinstance(v, tuple) else float(v) * factor
+    """The case with perturbation ``name`` scaled by ``factor`` about its zero point (the
+    others unchanged): 0 is the paper's value, 1 the case itself."""
+    zero = cell_perturbations(case.set_name)[name].zero
+    v = case.values.get(name, zero)
+    new = (tuple(zero + (x - zero) * factor for x in v) if isinstance(v, tuple)
+           else zero + (float(v) - zero) * factor)
     return CellCase(case.set_name, case.scenario, {**case.values, name: new})
 
 
-def _ranges_for(name: str, bound: float) -> dict[str, tuple[float, float]]:
-    if name == "wind_speed_mps":
-        return {"wind_speed_mps": (0.0, bound), "wind_from_deg": (0.0, 360.0)}
-    if CELL_PERTURBATIONS[name].lo < 0:
-        return {name: (-bound, bound)}
-    return {name: (0.0, bound)}
+def _ranges_for(spec: PerturbationSpec, bound: float) -> dict[str, tuple[float, float]]:
+    """The search ranges of one sized perturbation: within ``bound`` of its zero point, inside
+    its documented range."""
+    rng = {spec.name: (max(spec.lo, spec.zero - bound), min(spec.hi, spec.zero + bound))}
+    if spec.name == "wind_speed_mps":
+        rng["wind_from_deg"] = (0.0, 360.0)
+    return rng
 
 
 @dataclass
@@ -359,8 +367,9 @@ def threshold(model: Model, set_name: str, name: str, prop: str = "hmd", *,
               bound: float | None = None, examples: int = 300, seed: int = 0,
               tol: float | None = None, max_searches: int = 8,
               progress: Callable[[Threshold], object] | None = None) -> Threshold:
-    """The smallest size of perturbation ``name`` (the others zero) at which ``prop`` fails
-    on some scenario of ``set_name``, within ``bound`` (default: the documented range).
+    """The smallest size of perturbation ``name`` (its distance from the zero point, the others
+    at theirs) at which ``prop`` fails on some scenario of ``set_name``, within ``bound`` of
+    the zero point (default: the whole documented range).
 
     Each search is ``examples`` Hypothesis examples (seeded; ``target`` on −margin so it
     climbs; its violation shrunk toward smaller perturbations); the violating case is then
@@ -370,12 +379,15 @@ def threshold(model: Model, set_name: str, name: str, prop: str = "hmd", *,
     from hypothesis import HealthCheck, given, settings
     from hypothesis import seed as hseed
 
-    if name not in SIZED:
-        raise InputError(f"perturbation {name!r}: allowed {', '.join(SIZED)}")
+    vocab = cell_perturbations(set_name)
+    sized = [s for s in SIZED if s in vocab]
+    if name not in sized:
+        raise InputError(f"perturbation {name!r} of {set_name}: allowed {', '.join(sized)}")
     if prop not in CELL_PROPERTIES:
         raise InputError(f"property {prop!r}: allowed {', '.join(CELL_PROPERTIES)}")
-    spec = CELL_PERTURBATIONS[name]
-    bound = max(abs(spec.lo), abs(spec.hi)) if bound is None else float(bound)
+    spec = vocab[name]
+    bound = (max(spec.zero - spec.lo, spec.hi - spec.zero) if bound is None
+             else float(bound))
     tol = bound * 1e-3 if tol is None else tol
     setup = _setup(model, set_name)
     n = setup.family.n_aircraft
@@ -385,7 +397,7 @@ def threshold(model: Model, set_name: str, name: str, prop: str = "hmd", *,
         found: dict = {}
         body = _search_body(model, prop, res, found)
         test = given(cell_case_strategy(set_name, setup.family.count, n,
-                                        _ranges_for(name, current)))(body)
+                                        _ranges_for(spec, current)))(body)
         test = hseed(seed * 1_000_003 + k)(test)
         test = settings(max_examples=examples, database=None, deadline=None,
                         suppress_health_check=list(HealthCheck), report_multiple_bugs=False,

@@ -11,7 +11,9 @@
   reached.
 * ``cells``: for ``strategic_u``, ``collab_u`` and ``collab_rec`` flown continuously, the
   smallest size of each perturbation (departure delay, airspeed error, initial heading error,
-  wind; the others zero) at which HMD falls below 0.66 nmi: a seeded Hypothesis search
+  wind, the decision period's distance from 1 s, and for ``collab_rec`` the intruder's
+  appearance time's distance from 30 s; the others at their zero points) at which HMD falls
+  below 0.66 nmi: a seeded Hypothesis search
   (``--cell-examples`` per search, targeting the margin, shrinking), then a bisection on the
   violating case's perturbation size, then a search below it, until one finds nothing
   (:func:`aamverify.fuzz_cells.threshold`). The crossing's delay for ``strategic_u`` is goal 6's
@@ -32,7 +34,12 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from aamverify.fuzz import parse_ranges, search  # noqa: E402
-from aamverify.fuzz_cells import CELL_SETS, SIZED, threshold  # noqa: E402
+from aamverify.fuzz_cells import (  # noqa: E402
+    CELL_SETS,
+    SIZED,
+    cell_perturbations,
+    threshold,
+)
 from aamverify.model import load_model  # noqa: E402
 
 SMALL = ["delay_s=0:30", "speed_error_mps=-2:2", "heading_error_deg=-5:5",
@@ -91,17 +98,19 @@ def main() -> int:
 def _cells(model, args, seeds: list[int]) -> int:
     for set_name in args.cell_sets.split(","):
         for name in args.cell_perturbations.split(","):
+            if name not in cell_perturbations(set_name):
+                continue  # the appearance time is collab_rec's only
             best = None
             for seed in seeds:
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 r = threshold(model, set_name, name, "hmd", examples=args.cell_examples,
                               seed=seed)
-                wall = time.perf_counter() - t0
+                wall, cpu = time.perf_counter() - t0, time.process_time() - c0
                 where = ("none within the range" if r.size is None else
                          f"fails at {r.size:.3f}, holds at {r.below:.3f} (scenario "
                          f"{r.case.scenario}, {r.case.values}, HMD margin {r.margin_at:.2f} m)")
                 print(f"cells {set_name} {name} seed {seed}: {where}; {r.examples} examples, "
-                      f"{r.searches} searches, {wall:.1f} s", flush=True)
+                      f"{r.searches} searches, {wall:.1f} s wall, {cpu:.1f} s CPU", flush=True)
                 if r.size is not None and (best is None or r.size < best.size):
                     best = r
             print(f"cells {set_name} {name}: smallest crossing "
