@@ -39,14 +39,17 @@ OUTER = tuple(range(7, 19))  # the sets' origins and destinations: the outer rin
 
 
 @pytest.mark.slow
-def test_no_stuck_is_inductive_for_the_safe_file_and_not_for_the_faithful():
+@pytest.mark.parametrize("split", [True, False], ids=["split", "whole"])
+def test_no_stuck_is_inductive_for_the_safe_file_and_not_for_the_faithful(split):
     # three aircraft here (30 s); the four-aircraft proof (about 3 minutes) runs in
-    # `prove collaborative --engine z3` and benchmarks/prove_collaborative_induction.py
+    # `prove collaborative --engine z3` and benchmarks/prove_collaborative_induction.py.
+    # Split (the default for a file with R11's pushes) and whole queries ask the same question.
     safe = induction_z3.prove_step(load_protocol(MODELS / "collaborative-safe.toml"),
-                                   "no-stuck", 3, origins=OUTER, dests=OUTER)
+                                   "no-stuck", 3, origins=OUTER, dests=OUTER, split=split)
     assert safe.verdict == Verdict.PROVED, safe.cti
+    assert (safe.queries > 6) == split  # 3 actors x 2 event kinds, each one query when whole
     faithful = induction_z3.prove_step(load_protocol(MODELS / "collaborative.toml"),
-                                       "no-stuck", 3, origins=OUTER, dests=OUTER)
+                                       "no-stuck", 3, origins=OUTER, dests=OUTER, split=split)
     assert faithful.verdict == Verdict.UNKNOWN and "stuck" in faithful.cti["violations"]
 
 

@@ -431,59 +431,76 @@ MONITORED = {"exclusivity": KINDS["exclusivity"], "legality": KINDS["legality"],
 
 def prove_step(protocol: Protocol, prop: str, n_aircraft: int = 4, time_limit_s: float = 300.0,
                origins: tuple[int, ...] | None = None,
-               dests: tuple[int, ...] | None = None) -> InductionResult:
+               dests: tuple[int, ...] | None = None,
+               split: bool | None = None) -> InductionResult:
     """The inductive step of ``prop`` for ``n_aircraft`` aircraft: PROVED when no actor and
     event kind has a W-state whose next event violates ``prop`` or leaves W. ``no-stuck``
     (the deadlock part of termination) needs the set's origin and destination cells
-    (default: every cell of the airspace)."""
+    (default: every cell of the airspace).
+
+    ``split`` asks each actor-and-event query's disjuncts apart — a monitor violation, each
+    stuck decision, the leftover, each conjunct of W the post-state may break — the same
+    question (UNSAT of every part is UNSAT of their disjunction) in many small queries. The
+    default splits the no-stuck step of a file with R11's push rounds, whose whole queries
+    ran past 4,500 s while their parts take seconds; without pushes the whole query is the
+    quicker (the safe file: about 3 minutes whole, over 13 CPU minutes split)."""
     check_property_name(prop)
     start = time.perf_counter()
     g = _geometry(protocol)
     origins = g.inside_cells if origins is None else tuple(origins)
     dests = g.inside_cells if dests is None else tuple(dests)
     exact = prop == "no-stuck"
+    split = (exact and protocol.rules.leader_push) if split is None else split
     queries = 0
     for a in range(n_aircraft):
         for kind in PHASES[:2]:  # an event of a waiting or of a flying actor
             pre = [_Air(i, "") for i in range(n_aircraft)]
             step = _Step(protocol, g, pre, a, kind, exact_modes=exact)
             post = step.post
-            solver = z3.Solver()
-            left = time_limit_s - (time.perf_counter() - start)
-            if left <= 0:
-                return InductionResult("z3", prop, Verdict.UNKNOWN, time.perf_counter() - start,
-                                       queries, _detail(n_aircraft, queries,
-                                                        "time limit reached"), None)
-            solver.set("timeout", max(1, int(left * 1000)))
-            solver.add(*_domain(g, pre), *_invariant(g, pre, 0, prop, origins, dests),
-                       *step.guards, *step.constraints)
+            base = [*_domain(g, pre), *_invariant(g, pre, 0, prop, origins, dests),
+                    *step.guards, *step.constraints]
             # the next event's time, for W-time of the post-state
             tau = z3.Real("tau_next")
             active = [z3.Or(b.ph == WAIT, b.ph == FLY) for b in post]
-            solver.add(*[z3.Implies(active[k], tau <= post[k].event_time())
-                         for k in range(n_aircraft)])
-            solver.add(z3.Implies(z3.Or(active), z3.Or([z3.And(active[k],
-                                                                tau == post[k].event_time())
-                                                        for k in range(n_aircraft)])))
+            base += [z3.Implies(active[k], tau <= post[k].event_time())
+                     for k in range(n_aircraft)]
+            base.append(z3.Implies(z3.Or(active), z3.Or([z3.And(active[k],
+                                                                 tau == post[k].event_time())
+                                                         for k in range(n_aircraft)])))
             bad_now = z3.Or([step.violations[k] for k in MONITORED[prop] if k in step.violations])
-            bad_next = z3.And(z3.Or(active), z3.Not(z3.And(_invariant(g, post, tau, prop,
-                                                                  origins, dests))))
+            w_post = _invariant(g, post, tau, prop, origins, dests)
             # a monitor violation needs no decision; leaving W needs the round to complete (a
             # stuck aircraft ends the play); a stuck decision needs the picks before it
             stuck = [z3.And(step.stuck[m], *step.pick_ok[:m]) for m in range(len(step.stuck))]
-            solver.add(z3.Or(bad_now, *stuck,
-                             z3.And(*step.pick_ok, z3.Or(bad_next, step.leftover))))
-            queries += 1
-            res = solver.check()
-            if res == z3.sat:
-                cti = _cti(solver.model(), pre, post, step, a, kind, prop)
-                return InductionResult("z3", prop, Verdict.UNKNOWN, time.perf_counter() - start,
-                                       queries, _detail(n_aircraft, queries,
-                                                        "not inductive"), cti)
-            if res != z3.unsat:
-                return InductionResult("z3", prop, Verdict.UNKNOWN, time.perf_counter() - start,
-                                       queries, _detail(n_aircraft, queries,
-                                                        f"Z3 answered {res}"), None)
+            if not split:
+                bad_next = z3.And(z3.Or(active), z3.Not(z3.And(w_post)))
+                parts = [z3.Or(bad_now, *stuck,
+                               z3.And(*step.pick_ok, z3.Or(bad_next, step.leftover)))]
+            else:
+                parts = [bad_now, *stuck, z3.And(*step.pick_ok, step.leftover),
+                         *(z3.And(*step.pick_ok, z3.Or(active), z3.Not(w)) for w in w_post)]
+            for part in parts:
+                left = time_limit_s - (time.perf_counter() - start)
+                if left <= 0:
+                    return InductionResult("z3", prop, Verdict.UNKNOWN,
+                                           time.perf_counter() - start, queries,
+                                           _detail(n_aircraft, queries, "time limit reached"),
+                                           None)
+                solver = z3.Solver()
+                solver.set("timeout", max(1, int(left * 1000)))
+                solver.add(*base, part)
+                queries += 1
+                res = solver.check()
+                if res == z3.sat:
+                    cti = _cti(solver.model(), pre, post, step, a, kind, prop)
+                    return InductionResult("z3", prop, Verdict.UNKNOWN,
+                                           time.perf_counter() - start, queries,
+                                           _detail(n_aircraft, queries, "not inductive"), cti)
+                if res != z3.unsat:
+                    return InductionResult("z3", prop, Verdict.UNKNOWN,
+                                           time.perf_counter() - start, queries,
+                                           _detail(n_aircraft, queries, f"Z3 answered {res}"),
+                                           None)
     cells = (f"; origins {_span(origins)}, destinations {_span(dests)}"
              if prop == "no-stuck" else "")
     return InductionResult("z3", prop, Verdict.PROVED, time.perf_counter() - start, queries,
