@@ -141,7 +141,7 @@ def _guarded(i, x, t_req, cur, pend, cur_t, phase, origin, dest, rank, next_try,
 @numba.njit(cache=True, nogil=True)
 def _decide(i, now, t_req, cur, prev, pend, pend_head, cur_t, phase, origin, dest, head, rank,
             on_plan, step, plan, next_try, is_intruder, tb_cand, tb_head, tb_dist,
-            tb_inside, p, displaced, locked, force, skip):
+            tb_inside, p, displaced, locked, force, skip, scr):
     """R4–R6: aircraft ``i`` reserves its next cell for ``[t_req, t_req + Q)``.
 
     Returns the chosen cell or -1 (stuck). Lower-priority aircraft whose reservations it takes
@@ -149,7 +149,8 @@ def _decide(i, now, t_req, cur, prev, pend, pend_head, cur_t, phase, origin, des
     mode 0 (free), else of mode 1 (rescue). The progress variant's push (R11) calls it with
     ``force`` >= 0 (that cell alone, taking not-yet-started reservations as a rescue does) and,
     backtracking, with ``skip`` = k > 0: the (k+1)-th candidate of the list mode 0 then mode 1,
-    each in R4's order; -1 when the list is exhausted.
+    each in R4's order; -1 when the list is exhausted. ``scr``: the play's work arrays
+    (:func:`_scratch`).
     """
     q = p[P_Q]
     early = p[P_EARLY]
@@ -159,14 +160,18 @@ def _decide(i, now, t_req, cur, prev, pend, pend_head, cur_t, phase, origin, des
     if on_plan[i] == 1 and step[i] + 1 < plan.shape[1]:
         planned = plan[i, step[i] + 1]
     slots = tb_cand.shape[1] + 1
-    keys = np.full((2, slots), 1e18)
-    cells = np.full(slots, -1, dtype=np.int64)
-    tracks = np.zeros(slots, dtype=np.float64)
+    # skip = 0 (the rule) keeps the best candidate as it goes; backtracking (skip > 0) keeps
+    # every candidate's key, to take the (skip+1)-th: the same order, the same first pick
+    ranked = skip > 0
+    keys, cells, tracks, used = scr[0], scr[1], scr[2], scr[3]
+    if ranked:
+        keys[:] = 1e18
+    best, best_key, best_track = -1, 1e18, 0.0
     for mode in range(2):
         if force >= 0 and mode == 0:
             continue  # R11: a push may take not-yet-started reservations, as a rescue does
-        if force < 0 and mode == 1 and p[P_RESCUE] == 0:
-            break
+        if force < 0 and mode == 1 and (p[P_RESCUE] == 0 or best >= 0):
+            break  # R6: a rescue only when no candidate is free (the rule's pick is made)
         for k in range(slots):
             if k < tb_cand.shape[1]:
                 x = tb_cand[c, k]
@@ -180,7 +185,7 @@ def _decide(i, now, t_req, cur, prev, pend, pend_head, cur_t, phase, origin, des
                 continue
             if tb_inside[x] == 0 and p[P_LEAVE] == 0:
                 continue
-            if mode == 1 and keys[0, k] < 1e18:
+            if ranked and mode == 1 and keys[0, k] < 1e18:
                 continue  # admissible in mode 0 already
             blocked = False
             owner = n  # the highest priority (smallest rank) whose reservation x takes
@@ -228,34 +233,32 @@ def _decide(i, now, t_req, cur, prev, pend, pend_head, cur_t, phase, origin, des
                     key += 1e7  # R10: after every candidate of the mode that leaves it a way on
                 if owner < n:
                     key += 1e5 * (n - owner)  # R10: a rescue displaces the lowest priority
+            if not ranked:
+                if key < best_key:
+                    best, best_key, best_track = x, key, track
+                continue
             keys[mode, k] = key
             cells[k] = x
             tracks[k] = track
-    # R4: the order of preference; skip = 0 is the rule (mode 1 only when mode 0 is empty)
-    pick = -1
-    left = skip
-    for mode in range(2):
-        if mode == 1 and skip == 0 and pick >= 0:
-            break
-        used = np.zeros(slots, dtype=np.int64)
-        while True:
-            k = -1
-            for kk in range(slots):
-                if used[kk] == 0 and keys[mode, kk] < 1e18 and (
-                        k < 0 or keys[mode, kk] < keys[mode, k]):
-                    k = kk
-            if k < 0:
-                break
-            used[k] = 1
-            if left == 0:
-                pick = k
-                break
-            left -= 1
-        if pick >= 0:
-            break
-    if pick < 0:
+    if ranked:
+        # R4: the order of preference, mode 0 then mode 1; the (skip+1)-th candidate
+        left = skip
+        for mode in range(2):
+            used[:] = 0
+            while best < 0:
+                k = -1
+                for kk in range(slots):
+                    if used[kk] == 0 and keys[mode, kk] < 1e18 and (
+                            k < 0 or keys[mode, kk] < keys[mode, k]):
+                        k = kk
+                if k < 0:
+                    break
+                used[k] = 1
+                if left == 0:
+                    best, best_track = cells[k], tracks[k]
+                left -= 1
+    if best < 0:
         return -1  # R6: no free candidate: stuck
-    best = cells[pick]
     if best != planned:
         on_plan[i] = 0  # R8: it had to leave its plan, for good
     locked[i] = 1  # R6: one decision per aircraft per negotiation round: rounds terminate
@@ -268,8 +271,22 @@ def _decide(i, now, t_req, cur, prev, pend, pend_head, cur_t, phase, origin, des
         if (hit or swap) and cur_t[j] + q > now and locked[j] == 0:
             displaced[j] = 1
     pend[i] = best
-    pend_head[i] = tracks[pick]
+    pend_head[i] = best_track
     return best
+
+
+@numba.njit(cache=True, nogil=True)
+def _scratch(n, slots):
+    """The work arrays of one play, allocated once rather than at every decision (a third of
+    the kernel's time when they were): :func:`_decide`'s candidate keys, cells, tracks and
+    marks (``slots`` = candidates + the hover), :func:`_round`'s deciders, skips, log marks and
+    the states to backtrack to (one per decision of a round, at most ``n + 1``)."""
+    return (np.full((2, slots), 1e18), np.full(slots, -1, dtype=np.int64),
+            np.zeros(slots, dtype=np.float64), np.zeros(slots, dtype=np.int64),
+            np.full(n + 1, -1, dtype=np.int64), np.zeros(n + 1, dtype=np.int64),
+            np.zeros(n + 1, dtype=np.int64), np.zeros((n + 1, n), dtype=np.int64),
+            np.zeros((n + 1, n), dtype=np.float64), np.zeros((n + 1, n), dtype=np.int64),
+            np.zeros((n + 1, n), dtype=np.int64), np.zeros((n + 1, n), dtype=np.int64))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -299,6 +316,7 @@ def run(tb_cand, tb_head, tb_dist, tb_inside, origin, dest, head0, rank, attempt
     step = np.zeros(n, dtype=np.int64)
     displaced = np.zeros(n, dtype=np.int64)
     locked = np.zeros(n, dtype=np.int64)
+    scr = _scratch(n, tb_cand.shape[1] + 1)
     for i in range(n):
         if plan[i, 0] >= 0:
             on_plan[i] = 1
@@ -375,11 +393,11 @@ def run(tb_cand, tb_head, tb_dist, tb_inside, origin, dest, head0, rank, attempt
             status = _push_round(i, when, cur, prev, pend, pend_head, cur_t, phase, origin,
                                  dest, head, rank, on_plan, step, plan, next_try, is_intruder,
                                  tb_cand, tb_head, tb_dist, tb_inside, p, displaced, locked,
-                                 log, m)
+                                 log, m, scr)
         else:
             status = _round(i, -1, when, cur, prev, pend, pend_head, cur_t, phase, origin, dest,
                             head, rank, on_plan, step, plan, next_try, is_intruder, tb_cand,
-                            tb_head, tb_dist, tb_inside, p, displaced, locked, log, m)
+                            tb_head, tb_dist, tb_inside, p, displaced, locked, log, m, scr)
         m = status[1]
         if status[0] != OK:
             return status[0], m
@@ -397,7 +415,7 @@ def _is_leader(i, phase, rank):
 @numba.njit(cache=True, nogil=True)
 def _round(i, force, when, cur, prev, pend, pend_head, cur_t, phase, origin, dest, head, rank,
            on_plan, step, plan, next_try, is_intruder, tb_cand, tb_head, tb_dist, tb_inside, p,
-           displaced, locked, log, m):
+           displaced, locked, log, m, scr):
     """One negotiation round (R4–R6): ``i`` decides, then every displaced aircraft
     re-negotiates, highest priority first. Returns ``(status, m)``: ``OK`` or ``STUCK``
     (logged).
@@ -410,14 +428,10 @@ def _round(i, force, when, cur, prev, pend, pend_head, cur_t, phase, origin, des
     q = p[P_Q]
     n = cur.shape[0]
     search = force >= 0
-    who = np.full(n + 1, -1, dtype=np.int64)
-    skips = np.zeros(n + 1, dtype=np.int64)
-    marks = np.zeros(n + 1, dtype=np.int64)
-    s_pend = np.zeros((n + 1, n), dtype=np.int64)
-    s_head = np.zeros((n + 1, n), dtype=np.float64)
-    s_plan = np.zeros((n + 1, n), dtype=np.int64)
-    s_disp = np.zeros((n + 1, n), dtype=np.int64)
-    s_lock = np.zeros((n + 1, n), dtype=np.int64)
+    who, skips, marks = scr[4], scr[5], scr[6]
+    s_pend, s_head, s_plan, s_disp, s_lock = scr[7], scr[8], scr[9], scr[10], scr[11]
+    who[:] = -1
+    skips[:] = 0
     d = 0
     who[0] = i
     j = i
@@ -433,7 +447,7 @@ def _round(i, force, when, cur, prev, pend, pend_head, cur_t, phase, origin, des
         got = _decide(j, when, t_req, cur, prev, pend, pend_head, cur_t, phase, origin,
                       dest, head, rank, on_plan, step, plan, next_try, is_intruder,
                       tb_cand, tb_head, tb_dist, tb_inside, p, displaced, locked,
-                      force if j == i else -1, skips[d])
+                      force if j == i else -1, skips[d], scr)
         while got < 0 and search:
             # backtrack: the latest earlier decision with another candidate takes it
             d -= 1
@@ -451,7 +465,7 @@ def _round(i, force, when, cur, prev, pend, pend_head, cur_t, phase, origin, des
             got = _decide(j, when, t_req, cur, prev, pend, pend_head, cur_t, phase, origin,
                           dest, head, rank, on_plan, step, plan, next_try, is_intruder,
                           tb_cand, tb_head, tb_dist, tb_inside, p, displaced, locked,
-                          force if j == i else -1, skips[d])
+                          force if j == i else -1, skips[d], scr)
         if got < 0:
             m = _log(log, m, when, j, STUCK, cur[j], -1)
             return STUCK, m
@@ -477,7 +491,7 @@ def _round(i, force, when, cur, prev, pend, pend_head, cur_t, phase, origin, des
 @numba.njit(cache=True, nogil=True)
 def _push_round(i, when, cur, prev, pend, pend_head, cur_t, phase, origin, dest, head, rank,
                 on_plan, step, plan, next_try, is_intruder, tb_cand, tb_head, tb_dist, tb_inside,
-                p, displaced, locked, log, m):
+                p, displaced, locked, log, m, scr):
     """R11 (progress variant): the leader's round, with priority inheritance and backtracking.
 
     The ordinary round first; if it leaves the leader no closer to its destination, the round
@@ -494,7 +508,7 @@ def _push_round(i, when, cur, prev, pend, pend_head, cur_t, phase, origin, dest,
     s_plan = on_plan.copy()
     status = _round(i, -1, when, cur, prev, pend, pend_head, cur_t, phase, origin, dest, head,
                     rank, on_plan, step, plan, next_try, is_intruder, tb_cand, tb_head, tb_dist,
-                    tb_inside, p, displaced, locked, log, m)
+                    tb_inside, p, displaced, locked, log, m, scr)
     if status[0] == OK and tb_dist[pend[i], dest[i]] < d:
         return status
     # the progress cells in R4's order (smaller turn, clockwise first)
@@ -517,7 +531,7 @@ def _push_round(i, when, cur, prev, pend, pend_head, cur_t, phase, origin, dest,
         locked[:] = 0
         status = _round(i, tb_cand[c, k], when, cur, prev, pend, pend_head, cur_t, phase, origin,
                         dest, head, rank, on_plan, step, plan, next_try, is_intruder, tb_cand,
-                        tb_head, tb_dist, tb_inside, p, displaced, locked, log, m)
+                        tb_head, tb_dist, tb_inside, p, displaced, locked, log, m, scr)
         if status[0] == OK:
             return status
     pend[:] = s_pend
@@ -527,7 +541,7 @@ def _push_round(i, when, cur, prev, pend, pend_head, cur_t, phase, origin, dest,
     locked[:] = 0
     return _round(i, -1, when, cur, prev, pend, pend_head, cur_t, phase, origin, dest, head,
                   rank, on_plan, step, plan, next_try, is_intruder, tb_cand, tb_head, tb_dist,
-                  tb_inside, p, displaced, locked, log, m)
+                  tb_inside, p, displaced, locked, log, m, scr)
 
 
 @numba.njit(cache=True, nogil=True)
