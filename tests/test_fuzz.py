@@ -105,6 +105,7 @@ def _export_again(tmp_path, out, stem, fmt):
     return again.read_text() == (out / f"{stem}.{fmt}").read_text()
 
 
+@pytest.mark.slow  # 7-35 s; test_fuzz_finds_writes_and_exits_1 keeps the CLI in the edit loop
 def test_fuzz_daa_rec_finds_writes_and_exits_1(tmp_path, capsys):
     out = tmp_path / "run"
     code = main(["fuzz", "--set", "daa_rec0.66nmi", "--examples", "60", "--seed", "0",

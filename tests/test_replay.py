@@ -312,7 +312,7 @@ def _bluesky(scn: str, times: list[float], cwd) -> dict:
 
 
 @pytest.mark.skipif(not BLUESKY, reason="bluesky-simulator is not installed")
-@pytest.mark.parametrize("name", ["fuzz", "plan"])
+@pytest.mark.parametrize("name", ["fuzz", pytest.param("plan", marks=pytest.mark.slow)])
 def test_scn_loads_and_flies_in_bluesky(name, sources, tmp_path, capsys):
     import pyproj
 
