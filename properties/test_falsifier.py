@@ -42,6 +42,7 @@ def test_search_finds_and_shrinks_a_daa_u066_hmd_violation(tmp_path):
     assert any(p.is_file() for p in (tmp_path / "merged").rglob("*"))
 
 
+@pytest.mark.slow  # 7 s
 def test_examples_tried_and_shrink_steps_are_counted_apart(tmp_path, monkeypatch):
     """The examples a search reports are those tried up to its violation; the shrinker's calls
     after it are reported as shrink steps, and the two add up to every flight it flew."""
@@ -68,7 +69,7 @@ def test_examples_tried_and_shrink_steps_are_counted_apart(tmp_path, monkeypatch
 @pytest.mark.parametrize("set_name, prop", [
     pytest.param("daa_u1.00nmi", "timeout", marks=pytest.mark.slow),  # about 20-40 s each
     pytest.param("daa_u1.00nmi", "excursion", marks=pytest.mark.slow),
-    ("daa_u0.66nmi", "excursion")])
+    pytest.param("daa_u0.66nmi", "excursion", marks=pytest.mark.slow)])  # 22 s
 def test_search_finds_timeout_chains_and_excursions(tmp_path, set_name, prop):
     res = search(MODEL, set_name, prop, RANGES, examples=200, seed=0, db_dir=tmp_path,
                  round_size=200)

@@ -27,7 +27,8 @@ BROKEN = {"edge-off": "exclusivity", "early-release": "exclusivity",
           "non-neighbour": "legality", "leave-lattice": "legality", "hover": "legality"}
 
 
-@pytest.mark.parametrize("name", ["collaborative.toml", "collaborative-safe.toml"])
+@pytest.mark.parametrize("name", [pytest.param("collaborative.toml", marks=pytest.mark.slow),
+                                  "collaborative-safe.toml"])
 @pytest.mark.parametrize("prop", ["exclusivity", pytest.param("legality", marks=pytest.mark.slow)])
 def test_z3_step_is_inductive_for_the_real_files(name, prop):
     res = induction_z3.prove_step(load_protocol(MODELS / name), prop)

@@ -221,7 +221,7 @@ def test_png_is_a_picture(name, sources, tmp_path, capsys):
 
 @pytest.mark.parametrize("name", [pytest.param("fuzz", marks=pytest.mark.slow),
                                   pytest.param("strategic_scenario", marks=pytest.mark.slow),
-                                  "rec_scenario"])
+                                  pytest.param("rec_scenario", marks=pytest.mark.slow)])
 def test_gif_is_an_animation_of_the_flight(name, sources, tmp_path, capsys):
     from PIL import Image, ImageChops
 
@@ -312,7 +312,8 @@ def _bluesky(scn: str, times: list[float], cwd) -> dict:
 
 
 @pytest.mark.skipif(not BLUESKY, reason="bluesky-simulator is not installed")
-@pytest.mark.parametrize("name", ["fuzz", pytest.param("plan", marks=pytest.mark.slow)])
+@pytest.mark.slow  # 10-25 s each: BlueSky's start-up
+@pytest.mark.parametrize("name", ["fuzz", "plan"])
 def test_scn_loads_and_flies_in_bluesky(name, sources, tmp_path, capsys):
     import pyproj
 
