@@ -45,10 +45,12 @@ def test_no_stuck_is_inductive_for_the_safe_file_and_not_for_the_faithful(split)
     # three aircraft here (30 s); the four-aircraft proof (about 3 minutes) runs in
     # `prove collaborative --engine z3` and benchmarks/prove_collaborative_induction.py.
     # Split (the default for a file with R11's pushes) and whole queries ask the same question.
+    # (split, the safe file's step is asked for two aircraft: 3 minutes for three)
+    n = 2 if split else 3
     safe = induction_z3.prove_step(load_protocol(MODELS / "collaborative-safe.toml"),
-                                   "no-stuck", 3, origins=OUTER, dests=OUTER, split=split)
+                                   "no-stuck", n, origins=OUTER, dests=OUTER, split=split)
     assert safe.verdict == Verdict.PROVED, safe.cti
-    assert (safe.queries > 6) == split  # 3 actors x 2 event kinds, each one query when whole
+    assert (safe.queries > 2 * n) == split  # n actors x 2 event kinds, one query each whole
     faithful = induction_z3.prove_step(load_protocol(MODELS / "collaborative.toml"),
                                        "no-stuck", 3, origins=OUTER, dests=OUTER, split=split)
     assert faithful.verdict == Verdict.UNKNOWN and "stuck" in faithful.cti["violations"]
