@@ -54,6 +54,7 @@ __all__ = [
     "perturbation_of",
     "scaled",
     "size_of",
+    "sized_perturbations",
     "threshold",
 ]
 
@@ -95,6 +96,12 @@ def cell_perturbations(set_name: str) -> dict[str, PerturbationSpec]:
 #: wind's direction goes with its speed; the appearance time is ``collab_rec``'s only).
 SIZED = ("delay_s", "speed_error_mps", "heading_error_deg", "wind_speed_mps",
          "decision_period_s", "appear_time_s")
+
+
+def sized_perturbations(set_name: str) -> tuple[str, ...]:
+    """The perturbations :func:`threshold` sizes on ``set_name`` (those of its vocabulary)."""
+    vocab = cell_perturbations(set_name)
+    return tuple(s for s in SIZED if s in vocab)
 
 
 @dataclass(frozen=True)
@@ -379,13 +386,12 @@ def threshold(model: Model, set_name: str, name: str, prop: str = "hmd", *,
     from hypothesis import HealthCheck, given, settings
     from hypothesis import seed as hseed
 
-    vocab = cell_perturbations(set_name)
-    sized = [s for s in SIZED if s in vocab]
+    sized = sized_perturbations(set_name)
     if name not in sized:
         raise InputError(f"perturbation {name!r} of {set_name}: allowed {', '.join(sized)}")
     if prop not in CELL_PROPERTIES:
         raise InputError(f"property {prop!r}: allowed {', '.join(CELL_PROPERTIES)}")
-    spec = vocab[name]
+    spec = cell_perturbations(set_name)[name]
     bound = (max(spec.zero - spec.lo, spec.hi - spec.zero) if bound is None
              else float(bound))
     tol = bound * 1e-3 if tol is None else tol

@@ -37,7 +37,7 @@ from aamverify.fuzz import parse_ranges, search  # noqa: E402
 from aamverify.fuzz_cells import (  # noqa: E402
     CELL_SETS,
     SIZED,
-    cell_perturbations,
+    sized_perturbations,
     threshold,
 )
 from aamverify.model import load_model  # noqa: E402
@@ -98,7 +98,7 @@ def main() -> int:
 def _cells(model, args, seeds: list[int]) -> int:
     for set_name in args.cell_sets.split(","):
         for name in args.cell_perturbations.split(","):
-            if name not in cell_perturbations(set_name):
+            if name not in sized_perturbations(set_name):
                 continue  # the appearance time is collab_rec's only
             best = None
             for seed in seeds:
