@@ -277,8 +277,8 @@ def _decide(i, now, t_req, cur, prev, pend, pend_head, cur_t, phase, origin, des
 
 @numba.njit(cache=True, nogil=True)
 def _scratch(n, slots):
-    """The work arrays of one play, allocated once rather than at every decision (a third of
-    the kernel's time when they were): :func:`_decide`'s candidate keys, cells, tracks and
+    """The work arrays of one play, allocated once rather than at every decision (a few per
+    cent of the kernel's time when they were): :func:`_decide`'s candidate keys, cells, tracks and
     marks (``slots`` = candidates + the hover), :func:`_round`'s deciders, skips, log marks and
     the states to backtrack to (one per decision of a round, at most ``n + 1``)."""
     return (np.full((2, slots), 1e18), np.full(slots, -1, dtype=np.int64),
