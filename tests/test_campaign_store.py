@@ -87,8 +87,8 @@ def _campaign(out: Path, *extra: str) -> subprocess.Popen:
 N_KILL = 2000  # a few seconds of work, so that even a fast machine is killed mid-run
 
 
-@pytest.mark.parametrize("chunks_before_kill", [2, pytest.param(1, marks=pytest.mark.slow),
-                                                pytest.param(5, marks=pytest.mark.slow)])
+@pytest.mark.slow  # three real campaigns per case (~20 s idle): CI runs it, the edit loop not
+@pytest.mark.parametrize("chunks_before_kill", [1, 2, 5])
 def test_resume_after_kill_9_gives_the_uninterrupted_rows(tmp_path, chunks_before_kill):
     """kill -9 the whole process group of a real campaign once it has committed some chunks;
     --resume then finishes with exactly (bit for bit) the file of an uninterrupted run."""

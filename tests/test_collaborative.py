@@ -159,6 +159,7 @@ def test_safe_variant_has_no_violation_on_a_slice_of_both_sets(safe):
             "missing"] == ["z3", "cpsat"]
 
 
+@pytest.mark.slow  # 2,000 configurations x 75 timings explored, then replayed by the reference
 def test_faithful_variant_gets_stuck(faithful):
     report = prove(faithful, "collab_u", ("explicit",), ids=np.arange(9000, 11000))
     # the stuck plays are confirmed by the reference interpreter's replay: two engines
