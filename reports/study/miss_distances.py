@@ -1,6 +1,8 @@
-"""Why the cell methods' mean HMD ranks as it does: the share of scenarios whose closest pair
-sits at the lattice's border-sharing distance, and, for collab_rec, whether the intruder is in
-the closest pair. Reads the per-scenario rows of a study folder.
+"""Where the study's miss distances differ from the paper's, in figures: for the cell methods,
+the share of scenarios whose closest pair sits at the lattice's border-sharing distance and,
+for collab_rec, whether the intruder is in the closest pair; for daa_u1.00nmi, whether its
+closest encounters are timeouts (the paper's four below 0.66 nmi all are). Reads the
+per-scenario rows of a study folder.
 
     python reports/study/miss_distances.py [DIR]      (DIR: reports/study)
 
@@ -22,6 +24,7 @@ SETS = ("strategic_u", "collab_u", "collab_rec")
 #: (the cell inradius twice); every closer-than-that HMD of a cell set is this one event.
 BORDER_M = 2010.0
 INTRUDER = 3
+DAA = "daa_u1.00nmi"
 
 
 def rows(folder: Path) -> pa.Table:
@@ -60,6 +63,15 @@ def main(argv: list[str]) -> int:
                   f"scenarios (HMD mean {hmd[v3].mean():.1f} m; at border "
                   f"{100 * border[v3].mean():.1f} %); without it: HMD mean "
                   f"{hmd[~v3].mean():.1f} m, at border {100 * border[~v3].mean():.1f} %")
+    t = rows(root / DAA)
+    hmd, timeout = t["hmd_m"].to_numpy(), t["timeout"].to_numpy(zero_copy_only=False)
+    order = np.argsort(hmd, kind="stable")
+    print(f"{DAA}: timeouts {100 * timeout.mean():.1f} % of all scenarios; HMD min "
+          f"{hmd[order[0]]:.1f} m")
+    for k in (6, 10, 100, 1000):
+        first = timeout[order[:k]]
+        print(f"  the {k:4} smallest HMDs (up to {hmd[order[k - 1]]:.1f} m): "
+              f"{int(first.sum()):3} timeouts ({100 * first.mean():.1f} %)")
     return 0
 
 
