@@ -60,18 +60,18 @@ N_PARAMS = 12
 _NOT_APPEARED, _FLYING, _ARRIVED = WAITING, FLYING, ARRIVED
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _turn(heading: float, track: float) -> float:
     """Signed turn from ``heading`` to ``track`` in (-180, 180]; positive is clockwise."""
     return 180.0 - ((180.0 - (track - heading)) % 360.0)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _overlap(a0: int, a1: int, b0: int, b1: int) -> bool:
     return a0 < b1 and b0 < a1
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _holds_for(j, y, r0, r1, cur, pend, cur_t, phase, origin, next_try, is_intruder, q, early):
     """Whether aircraft ``j`` holds cell ``y`` over an interval overlapping ``[r0, r1)``."""
     if phase[j] == _NOT_APPEARED:
@@ -83,7 +83,7 @@ def _holds_for(j, y, r0, r1, cur, pend, cur_t, phase, origin, next_try, is_intru
             and _overlap(r0, r1, cur_t[j] + q, cur_t[j] + 2 * q - early))
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _guarded(i, x, t_req, cur, pend, cur_t, phase, origin, dest, rank, next_try, is_intruder,
              tb_cand, tb_dist, tb_inside, p):
     """R10 (progress variant): whether reserving ``x`` for ``[t_req, t_req + Q)`` would take
@@ -138,7 +138,7 @@ def _guarded(i, x, t_req, cur, pend, cur_t, phase, origin, dest, rank, next_try,
     return False
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _decide(i, now, t_req, cur, prev, pend, pend_head, cur_t, phase, origin, dest, head, rank,
             on_plan, step, plan, next_try, is_intruder, tb_cand, tb_head, tb_dist,
             tb_inside, p, displaced, locked, force, skip, scr):
@@ -403,7 +403,7 @@ def run(tb_cand, tb_head, tb_dist, tb_inside, origin, dest, head0, rank, attempt
             return status[0], m
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _is_leader(i, phase, rank):
     """Whether ``i`` is the leader: the highest-priority aircraft in flight."""
     for j in range(rank.shape[0]):
@@ -412,7 +412,7 @@ def _is_leader(i, phase, rank):
     return True
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _round(i, force, when, cur, prev, pend, pend_head, cur_t, phase, origin, dest, head, rank,
            on_plan, step, plan, next_try, is_intruder, tb_cand, tb_head, tb_dist, tb_inside, p,
            displaced, locked, log, m, scr):
@@ -436,12 +436,10 @@ def _round(i, force, when, cur, prev, pend, pend_head, cur_t, phase, origin, des
     who[0] = i
     j = i
     while True:
-        if search:  # the state before decision d, to come back to
-            s_pend[d] = pend
-            s_head[d] = pend_head
-            s_plan[d] = on_plan
-            s_disp[d] = displaced
-            s_lock[d] = locked
+        if search:  # the state before decision d, to come back to (no NRT: element-wise)
+            for a in range(n):
+                s_pend[d, a], s_head[d, a], s_plan[d, a] = pend[a], pend_head[a], on_plan[a]
+                s_disp[d, a], s_lock[d, a] = displaced[a], locked[a]
             marks[d] = m
         t_req = when + q if j == i else cur_t[j] + q
         got = _decide(j, when, t_req, cur, prev, pend, pend_head, cur_t, phase, origin,
@@ -453,11 +451,9 @@ def _round(i, force, when, cur, prev, pend, pend_head, cur_t, phase, origin, des
             d -= 1
             if d < 0:
                 return STUCK, m
-            pend[:] = s_pend[d]
-            pend_head[:] = s_head[d]
-            on_plan[:] = s_plan[d]
-            displaced[:] = s_disp[d]
-            locked[:] = s_lock[d]
+            for a in range(n):
+                pend[a], pend_head[a], on_plan[a] = s_pend[d, a], s_head[d, a], s_plan[d, a]
+                displaced[a], locked[a] = s_disp[d, a], s_lock[d, a]
             m = marks[d]
             j = who[d]
             skips[d] += 1
@@ -544,7 +540,7 @@ def _push_round(i, when, cur, prev, pend, pend_head, cur_t, phase, origin, dest,
                   tb_inside, p, displaced, locked, log, m, scr)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _enter(i, cell, from_cell, when, q, cur, prev, cur_t, tb_dist, tb_inside, n, log, m):
     """The monitor, at aircraft ``i`` entering ``cell`` at tick ``when`` (R1, R7)."""
     if from_cell >= 0 and tb_dist[from_cell, cell] != 1:
@@ -570,7 +566,7 @@ def _enter(i, cell, from_cell, when, q, cur, prev, cur_t, tb_dist, tb_inside, n,
     return OK, m
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _log(log, m, tick, aircraft, kind, cell, other):
     if m < log.shape[0]:
         log[m, 0] = tick
