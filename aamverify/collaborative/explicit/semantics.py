@@ -15,6 +15,8 @@ chose its moves. The rules, event kinds and phases are the vocabulary's
 
 from __future__ import annotations
 
+from typing import Any
+
 import numba
 import numpy as np
 
@@ -62,20 +64,21 @@ _NOT_APPEARED, _FLYING, _ARRIVED = WAITING, FLYING, ARRIVED
 # The helpers run calls allocate nothing, so they are compiled without numba's runtime
 # (_nrt=False): its atomic refcounting of every array argument at every call took two thirds
 # of the kernel's time (benchmarks/explicit_kernel.py). An allocation there fails to compile.
+_NO_NRT: dict[str, Any] = {"cache": True, "nogil": True, "_nrt": False}
 
 
-@numba.njit(cache=True, nogil=True, _nrt=False)
+@numba.njit(**_NO_NRT)
 def _turn(heading: float, track: float) -> float:
     """Signed turn from ``heading`` to ``track`` in (-180, 180]; positive is clockwise."""
     return 180.0 - ((180.0 - (track - heading)) % 360.0)
 
 
-@numba.njit(cache=True, nogil=True, _nrt=False)
+@numba.njit(**_NO_NRT)
 def _overlap(a0: int, a1: int, b0: int, b1: int) -> bool:
     return a0 < b1 and b0 < a1
 
 
-@numba.njit(cache=True, nogil=True, _nrt=False)
+@numba.njit(**_NO_NRT)
 def _holds_for(j, y, r0, r1, cur, pend, cur_t, phase, origin, next_try, is_intruder, q, early):
     """Whether aircraft ``j`` holds cell ``y`` over an interval overlapping ``[r0, r1)``."""
     if phase[j] == _NOT_APPEARED:
@@ -87,7 +90,7 @@ def _holds_for(j, y, r0, r1, cur, pend, cur_t, phase, origin, next_try, is_intru
             and _overlap(r0, r1, cur_t[j] + q, cur_t[j] + 2 * q - early))
 
 
-@numba.njit(cache=True, nogil=True, _nrt=False)
+@numba.njit(**_NO_NRT)
 def _guarded(i, x, t_req, cur, pend, cur_t, phase, origin, dest, rank, next_try, is_intruder,
              tb_cand, tb_dist, tb_inside, p):
     """R10 (progress variant): whether reserving ``x`` for ``[t_req, t_req + Q)`` would take
@@ -142,7 +145,7 @@ def _guarded(i, x, t_req, cur, pend, cur_t, phase, origin, dest, rank, next_try,
     return False
 
 
-@numba.njit(cache=True, nogil=True, _nrt=False)
+@numba.njit(**_NO_NRT)
 def _decide(i, now, t_req, cur, prev, pend, pend_head, cur_t, phase, origin, dest, head, rank,
             on_plan, step, plan, next_try, is_intruder, tb_cand, tb_head, tb_dist,
             tb_inside, p, displaced, locked, force, skip, scr):
@@ -407,7 +410,7 @@ def run(tb_cand, tb_head, tb_dist, tb_inside, origin, dest, head0, rank, attempt
             return status[0], m
 
 
-@numba.njit(cache=True, nogil=True, _nrt=False)
+@numba.njit(**_NO_NRT)
 def _is_leader(i, phase, rank):
     """Whether ``i`` is the leader: the highest-priority aircraft in flight."""
     for j in range(rank.shape[0]):
@@ -416,7 +419,7 @@ def _is_leader(i, phase, rank):
     return True
 
 
-@numba.njit(cache=True, nogil=True, _nrt=False)
+@numba.njit(**_NO_NRT)
 def _round(i, force, when, cur, prev, pend, pend_head, cur_t, phase, origin, dest, head, rank,
            on_plan, step, plan, next_try, is_intruder, tb_cand, tb_head, tb_dist, tb_inside, p,
            displaced, locked, log, m, scr):
@@ -544,7 +547,7 @@ def _push_round(i, when, cur, prev, pend, pend_head, cur_t, phase, origin, dest,
                   tb_inside, p, displaced, locked, log, m, scr)
 
 
-@numba.njit(cache=True, nogil=True, _nrt=False)
+@numba.njit(**_NO_NRT)
 def _enter(i, cell, from_cell, when, q, cur, prev, cur_t, tb_dist, tb_inside, n, log, m):
     """The monitor, at aircraft ``i`` entering ``cell`` at tick ``when`` (R1, R7)."""
     if from_cell >= 0 and tb_dist[from_cell, cell] != 1:
@@ -570,7 +573,7 @@ def _enter(i, cell, from_cell, when, q, cur, prev, cur_t, tb_dist, tb_inside, n,
     return OK, m
 
 
-@numba.njit(cache=True, nogil=True, _nrt=False)
+@numba.njit(**_NO_NRT)
 def _log(log, m, tick, aircraft, kind, cell, other):
     if m < log.shape[0]:
         log[m, 0] = tick
