@@ -6,7 +6,7 @@ of the kernel changes no result.
 
 For each file of ``models/`` (but ``paper.toml``) and ``models/mutants/**``: collab_u ids
 ``arange(1500) * 37 % 122415`` and collab_rec ids ``arange(1500) * 211 % 373680``; sha256 of
-``explore``'s statuses, extra and worst cells, and of every play's event log (``semantics.run``).
+``explore``'s statuses, extra and worst cells, and of every play's event log (``engine.play``).
 """
 
 from __future__ import annotations
@@ -23,9 +23,9 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 
 from aamverify.collaborative import configs  # noqa: E402
+from aamverify.collaborative.configs import Play  # noqa: E402
 from aamverify.collaborative.explicit import engine as xe  # noqa: E402
-from aamverify.collaborative.explicit import semantics as sem  # noqa: E402
-from aamverify.collaborative.explicit.instance import tables_of  # noqa: E402
+from aamverify.collaborative.explicit.instance import instance_of  # noqa: E402
 from aamverify.collaborative.protocol import load_protocol  # noqa: E402
 
 SAMPLES = {"collab_u": np.arange(1500) * 37 % 122415,
@@ -41,24 +41,13 @@ def fingerprint(protocol, cfg) -> dict[str, str]:
     ex = xe.explore(protocol, cfg.missions, cfg.attempts, cfg.is_intruder, cfg.ranks, cfg.plans)
     out = {k: hashlib.sha256(np.ascontiguousarray(getattr(ex, k)).tobytes()).hexdigest()
            for k in ("status", "extra_cells", "worst_cells")}
-    tb, p = tables_of(protocol), xe.params(protocol)
-    bearing = xe._bearings(protocol)
-    n = cfg.missions.shape[1]
-    plans = (np.full((cfg.count, n, 1), -1, dtype=np.int64) if cfg.plans is None
-             else np.ascontiguousarray(cfg.plans))
-    log = np.zeros((xe.MAX_EVENTS, 5), dtype=np.int64)
     h = hashlib.sha256()
     for s in range(cfg.count):
-        origin = cfg.missions[s, :, 0].astype(np.int64)
-        dest = cfg.missions[s, :, 1].astype(np.int64)
-        head0 = bearing[origin, dest].astype(np.float64)
         for w in range(cfg.attempts.shape[0]):
-            att = np.ascontiguousarray(cfg.attempts[w], dtype=np.int64)
             for r in range(cfg.ranks.shape[0]):
-                st, m = sem.run(tb.candidates, tb.headings, tb.distance, tb.inside, origin, dest,
-                                head0, cfg.ranks[r], att, cfg.is_intruder, plans[s], p, log)
-                h.update(np.array([st, m], dtype=np.int64).tobytes())
-                h.update(log[:min(m, xe.MAX_EVENTS)].tobytes())
+                st, rows = xe.play(protocol, instance_of(protocol, cfg, Play(s, w, r)))
+                h.update(np.array([st, len(rows)], dtype=np.int64).tobytes())
+                h.update(rows.tobytes())
     out["logs"] = h.hexdigest()
     return out
 
