@@ -17,6 +17,7 @@ the committed chunks ``DIR/<set>/chunks/part-*.parquet``.
 from __future__ import annotations
 
 import sys
+from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +33,7 @@ BORDER_M = 2010.0
 INTRUDER = 3
 
 
+@cache  # daa_u1.00nmi is read by two sections
 def rows(folder: Path) -> pa.Table:
     table = folder / "scenarios.parquet"
     files = [table] if table.exists() else sorted((folder / "chunks").glob("part-*.parquet"))
