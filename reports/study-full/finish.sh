@@ -4,17 +4,18 @@
 # packed rows, removes this folder and stages everything for one commit. DRY=1 MAIN=CLONE: a
 # dry run on a clone with the six complete sets.
 set -euo pipefail
-SETS="collab_u strategic_u daa_u0.66nmi daa_u1.00nmi collab_rec daa_rec0.66nmi daa_rec1.00nmi"
+DONE="collab_u strategic_u daa_u0.66nmi daa_u1.00nmi collab_rec daa_rec0.66nmi"  # packed here
+ALL="$DONE daa_rec1.00nmi"
 MAIN=${MAIN:-/work/main}; RUNS=${RUNS:-/work/runs/study-full}; DRY=${DRY:-0}
-if [ "$DRY" = 1 ]; then SETS="collab_u strategic_u daa_u0.66nmi daa_u1.00nmi collab_rec daa_rec0.66nmi"; fi
+if [ "$DRY" = 1 ]; then SETS=$DONE; else SETS=$ALL; fi
 cd ${MAIN}
 cp reports/study-full/readme_entry.py /tmp/readme_entry.py
 [ "$DRY" = 1 ] || test -f ${RUNS}/daa_rec1.00nmi/summary.json
-for s in collab_u strategic_u daa_u0.66nmi daa_u1.00nmi collab_rec daa_rec0.66nmi daa_rec1.00nmi; do rm -rf reports/study/$s; done
+for s in $ALL; do rm -rf reports/study/$s; done
 rm -f reports/study/*.png reports/study/study.json reports/study/README.md
 mkdir -p /tmp/src7 && ln -sfn ${RUNS}/daa_rec1.00nmi /tmp/src7/daa_rec1.00nmi
 [ "$DRY" = 1 ] || python reports/study-full/pack.py /tmp/src7 --into reports/study | tee /tmp/pack.txt
-for s in collab_u strategic_u daa_u0.66nmi daa_u1.00nmi collab_rec daa_rec0.66nmi; do
+for s in $DONE; do
   mkdir -p reports/study/$s/chunks
   cp reports/study-full/$s/campaign.json reports/study/$s/
   cp reports/study-full/$s/chunks/part-000000.parquet reports/study/$s/chunks/

@@ -9,6 +9,8 @@ from pathlib import Path
 
 root = Path(sys.argv[1]) if len(sys.argv) > 1 and sys.argv[1] != "--splice" else Path(os.environ.get("MAIN", "/work/main") + "/reports/study")
 S = {p.parent.name: json.loads(p.read_text()) for p in root.glob("*/summary.json")}
+STUDY_ORDER = ["collab_u", "strategic_u", "daa_u0.66nmi", "daa_u1.00nmi", "collab_rec",
+               "daa_rec0.66nmi", "daa_rec1.00nmi"]  # the study's --sets
 order0 = ["daa_u0.66nmi", "daa_u1.00nmi", "strategic_u", "daa_rec0.66nmi", "daa_rec1.00nmi",
          "collab_u", "collab_rec"]
 order = [s for s in order0 if s in S]
@@ -17,7 +19,7 @@ n = sum(S[s]["scenarios"] for s in order)
 text = (root / "README.md").read_text()
 tally = re.search(r"Of (\d+) statements: (.*)\.", text)
 lines = [f"- `study/` — `aamverify study --out reports/study --sets "
-         f"{','.join(['collab_u','strategic_u','daa_u0.66nmi','daa_u1.00nmi','collab_rec','daa_rec0.66nmi','daa_rec1.00nmi'])} --workers 2`:",
+         f"{','.join(STUDY_ORDER)} --workers 2`:",
          f"  **the full study, every scenario of all seven sets** ({n:,} simulations, "
          f"{cpu:,.0f} CPU s = {cpu/3600:.1f} CPU h, about {cpu/7200:.1f} h on 2 cores), flown by commit 369303f (code",
          f"  version `{S['collab_u']['code_version']}`) from a detached worktree across several sessions, resumed from the",
