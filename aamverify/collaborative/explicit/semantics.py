@@ -61,7 +61,7 @@ N_PARAMS = 12
 # Phases of an aircraft (the vocabulary's).
 _NOT_APPEARED, _FLYING, _ARRIVED = WAITING, FLYING, ARRIVED
 
-# The helpers run calls allocate nothing, so they are compiled without numba's runtime
+# The helpers that run calls allocate nothing, so they are compiled without numba's runtime
 # (_nrt=False): its atomic refcounting of every array argument at every call took two thirds
 # of the kernel's time (benchmarks/explicit_kernel.py). An allocation there fails to compile.
 _NO_NRT: dict[str, Any] = {"cache": True, "nogil": True, "_nrt": False}
