@@ -1,7 +1,7 @@
 """Pack the set folders of a running (or stopped) full study into this folder, so that the
 study can be resumed in another session from the committed rows.
 
-    python reports/study-full/pack.py SRC [--into reports/study-full]
+    python reports/study/pack.py SRC [--into reports/study]
 
 For each ``SRC/<set>/`` with a ``campaign.json``: the manifest is copied, and every committed
 chunk (``chunks/part-*.parquet``) is merged into one chunk, ``chunks/part-000000.parquet``
