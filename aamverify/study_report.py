@@ -379,8 +379,8 @@ def _differences(verdicts: Sequence[Verdict]) -> list[str]:
                      f"{v.claim.paper}, ours {v.ours}. {note}{why}".rstrip())
     counts = {k: sum(v.verdict == k for v in verdicts)
               for k in (AGREES, DIFFERS, UNDECIDED, NOT_EVALUATED)}
-    return lines + ["", f"Of {len(verdicts)} statements: "
-                    + ", ".join(f"{n} {k}" for k, n in counts.items()) + ".", ""]
+    shown = [f"{n} {k}" for k, n in counts.items() if n or k in (AGREES, DIFFERS)]
+    return lines + ["", f"Of {len(verdicts)} statements: " + ", ".join(shown) + ".", ""]
 
 
 def write_report(study: Study, out_dir: str | os.PathLike, command: str,

@@ -140,6 +140,12 @@ def test_study_json_and_side_by_side(study_dir):
         assert (r["verdict"] == DIFFERS) <= bool(r["explanation"])
         if r["verdict"] == DIFFERS:
             assert r["statement"] in text[text.index("## Differences"):]
+    tally = re.search(r"Of (\d+) statements: (.*)\.", text)
+    counts = {k: sum(r["verdict"] == k for r in side)
+              for k in (AGREES, DIFFERS, UNDECIDED, NOT_EVALUATED)}
+    assert int(tally.group(1)) == len(side) == sum(counts.values())
+    assert tally.group(2) == ", ".join(f"{n} {k}" for k, n in counts.items()
+                                       if n or k in (AGREES, DIFFERS))
 
 
 def test_resume_continues_and_rewrites_the_same_rows(study_dir, capsys):
