@@ -1,4 +1,4 @@
-"""Hexagonal-cell airspace: the lattice every method, model and simulator shares (DESIGN §4).
+"""Hexagonal-cell airspace: the lattice every method, model and simulator shares.
 
 Cells sit on the vertices of a triangular lattice with centroid spacing ``S``; neighbours lie
 at tracks 0°, 60°, …, 300° (track clockwise from North, x East, y North). Cell ids run in

@@ -120,7 +120,7 @@ class Airspace:
     @property
     def anchor(self) -> tuple[float, float]:
         """``(latitude, longitude)`` in degrees of the centre cell's centroid: the geodetic
-        anchor every export maps the plane about (:mod:`aamverify.export`)."""
+        anchor every export maps the plane about (:mod:`aamverify.exchange.formats`)."""
         return (self.anchor_lat_deg, self.anchor_lon_deg)
 
 

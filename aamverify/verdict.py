@@ -1,4 +1,4 @@
-"""Verdicts shared by every prover (DESIGN §3)."""
+"""Verdicts shared by every prover (docs/architecture.md, "What it answers")."""
 
 from enum import StrEnum
 

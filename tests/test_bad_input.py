@@ -254,7 +254,7 @@ _REC = {"set_name": "daa_rec1.00nmi", "scenario": 1, "regulars": [0]}
 
 @pytest.mark.parametrize("case, needle", [
     (_CELL | {"values": {"delay_s": ["late", 0, 0, 0]}}, "cell case value delay_s"),
-    (_CELL | {"values": {"delay_s": [1, 0]}}, "allowed one per aircraft (4)"),
+    (_CELL | {"values": {"delay_s": [1, 0]}}, "allowed one per flying aircraft (4)"),
     (_CELL | {"values": {"delay_s": 3}}, "a list of numbers, one per aircraft"),
     (_CELL | {"values": {"wind_speed_mps": "NaN"}}, "allowed a number (finite"),
     (_CELL | {"values": {"wind_speed_mps": [1.0]}}, "allowed a number (finite"),
@@ -265,16 +265,16 @@ _REC = {"set_name": "daa_rec1.00nmi", "scenario": 1, "regulars": [0]}
     (_CELL | {"values": {"appear_time_s": 40}}, "unknown"),
     (_CELL | {"set_name": "collab_rec", "values": {"appear_time_s": -1}},
      "allowed 0 <= appearance < the timeout"),
-    ({"set_name": "collab_u", "scenario": "x", "values": {}}, "allowed a scenario id"),
+    ({"set_name": "collab_u", "scenario": "x", "values": {}}, "allowed scenario (an id)"),
     (_DAA | {"values": {"delay_s": ["x", 0]}}, "fuzz case value delay_s"),
-    (_DAA | {"values": {"delay_s": [1, 0, 3]}}, "one value per flying aircraft"),
+    (_DAA | {"values": {"delay_s": [1, 0, 3]}}, "allowed one per flying aircraft (2)"),
     (_DAA | {"values": {}, "noise_seed": -3}, "noise_seed"),
     (_REC | {"values": {"delay_s": [1, 0, 3]}}, "one per flying regular (1)"),
-    (_REC | {"values": {"speed_error_mps": [-60, 0]}}, "speed <= 0"),
+    (_REC | {"values": {"speed_error_mps": [-60, 0]}}, "a positive airspeed"),
 ])
 def test_a_bad_case_file_is_one_bad_input_error(tmp_path, capsys, case, needle):
-    """A counterexample file whose case values a flight cannot take (CellCase.from_json's
-    ValueError used to end as an internal error) is one line and exit 2."""
+    """A counterexample file whose case values a flight cannot take (a cell case's ValueError
+    used to end as an internal error) is one line and exit 2."""
     path = tmp_path / "counterexample-0.json"
     path.write_text(json.dumps({"case": case, "property": "hmd"}))
     err = bad(capsys, "export", str(path), "--format", "csv", "--out", str(tmp_path / "o.csv"))

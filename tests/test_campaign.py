@@ -6,23 +6,18 @@ import json
 
 import pytest
 
-from aamverify.campaign import (
-    COLUMNS,
-    daa_setup,
-    run_campaign,
-    simulate_scenario,
-    summarise,
-    write_outputs,
-)
+from aamverify.campaign.engine import run_campaign
+from aamverify.campaign.summary import summarise, write_outputs
 from aamverify.cli import main
+from aamverify.flight.kinds import fly_scenario, setup_of
+from aamverify.flight.kinematics import Guidance
 from aamverify.model import load_model
-from aamverify.sim import Guidance
 
 
 @pytest.fixture(scope="module")
 def direct_setup():
     # "no DAA" guidance: tests the plumbing only, never a DAA result
-    return daa_setup(load_model(None), "daa_u1.00nmi", guidance=Guidance.DIRECT)
+    return setup_of(load_model(None), "daa_u1.00nmi", guidance=Guidance.DIRECT)
 
 
 def test_rows_csv_and_summary_agree(direct_setup, tmp_path):
@@ -33,7 +28,7 @@ def test_rows_csv_and_summary_agree(direct_setup, tmp_path):
     csv_path, summary_path = write_outputs(tmp_path / "out", direct_setup.columns, rows, summary)
     with open(csv_path, newline="") as fh:
         table = list(csv.DictReader(fh))
-    assert tuple(table[0].keys()) == COLUMNS and len(table) == 6
+    assert tuple(table[0].keys()) == direct_setup.columns and len(table) == 6
     hmd = [float(r["hmd_m"]) for r in table]
     back = json.loads(summary_path.read_text())
     assert back["scenarios"] == 6
@@ -101,7 +96,8 @@ def test_simulate_bad_input(capsys, tmp_path):
     assert code == 2 and "0..122414" in err and len(err.strip().splitlines()) == 1
     code = main(["simulate", "daa", "--scenario", "1", "--set", "strategic_u"])
     err = capsys.readouterr().err
-    assert code == 2 and "allowed DAA sets" in err and "daa_rec1.00nmi" in err
+    assert code == 2 and "allowed DAA uniform sets or DAA recovery sets" in err
+    assert "daa_rec1.00nmi" in err
 
 
 def test_campaign_cli_limit_writes_csv_and_consistent_summary(capsys, tmp_path):
@@ -134,7 +130,7 @@ def test_terminated_campaign_leaves_nothing_and_no_workers(tmp_path, delay_s):
 
     # compile the kernels here first: with a cold numba cache on a busy machine the child
     # would otherwise spend minutes compiling before it forks its workers
-    simulate_scenario(daa_setup(load_model(None), "daa_u1.00nmi"), 0)
+    fly_scenario(setup_of(load_model(None), "daa_u1.00nmi"), 0)
     out = tmp_path / "camp"
     proc = subprocess.Popen(
         [sys.executable, "-m", "aamverify", "campaign", "run", "--limit", "2000", "--workers",
@@ -167,7 +163,7 @@ def test_terminated_single_process_campaign_is_interrupted_not_a_bug(tmp_path, d
     import sys
     import time
 
-    simulate_scenario(daa_setup(load_model(None), "daa_u1.00nmi"), 0)  # warm numba cache
+    fly_scenario(setup_of(load_model(None), "daa_u1.00nmi"), 0)  # warm numba cache
     out = tmp_path / "camp"
     proc = subprocess.Popen(
         [sys.executable, "-m", "aamverify", "campaign", "run", "--limit", "2000", "--workers",

@@ -13,8 +13,8 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
-from aamverify.campaign import campaign_setup, scenario_row
 from aamverify.cli import main
+from aamverify.flight.kinds import scenario_row, setup_of
 from aamverify.model import load_model
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -42,7 +42,7 @@ def collab_run(tmp_path_factory):
 def test_parquet_is_typed_and_opens_in_pandas_and_polars(collab_run):
     import pandas as pd
 
-    setup = campaign_setup(load_model(None), "collab_u")
+    setup = setup_of(load_model(None), "collab_u")
     df = pd.read_parquet(collab_run / "scenarios.parquet")
     assert list(df.columns) == list(setup.columns) and len(df) == 40
     assert str(df["scenario"].dtype) == "int64" and str(df["timeout"].dtype) == "bool"
@@ -139,7 +139,7 @@ def test_resume_of_another_campaign_is_refused_and_nothing_changes(tmp_path, cap
         code, cap = _run(capsys, *argv, "--resume", "--out", str(out))
         assert code == 2 and fragment in cap.err, cap.err
         assert len(cap.err.strip().splitlines()) == 1 and "Traceback" not in cap.err
-    monkeypatch.setattr("aamverify.campaign_store.code_version", lambda: "9.9.9+src.other")
+    monkeypatch.setattr("aamverify.campaign.engine.code_version", lambda: "9.9.9+src.other")
     code, cap = _run(capsys, "--set", "collab_u", "--limit", "5", "--resume", "--out", str(out))
     assert code == 2 and "code_version" in cap.err
     code, cap = _run(capsys, "--set", "collab_u", "--limit", "5", "--out", str(out))
@@ -152,7 +152,7 @@ def test_resume_refuses_rows_that_no_longer_fly_bit_for_bit(tmp_path, capsys, mo
     resume's spot check before anything runs, and nothing changes."""
     import math
 
-    import aamverify.campaign as campaign
+    import aamverify.campaign.engine as campaign
 
     out = tmp_path / "camp"
     assert _run(capsys, "--set", "collab_u", "--limit", "9", "--out", str(out))[0] == 0
@@ -160,7 +160,7 @@ def test_resume_refuses_rows_that_no_longer_fly_bit_for_bit(tmp_path, capsys, mo
     manifest = json.loads((out / "campaign.json").read_text())
     assert manifest["libraries"]["numpy"] and "python" in manifest["libraries"]
     real = campaign.scenario_row
-    hmd = campaign_setup(load_model(None), "collab_u").columns.index("hmd_m")
+    hmd = setup_of(load_model(None), "collab_u").columns.index("hmd_m")
 
     def drifted(setup, sid):
         row = list(real(setup, sid))
@@ -189,7 +189,7 @@ def test_resume_of_a_finished_campaign_rewrites_the_same_table(tmp_path, capsys)
 
 
 def test_full_disk_gives_one_line_and_keeps_committed_rows(tmp_path, capsys, monkeypatch):
-    import aamverify.campaign_store as store
+    import aamverify.campaign.store as store
 
     real = store.Store.commit
     calls = []
@@ -216,9 +216,9 @@ def test_full_disk_gives_one_line_and_keeps_committed_rows(tmp_path, capsys, mon
                                         (errno.EROFS, "Read-only file system")])
 def test_commit_turns_an_os_error_into_one_input_error(tmp_path, monkeypatch, code, text):
     """A full disk, or a folder that became read-only (root ignores chmod, so simulated)."""
-    import aamverify.campaign_store as store
+    import aamverify.campaign.store as store
 
-    setup = campaign_setup(load_model(None), "collab_u")
+    setup = setup_of(load_model(None), "collab_u")
     s = store.Store(tmp_path / "c", {"set": "collab_u"}, setup.columns, resume=False)
 
     def full(*args, **kwargs):
@@ -298,7 +298,7 @@ def test_dask_executor_gives_the_local_rows(tmp_path, capsys):
 
 def test_unreachable_scheduler_one_line(tmp_path, capsys, monkeypatch):
     pytest.importorskip("distributed")
-    monkeypatch.setattr("aamverify.campaign.DASK_CONNECT_TIMEOUT_S", 2.0)
+    monkeypatch.setattr("aamverify.execution.dask.CONNECT_TIMEOUT_S", 2.0)
     code, cap = _run(capsys, "--set", "collab_u", "--limit", "2", "--executor", "dask",
                      "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path / "o"))
     assert code == 2 and "cannot reach a Dask scheduler" in cap.err
@@ -306,8 +306,8 @@ def test_unreachable_scheduler_one_line(tmp_path, capsys, monkeypatch):
 
 
 def test_dask_workers_of_another_code_version_are_refused():
-    from aamverify.campaign import check_worker_versions
     from aamverify.errors import InputError
+    from aamverify.execution.dask import check_worker_versions
 
     check_worker_versions({"tcp://a:1": "v1", "tcp://b:1": "v1"}, "v1")
     with pytest.raises(InputError, match="tcp://b:1 runs aamverify v2, this run v1"):

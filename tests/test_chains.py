@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from aamverify.campaign import campaign_setup, scenario_row
-from aamverify.chains import classify_chain, net_turn_rad
+from aamverify.flight.chains import classify_chain, net_turn_rad
+from aamverify.flight.kinds import scenario_row, setup_of
+from aamverify.flight.kinematics import FlightParams, fly_commands
 from aamverify.model import load_model
-from aamverify.sim import FlightParams, fly_commands
 
 V, W = 44.4, math.radians(6.5)
 P = FlightParams(V, W, 1.0, 300.0, V)  # a 300 s timeout keeps the flights short
@@ -60,7 +60,7 @@ def test_no_timeout_is_none():
 
 
 def test_cell_rows_have_no_chain():
-    setup = campaign_setup(load_model(None), "strategic_u")
+    setup = setup_of(load_model(None), "strategic_u")
     row = scenario_row(setup, 3)
     assert row[setup.columns.index("chain")] == "none"
     assert row[setup.columns.index("timeout")] == 0

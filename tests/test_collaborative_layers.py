@@ -3,16 +3,16 @@ another; the shared modules below them import none; every semantics labels the d
 rules R1–R11 (the vocabulary's; a semantics that does not encode the progress variant's R10 and
 R11 says so by name) and reads the timing view instead of the protocol's raw ticks.
 
-Imports are read with :mod:`ast` (every ``import`` and ``from ... import``, at any depth, so a
-function-local import counts too)."""
+Imports are read by ``tests/importgraph.py``; the layers of the whole package are
+``tests/test_layers.py``'s."""
 
 from __future__ import annotations
 
-import ast
 import re
 from pathlib import Path
 
 import pytest
+from importgraph import imports as _imports
 
 from aamverify.collaborative.vocabulary import RULES
 
@@ -26,32 +26,6 @@ COMBINERS = ("prove", "crosscheck", "bounded_fallback", "scale_out", "ranking")
 #: Every encoding of the protocol's rules.
 SEMANTICS = ("explicit/semantics.py", "bounded/z3_engine.py", "bounded/cpsat_engine.py",
              "induction/z3_step.py", "induction/cpsat_step.py", "reference/interpreter.py")
-
-
-def _imports(path: Path, root: Path = ROOT) -> set[str]:
-    """Every module ``path`` imports (relative imports resolved against its package under
-    ``root``), including ``importlib.import_module`` of a constant or f-string prefix."""
-    tree = ast.parse(path.read_text(encoding="utf-8"))
-    package = ".".join(path.relative_to(root).with_suffix("").parts[:-1])
-    out: set[str] = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            out.update(a.name for a in node.names)
-        elif isinstance(node, ast.ImportFrom):
-            base = node.module or ""
-            if node.level:
-                parts = package.split(".")[:len(package.split(".")) - node.level + 1]
-                base = ".".join(parts + ([base] if base else []))
-            out.add(base)
-            out.update(f"{base}.{a.name}" for a in node.names)  # `from pkg import module`
-        elif isinstance(node, ast.Call) and getattr(node.func, "attr", "") == "import_module":
-            arg = node.args[0] if node.args else None
-            if isinstance(arg, ast.Constant) and isinstance(arg.value, str):
-                out.add(arg.value)
-            elif isinstance(arg, ast.JoinedStr):  # f"aamverify.collaborative.x.{...}"
-                head = "".join(v.value for v in arg.values if isinstance(v, ast.Constant))
-                out.add(head.rstrip("."))
-    return out
 
 
 def _layer(module: str) -> str | None:

@@ -12,10 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from aamverify.campaign import daa_setup, simulate_scenario
 from aamverify.cli import main
 from aamverify.daa.conformance import Series, Step, compute_series, read_series, score_series
 from aamverify.daa.kernels import params_array
+from aamverify.flight.kinds import fly_scenario, setup_of
 from aamverify.model import load_model
 
 DATA = Path(__file__).resolve().parent / "data" / "daidalus"
@@ -194,7 +194,7 @@ def _closed_loop_series(source: str):
 
 
 def _check_flown(setup, s: Series, model) -> float:
-    _, traj, _ = simulate_scenario(setup, s.raw["scenario"])
+    traj = fly_scenario(setup, s.raw["scenario"]).trajectory
     i = int(s.raw["ownship"][1:])
     dt = model.simulation.decision_period_s
     worst = 0.0
@@ -211,7 +211,7 @@ def _flown_like(source: str, model, limit: int | None) -> None:
     for dthr, s in _closed_loop_series(source):
         if limit is not None and checked >= limit:
             break
-        setup = daa_setup(model, SETS[dthr])
+        setup = setup_of(model, SETS[dthr])
         assert _check_flown(setup, s, model) < 1e-3, s.name
         checked += 1
     assert checked >= min(limit or 1, 8)
@@ -233,8 +233,8 @@ def test_alert_only_variant_flies_the_earlier_closed_loop():
     old = dataclasses.replace(m, daa=dataclasses.replace(m.daa, bands_hysteresis=False))
     checked = 0
     for dthr, s in _closed_loop_series("closed-loop-project"):
-        setup = daa_setup(old, SETS[dthr])
-        _, traj, _ = simulate_scenario(setup, s.raw["scenario"])
+        setup = setup_of(old, SETS[dthr])
+        traj = fly_scenario(setup, s.raw["scenario"]).trajectory
         i = int(s.raw["ownship"][1:])
         for step in s.steps:
             k = int(round(step.time_s))
@@ -251,8 +251,8 @@ def test_the_two_variants_differ_where_daidalus_remembers():
     old = dataclasses.replace(m, daa=dataclasses.replace(m.daa, bands_hysteresis=False))
     differ = 0
     for dthr, s in _closed_loop_series("closed-loop-project"):
-        a = simulate_scenario(daa_setup(m, SETS[dthr]), s.raw["scenario"])[1]
-        b = simulate_scenario(daa_setup(old, SETS[dthr]), s.raw["scenario"])[1]
+        a = fly_scenario(setup_of(m, SETS[dthr]), s.raw["scenario"]).trajectory
+        b = fly_scenario(setup_of(old, SETS[dthr]), s.raw["scenario"]).trajectory
         n = min(a.state.shape[0], b.state.shape[0])
         differ += not np.array_equal(a.state[:n], b.state[:n])
     assert differ > 0

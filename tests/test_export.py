@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from aamverify.daa.kernels import params_array
-from aamverify.export import (
+from aamverify.exchange.formats import (
     CSV_COLUMNS,
     REFERENCE_LAT_LON,
     samples,
@@ -20,8 +20,9 @@ from aamverify.export import (
     to_kml,
     write,
 )
+from aamverify.flight.daa_loop import simulate
+from aamverify.flight.kinematics import Guidance, Perturbation, flight_params
 from aamverify.model import load_model
-from aamverify.sim import Guidance, Perturbation, flight_params, simulate
 
 pyproj = pytest.importorskip("pyproj")
 MODEL = load_model(None)

@@ -8,12 +8,15 @@ import pytest
 
 from aamverify.cli import main
 from aamverify.errors import InputError
-from aamverify.fuzz import PERTURBATIONS, Case, evaluate, evaluate_case, parse_budget, parse_ranges
-from aamverify.fuzz_cells import CELL_PERTURBATIONS, CellCase, cell_perturbations
-from aamverify.fuzz_rec import REC_PERTURBATIONS, RecCase
+from aamverify.falsify.margins import evaluate
+from aamverify.falsify.search import parse_budget
+from aamverify.falsify.strategies import parse_ranges
+from aamverify.flight.kinds import case_from_json
+from aamverify.flight.perturbations import CELLS, CELLS_WITH_INTRUDER, DAA, RECOVERY
 from aamverify.model import load_model
 
-ZERO = [f"{n}={s.zero:g}:{s.zero:g}" for n, s in PERTURBATIONS.items()]
+MODEL = load_model(None)
+ZERO = [f"{n}={s.zero:g}:{s.zero:g}" for n, s in DAA.items()]
 
 
 def test_fuzz_finds_writes_and_exits_1(tmp_path, capsys):
@@ -27,7 +30,7 @@ def test_fuzz_finds_writes_and_exits_1(tmp_path, capsys):
         assert (out / f"worst.{ext}").is_file()
     ET.parse(out / "counterexample-0.kml")
     ce = json.loads((out / "counterexample-0.json").read_text())
-    again = evaluate(load_model(None), Case.from_json(ce["case"]))
+    again = evaluate(MODEL, case_from_json(MODEL, ce["case"]))
     assert again.margins["hmd"] == ce["margin"] < 0  # the written case replays exactly
     assert summary == json.loads((out / "summary.json").read_text())
     assert "examples of daa_u0.66nmi" in summary["statement"]
@@ -92,10 +95,10 @@ def test_fuzz_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, word):
 def test_parse_budget_and_ranges():
     assert parse_budget("10m") == 600 and parse_budget("90s") == 90 and parse_budget("2") == 2
     assert parse_budget("1h") == 3600
-    r = parse_ranges(["wind_speed_mps=2:5"])
+    r = parse_ranges(["wind_speed_mps=2:5"], DAA)
     assert r["wind_speed_mps"] == (2.0, 5.0) and r["delay_s"] == (0.0, 120.0)
     with pytest.raises(InputError):
-        parse_ranges(["decision_period_s=0.1:1"])
+        parse_ranges(["decision_period_s=0.1:1"], DAA)
 
 
 def _export_again(tmp_path, out, stem, fmt):
@@ -122,16 +125,14 @@ def test_fuzz_daa_rec_finds_writes_and_exits_1(tmp_path, capsys):
         assert (out / f"counterexample-0.{ext}").stat().st_size > 100
     ET.parse(out / "counterexample-0.kml")
     ce = json.loads((out / "counterexample-0.json").read_text())
-    case = RecCase.from_json(ce["case"])
-    assert evaluate_case(load_model(None), case).margins["hmd"] == ce["margin"] < 0
+    case = case_from_json(MODEL, ce["case"])
+    assert evaluate(MODEL, case).margins["hmd"] == ce["margin"] < 0
     assert _export_again(tmp_path, out, "counterexample-0", "daa")
 
 
 def test_fuzz_daa_rec_perturb_narrows_the_new_perturbations(tmp_path, capsys):
-    from aamverify.fuzz_rec import PER_REGULAR, REC_PERTURBATIONS
-
     fixed = {"delay_s": "10:20", "wind_speed_mps": "3:4", "wind_from_deg": "90:90"}
-    args = [a for n, s in REC_PERTURBATIONS.items()
+    args = [a for n, s in RECOVERY.items()
             for a in ("--perturb", f"{n}={fixed.get(n, f'{s.zero:g}:{s.zero:g}')}")]
     out = tmp_path / "r"
     code = main(["fuzz", "--set", "daa_rec1.00nmi", "--property", "nmac", "--examples", "4",
@@ -139,14 +140,15 @@ def test_fuzz_daa_rec_perturb_narrows_the_new_perturbations(tmp_path, capsys):
     summary = json.loads(capsys.readouterr().out)
     assert code == 0 and not summary["counterexamples"]
     assert "delay_s in [10, 20] s; wind_speed_mps in [3, 4] m/s" in summary["statement"]
-    case = RecCase.from_json(summary["worst"]["case"])
-    assert len(case.values["delay_s"]) == len(case.regulars)
+    case = case_from_json(MODEL, summary["worst"]["case"])
+    assert case.aircraft is not None
+    assert len(case.values["delay_s"]) == len(case.aircraft)
     assert all(10 <= d <= 20 for d in case.values["delay_s"])
     assert 3 <= case.values["wind_speed_mps"] <= 4 and case.values["wind_from_deg"] == 90
-    for name, spec in REC_PERTURBATIONS.items():
-        if spec.per_aircraft and name not in PER_REGULAR:
-            assert len(case.values[name]) == len(case.regulars) + 1
-    assert evaluate_case(load_model(None), case).margins == summary["worst"]["margins"]
+    for name, spec in RECOVERY.items():
+        if spec.per_aircraft and not spec.per_regular:
+            assert len(case.values[name]) == len(case.aircraft) + 1
+    assert evaluate(MODEL, case).margins == summary["worst"]["margins"]
 
 
 def test_fuzz_a_cell_set_finds_a_contract_violation_and_exports_it(tmp_path, capsys):
@@ -159,8 +161,8 @@ def test_fuzz_a_cell_set_finds_a_contract_violation_and_exports_it(tmp_path, cap
     assert code == 1 and summary["property"] == "cell"
     assert "all its aircraft" in summary["statement"]
     ce = json.loads((out / "counterexample-0.json").read_text())
-    case = CellCase.from_json(ce["case"])
-    assert evaluate_case(load_model(None), case).margins["cell"] == ce["margin"] < 0
+    case = case_from_json(MODEL, ce["case"])
+    assert evaluate(MODEL, case).margins["cell"] == ce["margin"] < 0
     doc = geojson.loads((out / "counterexample-0.geojson").read_text())
     assert doc.is_valid and any(f["properties"]["kind"] == "cell" for f in doc["features"])
     assert not (out / "counterexample-0.daa").exists()  # a cell flight has no DAA
@@ -168,7 +170,7 @@ def test_fuzz_a_cell_set_finds_a_contract_violation_and_exports_it(tmp_path, cap
 
 
 def test_fuzz_collab_rec_with_nothing_found_exits_0(tmp_path, capsys):
-    zero = [a for n, s in cell_perturbations("collab_rec").items()
+    zero = [a for n, s in CELLS_WITH_INTRUDER.items()
             for a in ("--perturb", f"{n}={s.zero:g}:{s.zero:g}")]
     code = main(["fuzz", "--set", "collab_rec", "--property", "timeout", "--examples", "3",
                  "--scenarios", "777", *zero, "--out", str(tmp_path / "r")])
@@ -180,7 +182,7 @@ def test_fuzz_collab_rec_with_nothing_found_exits_0(tmp_path, capsys):
 
 def test_fuzz_collab_rec_searches_the_intruders_appearance_time(tmp_path, capsys):
     fixed = {"appear_time_s": "0:300"}
-    args = [a for n, s in cell_perturbations("collab_rec").items()
+    args = [a for n, s in CELLS_WITH_INTRUDER.items()
             for a in ("--perturb", f"{n}={fixed.get(n, f'{s.zero:g}:{s.zero:g}')}")]
     out = tmp_path / "r"
     code = main(["fuzz", "--set", "collab_rec", "--property", "cell", "--examples", "4",
@@ -189,26 +191,25 @@ def test_fuzz_collab_rec_searches_the_intruders_appearance_time(tmp_path, capsys
     # negotiated from its appearance, the unperturbed intruder keeps its cells
     assert code == 0 and not summary["counterexamples"]
     assert "perturbations appear_time_s in [0, 300] s)" in summary["statement"]
-    case = CellCase.from_json(summary["worst"]["case"])
+    case = case_from_json(MODEL, summary["worst"]["case"])
     assert 0 <= case.values["appear_time_s"] <= 300
-    assert evaluate_case(load_model(None), case).margins == summary["worst"]["margins"]
+    assert evaluate(MODEL, case).margins == summary["worst"]["margins"]
 
 
 def test_every_vocabulary_documents_a_range_around_its_paper_value():
     model = load_model(None)
-    for vocab in (PERTURBATIONS, REC_PERTURBATIONS, CELL_PERTURBATIONS,
-                  cell_perturbations("collab_rec")):
+    for vocab in (DAA, RECOVERY, CELLS, CELLS_WITH_INTRUDER):
         for s in vocab.values():
             assert s.lo <= s.zero <= s.hi and s.lo < s.hi and s.doc
-    assert REC_PERTURBATIONS["appear_time_s"].zero == model.intruder.appear_time_s
-    assert REC_PERTURBATIONS["decision_period_s"].zero == model.simulation.decision_period_s
-    assert REC_PERTURBATIONS["appear_time_s"].hi < model.simulation.timeout_s
+    assert RECOVERY["appear_time_s"].zero == model.intruder.appear_time_s
+    assert RECOVERY["decision_period_s"].zero == model.simulation.decision_period_s
+    assert RECOVERY["appear_time_s"].hi < model.simulation.timeout_s
 
 
 def test_per_worker_databases_are_merged(tmp_path):
     """Two workers' databases become one (the union of their content-addressed files, a
     value both hold once) and the worker folders are removed."""
-    from aamverify.fuzz import merge_databases
+    from aamverify.falsify.search import merge_databases
 
     for w, values in (("worker-0", ("a", "b")), ("worker-1", ("b", "c"))):
         for v in values:
@@ -221,9 +222,9 @@ def test_per_worker_databases_are_merged(tmp_path):
 
 
 def test_a_search_on_two_workers_runs_every_round_and_merges(tmp_path):
-    from aamverify.fuzz import search
+    from aamverify.falsify.search import search
 
-    ranges = {n: (s.zero, s.zero) for n, s in PERTURBATIONS.items()}
+    ranges = {n: (s.zero, s.zero) for n, s in DAA.items()}
     ranges["delay_s"] = (0.0, 30.0)
     res = search(load_model(None), "daa_u1.00nmi", "nmac", ranges, examples=24, workers=2,
                  round_size=6, seed=3, db_dir=tmp_path, stop_at_first=False)

@@ -13,13 +13,9 @@ from pathlib import Path
 import pytest
 
 from aamverify.errors import InputError
-from aamverify.fuzz_cells import (
-    CELL_PERTURBATIONS,
-    COLLAB_REC_PERTURBATIONS,
-    CellCase,
-    evaluate_cell,
-    fly_cell_case,
-)
+from aamverify.falsify.margins import evaluate
+from aamverify.flight.kinds import Case, case_from_json, fly_case
+from aamverify.flight.perturbations import CELLS, CELLS_WITH_INTRUDER
 from aamverify.model import load_model
 
 MODEL = load_model(None)
@@ -35,8 +31,19 @@ def _recorder():
     return mod
 
 
+def CellCase(set_name, scenario, values=None):  # noqa: N802
+    """A cell case (the old constructor's argument order)."""
+    return Case("cells", set_name, scenario, None, values or {})
+
+
+def fly_cell_case(model, case):
+    """``(setup, status, cell flight, metrics, contract excess)`` of a case."""
+    f = fly_case(model, case)
+    return f.setup, f.status, f.cells, f.metrics, f.contract_excess
+
+
 def _zero_values(set_name: str) -> dict:
-    vocab = COLLAB_REC_PERTURBATIONS if set_name == "collab_rec" else CELL_PERTURBATIONS
+    vocab = CELLS_WITH_INTRUDER if set_name == "collab_rec" else CELLS
     return {n: vocab[n].zero for n in ("appear_time_s", "decision_period_s") if n in vocab}
 
 
@@ -56,8 +63,8 @@ def test_the_zero_point_flies_the_recorded_flights_bit_for_bit():
 
 
 def test_the_zero_points_are_the_papers():
-    assert COLLAB_REC_PERTURBATIONS["appear_time_s"].zero == MODEL.intruder.appear_time_s
-    assert CELL_PERTURBATIONS["decision_period_s"].zero == MODEL.simulation.decision_period_s
+    assert CELLS_WITH_INTRUDER["appear_time_s"].zero == MODEL.intruder.appear_time_s
+    assert CELLS["decision_period_s"].zero == MODEL.simulation.decision_period_s
 
 
 @pytest.mark.parametrize("appear", [0.0, 95.0, 241.5, 300.0])
@@ -94,7 +101,7 @@ def test_the_decision_period_is_the_trackers(dt):
         assert setup.flight.decision_period_s == dt == t.params.decision_period_s
         assert setup.flight.capture_radius_m == setup.flight.speed_mps * dt
         assert t.arrived.all() and float(excess.max()) < 10.0
-        out = evaluate_cell(MODEL, CellCase(set_name, 99991, {"decision_period_s": dt}))
+        out = evaluate(MODEL, CellCase(set_name, 99991, {"decision_period_s": dt}))
         assert out.margins["cell"] > 0 and out.margins["timeout"] > 0
 
 
@@ -102,8 +109,8 @@ def test_appearance_time_is_collab_rec_only():
     with pytest.raises(InputError, match="appear_time_s"):
         fly_cell_case(MODEL, CellCase("collab_u", 0, {"appear_time_s": 50.0}))
     with pytest.raises(InputError, match="appear_time_s"):
-        CellCase.from_json({"set_name": "strategic_u", "scenario": 0,
+        case_from_json(MODEL, {"set_name": "strategic_u", "scenario": 0,
                             "values": {"appear_time_s": 50.0}})
-    c = CellCase.from_json({"set_name": "collab_rec", "scenario": 3,
+    c = case_from_json(MODEL, {"set_name": "collab_rec", "scenario": 3,
                             "values": {"appear_time_s": 50.0}})
     assert c.values == {"appear_time_s": 50.0}

@@ -1,37 +1,46 @@
-"""Recovery cases (``aamverify.fuzz_rec``): the zero perturbation is the campaign's flight bit
-for bit, the intruder's appearance time and the decision period do what they say, fewer
-regulars fly fewer aircraft, and bad cases are one clear error."""
+"""Recovery cases (the ``daa-recovery`` kind of :mod:`aamverify.flight.kinds`): the zero
+perturbation is the campaign's flight bit for bit, the intruder's appearance time and the
+decision period do what they say, fewer regulars fly fewer aircraft, and bad cases are one
+clear error."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from aamverify.campaign import campaign_setup, fly_rec_scenario
 from aamverify.errors import InputError
-from aamverify.fuzz import fuzz_set, zero_case
-from aamverify.fuzz_rec import (
-    PER_REGULAR,
-    REC_PERTURBATIONS,
-    RecCase,
-    evaluate_rec,
-    fly_rec_case,
-)
+from aamverify.exchange.replay import trajectory_digest
+from aamverify.exchange.sources import fly_source, scenario_source
+from aamverify.falsify.margins import evaluate, outcome_of
+from aamverify.flight.kinds import Case, case_from_json, fly_case, fly_scenario, setup_of, zero_case
+from aamverify.flight.perturbations import RECOVERY
 from aamverify.model import load_model
-from aamverify.replay import fly_source, scenario_source, trajectory_digest
 
 MODEL = load_model(None)
-ZERO = {n: ((s.zero,) * (3 + (n not in PER_REGULAR)) if s.per_aircraft else s.zero)
-        for n, s in REC_PERTURBATIONS.items()}
+ZERO = {n: ((s.zero,) * (3 + (not s.per_regular)) if s.per_aircraft else s.zero)
+        for n, s in RECOVERY.items()}
+
+
+def RecCase(set_name, scenario, regulars, values=None, noise_seed=0):  # noqa: N802
+    """A ``daa-recovery`` case (the old constructor's argument order)."""
+    return Case("daa-recovery", set_name, scenario, regulars, values or {}, noise_seed)
+
+
+def fly_rec_case(model, case):
+    """``(setup, the full scenario, the recovery flight, metrics)`` of a case."""
+    f = fly_case(model, case)
+    return f.setup, f.setup.family.unrank(case.scenario), f.recovery, f.metrics
 
 
 @pytest.mark.parametrize("set_name, sid", [("daa_rec1.00nmi", 5), ("daa_rec1.00nmi", 123456),
                                            ("daa_rec0.66nmi", 0), ("daa_rec0.66nmi", 373679)])
 def test_zero_perturbation_is_the_campaigns_flight_bit_for_bit(set_name, sid):
-    _, flight, m = fly_rec_scenario(campaign_setup(MODEL, set_name), sid)
+    f = fly_scenario(setup_of(MODEL, set_name), sid)
+    flight, m = f.recovery, f.metrics
     want = trajectory_digest(flight.trajectory)
     for case in (RecCase(set_name, sid, (0, 1, 2)), RecCase(set_name, sid, (0, 1, 2), ZERO),
-                 zero_case(fuzz_set(MODEL, set_name), sid)):
+                 zero_case(setup_of(MODEL, set_name), sid)):
         _, _, again, m2 = fly_rec_case(MODEL, case)
         assert trajectory_digest(again.trajectory) == want
         assert np.array_equal(again.mode, flight.mode) and m2.hmd_m == m.hmd_m
@@ -57,43 +66,43 @@ def test_fewer_regulars_fly_fewer_aircraft_and_the_intruder_always():
     _, scenario, flight, m = fly_rec_case(MODEL, RecCase("daa_rec0.66nmi", 9, (2,)))
     assert flight.trajectory.n_aircraft == 2
     c = flight.trajectory.origins
-    lat = campaign_setup(MODEL, "daa_rec0.66nmi").family.lattice
+    lat = setup_of(MODEL, "daa_rec0.66nmi").family.lattice
     assert np.array_equal(c[0], lat.centroids[scenario.missions[2].origin])
     assert np.array_equal(c[1], lat.centroids[scenario.missions[-1].origin])
     assert m.arrived.shape == (2,)
-    out = evaluate_rec(MODEL, RecCase("daa_rec0.66nmi", 9, (2,)))
+    out = evaluate(MODEL, RecCase("daa_rec0.66nmi", 9, (2,)))
     assert set(out.margins) == {"hmd", "nmac", "timeout", "excursion"}
 
 
 def test_json_round_trip_and_bad_cases():
     case = RecCase("daa_rec1.00nmi", 7, (0, 2), {"appear_time_s": 55.5})
-    assert RecCase.from_json(case.to_json()) == case
+    assert case_from_json(MODEL, case.to_json()) == case
     with pytest.raises(InputError, match="unknown perturbation 'gust_mps'"):
-        RecCase.from_json({"set_name": "daa_rec1.00nmi", "scenario": 1, "regulars": [0],
+        case_from_json(MODEL, {"set_name": "daa_rec1.00nmi", "scenario": 1, "regulars": [0],
                            "values": {"gust_mps": 3.0}})
     with pytest.raises(InputError, match="allowed a list of numbers, one per aircraft"):
-        RecCase.from_json({"set_name": "daa_rec1.00nmi", "scenario": 1, "regulars": [0],
+        case_from_json(MODEL, {"set_name": "daa_rec1.00nmi", "scenario": 1, "regulars": [0],
                            "values": {"delay_s": 3.0}})
     with pytest.raises(InputError, match="allowed one per flying regular"):
         fly_rec_case(MODEL, RecCase("daa_rec1.00nmi", 1, (0,), {"delay_s": (3.0, 1.0)}))
     with pytest.raises(InputError, match="allowed one per flying aircraft"):
         fly_rec_case(MODEL, RecCase("daa_rec1.00nmi", 1, (0,), {"speed_error_mps": (1.0,)}))
     with pytest.raises(InputError, match="noise_seed"):
-        RecCase.from_json({"set_name": "daa_rec1.00nmi", "scenario": 1, "regulars": [0],
+        case_from_json(MODEL, {"set_name": "daa_rec1.00nmi", "scenario": 1, "regulars": [0],
                            "noise_seed": "x"})
     noisy = RecCase("daa_rec1.00nmi", 7, (1,), {"delay_s": (4.0,),
                                                 "speed_error_mps": (1.0, -2.0),
                                                 "position_noise_m": 30.0}, 123)
-    assert RecCase.from_json(noisy.to_json()) == noisy
+    assert case_from_json(MODEL, noisy.to_json()) == noisy
     for regs in ((), (3,), (0, 0)):
         with pytest.raises(InputError, match="allowed distinct indices 0..2"):
             fly_rec_case(MODEL, RecCase("daa_rec1.00nmi", 1, regs))
     with pytest.raises(InputError, match="allowed a number"):
-        RecCase.from_json({"set_name": "daa_rec1.00nmi", "scenario": 1, "regulars": [0],
+        case_from_json(MODEL, {"set_name": "daa_rec1.00nmi", "scenario": 1, "regulars": [0],
                            "values": {"appear_time_s": "soon"}})
-    with pytest.raises(InputError, match="allowed 0 <= t <"):
+    with pytest.raises(InputError, match="allowed 0 <= appearance <"):
         fly_rec_case(MODEL, RecCase("daa_rec1.00nmi", 1, (0,), {"appear_time_s": 1000.0}))
-    with pytest.raises(InputError, match="allowed DAA recovery sets"):
+    with pytest.raises(InputError, match="recovery case of daa_u1.00nmi: allowed a fuzz case"):
         fly_rec_case(MODEL, RecCase("daa_u1.00nmi", 1, (0,)))
 
 
@@ -136,8 +145,8 @@ def test_an_intruder_appearing_on_a_regular_is_appeared_in_conflict_not_a_violat
     separation counts only once it has first reached the threshold."""
     case = RecCase(set_name, 0, (0,), {"appear_time_s": 270.0})
     _, _, flight, m = fly_rec_case(MODEL, case)
-    out = evaluate_rec(MODEL, case)
-    mp = campaign_setup(MODEL, set_name).metrics
+    out = evaluate(MODEL, case)
+    mp = setup_of(MODEL, set_name).metrics
     assert out.hmd_m < mp.nmac_m  # the raw minimum is the pop-up itself
     for prop, thr in (("hmd", mp.hmd_violation_m), ("nmac", mp.nmac_m)):
         (pair,) = out.appeared_in_conflict[prop]
@@ -155,8 +164,8 @@ def test_an_intruder_appearing_just_clear_still_counts_its_violation():
     5 s later: a violation of the loop, reported as one (nothing appeared in conflict)."""
     case = RecCase("daa_rec1.00nmi", 0, (0,), {"appear_time_s": 241.0})
     _, _, flight, m = fly_rec_case(MODEL, case)
-    out = evaluate_rec(MODEL, case)
-    mp = campaign_setup(MODEL, "daa_rec1.00nmi").metrics
+    out = evaluate(MODEL, case)
+    mp = setup_of(MODEL, "daa_rec1.00nmi").metrics
     d0, _ = _counted_oracle(flight.trajectory, 0, 1, mp.hmd_violation_m)
     assert d0 >= mp.hmd_violation_m
     assert out.appeared_in_conflict == {}
@@ -165,9 +174,9 @@ def test_an_intruder_appearing_just_clear_still_counts_its_violation():
 
 @pytest.mark.parametrize("set_name, sid", [("daa_rec1.00nmi", 5), ("daa_rec0.66nmi", 0)])
 def test_unperturbed_cases_have_nothing_appeared_in_conflict(set_name, sid):
-    from aamverify.fuzz import outcome_of
-
-    setup, _, flight, m = fly_rec_case(MODEL, RecCase(set_name, sid, (0, 1, 2)))
-    out = evaluate_rec(MODEL, RecCase(set_name, sid, (0, 1, 2)))
+    flight = fly_case(MODEL, RecCase(set_name, sid, (0, 1, 2)))
+    out = evaluate(MODEL, RecCase(set_name, sid, (0, 1, 2)))
     assert out.appeared_in_conflict == {}
-    assert out.margins == outcome_of(setup, flight.trajectory, m).margins
+    # the same margins as without the appeared-in-conflict rule (as a daa flight counts them)
+    plain = outcome_of(replace(flight, setup=replace(flight.setup, kind="daa")))
+    assert out.margins == plain.margins

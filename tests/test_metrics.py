@@ -5,8 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from aamverify.metrics import MetricParams, measure, sample_std
-from aamverify.sim import FlightParams, Guidance, fly_commands, simulate
+from aamverify.flight.daa_loop import simulate
+from aamverify.flight.kinematics import FlightParams, Guidance, fly_commands
+from aamverify.flight.metrics import MetricParams, measure, sample_std
 
 V, W = 44.4, math.radians(6.5)
 P = FlightParams(V, W, 1.0, 1000.0, V)

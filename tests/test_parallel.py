@@ -7,7 +7,7 @@ import signal
 
 import pytest
 
-from aamverify.parallel import WorkerError, pool_map
+from aamverify.execution.pool import WorkerError, pool_map
 
 _STATE: dict = {}
 
@@ -116,7 +116,7 @@ def test_workers_finish_when_the_parent_dies_without_cleaning_up(tmp_path):
     script = tmp_path / "parent.py"
     script.write_text(textwrap.dedent("""
         import os, time
-        from aamverify.parallel import pool_map
+        from aamverify.execution.pool import pool_map
         def nap(x):
             time.sleep(0.05)
             return x

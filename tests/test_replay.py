@@ -25,23 +25,24 @@ import numpy as np
 import pytest
 
 from aamverify.cli import main
-from aamverify.fuzz import Case
-from aamverify.fuzz_cells import CellCase
+from aamverify.exchange.replay import trajectory_digest
+from aamverify.exchange.sources import fly_source, load_source, scenario_source
+from aamverify.flight.kinds import Case
 from aamverify.model import load_model
-from aamverify.replay import fly_source, load_source, scenario_source, trajectory_digest
 from aamverify.scenarios import family_of
 
 MODEL = load_model(None)
 LATTICE = family_of(MODEL, "strategic_u").lattice
 KML = {"k": "http://www.opengis.net/kml/2.2", "gx": "http://www.google.com/kml/ext/2.2"}
 # the wind case of properties/test_daa.py (two aircraft, a delay, a 14 m/s wind, Δt = 2 s)
-FUZZ_CASE = Case("daa_u1.00nmi", 0, (2, 3), {"delay_s": (0.0, 95.0), "wind_speed_mps": 14.0,
-                                            "wind_from_deg": 252.0, "decision_period_s": 2.0})
-CELL_CASE = CellCase("strategic_u", 12345, {"delay_s": (0.0, 20.0, 0.0, 0.0),
-                                            "wind_speed_mps": 3.0, "wind_from_deg": 40.0})
+FUZZ_CASE = Case("daa", "daa_u1.00nmi", 0, (2, 3),
+                 {"delay_s": (0.0, 95.0), "wind_speed_mps": 14.0, "wind_from_deg": 252.0,
+                  "decision_period_s": 2.0})
+CELL_CASE = Case("cells", "strategic_u", 12345, None,
+                 {"delay_s": (0.0, 20.0, 0.0, 0.0), "wind_speed_mps": 3.0, "wind_from_deg": 40.0})
 # collab_rec's own perturbations: the intruder appearing at 95 s, a 2 s decision period
-CELL_REC_CASE = CellCase("collab_rec", 12345, {"appear_time_s": 95.0,
-                                               "decision_period_s": 2.0})
+CELL_REC_CASE = Case("cells", "collab_rec", 12345, None,
+                     {"appear_time_s": 95.0, "decision_period_s": 2.0})
 
 
 def _run(args: list[str], capsys) -> tuple[int, str, str]:
@@ -225,7 +226,7 @@ def test_png_is_a_picture(name, sources, tmp_path, capsys):
 def test_gif_is_an_animation_of_the_flight(name, sources, tmp_path, capsys):
     from PIL import Image, ImageChops
 
-    from aamverify.report import GIF_FRAME_S, GIF_PIXELS
+    from aamverify.exchange.figures import GIF_FRAME_S, GIF_PIXELS
 
     src = sources[name]
     out = tmp_path / "t.gif"
@@ -328,7 +329,7 @@ def test_scn_loads_and_flies_in_bluesky(name, sources, tmp_path, capsys):
     res = _bluesky(str(out), times, tmp_path)
     assert set(res["seen"]) == set(flown.names)  # every aircraft was created
     geod = pyproj.Geod(ellps="WGS84")
-    from aamverify.export import samples
+    from aamverify.exchange.formats import samples
 
     by = {(s.time_s, s.aircraft): s for s in samples(traj, flown.names)}
     for t in times:

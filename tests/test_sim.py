@@ -5,9 +5,10 @@ import math
 import numpy as np
 import pytest
 
+from aamverify.flight.daa_loop import simulate
+from aamverify.flight.kinematics import FlightParams, Guidance, arc_end, flight_params
 from aamverify.model import load_model
 from aamverify.scenarios import family_of
-from aamverify.sim import FlightParams, Guidance, arc_end, flight_params, simulate
 
 V, W = 44.4, math.radians(6.5)
 PARAMS = FlightParams(V, W, 1.0, 1000.0, V * 1.0)

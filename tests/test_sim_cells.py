@@ -6,11 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from aamverify.campaign import campaign_setup, cell_schedules, fly_cell_scenario
 from aamverify.cli import main
+from aamverify.flight.cells import CellSchedule, corner, fly_schedules, reference_segments
+from aamverify.flight.kinds import cell_schedules, fly_scenario, setup_of
+from aamverify.flight.kinematics import arc_end, flight_params
 from aamverify.model import load_model
-from aamverify.sim import arc_end, flight_params
-from aamverify.sim_cells import CellSchedule, corner, fly_schedules, reference_segments
 
 MODEL = load_model(None)
 FP = flight_params(MODEL)
@@ -42,12 +42,12 @@ def test_corner_joins_the_out_leg_with_the_legs_length(deg):
 
 def test_reference_crosses_every_border_on_schedule_at_the_edge_middle():
     cells = (7, 1, 2, 0, 4, 13)  # 120°, 120°, 60°, 0° corners
-    lat = campaign_setup(MODEL, "strategic_u").family.lattice
+    lat = setup_of(MODEL, "strategic_u").family.lattice
     sched = CellSchedule(cells, tuple(k * T for k in range(len(cells))))
     seg = reference_segments(lat.centroids, sched, FP)
     assert seg[-1, 0] == pytest.approx((len(cells) - 1) * T)  # the destination on time
     c = lat.centroids
-    from aamverify.sim_cells import _ref_state
+    from aamverify.flight.cells import _ref_state
 
     for k in range(len(cells) - 1):
         x, y, _ = _ref_state(seg, len(seg), (k + 0.5) * T, V, W)
@@ -55,8 +55,9 @@ def test_reference_crosses_every_border_on_schedule_at_the_edge_middle():
 
 
 def test_strategic_flight_arrives_as_daa_does_and_measures_extra_distance():
-    setup = campaign_setup(MODEL, "strategic_u")
-    scenario, status, flight, m, excess = fly_cell_scenario(setup, 1)
+    setup = setup_of(MODEL, "strategic_u")
+    f = fly_scenario(setup, 1)
+    status, flight, m, excess = f.status, f.cells, f.metrics, f.contract_excess
     traj = flight.trajectory
     assert status == "ok" and traj.arrived.all() and not m.timeout
     for i, s in enumerate(flight.schedules):
@@ -70,8 +71,9 @@ def test_strategic_flight_arrives_as_daa_does_and_measures_extra_distance():
 
 
 def test_intruder_absent_before_it_appears_and_timed_from_then():
-    setup = campaign_setup(MODEL, "collab_rec")
-    scenario, status, flight, m, _ = fly_cell_scenario(setup, 5)
+    setup = setup_of(MODEL, "collab_rec")
+    f = fly_scenario(setup, 5)
+    status, flight, m = f.status, f.cells, f.metrics
     sched = flight.schedules[3]
     assert status == "ok" and sched.times[0] == MODEL.intruder.appear_time_s
     k0 = int(sched.times[0])
@@ -84,8 +86,9 @@ def test_intruder_absent_before_it_appears_and_timed_from_then():
 def test_late_intruder_flown_distance_counts_from_its_appearance_once(sid):
     """Flown distance is airspeed × time present (+ the capture gap), never less than the
     straight line: the late intruder's is not shortened by its appearance time twice."""
-    setup = campaign_setup(MODEL, "collab_rec")
-    _, _, flight, m, _ = fly_cell_scenario(setup, sid)
+    setup = setup_of(MODEL, "collab_rec")
+    f = fly_scenario(setup, sid)
+    flight, m = f.cells, f.metrics
     t = flight.trajectory
     present = (t.end_step - t.start_step) * t.params.decision_period_s * t.params.speed_mps
     assert t.start_step[3] > 0
@@ -95,8 +98,8 @@ def test_late_intruder_flown_distance_counts_from_its_appearance_once(sid):
 
 
 def test_faithful_stuck_play_is_reported_and_flown_up_to_the_violation():
-    setup = campaign_setup(MODEL, "collab_rec", protocol_file="models/collaborative.toml")
-    scenario, status, schedules = cell_schedules(setup, 229172)
+    setup = setup_of(MODEL, "collab_rec", protocol_file="models/collaborative.toml")
+    status, schedules = cell_schedules(setup, 229172)
     assert status == "stuck"
     assert any(s.stuck for s in schedules)
     flight = fly_schedules(setup.family.lattice, schedules, FP)
@@ -104,8 +107,8 @@ def test_faithful_stuck_play_is_reported_and_flown_up_to_the_violation():
     for i in stuck:
         assert not flight.trajectory.arrived[i]
         assert flight.trajectory.end_step[i] == math.floor(schedules[i].times[-1])
-    safe = campaign_setup(MODEL, "collab_rec")
-    assert cell_schedules(safe, 229172)[1] == "ok"
+    safe = setup_of(MODEL, "collab_rec")
+    assert cell_schedules(safe, 229172)[0] == "ok"
 
 
 def test_simulate_strategic_plot_and_json(tmp_path, capsys):

@@ -1,4 +1,4 @@
-"""Perturbed cell flights (:func:`aamverify.sim_cells.fly_schedules` with a Perturbation): zero
+"""Perturbed cell flights (:func:`aamverify.flight.cells.fly_schedules` with a Perturbation): zero
 flies bit for bit as before perturbations existed; a delay, a speed error, a heading error and
 a wind do what they say."""
 
@@ -8,13 +8,13 @@ import math
 import numpy as np
 import pytest
 
-from aamverify.campaign import campaign_setup, cell_schedules
+from aamverify.flight.cells import CellSchedule, contract_excess, fly_schedules, measure_flight
+from aamverify.flight.kinds import cell_schedules, setup_of
+from aamverify.flight.kinematics import Perturbation
 from aamverify.model import load_model
-from aamverify.sim import Perturbation
-from aamverify.sim_cells import CellSchedule, contract_excess, fly_schedules, measure_flight
 
 MODEL = load_model(None)
-SETUPS = {s: campaign_setup(MODEL, s) for s in ("strategic_u", "collab_u", "collab_rec")}
+SETUPS = {s: setup_of(MODEL, s) for s in ("strategic_u", "collab_u", "collab_rec")}
 LATTICE = SETUPS["strategic_u"].family.lattice
 FP = SETUPS["strategic_u"].flight
 T = MODEL.cell_time_s
@@ -30,7 +30,7 @@ def _digest(perturbation: Perturbation | None) -> str:
     h = hashlib.sha256()
     for setup in SETUPS.values():
         for sid in IDS:
-            _, _, sch = cell_schedules(setup, sid % setup.family.count)
+            _, sch = cell_schedules(setup, sid % setup.family.count)
             f = fly_schedules(setup.family.lattice, sch, setup.flight, perturbation)
             t = f.trajectory
             for a in (t.state, t.turn, t.turn_time, t.end_step, t.arrived, t.speed):

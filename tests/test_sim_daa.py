@@ -8,9 +8,10 @@ import pytest
 
 from aamverify.cli import main
 from aamverify.daa.kernels import params_array
-from aamverify.metrics import MetricParams, measure
+from aamverify.flight.daa_loop import simulate
+from aamverify.flight.kinematics import Guidance, flight_params
+from aamverify.flight.metrics import MetricParams, measure
 from aamverify.model import load_model
-from aamverify.sim import Guidance, flight_params, simulate
 
 MODEL = load_model(None)
 FP = flight_params(MODEL)

@@ -10,11 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from aamverify.campaign import daa_setup, simulate_scenario
 from aamverify.daa.kernels import params_array
-from aamverify.metrics import MetricParams, measure
+from aamverify.flight.daa_loop import simulate
+from aamverify.flight.kinds import fly_scenario, setup_of
+from aamverify.flight.kinematics import Guidance, Perturbation, flight_params, fly
+from aamverify.flight.metrics import MetricParams, measure
 from aamverify.model import load_model
-from aamverify.sim import Guidance, Perturbation, flight_params, fly, simulate
 
 MODEL = load_model(None)
 ALERT_ONLY = replace(MODEL, daa=replace(MODEL.daa, bands_hysteresis=False))
@@ -43,7 +44,7 @@ def test_zero_perturbation_matches_the_kernel_before_the_perturbation_inputs():
     recorded = json.loads((DATA / "zero_perturbation_digests.json").read_text())
     for key, want in recorded["digests"].items():
         set_name, sid = key.split(":")
-        got = rec.digest(simulate_scenario(daa_setup(ALERT_ONLY, set_name), int(sid))[1])
+        got = rec.digest(fly_scenario(setup_of(ALERT_ONLY, set_name), int(sid)).trajectory)
         assert got == want, (f"{key}: trajectory differs from commit "
                              f"{recorded['recorded_at_commit']} (re-record only if the DAA "
                              "changed on purpose)")

@@ -8,13 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from aamverify.campaign import campaign_setup, fly_rec_scenario, scenario_row
-from aamverify.cell_guidance import recovery_schedules
 from aamverify.cli import main
 from aamverify.errors import InputError
-from aamverify.model import load_model
-from aamverify.sim_cells import CellSchedule, fly_schedules
-from aamverify.sim_rec import (
+from aamverify.flight.cells import CellSchedule, fly_schedules
+from aamverify.flight.kinds import fly_scenario, scenario_row, setup_of
+from aamverify.flight.recovery import (
     MODE_ABSENT,
     MODE_DAA,
     MODE_DESTINATION,
@@ -26,9 +24,17 @@ from aamverify.sim_rec import (
     _choose_resume,
     fly_recovery,
 )
+from aamverify.flight.schedules import recovery_schedules
+from aamverify.model import load_model
 
 MODEL = load_model(None)
-SETUP = campaign_setup(MODEL, "daa_rec1.00nmi")
+SETUP = setup_of(MODEL, "daa_rec1.00nmi")
+
+
+def fly_rec_scenario(setup, sid):
+    """``(scenario, recovery flight, metrics)`` of the campaign's flight of a scenario."""
+    f = fly_scenario(setup, sid)
+    return f.scenario, f.recovery, f.metrics
 FAM = SETUP.family
 LAT = FAM.lattice
 FP = SETUP.flight
@@ -124,7 +130,7 @@ def test_a_regular_that_never_deviates_flies_its_plan_in_real_scenarios(sid):
 
 
 def test_the_regulars_plans_are_their_triples_proved_plans():
-    from aamverify.cell_guidance import strategic_plan
+    from aamverify.flight.schedules import strategic_plan
 
     scenario = FAM.unrank(1000)
     plan = strategic_plan(FAM.regular, 1000 // 27)
@@ -302,11 +308,11 @@ def test_campaign_row_has_the_daa_columns_and_the_recovery_counts():
     assert row["regulars_deviated"] == int(flight.deviated.sum())
     assert [row[f"resumes_criterion{k}"] for k in (1, 2, 3)] == flight.resumes.sum(0).tolist()
     assert row["chain"] in ("none", "linear", "loop", "other")
-    assert SETUP.columns[: 47] == campaign_setup(MODEL, "daa_u1.00nmi").columns[:47]
+    assert SETUP.columns[: 47] == setup_of(MODEL, "daa_u1.00nmi").columns[:47]
 
 
 def test_dthr_of_the_set():
-    assert campaign_setup(MODEL, "daa_rec0.66nmi").dthr_nmi == 0.66
+    assert setup_of(MODEL, "daa_rec0.66nmi").dthr_nmi == 0.66
     assert SETUP.dthr_nmi == 1.0 and SETUP.rules == RecoveryRules(30.0)
 
 
@@ -320,7 +326,7 @@ def test_campaign_run_cli(tmp_path, capsys):
     summary = json.loads(capsys.readouterr().out)
     assert code == 0 and summary["scenarios"] == 3 and "recovery" in summary
     table = pq.read_table(out / "scenarios.parquet")
-    setup = campaign_setup(MODEL, "daa_rec0.66nmi")
+    setup = setup_of(MODEL, "daa_rec0.66nmi")
     assert table.column_names == list(setup.columns)
     assert table.column("hmd_m").to_pylist() == [scenario_row(setup, i)[1] for i in range(3)]
 

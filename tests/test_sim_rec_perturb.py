@@ -1,5 +1,6 @@
-"""The recovery kernel's perturbation inputs (:func:`aamverify.sim_rec.fly_recovery` with a
-:class:`~aamverify.sim.Perturbation`): zero flies bit for bit as the kernel before them; a
+"""The recovery kernel's perturbation inputs (:func:`aamverify.flight.recovery.fly_recovery` with a
+:class:`~aamverify.flight.kinematics.Perturbation`): zero flies bit for bit as the kernel before
+them; a
 regular on plan flies exactly the perturbed cell flight of its plan; each input does what it
 says; bad perturbations are one clear error."""
 
@@ -13,18 +14,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from aamverify.campaign import campaign_setup
-from aamverify.cell_guidance import recovery_schedules
 from aamverify.errors import InputError
-from aamverify.fuzz_rec import fly_rec_case
+from aamverify.flight.cells import fly_schedules
+from aamverify.flight.kinds import fly_case, setup_of
+from aamverify.flight.kinematics import Perturbation, fly
+from aamverify.flight.recovery import MODE_PLAN, RecoveryRules, fly_recovery, measure_recovery
+from aamverify.flight.schedules import recovery_schedules
 from aamverify.model import load_model
-from aamverify.sim import Perturbation, fly
-from aamverify.sim_cells import fly_schedules
-from aamverify.sim_rec import MODE_PLAN, RecoveryRules, fly_recovery, measure_recovery
 
 MODEL = load_model(None)
 DATA = Path(__file__).parent / "data"
-SETUP = campaign_setup(MODEL, "daa_rec1.00nmi")
+SETUP = setup_of(MODEL, "daa_rec1.00nmi")
 LAT = SETUP.family.lattice
 FP = SETUP.flight
 
@@ -49,7 +49,8 @@ def test_zero_perturbation_flies_bit_for_bit_as_the_kernel_before_it():
     recorded = json.loads((DATA / "rec_zero_perturbation_digests.json").read_text())
     assert set(recorded["digests"]) == {rec.key(c) for c in rec.CASES}
     for case in rec.CASES:
-        _, _, flight, m = fly_rec_case(MODEL, rec.rec_case(case))
+        f = fly_case(MODEL, rec.rec_case(case))
+        flight, m = f.recovery, f.metrics
         assert rec.digest(flight, m) == recorded["digests"][rec.key(case)], (
             f"{rec.key(case)}: differs from commit {recorded['recorded_at_commit']}")
 

@@ -16,7 +16,7 @@ import pytest
 from aamverify.cli import main
 from aamverify.errors import InputError
 from aamverify.model import FT_M, NMI_M, load_model
-from aamverify.paper_figures import (
+from aamverify.study.paper_figures import (
     AGREES,
     DIFFERS,
     NOT_EVALUATED,
@@ -26,8 +26,8 @@ from aamverify.paper_figures import (
     hypergeometric_p,
     load_paper_figures,
 )
-from aamverify.study import plan_study, run_study
-from aamverify.study_report import CHARTS, HIST_BIN_NMI, write_report
+from aamverify.study.report import CHARTS, HIST_BIN_NMI, write_report
+from aamverify.study.runner import plan_study, run_study
 
 SETS = ("daa_u1.00nmi", "strategic_u", "collab_u")
 SAMPLE, SEED = 20, 3
@@ -203,7 +203,7 @@ def test_resume_with_another_sample_is_refused(study_dir, capsys):
 
 
 def test_a_set_that_cannot_be_set_up_is_reported_not_run(tmp_path):
-    from aamverify.campaign import campaign_setup
+    from aamverify.campaign.engine import campaign_setup
 
     model = load_model(None)
 

@@ -129,24 +129,24 @@ def _read_ids(path: str, count: int) -> list[int]:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from aamverify.campaign import campaign_setup
+    from aamverify.flight.kinds import setup_of
 
     model = load_model_arg(args)
     model.set(args.set)
     if args.aircraft is not None and args.aircraft != model.aircraft.count:
         raise InputError(f"--aircraft {args.aircraft}: allowed {model.aircraft.count} (the "
                          "model file's count)")
-    check_executor(args)
+    cluster = check_executor(args)
     if not args.checkpoint_s > 0:
         raise InputError(f"--checkpoint-s {args.checkpoint_s}: allowed > 0 seconds")
-    setup = campaign_setup(model, args.set, args.dthr_nmi, args.protocol)
+    setup = setup_of(model, args.set, args.dthr_nmi, args.protocol)
     count = setup.family.count
     for flag, value in (("--limit", args.limit), ("--sample", args.sample)):
         if value is not None and not 1 <= value <= count:
             raise InputError(f"{flag} {value} is out of range: allowed 1..{count}")
     created = prepare_out_dir(args.out)
     try:
-        return _run(args, model, setup, count)
+        return _run(args, model, setup, count, cluster)
     except BaseException:
         remove_created(created)
         raise
@@ -156,13 +156,13 @@ def _coverage(args: argparse.Namespace, count: int) -> tuple[list[int] | range, 
     if args.ids is not None:
         ids = _read_ids(args.ids, count)
         return ids, f"{len(ids)} ids of {count} from {args.ids}"
-    from aamverify.campaign import select_ids
+    from aamverify.campaign.engine import select_ids
 
     return select_ids(count, args.limit, args.sample, args.seed)
 
 
-def _run(args: argparse.Namespace, model, setup, count: int) -> int:
-    from aamverify.campaign import campaign_manifest, run_stored
+def _run(args: argparse.Namespace, model, setup, count: int, cluster) -> int:
+    from aamverify.campaign.engine import campaign_manifest, run_stored
 
     ids, coverage = _coverage(args, count)
     manifest = campaign_manifest(model, setup, ids, coverage)
@@ -172,7 +172,7 @@ def _run(args: argparse.Namespace, model, setup, count: int) -> int:
     try:
         summary, written = run_stored(
             setup, ids, args.out, manifest, resume=args.resume, fmt=args.format,
-            executor=args.executor, workers=workers, scheduler=args.scheduler,
+            executor=args.executor, workers=workers, scheduler=cluster,
             batch=args.batch, checkpoint_s=args.checkpoint_s,
             progress=lambda total, done: terminate.bar(
                 progress_bar(total, "scn", f"campaign {args.set}", initial=done)))
@@ -204,7 +204,7 @@ def _print_summary(s: dict, written) -> None:
     if "timeout_chains" in s:
         c = s["timeout_chains"]
         print(f"  chains       linear {c['linear']}, loop {c['loop']}, other {c['other']} "
-              "(paper Appendix A; aamverify/chains.py)")
+              "(paper Appendix A; aamverify/flight/chains.py)")
     print(f"  < 2,000 ft   {s['scenarios_under_2000ft']} scenarios, {s['pairs_under_2000ft']} "
           f"pairs; < 500 ft {s['scenarios_under_500ft']} scenarios, "
           f"{s['pairs_under_500ft']} pairs")

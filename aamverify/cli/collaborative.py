@@ -187,19 +187,20 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 def _fly_trace(args: argparse.Namespace, protocol, scenario, trace) -> dict:
     """Fly a play's cells continuously and draw it; the flight report."""
-    from aamverify.campaign import campaign_setup
-    from aamverify.cell_guidance import schedules_of_play
     from aamverify.cli.simulate_cells import flight_report, plot_flight
     from aamverify.collaborative.explicit import semantics as sem
+    from aamverify.flight.kinds import fly_cell_schedules, setup_of, zero_case
+    from aamverify.flight.schedules import schedules_of_play
 
     model = protocol.model
-    setup = campaign_setup(model, args.set, protocol_file=protocol.source)
+    setup = setup_of(model, args.set, protocol_file=protocol.source)
     schedules = schedules_of_play(trace.events, trace.instance, scenario, model.cell_time_s,
                                   protocol.ticks.q, model.intruder.appear_time_s,
                                   model.intruder.retry_wait_s, trace.status != sem.OK)
-    data, flown = flight_report(setup, args.scenario, schedules)
-    data["status"] = "ok" if trace.status == sem.OK else sem.EVENT_NAMES[trace.status]
-    plot_flight(setup, data, flown, args.plot,
+    status = "ok" if trace.status == sem.OK else sem.EVENT_NAMES[trace.status]
+    flight = fly_cell_schedules(setup, zero_case(setup, args.scenario), schedules, status)
+    data = flight_report(flight)
+    plot_flight(flight, data, args.plot,
                 f"{args.set} scenario {args.scenario} ({protocol.name} protocol), flown cell "
                 "to cell")
     return data
@@ -237,8 +238,8 @@ def cmd_prove(args: argparse.Namespace) -> int:
     engines = ENGINES if args.engine == "all" else (args.engine,)
     if args.examples < 0:
         raise InputError(f"--examples {args.examples}: allowed >= 0 Hypothesis-drawn plays")
-    check_executor(args)
-    executor = Executor(args.executor, args.scheduler,
+    cluster = check_executor(args)
+    executor = Executor(args.executor, cluster,
                         **({"batch": args.batch} if args.batch else {}))
     report = prove(protocol, args.set, engines, args.priorities, args.time_limit, args.out_dir,
                    workers=workers_of(args), max_plays=args.max_plays or MAX_PLAYS,

@@ -98,16 +98,36 @@ def add_executor(p: argparse.ArgumentParser, batch_help: str) -> None:
     p.add_argument("--executor", choices=("local", "dask"), default="local",
                    help="local (default) or a Dask distributed cluster")
     p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="--executor dask: the scheduler's address (e.g. tcp://host:8786)")
+                   help="--executor dask: the scheduler's address (tcp://host:8786, or "
+                        "tls://host:8786 with the three --tls-* files)")
+    for flag, what in (("--tls-ca-file", "the certificate authority's certificate"),
+                       ("--tls-cert", "this client's certificate"),
+                       ("--tls-key", "this client's private key")):
+        p.add_argument(flag, metavar="PEM", help=f"a tls:// scheduler: {what} (PEM)")
     p.add_argument("--batch", type=positive_int, default=None, metavar="N", help=batch_help)
 
 
-def check_executor(args: argparse.Namespace) -> None:
-    """One clear error for ``--executor`` and ``--scheduler`` given apart."""
+def check_executor(args: argparse.Namespace):
+    """The Dask cluster to run on (``None``: the local pool); one clear error for
+    ``--executor``, ``--scheduler`` and the ``--tls-*`` files given apart."""
+    from aamverify.execution.dask import Cluster, TlsFiles
+
     if args.executor == "dask" and not args.scheduler:
         raise InputError("--executor dask needs --scheduler ADDRESS (e.g. tcp://host:8786)")
     if args.scheduler and args.executor != "dask":
         raise InputError("--scheduler: allowed only with --executor dask")
+    files = (args.tls_ca_file, args.tls_cert, args.tls_key)
+    if any(files) and not all(files):
+        raise InputError("--tls-ca-file, --tls-cert, --tls-key: allowed all three together "
+                         "(the authority's certificate, this client's certificate and key)")
+    if any(files) and not str(args.scheduler or "").startswith("tls://"):
+        raise InputError("--tls-*: allowed only with --executor dask --scheduler tls://...")
+    if args.executor != "dask":
+        return None
+    tls = TlsFiles(*files) if all(files) else None
+    if tls is not None:
+        tls.check()
+    return Cluster(args.scheduler, tls)
 
 
 def progress_bar(total: int, unit: str, desc: str, initial: int = 0):

@@ -12,7 +12,7 @@ from aamverify.errors import InputError
 
 
 def _lat_lon(text: str) -> tuple[float, float]:
-    from aamverify.export import degrees_ok
+    from aamverify.exchange.formats import degrees_ok
 
     try:
         lat, lon = (float(v) for v in text.split(","))
@@ -26,7 +26,8 @@ def _lat_lon(text: str) -> tuple[float, float]:
 
 def register(groups: dict) -> None:
     """Add ``export``."""
-    from aamverify.replay import ALLOWED_FILES, EXPORT_FORMATS
+    from aamverify.exchange.export import EXPORT_FORMATS
+    from aamverify.exchange.sources import ALLOWED_FILES
 
     p = groups["root"].add_parser("export", epilog=EPILOG,
                                   help="a flight's trajectories as " + ", ".join(EXPORT_FORMATS))
@@ -49,7 +50,8 @@ def register(groups: dict) -> None:
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    from aamverify.replay import EXPORT_FORMATS, export_source, load_source, scenario_source
+    from aamverify.exchange.export import EXPORT_FORMATS, export_source
+    from aamverify.exchange.sources import load_source, scenario_source, title_of
 
     if args.format not in EXPORT_FORMATS:
         raise InputError(f"--format {args.format!r}: allowed {', '.join(EXPORT_FORMATS)}")
@@ -59,7 +61,7 @@ def cmd_export(args: argparse.Namespace) -> int:
         source = scenario_source(model, args.set, args.scenario)
     else:
         source = load_source(args.case if args.case is not None else args.source)
-    flown = export_source(model, source, args.format, args.out, args.reference)
-    m = flown.metrics
-    print(f"{flown.title}: HMD {m.hmd_m:.3f} m; {args.format} written to {args.out}")
+    flight = export_source(model, source, args.format, args.out, args.reference)
+    m = flight.metrics
+    print(f"{title_of(source, flight)}: HMD {m.hmd_m:.3f} m; {args.format} written to {args.out}")
     return EXIT_OK

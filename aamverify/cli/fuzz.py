@@ -22,13 +22,8 @@ from aamverify.errors import InputError
 
 def register(groups: dict) -> None:
     """Add ``fuzz``."""
-    from aamverify.fuzz import PERTURBATIONS, PROPERTIES
-    from aamverify.fuzz_cells import (
-        CELL_PERTURBATIONS,
-        CELL_PROPERTIES,
-        COLLAB_REC_PERTURBATIONS,
-    )
-    from aamverify.fuzz_rec import REC_PERTURBATIONS
+    from aamverify.flight.kinds import KINDS
+    from aamverify.flight.perturbations import CELLS, CELLS_WITH_INTRUDER, DAA, RECOVERY
 
     def ranges(vocab) -> str:
         return "; ".join(f"{s.name} {s.lo:g}:{s.hi:g} {s.unit} (paper {s.zero:g})"
@@ -36,16 +31,16 @@ def register(groups: dict) -> None:
 
     p = groups["root"].add_parser(
         "fuzz", epilog=(f"perturbations and their documented ranges: daa_u* sets: "
-                        f"{ranges(PERTURBATIONS)}. daa_rec* sets: {ranges(REC_PERTURBATIONS)}. "
+                        f"{ranges(DAA)}. daa_rec* sets: {ranges(RECOVERY)}. "
                         f"Cell sets (strategic_u, collab_u, collab_rec): "
-                        f"{ranges(CELL_PERTURBATIONS)}; collab_rec also "
-                        f"{ranges({k: COLLAB_REC_PERTURBATIONS[k] for k in ['appear_time_s']})}"
+                        f"{ranges(CELLS)}; collab_rec also "
+                        f"{ranges({k: CELLS_WITH_INTRUDER[k] for k in ['appear_time_s']})}"
                         f". {EPILOG}"),
         help="search perturbed scenarios of a set for a violation (Hypothesis)")
     p.add_argument("--property", default="hmd", metavar="P",
-                   help=f"property to falsify (default hmd): {'|'.join(PROPERTIES)}, and "
-                        f"for the cell sets also {CELL_PROPERTIES[-1]} (the held-cell "
-                        "contract)")
+                   help=f"property to falsify (default hmd): {'|'.join(KINDS['daa'].properties)}"
+                        f", and for the cell sets also {KINDS['cells'].properties[-1]} (the "
+                        "held-cell contract)")
     p.add_argument("--perturb", action="append", default=[], metavar="NAME=LO:HI",
                    help="search NAME (one of the set's perturbations) within LO:HI (inside "
                         "its documented range; LO = HI = its paper value switches it off); "
@@ -88,17 +83,16 @@ def _progress(res) -> None:
 
 def cmd_fuzz(args: argparse.Namespace) -> int:
     from aamverify.cli.campaign import prepare_out_dir
-    from aamverify.fuzz import (
+    from aamverify.falsify.search import (
         CELL_CASE_FORMATS,
         DAA_CASE_FORMATS,
         check_property,
-        fuzz_set,
         parse_budget,
-        parse_ranges,
         search,
         write_counterexample,
     )
-    from aamverify.scenarios import family_of
+    from aamverify.falsify.strategies import parse_ranges
+    from aamverify.flight.kinds import setup_of
 
     if args.aircraft is not None and args.aircraft != 4:
         raise InputError(f"--aircraft {args.aircraft}: allowed 4 (the sets fly 4 aircraft)")
@@ -106,12 +100,11 @@ def cmd_fuzz(args: argparse.Namespace) -> int:
         raise InputError(f"--workers {args.workers} is out of range: allowed 1..256")
     budget_s = None if args.examples is not None else parse_budget(args.budget or "60s")
     model = load_model_arg(args)
-    fs = fuzz_set(model, args.set)
-    check_property(fs, args.property)
-    ranges = parse_ranges(args.perturb, fs.perturbations, f"set {fs.name}")
-    fam = family_of(model, args.set)
+    setup = setup_of(model, args.set)
+    check_property(setup, args.property)
+    ranges = parse_ranges(args.perturb, setup.vocabulary, f"set {args.set}")
     for sid in args.scenarios or ():
-        fam.check_id(sid)
+        setup.family.check_id(sid)
     prepare_out_dir(args.out)
     res = search(model, args.set, args.property, ranges, examples=args.examples,
                  budget_s=budget_s, seed=args.seed, workers=args.workers,
@@ -144,8 +137,8 @@ def cmd_fuzz(args: argparse.Namespace) -> int:
             o = res.best.outcome
             print(f"worst case: margin {o.margins[res.prop]:.3f} (scenario {res.best.case.scenario}"
                   f", {res.best.aircraft()}, HMD {o.hmd_m:.3f} m)")
-        exts = ",".join(("json",) + (CELL_CASE_FORMATS if fs.kind == "cell"
-                                     else DAA_CASE_FORMATS))
+        exts = ",".join(("json",) + (DAA_CASE_FORMATS if setup.flight_kind.daa_file
+                                     else CELL_CASE_FORMATS))
         for k, f in enumerate(res.counterexamples):
             o = f.outcome
             print(f"COUNTEREXAMPLE {k} (shrunk): scenario {f.case.scenario}, {f.aircraft()}, "

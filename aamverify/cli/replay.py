@@ -40,23 +40,25 @@ def register(groups: dict) -> None:
 
 def cmd_replay(args: argparse.Namespace) -> int:
     from aamverify.errors import InputError
-    from aamverify.replay import replay
+    from aamverify.exchange.replay import replay
+    from aamverify.exchange.sources import load_source, title_of
 
     if getattr(args, "method", None) is not None:  # a subcommand's own func runs instead
         raise InputError("simulate: --replay is not allowed with a method")
     if args.replay is None:
         raise InputError("simulate: allowed a method (daa, strategic, collaborative) or "
                          "--replay FILE.json")
-    data, flown = replay(args.replay, args.replay_model)
-    m = flown.metrics
-    out = {"replay": args.replay, "identical": True, "title": flown.title,
+    data, flight = replay(args.replay, args.replay_model)
+    m = flight.metrics
+    title = title_of(load_source(args.replay), flight)
+    out = {"replay": args.replay, "identical": True, "title": title,
            "trajectory_sha256": data["trajectory_sha256"], "hmd_m": float(m.hmd_m),
            "hmd_time_s": float(m.hmd_time_s), "timeout": bool(m.timeout),
            "n_arrived": int(m.arrived.sum())}
     if args.replay_json:
         print_json(out)
     else:
-        print(f"replay of {args.replay}: {flown.title}: the same trajectory bit for bit "
+        print(f"replay of {args.replay}: {title}: the same trajectory bit for bit "
               f"(sha256 {data['trajectory_sha256'][:16]}…); HMD {m.hmd_m:.3f} m at "
               f"{m.hmd_time_s:.1f} s")
     return EXIT_OK

@@ -35,11 +35,12 @@ def _num(v: float, nd: int = 3) -> float | str | None:
     return round(v, nd) + 0.0 if math.isfinite(v) else str(v)
 
 
-def flight_report(setup, scenario_id: int, schedules=None) -> tuple[dict, tuple]:
-    """The JSON-able report of one flown cell scenario, and ``(scenario, flight, metrics)``."""
-    from aamverify.campaign import CONTRACT_TOLERANCE_M, fly_cell_scenario
+def flight_report(flight) -> dict:
+    """The JSON-able report of one flown cell scenario (a :class:`Flight`)."""
+    from aamverify.flight.cells import CONTRACT_TOLERANCE_M
 
-    scenario, status, flight, m, excess = fly_cell_scenario(setup, scenario_id, schedules)
+    setup, scenario_id, scenario = flight.setup, flight.case.scenario, flight.scenario
+    m, excess, status = flight.metrics, flight.contract_excess, flight.status
     traj = flight.trajectory
     aircraft = []
     for i, (mission, sched) in enumerate(zip(scenario.missions, flight.schedules, strict=True)):
@@ -60,11 +61,11 @@ def flight_report(setup, scenario_id: int, schedules=None) -> tuple[dict, tuple]
         "pairs_under_2000ft": m.pairs_under_astm, "pairs_under_500ft": m.pairs_under_nmac,
         "max_radius_m": _num(m.max_radius_m), "excursion": m.excursion, "timeout": m.timeout,
         "extra_mean_m": _num(m.extra_mean_m), "extra_std_m": _num(m.extra_std_m),
-        "track_error_m": _num(flight.track_error_m),
+        "track_error_m": _num(flight.cells.track_error_m),
         "contract_excess_m": _num(float(excess.max())),
         "contract_tolerance_m": CONTRACT_TOLERANCE_M, "aircraft": aircraft,
     }
-    return data, (scenario, flight, m)
+    return data
 
 
 def print_flight(data: dict) -> None:
@@ -85,18 +86,18 @@ def print_flight(data: dict) -> None:
           f"{data['contract_excess_m']} m (tolerance {data['contract_tolerance_m']:g} m)")
 
 
-def plot_flight(setup, data: dict, flown: tuple, out: str, title: str) -> None:
-    from aamverify.report import plot_trajectories
+def plot_flight(flight, data: dict, out: str, title: str) -> None:
+    from aamverify.exchange.figures import plot_trajectories
 
-    scenario, flight, m = flown
-    plot_trajectories(setup.family.lattice, scenario, flight.trajectory, m, out, title=title,
+    plot_trajectories(flight.setup.family.lattice, flight.scenario, flight.trajectory,
+                      flight.metrics, out, title=title,
                       cell_paths=[s.cells for s in flight.schedules])
     data["plot"] = out
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from aamverify.campaign import campaign_setup
     from aamverify.errors import InputError
+    from aamverify.flight.kinds import fly_scenario, setup_of
 
     model = load_model_arg(args)
     spec = model.set(args.set)
@@ -105,13 +106,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         raise InputError(f"--set {args.set}: a {spec.method} set: allowed {', '.join(allowed)}")
     if args.aircraft is not None and args.aircraft != model.aircraft.count:
         raise InputError(f"--aircraft {args.aircraft}: allowed {model.aircraft.count}")
-    setup = campaign_setup(model, args.set)
+    setup = setup_of(model, args.set)
     setup.family.check_id(args.scenario)
     if args.plot:
         check_writable(args.plot, "--plot")
-    data, flown = flight_report(setup, args.scenario)
+    flight = fly_scenario(setup, args.scenario)
+    data = flight_report(flight)
     if args.plot:
-        plot_flight(setup, data, flown, args.plot,
+        plot_flight(flight, data, args.plot,
                     f"{args.set} scenario {args.scenario}: optimal plan flown cell to cell")
     if args.json:
         print_json(data)

@@ -1,6 +1,6 @@
 """``aamverify simulate daa``: fly one scenario of a DAA set and print its trajectories and
 metrics; ``--plot`` draws it like the paper's Fig. 5. A recovery set (``daa_rec*``) flies the
-regulars on their strategic plans with DAA and the late intruder (:mod:`aamverify.sim_rec`);
+regulars on their strategic plans with DAA and the late intruder (:mod:`aamverify.flight.recovery`);
 its rows add each aircraft's mode (plan, daa, or the resume criterion) per instant."""
 
 from __future__ import annotations
@@ -54,36 +54,18 @@ def _num(v: float, nd: int = 3) -> float | str | None:
 
 def _fly(model, args):
     """``(setup, scenario, trajectory, metrics, recovery flight or None)``."""
-    from aamverify.campaign import (
-        daa_family,
-        daa_rec_setup,
-        daa_setup,
-        fly_rec_scenario,
-        simulate_scenario,
-    )
+    from aamverify.flight.kinds import fly_scenario, setup_of
 
-    spec = model.set(args.set)
-    if spec.method != "daa":
-        allowed = [n for n, s in model.sets.items() if s.method == "daa"]
-        raise InputError(f"--set {args.set}: a {spec.method} set: allowed DAA sets "
-                         f"({', '.join(allowed)})")
-    if spec.family == "recovery":
-        setup = daa_rec_setup(model, args.set, args.dthr_nmi)
-        setup.family.check_id(args.scenario)
-        if args.plot:
-            check_writable(args.plot, "--plot")
-        scenario, flight, m = fly_rec_scenario(setup, args.scenario)
-        return setup, scenario, flight.trajectory, m, flight
-    daa_family(model, args.set).check_id(args.scenario)
+    setup = setup_of(model, args.set, args.dthr_nmi, kinds=("daa", "daa-recovery"))
+    setup.family.check_id(args.scenario)
     if args.plot:
         check_writable(args.plot, "--plot")
-    setup = daa_setup(model, args.set, args.dthr_nmi)
-    scenario, traj, m = simulate_scenario(setup, args.scenario)
-    return setup, scenario, traj, m, None
+    f = fly_scenario(setup, args.scenario)
+    return setup, f.scenario, f.trajectory, f.metrics, f.recovery
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from aamverify.sim_rec import MODE_NAMES
+    from aamverify.flight.recovery import MODE_NAMES
 
     if args.aircraft is not None and args.aircraft != 4:
         raise InputError(f"--aircraft {args.aircraft}: allowed 4 (the DAA sets fly 4 aircraft)")
@@ -137,11 +119,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         "aircraft": aircraft,
     }
     if args.plot:
-        from aamverify.report import plot_trajectories
+        from aamverify.exchange.figures import plot_trajectories
 
         extra = {}
         if rec is not None:
-            from aamverify.sim_rec import MODE_DAA
+            from aamverify.flight.recovery import MODE_DAA
 
             extra = {"cell_paths": [s.cells for s in rec.schedules],
                      "marks": rec.mode == MODE_DAA, "marks_label": "obeyed DAA alert"}

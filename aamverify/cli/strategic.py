@@ -101,7 +101,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
             "cell_time_s": round(cell_s, 4), "optimality": outcome.method,
             "evidence": outcome.detail, "aircraft": aircraft}
     if args.plot and outcome.plan is not None:
-        from aamverify.report import plot_plan
+        from aamverify.exchange.figures import plot_plan
 
         plot_plan(family.lattice, scenario, outcome.plan, args.plot, cell_time_s=cell_s,
                   title=f"{args.set} scenario {args.scenario}: objective {outcome.objective} "

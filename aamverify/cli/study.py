@@ -68,8 +68,8 @@ def command_line(args: argparse.Namespace) -> str:
 
 def cmd_study(args: argparse.Namespace) -> int:
     from aamverify.cli.campaign import prepare_out_dir, remove_created
-    from aamverify.study import plan_study, run_study, study_dict
-    from aamverify.study_report import write_report
+    from aamverify.study.report import write_report
+    from aamverify.study.runner import plan_study, run_study, study_dict
 
     model = load_model_arg(args)
     plan = plan_study(model, _sets(args.sets), args.sample, args.seed)

@@ -24,6 +24,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from aamverify.collaborative.configs import Configs
+from aamverify.collaborative.explicit import semantics as sem
+from aamverify.collaborative.explicit.engine import play
+from aamverify.collaborative.explicit.instance import one_configuration
 from aamverify.collaborative.protocol import Protocol
 from aamverify.collaborative.result import EngineResult
 from aamverify.collaborative.scale_out import LOCAL, Executor
@@ -43,7 +46,6 @@ MAX_PLAYS = 30_000_000
 class Search:
     """What a bounded search covers: ``sample`` configuration ids of the ``total`` (seeded),
     ``drawn`` Hypothesis plays, and the ids whose drawn plays violated a property."""
-
     total: int
     sample: np.ndarray
     seed: int
@@ -105,13 +107,10 @@ def drawn_violations(protocol: Protocol, set_name: str, examples: int, seed: int
 
 def _draw_for(shared: tuple[Protocol, str, int, int], k: int) -> tuple[int, int, int | None]:
     """``(k, plays drawn, violating configuration id or None)`` of property ``k``'s search."""
+    # Hypothesis is loaded only when a set outgrows the play budget: every other proof skips it
     from hypothesis import HealthCheck, find, settings
     from hypothesis import strategies as st
     from hypothesis.errors import NoSuchExample
-
-    from aamverify.collaborative.explicit import semantics as sem
-    from aamverify.collaborative.explicit.engine import play
-    from aamverify.collaborative.explicit.instance import one_configuration
 
     protocol, set_name, per, seed = shared
     family = family_of(protocol.model, set_name)

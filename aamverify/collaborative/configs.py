@@ -9,6 +9,7 @@ t = 0, and the intruder (lowest priority, last) tries to enter on the retry sche
 from __future__ import annotations
 
 import itertools
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,6 +23,7 @@ from aamverify.collaborative.timing import (
 )
 from aamverify.errors import InputError
 from aamverify.scenarios import RecoveryFamily, UniformFamily, family_of
+from aamverify.strategic.prove import prove_set
 from aamverify.verdict import Verdict
 
 __all__ = ["Configs", "Play", "build", "mission_cells", "offsets_table", "priority_table",
@@ -31,7 +33,6 @@ __all__ = ["Configs", "Play", "build", "mission_cells", "offsets_table", "priori
 @dataclass(frozen=True)
 class Configs:
     """Kernel arrays for a whole set: configuration s, timing w, priority order r."""
-
     set_name: str
     family: UniformFamily | RecoveryFamily
     missions: np.ndarray  # (S, n, 2)
@@ -57,7 +58,6 @@ class Configs:
 @dataclass(frozen=True)
 class Play:
     """One (configuration, timing row, priority row) of a set."""
-
     config: int
     timing: int
     priority: int
@@ -156,9 +156,6 @@ def strategic_plans(regular: UniformFamily, triple_ids: np.ndarray) -> np.ndarra
 
 
 def _plan_triples(regular: UniformFamily, triple_ids: np.ndarray) -> np.ndarray:
-    import os
-
-    from aamverify.strategic.prove import prove_set
 
     report = prove_set(regular, triple_ids.tolist(), workers=os.cpu_count() or 1)
     if report.verdict != Verdict.PROVED:

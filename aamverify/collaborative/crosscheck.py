@@ -14,13 +14,15 @@ from collections.abc import Callable
 
 import numpy as np
 
-from aamverify.collaborative.configs import Configs, Play
+from aamverify.collaborative.configs import Configs, Play, build
 from aamverify.collaborative.explicit import semantics as sem
 from aamverify.collaborative.explicit.engine import play
 from aamverify.collaborative.explicit.instance import instance_of
 from aamverify.collaborative.protocol import Protocol
 from aamverify.collaborative.reference.engine import Disagreement, SetRun, run_set
 from aamverify.collaborative.reference.interpreter import Outcome
+from aamverify.errors import InputError
+from aamverify.scenarios import family_of
 
 __all__ = ["CrossCheck", "Disagreement", "crosscheck", "kernel_outcome", "select", "summary"]
 
@@ -48,10 +50,6 @@ def select(protocol: Protocol, set_name: str, sample: int | None = None, seed: i
            priorities: str = "file") -> tuple[Configs, np.ndarray | None]:
     """The configurations to check: the whole set, or ``sample`` of them drawn with ``seed``
     (sorted ids)."""
-    from aamverify.collaborative.configs import build
-    from aamverify.errors import InputError
-    from aamverify.scenarios import family_of
-
     ids = None
     if sample is not None:
         protocol.model.set(set_name)  # an unknown set is reported by the model

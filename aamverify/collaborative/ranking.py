@@ -21,10 +21,11 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
-from aamverify.collaborative.configs import Configs
+from aamverify.collaborative.configs import Configs, Play
 from aamverify.collaborative.explicit import semantics as sem
-from aamverify.collaborative.explicit.engine import MAX_EVENTS, _bearings, params
-from aamverify.collaborative.explicit.instance import tables_of
+from aamverify.collaborative.explicit.engine import MAX_EVENTS, _bearings, params, play
+from aamverify.collaborative.explicit.instance import instance_of, tables_of
+from aamverify.collaborative.induction import cpsat_harness, z3_step
 from aamverify.collaborative.protocol import Protocol
 from aamverify.collaborative.vocabulary import PHASES
 
@@ -134,7 +135,6 @@ class RankingCounts:
     """Per play (configuration, timing, priority): the kernel's status, the leader's decisions
     without progress in and after the departure window, the longest flight (cell times from
     appearing to arriving) of any aircraft, and the most failures in one leader tenure."""
-
     status: np.ndarray
     in_window: np.ndarray
     after: np.ndarray
@@ -188,7 +188,6 @@ class QueryCounts:
     aircraft's round, that leave it no closer (outside the query). ``witnesses``: ``(s, w, r,
     event, leader, cell entered, cell reserved)`` of failing decisions the first engine's
     query admits."""
-
     decisions: int = 0
     failing: int = 0
     checked: int = 0
@@ -222,11 +221,6 @@ def ranking_crosscheck(protocol: Protocol, configs: Configs, engines: tuple[str,
     entry after the departures, ask each engine's ranking query (pinned to the state before
     the event) whether the decision may leave the leader no closer. Every failing decision is
     asked, and every ``every``-th other one."""
-    from aamverify.collaborative.configs import Play
-    from aamverify.collaborative.explicit.engine import play
-    from aamverify.collaborative.explicit.instance import instance_of
-    from aamverify.collaborative.induction import cpsat_harness, z3_step
-
     q = protocol.ticks.q
     if q != z3_step.Q:
         raise ValueError(f"the kernel's Q = {q}; the Z3 replay expects {z3_step.Q}")

@@ -1,7 +1,7 @@
 """Where the collaborative engines' batched work runs: here, or on the campaigns' Dask cluster.
 
 A set that outgrows one machine is cut into independent tasks and sent to the same Dask
-executor as campaigns (:func:`aamverify.campaign.dask_map`, ``--executor dask --scheduler
+executor as campaigns (:func:`aamverify.execution.dask.dask_map`, ``--executor dask --scheduler
 ADDRESS``): the explicit engine's configurations in batches of ``batch``, the symbolic bounded
 search one timing row per task, the Hypothesis draws one property per task. Each task computes
 what the local run computes for its part, and the parts are put back in order, so the verdicts
@@ -27,6 +27,7 @@ from aamverify.collaborative.protocol import Protocol
 from aamverify.collaborative.result import EngineResult
 from aamverify.collaborative.vocabulary import PROPERTIES
 from aamverify.errors import InputError
+from aamverify.execution.dask import dask_map
 from aamverify.verdict import Verdict
 
 __all__ = ["EXECUTORS", "LOCAL", "Executor"]
@@ -63,8 +64,6 @@ class Executor:
         """``task(shared, item)`` for every item: in order here, as they finish on Dask."""
         if not self.distributed:
             return (task(shared, item) for item in items)
-        from aamverify.campaign import dask_map
-
         return dask_map(task, shared, items, self.scheduler)
 
     def explore(self, protocol: Protocol, configs: Configs) -> Exploration:

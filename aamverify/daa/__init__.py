@@ -19,11 +19,12 @@ import os
 import tempfile
 from pathlib import Path
 
+import numba
+
 
 def _use_versioned_numba_cache() -> None:
     if os.environ.get("NUMBA_CACHE_DIR"):
         return
-    import numba
 
     here = Path(__file__).parent
     digest = hashlib.sha1()

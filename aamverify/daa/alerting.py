@@ -24,6 +24,7 @@ import numpy as np
 from numba import njit
 
 from aamverify.daa.params import (
+    MAX_N,
     P_ALERT2,
     P_ALERT3,
     P_DTHR,
@@ -53,8 +54,6 @@ __all__ = [
     "level_of_interval",
 ]
 
-MAX_N = 20
-"""Largest N of the M-of-N filter that the state layout holds."""
 S_LAST_TIME, S_INIT_TIME, S_LAST_VALUE, S_MAX, S_QUEUE = 0, 1, 2, 3, 4
 K = S_QUEUE + MAX_N
 """Width of one hysteresis state row."""

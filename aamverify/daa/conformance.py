@@ -10,9 +10,11 @@ result against an expected one with the tolerances of docs/daa.md.
 
 from __future__ import annotations
 
+import gzip
 import json
 import math
 import re
+import zlib
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -71,7 +73,6 @@ aircraft)."""
 @dataclass(frozen=True)
 class Case:
     """One encounter: ownship and traffic states (rows ``[x, y, vx, vy]``, m and m/s)."""
-
     line: int
     id: str
     config: str | None
@@ -236,7 +237,6 @@ def result_line(case: Case, result: dict[str, Any]) -> str:
 @dataclass(frozen=True)
 class CaseScore:
     """How one result compares with DAIDALUS' expected answer."""
-
     id: str
     levels: bool
     intervals: bool
@@ -366,7 +366,6 @@ SERIES_KEYS = ("alert_levels", "corrective_conflict_interval_s", "direction_band
 @dataclass(frozen=True)
 class Step:
     """One call of a series: time, ownship, traffic (with ids) and DAIDALUS's answer."""
-
     time_s: float
     own_id: str
     own: tuple[float, float, float, float]
@@ -379,7 +378,6 @@ class Step:
 @dataclass(frozen=True)
 class Series:
     """The successive calls one ownship's DAIDALUS object received."""
-
     line: int
     name: str
     config: str | None
@@ -398,8 +396,6 @@ def _read_text(path: str | Path) -> str:
     except OSError as exc:
         raise InputError(f"{src}: cannot read the input file ({exc.strerror})") from None
     if data[:2] == b"\x1f\x8b":
-        import gzip
-        import zlib
 
         try:
             data = gzip.decompress(data)

@@ -15,6 +15,7 @@ from aamverify.errors import InputError
 from aamverify.model import FT_M, NMI_M, Daa
 
 __all__ = [
+    "MAX_N",
     "NP",
     "P_ALERT2",
     "P_BANDS_HYSTERESIS",
@@ -76,8 +77,10 @@ P_CA_FACTOR = 13
 """Fraction by which the recovery cylinder shrinks per round (collision-avoidance factor)."""
 P_M = 14
 """M of the M-of-N alert filter."""
+MAX_N = 20
+"""Largest N of the M-of-N filter that the alert state layout holds."""
 P_N = 15
-"""N of the M-of-N alert filter (at most :data:`aamverify.daa.alerting.MAX_N`)."""
+"""N of the M-of-N alert filter (at most :data:`MAX_N`)."""
 P_PERSISTENCE = 16
 """Persistence time before a lower alert level replaces a higher one (s)."""
 P_HYST_TIME = 17
@@ -123,8 +126,6 @@ def params_array(daa: Daa, dthr_nmi: float, speed_mps: float, turn_rate_deg_s: f
     if not (speed_mps > 0 and math.isfinite(speed_mps)):
         raise InputError(f"speed {speed_mps!r} m/s is out of range: allowed > 0")
     m, n = daa.m_of_n
-    from aamverify.daa.alerting import MAX_N
-
     if n > MAX_N:
         raise InputError(f"[daa] m_of_n N = {n} is out of range: allowed <= {MAX_N}")
     dthr = dthr_nmi * NMI_M

@@ -1,4 +1,4 @@
-"""The Strategic method (DESIGN §7): central cell-allocation plans, checked and proven optimal.
+"""The Strategic method: central cell-allocation plans, checked and proven optimal.
 
 Semantics shared by every engine here (explicit search, plain-Python checker, CP-SAT, Z3):
 time is in slots of one cell time; aircraft ``i`` is at its origin in slot 0 and moves to a

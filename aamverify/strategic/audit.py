@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from aamverify.errors import InputError
-from aamverify.parallel import pool_map
+from aamverify.execution.pool import pool_map
 from aamverify.scenarios import UniformFamily
 from aamverify.strategic.encodings import z3_check_plan, z3_no_plan_within
 from aamverify.strategic.plan import Plan, check_plan, lower_bound

@@ -22,11 +22,13 @@ from collections import Counter
 from collections.abc import Callable, Iterable
 from contextlib import closing
 from dataclasses import dataclass
+from importlib.metadata import version
 
 import numpy as np
+import z3
 
 from aamverify.airspace import HexLattice
-from aamverify.parallel import pool_map
+from aamverify.execution.pool import pool_map
 from aamverify.scenarios import Scenario, UniformFamily
 from aamverify.strategic.encodings import (
     solve_cpsat,
@@ -222,9 +224,7 @@ class ProofReport:
 
 def _engines() -> dict:
     """What established the verdicts, with versions, so a run can be reproduced."""
-    from importlib.metadata import version
 
-    import z3
 
     return {"planner": f"OR-Tools CP-SAT {version('ortools')}",
             "optimality": f"Z3 {z3.get_version_string()} UNSAT below the optimum, or the "

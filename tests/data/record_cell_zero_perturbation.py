@@ -1,6 +1,6 @@
 """Record the SHA-256 digests of a few cell-method flights (``collab_rec`` mostly, one each of
 ``strategic_u`` and ``collab_u``) flown through the cell falsifier
-(:func:`aamverify.fuzz_cells.fly_cell_case`), for the zero-point regression test of the
+(:func:`aamverify.flight.kinds.fly_case`), for the zero-point regression test of the
 perturbations added after them (``tests/test_fuzz_cells_zero.py``). Run from a checkout:
 ``python tests/data/record_cell_zero_perturbation.py``.
 
@@ -41,16 +41,17 @@ def key(case: tuple) -> str:
 
 
 def cell_case(case: tuple):
-    """The :class:`aamverify.fuzz_cells.CellCase` of a row of :data:`CASES`."""
-    from aamverify.fuzz_cells import CellCase
+    """The cell :class:`aamverify.flight.kinds.Case` of a row of :data:`CASES`."""
+    from aamverify.flight.kinds import Case
 
     set_name, sid, values = case
-    return CellCase(set_name, sid, dict(values))
+    return Case("cells", set_name, sid, None, dict(values))
 
 
 def digest(status: str, flight, metrics, excess) -> str:
     """SHA-256 over the schedules, every trajectory array, the main metrics and the contract
-    excess of a cell flight."""
+    excess of a cell flight (``flight``: its :class:`~aamverify.flight.cells.CellFlight`, a
+    :class:`~aamverify.flight.kinds.Flight`'s ``cells``)."""
     import numpy as np
 
     t = flight.trajectory
@@ -68,14 +69,14 @@ def digest(status: str, flight, metrics, excess) -> str:
 
 
 def main() -> None:
-    from aamverify.fuzz_cells import fly_cell_case
+    from aamverify.flight.kinds import fly_case
     from aamverify.model import load_model
 
     model = load_model(None)
     out = {}
     for case in CASES:
-        _, status, flight, m, excess = fly_cell_case(model, cell_case(case))
-        out[key(case)] = digest(status, flight, m, excess)
+        f = fly_case(model, cell_case(case))
+        out[key(case)] = digest(f.status, f.cells, f.metrics, f.contract_excess)
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True, check=False).stdout.strip()
     OUT.write_text(json.dumps({"recorded_at_commit": commit, "digests": out}, indent=1) + "\n")

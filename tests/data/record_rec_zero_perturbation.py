@@ -40,8 +40,8 @@ def key(case: tuple) -> str:
 
 
 def rec_case(case: tuple):
-    """The :class:`aamverify.fuzz_rec.RecCase` of a row of :data:`CASES`."""
-    from aamverify.fuzz_rec import RecCase
+    """The recovery :class:`aamverify.flight.kinds.Case` of a row of :data:`CASES`."""
+    from aamverify.flight.kinds import Case
 
     set_name, sid, regs, appear, dt = case
     values = {}
@@ -49,11 +49,13 @@ def rec_case(case: tuple):
         values["appear_time_s"] = appear
     if dt is not None:
         values["decision_period_s"] = dt
-    return RecCase(set_name, sid, regs, values)
+    return Case("daa-recovery", set_name, sid, regs, values)
 
 
 def digest(flight, metrics) -> str:
-    """SHA-256 over the bytes of every array of a recovery flight and its main metrics."""
+    """SHA-256 over the bytes of every array of a recovery flight (``flight``: its
+    :class:`~aamverify.flight.recovery.RecoveryFlight`, a
+    :class:`~aamverify.flight.kinds.Flight`'s ``recovery``) and its main metrics."""
     import numpy as np
 
     t = flight.trajectory
@@ -68,14 +70,14 @@ def digest(flight, metrics) -> str:
 
 
 def main() -> None:
-    from aamverify.fuzz_rec import fly_rec_case
+    from aamverify.flight.kinds import fly_case
     from aamverify.model import load_model
 
     model = load_model(None)
     out = {}
     for case in CASES:
-        _, _, flight, m = fly_rec_case(model, rec_case(case))
-        out[key(case)] = digest(flight, m)
+        f = fly_case(model, rec_case(case))
+        out[key(case)] = digest(f.recovery, f.metrics)
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True, check=False).stdout.strip()
     OUT.write_text(json.dumps({"recorded_at_commit": commit, "digests": out}, indent=1) + "\n")

@@ -31,16 +31,16 @@ def digest(traj) -> str:
 def main() -> None:
     from dataclasses import replace
 
-    from aamverify.campaign import daa_setup, simulate_scenario
+    from aamverify.flight.kinds import fly_scenario, setup_of
     from aamverify.model import load_model
 
     base = load_model(None)
     model = replace(base, daa=replace(base.daa, bands_hysteresis=False))
     out: dict = {}
     for set_name, ids in SCENARIOS.items():
-        setup = daa_setup(model, set_name)
+        setup = setup_of(model, set_name, kinds=("daa",))
         for sid in ids:
-            out[f"{set_name}:{sid}"] = digest(simulate_scenario(setup, sid)[1])
+            out[f"{set_name}:{sid}"] = digest(fly_scenario(setup, sid).trajectory)
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True, check=False).stdout.strip()
     OUT.write_text(json.dumps({"recorded_at_commit": commit, "digests": out}, indent=1) + "\n")

@@ -18,6 +18,7 @@ from aamverify.collaborative.protocol import Protocol
 from aamverify.collaborative.timing import intruder_attempts, weak_orders
 from aamverify.errors import InputError
 from aamverify.scenarios import Scenario, family_of
+from aamverify.strategic.prove import plan_scenario
 from aamverify.verdict import Verdict
 
 __all__ = ["Instance", "initial_headings", "instance", "instance_of", "one_configuration",
@@ -27,7 +28,6 @@ __all__ = ["Instance", "initial_headings", "instance", "instance_of", "one_confi
 @dataclass(frozen=True)
 class Instance:
     """Everything one play needs: missions, timing, priorities, plans, as kernel arrays."""
-
     origin: np.ndarray
     dest: np.ndarray
     head0: np.ndarray
@@ -112,8 +112,6 @@ def one_configuration(protocol: Protocol, set_name: str, scenario_id: int,
     ``order``: the priority order, highest first, a permutation of the aircraft ids (default:
     the protocol file's). In ``collab_rec`` the regulars fly their proved strategic plans.
     """
-    from aamverify.strategic.prove import plan_scenario
-
     model = protocol.model
     spec = model.set(set_name)
     if spec.method != "collaborative":

@@ -17,6 +17,7 @@ from aamverify.collaborative.configs import Configs
 from aamverify.collaborative.lattice import tables
 from aamverify.collaborative.protocol import Protocol
 from aamverify.errors import InputError
+from aamverify.scenarios import RecoveryFamily, UniformFamily
 from aamverify.verdict import Verdict
 
 __all__ = ["PROVABLE", "InductionResult", "by_induction", "check_property_name",
@@ -29,7 +30,6 @@ PROVABLE = ("exclusivity", "legality", "no-stuck")
 @dataclass(frozen=True)
 class InductionResult:
     """One engine's answer on the inductive step of one property."""
-
     engine: str
     prop: str
     verdict: Verdict  # PROVED, or UNKNOWN (not inductive, or the solver gave up)
@@ -81,8 +81,6 @@ def family_init_violations(configs: Configs, radius: int) -> list[str]:
     ring and an intruder origin none of the regulars' (``scenarios.py``), so what is left to
     check is that the outer ring lies in the airspace and that every aircraft has an entry
     attempt in every timing row (all rows of the family are kept in a sample)."""
-    from aamverify.scenarios import RecoveryFamily, UniformFamily
-
     out = []
     fam = configs.family
     if not isinstance(fam, UniformFamily | RecoveryFamily):

@@ -23,7 +23,7 @@ from aamverify.collaborative.protocol import Protocol
 from aamverify.collaborative.reference import interpreter as ref
 from aamverify.collaborative.result import EngineResult
 from aamverify.collaborative.vocabulary import PART_KINDS, PROPERTIES, VIOLATIONS
-from aamverify.parallel import pool_map
+from aamverify.execution.pool import pool_map
 from aamverify.verdict import Verdict
 
 __all__ = ["Disagreement", "Other", "SetRun", "first_difference", "reference_engine",

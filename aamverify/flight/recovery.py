@@ -2,7 +2,7 @@
 active, and an intruder that appears late and flies straight for its destination.
 
 Aircraft ``0 … n−2`` are *regulars*: from t = 0 each tracks its proved optimal strategic plan
-exactly as :mod:`aamverify.sim_cells` flies ``strategic_u`` (the same reference, the same
+exactly as :mod:`aamverify.flight.cells` flies ``strategic_u`` (the same reference, the same
 tracking command), so a regular that never obeys a DAA alert flies its plan bit for bit. The last
 aircraft is the *intruder*: absent (NaN states, nobody's traffic) until ``appear_time_s``, then at
 its origin centroid on the track to its destination, flying the paper's Fig. 4 DAA logic
@@ -10,7 +10,7 @@ its origin centroid on the track to its destination, flying the paper's Fig. 4 D
 
 DAA is always active: every present aircraft calls its stateful DAIDALUS
 (:func:`aamverify.daa.kernels.stateful_step`) at every decision step with all other present
-aircraft, wherever they are (inside the lattice or out of it), as :mod:`aamverify.sim_daa`
+aircraft, wherever they are (inside the lattice or out of it), as :mod:`aamverify.flight.daa_loop`
 does. Whether an alert is *obeyed* follows the paper's assumptions 1–5 (rules in
 ``docs/sim.md``, "daa_rec choices"): by default (``obey = "global"``) alerts are ignored while
 the central system is working and every present aircraft verifiably follows its strategic plan,
@@ -31,7 +31,8 @@ clear it picks a resume path by the paper's three criteria:
    path) and continue on the path from there;
 3. else seek the destination centroid directly.
 
-Centroids are sought with the DAA resume manoeuvre (:func:`aamverify.sim._resume_command`) and
+Centroids are sought with the DAA resume manoeuvre
+(:func:`aamverify.flight.kinematics._resume_command`) and
 reached within the capture radius ``v·Δt``, as destinations are.
 """
 
@@ -54,8 +55,16 @@ from aamverify.daa.kernels import (
     stateful_step,
 )
 from aamverify.errors import InputError
-from aamverify.metrics import MetricParams, ScenarioMetrics, measure
-from aamverify.sim import (
+from aamverify.flight.cells import (
+    CellSchedule,
+    _ref_state,
+    _ref_time,
+    cell_time_s,
+    plan_command,
+    reference_segments,
+)
+from aamverify.flight.daa_loop import sensed_rows
+from aamverify.flight.kinematics import (
     FlightParams,
     Perturbation,
     Trajectory,
@@ -67,13 +76,7 @@ from aamverify.sim import (
     _wrap_pi,
     fly,
 )
-from aamverify.sim_cells import (
-    CellSchedule,
-    _ref_state,
-    _ref_time,
-    _track_command,
-    reference_segments,
-)
+from aamverify.flight.metrics import MetricParams, ScenarioMetrics, measure
 
 __all__ = [
     "MODE_ABSENT",
@@ -209,7 +212,8 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
     """Fly one recovery scenario (module docstring). Returns ``(state, turn, turn_time,
     end_step, arrived, alert, mode, obey, deviated, resumes, track error)``.
 
-    The perturbation inputs are those of :meth:`aamverify.sim.Perturbation.kernel_arrays`:
+    The perturbation inputs are those of
+    :meth:`aamverify.flight.kinematics.Perturbation.kernel_arrays`:
     ``pert`` rows ``[delay, speed error, heading error]`` (a regular's delay is already in its
     reference ``segs``, which starts at it; the intruder's row has no delay, its appearance is
     ``rules[0]``), ``wind`` (East, North), ``noise`` ``(K, n, 4)`` or ``(0, n, 4)``. All zero,
@@ -284,19 +288,7 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
                     pr = _wrap_2pi(pr + pert[i, 2])
                 state[k, i, 0], state[k, i, 1], state[k, i, 2] = xr, yr, pr
                 arrived[i] = False
-        for i in range(n):
-            psi = state[k, i, 2]
-            vi = v + pert[i, 1]
-            rows[i, 0] = state[k, i, 0]
-            rows[i, 1] = state[k, i, 1]
-            rows[i, 2] = vi * math.sin(psi)
-            rows[i, 3] = vi * math.cos(psi)
-            if windy:
-                rows[i, 2] += wx
-                rows[i, 3] += wy
-            if noise.shape[0] > 0:
-                for c in range(4):
-                    rows[i, c] += noise[k, i, c]
+        sensed_rows(state, k, v, pert, wx, wy, windy, noise, rows)
         # one snapshot of who deviates, for every decision of this instant
         failed = t >= failure
         obey_all = failed or not arrived[ni]
@@ -352,18 +344,8 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
                 md[i] = MODE_DESTINATION
                 s, tt = _resume_command(x, y, psi, dests[i, 0], dests[i, 1], vi, w, dt)
             elif md[i] == MODE_PLAN:
-                t_ref = _ref_time(t + dt, t0, ratio)
-                xr, yr, pr = _ref_state(segs[i], nseg[i], t_ref, v, w)
-                ref[0], ref[1], ref[2] = xr, yr, pr
-                ref[3], ref[4], ref[5] = _ref_state(segs[i], nseg[i],
-                                                    _ref_time(t + 2 * dt, t0, ratio), v, w)
-                tail = segs[i, nseg[i] - 1]
-                if t_ref > tail[0] + tail[5]:
-                    # past its reference's end and not arrived (a fast regular, as in
-                    # sim_cells): straight for the destination
-                    s, tt = _resume_command(x, y, psi, dests[i, 0], dests[i, 1], vi, w, dt)
-                else:
-                    s, tt = _track_command(x, y, psi, ref, vi, w, dt, wx, wy)
+                s, tt = plan_command(x, y, psi, segs[i], nseg[i], t, t0, ratio, v, vi, w, dt,
+                                     dests[i, 0], dests[i, 1], wx, wy, ref)
             else:
                 if md[i] == MODE_DAA:  # alerts cleared: choose the resume path
                     mnew, tgt[i], prog[i] = _choose_resume(x, y, psi, prog[i], paths[i],
@@ -460,7 +442,7 @@ def fly_recovery(lattice: HexLattice, schedules: tuple[CellSchedule, ...],
     dests = np.ascontiguousarray(dests, dtype=np.float64)
     if not np.isfinite(origins).all() or not np.isfinite(dests).all():
         raise InputError("intruder origin and destination must be finite points (m)")
-    cell_time = lattice.spacing / fp.speed_mps
+    cell_time = cell_time_s(lattice, fp)
     out = simulate_rec_kernel(origins, dests, segs, nseg, paths, npath,
                               np.ascontiguousarray(c, dtype=np.float64),
                               np.ascontiguousarray(lattice.neighbour_table, dtype=np.int64),
@@ -476,7 +458,7 @@ def fly_recovery(lattice: HexLattice, schedules: tuple[CellSchedule, ...],
 
 
 def measure_recovery(flight: RecoveryFlight, mp: MetricParams) -> ScenarioMetrics:
-    """:func:`aamverify.metrics.measure`, with the intruder's flight time and flown distance
+    """:func:`aamverify.flight.metrics.measure`, with the intruder's flight time and flown distance
     counted from its appearance."""
     m = measure(flight.trajectory, mp)  # flown distance already counts from appearance
     return replace(m, flight_time_s=np.maximum(m.flight_time_s - flight.start_s, 0.0))

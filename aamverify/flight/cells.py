@@ -2,8 +2,8 @@
 
 A cell method (Strategic or Collaborative) gives each aircraft a *schedule*: the cells it holds
 and when it passes each cell's centroid, one cell per cell time ``T = S / v``. This module turns
-a schedule into a flight in the closed-form flight model of :mod:`aamverify.sim` and checks the
-flight against the discrete contract.
+a schedule into a flight in the closed-form flight model of :mod:`aamverify.flight.kinematics` and
+checks the flight against the discrete contract.
 
 **Reference path.** The legs join consecutive centroids (length ``S``, flown in ``T``). A corner
 of turn angle θ (a multiple of 60° on the hexagonal lattice) is flown as a symmetric three-arc
@@ -29,7 +29,8 @@ the origin, to its arrival at the destination). :func:`contract_excess` measures
 the held cell (both cells at a border instant) each aircraft gets at the metric points; the
 discrete exclusivity proof carries over to the continuous flight up to that excess.
 
-Arrival and metrics are those of DAA (:mod:`aamverify.sim`, :mod:`aamverify.metrics`): an
+Arrival and metrics are those of DAA (:mod:`aamverify.flight.kinematics`,
+:mod:`aamverify.flight.metrics`): an
 aircraft arrives at the first decision instant within ``v·Δt`` of its destination centroid.
 An aircraft that has not appeared yet (``collab_rec``'s intruder before it enters) has NaN
 states, which the metrics skip.
@@ -45,8 +46,7 @@ import numpy as np
 from numba import njit
 
 from aamverify.airspace import HexLattice
-from aamverify.metrics import MetricParams, ScenarioMetrics, measure
-from aamverify.sim import (
+from aamverify.flight.kinematics import (
     FlightParams,
     Perturbation,
     Trajectory,
@@ -57,15 +57,19 @@ from aamverify.sim import (
     arc_end,
     fly,
 )
+from aamverify.flight.metrics import MetricParams, ScenarioMetrics, measure
 
 __all__ = [
+    "CONTRACT_TOLERANCE_M",
     "CellFlight",
     "CellSchedule",
+    "cell_time_s",
     "Corner",
     "contract_excess",
     "corner",
     "fly_schedules",
     "measure_flight",
+    "plan_command",
     "reference_segments",
 ]
 
@@ -75,6 +79,16 @@ _GRID = 8
 LAM_SCALE = 64.0
 #: Cross-track error (m) below which a straight reference is flown straight without a search.
 _ON_LINE_M = 0.05
+
+
+#: The contract tolerance the cell flights are held to (m): docs/sim.md, tests/test_sim_cells.py.
+CONTRACT_TOLERANCE_M = 10.0
+
+
+def cell_time_s(lattice: HexLattice, fp: FlightParams) -> float:
+    """The cell time T = spacing / ground speed: a schedule's slot, the time between two
+    centroids (about 90.09 s in the paper)."""
+    return lattice.spacing / fp.speed_mps
 
 
 @dataclass(frozen=True)
@@ -281,6 +295,25 @@ def _ref_time(t: float, t0: float, ratio: float) -> float:
 
 
 @njit(cache=True)
+def plan_command(x: float, y: float, psi: float, seg: np.ndarray, nseg: int, t: float,
+                 t0: float, ratio: float, v: float, vi: float, w: float, dt: float,
+                 dest_x: float, dest_y: float, wx: float, wy: float, ref: np.ndarray):
+    """The command ``(s, turn time)`` of an aircraft tracking its reference ``seg`` from
+    ``(x, y, psi)`` at time ``t`` (``ref``: scratch for the reference one and two periods
+    ahead). Past the reference's end and not arrived (only a perturbed flight gets there: on
+    schedule it arrives within half a period of its centroid time): straight for the
+    destination, as the DIRECT guidance flies. The cell flights' and the recovery regulars'."""
+    t_ref = _ref_time(t + dt, t0, ratio)
+    xr, yr, pr = _ref_state(seg, nseg, t_ref, v, w)
+    ref[0], ref[1], ref[2] = xr, yr, pr
+    ref[3], ref[4], ref[5] = _ref_state(seg, nseg, _ref_time(t + 2 * dt, t0, ratio), v, w)
+    tail = seg[nseg - 1]
+    if t_ref > tail[0] + tail[5]:
+        return _resume_command(x, y, psi, dest_x, dest_y, vi, w, dt)
+    return _track_command(x, y, psi, ref, vi, w, dt, wx, wy)
+
+
+@njit(cache=True)
 def _fly(segs: np.ndarray, nseg: np.ndarray, start: np.ndarray, dests: np.ndarray,
          last: np.ndarray, fp: np.ndarray, speed: np.ndarray, heading_error: np.ndarray,
          wind: np.ndarray):
@@ -331,19 +364,8 @@ def _fly(segs: np.ndarray, nseg: np.ndarray, start: np.ndarray, dests: np.ndarra
             ratio = vi / v
             t0 = segs[i, 0, 0]
             x, y, psi = state[k, i, 0], state[k, i, 1], state[k, i, 2]
-            t_ref = _ref_time(t + dt, t0, ratio)
-            xr, yr, pr = _ref_state(segs[i], nseg[i], t_ref, v, w)
-            ref[0], ref[1], ref[2] = xr, yr, pr
-            ref[3], ref[4], ref[5] = _ref_state(segs[i], nseg[i],
-                                                _ref_time(t + 2 * dt, t0, ratio), v, w)
-            tail = segs[i, nseg[i] - 1]
-            if t_ref > tail[0] + tail[5]:
-                # past the reference's end and not arrived (only a perturbed flight gets
-                # here: on schedule it arrives within half a period of its centroid time):
-                # straight for the destination, as the DIRECT guidance flies
-                s, tt = _resume_command(x, y, psi, dests[i, 0], dests[i, 1], vi, w, dt)
-            else:
-                s, tt = _track_command(x, y, psi, ref, vi, w, dt, wx, wy)
+            s, tt = plan_command(x, y, psi, segs[i], nseg[i], t, t0, ratio, v, vi, w, dt,
+                                 dests[i, 0], dests[i, 1], wx, wy, ref)
             turn[k, i] = s
             turn_time[k, i] = tt
             x1, y1, p1 = fly(x, y, psi, s, tt, vi, w, wx, wy, dt)
@@ -466,7 +488,7 @@ def contract_excess(lattice: HexLattice, flight: CellFlight, substeps: int = 4) 
     edge, an over-estimate near a vertex."""
     traj = flight.trajectory
     times, xy = traj.dense(substeps)
-    half_t = lattice.spacing / traj.params.speed_mps / 2
+    half_t = cell_time_s(lattice, traj.params) / 2
     n = traj.n_aircraft
     m = max(len(s.cells) for s in flight.schedules)
     cells = np.zeros((n, m), np.int64)
@@ -488,9 +510,9 @@ def contract_excess(lattice: HexLattice, flight: CellFlight, substeps: int = 4) 
 
 
 def measure_flight(flight: CellFlight, mp: MetricParams) -> ScenarioMetrics:
-    """The metrics of :func:`aamverify.metrics.measure`, with flight time counted from each
+    """The metrics of :func:`aamverify.flight.metrics.measure`, with flight time counted from each
     aircraft's appearance (``collab_rec``'s intruder appears late); the flown distance already
-    is (:func:`aamverify.metrics.measure` counts it from the trajectory's start steps)."""
+    is (:func:`aamverify.flight.metrics.measure` counts it from the trajectory's start steps)."""
     m = measure(flight.trajectory, mp)
     traj = flight.trajectory
     # a timeout is an aircraft still flying at the timeout, not one a stuck play removed

@@ -16,6 +16,7 @@ import numpy as np
 matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.animation import FuncAnimation, PillowWriter
 from matplotlib.patches import Polygon  # noqa: E402
 
 from aamverify.airspace import HexLattice  # noqa: E402
@@ -169,8 +170,6 @@ def animate_trajectories(lattice: HexLattice, traj, out: str | Path, names=None,
     behind it (absent before its departure or appearance and after its arrival), the simulated
     time and the least distance between two present aircraft in the title; ``cell_paths``
     dotted, as in the still picture. ``pixels`` square frames, ``fps`` frames per second."""
-    from matplotlib.animation import FuncAnimation, PillowWriter
-
     n = traj.n_aircraft
     names = list(names) if names is not None else [f"V{i}" for i in range(n)]
     substeps = 4

@@ -1,4 +1,4 @@
-"""Cell schedules of the cell methods, ready to fly with :mod:`aamverify.sim_cells`.
+"""Cell schedules of the cell methods, ready to fly with :mod:`aamverify.flight.cells`.
 
 - **Strategic** (``strategic_u``): the proved optimal plan of each scenario, obtained as
   ``aamverify prove strategic`` obtains it — the plan of the scenario's orbit representative
@@ -28,9 +28,10 @@ from aamverify.collaborative.explicit.instance import Instance, instance
 from aamverify.collaborative.protocol import Protocol
 from aamverify.collaborative.timing import attempt_tick
 from aamverify.errors import InputError
-from aamverify.scenarios import RecoveryFamily, Scenario, UniformFamily
-from aamverify.sim_cells import CellSchedule
+from aamverify.flight.cells import CellSchedule
+from aamverify.scenarios import Mission, RecoveryFamily, Scenario, UniformFamily
 from aamverify.strategic.plan import Plan, check_plan
+from aamverify.strategic.prove import candidate_plan, map_plan
 
 __all__ = [
     "CellPlay",
@@ -49,8 +50,6 @@ def strategic_plan(family: UniformFamily, scenario_id: int) -> Plan:
     """The optimal plan of one scenario (its orbit representative's, mapped): the plan
     ``prove strategic`` proves optimal, without redoing Z3's optimality proof here (that is
     the proof's work, over the whole set; it cost three quarters of a strategic flight)."""
-    from aamverify.strategic.prove import candidate_plan, map_plan
-
     lattice = family.lattice
     rep, g = _orbit(family, scenario_id)
     key = (lattice.radius, family.n_aircraft, family.min_distance, rep)
@@ -75,8 +74,6 @@ def strategic_plan(family: UniformFamily, scenario_id: int) -> Plan:
 def _orbit(family: UniformFamily, scenario_id: int) -> tuple[int, int]:
     """``(representative, symmetry)`` of a scenario, as :meth:`UniformFamily.orbit_table`
     computes them, with the mission images under the symmetries computed once per family."""
-    from aamverify.scenarios import Mission
-
     key = (family.lattice.radius, family.n_aircraft, family.min_distance)
     images = _IMAGES.get(key)
     if images is None:
@@ -101,7 +98,6 @@ def strategic_schedules(plan: Plan, cell_time_s: float) -> tuple[CellSchedule, .
 class CellPlay:
     """One Collaborative play: its status (``"ok"`` or the violation's event name), the
     instance, the kernel's event rows and the schedules to fly."""
-
     status: str
     instance: Instance
     events: np.ndarray

@@ -7,7 +7,7 @@ it for the whole interval as an exact arc at rate ``ω`` until the target track 
 straight on. The state at the end of the interval is computed in closed form (no integration
 step), so a trajectory is fully described by the states at the decision instants plus each
 interval's ``(s, turn time)``; :func:`position_in_interval` re-creates any point in between, and
-:mod:`aamverify.metrics` measures separations from exactly that description.
+:mod:`aamverify.flight.metrics` measures separations from exactly that description.
 
 Guidance (what the command is):
 
@@ -55,7 +55,6 @@ __all__ = [
     "flight_params",
     "fly_commands",
     "position_in_interval",
-    "simulate",
 ]
 
 TWO_PI = 2.0 * math.pi
@@ -464,28 +463,3 @@ def fly_commands(origins: np.ndarray, tracks: np.ndarray, turn: np.ndarray,
     return Trajectory(params, o, d, state, np.asarray(turn, np.int8).copy(),
                       np.asarray(turn_time, float).copy(), np.full(n, k_max, np.int64),
                       np.zeros(n, bool), np.zeros((k_max + 1, n), np.int8))
-
-
-def simulate(origins: np.ndarray, destinations: np.ndarray, params: FlightParams,
-             guidance: Guidance = Guidance.DAA, daa_params: np.ndarray | None = None,
-             perturbation: Perturbation | None = None) -> Trajectory:
-    """Fly one scenario from its origin centroids (``(n, 2)`` m) to its destinations;
-    ``perturbation`` (DAA guidance only) departs from the paper's scenario."""
-    o = np.ascontiguousarray(origins, dtype=np.float64)
-    d = np.ascontiguousarray(destinations, dtype=np.float64)
-    fp = params.as_array()
-    n = o.shape[0]
-    pert, wind, noise = (perturbation or Perturbation()).kernel_arrays(n, params)
-    if guidance == Guidance.DIRECT:
-        if perturbation is not None and perturbation != Perturbation():
-            raise ValueError("Guidance.DIRECT flies unperturbed scenarios only")
-        out = _simulate_direct(o, d, fp)
-    else:
-        from aamverify.sim_daa import simulate_daa_kernel
-
-        if daa_params is None:
-            raise ValueError("Guidance.DAA needs daa_params (aamverify.daa.kernels.params_array)")
-        out = simulate_daa_kernel(o, d, fp, daa_params, pert, wind, noise)
-    state, turn, turn_time, end_step, arrived, alert = out
-    return Trajectory(params, o, d, state, turn, turn_time, end_step, arrived, alert,
-                      params.speed_mps + pert[:, 1], (float(wind[0]), float(wind[1])))

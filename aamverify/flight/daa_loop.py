@@ -10,12 +10,12 @@ Once per decision period, from one snapshot of all states, each active aircraft 
 2. if any displayed alert is level ≥ 2: turns clockwise toward the right-hand (persistent)
    resolution if it is finite, else counter-clockwise toward the left-hand one if finite, else
    holds its track;
-3. otherwise resumes toward its destination (:func:`aamverify.sim._resume_command`).
+3. otherwise resumes toward its destination (:func:`aamverify.flight.kinematics._resume_command`).
 
 Then every aircraft flies its command over the interval in closed form and arrivals are checked
-(:mod:`aamverify.sim`). The perturbation inputs (``pert``, ``wind``, ``noise``: see
-:meth:`aamverify.sim.Perturbation.kernel_arrays`) change only the set-up, the rows the DAA sees
-and the flight step; all zero, the kernel flies exactly the unperturbed scenario. The
+(:mod:`aamverify.flight.kinematics`). The perturbation inputs (``pert``, ``wind``, ``noise``: see
+:meth:`aamverify.flight.kinematics.Perturbation.kernel_arrays`) change only the set-up, the rows
+the DAA sees and the flight step; all zero, the kernel flies exactly the unperturbed scenario. The
 DAIDALUS-compatible computations are :mod:`aamverify.daa.kernels`; nothing of DAA is
 re-implemented here.
 """
@@ -40,24 +40,51 @@ from aamverify.daa.kernels import (
     resolutions,
     stateful_step,
 )
-from aamverify.sim import (
+from aamverify.flight.kinematics import (
+    FlightParams,
+    Guidance,
+    Perturbation,
+    Trajectory,
     _arrivals,
     _departures,
     _perturb_start,
     _resume_command,
+    _simulate_direct,
     _start,
     _traffic_of,
     _turn_toward,
     fly,
 )
 
-__all__ = ["simulate_daa_kernel"]
+__all__ = ["sensed_rows", "simulate", "simulate_daa_kernel"]
+
+
+@njit(cache=True)
+def sensed_rows(state: np.ndarray, k: int, v: float, pert: np.ndarray, wx: float, wy: float,
+                windy: bool, noise: np.ndarray, rows: np.ndarray) -> None:
+    """Every aircraft's state as the DAA sees it at instant ``k`` into ``rows`` (``[x, y, vx,
+    vy]``): its position and ground velocity (its own airspeed, the wind) plus the sensor
+    noise of that instant, if any. The rows of the DAA loops, uniform and recovery."""
+    for i in range(rows.shape[0]):
+        psi = state[k, i, 2]
+        vi = v + pert[i, 1]
+        rows[i, 0] = state[k, i, 0]
+        rows[i, 1] = state[k, i, 1]
+        rows[i, 2] = vi * math.sin(psi)
+        rows[i, 3] = vi * math.cos(psi)
+        if windy:
+            rows[i, 2] += wx
+            rows[i, 3] += wy
+        if noise.shape[0] > 0:
+            for c in range(4):
+                rows[i, c] += noise[k, i, c]
 
 
 @njit(cache=True)
 def simulate_daa_kernel(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray, p: np.ndarray,
                         pert: np.ndarray, wind: np.ndarray, noise: np.ndarray):
-    """Fly one scenario with DAA guidance; returns the :class:`aamverify.sim.Trajectory` arrays
+    """Fly one scenario with DAA guidance; returns the
+    :class:`aamverify.flight.kinematics.Trajectory` arrays
     ``(state, turn, turn_time, end_step, arrived, alert)``."""
     v, w, dt, capture = fp[0], fp[1], fp[2], fp[4]
     k_max, state, turn, turn_time, alert, end_step, arrived = _start(origins, dests, fp)
@@ -78,19 +105,7 @@ def simulate_daa_kernel(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray, 
     for k in range(k_max):
         t = k * dt
         _departures(state, k, start, first, arrived)
-        for i in range(n):
-            psi = state[k, i, 2]
-            vi = v + pert[i, 1]
-            rows[i, 0] = state[k, i, 0]
-            rows[i, 1] = state[k, i, 1]
-            rows[i, 2] = vi * math.sin(psi)
-            rows[i, 3] = vi * math.cos(psi)
-            if windy:
-                rows[i, 2] += wind[0]
-                rows[i, 3] += wind[1]
-            if noise.shape[0] > 0:
-                for c in range(4):
-                    rows[i, c] += noise[k, i, c]
+        sensed_rows(state, k, v, pert, wind[0], wind[1], windy, noise, rows)
         for i in range(n):
             x, y, psi = state[k, i, 0], state[k, i, 1], state[k, i, 2]
             if arrived[i]:
@@ -138,3 +153,26 @@ def simulate_daa_kernel(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray, 
             break
     return (state[: k_end + 1].copy(), turn[:k_end].copy(), turn_time[:k_end].copy(), end_step,
             arrived, alert[: k_end + 1].copy())
+
+
+def simulate(origins: np.ndarray, destinations: np.ndarray, params: FlightParams,
+             guidance: Guidance = Guidance.DAA, daa_params: np.ndarray | None = None,
+             perturbation: Perturbation | None = None) -> Trajectory:
+    """Fly one scenario from its origin centroids (``(n, 2)`` m) to its destinations;
+    ``perturbation`` (DAA guidance only) departs from the paper's scenario."""
+    o = np.ascontiguousarray(origins, dtype=np.float64)
+    d = np.ascontiguousarray(destinations, dtype=np.float64)
+    fp = params.as_array()
+    n = o.shape[0]
+    pert, wind, noise = (perturbation or Perturbation()).kernel_arrays(n, params)
+    if guidance == Guidance.DIRECT:
+        if perturbation is not None and perturbation != Perturbation():
+            raise ValueError("Guidance.DIRECT flies unperturbed scenarios only")
+        out = _simulate_direct(o, d, fp)
+    else:
+        if daa_params is None:
+            raise ValueError("Guidance.DAA needs daa_params (aamverify.daa.kernels.params_array)")
+        out = simulate_daa_kernel(o, d, fp, daa_params, pert, wind, noise)
+    state, turn, turn_time, end_step, arrived, alert = out
+    return Trajectory(params, o, d, state, turn, turn_time, end_step, arrived, alert,
+                      params.speed_mps + pert[:, 1], (float(wind[0]), float(wind[1])))

@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from aamverify.sim import Trajectory
+from aamverify.flight.kinematics import Trajectory
 
 __all__ = ["CHAIN_KINDS", "classify_chain", "net_turn_rad"]
 

@@ -1,6 +1,6 @@
 """Trajectory export in the formats air-traffic tools open: plain CSV, KML (Google Earth),
 DAIDALUS's ``.daa`` traffic files, GeoJSON (RFC 7946) and BlueSky scenarios (``.scn``).
-(The replayable ``json`` and the ``png`` picture are :mod:`aamverify.replay`'s.)
+(The replayable ``json`` and the ``png`` picture are :mod:`aamverify.exchange.sources`'s.)
 
 Rows are the states at the decision instants (every ``Δt``, 1 s in the paper) of every aircraft
 present then (from its departure to its arrival or the timeout). Geodesy: the simulator's plane
@@ -19,16 +19,19 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import math
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 from xml.sax.saxutils import escape
 
 import numpy as np
+from pyproj import CRS, Transformer
 
+from aamverify.flight.kinematics import Trajectory
 from aamverify.model import DEFAULT_ANCHOR
-from aamverify.sim import Trajectory
 
 __all__ = [
     "CSV_COLUMNS",
@@ -40,7 +43,6 @@ __all__ = [
     "SCN_TYPE",
     "TEXT_FORMATS",
     "Sample",
-    "export_scenario",
     "projection",
     "samples",
     "to_csv",
@@ -77,8 +79,6 @@ KNOT_MPS = 1852.0 / 3600.0
 def projection(reference: tuple[float, float] = REFERENCE_LAT_LON):
     """A pyproj ``Transformer`` from WGS 84 (lon, lat) to the plane (x, y) about ``reference``;
     ``.transform(..., direction="INVERSE")`` goes back."""
-    from pyproj import CRS, Transformer
-
     lat0, lon0 = reference
     plane = CRS.from_proj4(f"+proj=aeqd +lat_0={lat0!r} +lon_0={lon0!r} +x_0=0 +y_0=0 "
                            "+ellps=WGS84 +units=m +no_defs")
@@ -88,7 +88,6 @@ def projection(reference: tuple[float, float] = REFERENCE_LAT_LON):
 @dataclass(frozen=True)
 class Sample:
     """One aircraft at one decision instant."""
-
     time_s: float
     aircraft: str
     x_m: float
@@ -204,8 +203,6 @@ def to_geojson(rows: list[Sample], lattice=None, held=None,
     (``times_s`` from 0, ``start``/``end`` as ISO times from :data:`EPOCH`), tracks, ground
     speeds and alert levels; every cell of ``lattice`` as a ``Polygon`` (``kind: "cell"``);
     and ``held`` — ``(aircraft, cell, from_s, until_s)`` rows — as ``kind: "held"`` polygons."""
-    import json
-
     tracks: dict[str, list[Sample]] = {}
     for r in rows:
         tracks.setdefault(r.aircraft, []).append(r)
@@ -301,8 +298,6 @@ def write(traj: Trajectory, fmt: str, path: str, names: Sequence[str] | None = N
           lattice=None, held=None) -> None:
     """Write a trajectory as ``fmt`` (one of :data:`TEXT_FORMATS`), whole or not at all;
     ``lattice`` and ``held`` are the GeoJSON's cell polygons."""
-    import os
-
     rows = samples(traj, names, reference)
     if fmt == "csv":
         text = to_csv(rows)
@@ -325,19 +320,3 @@ def write(traj: Trajectory, fmt: str, path: str, names: Sequence[str] | None = N
 def degrees_ok(lat: float, lon: float) -> bool:
     """A latitude/longitude pair a reference point may take."""
     return -89.0 <= lat <= 89.0 and -180.0 <= lon <= 180.0 and math.isfinite(lat + lon)
-
-
-def export_scenario(model, set_name: str, scenario_id: int, fmt: str, path: str,
-                    reference: tuple[float, float] | None = None) -> None:
-    """Simulate one scenario of a ``daa_u*`` set (unperturbed) and write it as ``fmt`` (about
-    ``reference``, default the model's anchor)."""
-    from aamverify.campaign import daa_family, daa_setup, simulate_scenario
-    from aamverify.errors import InputError
-
-    if fmt not in FORMATS:
-        raise InputError(f"--format {fmt!r}: allowed {', '.join(FORMATS)}")
-    daa_family(model, set_name).check_id(scenario_id)
-    _, traj, _ = simulate_scenario(daa_setup(model, set_name), scenario_id)
-    write(traj, fmt, path, reference=reference or model.airspace.anchor,
-          title=f"{set_name} scenario {scenario_id} (aamverify)")
-

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import itertools
 import multiprocessing as mp
+import pickle
 import signal
 import threading
 import traceback
@@ -181,8 +182,6 @@ def _worker(conn: Connection, parent_ends: list[Connection], fn: Callable,
 def _portable(exc: Exception) -> BaseException:
     """``exc`` with the worker's traceback as a note, or a RuntimeError carrying it when the
     exception does not pickle."""
-    import pickle
-
     text = "".join(traceback.format_exception(exc))
     try:
         exc.add_note(f"in a worker process:\n{text}")

@@ -1,4 +1,5 @@
-"""Separation, excursion, timeout and efficiency metrics of one simulated scenario (DESIGN §6).
+"""Separation, excursion, timeout and efficiency metrics of one simulated scenario
+(docs/sim.md, "Metrics").
 
 Two separations are measured:
 
@@ -23,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from aamverify.sim import Trajectory, _dense, fly
+from aamverify.flight.kinematics import Trajectory, _dense, fly
 
 __all__ = [
     "AircraftCpa",
@@ -76,7 +77,8 @@ class AircraftCpa:
 
 @dataclass(frozen=True)
 class ScenarioMetrics:
-    """Everything DESIGN §6 asks of one scenario."""
+    """Every metric of one scenario
+(docs/sim.md, "Metrics")."""
 
     hmd_m: float  # exact minimum over all pairs and times (inf with one aircraft)
     hmd_time_s: float

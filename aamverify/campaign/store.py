@@ -21,24 +21,24 @@ file, coverage or code version) is refused before anything is touched.
 
 from __future__ import annotations
 
-import hashlib
+import csv
+import io
 import json
 import math
 import os
 from collections.abc import Sequence
-from functools import cache
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
 
 from aamverify.errors import InputError
 
 __all__ = [
     "FORMAT",
     "Store",
-    "code_version",
-    "file_sha256",
-    "ids_sha256",
     "schema",
 ]
 
@@ -71,16 +71,12 @@ def column_kind(name: str) -> str:
 
 def schema(columns: Sequence[str]):
     """The typed pyarrow schema of a campaign's columns."""
-    import pyarrow as pa
-
     types = {"bool": pa.bool_(), "int": pa.int64(), "str": pa.string(), "float": pa.float64()}
     return pa.schema([pa.field(c, types[column_kind(c)], nullable=False) for c in columns])
 
 
 def table_of(rows: Sequence[tuple], columns: Sequence[str]):
     """A pyarrow table of metrics rows (booleans given as 0/1)."""
-    import pyarrow as pa
-
     sch = schema(columns)
     arrays = []
     for k, field in enumerate(sch):
@@ -93,8 +89,6 @@ def table_of(rows: Sequence[tuple], columns: Sequence[str]):
 
 def pa_array(values: Sequence[int]):
     """An int64 Arrow array (for ``is_in`` filters)."""
-    import pyarrow as pa
-
     return pa.array(list(values), type=pa.int64())
 
 
@@ -105,46 +99,8 @@ def same_value(a: object, b: object) -> bool:
     return a == b
 
 
-def file_sha256(path: str | os.PathLike) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-
-
-def ids_sha256(ids: Sequence[int]) -> str:
-    return hashlib.sha256(np.asarray(ids, dtype=np.int64).tobytes()).hexdigest()
-
-
-@cache
-def libraries() -> dict[str, str]:
-    """Versions of the interpreter and the numeric libraries the rows depend on (recorded in
-    the manifest for the reader; a resume compares rows, not these, see :meth:`Store.rows_of`)."""
-    import platform
-    from importlib.metadata import PackageNotFoundError, version
-
-    out = {"python": platform.python_version()}
-    for name in ("numpy", "numba", "llvmlite", "ortools", "z3-solver", "pyarrow"):
-        try:
-            out[name] = version(name)
-        except PackageNotFoundError:
-            out[name] = "absent"
-    return out
-
-
-def code_version() -> str:
-    """``VERSION+src.HASH``: the package version and a hash of every source file of the
-    installed package, so that a resume never mixes rows of two versions of the code."""
-    import aamverify
-
-    root = Path(aamverify.__file__).parent
-    h = hashlib.sha256()
-    for p in sorted(root.rglob("*.py")):
-        h.update(str(p.relative_to(root)).encode())
-        h.update(p.read_bytes())
-    return f"{aamverify.__version__}+src.{h.hexdigest()[:12]}"
-
-
 class Store:
     """The campaign folder of one run; see the module docstring."""
-
     def __init__(self, out_dir: str | os.PathLike, manifest: dict, columns: Sequence[str],
                  resume: bool) -> None:
         self.dir = Path(out_dir)
@@ -193,8 +149,6 @@ class Store:
 
     def done_ids(self) -> set[int]:
         """Scenario ids the committed chunks hold."""
-        import pyarrow.parquet as pq
-
         done: set[int] = set()
         for f in self._chunk_files():
             done.update(pq.read_table(f, columns=["scenario"]).column(0).to_pylist())
@@ -202,9 +156,6 @@ class Store:
 
     def rows_of(self, ids: Sequence[int]) -> dict[int, dict]:
         """The committed rows of ``ids`` (those present), as column-to-value mappings."""
-        import pyarrow.compute as pc
-        import pyarrow.parquet as pq
-
         want = {int(i) for i in ids}
         out: dict[int, dict] = {}
         for f in self._chunk_files():
@@ -216,8 +167,6 @@ class Store:
 
     def committed_cpu_s(self) -> float:
         """CPU seconds recorded by every committed chunk (all runs)."""
-        import pyarrow.parquet as pq
-
         total = 0.0
         for f in self._chunk_files():
             meta = pq.read_schema(f).metadata or {}
@@ -226,8 +175,6 @@ class Store:
 
     def commit(self, rows: Sequence[tuple], cpu_s: float) -> None:
         """Write ``rows`` as one new chunk, whole or not at all."""
-        import pyarrow.parquet as pq
-
         if not rows:
             return
         table = table_of(rows, self.columns).replace_schema_metadata({"cpu_s": repr(cpu_s)})
@@ -262,9 +209,6 @@ class Store:
 
     def final_table(self, ids: Sequence[int]):
         """Every committed row, in the order of ``ids``; exactly one row per id."""
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-
         parts = [pq.read_table(f).replace_schema_metadata(None) for f in self._chunk_files()]
         table = pa.concat_tables(parts) if parts else table_of([], self.columns)
         got = table.column("scenario").to_numpy()
@@ -283,8 +227,6 @@ class Store:
         """The final table (``parquet``, ``csv`` or ``both``) and ``summary.json``, each whole.
         The chunks stay: they are what a later ``--resume`` reads (it then rewrites the same
         table)."""
-        import pyarrow.parquet as pq
-
         written: list[Path] = []
         try:
             if fmt in ("parquet", "both"):
@@ -318,9 +260,6 @@ class Store:
 def csv_text(table) -> str:
     """The CSV of a campaign table: header row, floats to 0.001, booleans as 0/1, ``inf`` and
     ``nan`` spelled so (as ``campaign.write_outputs`` writes)."""
-    import csv
-    import io
-
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(table.column_names)

@@ -17,16 +17,18 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import TYPE_CHECKING
 
 import numpy as np
+import pyarrow.parquet as pq
 
+from aamverify.campaign.engine import campaign_manifest, run_stored, select_ids
+from aamverify.campaign.store import MANIFEST, Store
+from aamverify.campaign.summary import summarise_columns, table_columns
 from aamverify.errors import InputError
-from aamverify.model import FT_M, NMI_M, Model
+from aamverify.execution.provenance import code_version, file_sha256
+from aamverify.flight.kinds import FlightSetup, setup_of
+from aamverify.model import FT_M, Model
 from aamverify.scenarios import family_of
-
-if TYPE_CHECKING:
-    from aamverify.campaign import CampaignSetup
 
 __all__ = [
     "STUDY_JSON",
@@ -43,13 +45,12 @@ __all__ = [
 
 STUDY_JSON = "study.json"
 
-SetupOf = Callable[[Model, str], "CampaignSetup"]
+SetupOf = Callable[[Model, str], "FlightSetup"]
 
 
 @dataclass(frozen=True)
 class StudyPlan:
     """Which sets, and which of their scenarios (all, or ``sample`` drawn with ``seed``)."""
-
     sets: tuple[str, ...]
     counts: tuple[int, ...]
     sample: int | None = None
@@ -63,7 +64,6 @@ class StudyPlan:
 @dataclass(frozen=True)
 class SetResult:
     """One set's figures (``values``, by metric name), or why it was not run."""
-
     name: str
     method: str
     family: str
@@ -96,7 +96,6 @@ class SetResult:
 @dataclass(frozen=True)
 class Study:
     """The study's table: one :class:`SetResult` per planned set, in the plan's order."""
-
     plan: StudyPlan
     results: tuple[SetResult, ...]
     model_file: str
@@ -139,29 +138,24 @@ def not_run(model: Model, name: str, total: int, reason: str) -> SetResult:
                      reason=reason)
 
 
-def _setup(model: Model, name: str) -> CampaignSetup:
-    from aamverify.campaign import campaign_setup
-
-    return campaign_setup(model, name)
+def _setup(model: Model, name: str) -> FlightSetup:
+    return setup_of(model, name)
 
 
 def run_study(model: Model, plan: StudyPlan, out_dir: str | os.PathLike, workers: int = 1,
               resume: bool = False,
               progress: Callable[[str, int, int], object] | None = None,
-              setup_of: SetupOf = _setup) -> Study:
+              make_setup: SetupOf = _setup) -> Study:
     """Run (or, with ``resume``, continue) every set of ``plan`` into ``out_dir/<set>/`` and
     collect the table. Every folder is checked before any set runs: without ``resume`` a set
     folder holding a campaign is refused, with it a folder of another campaign is."""
-    from aamverify.campaign import campaign_manifest, run_stored, select_ids
-    from aamverify.campaign_store import MANIFEST, Store, code_version, file_sha256
-
     start = time.perf_counter()
     out = Path(out_dir)
     jobs = []
     results: dict[str, SetResult] = {}
     for name, count in zip(plan.sets, plan.counts, strict=True):
         try:
-            setup = setup_of(model, name)
+            setup = make_setup(model, name)
         except (InputError, NotImplementedError) as exc:
             results[name] = not_run(model, name, count, str(exc) or type(exc).__name__)
             continue
@@ -191,8 +185,6 @@ def run_study(model: Model, plan: StudyPlan, out_dir: str | os.PathLike, workers
 def collect_set(model: Model, name: str, folder: str | os.PathLike) -> SetResult:
     """A finished set's figures, computed from its ``scenarios.parquet`` (timings, coverage and
     versions from its ``summary.json``)."""
-    import pyarrow.parquet as pq
-
     folder = Path(folder)
     try:
         table = pq.read_table(folder / "scenarios.parquet")
@@ -201,35 +193,30 @@ def collect_set(model: Model, name: str, folder: str | os.PathLike) -> SetResult
         raise InputError(f"{folder}: cannot read the set's results ({exc}): allowed a folder "
                          "'campaign run' or 'study' finished") from None
     spec = model.set(name)
-    col = {c: table.column(c).to_numpy(zero_copy_only=False) for c in table.column_names}
-    hmd = col["hmd_m"].astype(float)
+    col = table_columns(table)
+    s = summarise_columns(setup_of(model, name), col)
+    hmd = col["hmd_m"]
     viol, exc_, tout = (col[c].astype(bool) for c in ("hmd_violation", "excursion", "timeout"))
-    astm = model.daa.astm_ft * FT_M
-    under = hmd < astm
+    under = hmd < model.daa.astm_m
     n = len(hmd)
-    values = {
-        "scenarios": n,
-        "hmd_mean_m": float(hmd.mean()), "hmd_min_m": float(hmd.min()),
-        "hmd_mean_nmi": float(hmd.mean() / NMI_M), "hmd_min_nmi": float(hmd.min() / NMI_M),
-        "hmd_min_ft": float(hmd.min() / FT_M),
-        "hmd_min_scenario": int(col["scenario"][int(np.argmin(hmd))]),
-        "hmd_violation": int(viol.sum()), "excursion": int(exc_.sum()),
-        "timeout": int(tout.sum()),
+    values = {k: s[k] for k in ("scenarios", "hmd_mean_m", "hmd_min_m", "hmd_mean_nmi",
+                                "hmd_min_nmi", "hmd_min_scenario", "scenarios_under_2000ft",
+                                "scenarios_under_500ft", "extra_distance_mean_m",
+                                "extra_distance_std_mean_m")}
+    values.update({k: s[k]["count"] for k in ("hmd_violation", "excursion", "timeout")})
+    values.update({  # what the paper states beyond the campaign's summary
+        "hmd_min_ft": s["hmd_min_m"] / FT_M,
         "unsafe": int((viol | exc_ | tout).sum()),
-        "scenarios_under_2000ft": int(under.sum()),
-        "scenarios_under_500ft": int((hmd < model.daa.nmac_ft * FT_M).sum()),
         "hmd_violation&timeout": int((viol & tout).sum()),
         "scenarios_under_2000ft&timeout": int((under & tout).sum()),
-        "extra_mean_m": float(col["extra_mean_m"].mean()),
-        "extra_std_mean_m": float(col["extra_std_m"].mean()),
         "extra_std_across_scenarios_m": float(col["extra_mean_m"].std(ddof=1)) if n > 1 else 0.0,
         "hmd_violation_nmi": model.daa.hmd_violation_nmi,
         "excursion_radius_m": summary["thresholds_m"]["excursion_radius"],
         "timeout_s": model.simulation.timeout_s,
         "astm_ft": model.daa.astm_ft,
-    }
-    kinds, counts = np.unique(col["chain"].astype(str), return_counts=True)
-    chains = {str(k): int(v) for k, v in zip(kinds, counts, strict=True) if k != "none"}
+    })
+    chains = {k: v for k, v in s.get("timeout_chains", {}).items()
+              if k != "definitions" and v}
     return SetResult(
         name, spec.method, spec.family, spec.paper_count is not None, True,
         family_of(model, name).count, scenarios=n, coverage=summary.get("coverage", ""),

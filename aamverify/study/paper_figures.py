@@ -61,7 +61,7 @@ FINDINGS = {
 
 
 class SetFigures(Protocol):
-    """What a claim reads of one set's measured figures (``aamverify.study.SetResult``)."""
+    """What a claim reads of one set's measured figures (``aamverify.study.runner.SetResult``)."""
 
     @property
     def name(self) -> str: ...

@@ -3,7 +3,7 @@ paper states in its text, findings (a)–(e) with a verdict each, and every diff
 explanation (or "difference not yet explained").
 
 matplotlib with the non-interactive Agg backend. The README's tables print the study table's
-figures (:mod:`aamverify.study`), which come from the sets' Parquet rows.
+figures (:mod:`aamverify.study.runner`), which come from the sets' Parquet rows.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from aamverify.errors import InputError  # noqa: E402
 from aamverify.model import FT_M, NMI_M  # noqa: E402
-from aamverify.paper_figures import (  # noqa: E402
+from aamverify.study.paper_figures import (  # noqa: E402
     AGREES,
     DIFFERS,
     FINDINGS,
@@ -35,7 +35,7 @@ from aamverify.paper_figures import (  # noqa: E402
     finding_verdict,
     load_paper_figures,
 )
-from aamverify.study import SetResult, Study  # noqa: E402
+from aamverify.study.runner import SetResult, Study  # noqa: E402
 
 __all__ = [
     "CHARTS",
@@ -147,8 +147,10 @@ def plot_fig9(study: Study, path: str | os.PathLike) -> Path:
 def plot_fig10(study: Study, path: str | os.PathLike) -> Path:
     """Fig. 10: mean extra distance and the mean of its per-scenario standard deviation (m)."""
     fig, ax = plt.subplots(figsize=(8, 4.5))
-    _bars(ax, study, [("extra distance, mean", _vals(study, "extra_mean_m"), "tab:cyan"),
-                      ("per-scenario std, mean", _vals(study, "extra_std_mean_m"), "tab:olive")],
+    _bars(ax, study, [("extra distance, mean", _vals(study, "extra_distance_mean_m"),
+                       "tab:cyan"),
+                      ("per-scenario std, mean", _vals(study, "extra_distance_std_mean_m"),
+                       "tab:olive")],
           "{:.0f}")
     ax.set_ylabel("extra distance (m)")
     ax.legend(fontsize=8)
@@ -293,7 +295,7 @@ def _fig9(study: Study, charts: dict[str, str]) -> list[str]:
     return ["## Fig. 9: rates of unsafe events", "", f"![Fig. 9]({charts['fig9']})", "",
             "HMD violation: actual HMD below 0.66 nmi; excursion: an aircraft beyond 10,400 m "
             "of the centre; timeout: not all arrived by 1,000 s (paper §V.B). Timeout chains "
-            "as in the paper's Appendix A (`aamverify/chains.py`).", "",
+            "as in the paper's Appendix A (`aamverify/flight/chains.py`).", "",
             *_table(["set", "scenarios", "HMD violations", "HMD-violation rate", "excursions",
                      "excursion rate", "timeouts", "timeout rate",
                      "timeout chains linear / loop / other"], _ran_rows(study, cells, 9))]
@@ -301,8 +303,8 @@ def _fig9(study: Study, charts: dict[str, str]) -> list[str]:
 
 def _fig10(study: Study, charts: dict[str, str]) -> list[str]:
     def cells(r: SetResult) -> list[object]:
-        return [r.scenarios, f"{r.value('extra_mean_m'):.1f}",
-                f"{r.value('extra_std_mean_m'):.1f}"]
+        return [r.scenarios, f"{r.value('extra_distance_mean_m'):.1f}",
+                f"{r.value('extra_distance_std_mean_m'):.1f}"]
 
     return ["## Fig. 10: extra distance, mean and standard deviation", "",
             f"![Fig. 10]({charts['fig10']})", "",

@@ -1,0 +1,95 @@
+"""Replay files: a flown source with the model file's hash, the code version and the sha256 of
+its trajectory arrays, so that anyone can fly it again and get the same bits
+(``aamverify simulate --replay``), or one InputError naming what differs.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+
+from aamverify import __version__
+from aamverify.errors import InputError
+from aamverify.exchange.sources import (
+    REPLAY_FORMAT,
+    Source,
+    _read_json,
+    fly_source,
+    load_source,
+    title_of,
+)
+from aamverify.flight.kinds import Flight
+from aamverify.flight.kinematics import Trajectory
+from aamverify.model import load_model
+
+__all__ = ["replay", "replay_record", "trajectory_digest"]
+
+
+def trajectory_digest(traj: Trajectory) -> str:
+    """sha256 of every array of a trajectory and its wind: equal exactly when bit for bit."""
+    h = hashlib.sha256()
+    for a in (traj.state, traj.turn, traj.turn_time, traj.end_step, traj.arrived, traj.alert,
+              traj.speed, np.asarray(traj.wind, dtype=np.float64)):
+        arr = np.ascontiguousarray(a)
+        h.update(str((arr.dtype.str, arr.shape)).encode())
+        h.update(arr.tobytes())
+    return h.hexdigest()
+
+
+def _file_sha256(path: str) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def _code_version() -> str:
+    return f"aamverify {__version__}"
+
+
+def replay_record(source: Source, flight: Flight) -> dict:
+    """The replay file of a flown source."""
+    model_file = flight.setup.model.source
+    m = flight.metrics
+    return {"format": REPLAY_FORMAT, "code_version": _code_version(),
+            "model": {"file": str(Path(model_file).resolve()),
+                      "sha256": _file_sha256(model_file)},
+            "source": {"kind": source.kind, "spec": source.spec},
+            "title": title_of(source, flight),
+            "trajectory_sha256": trajectory_digest(flight.trajectory),
+            "result": {"hmd_m": float(m.hmd_m), "hmd_time_s": float(m.hmd_time_s),
+                       "timeout": bool(m.timeout), "excursion": bool(m.excursion),
+                       "n_arrived": int(m.arrived.sum())}}
+
+
+def replay(path: str, model_file: str | None = None) -> tuple[dict, Flight]:
+    """Fly a replay file's source again: InputError if the model file's hash no longer matches
+    (checked first) or the trajectory's digest differs; the record and the flight otherwise."""
+    data = _read_json(path)
+    if not (isinstance(data, dict) and data.get("format") == REPLAY_FORMAT):
+        raise InputError(f"{path}: not a replay file: allowed a file written by aamverify "
+                         f'export --format json ("format": "{REPLAY_FORMAT}")')
+    source = load_source(path)
+    recorded = data.get("model") or {}
+    mfile = model_file or recorded.get("file")
+    if not isinstance(mfile, str) or not Path(mfile).is_file():
+        raise InputError(f"{path}: its model file {mfile!r} is not there: allowed --model FILE "
+                         "naming the model file it was written with")
+    got = _file_sha256(mfile)
+    if got != recorded.get("sha256"):
+        raise InputError(f"{path}: model file {mfile} has sha256 {got[:12]}…, the replay file "
+                         f"was written with {str(recorded.get('sha256'))[:12]}…: the model has "
+                         "changed; allowed the model file the replay was written with")
+    model = load_model(mfile)
+    flight = fly_source(model, source)
+    if source.kind == "collaborative-trace":  # flown with its protocol's model: check it too
+        pm = flight.setup.model.source
+        if _file_sha256(pm) != recorded.get("sha256"):
+            raise InputError(f"{path}: the trace's protocol builds on {pm}, whose sha256 is not "
+                             "the replay file's: allowed the model file it was written with")
+    digest = trajectory_digest(flight.trajectory)
+    if digest != data.get("trajectory_sha256"):
+        raise InputError(f"{path}: the replay DIFFERS from the recorded trajectory (sha256 "
+                         f"{digest[:12]}… against {str(data.get('trajectory_sha256'))[:12]}…; "
+                         f"written by {data.get('code_version')}, this is {_code_version()}): "
+                         "allowed a replay file written by this version of aamverify")
+    return data, flight
