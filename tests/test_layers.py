@@ -3,8 +3,9 @@ import the modules of its own part and of the parts of lower layers, never a hig
 another part of its own layer; no two modules import each other, directly or round a circle;
 and an import inside a function (which hides a dependency from the file's top) is the CLI's
 (each command loads the library it uses, so that ``aamverify --help`` and every other command
-start without it) or says why, on its line or above its block of imports. ``aamverify/collaborative/`` has
-its finer layers in ``test_collaborative_layers.py``; ``docs/architecture.md`` draws these."""
+start without it) or says why, on its line or above its block of imports.
+``aamverify/collaborative/`` has its finer layers in ``test_collaborative_layers.py``;
+``docs/architecture.md`` draws these."""
 
 from __future__ import annotations
 

@@ -1,8 +1,11 @@
 """The ``aamverify`` command line: it parses arguments and prints; the library decides.
 
 Each concept's commands live in their own module here and ``register`` themselves into the
-command groups below. Exit codes: 0 success (PROVED), 1 COUNTEREXAMPLE, 2 bad input or usage,
-3 UNKNOWN, 70 internal error (a bug in aamverify: one line, the traceback only with ``--debug``).
+command groups below. A command imports the library it uses inside its function, not at the
+module's top: every command (and ``--help``) then starts without loading numba, OR-Tools, Z3,
+Hypothesis or matplotlib it does not need (``tests/test_layers.py`` allows this here only).
+Exit codes: 0 success (PROVED), 1 COUNTEREXAMPLE, 2 bad input or usage, 3 UNKNOWN, 70 internal
+error (a bug in aamverify: one line, the traceback only with ``--debug``).
 """
 
 from __future__ import annotations

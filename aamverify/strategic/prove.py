@@ -44,7 +44,7 @@ __all__ = [
     "BUDGET_STEPS",
     "COUNTEREXAMPLE",
     "Candidate",
-    "Outcome",
+    "ScenarioProof",
     "PROVED",
     "ProofReport",
     "ScenarioRecord",
@@ -60,7 +60,7 @@ BUDGET_STEPS = (2, 4, 8, 16)
 
 
 @dataclass(frozen=True)
-class Outcome:
+class ScenarioProof:
     """How one scenario's plan was obtained and what was established about it."""
 
     verdict: Verdict
@@ -110,7 +110,7 @@ def candidate_plan(lattice: HexLattice, scenario: Scenario,
 
 
 def plan_scenario(lattice: HexLattice, scenario: Scenario, table: ShortestPathTable | None = None,
-                  time_limit_s: float = 30.0) -> Outcome:
+                  time_limit_s: float = 30.0) -> ScenarioProof:
     """Plan one scenario and establish optimality as the module docstring describes."""
     c = candidate_plan(lattice, scenario, table, time_limit_s)
     plan, lb = c.plan, c.lower_bound
@@ -119,13 +119,13 @@ def plan_scenario(lattice: HexLattice, scenario: Scenario, table: ShortestPathTa
         problem = (f"shortest-path plan has objective {plan.objective}, not the bound {lb}"
                    if plan.objective != lb else _rejection(lattice, scenario, plan))
         if problem:
-            return Outcome(COUNTEREXAMPLE, plan, lb, "lower-bound", problem)
-        return Outcome(PROVED, plan, lb, "lower-bound",
+            return ScenarioProof(COUNTEREXAMPLE, plan, lb, "lower-bound", problem)
+        return ScenarioProof(PROVED, plan, lb, "lower-bound",
                        "objective equals the lower bound; checker and Z3 accept the plan")
     if c.status == "INFEASIBLE":
-        return Outcome(UNKNOWN, None, lb, "cpsat+z3", f"no plan within LB+{BUDGET_STEPS[-1]}")
+        return ScenarioProof(UNKNOWN, None, lb, "cpsat+z3", f"no plan within LB+{BUDGET_STEPS[-1]}")
     if c.status != "OPTIMAL" or plan is None:
-        return Outcome(UNKNOWN, plan, lb, "cpsat+z3",
+        return ScenarioProof(UNKNOWN, plan, lb, "cpsat+z3",
                        f"CP-SAT {c.status} at budget LB+{c.budget_step}")
     return _cross_check(lattice, scenario, plan, lb, time_limit_s)
 
@@ -140,9 +140,9 @@ def _rejection(lattice: HexLattice, scenario: Scenario, plan: Plan) -> str | Non
 
 
 def _cross_check(lattice: HexLattice, scenario: Scenario, plan: Plan, lb: int,
-                 time_limit_s: float) -> Outcome:
-    def done(verdict: Verdict, detail: str) -> Outcome:
-        return Outcome(verdict, plan, lb, "cpsat+z3", detail)
+                 time_limit_s: float) -> ScenarioProof:
+    def done(verdict: Verdict, detail: str) -> ScenarioProof:
+        return ScenarioProof(verdict, plan, lb, "cpsat+z3", detail)
 
     problem = _rejection(lattice, scenario, plan)
     if problem:

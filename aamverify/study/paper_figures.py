@@ -30,7 +30,7 @@ __all__ = [
     "Claim",
     "PaperFigures",
     "SetFigures",
-    "Verdict",
+    "Comparison",
     "definition_claims",
     "evaluate",
     "finding_verdict",
@@ -115,7 +115,7 @@ class PaperFigures:
 
 
 @dataclass(frozen=True)
-class Verdict:
+class Comparison:
     """A claim judged: ``ours`` is the measured figure as printed, ``note`` why the verdict,
     ``explanation`` the repository's known explanation of a difference ("" if none)."""
 
@@ -190,7 +190,7 @@ def _pct(r: float) -> str:
 
 
 def evaluate(claims: Sequence[Claim], figures: Mapping[str, SetFigures],
-             paper_sets: Sequence[str]) -> list[Verdict]:
+             paper_sets: Sequence[str]) -> list[Comparison]:
     """Each claim judged against the measured ``figures`` (by set name); comparisons across
     sets (lowest, highest) are among ``paper_sets`` that ran."""
     return [_judge(c, figures, paper_sets) for c in claims]
@@ -204,11 +204,11 @@ def _missing(claim: Claim, figures: Mapping[str, SetFigures], names: Sequence[st
     return "; ".join(parts)
 
 
-def _judge(c: Claim, figures: Mapping[str, SetFigures], paper_sets: Sequence[str]) -> Verdict:
+def _judge(c: Claim, figures: Mapping[str, SetFigures], paper_sets: Sequence[str]) -> Comparison:
     need = [c.set] + ([c.other] if c.other else []) + list(c.except_)
     gone = _missing(c, figures, need)
     if gone:
-        return Verdict(c, NOT_EVALUATED, "—", gone)
+        return Comparison(c, NOT_EVALUATED, "—", gone)
     fig = figures[c.set]
     ok: bool | None
     note = c.reading
@@ -223,7 +223,7 @@ def _judge(c: Claim, figures: Mapping[str, SetFigures], paper_sets: Sequence[str
         else:
             expected = c.value * n / c.of
             if expected < MIN_EXPECTED:
-                return Verdict(c, UNDECIDED, ours,
+                return Comparison(c, UNDECIDED, ours,
                                f"the paper's {int(c.value)} of {c.of:,} would put {expected:.2g} "
                                f"in a sample of {n:,}: only the full set decides",
                                _known(c))
@@ -252,7 +252,7 @@ def _judge(c: Claim, figures: Mapping[str, SetFigures], paper_sets: Sequence[str
         beaten = [n for n in pool if sign * figures[n].value(c.metric) < sign * v]
         ours = _fmt(v)
         if not pool:
-            return Verdict(c, NOT_EVALUATED, ours, "no other paper set ran")
+            return Comparison(c, NOT_EVALUATED, ours, "no other paper set ran")
         ours += " (" + ", ".join(f"{n} {_fmt(figures[n].value(c.metric))}" for n in pool) + ")"
         ok = sorted(beaten) == sorted(c.except_)
         note = (f"among the paper's sets that ran ({', '.join([c.set, *pool])})"
@@ -269,10 +269,10 @@ def _judge(c: Claim, figures: Mapping[str, SetFigures], paper_sets: Sequence[str
         total, joint = int(fig.value(c.metric)), int(fig.value(f"{c.metric}&{c.within}"))
         ours = f"{joint:,} of {total:,} {c.metric} scenarios are {c.within}s"
         if total == 0:
-            return Verdict(c, NOT_EVALUATED, ours, f"no {c.metric} scenario to look at")
+            return Comparison(c, NOT_EVALUATED, ours, f"no {c.metric} scenario to look at")
         ok = joint == total
     verdict = AGREES if ok else DIFFERS
-    return Verdict(c, verdict, ours, note, _known(c) if verdict == DIFFERS else "")
+    return Comparison(c, verdict, ours, note, _known(c) if verdict == DIFFERS else "")
 
 
 def _known(c: Claim) -> str:
@@ -293,7 +293,7 @@ def definition_claims(figures: PaperFigures, threshold_set: str) -> list[Claim]:
     return out
 
 
-def finding_verdict(verdicts: Sequence[Verdict]) -> str:
+def finding_verdict(verdicts: Sequence[Comparison]) -> str:
     """A finding's verdict from its claims': differs if any differs, agrees if all agree,
     else partly evaluated (naming how many)."""
     kinds = [v.verdict for v in verdicts]

@@ -28,8 +28,8 @@ from aamverify.study.paper_figures import (  # noqa: E402
     FINDINGS,
     NOT_EVALUATED,
     UNDECIDED,
+    Comparison,
     PaperFigures,
-    Verdict,
     definition_claims,
     evaluate,
     finding_verdict,
@@ -191,7 +191,7 @@ def plot_fig11(result: SetResult, path: str | os.PathLike, study: Study) -> Path
 # --- the README --------------------------------------------------------------------------------
 
 
-def study_verdicts(study: Study, paper: PaperFigures) -> list[Verdict]:
+def study_verdicts(study: Study, paper: PaperFigures) -> list[Comparison]:
     """Every claim of the paper's text judged against the study (definitions first)."""
     figs = study.by_name()
     paper_sets = [r.name for r in study.results if r.in_paper]
@@ -213,7 +213,7 @@ def _pct(count: float, n: int) -> str:
     return f"{100 * count / n:.3f} %" if n else "—"
 
 
-def readme_text(study: Study, command: str, verdicts: Sequence[Verdict],
+def readme_text(study: Study, command: str, verdicts: Sequence[Comparison],
                 charts: dict[str, str]) -> str:
     """The README of a study folder (pure: the figures, the verdicts and the chart names)."""
     plan = study.plan
@@ -339,7 +339,7 @@ def _fig11(study: Study, charts: dict[str, str]) -> list[str]:
                    *_table(["HMD (nmi)", "scenarios", "probability"], rows)]
 
 
-def _side_by_side(verdicts: Sequence[Verdict]) -> list[str]:
+def _side_by_side(verdicts: Sequence[Comparison]) -> list[str]:
     rows = [[v.claim.text, v.claim.source, v.claim.set, v.claim.paper, v.ours, v.verdict,
              v.note, _why(v)] for v in verdicts]
     return ["## The paper's stated figures, side by side", "",
@@ -351,14 +351,14 @@ def _side_by_side(verdicts: Sequence[Verdict]) -> list[str]:
                      "explanation"], rows)]
 
 
-def _why(v: Verdict) -> str:
+def _why(v: Comparison) -> str:
     """A difference's explanation: the known one, else said to be unexplained."""
     if v.verdict == DIFFERS:
         return v.explanation or "difference not yet explained"
     return v.explanation if v.verdict == UNDECIDED else ""
 
 
-def _findings(verdicts: Sequence[Verdict]) -> list[str]:
+def _findings(verdicts: Sequence[Comparison]) -> list[str]:
     lines = ["## Findings (a)–(e) of the paper's §V.D", ""]
     for key, text in FINDINGS.items():
         mine = [v for v in verdicts if v.claim.finding == key]
@@ -368,7 +368,7 @@ def _findings(verdicts: Sequence[Verdict]) -> list[str]:
     return lines + [""]
 
 
-def _differences(verdicts: Sequence[Verdict]) -> list[str]:
+def _differences(verdicts: Sequence[Comparison]) -> list[str]:
     lines = ["## Differences and their explanations", ""]
     odd = [v for v in verdicts if v.verdict in (DIFFERS, UNDECIDED)]
     if not odd:
