@@ -13,8 +13,8 @@ the measured wall time).
 
 ``--baseline REV`` checks REV out into a temporary git worktree and measures it in a
 subprocess, alternating with the working tree's code repeat by repeat, so that both see the
-same load. REV must have ``aamverify.campaign.daa_setup`` (every revision since the DAA
-simulator); sets REV cannot fly are reported as such.
+same load. REV must have ``aamverify.flight.kinds.setup_of`` or ``aamverify.campaign.daa_setup``
+(every revision since the DAA simulator); sets REV cannot fly are reported as such.
 
 ``--rotation N`` also measures what simulating one scenario per rotation orbit would risk: N
 random scenarios of each DAA set and their five rotations by 60°, and the share of rotated
@@ -41,10 +41,18 @@ DEFAULT_SETS = ("daa_u1.00nmi", "daa_u0.66nmi", "strategic_u", "collab_u", "coll
 
 def _row_function(set_name: str):
     """``(row(id), family size)`` for this revision of the code."""
-    from aamverify import campaign
     from aamverify.model import load_model
 
     model = load_model(None)
+    try:
+        from aamverify.flight.kinds import scenario_row, setup_of
+    except ImportError:  # a revision before aamverify.flight: the flat campaign module
+        pass
+    else:
+        setup = setup_of(model, set_name)
+        return (lambda i: scenario_row(setup, i)), setup.family.count
+    from aamverify import campaign
+
     if hasattr(campaign, "campaign_setup"):
         setup = campaign.campaign_setup(model, set_name)
         return (lambda i: campaign.scenario_row(setup, i)), setup.family.count
@@ -87,10 +95,10 @@ def rotation_agreement(set_name: str, n: int, seed: int) -> dict:
     """Share of rotated runs whose outcome equals the unrotated run's (see the docstring)."""
     import numpy as np
 
-    from aamverify.campaign import campaign_setup, simulate_scenario
+    from aamverify.flight.kinds import fly_scenario, setup_of
     from aamverify.model import load_model
 
-    setup = campaign_setup(load_model(None), set_name)
+    setup = setup_of(load_model(None), set_name)
     fam = setup.family
     ids = np.random.default_rng(seed).choice(fam.count, n, replace=False)
     keys = ("flags", "hmd_1mm", "hmd_1m")
@@ -98,9 +106,9 @@ def rotation_agreement(set_name: str, n: int, seed: int) -> dict:
     runs, worst = 0, 0.0
     for sid in ids:
         orbit = fam.orbit(int(sid))
-        base = simulate_scenario(setup, orbit[0])[2]
+        base = fly_scenario(setup, orbit[0]).metrics
         for other in sorted(set(orbit[1:]) - {orbit[0]}):
-            m = simulate_scenario(setup, other)[2]
+            m = fly_scenario(setup, other).metrics
             runs += 1
             agree["flags"] += all(bool(getattr(m, f)) == bool(getattr(base, f))
                                   for f in ("timeout", "excursion", "hmd_violation"))

@@ -16,7 +16,8 @@ from __future__ import annotations
 import argparse
 import time
 
-from aamverify.campaign import campaign_setup, run_batch
+from aamverify.campaign.engine import run_batch
+from aamverify.flight.kinds import setup_of
 from aamverify.model import load_model
 
 
@@ -27,7 +28,7 @@ def main() -> None:
     args = ap.parse_args()
     model = load_model(None)
     for name in args.sets.split(","):
-        setup = campaign_setup(model, name)
+        setup = setup_of(model, name)
         count = setup.family.count
         ids = list(range(0, count, max(1, count // args.n)))[: args.n]
         run_batch(setup, ids[:1])  # compile

@@ -136,25 +136,25 @@ def part_bands(args) -> None:
 def part_sim(args) -> None:
     import dataclasses
 
-    from aamverify.campaign import daa_setup, metrics_row, simulate_scenario
+    from aamverify.flight.kinds import fly_scenario, metrics_row, setup_of
 
     model = load_model(None)
     if args.variant == "alert-only":
         model = dataclasses.replace(model, daa=dataclasses.replace(model.daa,
                                                                    bands_hysteresis=False))
-    setup = daa_setup(model, args.set)
+    setup = setup_of(model, args.set, kinds=("daa",))
     count = setup.family.count
     stride = max(1, count // args.sample)
     ids = list(range(0, count, stride))[: args.sample]
     t0 = time.perf_counter()
-    simulate_scenario(setup, ids[0])  # numba compile or cache load
+    fly_scenario(setup, ids[0])  # numba compile or cache load
     warm = time.perf_counter() - t0
     rates, cpu_rates = [], []
     for _ in range(args.repeats):
         t0, c0 = time.perf_counter(), time.process_time()
         for i in ids:
-            scenario, _, m = simulate_scenario(setup, i)
-            metrics_row(i, scenario, m)
+            f = fly_scenario(setup, i)
+            metrics_row(i, f.scenario, f.metrics)
         rates.append(len(ids) / (time.perf_counter() - t0))
         cpu_rates.append(len(ids) / (time.process_time() - c0))
     r = statistics.median(rates)

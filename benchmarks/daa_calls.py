@@ -27,7 +27,6 @@ from numba import njit
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from aamverify.campaign import daa_setup, simulate_scenario  # noqa: E402
 from aamverify.daa import bands as B  # noqa: E402
 from aamverify.daa.alerting import conflict_intervals, hysteresis_init  # noqa: E402
 from aamverify.daa.kernels import (  # noqa: E402
@@ -37,6 +36,7 @@ from aamverify.daa.kernels import (  # noqa: E402
     band_state_reset,
     stateful_step,
 )
+from aamverify.flight.kinds import fly_scenario, setup_of  # noqa: E402
 from aamverify.model import load_model  # noqa: E402
 
 
@@ -62,7 +62,8 @@ def replay(setup, ids, v: float):
     timeouts = [0, 0.0]  # scenarios that time out, and their flight CPU seconds
     for sid in ids:
         t0 = time.process_time()
-        _, tr, m = simulate_scenario(setup, int(sid))
+        f = fly_scenario(setup, int(sid))
+        tr, m = f.trajectory, f.metrics
         dt = time.process_time() - t0
         cpu += dt
         if m.timeout:
@@ -121,9 +122,9 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=2)
     args = ap.parse_args()
     model = load_model(None)
-    setup = daa_setup(model, args.set)
+    setup = setup_of(model, args.set, kinds=("daa",))
     ids = np.random.default_rng(args.seed).choice(setup.family.count, args.sample, replace=False)
-    simulate_scenario(setup, int(ids[0]))  # compile
+    fly_scenario(setup, int(ids[0]))  # compile
     kinds, inputs, cpu, timeouts = replay(setup, ids, model.aircraft.ground_speed_mps)
     total = sum(kinds.values())
     print(f"{args.set}: {args.sample} scenarios, {total:,} DAA calls, "

@@ -16,9 +16,9 @@
   below 0.66 nmi: a seeded Hypothesis search
   (``--cell-examples`` per search, targeting the margin, shrinking), then a bisection on the
   violating case's perturbation size, then a search below it, until one finds nothing
-  (:func:`aamverify.fuzz_cells.threshold`). The crossing's delay for ``strategic_u`` is goal 6's
-  "smallest departure delay at which Strategic plans lose 0.66 nmi". ``--cell-sets`` and
-  ``--cell-perturbations`` narrow it.
+  (:func:`aamverify.falsify.threshold.threshold`). The crossing's delay for ``strategic_u`` is
+  goal 6's "smallest departure delay at which Strategic plans lose 0.66 nmi". ``--cell-sets``
+  and ``--cell-perturbations`` narrow it.
 """
 
 from __future__ import annotations
@@ -33,13 +33,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from aamverify.fuzz import parse_ranges, search  # noqa: E402
-from aamverify.fuzz_cells import (  # noqa: E402
-    CELL_SETS,
-    SIZED,
-    sized_perturbations,
-    threshold,
-)
+from aamverify.falsify.search import search  # noqa: E402
+from aamverify.falsify.strategies import parse_ranges  # noqa: E402
+from aamverify.falsify.threshold import SIZED, sized_perturbations, threshold  # noqa: E402
+from aamverify.flight.kinds import sets_of, setup_of  # noqa: E402
+from aamverify.flight.perturbations import DAA  # noqa: E402
 from aamverify.model import load_model  # noqa: E402
 
 SMALL = ["delay_s=0:30", "speed_error_mps=-2:2", "heading_error_deg=-5:5",
@@ -64,19 +62,22 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--goal", choices=("g066", "g100", "cells", "all"), default="g066")
     ap.add_argument("--cell-examples", type=int, default=1000, help="examples per search")
-    ap.add_argument("--cell-sets", default=",".join(CELL_SETS))
+    ap.add_argument("--cell-sets", help="default: the model's cell sets")
     ap.add_argument("--cell-perturbations", default=",".join(SIZED))
     ap.add_argument("--seeds", default="0,1,2")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--budget", type=float, default=600.0, help="g100 budget, s")
     args = ap.parse_args()
     model = load_model(None)
+    if args.cell_sets is None:
+        args.cell_sets = ",".join(sets_of(model, ("cells",)))
     seeds = [int(s) for s in args.seeds.split(",")]
     if args.goal == "cells":
         return _cells(model, args, seeds)
-    search(model, "daa_u0.66nmi", "hmd", parse_ranges([]), examples=1, db_dir=None)  # compile
+    # compile
+    search(model, "daa_u0.66nmi", "hmd", parse_ranges([], DAA), examples=1, db_dir=None)
     if args.goal in ("g066", "all"):
-        runs = [_one(model, "daa_u0.66nmi", parse_ranges([]), s, args.workers, 120.0)
+        runs = [_one(model, "daa_u0.66nmi", parse_ranges([], DAA), s, args.workers, 120.0)
                 for s in seeds]
         for r in runs:
             print(f"g066 seed {r['seed']}: found={r['found']} in {r['wall_s']:.1f} s, "
@@ -85,7 +86,7 @@ def main() -> int:
         print(f"g066 median wall time to a shrunk violation: "
               f"{statistics.median(r['wall_s'] for r in runs):.1f} s (goal <= 60 s)")
     if args.goal in ("g100", "all"):
-        r = _one(model, "daa_u1.00nmi", parse_ranges(SMALL), seeds[0], args.workers,
+        r = _one(model, "daa_u1.00nmi", parse_ranges(SMALL, DAA), seeds[0], args.workers,
                  args.budget)
         print(f"g100 seed {r['seed']}: found={r['found']} in {r['wall_s']:.1f} s, "
               f"{r['examples']} examples; shrunk margin {r['shrunk_margin_m']}; smallest "
@@ -98,7 +99,7 @@ def main() -> int:
 def _cells(model, args, seeds: list[int]) -> int:
     for set_name in args.cell_sets.split(","):
         for name in args.cell_perturbations.split(","):
-            if name not in sized_perturbations(set_name):
+            if name not in sized_perturbations(setup_of(model, set_name)):
                 continue  # the appearance time is collab_rec's only
             best = None
             for seed in seeds:

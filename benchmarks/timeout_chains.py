@@ -22,7 +22,8 @@ import time
 
 import numpy as np
 
-from aamverify import campaign
+from aamverify.campaign.engine import select_ids
+from aamverify.flight.kinds import fly_scenario, scenario_row, setup_of
 from aamverify.model import load_model
 
 MAX_PERIOD = 400
@@ -57,16 +58,16 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=11)
     ap.add_argument("--tol", type=float, nargs="+", default=[1e-6, 1.0, 20.0])
     args = ap.parse_args()
-    setup = campaign.campaign_setup(load_model(), args.set)
-    if setup.family.__class__.__name__ != "UniformFamily" or setup.daa_params is None:
+    setup = setup_of(load_model(), args.set)
+    if setup.kind != "daa":
         raise SystemExit(f"--set {args.set}: a DAA uniform set is needed")
-    ids, coverage = campaign.select_ids(setup.family.count, sample=args.sample, seed=args.seed)
+    ids, coverage = select_ids(setup.family.count, sample=args.sample, seed=args.seed)
     timeout_col = setup.columns.index("timeout")
-    campaign.scenario_row(setup, ids[0])  # compile
+    scenario_row(setup, ids[0])  # compile
     cpu, timed_out = [], []
     for sid in ids:
         t0 = time.process_time()
-        row = campaign.scenario_row(setup, sid)
+        row = scenario_row(setup, sid)
         cpu.append(time.process_time() - t0)
         timed_out.append(bool(row[timeout_col]))
     cpu_a, to = np.array(cpu), np.array(timed_out)
@@ -75,9 +76,9 @@ def main() -> None:
     print(f"timeouts {to.sum()} of {to.size}; CPU {cpu_a.sum():.2f} s, of it in timeout "
           f"scenarios {cpu_a[to].sum() / cpu_a.sum():.1%} (mean {cpu_a[to].mean() * 1e3:.1f} ms "
           f"against {cpu_a[~to].mean() * 1e3:.1f} ms)")
-    flights = [campaign.simulate_scenario(setup, sid)[1]
+    flights = [fly_scenario(setup, sid).trajectory
                for sid, t in zip(ids, to, strict=True) if t]
-    steps = sum(campaign.simulate_scenario(setup, sid)[1].state.shape[0] - 1 for sid in ids)
+    steps = sum(fly_scenario(setup, sid).trajectory.state.shape[0] - 1 for sid in ids)
     for tol in args.tol:
         starts = [periodic_from(f, tol) for f in flights]
         skip = sum(f.state.shape[0] - 1 - s for f, s in zip(flights, starts, strict=True)

@@ -6,24 +6,20 @@ from __future__ import annotations
 
 from hypothesis import settings, target
 
-from aamverify.fuzz_cells import (
-    CELL_PERTURBATIONS,
-    CellCase,
-    cell_case_strategy,
-    cell_perturbations,
-    evaluate_cell,
-)
+from aamverify.falsify.margins import evaluate
+from aamverify.falsify.strategies import case_strategy
+from aamverify.flight.kinds import Case, setup_of
+from aamverify.flight.perturbations import CELLS
 from aamverify.model import load_model
-from aamverify.scenarios import family_of
 
 MODEL = load_model(None)
-FULL = {n: (s.lo, s.hi) for n, s in CELL_PERTURBATIONS.items()}
+FULL = {n: (s.lo, s.hi) for n, s in CELLS.items()}
 
 
 def full(set_name: str) -> dict[str, tuple[float, float]]:
     """Every documented range of a set's vocabulary (``collab_rec`` adds the appearance
     time)."""
-    return {n: (s.lo, s.hi) for n, s in cell_perturbations(set_name).items()}
+    return {n: (s.lo, s.hi) for n, s in setup_of(MODEL, set_name).vocabulary.items()}
 
 
 
@@ -38,27 +34,27 @@ EXAMPLES = max(10, settings.default.max_examples // 5)
 
 
 def cases(set_name: str, ranges: dict):
-    fam = family_of(MODEL, set_name)
-    return cell_case_strategy(set_name, fam.count, fam.n_aircraft, ranges)
+    return case_strategy(setup_of(MODEL, set_name, kinds=("cells",)), ranges)
 
 
-def check(prop: str, case: CellCase) -> None:
+def check(prop: str, case: Case) -> None:
     """Fly the case; target its margin so the search climbs; fail on a violation."""
-    out = evaluate_cell(MODEL, case)
+    out = evaluate(MODEL, case)
     target(-out.margins[prop], label=f"{prop} margin")
     assert not out.violated(prop), (f"{prop} violated: margin {out.margins[prop]:.3f}, HMD "
                                     f"{out.hmd_m:.3f} m at {out.hmd_time_s:.1f} s: {case}")
 
 
 def delayed(set_name: str, scenario: int, delay_s: float, aircraft: int = 3,
-            n: int = 4) -> CellCase:
+            n: int = 4) -> Case:
     """The scenario with one aircraft departing ``delay_s`` late, the others on time."""
     d = [0.0] * n
     d[aircraft] = delay_s
-    return CellCase(set_name, scenario, {"delay_s": tuple(d)})
+    return Case("cells", set_name, scenario, None, {"delay_s": tuple(d)})
 
 
-def slow_in_wind(set_name: str, scenario: int, from_deg: float) -> CellCase:
+def slow_in_wind(set_name: str, scenario: int, from_deg: float) -> Case:
     """Every aircraft 10 % slow in a 15 m/s wind."""
-    return CellCase(set_name, scenario, {"speed_error_mps": (-4.44,) * 4,
-                                         "wind_speed_mps": 15.0, "wind_from_deg": from_deg})
+    return Case("cells", set_name, scenario, None, {"speed_error_mps": (-4.44,) * 4,
+                                                    "wind_speed_mps": 15.0,
+                                                    "wind_from_deg": from_deg})

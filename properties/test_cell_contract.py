@@ -4,7 +4,7 @@ Aircraft ``i`` holds the ``k``-th cell of its schedule over ``[t_k − T/2, t_k 
 appearance at the origin centroid, to its arrival at the destination centroid). At every metric
 point (4 per second, exact closed-form positions) the aircraft must be inside a cell it holds,
 or within the stated tolerance (``CONTRACT_TOLERANCE_M``, docs/sim.md) of it. The oracle here is
-independent of :func:`aamverify.sim_cells.contract_excess`: the lattice's point → cell map, and
+independent of :func:`aamverify.flight.cells.contract_excess`: the lattice's point → cell map, and
 the distance to the held hexagon's six edges (point-to-segment).
 """
 
@@ -17,11 +17,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from aamverify.campaign import CONTRACT_TOLERANCE_M, campaign_setup, cell_schedules
+from aamverify.flight.cells import CONTRACT_TOLERANCE_M, CellSchedule, fly_schedules
+from aamverify.flight.kinds import cell_schedules, setup_of
+from aamverify.flight.kinematics import flight_params
 from aamverify.model import load_model
 from aamverify.scenarios import family_of
-from aamverify.sim import flight_params
-from aamverify.sim_cells import CellSchedule, fly_schedules
 
 MODEL = load_model(None)
 LATTICE = family_of(MODEL, "strategic_u").lattice
@@ -83,9 +83,9 @@ def test_any_cell_walk_is_flown_inside_its_cells(schedule):
 @settings(max_examples=8, deadline=None)
 @given(st.sampled_from(["strategic_u", "collab_u", "collab_rec"]), st.integers(0, 10**9))
 def test_the_methods_schedules_are_flown_inside_their_cells(set_name, seed):
-    setup = campaign_setup(MODEL, set_name)
+    setup = setup_of(MODEL, set_name)
     sid = seed % setup.family.count
-    _, status, schedules = cell_schedules(setup, sid)
+    status, schedules = cell_schedules(setup, sid, None)
     assert status == "ok"  # the safe protocol never gets stuck
     worst, _ = _worst_outside(schedules)
     assert worst <= CONTRACT_TOLERANCE_M

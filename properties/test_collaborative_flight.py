@@ -1,8 +1,8 @@
 """Safety of Collaborative plays flown continuously (``collab_u``, ``collab_rec``; the safe
 protocol file at the paper's timing) under the perturbations of
-:data:`aamverify.fuzz_cells.CELL_PERTURBATIONS` (documented ranges; zero = the paper's scenario,
+:data:`aamverify.flight.perturbations.CELLS` (documented ranges; zero = the paper's scenario,
 the campaign's flight bit for bit), ``collab_rec`` also under the intruder's appearance time
-(:data:`aamverify.fuzz_cells.COLLAB_REC_PERTURBATIONS`, 0 … 300 s, paper 30 s), which changes
+(:data:`aamverify.flight.perturbations.CELLS_WITH_INTRUDER`, 0 … 300 s, paper 30 s), which changes
 the play itself.
 
 The negotiated cells keep the aircraft apart if they keep to their schedule; perturbed flights
@@ -17,7 +17,7 @@ import pytest
 from cells_common import EXAMPLES, FULL, SMALL, cases, check, delayed, full, slow_in_wind
 from hypothesis import example, given, settings
 
-from aamverify.fuzz_cells import CellCase
+from aamverify.flight.kinds import Case
 
 U, REC = "collab_u", "collab_rec"
 
@@ -28,7 +28,7 @@ U, REC = "collab_u", "collab_rec"
 @settings(max_examples=EXAMPLES)
 @example(case=delayed(U, 0, 90.0))
 @given(case=cases(U, FULL))
-def test_hmd_collab_u(case: CellCase) -> None:
+def test_hmd_collab_u(case: Case) -> None:
     check("hmd", case)
 
 
@@ -36,7 +36,7 @@ def test_hmd_collab_u(case: CellCase) -> None:
 @settings(max_examples=EXAMPLES)
 @example(case=delayed(U, 0, 90.0))
 @given(case=cases(U, FULL))
-def test_nmac_collab_u(case: CellCase) -> None:
+def test_nmac_collab_u(case: Case) -> None:
     check("nmac", case)
 
 
@@ -45,7 +45,7 @@ def test_nmac_collab_u(case: CellCase) -> None:
 @settings(max_examples=EXAMPLES)
 @example(case=delayed(U, 0, 30.0))
 @given(case=cases(U, FULL))
-def test_cell_contract_collab_u(case: CellCase) -> None:
+def test_cell_contract_collab_u(case: Case) -> None:
     check("cell", case)
 
 
@@ -53,19 +53,19 @@ def test_cell_contract_collab_u(case: CellCase) -> None:
 @settings(max_examples=EXAMPLES)
 @example(case=slow_in_wind(U, 0, 0.0))  # 0.8 km beyond the excursion radius
 @given(case=cases(U, FULL))
-def test_excursion_collab_u(case: CellCase) -> None:
+def test_excursion_collab_u(case: Case) -> None:
     check("excursion", case)
 
 
 @settings(max_examples=EXAMPLES)
 @given(case=cases(U, FULL))
-def test_timeout_collab_u(case: CellCase) -> None:
+def test_timeout_collab_u(case: Case) -> None:
     check("timeout", case)
 
 
 @settings(max_examples=EXAMPLES)
 @given(case=cases(U, SMALL))
-def test_hmd_collab_u_small_perturbations(case: CellCase) -> None:
+def test_hmd_collab_u_small_perturbations(case: Case) -> None:
     check("hmd", case)
 
 
@@ -81,7 +81,7 @@ APPEAR = {"appear_time_s": FULL_REC["appear_time_s"]}
 @settings(max_examples=EXAMPLES)
 @example(case=slow_in_wind(REC, 0, 0.0))
 @given(case=cases(REC, FULL_REC))
-def test_hmd_collab_rec(case: CellCase) -> None:
+def test_hmd_collab_rec(case: Case) -> None:
     check("hmd", case)
 
 
@@ -89,7 +89,7 @@ def test_hmd_collab_rec(case: CellCase) -> None:
 @settings(max_examples=EXAMPLES)
 @example(case=slow_in_wind(REC, 7, 0.0))
 @given(case=cases(REC, FULL_REC))
-def test_nmac_collab_rec(case: CellCase) -> None:
+def test_nmac_collab_rec(case: Case) -> None:
     check("nmac", case)
 
 
@@ -98,35 +98,35 @@ def test_nmac_collab_rec(case: CellCase) -> None:
 @settings(max_examples=EXAMPLES)
 @example(case=delayed(REC, 0, 30.0))
 @given(case=cases(REC, FULL_REC))
-def test_cell_contract_collab_rec(case: CellCase) -> None:
+def test_cell_contract_collab_rec(case: Case) -> None:
     check("cell", case)
 
 
 @settings(max_examples=EXAMPLES)
 @given(case=cases(REC, FULL_REC))
-def test_timeout_collab_rec(case: CellCase) -> None:
+def test_timeout_collab_rec(case: Case) -> None:
     check("timeout", case)
 
 
 @settings(max_examples=EXAMPLES)
 @given(case=cases(REC, FULL_REC))
-def test_excursion_collab_rec(case: CellCase) -> None:
+def test_excursion_collab_rec(case: Case) -> None:
     check("excursion", case)
 
 
 @settings(max_examples=EXAMPLES)
 @given(case=cases(REC, SMALL))
-def test_hmd_collab_rec_small_perturbations(case: CellCase) -> None:
+def test_hmd_collab_rec_small_perturbations(case: Case) -> None:
     check("hmd", case)
 
 
 @settings(max_examples=EXAMPLES)
 @given(case=cases(REC, APPEAR))
-def test_hmd_collab_rec_any_appearance_time(case: CellCase) -> None:
+def test_hmd_collab_rec_any_appearance_time(case: Case) -> None:
     check("hmd", case)
 
 
 @settings(max_examples=EXAMPLES)
 @given(case=cases(REC, APPEAR))
-def test_cell_contract_collab_rec_any_appearance_time(case: CellCase) -> None:
+def test_cell_contract_collab_rec_any_appearance_time(case: Case) -> None:
     check("cell", case)

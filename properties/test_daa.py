@@ -1,5 +1,6 @@
 """Safety properties of the closed-loop DAA (``daa_u0.66nmi``, ``daa_u1.00nmi``) under the
-perturbations of :data:`aamverify.fuzz.PERTURBATIONS` (documented ranges, zero = the paper).
+perturbations of :data:`aamverify.flight.perturbations.DAA` (documented ranges, zero = the
+paper).
 
 The paper's DAA is not safe, and these suites say so: a property with a known counterexample is
 ``xfail(strict=True)`` — the test passes only when Hypothesis finds a violation (the kept
@@ -13,13 +14,15 @@ from __future__ import annotations
 import pytest
 from hypothesis import example, given, target
 
-from aamverify.campaign import daa_family
-from aamverify.fuzz import PERTURBATIONS, Case, case_strategy, evaluate
+from aamverify.falsify.margins import evaluate
+from aamverify.falsify.strategies import case_strategy
+from aamverify.flight.kinds import Case, setup_of
+from aamverify.flight.perturbations import DAA
 from aamverify.model import load_model
 
 MODEL = load_model(None)
-RANGES = {n: (s.lo, s.hi) for n, s in PERTURBATIONS.items()}
-CASES = {s: case_strategy(s, daa_family(MODEL, s).count, daa_family(MODEL, s).n_aircraft, RANGES)
+RANGES = {n: (s.lo, s.hi) for n, s in DAA.items()}
+CASES = {s: case_strategy(setup_of(MODEL, s, kinds=("daa",)), RANGES)
          for s in ("daa_u0.66nmi", "daa_u1.00nmi")}
 
 
@@ -33,7 +36,7 @@ def check(prop: str, case: Case) -> None:
 
 def paper(set_name: str, scenario: int, aircraft: tuple[int, ...] = (0, 1, 2, 3)) -> Case:
     """A case with no perturbation: the paper's scenario (or some of its aircraft)."""
-    return Case(set_name, scenario, aircraft)
+    return Case("daa", set_name, scenario, aircraft)
 
 
 # --- daa_u0.66nmi: DTHR equals the HMD threshold, so violations are everywhere ---------------
@@ -70,10 +73,10 @@ def test_excursion_daa_u066(case: Case) -> None:
 # Found by `aamverify fuzz --set daa_u1.00nmi --budget 10m --seed 1` after 1,450 examples
 # (108 s): a 14 m/s wind and a 95 s delay of V3 bring two of scenario 0's aircraft to 1215.7 m
 # (shrunk; the worst case seen, 1041.3 m, is kept too). The unperturbed set has no such case.
-WIND_CASE = Case("daa_u1.00nmi", 0, (2, 3), {
+WIND_CASE = Case("daa", "daa_u1.00nmi", 0, (2, 3), {
     "delay_s": (0.0, 95.0), "wind_speed_mps": 14.0, "wind_from_deg": 252.0,
     "decision_period_s": 2.0})
-WIND_WORST = Case("daa_u1.00nmi", 0, (2, 3), {
+WIND_WORST = Case("daa", "daa_u1.00nmi", 0, (2, 3), {
     "delay_s": (0.0, 97.03611498397674), "wind_speed_mps": 13.345987323208496,
     "wind_from_deg": 271.5595163228278})
 

@@ -19,14 +19,17 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from aamverify.campaign import daa_setup, simulate_scenario
-from aamverify.export import samples, to_csv
-from aamverify.fuzz import PERTURBATIONS, Case, case_strategy, evaluate, fly_case, search
+from aamverify.exchange.formats import samples, to_csv
+from aamverify.falsify.margins import evaluate
+from aamverify.falsify.search import search
+from aamverify.falsify.strategies import case_strategy
+from aamverify.flight.kinds import Case, fly_case, fly_scenario, setup_of
+from aamverify.flight.perturbations import DAA
 from aamverify.model import load_model
 
 MODEL = load_model(None)
-RANGES = {n: (s.lo, s.hi) for n, s in PERTURBATIONS.items()}
-ZERO = {n: (s.zero, s.zero) for n, s in PERTURBATIONS.items()}
+RANGES = {n: (s.lo, s.hi) for n, s in DAA.items()}
+ZERO = {n: (s.zero, s.zero) for n, s in DAA.items()}
 
 
 def test_search_finds_and_shrinks_a_daa_u066_hmd_violation(tmp_path):
@@ -46,16 +49,16 @@ def test_search_finds_and_shrinks_a_daa_u066_hmd_violation(tmp_path):
 def test_examples_tried_and_shrink_steps_are_counted_apart(tmp_path, monkeypatch):
     """The examples a search reports are those tried up to its violation; the shrinker's calls
     after it are reported as shrink steps, and the two add up to every flight it flew."""
-    import aamverify.fuzz as fz
+    import aamverify.falsify.search as fz
 
     calls: list[int] = []
-    real = fz.evaluate_case
+    real = fz.evaluate
 
     def counting(*a, **k):
         calls.append(1)
         return real(*a, **k)
 
-    monkeypatch.setattr(fz, "evaluate_case", counting)
+    monkeypatch.setattr(fz, "evaluate", counting)
     res = search(MODEL, "daa_u0.66nmi", "hmd", RANGES, examples=300, seed=0,
                  db_dir=tmp_path, round_size=300)
     assert res.counterexamples, res.statement()
@@ -98,16 +101,16 @@ def test_search_reports_none_within_the_budget_when_the_property_holds(tmp_path)
 @settings(max_examples=10)
 @given(sid=st.integers(0, 122_414), set_name=st.sampled_from(["daa_u0.66nmi", "daa_u1.00nmi"]))
 def test_zero_perturbation_replays_the_campaign(sid: int, set_name: str) -> None:
-    _, _, m = simulate_scenario(daa_setup(MODEL, set_name), sid)
-    out = evaluate(MODEL, Case(set_name, sid, (0, 1, 2, 3)))
+    m = fly_scenario(setup_of(MODEL, set_name, kinds=("daa",)), sid).metrics
+    out = evaluate(MODEL, Case("daa", set_name, sid, (0, 1, 2, 3)))
     assert out.hmd_m == m.hmd_m and out.timeout == m.timeout
     assert out.max_radius_m == m.max_radius_m and out.excursion == m.excursion
 
 
 @settings(max_examples=5)
-@given(case=case_strategy("daa_u1.00nmi", 122_415, 4, RANGES))
+@given(case=case_strategy(setup_of(MODEL, "daa_u1.00nmi", kinds=("daa",)), RANGES))
 def test_export_of_any_case_round_trips(case: Case) -> None:
-    _, traj, _ = fly_case(MODEL, case)
+    traj = fly_case(MODEL, case).trajectory
     names = [f"V{i}" for i in case.aircraft]
     rows = list(csv.DictReader(io.StringIO(to_csv(samples(traj, names)))))
     dt = traj.params.decision_period_s

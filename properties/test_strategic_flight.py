@@ -1,5 +1,5 @@
 """Safety of Strategic plans flown continuously (``strategic_u``) under the perturbations of
-:data:`aamverify.fuzz_cells.CELL_PERTURBATIONS` (documented ranges; zero = the paper's scenario,
+:data:`aamverify.flight.perturbations.CELLS` (documented ranges; zero = the paper's scenario,
 the campaign's flight bit for bit).
 
 A proved plan keeps the aircraft apart *if they keep to it*; a late or slow aircraft does not,
@@ -16,7 +16,7 @@ import pytest
 from cells_common import EXAMPLES, FULL, SMALL, cases, check, delayed, slow_in_wind
 from hypothesis import example, given, settings
 
-from aamverify.fuzz_cells import CellCase
+from aamverify.flight.kinds import Case
 
 S = "strategic_u"
 # `benchmarks/fuzz.py --goal cells`: V3 of scenario 0 departing 35.1 s late loses 0.66 nmi
@@ -28,7 +28,7 @@ LATE = delayed(S, 0, 35.1)
 @settings(max_examples=EXAMPLES)
 @example(case=LATE)
 @given(case=cases(S, FULL))
-def test_hmd_strategic(case: CellCase) -> None:
+def test_hmd_strategic(case: Case) -> None:
     check("hmd", case)
 
 
@@ -37,7 +37,7 @@ def test_hmd_strategic(case: CellCase) -> None:
 @example(case=delayed(S, 0, 90.0))  # HMD 14.5 m
 @example(case=slow_in_wind(S, 12345, 0.0))
 @given(case=cases(S, FULL))
-def test_nmac_strategic(case: CellCase) -> None:
+def test_nmac_strategic(case: Case) -> None:
     check("nmac", case)
 
 
@@ -46,13 +46,13 @@ def test_nmac_strategic(case: CellCase) -> None:
 @settings(max_examples=EXAMPLES)
 @example(case=delayed(S, 0, 30.0))  # 1.3 km outside
 @given(case=cases(S, FULL))
-def test_cell_contract_strategic(case: CellCase) -> None:
+def test_cell_contract_strategic(case: Case) -> None:
     check("cell", case)
 
 
 @settings(max_examples=EXAMPLES)
 @given(case=cases(S, FULL))
-def test_timeout_strategic(case: CellCase) -> None:
+def test_timeout_strategic(case: Case) -> None:
     check("timeout", case)
 
 
@@ -61,8 +61,8 @@ def test_timeout_strategic(case: CellCase) -> None:
 # decision step, and its decision positions pass its destination (8 km from the centre) 158.7 m
 # away at 414 s, outside the capture radius v·Δt = 88.8 m (from airspeed); it loops 10.51 km
 # out and arrives at 548 s. With Δt = 1 s the same wind keeps it inside (10.02 km).
-LONG_PERIOD_IN_WIND = CellCase(S, 0, {"wind_speed_mps": 12.0, "wind_from_deg": 0.0,
-                                      "decision_period_s": 2.0})
+LONG_PERIOD_IN_WIND = Case("cells", S, 0, None, {"wind_speed_mps": 12.0, "wind_from_deg": 0.0,
+                                                  "decision_period_s": 2.0})
 
 
 @pytest.mark.xfail(strict=True, raises=AssertionError,
@@ -70,11 +70,11 @@ LONG_PERIOD_IN_WIND = CellCase(S, 0, {"wind_speed_mps": 12.0, "wind_from_deg": 0
 @settings(max_examples=EXAMPLES)
 @example(case=LONG_PERIOD_IN_WIND)
 @given(case=cases(S, FULL))
-def test_excursion_strategic(case: CellCase) -> None:
+def test_excursion_strategic(case: Case) -> None:
     check("excursion", case)
 
 
 @settings(max_examples=EXAMPLES)
 @given(case=cases(S, SMALL))
-def test_hmd_strategic_small_perturbations(case: CellCase) -> None:
+def test_hmd_strategic_small_perturbations(case: Case) -> None:
     check("hmd", case)

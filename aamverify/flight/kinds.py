@@ -81,6 +81,7 @@ __all__ = [
     "metrics_row",
     "row_of",
     "scenario_row",
+    "sets_of",
     "setup_of",
     "zero_case",
 ]
@@ -315,10 +316,11 @@ def kind_of(model: Model, set_name: str) -> FlightKind:
         if kind.matches(spec, family):
             return kind
     raise InputError(f"set {set_name!r} ({spec.method} {spec.family}): no kind of flight flies "
-                     f"it: allowed {', '.join(_sets_of(model, tuple(KINDS)))}")
+                     f"it: allowed {', '.join(sets_of(model, tuple(KINDS)))}")
 
 
-def _sets_of(model: Model, kinds: tuple[str, ...]) -> list[str]:
+def sets_of(model: Model, kinds: tuple[str, ...]) -> list[str]:
+    """The model file's sets of the given kinds of flight, in the file's order."""
     out = []
     for name, spec in model.sets.items():
         try:
@@ -342,7 +344,7 @@ def setup_of(model: Model, set_name: str, dthr_nmi: float | None = None,
     if kinds is not None and kind.name not in kinds:
         words = " or ".join(KINDS[k].doc for k in kinds)
         raise InputError(f"set {set_name!r} is a {spec.method} {spec.family} set: allowed "
-                         f"{words} ({', '.join(_sets_of(model, kinds))})")
+                         f"{words} ({', '.join(sets_of(model, kinds))})")
     if protocol_file is not None and spec.method != "collaborative":
         raise InputError(f"--protocol: set {set_name!r} flies no Collaborative protocol "
                          f"(method {spec.method}): allowed only with the collaborative sets")

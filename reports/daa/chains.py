@@ -1,6 +1,6 @@
 """Timeout chains of the DAA sets, stateful DAA against the earlier loop, on the committed
 sample (``--sample 4000 --seed 0``): how many timeouts, and how many of them are linear, loop
-or other (``aamverify.chains``, the paper's Appendix A).
+or other (``aamverify.flight.chains``, the paper's Appendix A).
 
     python reports/daa/chains.py [--sample 4000] [--seed 0]
 """
@@ -12,8 +12,8 @@ import dataclasses
 import random
 from collections import Counter
 
-from aamverify.campaign import daa_setup, simulate_scenario
-from aamverify.chains import classify_chain
+from aamverify.flight.chains import classify_chain
+from aamverify.flight.kinds import fly_scenario, setup_of
 from aamverify.model import load_model
 
 
@@ -31,10 +31,11 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|")
     for set_name in ("daa_u1.00nmi", "daa_u0.66nmi"):
         for label, model in variants.items():
-            setup = daa_setup(model, set_name)
+            setup = setup_of(model, set_name, kinds=("daa",))
             count = setup.family.count
             ids = sorted(random.Random(args.seed).sample(range(count), args.sample))
-            kinds = Counter(classify_chain(simulate_scenario(setup, i)[1], radius) for i in ids)
+            kinds = Counter(classify_chain(fly_scenario(setup, i).trajectory, radius)
+                            for i in ids)
             t = sum(v for k, v in kinds.items() if k != "none")
             share = {k: f"{kinds[k]} ({100 * kinds[k] / t:.0f} %)" if t else "0"
                      for k in ("linear", "loop", "other")}

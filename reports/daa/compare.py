@@ -32,7 +32,8 @@ ROWS = (
 
 
 def _chains(s: dict) -> str:
-    """Shares of the timeouts per chain class (aamverify.chains), when the summary has them."""
+    """Shares of the timeouts per chain class (aamverify.flight.chains), when the summary has
+    them."""
     c = s.get("timeout_chains")
     n = s["timeout"]["count"]
     if not c or not n:
