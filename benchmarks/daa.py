@@ -182,7 +182,7 @@ def part_stateful(args) -> None:
     model = load_model(None)
     data = DATA
     for dthr, name in ((0.66, "hysteresis-0.66nmi.jsonl.gz"), (1.0, "hysteresis-1.00nmi.jsonl.gz")):
-        series = read_series(data / name)
+        series = read_series(data / name, time_backwards="reset")
         p = kx.params_array(model.daa, dthr, model.aircraft.ground_speed_mps,
                             model.aircraft.turn_rate_deg_s)
         compute_series(series[0], p)

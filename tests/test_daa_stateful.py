@@ -32,7 +32,7 @@ def params(dthr: float = 0.66):
 
 @cache
 def series_of(dthr: float) -> tuple[Series, ...]:
-    return tuple(read_series(DATA / FILES[dthr]))
+    return tuple(read_series(DATA / FILES[dthr], time_backwards="reset"))
 
 
 # ------------------------------------------------------------------------------------------

@@ -35,6 +35,20 @@ def register(groups: dict) -> None:
                      help="stateful series, one per line (steps of one ownship over time), "
                           "each played through one stateful DAA (hysteresis of alerts, bands "
                           "and resolutions); plain or gzipped")
+    src.add_argument("--daa", metavar="FILE.daa[.gz]",
+                     help="a DAIDALUS traffic file, played as one stateful series (the first "
+                          "aircraft of each time, or --ownship, is the ownship); level traffic "
+                          "only (the bands are horizontal); parameters from --conf/--config")
+    p.add_argument("--conf", metavar="FILE.conf",
+                   help="--daa: a DAIDALUS configuration file (key = value [unit])")
+    p.add_argument("--config", metavar="NAME",
+                   help="--daa: a shipped configuration: DO_365A_no_SUM, DO_365B_no_SUM "
+                        "(default), paper-0.66nmi, paper-1.00nmi")
+    p.add_argument("--ownship", metavar="ID", help="--daa: the ownship's name in the file")
+    p.add_argument("--time-backwards", choices=("error", "reset"), default="error",
+                   help="--series: a step whose time_s is earlier than the previous one is an "
+                        "error (default), or a full reset there as DAIDALUS does (its own "
+                        "hand-made series time-backwards-reset needs this)")
     p.add_argument("--dthr-nmi", type=float, default=None, metavar="NMI",
                    help="DTHR variant, one of the model's [daa] dthr_nmi (default: each "
                         "line's config, else the model's first, 0.66)")
@@ -43,6 +57,146 @@ def register(groups: dict) -> None:
                         "computed answer (whole or not at all)")
     add_common(p, set_default=None)
     p.set_defaults(func=cmd_bands)
+    _register_alerting(groups)
+
+
+def _register_alerting(groups: dict) -> None:
+    """Add ``daa alerting``."""
+    p = groups["daa"].add_parser(
+        "alerting", epilog=EPILOG,
+        help="DaidalusAlerting's CSV (alert levels, times to volume, separations, HMD/VMD, "
+             "TCPA, TCOA, modified tau) for DAIDALUS traffic files (.daa)",
+        description="Read DAIDALUS traffic files (.daa: sx sy sz or lat lon alt; trk gs vs or "
+                    "vx vy vz; any units) and a DAIDALUS configuration, and write what "
+                    "DAIDALUS v2.0.4's DaidalusAlerting writes: one CSV row per time and "
+                    "traffic aircraft, stateful (hysteresis, M-of-N, persistence) as DAIDALUS. "
+                    "Configuration keys and columns the DAA does not model are ignored where "
+                    "DAIDALUS's answer does not depend on them, else one error (SUM, other "
+                    "detectors, spreads, DTA logic, traffic of other alerters). See docs/daa.md.")
+    p.add_argument("files", nargs="+", metavar="FILE.daa",
+                   help="traffic files (plain or gzipped), each played through its own DAA")
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--conf", metavar="FILE.conf",
+                       help="a DAIDALUS configuration file (key = value [unit])")
+    which.add_argument("--config", metavar="NAME",
+                       help="a shipped configuration: DO_365A_no_SUM, DO_365B_no_SUM (the "
+                            "default), paper-0.66nmi, paper-1.00nmi")
+    p.add_argument("--ownship", metavar="ID",
+                   help="the ownship's name (default: the first aircraft of each time, as "
+                        "DaidalusAlerting; times without it are skipped)")
+    p.add_argument("--output", metavar="OUT.csv",
+                   help="one file: write its CSV here (default: standard output); several "
+                        "files: a folder, one NAME.csv per file")
+    p.add_argument("--expected", nargs="+", metavar="ANSWER.csv",
+                   help="DaidalusAlerting's CSV for each file (plain or gzipped, same order): "
+                        "score the answers column by column (alert levels exact)")
+    p.add_argument("--json", action="store_true", help="print a JSON summary")
+    p.set_defaults(func=cmd_alerting)
+
+
+def _read_csv(path: str) -> list[str]:
+    import gzip
+    from pathlib import Path
+
+    try:
+        raw = Path(path).read_bytes()
+        if raw[:2] == b"\x1f\x8b":
+            raw = gzip.decompress(raw)
+        return raw.decode("utf-8").splitlines()
+    except (OSError, EOFError, UnicodeDecodeError) as e:
+        raise InputError(f"--expected {path}: cannot be read ({e}): allowed DaidalusAlerting's "
+                         f"CSV, plain or gzipped") from None
+
+
+def _stem(path: str) -> str:
+    from pathlib import Path
+
+    name = Path(path).name
+    for ext in (".gz", ".daa"):
+        if name.endswith(ext):
+            name = name[:-len(ext)]
+    return name
+
+
+def cmd_alerting(args: argparse.Namespace) -> int:
+    """``daa alerting``: DaidalusAlerting's CSV for each traffic file, scored with
+    ``--expected``."""
+    import os
+    import sys
+    from pathlib import Path
+
+    from aamverify.daa.alerting_csv import compare_csv, compute_alerting, csv_lines
+    from aamverify.daa.conf import load_conf
+    from aamverify.daa.daafile import read_daa
+
+    conf = load_conf(args.conf, args.config)
+    several = len(args.files) > 1
+    if args.expected is not None and len(args.expected) != len(args.files):
+        raise InputError(f"--expected: {len(args.expected)} answers for {len(args.files)} "
+                         f"files: allowed one DaidalusAlerting CSV per file, in order")
+    outputs: list[str | None]
+    if args.output is None:
+        if several and args.expected is None:
+            raise InputError("--output: several files need a folder for their CSVs: allowed "
+                             "--output DIR (or one file to standard output)")
+        outputs = [None] * len(args.files)
+    elif several:
+        out_dir = Path(args.output)
+        if out_dir.exists() and not out_dir.is_dir():
+            raise InputError(f"--output {args.output}: is a file: allowed a folder for "
+                             f"several files' CSVs")
+        try:
+            out_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise InputError(f"--output {args.output}: cannot create the folder "
+                             f"({e.strerror}): allowed a writable folder") from None
+        if not os.access(out_dir, os.W_OK):
+            raise InputError(f"--output {args.output}: cannot write there: allowed a "
+                             f"writable folder")
+        stems = [_stem(f) for f in args.files]
+        if len(set(stems)) != len(stems):
+            raise InputError("--output: two files share a name: allowed distinct file names")
+        outputs = [str(out_dir / f"{st}.csv") for st in stems]
+    else:
+        check_writable(args.output, "--output")
+        outputs = [args.output]
+    start = time.perf_counter()
+    results = []
+    for path, out in zip(args.files, outputs, strict=True):
+        tf = read_daa(path, conf.alerters[0])
+        lines = csv_lines(compute_alerting(tf, conf, args.ownship))
+        if out is not None:
+            write_lines(out, lines)
+        elif args.expected is None:
+            sys.stdout.write("\n".join(lines) + "\n")
+        results.append(lines)
+    seconds = time.perf_counter() - start
+    summary: dict = {"files": len(args.files), "config": conf.name,
+                     "rows": sum(len(r) - 2 for r in results), "seconds": round(seconds, 3),
+                     "output": args.output}
+    if args.expected is not None:
+        scores = []
+        for path, exp, lines in zip(args.files, args.expected, results, strict=True):
+            sc = compare_csv(lines, _read_csv(exp), exp)
+            scores.append({"file": path, "rows": sc.rows, "rows_expected": sc.rows_expected,
+                           "levels_exact": sc.levels_ok, "all_ok": sc.all_ok,
+                           "columns": {c: {"ok": ok, "max_diff": worst}
+                                       for c, ok, worst in sc.columns}})
+        summary["conformance"] = scores
+    if args.json:
+        print_json(summary)
+        return EXIT_OK
+    if args.output is not None or args.expected is not None:
+        print(f"{len(args.files)} file(s), {summary['rows']} rows, configuration {conf.name}, "
+              f"in {seconds:.2f} s" + (f", written to {args.output}" if args.output else ""))
+    if args.expected is not None:
+        for sc_ in summary["conformance"]:
+            bad = [c for c, v in sc_["columns"].items() if v["ok"] != sc_["rows_expected"]]
+            print(f"  {sc_['file']}: rows {sc_['rows']}/{sc_['rows_expected']}, alert levels "
+                  f"exact {sc_['levels_exact']}/{sc_['rows_expected']}, "
+                  + ("every column within tolerance" if not bad else
+                     f"columns off tolerance: {', '.join(bad)}"))
+    return EXIT_OK
 
 
 def _dthr_params(args: argparse.Namespace, model, items: list, src: str):
@@ -70,8 +224,9 @@ def cmd_bands(args: argparse.Namespace) -> int:
         summarize,
     )
 
-    if args.series is not None:
+    if args.series is not None or args.daa is not None:
         return cmd_series(args)
+    _only_with_daa(args)
     model = load_model_arg(args)
     if args.dthr_nmi is not None:
         model.daa.check_dthr(args.dthr_nmi, "--dthr-nmi")
@@ -147,13 +302,33 @@ def cmd_series(args: argparse.Namespace) -> int:
         series_line,
     )
 
-    model = load_model_arg(args)
-    if args.dthr_nmi is not None:
-        model.daa.check_dthr(args.dthr_nmi, "--dthr-nmi")
-    if args.output:
-        check_writable(args.output, "--output")
-    series = read_series(args.series)
-    dthrs, params = _dthr_params(args, model, series, args.series)
+    if args.daa is not None:
+        from aamverify.daa.conf import load_conf, params_from_conf
+        from aamverify.daa.daafile import read_daa, to_series
+
+        if args.dthr_nmi is not None:
+            raise InputError("--dthr-nmi: not with --daa: allowed --conf FILE.conf or "
+                             "--config NAME (the DTHR is the configuration's)")
+        if args.conf is not None and args.config is not None:
+            raise InputError("--conf and --config: allowed one of them")
+        conf = load_conf(args.conf, args.config)
+        p_conf = params_from_conf(conf)
+        if args.output:
+            check_writable(args.output, "--output")
+        series = [to_series(read_daa(args.daa, conf.alerters[0]), args.ownship)]
+        dthr = p_conf[0] / 1852.0
+        dthrs, params = [dthr], {dthr: p_conf}
+        source = args.daa
+    else:
+        _only_with_daa(args)
+        model = load_model_arg(args)
+        if args.dthr_nmi is not None:
+            model.daa.check_dthr(args.dthr_nmi, "--dthr-nmi")
+        if args.output:
+            check_writable(args.output, "--output")
+        series = read_series(args.series, args.time_backwards)
+        dthrs, params = _dthr_params(args, model, series, args.series)
+        source = args.series
     compute_series(series[0], params[dthrs[0]])  # load (or compile) the kernels
     start = time.perf_counter()
     results = [compute_series(s, params[d]) for s, d in zip(series, dthrs, strict=True)]
@@ -161,13 +336,13 @@ def cmd_series(args: argparse.Namespace) -> int:
     try:
         score = score_series(series, results)
     except (KeyError, TypeError, IndexError, AttributeError, ValueError):
-        raise InputError(f"{args.series}: an 'expected' is malformed: allowed the stateful "
+        raise InputError(f"{source}: an 'expected' is malformed: allowed the stateful "
                          f"conformance format (see docs/daa.md)") from None
     if args.output:
         write_lines(args.output, (series_line(s, r) for s, r in zip(series, results,
                                                                      strict=True)))
     steps = sum(len(s.steps) for s in series)
-    summary = {"series_file": args.series, "series": len(series), "steps": steps,
+    summary = {"series_file": source, "series": len(series), "steps": steps,
                "dthr_nmi": sorted(set(dthrs)), "seconds": round(seconds, 3),
                "output": args.output}
     if score["steps"]:
@@ -189,3 +364,10 @@ def cmd_series(args: argparse.Namespace) -> int:
         verdict = "conformant" if score["conformant"] else "NOT conformant"
         print(f"  {verdict} (alerts 100 %, bands, resolutions and recovery >= 99.5 % of steps)")
     return EXIT_OK
+
+
+def _only_with_daa(args: argparse.Namespace) -> None:
+    for flag, value in (("--conf", args.conf), ("--config", args.config),
+                        ("--ownship", args.ownship)):
+        if value is not None:
+            raise InputError(f"{flag}: allowed only with --daa FILE.daa (or in daa alerting)")

@@ -186,7 +186,8 @@ def load_protocol(path: str | Path | None = None, radius: int | None = None,
     if not isinstance(data["model"], str):
         raise InputError(f"{src}: model = {data['model']!r} must be the path of a model file "
                          "(relative to this file)")
-    model = resized(load_model(file.parent / data["model"]), radius, aircraft)
+    base = load_model(file.parent / data["model"])
+    model = resized(base, radius, aircraft)
     _check_size(model, src)
     rules = _build(Rules, data["protocol"], ("protocol",), src)
     timing = _build(Timing, data["timing"], ("timing",), src)
@@ -198,6 +199,15 @@ def load_protocol(path: str | Path | None = None, radius: int | None = None,
     elif rules.order is not None:
         raise InputError(f"{src}: [protocol] order is set but priority = {rules.priority!r}: "
                          "allowed only with priority = \"order\"")
+    fleet = base.aircraft.count
+    if timing.uniform_offsets == "weak-orders" and timing.ticks_per_cell < fleet:
+        # The weak orders play the ranks 0..n-1 as ticks: fewer ticks than the file's own fleet
+        # would be played at n ticks a cell, not at the value written (--aircraft beyond the
+        # file's fleet raises it as Timing.q_for documents).
+        raise InputError(f"{src}: [timing] ticks_per_cell = {timing.ticks_per_cell} is below "
+                         f"the {fleet} aircraft of its model under uniform_offsets = "
+                         f"\"weak-orders\" (ranks 0..{fleet - 1} are played as ticks): allowed "
+                         f">= {fleet}")
     if timing.ticks_per_cell < 2 and "interleaved" in timing.intruder_phases:
         raise InputError(f"{src}: [timing] ticks_per_cell = {timing.ticks_per_cell}: the "
                          "interleaved intruder phase needs >= 2 ticks per cell")

@@ -15,6 +15,7 @@ than the hysteresis time passes between calls.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -234,19 +235,11 @@ def _pairs(tf: TrafficFile, fr: Sequence[Frame], conf: DaaConf):
     io = np.asarray(rows_own, dtype=np.int64)
     it = np.asarray(rows_tr, dtype=np.int64)
     if tf.latlon:
-        s = np.empty((io.size, 3))
-        v = np.empty((io.size, 3))
-        k = 0
-        for f in fr:
-            if not f.traffic:
-                continue
-            idx = np.asarray((f.own, *f.traffic), dtype=np.int64)
-            lat0, lon0 = tf.pos[f.own, 0], tf.pos[f.own, 1]
-            p, w = enu_project(lat0, lon0, tf.pos[idx], tf.vel[idx])
-            nt = len(f.traffic)
-            s[k:k + nt] = p[0] - p[1:]
-            v[k:k + nt] = w[0] - w[1:]
-            k += nt
+        # Each row in the ENU plane of its own call's ownship (DAIDALUS projects per call).
+        lat0, lon0 = tf.pos[io, 0], tf.pos[io, 1]
+        po, vo = enu_project(lat0, lon0, tf.pos[io], tf.vel[io])
+        pt, vt = enu_project(lat0, lon0, tf.pos[it], tf.vel[it])
+        s, v = po - pt, vo - vt
     else:
         s = tf.pos[io] - tf.pos[it]
         v = tf.vel[io] - tf.vel[it]
@@ -297,9 +290,21 @@ def header_lines(conf: DaaConf) -> tuple[str, str]:
     return names, units
 
 
+# Trailing zeros of "%.6f" numbers, keeping one decimal (FmPrecision): applied to a text of
+# numbers only (no aircraft names), so a zero run ending a field always ends a decimal part.
+_ZEROS_AFTER_POINT = re.compile(r"(?<=\.0)0+(?=,|\n|$)")
+_ZEROS_AFTER_DIGIT = re.compile(r"(?<=[1-9])0+(?=,|\n|$)")
+
+
+def _numbers_text(text: str) -> str:
+    text = _ZEROS_AFTER_POINT.sub("", text)
+    text = _ZEROS_AFTER_DIGIT.sub("", text)
+    return text.replace("inf", "infty").replace("nan", "NaN")
+
+
 def csv_lines(result: Alerting) -> list[str]:
     """DaidalusAlerting's CSV for one result: the two header rows, then one row per
-    (time, traffic) aircraft."""
+    (time, traffic) aircraft (numbers as :func:`fm_precision`, formatted in bulk)."""
     conf = result.conf
     hor, ver, hs, vs = (conf.unit(k) for k in ("hor", "ver", "hs", "vs"))
     units = (hor, ver, hs, vs, hor, ver, "s", hor)
@@ -308,19 +313,23 @@ def csv_lines(result: Alerting) -> list[str]:
         if u != "s":
             met[:, j] = to_units(1.0, u) * met[:, j]
     nlev = len(conf.levels)
-    lines = list(header_lines(conf))
-    fm = fm_precision
     pad = ", " * (conf.max_alert_levels - nlev)
-    for r in range(result.levels.size):
-        row = met[r]
-        tins = ", ".join(fm(x) for x in result.tin[r])
-        tcoa = row[M_TCOA]
-        tau = row[M_TAUMOD]
-        lines.append(
-            f"{fm(result.time[r])}, {result.ownship[r]}, {result.traffic[r]}, 1, "
-            f"{result.levels[r]}, {tins}{pad}, " + ", ".join(fm(x) for x in row[:8])
-            + f", {fm(tcoa) if tcoa >= 0 else ''}, {fm(tau) if tau >= 0 else ''}")
-    return lines
+    fmt = ("%d, " + ", ".join(["%.6f"] * nlev) + pad + ", " + ", ".join(["%.6f"] * 8)
+           + ", %s, %s")
+    # An absent (negative) TCOA or modified tau prints nothing.
+    tcoa_s = [f"{x:.6f}" if x >= 0 else "" for x in met[:, M_TCOA].tolist()]
+    tau_s = [f"{x:.6f}" if x >= 0 else "" for x in met[:, M_TAUMOD].tolist()]
+    levels = result.levels.tolist()
+    tin = result.tin.tolist()
+    rows = met[:, :8].tolist()
+    count = len(levels)
+    times = _numbers_text("\n".join(f"{t:.6f}" for t in result.time.tolist())).split("\n")
+    nums = _numbers_text("\n".join(
+        fmt % (levels[r], *tin[r], *rows[r], tcoa_s[r], tau_s[r]) for r in range(count)))
+    own, tr = result.ownship, result.traffic
+    body = [f"{times[r]}, {own[r]}, {tr[r]}, 1, {line}"
+            for r, line in enumerate(nums.split("\n"))] if count else []
+    return [*header_lines(conf), *body]
 
 
 @dataclass(frozen=True)

@@ -30,6 +30,7 @@ __all__ = [
     "SERIES_KEYS",
     "SERIES_TARGET_PERCENT",
     "STATE_KEYS",
+    "TIME_BACKWARDS",
     "Case",
     "Series",
     "Step",
@@ -412,15 +413,27 @@ def _read_text(path: str | Path) -> str:
         raise InputError(f"{src}: not UTF-8 text; allowed plain or gzipped JSON lines") from None
 
 
-def read_series(path: str | Path) -> list[Series]:
-    """Read and validate a stateful conformance file (plain or gzipped JSON lines)."""
+TIME_BACKWARDS = ("error", "reset")
+"""What a series whose ``time_s`` decreases gets: one InputError (the default), or DAIDALUS's
+full reset at that call (its memory assumes time moves forward; DAIDALUS's own hand-made series
+``hand/time-backwards-reset`` plays one)."""
+
+
+def read_series(path: str | Path, time_backwards: str = "error") -> list[Series]:
+    """Read and validate a stateful conformance file (plain or gzipped JSON lines).
+
+    A step whose ``time_s`` is earlier than the previous step's is one InputError unless
+    ``time_backwards`` is ``"reset"`` (:data:`TIME_BACKWARDS`)."""
+    if time_backwards not in TIME_BACKWARDS:
+        raise InputError(f"--time-backwards {time_backwards!r}: allowed "
+                         f"{', '.join(TIME_BACKWARDS)}")
     src = str(path)
-    return [_parse_series(data, number, src)
+    return [_parse_series(data, number, src, time_backwards == "reset")
             for number, data in _json_lines(_read_text(path).splitlines(), src,
                                             "series with 'series' and 'steps'")]
 
 
-def _parse_series(data: Any, number: int, src: str) -> Series:
+def _parse_series(data: Any, number: int, src: str, backwards_ok: bool = False) -> Series:
     where = f"{src} line {number}"
     if not isinstance(data, dict) or not isinstance(data.get("steps"), list) \
             or not data["steps"]:
@@ -430,7 +443,7 @@ def _parse_series(data: Any, number: int, src: str) -> Series:
     if config is not None and not isinstance(config, str):
         raise InputError(f"{where}: config must be a string like \"dthr-0.66nmi\", got "
                          f"{config!r}")
-    steps = []
+    steps: list[Step] = []
     own_id = None
     for k, st in enumerate(data["steps"]):
         at = f"{where}: steps[{k}]"
@@ -441,6 +454,11 @@ def _parse_series(data: Any, number: int, src: str) -> Series:
                 or abs(t) > 1e9:
             raise InputError(f"{at}: time_s = {json.dumps(t)} is not allowed: expected a "
                              f"finite number of seconds (|t| <= 1e9)")
+        if steps and t < steps[-1].time_s and not backwards_ok:
+            raise InputError(f"{at}: time_s = {t:g} s comes after {steps[-1].time_s:g} s: "
+                             f"DAIDALUS's memory assumes time moves forward: allowed time_s "
+                             f"that never decreases (or --time-backwards reset: a full reset "
+                             f"there, as DAIDALUS does)")
         if "ownship" not in st or "traffic" not in st:
             raise InputError(f"{at}: expected keys 'ownship' and 'traffic'")
         own = _state(st["ownship"], f"{at}: ownship")

@@ -35,8 +35,10 @@ __all__ = [
     "Frame",
     "TrafficFile",
     "enu_project",
+    "euclidean_frame",
     "frames",
     "read_daa",
+    "to_series",
 ]
 
 EARTH_RADIUS_M = 6366707.0195
@@ -154,27 +156,33 @@ def read_daa(path: str, first_alerter: str = "1") -> TrafficFile:
     if not body:
         raise InputError(f"{path}: has no aircraft rows: allowed one row per aircraft and time")
     n = len(body)
-    vals = np.empty((n, 7), dtype=np.float64)
-    names: list[str] = []
-    lines: list[int] = []
     idx = [col[k] for k in keys]
     width = len(header)
+    counts = [len(fields) for _, fields in body]
+    if any(c != width for c in counts):
+        ln, fields = next(b for b in body if len(b[1]) != width)
+        raise InputError(f"{path} line {ln}: {len(fields)} fields for {width} columns: "
+                         f"allowed one value per column")
+    try:
+        vals = np.array([[fields[i] for i in idx] for _, fields in body], dtype=np.float64)
+    except ValueError:
+        for ln, fields in body:
+            try:
+                [float(fields[i]) for i in idx]
+            except ValueError:
+                raise InputError(f"{path} line {ln}: a value of {', '.join(keys)} is not a "
+                                 f"number: allowed numbers") from None
+        raise
     alerter_col = col.get("alerter")
-    for r, (ln, fields) in enumerate(body):
-        if len(fields) != width:
-            raise InputError(f"{path} line {ln}: {len(fields)} fields for {width} columns: "
-                             f"allowed one value per column")
-        try:
-            vals[r] = [float(fields[i]) for i in idx]
-        except ValueError:
-            raise InputError(f"{path} line {ln}: a value of {', '.join(keys)} is not a "
-                             f"number: allowed numbers") from None
-        if alerter_col is not None and fields[alerter_col] not in ("1", first_alerter):
-            raise InputError(f"{path} line {ln}: alerter {fields[alerter_col]!r}: only the "
-                             f"configuration's first alerter is modelled: allowed 1 or "
-                             f"{first_alerter}")
-        names.append(fields[col["name"]])
-        lines.append(ln)
+    if alerter_col is not None:
+        for ln, fields in body:
+            if fields[alerter_col] not in ("1", first_alerter):
+                raise InputError(f"{path} line {ln}: alerter {fields[alerter_col]!r}: only "
+                                 f"the configuration's first alerter is modelled: allowed 1 "
+                                 f"or {first_alerter}")
+    name_col = col["name"]
+    names = [fields[name_col] for _, fields in body]
+    lines = [ln for ln, _ in body]
     if not np.all(np.isfinite(vals)):
         bad = int(np.argmax(~np.all(np.isfinite(vals), axis=1)))
         raise InputError(f"{path} line {lines[bad]}: a value is not finite: allowed finite "
@@ -241,15 +249,17 @@ def _xyz(lat: np.ndarray, lon: np.ndarray) -> np.ndarray:
 
 
 def _plane(ref: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """ENUProjection.sphere_to_plane: the tangent-plane (east, north) of points ``p``."""
-    if abs(ref[0]) > 1e-10 or abs(ref[1]) > 1e-10:
-        orth = np.array([ref[1], -ref[0], 0.0])
-    else:
-        orth = np.array([1.0, 0.0, 0.0])
-    ymult = orth / np.linalg.norm(orth)
+    """ENUProjection.sphere_to_plane: the tangent-plane (east, north) of points ``p`` (n, 3)
+    about reference points ``ref`` (3,) or (n, 3) on the sphere."""
+    ref = np.broadcast_to(ref, p.shape)
+    near_axis = (np.abs(ref[:, 0]) <= 1e-10) & (np.abs(ref[:, 1]) <= 1e-10)
+    orth = np.stack([ref[:, 1], -ref[:, 0], np.zeros(len(ref))], axis=-1)
+    orth[near_axis] = (1.0, 0.0, 0.0)
+    ymult = orth / np.linalg.norm(orth, axis=-1, keepdims=True)
     zc = np.cross(ref, orth)
-    zmult = zc / np.linalg.norm(zc)
-    return np.stack([p @ ymult, -(p @ zmult)], axis=-1)
+    zmult = zc / np.linalg.norm(zc, axis=-1, keepdims=True)
+    return np.stack([np.einsum("ij,ij->i", p, ymult), -np.einsum("ij,ij->i", p, zmult)],
+                    axis=-1)
 
 
 def _linear_initial(lat: np.ndarray, lon: np.ndarray, vel: np.ndarray,
@@ -264,11 +274,12 @@ def _linear_initial(lat: np.ndarray, lon: np.ndarray, vel: np.ndarray,
     return lat2, lon + dlon
 
 
-def enu_project(ref_lat: float, ref_lon: float, lla: np.ndarray,
+def enu_project(ref_lat: np.ndarray | float, ref_lon: np.ndarray | float, lla: np.ndarray,
                 vel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Euclidean states (m, m/s) of geodetic rows ``lla`` (rad, rad, m) with velocities ``vel``
-    in DAIDALUS's ENU plane tangent at ``(ref_lat, ref_lon)`` (its ownship)."""
-    ref = _xyz(np.array(ref_lat), np.array(ref_lon))
+    in DAIDALUS's ENU plane tangent at ``(ref_lat, ref_lon)`` (its ownship; one reference, or
+    one per row)."""
+    ref = _xyz(np.asarray(ref_lat, dtype=np.float64), np.asarray(ref_lon, dtype=np.float64))
     xy = _plane(ref, _xyz(lla[:, 0], lla[:, 1]))
     step = 10.0
     lat2, lon2 = _linear_initial(lla[:, 0], lla[:, 1], vel, step)
@@ -276,3 +287,50 @@ def enu_project(ref_lat: float, ref_lon: float, lla: np.ndarray,
     pos = np.column_stack([xy, lla[:, 2]])
     v = np.column_stack([(xy2 - xy) / step, vel[:, 2]])
     return pos, v
+
+
+def euclidean_frame(tf: TrafficFile, f: Frame) -> tuple[np.ndarray, np.ndarray]:
+    """Positions and velocities (m, m/s) of a frame's ownship (row 0) and traffic (rows 1..),
+    as DAIDALUS places them (geodetic rows projected about the ownship)."""
+    idx = np.asarray((f.own, *f.traffic), dtype=np.int64)
+    if tf.latlon:
+        return enu_project(float(tf.pos[f.own, 0]), float(tf.pos[f.own, 1]), tf.pos[idx],
+                           tf.vel[idx])
+    return tf.pos[idx], tf.vel[idx]
+
+
+def to_series(tf: TrafficFile, ownship: str | None = None):
+    """The file as one stateful series of :mod:`aamverify.daa.conformance` (one step per time;
+    ``daa bands --daa``). The bands of this DAA are horizontal: traffic at another altitude
+    or with a vertical speed is one InputError (``daa alerting`` takes it)."""
+    from aamverify.daa.conformance import Series, Step
+
+    steps = []
+    for f in frames(tf, ownship):
+        pos, vel = euclidean_frame(tf, f)
+        line = tf.lines[f.own]
+        if np.any(pos[:, 2] != pos[0, 2]) or np.any(vel[:, 2] != 0.0):
+            raise InputError(f"{tf.path} line {line}: traffic at another altitude or with a "
+                             f"vertical speed at time {f.time:g} s: the bands are horizontal: "
+                             f"allowed level traffic at the ownship's altitude (daa alerting "
+                             f"takes any)")
+        if math.hypot(vel[0, 0], vel[0, 1]) <= 0.0:
+            raise InputError(f"{tf.path} line {line}: ownship ground speed is 0: allowed > 0 "
+                             f"(its track must be defined)")
+        rows = [tuple(float(x) for x in (p[0], p[1], v[0], v[1])) for p, v in zip(pos, vel,
+                                                                                   strict=True)]
+        ids = tuple(tf.names[r] for r in f.traffic)
+
+        def state(name: str, r: tuple[float, ...]) -> dict:
+            return {"id": name, "x_m": r[0], "y_m": r[1], "vx_mps": r[2], "vy_mps": r[3]}
+
+        raw = {"time_s": f.time, "ownship": state(tf.names[f.own], rows[0]),
+               "traffic": [state(n, r) for n, r in zip(ids, rows[1:], strict=True)]}
+        own = rows[0]
+        steps.append(Step(f.time, tf.names[f.own], (own[0], own[1], own[2], own[3]),
+                          tuple((r[0], r[1], r[2], r[3]) for r in rows[1:]), ids, None, raw))
+    if not steps:
+        raise InputError(f"{tf.path}: no time has an ownship: allowed a file with aircraft rows")
+    name = Path(tf.path).name
+    return Series(line=1, name=name, config=None, steps=tuple(steps),
+                  raw={"series": name, "source": tf.path})
