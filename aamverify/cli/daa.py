@@ -76,11 +76,12 @@ def _register_alerting(groups: dict) -> None:
     p.add_argument("files", nargs="+", metavar="FILE.daa",
                    help="traffic files (plain or gzipped), each played through its own DAA")
     which = p.add_mutually_exclusive_group()
-    which.add_argument("--conf", metavar="FILE.conf",
-                       help="a DAIDALUS configuration file (key = value [unit])")
-    which.add_argument("--config", metavar="NAME",
+    which.add_argument("--conf", nargs="+", metavar="FILE.conf",
+                       help="a DAIDALUS configuration file (key = value [unit]); one for all "
+                            "files, or one per file in order")
+    which.add_argument("--config", nargs="+", metavar="NAME",
                        help="a shipped configuration: DO_365A_no_SUM, DO_365B_no_SUM (the "
-                            "default), paper-0.66nmi, paper-1.00nmi")
+                            "default), paper-0.66nmi, paper-1.00nmi; one, or one per file")
     p.add_argument("--ownship", metavar="ID",
                    help="the ownship's name (default: the first aircraft of each time, as "
                         "DaidalusAlerting; times without it are skipped)")
@@ -126,10 +127,24 @@ def cmd_alerting(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from aamverify.daa.alerting_csv import compare_csv, compute_alerting, csv_lines
-    from aamverify.daa.conf import load_conf
+    from aamverify.daa.conf import DaaConf, load_conf
     from aamverify.daa.daafile import read_daa
 
-    conf = load_conf(args.conf, args.config)
+    chosen = args.conf if args.conf is not None else args.config
+    flag = "--conf" if args.conf is not None else "--config"
+    if chosen is not None and len(chosen) not in (1, len(args.files)):
+        raise InputError(f"{flag}: {len(chosen)} configurations for {len(args.files)} files: "
+                         f"allowed one for all, or one per file in order")
+    cache: dict[str | None, DaaConf] = {}
+
+    def conf_of(k: int) -> DaaConf:
+        key = None if chosen is None else chosen[0] if len(chosen) == 1 else chosen[k]
+        if key not in cache:
+            cache[key] = (load_conf(key, None) if args.conf is not None
+                          else load_conf(None, key))
+        return cache[key]
+
+    confs = [conf_of(k) for k in range(len(args.files))]
     several = len(args.files) > 1
     if args.expected is not None and len(args.expected) != len(args.files):
         raise InputError(f"--expected: {len(args.expected)} answers for {len(args.files)} "
@@ -162,7 +177,7 @@ def cmd_alerting(args: argparse.Namespace) -> int:
         outputs = [args.output]
     start = time.perf_counter()
     results = []
-    for path, out in zip(args.files, outputs, strict=True):
+    for path, out, conf in zip(args.files, outputs, confs, strict=True):
         tf = read_daa(path, conf.alerters[0])
         lines = csv_lines(compute_alerting(tf, conf, args.ownship))
         if out is not None:
@@ -171,7 +186,8 @@ def cmd_alerting(args: argparse.Namespace) -> int:
             sys.stdout.write("\n".join(lines) + "\n")
         results.append(lines)
     seconds = time.perf_counter() - start
-    summary: dict = {"files": len(args.files), "config": conf.name,
+    names = sorted({c.name for c in confs})
+    summary: dict = {"files": len(args.files), "config": ", ".join(names),
                      "rows": sum(len(r) - 2 for r in results), "seconds": round(seconds, 3),
                      "output": args.output}
     if args.expected is not None:
@@ -187,7 +203,8 @@ def cmd_alerting(args: argparse.Namespace) -> int:
         print_json(summary)
         return EXIT_OK
     if args.output is not None or args.expected is not None:
-        print(f"{len(args.files)} file(s), {summary['rows']} rows, configuration {conf.name}, "
+        print(f"{len(args.files)} file(s), {summary['rows']} rows, configuration "
+              f"{summary['config']}, "
               f"in {seconds:.2f} s" + (f", written to {args.output}" if args.output else ""))
     if args.expected is not None:
         for sc_ in summary["conformance"]:
