@@ -6,7 +6,9 @@ on this kind of machine; the goal is <= 1.1 s for the one call with numba's comp
 warm. Printed: the cold first run (an empty numba cache: everything compiled), then the median
 of 3 warm runs, each as wall time and CPU time (user + system) of the whole call, process start
 included, and the call's own time with the kernels loaded (its ``--json`` ``seconds``). The
-CSVs of every run are checked against DAIDALUS's afterwards (not timed).
+CSVs of every run are checked against DAIDALUS's afterwards (not timed). Last, the CPU time of
+the same call repeated inside one process, kernels loaded: the work without the start-up
+(importing numba and loading the compiled kernels from its cache).
 
     PYTHONPATH=$PWD python benchmarks/daa_alerting.py [--runs 3]
 
@@ -71,6 +73,25 @@ def run_once(env: dict[str, str], out: str) -> dict[str, float]:
             "files": summary["files"], "rows": summary["rows"]}
 
 
+def in_process(out: str, runs: int) -> float:
+    """Median CPU time of the same call made again in this process (numba imported and the
+    kernels loaded by a first call): the work itself, without the fixed start-up."""
+    import contextlib
+    import io
+
+    from aamverify.cli import main as cli
+
+    files, confs, _ = _job()
+    argv = ["daa", "alerting", *files, "--config", *confs, "--output", out, "--json"]
+    times = []
+    for _ in range(runs + 1):
+        start = time.process_time()
+        with contextlib.redirect_stdout(io.StringIO()):
+            cli(argv)
+        times.append(time.process_time() - start)
+    return statistics.median(times[1:])
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--runs", type=int, default=3, help="warm runs (median; default 3)")
@@ -81,6 +102,7 @@ def main() -> None:
         cold_env = dict(env, NUMBA_CACHE_DIR=str(Path(tmp) / "numba-cold"))
         cold = run_once(cold_env, str(Path(tmp) / "out"))
         warm = [run_once(cold_env, str(Path(tmp) / "out")) for _ in range(args.runs)]
+        again = in_process(str(Path(tmp) / "out"), args.runs)
     med = {k: statistics.median(w[k] for w in warm) for k in ("wall_s", "cpu_s", "in_call_s")}
     print(f"daa alerting: {cold['files']} DAIDALUS traffic files, {cold['rows']} rows, their "
           f"paper-* configurations, one call; every answer checked against DAIDALUS's")
@@ -89,6 +111,7 @@ def main() -> None:
     print(f"  warm, median of {args.runs}:              wall {med['wall_s']:.2f} s, "
           f"CPU {med['cpu_s']:.2f} s, in the call with kernels loaded "
           f"{med['in_call_s']:.2f} s")
+    print(f"  the same call again in one process (kernels loaded), median CPU: {again:.2f} s")
     verdict = "met" if med["wall_s"] <= GOAL_S else (
         "met in CPU time" if med["cpu_s"] <= GOAL_S else "NOT met")
     print(f"  goal: <= {GOAL_S} s warm for the 21 files (DaidalusAlerting C++: {DAIDALUS_S} s, "

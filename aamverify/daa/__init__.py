@@ -3,7 +3,9 @@
 Modules: ``params`` (the kernels' parameter vector), ``wellclear`` (WCV_TAUMOD and cylinder
 detectors), ``alerting`` (levels, hysteresis), ``bands`` (kinematic track bands, recovery,
 resolutions), ``kernels`` (the contract a jitted simulator calls), ``conformance`` (DAIDALUS
-answer files: read, compute, score).
+answer files: read, compute, score); DAIDALUS users' own files: ``daafile`` (``.daa`` traffic
+files), ``conf`` (``.conf`` configurations and the shipped presets), ``alerting_csv``
+(DaidalusAlerting's CSV: 3-D alerting, write, compare).
 
 numba's on-disk cache (``cache=True``) tracks each function's own source file but not the
 functions it calls, so a cached caller could keep running old DAA code after this package

@@ -30,6 +30,7 @@ __all__ = [
     "DaaConf",
     "Level",
     "conf_from_model",
+    "conf_from_text",
     "load_conf",
     "params_from_conf",
     "parse_conf",
