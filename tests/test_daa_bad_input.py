@@ -104,6 +104,10 @@ def test_malformed_or_unmodelled_traffic_files_are_one_error(tmp_path, capsys, t
 def test_cli_usage_errors(tmp_path, capsys):
     assert "not a preset" in bad(capsys, "daa", "alerting", LEVEL, "--config", "DO_365C")
     assert "not in" in bad(capsys, "daa", "alerting", LEVEL, "--ownship", "V9")
+    assert "the files first" in bad(capsys, "daa", "alerting", "--config", "DO_365B_no_SUM",
+                                    LEVEL)
+    assert "one per file" in bad(capsys, "daa", "alerting", LEVEL, LEVEL, LEVEL, "--config",
+                                 "DO_365B_no_SUM", "DO_365A_no_SUM", "--output", "x")
     assert "--output DIR" in bad(capsys, "daa", "alerting", LEVEL, LEVEL)
     assert "one DaidalusAlerting CSV per file" in bad(capsys, "daa", "alerting", LEVEL,
                                                       "--expected", LEVEL, LEVEL)

@@ -73,7 +73,7 @@ def _register_alerting(groups: dict) -> None:
                     "Configuration keys and columns the DAA does not model are ignored where "
                     "DAIDALUS's answer does not depend on them, else one error (SUM, other "
                     "detectors, spreads, DTA logic, traffic of other alerters). See docs/daa.md.")
-    p.add_argument("files", nargs="+", metavar="FILE.daa",
+    p.add_argument("files", nargs="*", metavar="FILE.daa",
                    help="traffic files (plain or gzipped), each played through its own DAA")
     which = p.add_mutually_exclusive_group()
     which.add_argument("--conf", nargs="+", metavar="FILE.conf",
@@ -132,6 +132,11 @@ def cmd_alerting(args: argparse.Namespace) -> int:
 
     chosen = args.conf if args.conf is not None else args.config
     flag = "--conf" if args.conf is not None else "--config"
+    if chosen is not None and any(c.endswith((".daa", ".daa.gz")) for c in chosen):
+        raise InputError(f"{flag} {' '.join(chosen)}: takes configurations, not traffic "
+                         f"files: allowed the files first, then {flag} (one, or one per file)")
+    if not args.files:
+        raise InputError("daa alerting: no traffic file: allowed one or more FILE.daa")
     if chosen is not None and len(chosen) not in (1, len(args.files)):
         raise InputError(f"{flag}: {len(chosen)} configurations for {len(args.files)} files: "
                          f"allowed one for all, or one per file in order")
