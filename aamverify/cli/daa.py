@@ -150,6 +150,12 @@ def cmd_alerting(args: argparse.Namespace) -> int:
         return cache[key]
 
     confs = [conf_of(k) for k in range(len(args.files))]
+    for c in confs:
+        if c.corrective_level == 0:
+            # DaidalusAlerting then drops its modified-tau column; not reproduced here.
+            raise InputError(f"{c.name}: no alert level of the first alerter has the "
+                             f"corrective region {c.corrective_region}: allowed a "
+                             f"configuration with a corrective level")
     several = len(args.files) > 1
     if args.expected is not None and len(args.expected) != len(args.files):
         raise InputError(f"--expected: {len(args.expected)} answers for {len(args.files)} "
