@@ -33,6 +33,7 @@ __all__ = [
     "NMI_M",
     "Aircraft",
     "Airspace",
+    "Coordination",
     "Daa",
     "Intruder",
     "Model",
@@ -239,6 +240,41 @@ class ScenarioSet:
         return None if self.dthr_nmi is None else self.dthr_nmi * NMI_M
 
 
+SEQUENCING = ("off", "priority")
+RESOLUTIONS = ("daidalus", "priority")
+PRIORITY_KEYS = ("eta-at-departure", "id", "random-at-departure")
+REORDER = ("on-arrival", "on-conflict")
+ADMISSION = ("after-arrival", "on-reaching")
+
+
+@dataclass(frozen=True)
+class Coordination:
+    """The optional ``[coordination]`` table: coordination on top of DAA (docs/coordination.md).
+
+    Every key is optional; the defaults are the paper's DAA, no coordination at all, so a model
+    file without the table loads (and hashes) as before. ``reorder = "on-conflict"`` and
+    ``admission = "on-reaching"`` are seeded faults (``models/mutants/coordination-*.toml``).
+    """
+
+    sequencing: str = field(default="off", metadata={"unit": "rule", "choices": SEQUENCING})
+    resolutions: str = field(default="daidalus", metadata={"unit": "rule",
+                                                           "choices": RESOLUTIONS})
+    priority: str = field(default="eta-at-departure", metadata={"unit": "rule",
+                                                                "choices": PRIORITY_KEYS})
+    reorder: str = field(default="on-arrival", metadata={"unit": "rule", "choices": REORDER})
+    admission: str = field(default="after-arrival", metadata={"unit": "rule",
+                                                              "choices": ADMISSION})
+    hold_radius_cells: float = _rule("cell spacings", gt=0, le=3, default=1.0)
+    leader_stalls: int = _rule("forced manoeuvres", ge=0, le=20, default=2)
+    reach_cells: int = _rule("cells", ge=1, le=20, default=6)
+    seed: int = _rule("seed", ge=0, default=0)
+
+    @property
+    def enabled(self) -> bool:
+        """Whether any coordination flies (False: the paper's DAA)."""
+        return self.sequencing != "off" or self.resolutions != "daidalus"
+
+
 @dataclass(frozen=True)
 class Model:
     """A whole validated model file. ``sets`` is an immutable name -> ScenarioSet mapping."""
@@ -250,21 +286,23 @@ class Model:
     intruder: Intruder
     sets: Mapping[str, ScenarioSet]
     source: str = field(default="", compare=False)
+    coordination: Coordination = field(default_factory=Coordination)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "sets", types.MappingProxyType(dict(self.sets)))
 
     def __hash__(self) -> int:
-        return hash(
-            (
-                self.airspace,
-                self.aircraft,
-                self.simulation,
-                self.daa,
-                self.intruder,
-                tuple(self.sets.items()),
-            )
+        key: tuple[Any, ...] = (
+            self.airspace,
+            self.aircraft,
+            self.simulation,
+            self.daa,
+            self.intruder,
+            tuple(self.sets.items()),
         )
+        if self.coordination != Coordination():  # no table hashes as before the table existed
+            key += (self.coordination,)
+        return hash(key)
 
     def __reduce__(self) -> tuple[Any, ...]:
         # A mappingproxy does not pickle; rebuild from a plain dict (for worker processes).
@@ -278,6 +316,7 @@ class Model:
                 self.intruder,
                 dict(self.sets),
                 self.source,
+                self.coordination,
             ),
         )
 
@@ -305,6 +344,9 @@ _TABLES: dict[str, type] = {
     "daa": Daa,
     "intruder": Intruder,
 }
+#: Top-level keys of a file that builds on another (``model = "paper.toml"``): it takes every
+#: table of that file and adds its own ``[coordination]``.
+_DERIVED_KEYS = ("model", "coordination")
 _SET_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.\-]*")
 _BARE_KEY = re.compile(r"[A-Za-z0-9_\-]+")
 
@@ -339,6 +381,11 @@ def load_model(path: str | Path | None = None) -> Model:
     out-of-range key, a broken cross-field rule) raises one InputError naming file, key and rule.
     """
     file = default_models_dir() / DEFAULT_MODEL if path is None else Path(path)
+    return parse_model(_read_text(file), str(file))
+
+
+def _read_text(file: Path) -> str:
+    """A model file's text; one InputError naming the file for every way reading fails."""
     source = str(file)
     try:
         raw = file.read_bytes()
@@ -349,12 +396,11 @@ def load_model(path: str | Path | None = None) -> Model:
     except OSError as exc:
         raise InputError(f"{source}: cannot read the model file ({exc.strerror})") from None
     try:
-        text = raw.decode("utf-8-sig")
+        return raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         raise InputError(
             f"{source}: not UTF-8 text (bad byte at offset {exc.start}); TOML files are UTF-8"
         ) from None
-    return parse_model(text, source)
 
 
 def parse_model(text: str, source: str = "<string>") -> Model:
@@ -370,14 +416,19 @@ def parse_model(text: str, source: str = "<string>") -> Model:
 # The generic validator.
 
 
-def _model_from_data(data: dict[str, Any], src: str) -> Model:
-    """Build a Model from parsed TOML: each table through _build, then the cross-field rules."""
+def _model_from_data(data: dict[str, Any], src: str, derived: bool = True) -> Model:
+    """Build a Model from parsed TOML: each table through _build, then the cross-field rules.
+    A file with a top-level ``model`` key builds on that (complete) file, ``derived``."""
+    if "model" in data and derived:
+        return _derived_model(data, src)
+    coordination = _build(Coordination, data.get("coordination", {}), ("coordination",), src)
     allowed = [*_TABLES, "sets"]
     for key, value in data.items():
-        if key not in allowed:
+        if key not in allowed and key != "coordination":
             what = f"table [{_key(key)}]" if isinstance(value, dict) else f"key {_key(key)}"
             names = ", ".join(f"[{t}]" for t in allowed)
-            _fail(src, f"unknown {what} at the top level: allowed tables are {names}")
+            _fail(src, f"unknown {what} at the top level: allowed tables are {names} "
+                       "(and the optional [coordination])")
     for key in allowed:
         if key not in data:
             hint = ": define at least one [sets.NAME] table" if key == "sets" else ""
@@ -406,9 +457,36 @@ def _model_from_data(data: dict[str, Any], src: str) -> Model:
             )
         sets[name] = _build(ScenarioSet, raw, ("sets", name), src, name=name)
 
-    model = Model(sets=sets, source=src, **tables)
+    model = Model(sets=sets, source=src, coordination=coordination, **tables)
     _check_cross_fields(model, src)
     return model
+
+
+def _derived_model(data: dict[str, Any], src: str) -> Model:
+    """A file that builds on a complete model file: that file's tables and its own
+    ``[coordination]``; the base must not build on another file."""
+    for key in data:
+        if key not in _DERIVED_KEYS:
+            _fail(src, f"unknown key {_key(key)} at the top level of a file that builds on a "
+                       f"model (model = ...): allowed keys are {', '.join(_DERIVED_KEYS)}")
+    base = data["model"]
+    if not isinstance(base, str):
+        _fail(src, f"model = {_show(base)} has the wrong type: expected the path of a model "
+                   f"file relative to this file, got {_kind(base)}")
+    file = (Path(src).parent if src != "<string>" else Path()) / base
+    try:
+        base_data = tomllib.loads(_read_text(file))
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{file}: TOML syntax error: {exc}") from None
+    if "model" in base_data:
+        _fail(src, f"model = {_show(base)} builds on another file itself: allowed a complete "
+                   f"model file (one level of building on)")
+    if "coordination" in base_data:
+        _fail(src, f"model = {_show(base)} has a [coordination] table itself: allowed a model "
+                   f"file without one")
+    base_model = _model_from_data(base_data, str(file), derived=False)
+    coordination = _build(Coordination, data.get("coordination", {}), ("coordination",), src)
+    return dataclasses.replace(base_model, source=src, coordination=coordination)
 
 
 def _build(cls: type[_T], data: Any, path: tuple[str, ...], src: str, **given: Any) -> _T:
