@@ -1,0 +1,37 @@
+"""What an engine answers about an abstraction: a verdict per property it decided, with a
+witness for each counterexample (a run of states, replayed by the reference semantics)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from aamverify.verdict import Verdict
+
+__all__ = ["EngineResult", "Witness"]
+
+
+@dataclass(frozen=True)
+class Witness:
+    """A counterexample: a run of states from an initial one; ``loop`` is the index the last
+    state steps back to (a lasso: an aircraft that never arrives), None for a run ending in a
+    state that breaks exclusivity."""
+
+    states: tuple
+    loop: int | None = None
+
+
+@dataclass(frozen=True)
+class EngineResult:
+    """One engine's verdicts over one abstraction."""
+
+    engine: str
+    verdicts: dict[str, Verdict]
+    witnesses: dict[str, Witness | None]
+    wall_s: float
+    detail: str
+    #: figures of the engine, e.g. states explored or the worst case found
+    figures: dict = field(default_factory=dict)
+
+    @property
+    def verdict(self) -> Verdict:
+        return Verdict.combine(self.verdicts.values())
