@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from aamverify.cli import (
     campaign,
     collaborative,
+    coordination,
     daa,
     export,
     fuzz,
@@ -44,8 +45,8 @@ GROUPS = {
     "campaign": "batch runs over a whole scenario set",
     "daa": "DAIDALUS-compatible DAA computations on encounter files",
 }
-MODULES = (scenarios, strategic, collaborative, daa, simulate_daa, simulate_cells, campaign,
-           fuzz, export, study)
+MODULES = (scenarios, strategic, collaborative, coordination, daa, simulate_daa, simulate_cells,
+           campaign, fuzz, export, study)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -22,14 +22,30 @@ from aamverify.coordination.result import EngineResult, Witness
 from aamverify.coordination.vocabulary import ARRIVED
 from aamverify.verdict import Verdict
 
-__all__ = ["MAX_STATES", "explicit_engine"]
+__all__ = ["MAX_DOMAIN", "MAX_STATES", "domain_size", "explicit_engine"]
 
 MAX_STATES = 200_000
+#: The most states the domain may have (an upper bound on the reachable ones) for the engine to
+#: start at all; a larger abstraction is UNKNOWN at once.
+MAX_DOMAIN = 1_000_000
+
+
+def domain_size(ab: Abstraction) -> int:
+    """An upper bound on the reachable states: per aircraft phase, distance and stalls, to the
+    power n, times the destination partitions (at most n^n)."""
+    per = ((ab.reach - ab.hold + 1) + (ab.reach + 1) + 1) * (ab.stalls + 1)
+    return per ** ab.n * ab.n ** ab.n
 
 
 def explicit_engine(ab: Abstraction, max_states: int = MAX_STATES) -> EngineResult:
     """Explore every reachable state; decide exclusivity (when claimed) and arrival."""
     t0 = time.perf_counter()
+    if domain_size(ab) > MAX_DOMAIN:
+        return EngineResult("explicit", dict.fromkeys(ab.claims, Verdict.UNKNOWN),
+                            dict.fromkeys(ab.claims), 0.0,
+                            f"not run: up to {domain_size(ab):,} states, more than "
+                            f"{MAX_DOMAIN:,} (UNKNOWN; try --aircraft 3 --reach 4 --stalls 1)",
+                            {"states": 0, "complete": False})
     depth: dict[State, int] = {}  # finished states: the most rounds to everyone arrived
     on_stack: set[State] = set()
     lasso: Witness | None = None
