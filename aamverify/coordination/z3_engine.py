@@ -86,7 +86,7 @@ def _admitted(ab: Abstraction, s: _S, i: int) -> Any:
 def _step(ab: Abstraction, s: _S, t: _S) -> Any:
     """One round (C1–C6) from s to t."""
     out = []
-    for i in range(ab.n):
+    for i in range(ab.n):  # C2: every aircraft steps, each deciding from the one snapshot s
         ph, k, b, ph2, k2, b2 = s.ph[i], s.k[i], s.b[i], t.ph[i], t.k[i], t.b[i]
         lo = z3.If(ph == U, ab.hold, 0)
         near = z3.And(ph2 == ph, k2 >= k - 1, k2 >= lo, k2 <= ab.reach)
