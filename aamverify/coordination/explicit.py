@@ -37,6 +37,11 @@ def domain_size(ab: Abstraction) -> int:
     return per ** ab.n * ab.n ** ab.n
 
 
+def _decided(ab: Abstraction, lasso: Witness | None, clash: Witness | None) -> bool:
+    """Both claims have a counterexample: nothing left to explore."""
+    return lasso is not None and (clash is not None or "exclusivity" not in ab.claims)
+
+
 def explicit_engine(ab: Abstraction, max_states: int = MAX_STATES) -> EngineResult:
     """Explore every reachable state; decide exclusivity (when claimed) and arrival."""
     t0 = time.perf_counter()
@@ -52,13 +57,13 @@ def explicit_engine(ab: Abstraction, max_states: int = MAX_STATES) -> EngineResu
     clash: Witness | None = None
     too_big = False
     for init in initial_states(ab):
-        if init in depth or too_big:
+        if init in depth or too_big or _decided(ab, lasso, clash):
             continue
         path = [init]
         succ = [list(successors(ab, init))]
         stack = [iter(succ[-1])]
         on_stack.add(init)
-        while stack:
+        while stack and not _decided(ab, lasso, clash):
             if len(depth) + len(on_stack) > max_states:
                 too_big = True
                 break
@@ -109,5 +114,5 @@ def explicit_engine(ab: Abstraction, max_states: int = MAX_STATES) -> EngineResu
         detail = f"{len(depth):,} reachable states, no cycle; worst case {worst} rounds " \
                  f"<= bound {ab.bound}"
     return EngineResult("explicit", verdicts, witnesses, wall, detail,
-                        {"states": len(depth), "complete": lasso is None,
+                        {"states": len(depth), "complete": not _decided(ab, lasso, clash),
                          "worst_rounds": None if lasso is not None else worst})
