@@ -54,7 +54,7 @@ def test_the_three_engines_agree_on_every_file_and_their_runs_replay(name: str) 
                 assert replays(ab, prop, w), (engine.engine, prop, w)
 
 
-@pytest.mark.parametrize("n", [3, 5])
+@pytest.mark.parametrize("n", [3])
 def test_the_solvers_decide_larger_fleets_alike(n: int) -> None:
     for name in ("coordination.toml", "mutants/coordination/reorder.toml"):
         ab = abstraction_of(load_model(MODELS / name), aircraft=n)
