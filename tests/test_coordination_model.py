@@ -80,3 +80,11 @@ def test_a_derived_file_takes_only_model_and_coordination(tmp_path: Path) -> Non
     good.write_text('model = "paper.toml"\n[coordination]\nresolutions = "priority"\n',
                     encoding="utf-8")
     assert load_model(good).coordination == Coordination(resolutions="priority")
+
+
+def test_every_coordination_field_states_its_rule_and_default() -> None:
+    for f in dataclasses.fields(Coordination):
+        assert "unit" in f.metadata and ({"min", "choices"} & set(f.metadata)), f.name
+        assert f.default is not dataclasses.MISSING, f.name
+        if "choices" in f.metadata:
+            assert f.default == f.metadata["choices"][0], f.name  # the paper's is listed first
