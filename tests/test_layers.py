@@ -26,7 +26,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("scenario families", ("scenarios",)),
     ("methods", ("strategic", "daa")),
     ("the Collaborative protocol (its regulars fly Strategic plans)", ("collaborative",)),
-    ("flights", ("flight",)),
+    ("flights, and the coordination variants' abstraction", ("flight", "coordination")),
     ("campaigns and exchange", ("campaign", "exchange")),
     ("falsification and the study", ("falsify", "study")),
     ("command line", ("cli",)),

@@ -22,7 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
+from aamverify.daa import params as P
 from aamverify.errors import InputError
+from aamverify.model import FT_M, NMI_M
 
 __all__ = [
     "PRESETS",
@@ -79,7 +81,6 @@ def to_units(value: float, unit: str) -> float:
 class Level:
     """One alert level of the (first) alerter: region, alerting times, WCV_TAUMOD thresholds
     (SI: s, m)."""
-
     region: str
     alerting_time_s: float
     early_alerting_time_s: float
@@ -92,7 +93,6 @@ class Level:
 @dataclass(frozen=True)
 class DaaConf:
     """What this DAA takes from a DAIDALUS configuration (SI units: m, s, rad)."""
-
     name: str
     lookahead_s: float
     levels: tuple[Level, ...]
@@ -120,7 +120,6 @@ class DaaConf:
     right_hdir_rad: float
     units: tuple[tuple[str, str], ...]
     """Output units of the CSV: (``hor``, ``ver``, ``hs``, ``vs``) -> DAIDALUS unit name."""
-
     def unit(self, key: str) -> str:
         """The output unit named ``key`` (``hor``, ``ver``, ``hs`` or ``vs``)."""
         return dict(self.units)[key]
@@ -164,7 +163,6 @@ def parse_conf(text: str, where: str) -> dict[str, tuple[str, str | None]]:
 
 class _Keys:
     """Typed access to the parsed keys, each error naming the file and key."""
-
     def __init__(self, kv: dict[str, tuple[str, str | None]], where: str) -> None:
         self.kv = kv
         self.where = where
@@ -338,8 +336,6 @@ def load_conf(conf: str | None, config: str | None) -> DaaConf:
 def conf_from_model(model, dthr_nmi: float) -> DaaConf:
     """The model's DAA (``models/paper.toml``, one DTHR variant) as the configuration that
     DAIDALUS would run: DO-365B no SUM with the model's thresholds, times and turn rate."""
-    from aamverify.model import FT_M, NMI_M
-
     d = model.daa
     d.check_dthr(dthr_nmi)
     dthr = dthr_nmi * NMI_M
@@ -372,8 +368,6 @@ def params_from_conf(conf: DaaConf, speed_mps: float = 0.0) -> np.ndarray:
 
     The bands of this DAA are horizontal with levels 2 (MID) and 3 (NEAR) sharing one DTHR and
     TTHR, as in every DO-365 configuration; anything else is one InputError."""
-    from aamverify.daa import params as P
-
     if len(conf.levels) != 3 or [lv.region for lv in conf.levels] != ["NONE", "MID", "NEAR"]:
         raise InputError(f"{conf.name}: bands need alert levels NONE, MID, NEAR (DO-365): "
                          f"allowed a DO-365 alerter")

@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from aamverify.daa.conf import units_factor
+from aamverify.daa.conformance import Series, Step
 from aamverify.errors import InputError
 
 __all__ = [
@@ -65,7 +66,6 @@ _ALLOWED_COLUMNS = ("NAME, then lat lon alt or sx sy sz, then trk gs vs or vx vy
 @dataclass(frozen=True)
 class TrafficFile:
     """The rows of one ``.daa`` file in file order (SI: m, m/s, s; radians for lat/lon)."""
-
     path: str
     names: tuple[str, ...]
     time: np.ndarray
@@ -82,7 +82,6 @@ class TrafficFile:
 @dataclass(frozen=True)
 class Frame:
     """One DAIDALUS call: the rows of the ownship and of its traffic at one time."""
-
     time: float
     own: int
     traffic: tuple[int, ...]
@@ -303,8 +302,6 @@ def to_series(tf: TrafficFile, ownship: str | None = None):
     """The file as one stateful series of :mod:`aamverify.daa.conformance` (one step per time;
     ``daa bands --daa``). The bands of this DAA are horizontal: traffic at another altitude
     or with a vertical speed is one InputError (``daa alerting`` takes it)."""
-    from aamverify.daa.conformance import Series, Step
-
     steps = []
     for f in frames(tf, ownship):
         pos, vel = euclidean_frame(tf, f)
