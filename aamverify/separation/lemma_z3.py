@@ -21,7 +21,7 @@ import mpmath
 import z3
 
 from aamverify.separation.relations import Pair
-from aamverify.separation.shapes import DIRS, Geometry, Piece
+from aamverify.separation.shapes import DIRS, Geometry, Piece, Shape
 
 __all__ = ["PairAnswer", "decide_pair"]
 
@@ -180,3 +180,23 @@ def exact_distance(pair: Pair, g: Geometry, s: float, offset: float = 0.0) -> fl
     xa, ya = at(pair.a, s)
     xb, yb = at(pair.b, s + offset)
     return float(mpmath.sqrt((xa - xb) ** 2 + (ya - yb - g.spacing) ** 2))
+
+
+def contained(shape: Shape, g: Geometry, rho: float, h: float = 100.0) -> bool:
+    """Whether every point of ``shape`` is within ``rho`` of its centroid: a line piece by Z3
+    (``|u·s| > ρ`` UNSAT on its slab), a sub-arc by its disc (``|c| + ρ_c ≤ ρ``, exact
+    rationals)."""
+    s, r3, x, y = (z3.Real(n) for n in ("s", "r3", "x", "y"))
+    for p in shape.pieces:
+        for a, b in _cuts(p, shape.lo, shape.hi, h):
+            if p.kind == "arc":
+                cx, cy, rc = _disc(p, g, a, b)
+                if not (rc <= Fraction(rho) and cx * cx + cy * cy <= (Fraction(rho) - rc) ** 2):
+                    return False
+                continue
+            solver = z3.SolverFor("QF_NRA")
+            solver.add(r3 * r3 == 3, r3 > 0, s >= _q(a), s <= _q(b),
+                       _position(p, g, a, b, s, r3, x, y), x * x + y * y > _q(rho) ** 2)
+            if solver.check() != z3.unsat:
+                return False
+    return True

@@ -1,0 +1,132 @@
+"""``prove separation``: the discrete exclusivity, the tracking tube and the geometric lemma
+composed into a separation bound D (docs/separation.md).
+
+The bound is ``D = D_ref − 2·w``: ``D_ref`` the least distance of two *reference* paths in the
+relations exclusive schedules allow (the lemma: every neighbour pair decided by Z3 and by arb
+branch-and-bound, cells two or more apart by containment in the cell's inscribed disc, decided
+by both as well), ``w`` the tube width. A part only one engine decides is UNKNOWN, and so is the
+bound while the tube is.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+from aamverify.separation import lemma_arb, lemma_z3
+from aamverify.separation.relations import Relation, same_phase_pairs
+from aamverify.separation.shapes import Geometry, all_shapes
+from aamverify.separation.tube import TubeResult, prove_tube
+from aamverify.verdict import Verdict
+
+__all__ = ["FACTS", "LemmaResult", "SeparationResult", "prove_lemma", "prove_separation"]
+
+#: The facts each step uses and where each is proved.
+FACTS: dict[str, tuple[str, ...]] = {
+    "strategic_u": (
+        "same slot, distinct cells; no swap: check_plan (shared-cell, swap) and Z3 in "
+        "`prove strategic`; every flown plan re-checked by check_plan (cell_guidance)",),
+    "collab_u": (
+        "holds of one cell disjoint, no opposite crossing at one instant: W-res, W-edge, "
+        "`prove collaborative` (explicit + Z3 + CP-SAT inductions); all depart at t = 0, so "
+        "every centroid time is a multiple of T (same phase)",),
+    "collab_rec": (
+        "regulars: as collab_u (W-res, W-edge), same phase; intruder: its centroid times are "
+        "30 s + 40 s·k + n·T, not aligned with the regulars' (an offset relation)",),
+}
+
+
+@dataclass
+class LemmaResult:
+    """The lemma for one relation: per engine, pairs decided / total; the first
+    counterexample (pair names, phase, distance) if any."""
+
+    relation: str
+    d: float
+    pairs: int
+    decided: dict[str, int] = field(default_factory=dict)
+    counterexample: tuple[str, str, float, float] | None = None
+    contained: dict[str, bool] = field(default_factory=dict)
+    seconds: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def verdict(self) -> Verdict:
+        if self.counterexample is not None:
+            return Verdict.COUNTEREXAMPLE
+        ok = (len(self.decided) == 2 and all(v == self.pairs for v in self.decided.values())
+              and len(self.contained) == 2 and all(self.contained.values()))
+        return Verdict.PROVED if ok else Verdict.UNKNOWN
+
+
+def prove_lemma(g: Geometry, d: float, rel: Relation, z3_budget_s: float = 60.0,
+                limit: int | None = None, names: tuple[str, ...] | None = None) -> LemmaResult:
+    """Decide "two reference paths in ``rel`` are at least ``d`` apart" with both engines.
+    ``limit``/``names``: only the first pairs / the pairs of these shapes (a small instance)."""
+    shapes = all_shapes(g)
+    if names is not None:
+        shapes = tuple(s for s in shapes if s.name in names)
+    pairs = same_phase_pairs(shapes, rel)[:limit]
+    res = LemmaResult(rel.name, d, len(pairs))
+    rho = g.spacing / 2 + 1e-3
+    far = Fraction(d) + 2 * Fraction(rho)
+    # cells two or more apart: centroids at least S·√3 apart, each point within rho of its own
+    far_ok = far * far <= 3 * Fraction(g.spacing) ** 2
+    for name, eng, budget in (("arb", lemma_arb, None), ("z3", lemma_z3, z3_budget_s)):
+        t0 = time.perf_counter()
+        res.contained[name] = far_ok and all(eng.contained(s, g, rho) for s in shapes)
+        n = 0
+        for p in pairs:
+            if budget is not None and time.perf_counter() - t0 > budget:
+                break
+            a = eng.decide_pair(p, g, d, rel.offset)
+            if a.verdict == "COUNTEREXAMPLE" and res.counterexample is None:
+                res.counterexample = (p.a.name, p.b.name, float(a.s or 0.0),
+                                      float(a.found or 0.0))
+            if a.verdict == "PROVED":
+                n += 1
+        res.decided[name] = n
+        res.seconds[name] = time.perf_counter() - t0
+    return res
+
+
+@dataclass
+class SeparationResult:
+    """The composed answer for one set."""
+
+    set_name: str
+    verdict: Verdict
+    d_ref: float
+    lemmas: list[LemmaResult]
+    tube: TubeResult
+    facts: tuple[str, ...]
+    unknown: list[str]
+
+
+def relations_of(set_name: str) -> tuple[list[Relation], list[str]]:
+    """The relations a set needs, and the ones no encoding decides yet."""
+    if set_name in ("strategic_u", "collab_u"):
+        return [Relation("same-phase")], []
+    if set_name == "collab_rec":
+        return [Relation("same-phase")], ["intruder against regulars: the offset relation "
+                                          "(centroid times not aligned) has no encoding yet"]
+    raise ValueError(f"no separation relation for set {set_name!r}")
+
+
+def prove_separation(set_name: str, g: Geometry, d_ref: float, z3_budget_s: float = 60.0,
+                     limit: int | None = None) -> SeparationResult:
+    """The composed proof for a set: lemma per relation, tube, and what is left UNKNOWN."""
+    rels, missing = relations_of(set_name)
+    lemmas = [prove_lemma(g, d_ref, r, z3_budget_s, limit) for r in rels]
+    tube = prove_tube()
+    unknown = list(missing)
+    for lem in lemmas:
+        if lem.verdict is Verdict.UNKNOWN:
+            short = [f"{k} {v}/{lem.pairs}" for k, v in lem.decided.items() if v < lem.pairs]
+            unknown.append(f"lemma ({lem.relation}): pairs decided " + ", ".join(short))
+    if tube.verdict is not Verdict.PROVED:
+        unknown.append(f"tube: {tube.reason}")
+    parts = [lem.verdict for lem in lemmas] + [tube.verdict]
+    parts += [Verdict.UNKNOWN] if missing else []
+    return SeparationResult(set_name, Verdict.combine(parts), d_ref, lemmas, tube,
+                            FACTS[set_name], unknown)
