@@ -21,6 +21,7 @@ from aamverify.cli import (
     fuzz,
     replay,
     scenarios,
+    separation,
     simulate_cells,
     simulate_daa,
     strategic,
@@ -45,7 +46,7 @@ GROUPS = {
     "daa": "DAIDALUS-compatible DAA computations on encounter files",
 }
 MODULES = (scenarios, strategic, collaborative, daa, simulate_daa, simulate_cells, campaign,
-           fuzz, export, study)
+           fuzz, export, study, separation)
 
 
 def build_parser() -> argparse.ArgumentParser:
