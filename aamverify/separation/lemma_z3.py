@@ -38,8 +38,8 @@ class PairAnswer:
     found: float | None = None
 
 
-def _q(x: object) -> z3.RatNumRef:
-    f = Fraction(str(x)) if isinstance(x, mpmath.mpf) else Fraction(x)  # type: ignore[arg-type]
+def _q(x: float | Fraction) -> z3.RatNumRef:
+    f = Fraction(x)
     return z3.RealVal(f"{f.numerator}/{f.denominator}")
 
 
@@ -51,14 +51,18 @@ def _arc_point(p: Piece, radius: float, s: mpmath.mpf) -> tuple[mpmath.mpf, mpma
             mpmath.mpf(p.y0) + r * (mpmath.sin(psi1) - mpmath.sin(psi0)))
 
 
+def _mp(f: Fraction) -> mpmath.mpf:
+    return mpmath.mpf(f.numerator) / f.denominator
+
+
 def exact_point(p: Piece, g: Geometry, s: float) -> tuple[mpmath.mpf, mpmath.mpf]:
     """A piece's position at ``s`` (mpmath, 50 digits)."""
     if p.kind == "line":
         (xr, xs), (yr, ys) = DIRS[p.dir]
         m = mpmath.mpf(s)
         r3 = mpmath.sqrt(3)
-        ux = mpmath.mpf(xr) + mpmath.mpf(xs) * r3
-        uy = mpmath.mpf(yr) + mpmath.mpf(ys) * r3
+        ux = _mp(xr) + _mp(xs) * r3
+        uy = _mp(yr) + _mp(ys) * r3
         return ux * m, uy * m
     return _arc_point(p, g.radius, mpmath.mpf(s))
 
@@ -100,7 +104,7 @@ def _position(p: Piece, g: Geometry, a: float, b: float, s: z3.ArithRef, r3: z3.
 
 
 def _cases(pair: Pair, g: Geometry, offset: float, d: float, h: float,
-           vars_: tuple) -> list[z3.BoolRef]:
+           vars_: tuple) -> list[tuple[z3.BoolRef, float, float]]:
     """One conjunction per phase slab (A's and B's pieces, or sub-arcs, fixed)."""
     s, r3, xa, ya, xb, yb = vars_
     cases = []
@@ -118,11 +122,11 @@ def _cases(pair: Pair, g: Geometry, offset: float, d: float, h: float,
                     if pa.kind == "arc" and pb.kind == "arc" and _discs_apart(
                             pa, pb, g, (a0, a1), (b0, b1), d):
                         continue
-                    cases.append(z3.And(  # the slab rounded outward to 1/1024 m
+                    cases.append((z3.And(  # the slab rounded outward to 1/1024 m
                         s >= _q(Fraction(math.floor(lo2 * 1024), 1024)),
                         s <= _q(Fraction(math.ceil(hi2 * 1024), 1024)),
                         _position(pa, g, a0, a1, s, r3, xa, ya),
-                        _position(pb, g, b0, b1, s + _q(offset), r3, xb, yb)))
+                        _position(pb, g, b0, b1, s + _q(offset), r3, xb, yb)), lo2, hi2))
     return cases
 
 
@@ -139,7 +143,7 @@ def decide_pair(pair: Pair, g: Geometry, d: float, offset: float = 0.0, h: float
                (xa - xb) ** 2 + (ya - yb - _q(g.spacing)) ** 2 < _q(d) ** 2)
     todo = [(c, h) for c in _cases(pair, g, offset, d, h, vars_)]
     while todo:
-        case, hc = todo.pop()
+        (case, lo, hi), hc = todo.pop()
         solver.push()
         solver.add(case)
         res = solver.check()
@@ -157,17 +161,9 @@ def decide_pair(pair: Pair, g: Geometry, d: float, offset: float = 0.0, h: float
             return PairAnswer("COUNTEREXAMPLE", sf, dist)
         if hc / 2 < h_min:
             return PairAnswer("UNKNOWN", sf, dist)
-        lo, hi = _bounds(case)
         sub = Pair(pair.a, pair.b, lo, hi)
         todo += [(c, hc / 2) for c in _cases(sub, g, offset, d, hc / 2, vars_)]
     return PairAnswer("PROVED")
-
-
-def _bounds(case: z3.BoolRef) -> tuple[float, float]:
-    """The phase slab ``[lo, hi]`` of a case (its first two conjuncts)."""
-    lo = float(case.arg(0).arg(1).as_fraction())
-    hi = float(case.arg(1).arg(1).as_fraction())
-    return lo, hi
 
 
 def exact_distance(pair: Pair, g: Geometry, s: float, offset: float = 0.0) -> float:

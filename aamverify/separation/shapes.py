@@ -80,8 +80,9 @@ class Shape:
 
     @property
     def name(self) -> str:
-        f = {None: "-"}
-        return f"{f.get(self.din, self.din)}>{f.get(self.dout, self.dout)}"
+        def f(d: int | None) -> str:
+            return "-" if d is None else str(d)
+        return f"{f(self.din)}>{f(self.dout)}"
 
 
 def _arc_end(x: float, y: float, psi: float, turn: int, radius: float,

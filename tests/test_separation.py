@@ -1,0 +1,127 @@
+"""The separation lemma: shapes against the simulator's reference, both engines on a small
+instance (the two shapes that attain S/2), and the seeded bugs each engine must find."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from aamverify.airspace import HexLattice
+from aamverify.separation import lemma_arb, lemma_z3
+from aamverify.separation.prove import prove_lemma
+from aamverify.separation.relations import Relation, same_phase_pairs
+from aamverify.separation.shapes import all_shapes, geometry_of, point
+from aamverify.sim import FlightParams, arc_end
+from aamverify.sim_cells import CellSchedule, reference_segments
+
+V, W = 44.4, math.radians(6.5)
+G = geometry_of(4000.0, V, W, 1.0)
+
+
+def _pairs(names: tuple[str, ...], rel: Relation, g=G):
+    shapes = tuple(s for s in all_shapes(g) if s.name in names)
+    return same_phase_pairs(shapes, rel)
+
+
+def test_shapes_are_the_simulators_reference() -> None:
+    """A walk with every turn (0, ±60, ±120, 180 degrees) flown by reference_segments: at each
+    centroid time ± s/v the shape's point (shifted to the cell) is the reference's."""
+    lat = HexLattice(2)
+    cells = (7, 8, 2, 0, 3, 11, 3, 4, 5, 6, 1, 7)  # neighbours; includes a reversal at 11
+    assert all(lat.distance(a, b) == 1 for a, b in zip(cells, cells[1:], strict=False))
+    fp = FlightParams(speed_mps=V, turn_rate_rad_s=W, decision_period_s=1.0, timeout_s=2000.0,
+                      capture_radius_m=V)
+    t_cell = 4000.0 / V
+    sched = CellSchedule(cells, tuple(k * t_cell for k in range(len(cells))))
+    seg = reference_segments(lat.centroids, sched, fp)
+    c = lat.centroids
+    shapes = {s.name: s for s in all_shapes(G)}
+
+    def ref(t: float) -> tuple[float, float]:
+        j = int(np.searchsorted(seg[:, 0], t, side="right")) - 1
+        x, y, _ = arc_end(seg[j, 1], seg[j, 2], seg[j, 3], int(seg[j, 4]), V, W, t - seg[j, 0])
+        return x, y
+
+    def direction(a: int, b: int) -> int:
+        d = c[b] - c[a]
+        return round(math.degrees(math.atan2(d[0], d[1])) / 60.0) % 6
+
+    worst = 0.0
+    for k in range(1, len(cells) - 1):
+        sh = shapes[f"{direction(cells[k - 1], cells[k])}>{direction(cells[k], cells[k + 1])}"]
+        for s in np.linspace(-1999.0, 1999.0, 97):
+            px, py = point(sh, float(s), G)
+            rx, ry = ref(k * t_cell + s / V)
+            worst = max(worst, math.hypot(px + c[cells[k], 0] - rx, py + c[cells[k], 1] - ry))
+    assert worst < 1e-6
+
+
+@pytest.mark.parametrize("eng", [lemma_arb, lemma_z3])
+def test_small_instance_attains_half_spacing(eng) -> None:
+    """Straight on North (0>0) and a cell North of it turning to 240° (0>4): at the border
+    instant A is at its cell's North edge midpoint and B at its own, adjacent, edge midpoint,
+    S/2 = 2,000 m apart (hexagon geometry). So 1,999.9 holds and 2,000.1 fails, for both."""
+    pairs = _pairs(("0>0", "0>4"), Relation("same-phase"))
+    assert pairs
+    assert all(eng.decide_pair(p, G, 1999.9).verdict == "PROVED" for p in pairs)
+    bad = [eng.decide_pair(p, G, 2000.1) for p in pairs]
+    assert any(b.verdict == "COUNTEREXAMPLE" for b in bad)
+    hit = next(b for b in bad if b.verdict == "COUNTEREXAMPLE")
+    assert hit.found is not None and 2000.0 - 1e-3 < hit.found < 2000.1
+
+
+def test_prover_small_instance_needs_both_engines() -> None:
+    r = prove_lemma(G, 1999.9, Relation("same-phase"), names=("0>0", "0>4"))
+    assert r.verdict.value == "PROVED" and set(r.decided) == {"arb", "z3"}
+    r = prove_lemma(G, 1999.9, Relation("same-phase"), z3_budget_s=0.0, names=("0>0", "0>4"))
+    assert r.verdict.value == "UNKNOWN"  # Z3 decided nothing: one engine is not enough
+
+
+@pytest.mark.parametrize("eng", [lemma_arb, lemma_z3])
+def test_seeded_edge_rule_off_is_found(eng) -> None:
+    """Without the no-swap rule two aircraft cross one edge in opposite directions at once:
+    both at its midpoint, distance 0."""
+    pairs = [p for p in _pairs(("0>0", "3>3"), Relation("no-rules", 0.0, rules=False))
+             if p.a.name == "0>0" and p.b.name == "3>3"]
+    assert [eng.decide_pair(p, G, 1.0).verdict for p in pairs] == ["COUNTEREXAMPLE"]
+    assert [eng.decide_pair(p, G, 1.0).verdict
+            for p in _pairs(("0>0", "3>3"), Relation("same-phase"))
+            if p.a.name == "0>0" and p.b.name == "3>3"] == []  # the rule excludes the swap
+
+
+@pytest.mark.parametrize("eng", [lemma_arb, lemma_z3])
+def test_seeded_half_slot_shift_is_found(eng) -> None:
+    """B half a cell time early: A on its corner at its centroid time while B is at the edge
+    midpoint (the arb sweep found 1,844.7 m for 2>5 against 0>3)."""
+    pairs = [p for p in _pairs(("2>5", "0>3"), Relation("half", 2000.0))
+             if p.a.name == "2>5" and p.b.name == "0>3"]
+    assert pairs
+    assert any(eng.decide_pair(p, G, 1999.9, 2000.0).verdict == "COUNTEREXAMPLE"
+               for p in pairs)
+
+
+@pytest.mark.parametrize("eng", [lemma_arb, lemma_z3])
+def test_seeded_wider_corner_is_found(eng) -> None:
+    """A guidance law with a 1.3 times wider turn radius: the reversal's light bulb reaches
+    out toward the neighbour's (2>5 against 0>3)."""
+    g = geometry_of(4000.0, V, W / 1.3, 1.0)
+    pairs = [p for p in _pairs(("2>5", "0>3"), Relation("same-phase"), g)
+             if p.a.name == "2>5" and p.b.name == "0>3"]
+    if eng is lemma_arb:
+        assert any(eng.decide_pair(p, g, 1999.9).verdict == "COUNTEREXAMPLE" for p in pairs)
+    else:  # Z3's nlsat does not settle the near case in seconds: it must at least not prove it
+        assert all(eng.decide_pair(p, g, 1999.9, timeout_ms=2000).verdict != "PROVED"
+                   for p in pairs)
+
+
+@pytest.mark.parametrize("eng", [lemma_arb, lemma_z3])
+def test_seeded_spacing_leaves_the_cell(eng) -> None:
+    """Cells 2,400 m apart with the paper's turn radius: the reversal's corner (a = 1,433 m)
+    leaves the 1,200 m inscribed disc, so the far-cells argument must fail."""
+    g = geometry_of(2400.0, V, W, 1.0)
+    rev = next(s for s in all_shapes(g) if s.name == "0>3")
+    straight = next(s for s in all_shapes(g) if s.name == "0>0")
+    assert eng.contained(straight, g, 1200.001)
+    assert not eng.contained(rev, g, 1200.001)
