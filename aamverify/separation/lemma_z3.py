@@ -1,14 +1,16 @@
 """The geometric lemma decided by Z3 over the reals (nonlinear real arithmetic).
 
-Encoding: the phase ``s`` is a real; √3 is a real ``r3`` with ``r3² = 3, r3 > 0``, so every
-straight piece ``p = u·s`` is exact. An arc piece is cut into sub-arcs of path length at most
-``h``; each sub-arc lies in the disc of radius ``h/2`` about its middle point (a chord is no
-longer than its arc), whose centre is computed with mpmath at 50 digits and taken as a rational,
-the radius enlarged by 10⁻⁹ m. The case "A and B closer than D" is the disjunction, over the
-phase slabs where A's and B's pieces are fixed, of those constraints with
-``|p_A − p_B|² < D²``: UNSAT proves the pair at least D apart. A SAT answer is checked at its
-phase on the exact pieces (mpmath); if the pieces themselves are closer than D it is a
-counterexample, else the discs were too coarse and ``h`` is halved (down to ``h_min``).
+Encoding: the phase ``s`` is a real and positions are in scaled coordinates
+``(X, Y) = (x/√3, y)`` (the distance² is ``3ΔX² + ΔY²``), so every straight piece ``p = u·s``
+is exact with rational coefficients (no algebraic number for nlsat). An arc piece is cut into
+sub-arcs of path length at most ``h``; each sub-arc lies in the disc of radius ``h/2`` about its
+middle point (a chord is no longer than its arc), the centre computed with mpmath at 50 digits
+and rounded to the millimetre, the radius enlarged to cover the rounding. Per phase slab (A's and
+B's pieces or sub-arcs fixed) the formula "some point of each is closer than D" is
+``3ΔX(s)² + ΔY(s)² < (D + ρ_A + ρ_B)²`` with ``s`` in the slab: UNSAT on every slab proves the
+pair at least D apart. A SAT answer is checked at its phase on the exact pieces (mpmath); if
+the pieces themselves are closer than D it is a counterexample, else the discs were too coarse
+and the slab is cut finer (``h`` halved, down to ``h_min``; then UNKNOWN).
 """
 
 from __future__ import annotations
@@ -76,37 +78,35 @@ def _cuts(p: Piece, lo: float, hi: float, h: float) -> list[tuple[float, float]]
 
 
 def _disc(p: Piece, g: Geometry, a: float, b: float) -> tuple[Fraction, Fraction, Fraction]:
-    """The disc holding a sub-arc: its centre rounded to the millimetre, the radius enlarged
-    by the rounding (at most √2/2 mm) and 1 mm more, rounded up to the millimetre."""
+    """The disc holding a sub-arc, in the scaled coordinates ``(X, Y) = (x/√3, y)``: its
+    centre ``(x_c/√3, y_c)`` rounded to the millimetre (an error of at most
+    √(3·0.5² + 0.5²) = 1 mm in the plane), the radius enlarged by 2 mm and rounded up to the
+    millimetre."""
     cx, cy = _arc_point(p, g.radius, (mpmath.mpf(a) + mpmath.mpf(b)) / 2)
-    qx, qy = (Fraction(int(mpmath.nint(c * 1000)), 1000) for c in (cx, cy))
+    qx, qy = (Fraction(int(mpmath.nint(c * 1000)), 1000) for c in (cx / mpmath.sqrt(3), cy))
     rho = Fraction(math.ceil((Fraction(b) - Fraction(a)) / 2 * 1000) + 2, 1000)
     return qx, qy, rho
 
 
-def _discs_apart(pa: Piece, pb: Piece, g: Geometry, sa: tuple[float, float],
-                 sb: tuple[float, float], d: float) -> bool:
-    """Two discs at least ``d`` apart, decided in exact rational arithmetic (no solver: nlsat
-    takes 0.15 s for what one comparison decides): ``|c_A − c_B| ≥ d + ρ_A + ρ_B``."""
-    ax, ay, ra = _disc(pa, g, *sa)
-    bx, by, rb = _disc(pb, g, *sb)
-    gap = Fraction(d) + ra + rb
-    return (ax - bx) ** 2 + (ay - by - Fraction(g.spacing)) ** 2 >= gap * gap
-
-
-def _position(p: Piece, g: Geometry, a: float, b: float, s: z3.ArithRef, r3: z3.ArithRef,
-              x: z3.ArithRef, y: z3.ArithRef) -> z3.BoolRef:
+def _position(p: Piece, g: Geometry, a: float, b: float, s: z3.ArithRef
+              ) -> tuple[z3.ArithRef, z3.ArithRef, Fraction]:
+    """The scaled position of a piece on ``[a, b]`` at phase ``s`` as ``(X, Y, ρ)``: on a line
+    the exact point (``X = (u_x/√3)·s``, rational since ``u_x`` is 0 or ±√3/2) and ρ = 0; on
+    an arc the centre of the disc holding the sub-arc and its radius ρ."""
     if p.kind == "line":
         (xr, xs), (yr, ys) = DIRS[p.dir]
-        return z3.And(x == (_q(xr) + _q(xs) * r3) * s, y == (_q(yr) + _q(ys) * r3) * s)
+        assert xr == 0 and ys == 0
+        return _q(xs) * s, _q(yr) * s, Fraction(0)
     qx, qy, rho = _disc(p, g, a, b)
-    return (x - _q(qx)) ** 2 + (y - _q(qy)) ** 2 <= _q(rho) ** 2
+    return _q(qx), _q(qy), rho
 
 
 def _cases(pair: Pair, g: Geometry, offset: float, d: float, h: float,
-           vars_: tuple) -> list[tuple[z3.BoolRef, float, float]]:
-    """One conjunction per phase slab (A's and B's pieces, or sub-arcs, fixed)."""
-    s, r3, xa, ya, xb, yb = vars_
+           s: z3.ArithRef) -> list[tuple[z3.BoolRef, float, float]]:
+    """One formula per phase slab (A's and B's pieces, or sub-arcs, fixed): some point of A's
+    piece (or disc) and some point of B's are closer than ``d`` at one phase. Two discs of radii
+    ρ_A, ρ_B about points c_A, c_B hold points closer than d iff ``|c_A − c_B| < d + ρ_A + ρ_B``
+    (so no variable but ``s`` is needed: a univariate polynomial, or a ground formula)."""
     cases = []
     for pa in pair.a.pieces:
         for pb in pair.b.pieces:
@@ -119,14 +119,14 @@ def _cases(pair: Pair, g: Geometry, offset: float, d: float, h: float,
                     lo2, hi2 = max(a0, b0 - offset), min(a1, b1 - offset)
                     if lo2 > hi2:
                         continue
-                    if pa.kind == "arc" and pb.kind == "arc" and _discs_apart(
-                            pa, pb, g, (a0, a1), (b0, b1), d):
-                        continue
+                    x1, y1, r1 = _position(pa, g, a0, a1, s)
+                    x2, y2, r2 = _position(pb, g, b0, b1, s + _q(offset))
+                    reach = _q(Fraction(d) + r1 + r2)
                     cases.append((z3.And(  # the slab rounded outward to 1/1024 m
                         s >= _q(Fraction(math.floor(lo2 * 1024), 1024)),
                         s <= _q(Fraction(math.ceil(hi2 * 1024), 1024)),
-                        _position(pa, g, a0, a1, s, r3, xa, ya),
-                        _position(pb, g, b0, b1, s + _q(offset), r3, xb, yb)), lo2, hi2))
+                        3 * (x1 - x2) ** 2 + (y1 - y2 - _q(g.spacing)) ** 2 < reach * reach),
+                        lo2, hi2))
     return cases
 
 
@@ -134,14 +134,10 @@ def decide_pair(pair: Pair, g: Geometry, d: float, offset: float = 0.0, h: float
                 h_min: float = 6.25, timeout_ms: int = 20000) -> PairAnswer:
     """Whether A (cell at the origin) and B (the cell North of it, phase ``s + offset``) are at
     least ``d`` apart at every phase of ``pair``."""
-    names = ("s", "r3", "xa", "ya", "xb", "yb")
-    vars_ = tuple(z3.Real(n) for n in names)
-    s, r3, xa, ya, xb, yb = vars_
+    s = z3.Real("s")
     solver = z3.SolverFor("QF_NRA")
     solver.set("timeout", timeout_ms)
-    solver.add(r3 * r3 == 3, r3 > 0,
-               (xa - xb) ** 2 + (ya - yb - _q(g.spacing)) ** 2 < _q(d) ** 2)
-    todo = [(c, h) for c in _cases(pair, g, offset, d, h, vars_)]
+    todo = [(c, h) for c in _cases(pair, g, offset, d, h, s)]
     while todo:
         (case, lo, hi), hc = todo.pop()
         solver.push()
@@ -162,7 +158,7 @@ def decide_pair(pair: Pair, g: Geometry, d: float, offset: float = 0.0, h: float
         if hc / 2 < h_min:
             return PairAnswer("UNKNOWN", sf, dist)
         sub = Pair(pair.a, pair.b, lo, hi)
-        todo += [(c, hc / 2) for c in _cases(sub, g, offset, d, hc / 2, vars_)]
+        todo += [(c, hc / 2) for c in _cases(sub, g, offset, d, hc / 2, s)]
     return PairAnswer("PROVED")
 
 
@@ -179,20 +175,17 @@ def exact_distance(pair: Pair, g: Geometry, s: float, offset: float = 0.0) -> fl
 
 
 def contained(shape: Shape, g: Geometry, rho: float, h: float = 100.0) -> bool:
-    """Whether every point of ``shape`` is within ``rho`` of its centroid: a line piece by Z3
-    (``|u·s| > ρ`` UNSAT on its slab), a sub-arc by its disc (``|c| + ρ_c ≤ ρ``, exact
-    rationals)."""
-    s, r3, x, y = (z3.Real(n) for n in ("s", "r3", "x", "y"))
+    """Whether every point of ``shape`` is within ``rho`` of its centroid: per slab (a line, or
+    a sub-arc's disc) ``|p(s)| + ρ_p > ρ`` must be UNSAT."""
+    s = z3.Real("s")
     for p in shape.pieces:
         for a, b in _cuts(p, shape.lo, shape.hi, h):
-            if p.kind == "arc":
-                cx, cy, rc = _disc(p, g, a, b)
-                if not (rc <= Fraction(rho) and cx * cx + cy * cy <= (Fraction(rho) - rc) ** 2):
-                    return False
-                continue
+            px, py, rc = _position(p, g, a, b, s)
+            if rc > Fraction(rho):
+                return False
             solver = z3.SolverFor("QF_NRA")
-            solver.add(r3 * r3 == 3, r3 > 0, s >= _q(a), s <= _q(b),
-                       _position(p, g, a, b, s, r3, x, y), x * x + y * y > _q(rho) ** 2)
+            solver.add(s >= _q(a), s <= _q(b),
+                       3 * px * px + py * py > _q(Fraction(rho) - rc) ** 2)
             if solver.check() != z3.unsat:
                 return False
     return True
