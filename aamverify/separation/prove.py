@@ -130,3 +130,21 @@ def prove_separation(set_name: str, g: Geometry, d_ref: float, z3_budget_s: floa
     parts += [Verdict.UNKNOWN] if missing else []
     return SeparationResult(set_name, Verdict.combine(parts), d_ref, lemmas, tube,
                             FACTS[set_name], unknown)
+
+
+def committed_hmd(root: str, set_name: str) -> tuple[int, float]:
+    """Rows and least HMD (m) of a set's committed study rows
+    (``reports/study/<set>/chunks/*.parquet``): the figures a proved D must not exceed."""
+    import glob
+
+    import pyarrow.parquet as pq
+
+    files = sorted(glob.glob(f"{root}/reports/study/{set_name}/chunks/*.parquet"))
+    if not files:
+        raise FileNotFoundError(f"no committed rows for {set_name}")
+    n, least = 0, float("inf")
+    for f in files:
+        col = pq.read_table(f, columns=["hmd_m"])["hmd_m"].to_numpy()
+        n += len(col)
+        least = min(least, float(col.min()))
+    return n, least
