@@ -16,6 +16,7 @@ import argparse
 import time
 from pathlib import Path
 
+from aamverify.collaborative.protocol import load_protocol
 from aamverify.model import load_model
 from aamverify.separation.prove import committed_hmd, prove_separation
 from aamverify.separation.shapes import geometry_of
@@ -29,14 +30,16 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--sets", nargs="+", default=["strategic_u", "collab_u", "collab_rec"])
     ap.add_argument("--d-ref", type=float, default=1999.9)
-    ap.add_argument("--z3-budget", type=float, default=600.0)
+    ap.add_argument("--z3-budget", type=float, default=60.0)
     args = ap.parse_args()
     m = load_model(None)
     g = geometry_of(m.airspace.cell_spacing_m, m.aircraft.ground_speed_mps,
                     m.aircraft.turn_rate_rad_s, m.simulation.decision_period_s)
     for name in args.sets:
         w0, c0 = time.perf_counter(), time.process_time()
-        r = prove_separation(name, g, args.d_ref, args.z3_budget)
+        intruder = (m.cell_time_s, m.aircraft.ground_speed_mps, m.intruder.appear_time_s,
+                    m.intruder.retry_wait_s, load_protocol(None).rules.horizon_cells)
+        r = prove_separation(name, g, args.d_ref, args.z3_budget, intruder=intruder)
         wall, cpu = time.perf_counter() - w0, time.process_time() - c0
         n, least = committed_hmd(str(ROOT), name)
         print(f"{name}: {r.verdict.value}; time {wall:.1f} s wall, {cpu:.1f} s CPU "

@@ -72,6 +72,26 @@ def test_small_instance_attains_half_spacing(eng) -> None:
     assert hit.found is not None and 2000.0 - 1e-3 < hit.found < 2000.1
 
 
+def test_offset_rules_at_zero_are_the_same_phase_rules() -> None:
+    """The window rule at δ = 0 is the slot rule: the same 2,019 pairs."""
+    shapes = all_shapes(G)
+    a = same_phase_pairs(shapes, Relation("same-phase"))
+    b = same_phase_pairs(shapes, Relation("z", 0.0, ruled_at=0.0))
+    assert len(a) == len(b) == 2019
+
+
+def test_following_with_an_offset_needs_the_later_entry() -> None:
+    """B (North) moves South into A's cell while A leaves it to the North-East. B may enter
+    only once A has left: with B's phase δ after A's (B's centroid time δ/v earlier), the
+    windows of A's cell (A's slot 0, B's slot 1) must not overlap, so δ <= 0."""
+    from aamverify.separation.relations import allowed
+
+    shapes = {s.name: s for s in all_shapes(G)}
+    a, b = shapes["0>1"], shapes["3>3"]
+    assert allowed(a, b, Relation("x", -100.0))
+    assert not allowed(a, b, Relation("x", 100.0))
+
+
 def test_prover_small_instance_needs_both_engines() -> None:
     r = prove_lemma(G, 1999.9, Relation("same-phase"), names=("0>0", "0>4"))
     assert r.verdict.value == "PROVED" and set(r.decided) == {"arb", "z3"}
@@ -93,9 +113,10 @@ def test_seeded_edge_rule_off_is_found(eng) -> None:
 
 @pytest.mark.parametrize("eng", [lemma_arb, lemma_z3])
 def test_seeded_half_slot_shift_is_found(eng) -> None:
-    """B half a cell time early: A on its corner at its centroid time while B is at the edge
-    midpoint (the arb sweep found 1,844.7 m for 2>5 against 0>3)."""
-    pairs = [p for p in _pairs(("2>5", "0>3"), Relation("half", 2000.0))
+    """Schedules exclusive slot by slot, B flown half a cell time early: A on its corner at
+    its centroid time while B is at the edge midpoint (a float sweep found 1,844.7 m for 2>5
+    against 0>3)."""
+    pairs = [p for p in _pairs(("2>5", "0>3"), Relation("half", 2000.0, ruled_at=0.0))
              if p.a.name == "2>5" and p.b.name == "0>3"]
     assert pairs
     assert any(eng.decide_pair(p, G, 1999.9, 2000.0).verdict == "COUNTEREXAMPLE"

@@ -30,6 +30,13 @@ def register(groups: dict) -> None:
     p.set_defaults(func=_prove)
 
 
+def _horizon() -> int:
+    """H of the Collaborative protocol files (R9; 12 cells in both)."""
+    from aamverify.collaborative.protocol import load_protocol
+
+    return int(load_protocol(None).rules.horizon_cells)
+
+
 def _prove(args: argparse.Namespace) -> int:
     from aamverify.separation.prove import prove_separation
     from aamverify.separation.shapes import geometry_of
@@ -39,7 +46,9 @@ def _prove(args: argparse.Namespace) -> int:
     m = load_model_arg(args)
     g = geometry_of(m.airspace.cell_spacing_m, m.aircraft.ground_speed_mps,
                     m.aircraft.turn_rate_rad_s, m.simulation.decision_period_s)
-    r = prove_separation(args.set, g, args.d_ref, args.z3_budget, args.limit)
+    intruder = (m.cell_time_s, m.aircraft.ground_speed_mps, m.intruder.appear_time_s,
+                m.intruder.retry_wait_s, _horizon())
+    r = prove_separation(args.set, g, args.d_ref, args.z3_budget, args.limit, intruder)
     print(f"separation {r.set_name}: {r.verdict.value}")
     for lem in r.lemmas:
         cov = ", ".join(f"{k} {v}/{lem.pairs} ({lem.seconds[k]:.1f} s)"

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 
 from aamverify.separation import lemma_arb, lemma_z3
-from aamverify.separation.relations import Relation, same_phase_pairs
+from aamverify.separation.relations import Relation, intruder_offsets, same_phase_pairs
 from aamverify.separation.shapes import Geometry, all_shapes
 from aamverify.separation.tube import TubeResult, prove_tube
 from aamverify.verdict import Verdict
@@ -33,7 +33,9 @@ FACTS: dict[str, tuple[str, ...]] = {
         "every centroid time is a multiple of T (same phase)",),
     "collab_rec": (
         "regulars: as collab_u (W-res, W-edge), same phase; intruder: its centroid times are "
-        "30 s + 40 s·k + n·T, not aligned with the regulars' (an offset relation)",),
+        "30 s + 40 s·k + n·T (cell_guidance), not aligned with the regulars': W-res at the "
+        "played ticks, carried to the real attempt times by collaborative/timing.py's case "
+        "analysis (the offset relation, one lemma per offset)",),
 }
 
 
@@ -59,15 +61,20 @@ class LemmaResult:
         return Verdict.PROVED if ok else Verdict.UNKNOWN
 
 
-def prove_lemma(g: Geometry, d: float, rel: Relation, z3_budget_s: float = 60.0,
-                limit: int | None = None, names: tuple[str, ...] | None = None) -> LemmaResult:
-    """Decide "two reference paths in ``rel`` are at least ``d`` apart" with both engines.
-    ``limit``/``names``: only the first pairs / the pairs of these shapes (a small instance)."""
+def prove_lemma(g: Geometry, d: float, rel: Relation | list[Relation],
+                z3_budget_s: float = 60.0, limit: int | None = None,
+                names: tuple[str, ...] | None = None, label: str | None = None) -> LemmaResult:
+    """Decide "two reference paths in ``rel`` are at least ``d`` apart" with both engines;
+    a list of relations (one per offset) is one lemma. ``limit``/``names``: only the first
+    pairs / the pairs of these shapes (a small instance). Z3 stops at ``z3_budget_s``; the pairs
+    it did not reach stay undecided by it."""
+    rels = rel if isinstance(rel, list) else [rel]
     shapes = all_shapes(g)
     if names is not None:
         shapes = tuple(s for s in shapes if s.name in names)
-    pairs = same_phase_pairs(shapes, rel)[:limit]
-    res = LemmaResult(rel.name, d, len(pairs))
+    cases = [(p, r.offset) for r in rels for p in same_phase_pairs(shapes, r, g.spacing)]
+    cases = cases[:limit]
+    res = LemmaResult(label or rels[0].name, d, len(cases))
     rho = g.spacing / 2 + 1e-3
     far = Fraction(d) + 2 * Fraction(rho)
     # cells two or more apart: centroids at least S·√3 apart, each point within rho of its own
@@ -76,10 +83,10 @@ def prove_lemma(g: Geometry, d: float, rel: Relation, z3_budget_s: float = 60.0,
         t0 = time.perf_counter()
         res.contained[name] = far_ok and all(eng.contained(s, g, rho) for s in shapes)
         n = 0
-        for p in pairs:
+        for p, offset in cases:
             if budget is not None and time.perf_counter() - t0 > budget:
                 break
-            a = eng.decide_pair(p, g, d, rel.offset)
+            a = eng.decide_pair(p, g, d, offset)
             if a.verdict == "COUNTEREXAMPLE" and res.counterexample is None:
                 res.counterexample = (p.a.name, p.b.name, float(a.s or 0.0),
                                       float(a.found or 0.0))
@@ -103,23 +110,30 @@ class SeparationResult:
     unknown: list[str]
 
 
-def relations_of(set_name: str) -> tuple[list[Relation], list[str]]:
-    """The relations a set needs, and the ones no encoding decides yet."""
+def relations_of(set_name: str, intruder: tuple[float, float, float, float, int] | None = None
+                 ) -> list[tuple[str, list[Relation]]]:
+    """The lemmas a set needs: (label, relations). ``intruder``: (T, v, appearance, wait, H)
+    of ``collab_rec``'s intruder."""
+    same = ("same-phase", [Relation("same-phase")])
     if set_name in ("strategic_u", "collab_u"):
-        return [Relation("same-phase")], []
+        return [same]
     if set_name == "collab_rec":
-        return [Relation("same-phase")], ["intruder against regulars: the offset relation "
-                                          "(centroid times not aligned) has no encoding yet"]
+        if intruder is None:
+            raise ValueError("collab_rec needs the intruder's timing")
+        offs = intruder_offsets(*intruder)
+        return [same, ("intruder-offsets", [Relation(f"offset {o:.1f} m", o) for o in offs])]
     raise ValueError(f"no separation relation for set {set_name!r}")
 
 
 def prove_separation(set_name: str, g: Geometry, d_ref: float, z3_budget_s: float = 60.0,
-                     limit: int | None = None) -> SeparationResult:
+                     limit: int | None = None,
+                     intruder: tuple[float, float, float, float, int] | None = None
+                     ) -> SeparationResult:
     """The composed proof for a set: lemma per relation, tube, and what is left UNKNOWN."""
-    rels, missing = relations_of(set_name)
-    lemmas = [prove_lemma(g, d_ref, r, z3_budget_s, limit) for r in rels]
+    lemmas = [prove_lemma(g, d_ref, rels, z3_budget_s, limit, label=label)
+              for label, rels in relations_of(set_name, intruder)]
     tube = prove_tube()
-    unknown = list(missing)
+    unknown = []
     for lem in lemmas:
         if lem.verdict is Verdict.UNKNOWN:
             short = [f"{k} {v}/{lem.pairs}" for k, v in lem.decided.items() if v < lem.pairs]
@@ -127,7 +141,6 @@ def prove_separation(set_name: str, g: Geometry, d_ref: float, z3_budget_s: floa
     if tube.verdict is not Verdict.PROVED:
         unknown.append(f"tube: {tube.reason}")
     parts = [lem.verdict for lem in lemmas] + [tube.verdict]
-    parts += [Verdict.UNKNOWN] if missing else []
     return SeparationResult(set_name, Verdict.combine(parts), d_ref, lemmas, tube,
                             FACTS[set_name], unknown)
 

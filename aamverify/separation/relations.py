@@ -17,12 +17,13 @@ rules. By the lattice's rotations a neighbour pair is, without loss, B's cell No
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from aamverify.airspace import DIRECTIONS
 from aamverify.separation.shapes import Shape
 
-__all__ = ["NEIGHBOUR", "Pair", "Relation", "same_phase_pairs"]
+__all__ = ["NEIGHBOUR", "Pair", "Relation", "intruder_offsets", "same_phase_pairs"]
 
 #: B's cell relative to A's (axial): one step North.
 NEIGHBOUR = DIRECTIONS[0]
@@ -30,13 +31,15 @@ NEIGHBOUR = DIRECTIONS[0]
 
 @dataclass(frozen=True)
 class Relation:
-    """A pair relation: ``offset`` is B's phase minus A's (m of path; 0: same phase) and
+    """A pair relation: ``offset`` is B's phase minus A's as flown (m of path; 0: same phase),
     ``rules`` whether the cell and edge rules of exclusive schedules are imposed (a mutant
-    drops them)."""
+    drops them), ``ruled_at`` the offset the schedules were exclusive at (``None``: the flown
+    one; a mutant flies a schedule exclusive at 0 with another offset)."""
 
     name: str
     offset: float = 0.0
     rules: bool = True
+    ruled_at: float | None = None
 
 
 def _add(a: tuple[int, int], b: tuple[int, int], k: int = 1) -> tuple[int, int]:
@@ -50,20 +53,48 @@ def slot_cells(shape: Shape, cell: tuple[int, int]) -> tuple[tuple[int, int] | N
     return prev, cell, nxt
 
 
-def allowed(a: Shape, b: Shape, rel: Relation) -> bool:
-    """Whether A (at the origin cell) and B (in the cell North of it), at aligned slots, can be
-    in these shapes at once under the cell and edge rules."""
+def allowed(a: Shape, b: Shape, rel: Relation, spacing: float = 4000.0) -> bool:
+    """Whether A (at the origin cell) and B (in the cell North of it, its phase ``rel.offset``
+    metres after A's) can be in these shapes at once under the cell and edge rules.
+
+    With B's phase ``δ`` after A's, A's slot-k window and B's slot-l window (each ``S`` long)
+    share an interior iff ``δ ∈ (2(l−k−1)·S/2, 2(l−k+1)·S/2)``: a shared cell there is
+    excluded. Opposite crossings of one edge happen at one instant only at ``δ = 0``."""
     if not rel.rules:
         return True
     ca = slot_cells(a, (0, 0))
     cb = slot_cells(b, NEIGHBOUR)
-    for k in range(3):  # same slot, same cell
-        if ca[k] is not None and ca[k] == cb[k]:
-            return False
+    h = spacing / 2
+    delta = rel.offset if rel.ruled_at is None else rel.ruled_at
+    for k in range(3):
+        for j in range(3):
+            if ca[k] is not None and ca[k] == cb[j]:
+                lo, hi = 2 * (j - k - 1) * h, 2 * (j - k + 1) * h
+                if lo < delta < hi:
+                    return False
+    if delta != 0.0:
+        return True
     # opposite crossings of one edge at one instant: leaving (slot 0 -> 1) or entering (-1 -> 0)
     if ca[2] == cb[1] and cb[2] == ca[1]:
         return False
     return not (ca[0] == cb[1] and cb[0] == ca[1])
+
+
+def intruder_offsets(cell_time_s: float, speed_mps: float, appear_s: float, wait_s: float,
+                     horizon_cells: int) -> tuple[float, ...]:
+    """B's phase after A's (m) for an intruder against a regular, every way round: the
+    intruder's centroid times are an attempt time ``appear + k·wait`` plus whole cell times
+    (cell_guidance), the regulars' whole cell times; its attempts stop within the horizon
+    (R9), so ``k·wait ≤ H·T``. Each phase φ gives ``±φ·v`` and ``±(φ − T)·v``."""
+    out: set[float] = set()
+    k = 0
+    while k * wait_s <= horizon_cells * cell_time_s:
+        phi = math.fmod(appear_s + k * wait_s, cell_time_s) * speed_mps
+        out |= {phi, -phi, phi - cell_time_s * speed_mps, cell_time_s * speed_mps - phi}
+        k += 1
+        if wait_s <= 0:
+            break
+    return tuple(sorted(out))
 
 
 @dataclass(frozen=True)
@@ -77,13 +108,14 @@ class Pair:
     hi: float
 
 
-def same_phase_pairs(shapes: tuple[Shape, ...], rel: Relation) -> list[Pair]:
+def same_phase_pairs(shapes: tuple[Shape, ...], rel: Relation,
+                     spacing: float = 4000.0) -> list[Pair]:
     """Every allowed neighbour pair of ``rel``: B's phase is A's plus ``rel.offset``."""
     out = []
     for a in shapes:
         for b in shapes:
             lo = max(a.lo, b.lo - rel.offset)
             hi = min(a.hi, b.hi - rel.offset)
-            if lo <= hi and allowed(a, b, rel):
+            if lo <= hi and allowed(a, b, rel, spacing):
                 out.append(Pair(a, b, lo, hi))
     return out
