@@ -146,3 +146,31 @@ def test_seeded_spacing_leaves_the_cell(eng) -> None:
     straight = next(s for s in all_shapes(g) if s.name == "0>0")
     assert eng.contained(straight, g, 1200.001)
     assert not eng.contained(rev, g, 1200.001)
+
+
+def test_cli_prints_the_parts_and_exits_unknown(capsys) -> None:
+    """The tube is not proved, so the set's answer is UNKNOWN (exit 3) whatever the lemma."""
+    from aamverify.cli import main
+
+    code = main(["prove", "separation", "--set", "strategic_u", "--limit", "4",
+                 "--z3-budget", "20"])
+    out = capsys.readouterr().out
+    assert code == 3
+    assert "lemma same-phase: D_ref >= 1999.9 m PROVED" in out  # 4 pairs, both engines
+    assert "tube: UNKNOWN" in out and "UNKNOWN: tube" in out
+    assert "UNKNOWN: small instance: only the first 4 pairs" in out
+
+
+def test_cli_rejects_a_non_positive_bound(capsys) -> None:
+    from aamverify.cli import main
+
+    assert main(["prove", "separation", "--set", "collab_u", "--d-ref", "0"]) == 2
+    assert "--d-ref" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_full_same_phase_lemma_both_engines() -> None:
+    """Every one of the 2,019 same-phase pairs, both engines, at 1,999.9 m (about a minute)."""
+    r = prove_lemma(G, 1999.9, Relation("same-phase"), z3_budget_s=1e9)
+    assert r.pairs == 2019 and r.verdict.value == "PROVED"
+    assert r.decided == {"arb": 2019, "z3": 2019}

@@ -141,6 +141,9 @@ def prove_separation(set_name: str, g: Geometry, d_ref: float, z3_budget_s: floa
     if tube.verdict is not Verdict.PROVED:
         unknown.append(f"tube: {tube.reason}")
     parts = [lem.verdict for lem in lemmas] + [tube.verdict]
+    if limit is not None:  # a small instance never answers for the set
+        unknown.append(f"small instance: only the first {limit} pairs of each lemma")
+        parts.append(Verdict.UNKNOWN)
     return SeparationResult(set_name, Verdict.combine(parts), d_ref, lemmas, tube,
                             FACTS[set_name], unknown)
 
