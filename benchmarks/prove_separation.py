@@ -30,7 +30,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--sets", nargs="+", default=["strategic_u", "collab_u", "collab_rec"])
     ap.add_argument("--d-ref", type=float, default=1999.9)
-    ap.add_argument("--z3-budget", type=float, default=60.0)
+    ap.add_argument("--z3-budget", type=float, default=120.0)
     args = ap.parse_args()
     m = load_model(None)
     g = geometry_of(m.airspace.cell_spacing_m, m.aircraft.ground_speed_mps,

@@ -22,9 +22,10 @@ def register(groups: dict) -> None:
     p.add_argument("--d-ref", type=float, default=1999.9, metavar="M",
                    help="the reference-path distance to prove, m (default 1999.9: 0.1 m "
                         "under the 2,000 m the lattice attains)")
-    p.add_argument("--z3-budget", type=float, default=60.0, metavar="S",
-                   help="seconds Z3 may spend on the lemma's pairs (default 60); pairs it "
-                        "does not reach stay UNKNOWN")
+    p.add_argument("--z3-budget", type=float, default=120.0, metavar="S",
+                   help="seconds Z3 may spend on each lemma's pairs (default 120: the "
+                        "same-phase lemma takes about 20 s CPU, up to a minute on a loaded "
+                        "machine); pairs it does not reach stay UNKNOWN")
     p.add_argument("--limit", type=int, default=None, metavar="N",
                    help="only the first N pairs (a small instance; the coverage line says so)")
     p.set_defaults(func=_prove)
