@@ -174,3 +174,24 @@ def test_full_same_phase_lemma_both_engines() -> None:
     r = prove_lemma(G, 1999.9, Relation("same-phase"), z3_budget_s=1e9)
     assert r.pairs == 2019 and r.verdict.value == "PROVED"
     assert r.decided == {"arb": 2019, "z3": 2019}
+
+
+def test_offsets_entering_early_is_found_late_is_proved() -> None:
+    """B (North, going South) enters A's cell while A leaves it to the North-East. Entering
+    100 m of phase *before* A has left (a relation the rules exclude) puts B at the edge
+    midpoint (0, 2000) while A is 1,900 m out on its leg: 1,951 m, for instance. Entering
+    100 m after: on the straight legs distance² = 2000² + 2000·δ' + δ'²/4 + 3·(u − δ'/2)² ≥ 2000²
+    (δ' = 100 m the lag, u the common progress), and the corners are far from each other."""
+    shapes = {s.name: s for s in all_shapes(G)}
+    a, b = shapes["0>1"], shapes["3>3"]
+    early = lemma_z3.decide_offsets(a, b, G, 1999.9, [100.0])
+    assert early.verdict == "COUNTEREXAMPLE" and early.found is not None
+    assert early.found < 1999.9  # re-evaluated on the exact pieces (mpmath)
+    assert math.hypot(1900 * math.sqrt(3) / 2, 2000 - 950) < 1999.9  # the instance above
+    pair = same_phase_pairs((a, b), Relation("x", 100.0, ruled_at=-100.0))
+    pair = [p for p in pair if p.a is a and p.b is b]
+    assert lemma_arb.decide_pair(pair[0], G, 1999.9, 100.0).verdict == "COUNTEREXAMPLE"
+    assert lemma_z3.decide_offsets(a, b, G, 1999.9, [-100.0]).verdict == "PROVED"
+    pair = [p for p in same_phase_pairs((a, b), Relation("x", -100.0))
+            if p.a is a and p.b is b]
+    assert lemma_arb.decide_pair(pair[0], G, 1999.9, -100.0).verdict == "PROVED"

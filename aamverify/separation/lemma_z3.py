@@ -165,6 +165,7 @@ def decide_pair(pair: Pair, g: Geometry, d: float, offset: float = 0.0, h: float
 def exact_distance(pair: Pair, g: Geometry, s: float, offset: float = 0.0) -> float:
     """Distance of the exact pieces at phase ``s`` (mpmath)."""
     def at(shape, t: float):
+        t = min(max(t, shape.lo), shape.hi)  # a model of the outward-rounded slab
         for p in shape.pieces:
             if p.s0 <= t <= p.s1:
                 return exact_point(p, g, t)
@@ -189,3 +190,58 @@ def contained(shape: Shape, g: Geometry, rho: float, h: float = 100.0) -> bool:
             if solver.check() != z3.unsat:
                 return False
     return True
+
+
+def decide_offsets(a: Shape, b: Shape, g: Geometry, d: float, offsets: list[float],
+                   h: float = 400.0, h_min: float = 6.25, timeout_ms: int = 20000
+                   ) -> PairAnswer:
+    """Whether A (cell at the origin) and B (the cell North of it, phase ``s + δ``) are at
+    least ``d`` apart at every phase both are present, for every offset δ of ``offsets`` (the
+    ones the rules allow for this pair): one formula per pair of slabs, δ a variable equal to
+    one of the offsets that reach the slabs (the case split is Z3's)."""
+    s, delta = z3.Real("s"), z3.Real("delta")
+    solver = z3.SolverFor("QF_NRA")
+    solver.set("timeout", timeout_ms)
+    todo: list[tuple[Piece, float, float, Piece, float, float, float]] = []
+    for pa in a.pieces:
+        for pb in b.pieces:
+            todo.append((pa, max(pa.s0, a.lo), min(pa.s1, a.hi),
+                         pb, max(pb.s0, b.lo), min(pb.s1, b.hi), h))
+    while todo:
+        pa, a0, a1, pb, b0, b1, hc = todo.pop()
+        if a0 > a1 or b0 > b1:
+            continue
+        for c0, c1 in _cuts(pa, a0, a1, hc):
+            for e0, e1 in _cuts(pb, b0, b1, hc):
+                near = [o for o in offsets if e0 - c1 <= o <= e1 - c0]
+                if not near:
+                    continue
+                x1, y1, r1 = _position(pa, g, c0, c1, s)
+                x2, y2, r2 = _position(pb, g, e0, e1, s + delta)
+                reach = _q(Fraction(d) + r1 + r2)
+                solver.push()
+                solver.add(s >= _q(Fraction(math.floor(c0 * 1024), 1024)),
+                           s <= _q(Fraction(math.ceil(c1 * 1024), 1024)),
+                           s + delta >= _q(Fraction(math.floor(e0 * 1024), 1024)),
+                           s + delta <= _q(Fraction(math.ceil(e1 * 1024), 1024)),
+                           z3.Or([delta == _q(o) for o in near]),
+                           3 * (x1 - x2) ** 2 + (y1 - y2 - _q(g.spacing)) ** 2 < reach * reach)
+                res = solver.check()
+                model = solver.model() if res == z3.sat else None
+                solver.pop()
+                if res == z3.unsat:
+                    continue
+                if model is None:
+                    return PairAnswer("UNKNOWN")
+                sv = model.eval(s, model_completion=True)
+                dv = model.eval(delta, model_completion=True)
+                sf = float(sv.as_fraction()) if z3.is_rational_value(sv) else float(
+                    sv.approx(20).as_fraction())
+                df = float(dv.as_fraction())
+                dist = exact_distance(Pair(a, b, a.lo, a.hi), g, sf, df)
+                if dist < d:
+                    return PairAnswer("COUNTEREXAMPLE", sf, dist)
+                if hc / 2 < h_min or (pa.kind == "line" and pb.kind == "line"):
+                    return PairAnswer("UNKNOWN", sf, dist)
+                todo.append((pa, c0, c1, pb, e0, e1, hc / 2))
+    return PairAnswer("PROVED")

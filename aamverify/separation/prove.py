@@ -83,7 +83,9 @@ def prove_lemma(g: Geometry, d: float, rel: Relation | list[Relation],
         t0 = time.perf_counter()
         res.contained[name] = far_ok and all(eng.contained(s, g, rho) for s in shapes)
         n = 0
-        for p, offset in cases:
+        if name == "z3" and len(rels) > 1:
+            n = _z3_offsets(cases, g, d, res, t0, budget)
+        for p, offset in cases if not (name == "z3" and len(rels) > 1) else []:
             if budget is not None and time.perf_counter() - t0 > budget:
                 break
             a = eng.decide_pair(p, g, d, offset)
@@ -95,6 +97,28 @@ def prove_lemma(g: Geometry, d: float, rel: Relation | list[Relation],
         res.decided[name] = n
         res.seconds[name] = time.perf_counter() - t0
     return res
+
+
+def _z3_offsets(cases: list, g: Geometry, d: float, res: LemmaResult, t0: float,
+                budget: float | None) -> int:
+    """Z3 on a family of offsets: one call per pair of shapes with every offset the rules
+    allow it (:func:`lemma_z3.decide_offsets`); returns the (pair, offset) cases proved."""
+    groups: dict[tuple[str, str], tuple] = {}
+    for p, offset in cases:
+        key = (p.a.name, p.b.name)
+        a, b, offs = groups.get(key, (p.a, p.b, []))
+        offs.append(offset)
+        groups[key] = (a, b, offs)
+    n = 0
+    for a, b, offs in groups.values():
+        if budget is not None and time.perf_counter() - t0 > budget:
+            break
+        ans = lemma_z3.decide_offsets(a, b, g, d, offs)
+        if ans.verdict == "COUNTEREXAMPLE" and res.counterexample is None:
+            res.counterexample = (a.name, b.name, float(ans.s or 0.0), float(ans.found or 0.0))
+        if ans.verdict == "PROVED":
+            n += len(offs)
+    return n
 
 
 @dataclass
