@@ -195,3 +195,15 @@ def test_offsets_entering_early_is_found_late_is_proved() -> None:
     pair = [p for p in same_phase_pairs((a, b), Relation("x", -100.0))
             if p.a is a and p.b is b]
     assert lemma_arb.decide_pair(pair[0], G, 1999.9, -100.0).verdict == "PROVED"
+
+
+@pytest.mark.slow
+def test_full_offset_lemma_both_engines() -> None:
+    """collab_rec's intruder: all 144,136 (pair, offset) cases, both engines (about 8 minutes
+    of Z3 on a loaded machine)."""
+    from aamverify.separation.relations import intruder_offsets
+
+    offs = intruder_offsets(4000.0 / V, V, 30.0, 40.0, 12)
+    assert len(offs) == 112
+    r = prove_lemma(G, 1999.9, [Relation(f"o{o}", o) for o in offs], z3_budget_s=1e9)
+    assert r.pairs == 144136 and r.verdict.value == "PROVED"
