@@ -28,7 +28,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("the Collaborative protocol (its regulars fly Strategic plans)", ("collaborative",)),
     ("flights, and the coordination variants' abstraction", ("flight", "coordination")),
     ("campaigns and exchange", ("campaign", "exchange")),
-    ("falsification and the study", ("falsify", "study")),
+    ("falsification, the study, separation proofs", ("falsify", "study", "separation")),
     ("command line", ("cli",)),
     ("entry point", ("__main__",)),
 )

@@ -25,6 +25,7 @@ from aamverify.cli import (
     fuzz,
     replay,
     scenarios,
+    separation,
     simulate_cells,
     simulate_daa,
     strategic,
@@ -49,7 +50,7 @@ GROUPS = {
     "daa": "DAIDALUS-compatible DAA computations on encounter files",
 }
 MODULES = (scenarios, strategic, collaborative, coordination, daa, simulate_daa, simulate_cells,
-           campaign, fuzz, export, study)
+           campaign, fuzz, export, study, separation)
 
 
 def build_parser() -> argparse.ArgumentParser:

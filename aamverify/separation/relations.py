@@ -1,0 +1,121 @@
+"""The pair relations that exclusive schedules allow (docs/separation.md, "Relations").
+
+Two aircraft present at the same instant are each in the window of one cell of their schedule
+(the half cell time before and after its centroid time: the hold of the discrete models, R1 of
+``docs/protocols/collaborative.md``). The discrete proofs give, for aircraft whose centroid
+times are aligned (the *same-phase* relation: every ``strategic_u`` and ``collab_u`` aircraft,
+and ``collab_rec``'s regulars):
+
+- *cells*: in each slot the two hold distinct cells (``check_plan``'s ``shared-cell``; the
+  Collaborative exclusivity, W-res);
+- *edges*: they never cross one edge in opposite directions at one instant (``swap``; W-edge).
+
+So a pair is: A in cell X (the origin) with shape (in, out), B in a cell at hex distance ≥ 1,
+the same phase, and the cells of their previous, current and next slots satisfying the two
+rules. By the lattice's rotations a neighbour pair is, without loss, B's cell North of A's.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from aamverify.airspace import DIRECTIONS
+from aamverify.separation.shapes import Shape
+
+__all__ = ["NEIGHBOUR", "Pair", "Relation", "intruder_offsets", "same_phase_pairs"]
+
+#: B's cell relative to A's (axial): one step North.
+NEIGHBOUR = DIRECTIONS[0]
+
+
+@dataclass(frozen=True)
+class Relation:
+    """A pair relation: ``offset`` is B's phase minus A's as flown (m of path; 0: same phase),
+    ``rules`` whether the cell and edge rules of exclusive schedules are imposed (a mutant
+    drops them), ``ruled_at`` the offset the schedules were exclusive at (``None``: the flown
+    one; a mutant flies a schedule exclusive at 0 with another offset)."""
+
+    name: str
+    offset: float = 0.0
+    rules: bool = True
+    ruled_at: float | None = None
+
+
+def _add(a: tuple[int, int], b: tuple[int, int], k: int = 1) -> tuple[int, int]:
+    return a[0] + k * b[0], a[1] + k * b[1]
+
+
+def slot_cells(shape: Shape, cell: tuple[int, int]) -> tuple[tuple[int, int] | None, ...]:
+    """The cells of the previous, current and next slots (``None``: not in the schedule)."""
+    prev = None if shape.din is None else _add(cell, DIRECTIONS[shape.din], -1)
+    nxt = None if shape.dout is None else _add(cell, DIRECTIONS[shape.dout])
+    return prev, cell, nxt
+
+
+def allowed(a: Shape, b: Shape, rel: Relation, spacing: float = 4000.0) -> bool:
+    """Whether A (at the origin cell) and B (in the cell North of it, its phase ``rel.offset``
+    metres after A's) can be in these shapes at once under the cell and edge rules.
+
+    With B's phase ``δ`` after A's, A's slot-k window and B's slot-l window (each ``S`` long)
+    share an interior iff ``δ ∈ (2(l−k−1)·S/2, 2(l−k+1)·S/2)``: a shared cell there is
+    excluded. Opposite crossings of one edge happen at one instant only at ``δ = 0``."""
+    if not rel.rules:
+        return True
+    ca = slot_cells(a, (0, 0))
+    cb = slot_cells(b, NEIGHBOUR)
+    h = spacing / 2
+    delta = rel.offset if rel.ruled_at is None else rel.ruled_at
+    for k in range(3):
+        for j in range(3):
+            if ca[k] is not None and ca[k] == cb[j]:
+                lo, hi = 2 * (j - k - 1) * h, 2 * (j - k + 1) * h
+                if lo < delta < hi:
+                    return False
+    if delta != 0.0:
+        return True
+    # opposite crossings of one edge at one instant: leaving (slot 0 -> 1) or entering (-1 -> 0)
+    if ca[2] == cb[1] and cb[2] == ca[1]:
+        return False
+    return not (ca[0] == cb[1] and cb[0] == ca[1])
+
+
+def intruder_offsets(cell_time_s: float, speed_mps: float, appear_s: float, wait_s: float,
+                     horizon_cells: int) -> tuple[float, ...]:
+    """B's phase after A's (m) for an intruder against a regular, every way round: the
+    intruder's centroid times are an attempt time ``appear + k·wait`` plus whole cell times
+    (flight.schedules), the regulars' whole cell times; its attempts stop within the horizon
+    (R9), so ``k·wait ≤ H·T``. Each phase φ gives ``±φ·v`` and ``±(φ − T)·v``."""
+    out: set[float] = set()
+    k = 0
+    while k * wait_s <= horizon_cells * cell_time_s:
+        phi = math.fmod(appear_s + k * wait_s, cell_time_s) * speed_mps
+        out |= {phi, -phi, phi - cell_time_s * speed_mps, cell_time_s * speed_mps - phi}
+        k += 1
+        if wait_s <= 0:
+            break
+    return tuple(sorted(out))
+
+
+@dataclass(frozen=True)
+class Pair:
+    """One case of the lemma: A's and B's shapes and the phases ``[lo, hi]`` (of A) at which
+    both are present."""
+
+    a: Shape
+    b: Shape
+    lo: float
+    hi: float
+
+
+def same_phase_pairs(shapes: tuple[Shape, ...], rel: Relation,
+                     spacing: float = 4000.0) -> list[Pair]:
+    """Every allowed neighbour pair of ``rel``: B's phase is A's plus ``rel.offset``."""
+    out = []
+    for a in shapes:
+        for b in shapes:
+            lo = max(a.lo, b.lo - rel.offset)
+            hi = min(a.hi, b.hi - rel.offset)
+            if lo <= hi and allowed(a, b, rel, spacing):
+                out.append(Pair(a, b, lo, hi))
+    return out
