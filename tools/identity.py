@@ -58,6 +58,8 @@ def _sha(path: Path) -> str:
             doc.pop("code_version", None)
             doc.pop("wall_s", None)
             doc.pop("files", None)  # absolute paths of this run's folder
+            if isinstance(doc.get("model"), dict):  # where the checkout is
+                doc["model"].pop("file", None)
             if isinstance(doc.get("statement"), str):
                 doc["statement"] = re.sub(r", [0-9.]+ s,", ",", doc["statement"])
             data = json.dumps(doc, sort_keys=True).encode()
@@ -113,9 +115,7 @@ def exports(work: Path) -> dict[str, str]:
     fz = work / "fuzz"
     done = _cli(*FUZZ, "--out", str(fz))
     out["fuzz exit"] = str(done.returncode)
-    for f in sorted(fz.rglob("*")):
-        if f.is_file() and "db" not in f.parts:
-            out[f"fuzz/{f.relative_to(fz)}"] = _sha(f)
+    out.update(_fuzz_digests(fz))
     cases = sorted(fz.glob("*.json"))
     if cases:
         for fmt in FORMATS:
@@ -125,14 +125,31 @@ def exports(work: Path) -> dict[str, str]:
     return out
 
 
+def _fuzz_digests(fz: Path) -> dict[str, str]:
+    """The fuzz run's files; its Hypothesis database as the examples it holds (a key's folder
+    name is a digest of the search's test function, which names its own source)."""
+    out = {}
+    values = []
+    keys = {d.name for d in fz.glob("database/*/*") if d.is_dir()}
+    for f in sorted(fz.rglob("*")):
+        if not f.is_file():
+            continue
+        rel = f.relative_to(fz)
+        if rel.parts[0] != "database":
+            out[f"fuzz/{rel}"] = _sha(f)
+        elif f.name not in keys:  # an example, not the name of another key
+            values.append(f"{f.name}:{_sha(f)}")
+    out["fuzz/database (examples)"] = hashlib.sha256("\n".join(sorted(values)).encode()
+                                                      ).hexdigest()
+    return out
+
+
 def _digests_of(folder: Path) -> dict[str, str]:
     """The digests of the files a ``record`` run left (so a new normalisation applies to both)."""
     out = {}
     for f in sorted((folder / "exports").glob("*")):
         out[f.name] = _sha(f)
-    for f in sorted((folder / "fuzz").rglob("*")):
-        if f.is_file():
-            out[f"fuzz/{f.relative_to(folder / 'fuzz')}"] = _sha(f)
+    out.update(_fuzz_digests(folder / "fuzz"))
     recorded = json.loads((folder.parent / "exports.json").read_text())
     out["fuzz exit"] = recorded["fuzz exit"]
     return out

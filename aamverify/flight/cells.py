@@ -370,7 +370,7 @@ def _fly(segs: np.ndarray, nseg: np.ndarray, start: np.ndarray, dests: np.ndarra
             turn_time[k, i] = tt
             x1, y1, p1 = fly(x, y, psi, s, tt, vi, w, wx, wy, dt)
             state[k + 1, i, 0], state[k + 1, i, 1], state[k + 1, i, 2] = x1, y1, p1
-            e = math.hypot(x1 - xr, y1 - yr)
+            e = math.hypot(x1 - ref[0], y1 - ref[1])  # the reference at t + Δt
             if e > err:
                 err = e
         for i in range(n):  # a stuck play: the aircraft leaves where the play stopped
