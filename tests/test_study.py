@@ -203,17 +203,17 @@ def test_resume_with_another_sample_is_refused(study_dir, capsys):
 
 
 def test_a_set_that_cannot_be_set_up_is_reported_not_run(tmp_path):
-    from aamverify.campaign.engine import campaign_setup
+    from aamverify.flight.kinds import setup_of
 
     model = load_model(None)
 
-    def setup_of(m, name):
+    def make_setup(m, name):
         if name == "strategic_u":
             raise InputError(f"set {name!r}: not yet: a test stand-in")
-        return campaign_setup(m, name)
+        return setup_of(m, name)
 
     plan = plan_study(model, ["strategic_u", "collab_u"], 6, 0)
-    study = run_study(model, plan, tmp_path, setup_of=setup_of)
+    study = run_study(model, plan, tmp_path, make_setup=make_setup)
     write_report(study, tmp_path, "aamverify study (test)")
     first, second = study.results
     assert not first.ran and "a test stand-in" in first.reason and second.ran

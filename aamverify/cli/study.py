@@ -97,7 +97,8 @@ def cmd_study(args: argparse.Namespace) -> int:
         print(f"{r.name:15} {r.scenarios:,} of {r.total:,}: HMD mean {v('hmd_mean_m'):.1f} m, "
               f"min {v('hmd_min_m'):.1f} m; violations {int(v('hmd_violation'))}, excursions "
               f"{int(v('excursion'))}, timeouts {int(v('timeout'))}; extra mean "
-              f"{v('extra_mean_m'):.1f} m (std mean {v('extra_std_mean_m'):.1f} m); "
+              f"{v('extra_distance_mean_m'):.1f} m (std mean "
+              f"{v('extra_distance_std_mean_m'):.1f} m); "
               f"{r.cpu_time_s:.1f} CPU s")
     print(f"wrote {', '.join(str(p) for p in written)}")
     return EXIT_OK
