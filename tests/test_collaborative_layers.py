@@ -19,13 +19,14 @@ from aamverify.collaborative.vocabulary import RULES
 ROOT = Path(__file__).resolve().parents[1]
 PKG = ROOT / "aamverify" / "collaborative"
 NAME = "aamverify.collaborative"
-METHODS = ("explicit", "bounded", "induction", "reference")
+METHODS = ("explicit", "bounded", "induction", "reference", "lockstep")
 #: Above the methods: they combine them (and may import any): the verdict, the cross-check,
 #: the bounded fallback past the play budget, its Dask split, the ranking measurements.
 COMBINERS = ("prove", "crosscheck", "bounded_fallback", "scale_out", "ranking")
 #: Every encoding of the protocol's rules.
 SEMANTICS = ("explicit/semantics.py", "bounded/z3_engine.py", "bounded/cpsat_engine.py",
-             "induction/z3_step.py", "induction/cpsat_step.py", "reference/interpreter.py")
+             "induction/z3_step.py", "induction/cpsat_step.py", "reference/interpreter.py",
+             "lockstep/semantics.py")
 
 
 def _imports(path: Path, root: Path = ROOT) -> set[str]:
