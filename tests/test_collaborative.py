@@ -156,7 +156,7 @@ def test_safe_variant_has_no_violation_on_a_slice_of_both_sets(safe):
         # one engine alone proves nothing under the verdict rule: UNKNOWN, naming the others
         assert str(report.verdict) == "UNKNOWN"
         assert report.summary()["properties"]["exclusivity"]["parts"]["exclusivity"][
-            "missing"] == ["z3", "cpsat"]
+            "missing"] == ["lockstep", "z3", "cpsat"]
 
 
 @pytest.mark.slow  # 2,000 configurations x 75 timings explored, then replayed by the reference
@@ -181,6 +181,21 @@ def test_every_mutant_is_caught_by_the_explicit_engine(path, tmp_path):
             trace, recorded = read_trace(p)
             assert trace.to_json()["events"] == recorded
             assert trace.violated is not None
+
+
+@pytest.mark.parametrize("path", MUTANTS, ids=lambda p: Path(p).stem)
+def test_every_mutant_is_caught_by_the_lockstep_engine(path):
+    """The lockstep interpreter, run on the same slice without the kernel, breaks exactly the
+    properties the explicit engine breaks (its counterexamples confirmed by the reference's
+    replay)."""
+    mutant = load_protocol(path)
+    report = prove(mutant, "collab_rec", ("lockstep",), ids=MUTANT_SLICE)
+    lockstep = report.results[0]
+    assert lockstep.engine == "lockstep" and str(report.verdict) == "COUNTEREXAMPLE"
+    cfg = configs.build(mutant, "collab_rec", ids=MUTANT_SLICE)
+    ex = xe.explore(mutant, cfg.missions, cfg.attempts, cfg.is_intruder, cfg.ranks, cfg.plans)
+    kernel = {p for p, codes in KIND_CODES.items() if np.isin(ex.status, codes).any()}
+    assert {p for p, v in lockstep.verdicts.items() if str(v) == "COUNTEREXAMPLE"} == kernel
 
 
 def test_mutant_files_differ_from_the_safe_file_in_one_rule(safe):

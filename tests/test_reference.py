@@ -181,12 +181,12 @@ def test_rule_a_single_decision_is_unknown_and_names_the_missing_engine():
     assert r.properties["exclusivity"] == Verdict.PROVED
     assert r.parts["no-stuck"].verdict == Verdict.PROVED
     assert r.parts["arrival"].verdict == Verdict.UNKNOWN
-    assert r.parts["arrival"].missing == ("reference",)
-    assert "missing reference" in r.parts["arrival"].explain()
+    assert r.parts["arrival"].missing == ("lockstep",)
+    assert "missing lockstep" in r.parts["arrival"].explain()
     assert r.properties["termination"] == Verdict.UNKNOWN and r.verdict == Verdict.UNKNOWN
     alone = rule([_res("explicit", parts=full)])
     assert alone.verdict == Verdict.UNKNOWN
-    assert alone.parts["legality"].missing == ("z3", "cpsat")
+    assert alone.parts["legality"].missing == ("lockstep", "z3", "cpsat")
 
 
 def test_rule_proved_against_counterexample_is_a_contradiction():
@@ -248,10 +248,20 @@ def _prove(capsys, *extra):
 
 
 def test_prove_one_engine_alone_is_unknown_exit_3(small_set, capsys):
-    code, out = _prove(capsys)
+    code, out = _prove(capsys, "--engine", "explicit")
     assert code == 3
     assert "collab_rec" in out and "UNKNOWN" in out and "PROVED" not in out.splitlines()[0]
-    assert "missing z3, cpsat" in out and "missing reference" in out
+    assert "missing lockstep, z3, cpsat" in out and "missing lockstep" in out
+
+
+def test_prove_by_default_runs_two_explicit_engines_exit_0(small_set, capsys):
+    """Without ``--engine``: the explicit engine (forced PROVED here) and the lockstep
+    interpreter (run for real on the slice) decide every part: PROVED under the rule."""
+    code, out = _prove(capsys)
+    assert code == 0, out
+    assert out.splitlines()[0].endswith("PROVED")
+    assert "arrival within H: PROVED, decided by explicit, lockstep" in out
+    assert "engine      lockstep: PROVED" in out
 
 
 def test_prove_all_engines_agreeing_is_proved_exit_0(small_set, monkeypatch, capsys):
@@ -260,7 +270,8 @@ def test_prove_all_engines_agreeing_is_proved_exit_0(small_set, monkeypatch, cap
     code, out = _prove(capsys, "--engine", "all")
     assert code == 0, out
     assert out.splitlines()[0].endswith("PROVED")
-    assert "arrival within H: PROVED, decided by explicit, z3, cpsat, reference" in out
+    assert "arrival within H: PROVED, decided by explicit, lockstep, z3, cpsat" in out
+    assert "reference" not in out  # the slow audit is not part of --engine all
 
 
 def test_prove_a_contradiction_exits_4(small_set, monkeypatch, capsys):

@@ -70,10 +70,12 @@ def register(groups: dict) -> None:
     _add_size(p)
     p.add_argument("--set", default="collab_u", metavar="NAME",
                    help="collab_u (default) or collab_rec")
-    p.add_argument("--engine", choices=("explicit", "z3", "cpsat", "reference", "all"),
-                   default="explicit",
-                   help="all = explicit, z3, cpsat and the reference interpreter: every part "
-                        "of every property needs two deciding engines to be PROVED")
+    p.add_argument("--engine", choices=("explicit", "lockstep", "z3", "cpsat", "reference",
+                                        "all"), default=None,
+                   help="default: explicit and lockstep (two explicit engines of different "
+                        "techniques, each deciding every part); all = explicit, lockstep, z3 "
+                        "and cpsat; reference = the slow plain-Python audit. Every part of "
+                        "every property needs two deciding engines to be PROVED")
     p.add_argument("--priorities", choices=("file", "all"), default="file",
                    help="the file's priority order, or all permutations of the aircraft ids")
     p.add_argument("--time-limit", type=float, default=600.0, metavar="S",
@@ -81,7 +83,8 @@ def register(groups: dict) -> None:
     p.add_argument("--out-dir", default="counterexamples", metavar="DIR",
                    help="where counterexample traces are written (default ./counterexamples)")
     p.add_argument("--workers", type=positive_int, default=None, metavar="K",
-                   help="worker processes of the reference engine (default: every core)")
+                   help="worker processes of the lockstep and reference engines (default: "
+                        "every core)")
     p.add_argument("--max-plays", type=positive_int, default=None, metavar="P",
                    help="a set of more plays than this is searched, not played in full: a "
                         "random sample of about P plays and --examples Hypothesis-drawn plays, "
@@ -226,7 +229,7 @@ def _print_trace(trace, as_json: bool) -> None:
 
 
 def cmd_prove(args: argparse.Namespace) -> int:
-    from aamverify.collaborative.prove import ENGINES, prove
+    from aamverify.collaborative.prove import ALL, DEFAULT, prove
 
     protocol = _protocol(args)
     if not args.time_limit > 0:
@@ -234,7 +237,7 @@ def cmd_prove(args: argparse.Namespace) -> int:
     from aamverify.collaborative.bounded_fallback import MAX_PLAYS
     from aamverify.collaborative.scale_out import Executor
 
-    engines = ENGINES if args.engine == "all" else (args.engine,)
+    engines = {None: DEFAULT, "all": ALL}.get(args.engine, (args.engine,))
     if args.examples < 0:
         raise InputError(f"--examples {args.examples}: allowed >= 0 Hypothesis-drawn plays")
     check_executor(args)

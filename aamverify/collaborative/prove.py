@@ -1,10 +1,12 @@
 """``prove collaborative``: run the engines over a set, compare them, export counterexamples.
 
-This module sits above the four proof methods (each a subpackage that imports no other) and
-combines them: the explicit engine plays every (configuration, timing, priority order); each of
-Z3 and CP-SAT decides exclusivity, legality and (over a whole set) no-stuck by induction and the
-rest by bounded search, the one engine result per solver being the two combined here; the
-reference interpreter plays every play again, independently of the kernel. The verdict follows
+This module sits above the five proof methods (each a subpackage that imports no other) and
+combines them: the explicit engine plays every (configuration, timing, priority order), and so
+does the lockstep interpreter, independently of the kernel (numpy, every configuration of a
+timing row at once); each of Z3 and CP-SAT decides exclusivity, legality and (over a whole set)
+no-stuck by induction and the rest by bounded search where that search can finish, the one
+engine result per solver being the two combined here; the reference interpreter plays every
+play again, slowly, independently of both. The verdict follows
 the rule of :mod:`.rule`: every part of every property decided by at least two engines, none
 contradicting — a disagreement is itself a finding (reported, and a distinct exit code), never
 hidden, and a part that only one engine decides is UNKNOWN. Counterexamples of the other
@@ -32,6 +34,7 @@ from aamverify.collaborative.explicit.engine import (
 from aamverify.collaborative.explicit.instance import instance_of
 from aamverify.collaborative.explicit.trace import Trace, make_trace, write_trace
 from aamverify.collaborative.induction.invariant import InductionResult, by_induction
+from aamverify.collaborative.lockstep.engine import lockstep_engine
 from aamverify.collaborative.protocol import Protocol
 from aamverify.collaborative.reference.engine import reference_engine, replay_counterexamples
 from aamverify.collaborative.result import EngineResult
@@ -41,10 +44,23 @@ from aamverify.collaborative.vocabulary import PART_STATEMENTS, PARTS, PROPERTIE
 from aamverify.errors import InputError
 from aamverify.verdict import Verdict
 
-__all__ = ["ENGINES", "CollaborativeReport", "Play", "prove", "smallest_counterexamples",
-           "symbolic_engine", "termination_parts", "trace_of"]
+__all__ = ["ALL", "BMC_S_PER_PLAY", "DEFAULT", "ENGINES", "CollaborativeReport", "Play",
+           "prove", "smallest_counterexamples", "symbolic_engine", "termination_parts",
+           "trace_of"]
 
-ENGINES = ("explicit", "z3", "cpsat", "reference")
+ENGINES = ("explicit", "lockstep", "z3", "cpsat", "reference")
+#: ``prove collaborative`` without ``--engine``: two explicit engines of different techniques
+#: (the numba kernel, the numpy lockstep interpreter), each deciding every part — enough for a
+#: verdict under the rule.
+DEFAULT = ("explicit", "lockstep")
+#: ``--engine all``: every engine but the reference interpreter, which stays the slow audit
+#: (``check collaborative``; ``--engine reference`` runs it here too).
+ALL = ("explicit", "lockstep", "z3", "cpsat")
+#: The fastest per-play cost of bounded model checking to H measured on collab_u (Z3, cubes
+#: of a timing row: docs/protocols/collaborative.md, "Arrival within H", point 4); CP-SAT was
+#: not faster. A bounded search of arrival that would need more than the time left is not
+#: started: it could not decide.
+BMC_S_PER_PLAY = 0.08
 #: The bounded search of each solver (its module, imported when used: Z3 and OR-Tools load
 #: slowly).
 BOUNDED = {"z3": "aamverify.collaborative.bounded.z3_engine",
@@ -163,8 +179,12 @@ def symbolic_engine(solver: str, protocol: Protocol, configs: Configs,
                              ("exclusivity", "legality") + (("no-stuck",) if no_stuck else ()),
                              whole_family=search is not None)
     inductive = {p for p, r in induction.items() if r.verdict == Verdict.PROVED}
+    left = time_limit_s - (time.perf_counter() - start)
     if protocol.rules.leader_guard != "off" or protocol.rules.leader_push:
         bounded = _not_encoded(solver, inductive)
+    elif _arrival_only(inductive) and search is None and \
+            (need := configs.coverage()["plays"] * BMC_S_PER_PLAY) > left:
+        bounded = _would_need(solver, need, left)
     else:
         bounded = bounded_check(BOUNDED[solver], protocol, configs,
                                 time_limit_s - (time.perf_counter() - start), progress,
@@ -181,6 +201,21 @@ def symbolic_engine(solver: str, protocol: Protocol, configs: Configs,
         return result
     return demote(result, search, configs, frozenset(
         [*inductive, *(["no-stuck"] if "no-stuck" in inductive else [])]))
+
+
+def _arrival_only(inductive: set[str]) -> bool:
+    """Everything but arrival within H is proved: exclusivity, legality and no stuck state."""
+    return {"exclusivity", "legality", "no-stuck"} <= inductive
+
+
+def _would_need(solver: str, need_s: float, left_s: float) -> EngineResult:
+    """The bounded search of arrival within H not started, with what it would need: at the
+    fastest per-play cost measured it could not finish in the time left, and an unfinished
+    search decides nothing (UNKNOWN, the part left to the explicit engines)."""
+    return EngineResult(solver, {"termination": Verdict.UNKNOWN}, {"termination": None}, 0, 0.0,
+                        f"arrival within H: bounded search not started — it would need about "
+                        f"{need_s / 3600:,.0f} CPU hours ({BMC_S_PER_PLAY * 1000:.0f} ms per "
+                        f"play to H, the fastest measured), {left_s:.0f} s left")
 
 
 def _not_encoded(solver: str, inductive: set[str]) -> EngineResult:
@@ -222,7 +257,7 @@ def smallest_counterexamples(protocol: Protocol, configs: Configs, ex: Explorati
     return out[:k]
 
 
-def prove(protocol: Protocol, set_name: str, engines: tuple[str, ...] = ("explicit",),
+def prove(protocol: Protocol, set_name: str, engines: tuple[str, ...] = DEFAULT,
           priorities: str = "file", time_limit_s: float = 600.0,
           out_dir: str | Path | None = None, ids: np.ndarray | None = None,
           progress=None, workers: int = 1, reference_bar=None, max_plays: int = MAX_PLAYS,
@@ -249,6 +284,8 @@ def prove(protocol: Protocol, set_name: str, engines: tuple[str, ...] = ("explic
     for engine in engines:
         if engine == "explicit":
             res, ex = explicit_engine(protocol, configs, executor.explore)
+        elif engine == "lockstep":
+            res = lockstep_engine(protocol, configs, workers)
         elif engine == "reference":
             if reference_bar is None:
                 res = reference_engine(protocol, configs, workers)

@@ -3,8 +3,9 @@ least two independent engines, none contradicting another.
 
 The parts: exclusivity, legality, and termination's two parts — *no stuck state* (deadlock)
 and *arrival within H* (livelock). Exclusivity, legality and no-stuck are decided by the
-explicit kernel and by the Z3 and CP-SAT inductions; arrival within H by the explicit kernel and
-the reference interpreter (which, playing every play, decides the other parts too). A part
+explicit kernel, the lockstep interpreter and the Z3 and CP-SAT inductions; arrival within H by
+the explicit kernel and the lockstep interpreter (and the reference interpreter, when it runs:
+the two interpreters, playing every play, decide every part). A part
 that fewer than two engines decide is UNKNOWN, never PROVED, and names the engines missing;
 a PROVED against a COUNTEREXAMPLE is a contradiction (``prove`` exits 4).
 """
@@ -21,8 +22,10 @@ from aamverify.verdict import Verdict
 __all__ = ["EXPECTED", "MIN_ENGINES", "PartVerdict", "Ruling", "engine_part", "rule"]
 
 #: The engines expected to decide each part (named when one is missing).
-EXPECTED = {"exclusivity": ("explicit", "z3", "cpsat"), "legality": ("explicit", "z3", "cpsat"),
-            "no-stuck": ("explicit", "z3", "cpsat"), "arrival": ("explicit", "reference")}
+EXPECTED = {"exclusivity": ("explicit", "lockstep", "z3", "cpsat"),
+            "legality": ("explicit", "lockstep", "z3", "cpsat"),
+            "no-stuck": ("explicit", "lockstep", "z3", "cpsat"),
+            "arrival": ("explicit", "lockstep")}
 MIN_ENGINES = 2
 
 
