@@ -322,9 +322,9 @@ def _bits(cell: np.ndarray, cond: np.ndarray) -> np.ndarray:
     return np.where(cond, _BIT[np.maximum(cell, 0)], _ZERO)
 
 
-def _member(bits: np.ndarray, cand: np.ndarray) -> np.ndarray:
-    """(m, K): candidate ``cand`` is in the lane's bit set."""
-    return (bits[:, None] & _BIT[np.maximum(cand, 0)]) != 0
+def _member(bits: np.ndarray, cand_bits: np.ndarray) -> np.ndarray:
+    """(m, K): the candidate whose bit is ``cand_bits`` is in the lane's bit set."""
+    return (bits[:, None] & cand_bits) != 0
 
 
 def _decide(st: _Row, lanes: np.ndarray, rows: np.ndarray, dec: np.ndarray, actor: int,
@@ -378,8 +378,9 @@ def _decide(st: _Row, lanes: np.ndarray, rows: np.ndarray, dec: np.ndarray, acto
     valid = cand >= 0
     if not g.leave:
         valid &= g.inside[np.maximum(cand, 0)]
-    free1 = valid & ~_member(hard, cand)
-    mode0 = free1 & ~_member(only_rescue, cand)
+    cand_bits = _BIT[np.maximum(cand, 0)]
+    free1 = valid & ~_member(hard, cand_bits)
+    mode0 = free1 & ~_member(only_rescue, cand_bits)
     mode1 = free1 if g.rescue else np.zeros_like(valid)
     key = _preference(st, lanes, dec, cand, head, cur)
     has0 = mode0.any(axis=1)
@@ -437,7 +438,8 @@ def _preference(st: _Row, lanes: np.ndarray, dec: np.ndarray, cand: np.ndarray,
         planned = _planned(st, lanes, dec)
         off_plan = ((planned[:, None] >= 0) & (cand != planned[:, None])).astype(np.int64)
     full = 360_000_000
-    d = np.mod(head - st.heading[lanes, dec][:, None], full)
+    d = head - st.heading[lanes, dec][:, None]  # in (-360°, 360°)
+    d += np.where(d < 0, full, 0)
     ccw = d > full // 2
     turn = np.where(ccw, full - d, d)
     turn = np.where(hover, 0, turn)
