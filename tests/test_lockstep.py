@@ -127,3 +127,54 @@ def test_lockstep_outcomes_are_the_kernels_on_two_whole_timing_rows(path):
     rec = build(protocol, "collab_rec", ids=np.arange(0, 373_680, 10))
     ex = explore(protocol, rec.missions, rec.attempts, rec.is_intruder, rec.ranks, rec.plans)
     np.testing.assert_array_equal(run_set(protocol, rec, workers=2).status, ex.status)
+
+
+# --- the symbolic engines stop where their bounded search could not decide -------------------
+
+def _inductions(verdict):
+    from aamverify.collaborative.induction.invariant import InductionResult
+
+    def by_induction(solver, protocol, configs, limit, props, whole_family=False):
+        return {p: InductionResult(solver, p, verdict, 0.0, 1, "forced", None) for p in props}
+    return by_induction
+
+
+def test_arrival_alone_on_a_whole_set_is_not_searched(monkeypatch):
+    """Everything but arrival proved by induction on the whole of collab_u: the bounded search
+    is not started (it would need about 204 CPU hours), and arrival stays UNKNOWN."""
+    from aamverify.collaborative import prove as prove_mod
+
+    monkeypatch.setattr(prove_mod, "by_induction", _inductions(Verdict.PROVED))
+
+    def no_search(*args, **kwargs):
+        raise AssertionError("the bounded search was started")
+
+    monkeypatch.setattr(prove_mod, "bounded_check", no_search)
+    protocol = load_protocol(SAFE)
+    res = prove_mod.symbolic_engine("z3", protocol, build(protocol, "collab_u"), no_stuck=True)
+    assert res.verdicts["termination"] == Verdict.UNKNOWN
+    assert res.parts == {"no-stuck": Verdict.PROVED, "arrival": Verdict.UNKNOWN}
+    assert "not started" in res.detail and "CPU hours" in res.detail
+
+
+def test_a_small_slice_or_a_failed_induction_is_still_searched(monkeypatch):
+    """The bounded search still runs where it can finish (a slice) or where an induction
+    failed (it finds the mutants' counterexamples)."""
+    from aamverify.collaborative import prove as prove_mod
+    from aamverify.collaborative.result import EngineResult
+
+    calls = []
+
+    def search(module, protocol, configs, limit, progress, inductive, executor):
+        calls.append(sorted(inductive))
+        return EngineResult("z3", dict.fromkeys(("termination", "exclusivity", "legality"),
+                                                 Verdict.PROVED), {}, 1, 0.0, "searched")
+
+    monkeypatch.setattr(prove_mod, "bounded_check", search)
+    protocol = load_protocol(SAFE)
+    monkeypatch.setattr(prove_mod, "by_induction", _inductions(Verdict.PROVED))
+    prove_mod.symbolic_engine("z3", protocol, build(protocol, "collab_u", ids=U_SLICE[:2]),
+                              no_stuck=True)
+    monkeypatch.setattr(prove_mod, "by_induction", _inductions(Verdict.UNKNOWN))
+    prove_mod.symbolic_engine("z3", protocol, build(protocol, "collab_u"), no_stuck=True)
+    assert len(calls) == 2

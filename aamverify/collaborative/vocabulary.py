@@ -2,7 +2,8 @@
 
 ``docs/protocols/collaborative.md`` names the rules R1–R9; each encoding — the numba kernel
 (:mod:`.explicit`), the bounded Z3 and CP-SAT searches (:mod:`.bounded`), the two inductions
-(:mod:`.induction`) and the reference interpreter (:mod:`.reference`) — labels the code of
+(:mod:`.induction`), the reference interpreter (:mod:`.reference`) and the lockstep
+interpreter (:mod:`.lockstep`) — labels the code of
 each rule with its label, so a reader can put them side by side (``tests/test_layers.py``
 checks that every label occurs in every one). The properties and their parts, the event and
 violation kinds of a trace, the phases of an aircraft between events, and the tick view of
