@@ -52,6 +52,12 @@ def _engine(name: str, workers: int):
     return lambda protocol, cfg: symbolic_engine(name, protocol, cfg, no_stuck=True)
 
 
+def _cpu() -> float:
+    """CPU seconds of this process and of its children that have ended (the workers)."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
 def _rows(cfg: configs.Configs, k: int) -> configs.Configs:
     """``k`` evenly spaced timing rows of ``cfg``."""
     pick = sorted({round(i * (cfg.attempts.shape[0] - 1) / max(1, k - 1)) for i in range(k)})
@@ -88,10 +94,10 @@ def main() -> None:
                     None if cfg.plans is None else cfg.plans[:10])
         times, cpus, verdict, walls = [], [], None, {}
         for _ in range(args.repeats):
-            t, c = time.perf_counter(), time.process_time()
+            t, c = time.perf_counter(), _cpu()
             res = run(protocol, cfg)
             times.append(time.perf_counter() - t)
-            cpus.append(time.process_time() - c)
+            cpus.append(_cpu() - c)
             verdict = res.verdict
             for r in getattr(res, "results", ()):
                 walls.setdefault(r.engine, []).append(r.wall_s)
@@ -102,7 +108,7 @@ def main() -> None:
               f"({cov['configurations']:,} configurations x {cov['timings']} timings): "
               f"median {med:7.1f} s over {len(times)} runs "
               f"({', '.join(f'{x:.1f}' for x in times)}), CPU {statistics.median(cpus):.1f} s "
-              f"(this process; workers not counted); set-up {setup:.1f} s; {verdict}; load "
+              f"(with threads and finished workers); set-up {setup:.1f} s; {verdict}; load "
               f"{os.getloadavg()[0]:.2f}")
         if walls:
             print("         per engine (median wall): " + ", ".join(
