@@ -5,6 +5,7 @@ a strategic plan, a collaborative trace, or a replay file, flown again — as a 
 from __future__ import annotations
 
 import argparse
+import os
 
 from aamverify.cli.common import EPILOG, EXIT_OK, add_common, check_writable, load_model_arg
 from aamverify.cli.common import scenario_id as scenario_arg
@@ -44,7 +45,16 @@ def register(groups: dict) -> None:
     p.add_argument("--reference", type=_lat_lon, default=None, metavar="LAT,LON",
                    help="geodetic anchor of the lattice centre, overriding the model file's "
                         "[airspace] anchor_lat_deg, anchor_lon_deg (paper.toml: 47.6,-122.3)")
-    p.add_argument("--out", required=True, metavar="FILE")
+    p.add_argument("--out", required=True, metavar="FILE",
+                   help="the file; for --format daa, {ownship} in it writes one file per "
+                        "aircraft (e.g. --out 'dir/s7-{ownship}.daa')")
+    p.add_argument("--ownship", metavar="ID",
+                   help="--format daa: the ownship of the file (default the first aircraft, "
+                        "V0 unless delayed; DAIDALUS analyses one ownship per file)")
+    p.add_argument("--daa-frame", choices=("euclidean", "geodetic"), default="euclidean",
+                   help="--format daa: sx sy sz in the lattice frame (default: the loop's "
+                        "own numbers, exact) or lat lon alt on DAIDALUS's sphere with true "
+                        "tracks (DAIDALUS re-projects about each ownship: cm, not bits)")
     add_common(p, "daa_u1.00nmi")
     p.set_defaults(func=cmd_export)
 
@@ -55,13 +65,20 @@ def cmd_export(args: argparse.Namespace) -> int:
 
     if args.format not in EXPORT_FORMATS:
         raise InputError(f"--format {args.format!r}: allowed {', '.join(EXPORT_FORMATS)}")
-    check_writable(args.out)
+    if args.format != "daa" and (args.ownship is not None or args.daa_frame != "euclidean"):
+        raise InputError("--ownship, --daa-frame: allowed only with --format daa")
+    check_writable(args.out.replace("{ownship}", "V0"))
     model = load_model_arg(args)
     if args.scenario is not None:
         source = scenario_source(model, args.set, args.scenario)
     else:
         source = load_source(args.case if args.case is not None else args.source)
-    flight = export_source(model, source, args.format, args.out, args.reference)
+    flight, paths = export_source(model, source, args.format, args.out, args.reference,
+                                  args.ownship, args.daa_frame)
     m = flight.metrics
-    print(f"{title_of(source, flight)}: HMD {m.hmd_m:.3f} m; {args.format} written to {args.out}")
+    print(f"{title_of(source, flight)}: HMD {m.hmd_m:.3f} m; {args.format} written to "
+          f"{', '.join(paths)}")
+    if args.format == "scn":
+        # BlueSky reads a relative IC path from its own scenario folder, not the current one
+        print(f"load in BlueSky with: IC {os.path.abspath(args.out)}")
     return EXIT_OK

@@ -2,7 +2,9 @@
 :data:`EXPORT_FORMATS` — ``json`` (the replay file, :mod:`aamverify.exchange.replay`), the text
 formats of :mod:`aamverify.exchange.formats` (``csv``, ``kml``, ``daa``, ``geojson``, ``scn``),
 ``png`` (the paper's Fig. 5 picture) or ``gif`` (the same flight animated,
-:mod:`aamverify.exchange.figures`). ``daa`` (DAIDALUS's traffic file) is for DAA flights only.
+:mod:`aamverify.exchange.figures`). ``daa`` (DAIDALUS's traffic file) is for DAA flights only:
+one ownship per file (``ownship``, default the first aircraft), or one file per aircraft when
+the path holds :data:`OWNSHIP_FIELD`.
 """
 
 from __future__ import annotations
@@ -12,15 +14,33 @@ import os
 from pathlib import Path
 
 from aamverify.errors import InputError
-from aamverify.exchange.formats import TEXT_FORMATS, write
+from aamverify.exchange.formats import TEXT_FORMATS, daa_samples, write
 from aamverify.exchange.replay import replay_record
 from aamverify.exchange.sources import Source, fly_source, title_of
 from aamverify.flight.kinds import Flight
 from aamverify.model import Model
 
-__all__ = ["EXPORT_FORMATS", "export_source", "formats_of"]
+__all__ = ["EXPORT_FORMATS", "OWNSHIP_FIELD", "daa_paths", "export_source", "formats_of"]
 
 EXPORT_FORMATS = ("json", "csv", "kml", "daa", "geojson", "scn", "png", "gif")
+OWNSHIP_FIELD = "{ownship}"
+"""In a ``.daa`` path: one file per aircraft, the field replaced by its name."""
+
+
+def daa_paths(path: str, names: list[str], present: set[str],
+              ownship: str | None) -> dict[str, str]:
+    """Ownship -> file of a ``.daa`` export: ``ownship`` (or the first aircraft present) into
+    ``path``, or every present aircraft when ``path`` holds :data:`OWNSHIP_FIELD`."""
+    if ownship is not None and ownship not in names:
+        raise InputError(f"--ownship {ownship!r}: not an aircraft of this flight: allowed "
+                         f"{', '.join(names)}")
+    if OWNSHIP_FIELD in path:
+        if ownship is not None:
+            raise InputError(f"--ownship {ownship} with {OWNSHIP_FIELD} in --out: allowed one "
+                             f"of the two (one file, or one per aircraft)")
+        return {n: path.replace(OWNSHIP_FIELD, n) for n in names if n in present}
+    first = next((n for n in names if n in present), names[0] if names else "V0")
+    return {ownship or first: path}
 
 
 def formats_of(source: Source) -> tuple[str, ...]:
@@ -29,9 +49,12 @@ def formats_of(source: Source) -> tuple[str, ...]:
 
 
 def export_source(model: Model, source: Source, fmt: str, path: str,
-                  reference: tuple[float, float] | None = None) -> Flight:
+                  reference: tuple[float, float] | None = None, ownship: str | None = None,
+                  daa_frame: str = "euclidean") -> tuple[Flight, list[str]]:
     """Fly a source and write it as ``fmt`` (geodesy about ``reference``, default the model
-    file's ``[airspace]`` anchor); InputError for a format it cannot give."""
+    file's ``[airspace]`` anchor; a ``.daa``'s ownship and frame: :func:`daa_paths`,
+    :func:`aamverify.exchange.formats.to_daa`); the flight and the files written. InputError
+    for a format it cannot give."""
     allowed = formats_of(source)
     if fmt not in allowed:
         why = (" (DAIDALUS's traffic file replays a DAA encounter; a cell-method flight has "
@@ -47,6 +70,13 @@ def export_source(model: Model, source: Source, fmt: str, path: str,
         tmp = f"{path}.partial"
         Path(tmp).write_text(text, encoding="utf-8")
         os.replace(tmp, path)
+    elif fmt == "daa":
+        present = {r.aircraft for r in daa_samples(flight.trajectory, flight.names, ref)}
+        paths = daa_paths(path, list(flight.names), present, ownship)
+        for own, out in paths.items():
+            write(flight.trajectory, fmt, out, flight.names, ref, title, ownship=own,
+                  daa_frame=daa_frame)
+        return flight, list(paths.values())
     elif fmt in TEXT_FORMATS:
         write(flight.trajectory, fmt, path, flight.names, ref, title, lattice=lattice,
               held=flight.held())
@@ -63,7 +93,7 @@ def export_source(model: Model, source: Source, fmt: str, path: str,
 
         plot_trajectories(lattice, flight.scenario, flight.trajectory, flight.metrics, path,
                           title=title, cell_paths=_cell_paths(flight))
-    return flight
+    return flight, [path]
 
 
 def _cell_paths(flight: Flight) -> tuple[tuple[int, ...], ...] | None:

@@ -13,6 +13,14 @@ arbitrary (the paper gives none); every writer takes another one.
 
 Track is the ground track (clockwise from North, degrees) and ground speed the norm of the
 ground velocity (airspeed along the heading plus the wind), as DAIDALUS expects them.
+
+The ``.daa`` file gives DAIDALUS the closed loop's own geometry (:func:`daa_samples`,
+:func:`to_daa`): by default in DAIDALUS's Euclidean columns (``sx sy sz``: x East, y North of
+the lattice frame, tracks from its north), the very numbers the loop's DAA computed with; or,
+``geodetic``, as lat/lon on DAIDALUS's own sphere (:data:`~aamverify.daa.daafile.EARTH_RADIUS_M`)
+placed by the inverse of the tangent-plane projection DAIDALUS applies (about the anchor), with
+true-north tracks: DAIDALUS then projects about each call's ownship instead, so positions agree
+to centimetres, not bits. One ownship per file, and only the rows the loop's DAA saw.
 """
 
 from __future__ import annotations
@@ -36,6 +44,9 @@ from aamverify.model import DEFAULT_ANCHOR
 __all__ = [
     "CSV_COLUMNS",
     "DAA_COLUMNS",
+    "DAA_FRAMES",
+    "DAA_GEO_COLUMNS",
+    "DAA_GEO_UNITS",
     "DAA_UNITS",
     "EPOCH",
     "FORMATS",
@@ -43,8 +54,10 @@ __all__ = [
     "SCN_TYPE",
     "TEXT_FORMATS",
     "Sample",
+    "daa_samples",
     "projection",
     "samples",
+    "sphere_state",
     "to_csv",
     "to_daa",
     "to_geojson",
@@ -68,8 +81,15 @@ SCN_TYPE = "EC35"
 knows (cruise above the paper's 86 kt; an unknown type gets BlueSky's defaults)."""
 CSV_COLUMNS = ("time_s", "aircraft", "x_m", "y_m", "lat_deg", "lon_deg", "track_deg",
                "ground_speed_mps", "alert")
-DAA_COLUMNS = ("NAME", "lat", "lon", "alt", "trk", "gs", "vs", "time")
-DAA_UNITS = ("[none]", "[deg]", "[deg]", "[ft]", "[deg]", "[knot]", "[fpm]", "[s]")
+DAA_COLUMNS = ("NAME", "sx", "sy", "sz", "trk", "gs", "vs", "time")
+DAA_UNITS = ("[none]", "[m]", "[m]", "[ft]", "[deg]", "[m/s]", "[fpm]", "[s]")
+"""The default ``.daa`` columns: Euclidean, in the lattice frame's metres (exact)."""
+DAA_GEO_COLUMNS = ("NAME", "lat", "lon", "alt", "trk", "gs", "vs", "time")
+DAA_GEO_UNITS = ("[none]", "[deg]", "[deg]", "[ft]", "[deg]", "[m/s]", "[fpm]", "[s]")
+"""The ``geodetic`` ``.daa`` columns: lat/lon on DAIDALUS's sphere, true-north tracks."""
+DAA_FRAMES = ("euclidean", "geodetic")
+SPHERE_STEP_S = 10.0
+"""DAIDALUS's ENUProjection projects a geodetic velocity by flying it this long."""
 KML_NS = "http://www.opengis.net/kml/2.2"
 GX_NS = "http://www.google.com/kml/ext/2.2"
 FT_M = 0.3048
@@ -127,6 +147,56 @@ def samples(traj: Trajectory, names: Sequence[str] | None = None,
             for q, (k, i) in enumerate(zip(ks, ids, strict=True))]
 
 
+def daa_samples(traj: Trajectory, names: Sequence[str] | None = None,
+                reference: tuple[float, float] = REFERENCE_LAT_LON) -> list[Sample]:
+    """The rows the closed loop's DAA saw: an aircraft at the decision instants it took a
+    decision (from its departure; not at its arrival instant, where the loop no longer counts
+    it, nor at the last instant of a timeout, where no decision is made)."""
+    n = traj.n_aircraft
+    names = list(names) if names is not None else [f"V{i}" for i in range(n)]
+    dt = traj.params.decision_period_s
+    decisions = traj.turn.shape[0]
+    gone = {names[i]: int(traj.end_step[i]) for i in range(n) if traj.arrived[i]}
+    out = []
+    for r in samples(traj, names, reference):
+        k = int(round(r.time_s / dt))
+        if k < decisions and gone.get(r.aircraft, -1) != k:
+            out.append(r)
+    return out
+
+
+def sphere_state(x: np.ndarray, y: np.ndarray, vx: np.ndarray, vy: np.ndarray,
+                 reference: tuple[float, float]) -> tuple[np.ndarray, ...]:
+    """Latitude, longitude (deg), true track (deg) and ground speed (m/s) on DAIDALUS's sphere
+    of plane states: the point whose tangent-plane projection about ``reference`` (DAIDALUS's
+    ENUProjection) is ``(x, y)``, and the great circle that reaches the point of
+    ``(x + 10 vx, y + 10 vy)`` in 10 s (as ENUProjection projects a velocity)."""
+    from aamverify.daa.daafile import EARTH_RADIUS_M as R
+
+    lat0, lon0 = (math.radians(a) for a in reference)
+    up = np.array([math.cos(lat0) * math.cos(lon0), math.cos(lat0) * math.sin(lon0),
+                   math.sin(lat0)])
+    east = np.array([-math.sin(lon0), math.cos(lon0), 0.0])
+    north = np.cross(up, east)
+
+    def point(px: np.ndarray, py: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        pz = np.sqrt(R * R - px * px - py * py)
+        p = px[:, None] * east + py[:, None] * north + pz[:, None] * up
+        return np.arcsin(p[:, 2] / R), np.arctan2(p[:, 1], p[:, 0])
+
+    x, y, vx, vy = (np.asarray(a, dtype=np.float64) for a in (x, y, vx, vy))
+    lat1, lon1 = point(x, y)
+    lat2, lon2 = point(x + SPHERE_STEP_S * vx, y + SPHERE_STEP_S * vy)
+    dlon = lon2 - lon1
+    trk = np.arctan2(np.sin(dlon) * np.cos(lat2), np.cos(lat1) * np.sin(lat2)
+                     - np.sin(lat1) * np.cos(lat2) * np.cos(dlon))
+    hav = (np.sin((lat2 - lat1) / 2) ** 2
+           + np.cos(lat1) * np.cos(lat2) * np.sin(dlon / 2) ** 2)
+    dist = 2.0 * R * np.arcsin(np.sqrt(hav))
+    return (np.degrees(lat1), np.degrees(lon1), np.degrees(trk) % 360.0,
+            dist / SPHERE_STEP_S)
+
+
 def to_csv(rows: list[Sample]) -> str:
     """Plain CSV with a header row (:data:`CSV_COLUMNS`), SI units and degrees."""
     buf = io.StringIO()
@@ -139,27 +209,48 @@ def to_csv(rows: list[Sample]) -> str:
     return buf.getvalue()
 
 
-def to_daa(rows: list[Sample], ownship: str | None = None, alt_ft: float = 1000.0) -> str:
-    """DAIDALUS's traffic-file format: the header ``NAME lat lon alt trk gs vs time``, the units
-    row, then one comma-separated row per aircraft per time, the ownship first at every time
-    (default: the first aircraft present at time 0). All aircraft fly level at ``alt_ft``."""
+def to_daa(rows: list[Sample], ownship: str | None = None, alt_ft: float = 1000.0,
+           frame: str = "euclidean",
+           reference: tuple[float, float] = REFERENCE_LAT_LON) -> str:
+    """DAIDALUS's traffic-file format for one ``ownship`` (default: the first aircraft of
+    ``rows``): a comment, the header (:data:`DAA_COLUMNS`, or :data:`DAA_GEO_COLUMNS` when
+    ``frame`` is ``geodetic``), the units row, then at every time the ownship is present its
+    row first and the other aircraft's, comma-separated, numbers written to round-trip
+    exactly. All aircraft fly level at ``alt_ft``."""
+    if frame not in DAA_FRAMES:
+        raise ValueError(f"frame {frame!r}: allowed {', '.join(DAA_FRAMES)}")
     own = ownship if ownship is not None else (rows[0].aircraft if rows else "V0")
-    lines = [" ".join(DAA_COLUMNS), " ".join(DAA_UNITS)]
+    geo = frame == "geodetic"
+    cols, units = (DAA_GEO_COLUMNS, DAA_GEO_UNITS) if geo else (DAA_COLUMNS, DAA_UNITS)
+    where = ("lat/lon on DAIDALUS's sphere (R 6366707.0195 m), tangent plane at "
+             f"{reference[0]!r}, {reference[1]!r}, true tracks" if geo else
+             "sx East, sy North of the lattice frame (m), tracks from its north")
+    lines = [f"# aamverify: ownship {own}; {where}", " ".join(cols), " ".join(units)]
     by_time: dict[float, list[Sample]] = {}
     for r in rows:
         by_time.setdefault(r.time_s, []).append(r)
-    for t in sorted(by_time):
-        group = sorted(by_time[t], key=lambda r: r.aircraft != own)
-        for r in group:
-            lines.append(f"{r.aircraft}, {r.lat_deg:.10f}, {r.lon_deg:.10f}, {alt_ft:.1f}, "
-                         f"{r.track_deg:.6f}, {r.ground_speed_mps / KNOT_MPS:.6f}, 0.0, {t:.3f}")
+    times = [t for t in sorted(by_time) if any(r.aircraft == own for r in by_time[t])]
+    group = [r for t in times for r in sorted(by_time[t], key=lambda r: r.aircraft != own)]
+    if geo and group:
+        trk_r = np.radians([r.track_deg for r in group])
+        gs = np.array([r.ground_speed_mps for r in group])
+        a, b, trk, spd = sphere_state(np.array([r.x_m for r in group]),
+                                      np.array([r.y_m for r in group]), gs * np.sin(trk_r),
+                                      gs * np.cos(trk_r), reference)
+        pos = list(zip(a.tolist(), b.tolist(), trk.tolist(), spd.tolist(), strict=True))
+    else:
+        pos = [(r.x_m, r.y_m, r.track_deg, r.ground_speed_mps) for r in group]
+    for r, (p, q, trk_d, gs_m) in zip(group, pos, strict=True):
+        lines.append(f"{r.aircraft}, {p!r}, {q!r}, {alt_ft:.1f}, {trk_d!r}, {gs_m!r}, 0.0, "
+                     f"{r.time_s!r}")
     return "\n".join(lines) + "\n"
 
 
 def to_kml(rows: list[Sample], title: str = "aamverify trajectories",
            alt_ft: float = 1000.0) -> str:
     """KML 2.2 for Google Earth: per aircraft a Placemark with a ``gx:Track`` (``<when>`` times
-    from :data:`EPOCH` and ``<gx:coord>`` lon lat alt) and one with a ``LineString``."""
+    from :data:`EPOCH` and ``<gx:coord>`` lon lat alt) and one with a ``LineString``; altitudes
+    ``relativeToGround`` (``alt_ft`` above the ground, as the ``.daa`` and ``.scn``)."""
     alt = alt_ft * FT_M
     tracks: dict[str, list[Sample]] = {}
     for r in rows:
@@ -169,14 +260,14 @@ def to_kml(rows: list[Sample], title: str = "aamverify trajectories",
            f"<name>{escape(title)}</name>"]
     for name, rs in tracks.items():
         out.append(f"<Placemark><name>{escape(name)}</name><gx:Track>"
-                   "<altitudeMode>absolute</altitudeMode>")
+                   "<altitudeMode>relativeToGround</altitudeMode>")
         out += [f"<when>{(EPOCH + timedelta(seconds=r.time_s)).isoformat().replace('+00:00', 'Z')}"
                 "</when>" for r in rs]
         out += [f"<gx:coord>{r.lon_deg:.10f} {r.lat_deg:.10f} {alt:.2f}</gx:coord>" for r in rs]
         out.append("</gx:Track></Placemark>")
         coords = " ".join(f"{r.lon_deg:.10f},{r.lat_deg:.10f},{alt:.2f}" for r in rs)
         out.append(f"<Placemark><name>{escape(name)} path</name><LineString>"
-                   f"<altitudeMode>absolute</altitudeMode><coordinates>{coords}</coordinates>"
+                   f"<altitudeMode>relativeToGround</altitudeMode><coordinates>{coords}</coordinates>"
                    "</LineString></Placemark>")
     out += ["</Document>", "</kml>"]
     return "\n".join(out) + "\n"
@@ -261,7 +352,10 @@ def to_scn(traj: Trajectory, rows: list[Sample], names: Sequence[str] | None = N
     for r in rows:
         head.setdefault(r.aircraft, r)
     names = list(names) if names is not None else [f"V{i}" for i in range(traj.n_aircraft)]
-    lines = [f"# {title or 'aamverify trajectories'} (aamverify)",
+    head_title = title or "aamverify trajectories"
+    if "(aamverify)" not in head_title:
+        head_title += " (aamverify)"
+    lines = [f"# {head_title}",
              f"# {len(head)} aircraft, decision period {dt:g} s, {alt_ft:g} ft"]
     wx, wy = traj.wind
     if wx or wy:
@@ -295,22 +389,26 @@ def to_scn(traj: Trajectory, rows: list[Sample], names: Sequence[str] | None = N
 
 def write(traj: Trajectory, fmt: str, path: str, names: Sequence[str] | None = None,
           reference: tuple[float, float] = REFERENCE_LAT_LON, title: str = "",
-          lattice=None, held=None) -> None:
+          lattice=None, held=None, ownship: str | None = None,
+          daa_frame: str = "euclidean") -> None:
     """Write a trajectory as ``fmt`` (one of :data:`TEXT_FORMATS`), whole or not at all;
-    ``lattice`` and ``held`` are the GeoJSON's cell polygons."""
-    rows = samples(traj, names, reference)
-    if fmt == "csv":
-        text = to_csv(rows)
-    elif fmt == "kml":
-        text = to_kml(rows, title or "aamverify trajectories")
-    elif fmt == "daa":
-        text = to_daa(rows)
-    elif fmt == "geojson":
-        text = to_geojson(rows, lattice, held, reference, title)
-    elif fmt == "scn":
-        text = to_scn(traj, rows, names, reference=reference, title=title)
+    ``lattice`` and ``held`` are the GeoJSON's cell polygons; ``ownship`` (default the first
+    aircraft) and ``daa_frame`` (:data:`DAA_FRAMES`) the ``.daa``'s."""
+    if fmt == "daa":
+        text = to_daa(daa_samples(traj, names, reference), ownship, frame=daa_frame,
+                      reference=reference)
     else:
-        raise ValueError(f"format {fmt!r}: allowed {', '.join(TEXT_FORMATS)}")
+        rows = samples(traj, names, reference)
+        if fmt == "csv":
+            text = to_csv(rows)
+        elif fmt == "kml":
+            text = to_kml(rows, title or "aamverify trajectories")
+        elif fmt == "geojson":
+            text = to_geojson(rows, lattice, held, reference, title)
+        elif fmt == "scn":
+            text = to_scn(traj, rows, names, reference=reference, title=title)
+        else:
+            raise ValueError(f"format {fmt!r}: allowed {', '.join(TEXT_FORMATS)}")
     tmp = f"{path}.partial"
     with open(tmp, "w", encoding="utf-8", newline="") as fh:
         fh.write(text)
