@@ -78,6 +78,11 @@ def test_kml_is_kml_2_2_with_one_gx_track_per_aircraft():
     tracks = [m for m in marks if m.find("gx:Track", ns) is not None]
     lines = [m for m in marks if m.find("k:LineString", ns) is not None]
     assert sorted(m.find("k:name", ns).text for m in tracks) == NAMES and len(lines) == 3
+    # 1,000 ft above the ground, as the .daa and .scn: every track and path
+    modes = [e.text for e in root.iter("{http://www.opengis.net/kml/2.2}altitudeMode")]
+    assert modes == ["relativeToGround"] * 6
+    assert {c.text.split()[2] for c in root.iter("{http://www.google.com/kml/ext/2.2}coord")} \
+        == {"304.80"}
     want = _expected_states()
     for m in tracks:
         name = m.find("k:name", ns).text
@@ -104,24 +109,56 @@ def _parse_daa(text: str):
     return cols, units, rows
 
 
-def test_daa_file_follows_the_daidalus_format_and_reprojects_to_x_y(tmp_path):
+def _daa_rows_of_v0():
+    """(time, name) of the rows the loop's DAA saw at the instants V0 took a decision."""
+    dt = FP.decision_period_s
+    rows = set()
+    for i, name in enumerate(NAMES):
+        gone = int(TRAJ.end_step[i]) if TRAJ.arrived[i] else -1
+        for k in range(int(TRAJ.start_step[i]), int(TRAJ.end_step[i]) + 1):
+            if k < TRAJ.turn.shape[0] and k != gone:
+                rows.add((k * dt, name))
+    v0 = {t for t, n in rows if n == "V0"}
+    return {(t, n) for t, n in rows if t in v0}
+
+
+def test_daa_file_follows_the_daidalus_format_in_the_lattice_frame(tmp_path):
     path = tmp_path / "case.daa"
     write(TRAJ, "daa", str(path), NAMES)
     cols, units, rows = _parse_daa(path.read_text())
-    assert cols == ["NAME", "lat", "lon", "alt", "trk", "gs", "vs", "time"]
-    assert units == ["[none]", "[deg]", "[deg]", "[ft]", "[deg]", "[knot]", "[fpm]", "[s]"]
+    assert cols == ["NAME", "sx", "sy", "sz", "trk", "gs", "vs", "time"]
+    assert units == ["[none]", "[m]", "[m]", "[ft]", "[deg]", "[m/s]", "[fpm]", "[s]"]
     want = _expected_states()
-    assert len(rows) == len(want)
+    assert {(float(r["time"]), r["NAME"]) for r in rows} == _daa_rows_of_v0()
+    assert len(rows) == len(_daa_rows_of_v0())
     by_time: dict[float, list[str]] = {}
     for r in rows:
         t = float(r["time"])
         by_time.setdefault(t, []).append(r["NAME"])
         x, y = want[(t, r["NAME"])]
-        gx, gy = _xy_of(float(r["lat"]), float(r["lon"]))
-        assert math.hypot(gx - x, gy - y) < 1e-3
+        assert float(r["sx"]) == x and float(r["sy"]) == y  # the loop's own numbers
         assert 0.0 <= float(r["trk"]) < 360.0 and float(r["vs"]) == 0.0
-        assert abs(float(r["gs"]) * KNOT - FP.speed_mps) < 4.0  # 44.4 m/s with a 3.6 m/s wind
+        assert float(r["sz"]) == 1000.0
+        assert abs(float(r["gs"]) - FP.speed_mps) < 4.0  # 44.4 m/s with a 3.6 m/s wind
     assert all(names[0] == "V0" for names in by_time.values())  # the ownship first
+
+
+def test_geodetic_daa_file_is_on_daidalus_sphere(tmp_path):
+    """Read back by PROJ's orthographic projection of a sphere of DAIDALUS's radius (the
+    tangent-plane projection of DAIDALUS's ENUProjection): the plane x, y."""
+    path = tmp_path / "case.daa"
+    write(TRAJ, "daa", str(path), NAMES, ownship="V1", daa_frame="geodetic")
+    cols, units, rows = _parse_daa(path.read_text())
+    assert cols == ["NAME", "lat", "lon", "alt", "trk", "gs", "vs", "time"]
+    assert units == ["[none]", "[deg]", "[deg]", "[ft]", "[deg]", "[m/s]", "[fpm]", "[s]"]
+    lat0, lon0 = REFERENCE_LAT_LON
+    ortho = pyproj.Proj(f"+proj=ortho +R=6366707.0195 +lat_0={lat0} +lon_0={lon0}")
+    want = _expected_states()
+    assert rows[0]["NAME"] == "V1" and float(rows[0]["time"]) == 12.0  # V1 departs at 12 s
+    for r in rows:
+        x, y = want[(float(r["time"]), r["NAME"])]
+        gx, gy = ortho(float(r["lon"]), float(r["lat"]))
+        assert math.hypot(gx - x, gy - y) < 1e-6
 
 
 def test_export_cli_writes_each_format(tmp_path, capsys):

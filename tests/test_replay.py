@@ -257,8 +257,12 @@ def test_daa_traffic_file_of_the_daa_sources(name, sources, tmp_path, capsys):
     out = tmp_path / "t.daa"
     assert _export(sources[name], "daa", out, capsys)[0] == 0
     cols, units, rows = _parse_daa(out.read_text())
-    assert cols == ["NAME", "lat", "lon", "alt", "trk", "gs", "vs", "time"] and len(units) == 8
+    assert cols == ["NAME", "sx", "sy", "sz", "trk", "gs", "vs", "time"] and len(units) == 8
     assert rows and all(0.0 <= float(r["trk"]) < 360.0 for r in rows)
+    first: dict[str, str] = {}
+    for r in rows:
+        first.setdefault(r["time"], r["NAME"])
+    assert len(set(first.values())) == 1  # one ownship, first at every time
 
 
 @pytest.mark.parametrize("name", ["cell", "plan", "trace", "strategic_scenario"])
@@ -303,9 +307,18 @@ _BS_SCRIPT = textwrap.dedent("""
 """)
 
 
-def _bluesky(scn: str, times: list[float], cwd) -> dict:
-    """Load a scenario into BlueSky (headless, its own process) and fly it to ``times``."""
-    p = subprocess.run([sys.executable, "-c", _BS_SCRIPT, scn, ",".join(map(str, times))],
+def _bluesky(scn: str, times: list[float], cwd, relative: bool = False) -> dict:
+    """Load a scenario into BlueSky (headless, its own process) and fly it to ``times``;
+    ``relative``: by its path relative to BlueSky's scenario folder, where ``IC`` looks for a
+    relative path (not the current folder)."""
+    script = _BS_SCRIPT
+    if relative:
+        script = script.replace('stack.stack("IC " + sys.argv[1])', textwrap.dedent("""\
+            import os
+            from bluesky import settings
+            folder = os.path.abspath(str(bs.resource(settings.scenario_path)))
+            stack.stack("IC " + os.path.relpath(sys.argv[1], folder))"""))
+    p = subprocess.run([sys.executable, "-c", script, scn, ",".join(map(str, times))],
                        capture_output=True, text=True, cwd=cwd, timeout=900)
     assert p.returncode == 0, p.stderr[-2000:]
     line = [ln for ln in p.stdout.splitlines() if ln.startswith("RESULT ")][-1]
@@ -314,19 +327,21 @@ def _bluesky(scn: str, times: list[float], cwd) -> dict:
 
 @pytest.mark.skipif(not BLUESKY, reason="bluesky-simulator is not installed")
 @pytest.mark.slow  # 10-25 s each: BlueSky's start-up
-@pytest.mark.parametrize("name", ["fuzz", "plan"])
-def test_scn_loads_and_flies_in_bluesky(name, sources, tmp_path, capsys):
+@pytest.mark.parametrize(("name", "relative"), [("fuzz", False), ("plan", False),
+                                              ("fuzz", True)])
+def test_scn_loads_and_flies_in_bluesky(name, relative, sources, tmp_path, capsys):
     import pyproj
 
     out = tmp_path / "t.scn"
     assert _export(sources[name], "scn", out, capsys)[0] == 0
     lines = out.read_text().splitlines()
+    assert lines[0].count("(aamverify)") == 1
     assert all(ln.startswith("#") or ln[:12].count(":") == 2 and ln[11] == ">" for ln in lines)
     flown = fly_source(MODEL, _source(sources[name]))
     traj = flown.trajectory
     dt = traj.params.decision_period_s
     times = [30.0, 110.0, 150.0]
-    res = _bluesky(str(out), times, tmp_path)
+    res = _bluesky(str(out), times, tmp_path, relative)
     assert set(res["seen"]) == set(flown.names)  # every aircraft was created
     geod = pyproj.Geod(ellps="WGS84")
     from aamverify.exchange.formats import samples
@@ -351,3 +366,17 @@ def test_simulate_without_a_method_or_replay_is_one_clear_error(capsys, tmp_path
     f.write_text(json.dumps({"case": FUZZ_CASE.to_json()}))  # a source, but no replay file
     rc, _, err = _run(["simulate", "--replay", str(f)], capsys)
     assert rc == 2 and "not a replay file" in err
+
+
+@pytest.mark.skipif(not BLUESKY, reason="bluesky-simulator is not installed")
+@pytest.mark.slow  # BlueSky's start-up
+def test_a_path_relative_to_the_current_folder_loads_nothing_in_bluesky(sources, tmp_path,
+                                                                         capsys):
+    """BlueSky's ``IC`` reads a relative path from its scenario folder: ``IC t.scn`` from the
+    file's own folder creates no aircraft (hence the absolute ``IC`` line export prints)."""
+    out = tmp_path / "t.scn"
+    rc, _, said = _run(["export", sources["fuzz"], "--format", "scn", "--out", str(out)],
+                       capsys)
+    assert rc == 0 and f"IC {out.resolve()}" in said
+    res = _bluesky("t.scn", [30.0], tmp_path)
+    assert res["seen"] == []
