@@ -27,10 +27,12 @@ OWNSHIP_FIELD = "{ownship}"
 """In a ``.daa`` path: one file per aircraft, the field replaced by its name."""
 
 
-def daa_paths(path: str, names: list[str], present: set[str],
+def daa_paths(path: str, names: list[str], present: list[str],
               ownship: str | None) -> dict[str, str]:
-    """Ownship -> file of a ``.daa`` export: ``ownship`` (or the first aircraft present) into
-    ``path``, or every present aircraft when ``path`` holds :data:`OWNSHIP_FIELD`."""
+    """Ownship -> file of a ``.daa`` export: ``ownship`` (or the first aircraft of
+    ``present``, the aircraft in order of appearance: the default of
+    :func:`aamverify.exchange.formats.to_daa`) into ``path``, or every present aircraft when
+    ``path`` holds :data:`OWNSHIP_FIELD`."""
     if ownship is not None and ownship not in names:
         raise InputError(f"--ownship {ownship!r}: not an aircraft of this flight: allowed "
                          f"{', '.join(names)}")
@@ -39,7 +41,7 @@ def daa_paths(path: str, names: list[str], present: set[str],
             raise InputError(f"--ownship {ownship} with {OWNSHIP_FIELD} in --out: allowed one "
                              f"of the two (one file, or one per aircraft)")
         return {n: path.replace(OWNSHIP_FIELD, n) for n in names if n in present}
-    first = next((n for n in names if n in present), names[0] if names else "V0")
+    first = present[0] if present else (names[0] if names else "V0")
     return {ownship or first: path}
 
 
@@ -71,7 +73,8 @@ def export_source(model: Model, source: Source, fmt: str, path: str,
         Path(tmp).write_text(text, encoding="utf-8")
         os.replace(tmp, path)
     elif fmt == "daa":
-        present = {r.aircraft for r in daa_samples(flight.trajectory, flight.names, ref)}
+        present = list(dict.fromkeys(r.aircraft for r in
+                                     daa_samples(flight.trajectory, flight.names, ref)))
         paths = daa_paths(path, list(flight.names), present, ownship)
         for own, out in paths.items():
             write(flight.trajectory, fmt, out, flight.names, ref, title, ownship=own,
