@@ -375,7 +375,7 @@ def test_a_path_relative_to_the_current_folder_loads_nothing_in_bluesky(sources,
     """BlueSky's ``IC`` reads a relative path from its scenario folder: ``IC t.scn`` from the
     file's own folder creates no aircraft (hence the absolute ``IC`` line export prints)."""
     out = tmp_path / "t.scn"
-    rc, _, said = _run(["export", sources["fuzz"], "--format", "scn", "--out", str(out)],
+    rc, said, _ = _run(["export", sources["fuzz"], "--format", "scn", "--out", str(out)],
                        capsys)
     assert rc == 0 and f"IC {out.resolve()}" in said
     res = _bluesky("t.scn", [30.0], tmp_path)
