@@ -76,8 +76,8 @@ def cmd_export(args: argparse.Namespace) -> int:
     flight, paths = export_source(model, source, args.format, args.out, args.reference,
                                   args.ownship, args.daa_frame)
     m = flight.metrics
-    print(f"{title_of(source, flight)}: HMD {m.hmd_m:.3f} m; {args.format} written to "
-          f"{', '.join(paths)}")
+    where = ", ".join(f if own is None else f"{f} (ownship {own})" for f, own in paths.items())
+    print(f"{title_of(source, flight)}: HMD {m.hmd_m:.3f} m; {args.format} written to {where}")
     if args.format == "scn":
         # BlueSky reads a relative IC path from its own scenario folder, not the current one
         print(f"load in BlueSky with: IC {os.path.abspath(args.out)}")

@@ -52,10 +52,11 @@ def formats_of(source: Source) -> tuple[str, ...]:
 
 def export_source(model: Model, source: Source, fmt: str, path: str,
                   reference: tuple[float, float] | None = None, ownship: str | None = None,
-                  daa_frame: str = "euclidean") -> tuple[Flight, list[str]]:
+                  daa_frame: str = "euclidean") -> tuple[Flight, dict[str, str | None]]:
     """Fly a source and write it as ``fmt`` (geodesy about ``reference``, default the model
     file's ``[airspace]`` anchor; a ``.daa``'s ownship and frame: :func:`daa_paths`,
-    :func:`aamverify.exchange.formats.to_daa`); the flight and the files written. InputError
+    :func:`aamverify.exchange.formats.to_daa`); the flight and the files written (each with
+    its ``.daa`` ownship, else None). InputError
     for a format it cannot give."""
     allowed = formats_of(source)
     if fmt not in allowed:
@@ -79,7 +80,7 @@ def export_source(model: Model, source: Source, fmt: str, path: str,
         for own, out in paths.items():
             write(flight.trajectory, fmt, out, flight.names, ref, title, ownship=own,
                   daa_frame=daa_frame)
-        return flight, list(paths.values())
+        return flight, {out: own for own, out in paths.items()}
     elif fmt in TEXT_FORMATS:
         write(flight.trajectory, fmt, path, flight.names, ref, title, lattice=lattice,
               held=flight.held())
@@ -96,7 +97,7 @@ def export_source(model: Model, source: Source, fmt: str, path: str,
 
         plot_trajectories(lattice, flight.scenario, flight.trajectory, flight.metrics, path,
                           title=title, cell_paths=_cell_paths(flight))
-    return flight, [path]
+    return flight, {path: None}
 
 
 def _cell_paths(flight: Flight) -> tuple[tuple[int, ...], ...] | None:
