@@ -38,6 +38,7 @@ from xml.sax.saxutils import escape
 import numpy as np
 from pyproj import CRS, Transformer
 
+from aamverify.daa.daafile import EARTH_RADIUS_M
 from aamverify.flight.kinematics import Trajectory
 from aamverify.model import DEFAULT_ANCHOR
 
@@ -171,8 +172,7 @@ def sphere_state(x: np.ndarray, y: np.ndarray, vx: np.ndarray, vy: np.ndarray,
     of plane states: the point whose tangent-plane projection about ``reference`` (DAIDALUS's
     ENUProjection) is ``(x, y)``, and the great circle that reaches the point of
     ``(x + 10 vx, y + 10 vy)`` in 10 s (as ENUProjection projects a velocity)."""
-    from aamverify.daa.daafile import EARTH_RADIUS_M as R
-
+    R = EARTH_RADIUS_M
     lat0, lon0 = (math.radians(a) for a in reference)
     up = np.array([math.cos(lat0) * math.cos(lon0), math.cos(lat0) * math.sin(lon0),
                    math.sin(lat0)])
