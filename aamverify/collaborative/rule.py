@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 from aamverify.collaborative.result import EngineResult
 from aamverify.collaborative.vocabulary import PARTS, PROPERTIES
-from aamverify.verdict import Verdict
+from aamverify.verdict import MIN_ENGINES, Verdict, decide, explain_decision
 
 __all__ = ["EXPECTED", "MIN_ENGINES", "PartVerdict", "Ruling", "engine_part", "rule"]
 
@@ -26,7 +26,6 @@ EXPECTED = {"exclusivity": ("explicit", "lockstep", "z3", "cpsat"),
             "legality": ("explicit", "lockstep", "z3", "cpsat"),
             "no-stuck": ("explicit", "lockstep", "z3", "cpsat"),
             "arrival": ("explicit", "lockstep")}
-MIN_ENGINES = 2
 
 
 def engine_part(result: EngineResult, part: str) -> Verdict:
@@ -53,29 +52,16 @@ class PartVerdict:
 
     def explain(self) -> str:
         """One line: who decided the part, and for an UNKNOWN which engine is missing."""
-        if self.contradiction:
-            said = ", ".join(f"{e} {v}" for e, v in self.by_engine.items()
-                             if v != Verdict.UNKNOWN)
-            return f"ENGINES CONTRADICT EACH OTHER ({said})"
-        who = ", ".join(self.decided_by) or "no engine"
-        if self.verdict != Verdict.UNKNOWN:
-            return f"decided by {who}"
-        return (f"decided by {who}{' only' if self.decided_by else ''}; at least "
-                f"{MIN_ENGINES} needed; missing "
-                f"{', '.join(self.missing) or 'a second engine'}")
+        line = explain_decision(self.verdict, self.by_engine, self.decided_by,
+                                self.contradiction)
+        if self.contradiction or self.verdict != Verdict.UNKNOWN:
+            return line
+        return f"{line}; missing {', '.join(self.missing) or 'a second engine'}"
 
 
 def _part(part: str, results: Iterable[EngineResult]) -> PartVerdict:
     by = {r.engine: engine_part(r, part) for r in results}
-    decided = tuple(e for e, v in by.items() if v != Verdict.UNKNOWN)
-    said = {by[e] for e in decided}
-    contradiction = len(said) > 1
-    if contradiction:
-        verdict = Verdict.COUNTEREXAMPLE
-    elif len(decided) >= MIN_ENGINES:
-        verdict = said.pop()
-    else:
-        verdict = Verdict.UNKNOWN
+    verdict, decided, contradiction = decide(by)
     missing = tuple(e for e in EXPECTED[part] if e not in decided)
     return PartVerdict(part, verdict, by, decided, missing, contradiction)
 

@@ -9,11 +9,9 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 from aamverify.coordination.result import EngineResult
-from aamverify.verdict import Verdict
+from aamverify.verdict import MIN_ENGINES, Verdict, decide, explain_decision
 
 __all__ = ["MIN_ENGINES", "PropertyVerdict", "Ruling", "rule"]
-
-MIN_ENGINES = 2
 
 
 @dataclass(frozen=True)
@@ -28,15 +26,8 @@ class PropertyVerdict:
 
     def explain(self) -> str:
         """One line: who decided, or why the property is UNKNOWN."""
-        if self.contradiction:
-            said = ", ".join(f"{e} {v}" for e, v in self.by_engine.items()
-                             if v != Verdict.UNKNOWN)
-            return f"ENGINES CONTRADICT EACH OTHER ({said})"
-        who = ", ".join(self.decided_by) or "no engine"
-        if self.verdict != Verdict.UNKNOWN:
-            return f"decided by {who}"
-        only = " only" if self.decided_by else ""
-        return f"decided by {who}{only}; at least {MIN_ENGINES} needed"
+        return explain_decision(self.verdict, self.by_engine, self.decided_by,
+                                self.contradiction)
 
 
 @dataclass(frozen=True)
@@ -61,13 +52,6 @@ def rule(results: Iterable[EngineResult], claims: Iterable[str]) -> Ruling:
     out = {}
     for prop in claims:
         by = {r.engine: r.verdicts.get(prop, Verdict.UNKNOWN) for r in results}
-        decided = tuple(e for e, v in by.items() if v != Verdict.UNKNOWN)
-        said = {by[e] for e in decided}
-        if len(said) > 1:
-            verdict, contra = Verdict.COUNTEREXAMPLE, True
-        elif len(decided) >= MIN_ENGINES:
-            verdict, contra = said.pop(), False
-        else:
-            verdict, contra = Verdict.UNKNOWN, False
+        verdict, decided, contra = decide(by)
         out[prop] = PropertyVerdict(prop, verdict, by, decided, contra)
     return Ruling(out)
