@@ -16,7 +16,7 @@ from typing import Any
 from ortools.sat.python import cp_model
 
 from aamverify.coordination.abstraction import Abstraction, Craft, State
-from aamverify.coordination.result import EngineResult, Witness
+from aamverify.coordination.result import EngineResult, Witness, settle
 from aamverify.verdict import Verdict
 
 __all__ = ["cpsat_engine"]
@@ -234,15 +234,13 @@ def cpsat_engine(ab: Abstraction, time_limit: float = 60.0, depth: int | None = 
         def clash(enc: _Enc, s: dict, t: dict) -> None:
             enc.m.add_bool_and([enc.excl(s).negated()])
 
-        if seq_ok and _claim(ab, clash, time_limit, seq=True) == Verdict.PROVED:
-            verdicts["exclusivity"], witnesses["exclusivity"] = Verdict.PROVED, None
-            notes.append("exclusivity by an inductive invariant")
-        else:
-            w = _search(ab, depth, False, time_limit)
-            verdicts["exclusivity"] = Verdict.UNKNOWN if w is None else Verdict.COUNTEREXAMPLE
-            witnesses["exclusivity"] = w
-            notes.append("exclusivity: invariant not inductive; "
-                         + ("a reachable clash" if w else f"none within {depth} rounds"))
+        v, w, note = settle(seq_ok and _claim(ab, clash, time_limit, seq=True) == Verdict.PROVED,
+                            lambda: _search(ab, depth, False, time_limit),
+                            "exclusivity by an inductive invariant",
+                            "exclusivity: invariant not inductive", "a reachable clash",
+                            f"none within {depth} rounds")
+        verdicts["exclusivity"], witnesses["exclusivity"] = v, w
+        notes.append(note)
 
     def falls(enc: _Enc, s: dict, t: dict) -> None:
         enc.step(s, t)
@@ -258,14 +256,12 @@ def cpsat_engine(ab: Abstraction, time_limit: float = 60.0, depth: int | None = 
         enc.m.add(enc.rho(s) >= (ab.n + 1) * ab.tenure)
 
     got = [_claim(ab, f, time_limit, seq=seq_ok) for f in (falls, floor, start)]
-    if all(v == Verdict.PROVED for v in got):
-        verdicts["arrival"], witnesses["arrival"] = Verdict.PROVED, None
-        notes.append(f"arrival: rho falls every round, bound {ab.bound} rounds")
-    else:
-        w = _search(ab, depth, True, time_limit)
-        verdicts["arrival"] = Verdict.UNKNOWN if w is None else Verdict.COUNTEREXAMPLE
-        witnesses["arrival"] = w
-        notes.append("arrival: rho does not always fall; "
-                     + ("a reachable cycle" if w else f"no cycle within {depth} rounds"))
+    v, w, note = settle(all(v == Verdict.PROVED for v in got),
+                        lambda: _search(ab, depth, True, time_limit),
+                        f"arrival: rho falls every round, bound {ab.bound} rounds",
+                        "arrival: rho does not always fall", "a reachable cycle",
+                        f"no cycle within {depth} rounds")
+    verdicts["arrival"], witnesses["arrival"] = v, w
+    notes.append(note)
     return EngineResult("cpsat", verdicts, witnesses, round(time.perf_counter() - t0, 3),
                         "; ".join(notes), {"search_depth": depth})

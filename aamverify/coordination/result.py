@@ -3,11 +3,12 @@ witness for each counterexample (a run of states, replayed by the reference sema
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from aamverify.verdict import Verdict
 
-__all__ = ["EngineResult", "Witness"]
+__all__ = ["EngineResult", "Witness", "settle"]
 
 
 @dataclass(frozen=True)
@@ -35,3 +36,14 @@ class EngineResult:
     @property
     def verdict(self) -> Verdict:
         return Verdict.combine(self.verdicts.values())
+
+
+def settle(proved: bool, search: Callable[[], Witness | None], proved_note: str,
+           failed_note: str, found: str, none: str) -> tuple[Verdict, Witness | None, str]:
+    """A claim's ``(verdict, witness, note)`` in a symbolic engine: PROVED by its certificate,
+    else a search from the initial states for a real counterexample (none found: UNKNOWN)."""
+    if proved:
+        return Verdict.PROVED, None, proved_note
+    w = search()
+    return (Verdict.UNKNOWN if w is None else Verdict.COUNTEREXAMPLE, w,
+            f"{failed_note}; {found if w else none}")

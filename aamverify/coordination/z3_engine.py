@@ -19,7 +19,7 @@ from typing import Any
 import z3
 
 from aamverify.coordination.abstraction import Abstraction, Craft, State
-from aamverify.coordination.result import EngineResult, Witness
+from aamverify.coordination.result import EngineResult, Witness, settle
 from aamverify.verdict import Verdict
 
 __all__ = ["z3_engine"]
@@ -175,29 +175,26 @@ def z3_engine(ab: Abstraction, time_limit: float = 60.0, depth: int | None = Non
                                                  _seq(ab, t)), time_limit) == Verdict.PROVED
     inv_s = z3.And(_dom(ab, s), _seq(ab, s)) if seq_ok else _dom(ab, s)
     if "exclusivity" in ab.claims:
-        if seq_ok and _valid(z3.Implies(inv_s, _excl(ab, s)), time_limit) == Verdict.PROVED:
-            verdicts["exclusivity"], witnesses["exclusivity"] = Verdict.PROVED, None
-            notes.append("exclusivity by an inductive invariant")
-        else:
-            w = _search(ab, depth, False, time_limit)
-            verdicts["exclusivity"] = Verdict.UNKNOWN if w is None else Verdict.COUNTEREXAMPLE
-            witnesses["exclusivity"] = w
-            notes.append("exclusivity: invariant not inductive; "
-                         + ("a reachable clash" if w else f"none within {depth} rounds"))
+        holds = seq_ok and _valid(z3.Implies(inv_s, _excl(ab, s)), time_limit) == Verdict.PROVED
+        v, w, note = settle(holds,
+                            lambda: _search(ab, depth, False, time_limit),
+                            "exclusivity by an inductive invariant",
+                            "exclusivity: invariant not inductive", "a reachable clash",
+                            f"none within {depth} rounds")
+        verdicts["exclusivity"], witnesses["exclusivity"] = v, w
+        notes.append(note)
     rho_s, rho_t = _rho(ab, s), _rho(ab, t)
     live = z3.Or(*[p != A for p in s.ph])
     checks = [z3.Implies(z3.And(inv_s, _step(ab, s, t), live), rho_t < rho_s),
               z3.Implies(z3.And(inv_s, live), rho_s >= ab.tenure + 1),
               z3.Implies(_init(ab, s), rho_s <= (ab.n + 1) * ab.tenure - 1)]
     got = [_valid(c, time_limit) for c in checks]
-    if all(v == Verdict.PROVED for v in got):
-        verdicts["arrival"], witnesses["arrival"] = Verdict.PROVED, None
-        notes.append(f"arrival: rho falls every round, bound {ab.bound} rounds")
-    else:
-        w = _search(ab, depth, True, time_limit)
-        verdicts["arrival"] = Verdict.UNKNOWN if w is None else Verdict.COUNTEREXAMPLE
-        witnesses["arrival"] = w
-        notes.append("arrival: rho does not always fall; "
-                     + ("a reachable cycle" if w else f"no cycle within {depth} rounds"))
+    v, w, note = settle(all(v == Verdict.PROVED for v in got),
+                        lambda: _search(ab, depth, True, time_limit),
+                        f"arrival: rho falls every round, bound {ab.bound} rounds",
+                        "arrival: rho does not always fall", "a reachable cycle",
+                        f"no cycle within {depth} rounds")
+    verdicts["arrival"], witnesses["arrival"] = v, w
+    notes.append(note)
     return EngineResult("z3", verdicts, witnesses, round(time.perf_counter() - t0, 3),
                         "; ".join(notes), {"search_depth": depth})
