@@ -254,12 +254,7 @@ def cmd_bands(args: argparse.Namespace) -> int:
 
     if args.series is not None or args.daa is not None:
         return cmd_series(args)
-    _only_with_daa(args)
-    model = load_model_arg(args)
-    if args.dthr_nmi is not None:
-        model.daa.check_dthr(args.dthr_nmi, "--dthr-nmi")
-    if args.output:
-        check_writable(args.output, "--output")
+    model = _model_and_output(args)
     cases = read_cases(args.input)
     dthrs, params = _dthr_params(args, model, cases, args.input)
     for case in cases:
@@ -348,12 +343,7 @@ def cmd_series(args: argparse.Namespace) -> int:
         dthrs, params = [dthr], {dthr: p_conf}
         source = args.daa
     else:
-        _only_with_daa(args)
-        model = load_model_arg(args)
-        if args.dthr_nmi is not None:
-            model.daa.check_dthr(args.dthr_nmi, "--dthr-nmi")
-        if args.output:
-            check_writable(args.output, "--output")
+        model = _model_and_output(args)
         series = read_series(args.series, args.time_backwards)
         dthrs, params = _dthr_params(args, model, series, args.series)
         source = args.series
@@ -392,6 +382,18 @@ def cmd_series(args: argparse.Namespace) -> int:
         verdict = "conformant" if score["conformant"] else "NOT conformant"
         print(f"  {verdict} (alerts 100 %, bands, resolutions and recovery >= 99.5 % of steps)")
     return EXIT_OK
+
+
+def _model_and_output(args: argparse.Namespace):
+    """The model file of a conformance-format run (not a ``.daa`` one), its ``--dthr-nmi``
+    checked, and ``--output`` checked writable before anything is computed."""
+    _only_with_daa(args)
+    model = load_model_arg(args)
+    if args.dthr_nmi is not None:
+        model.daa.check_dthr(args.dthr_nmi, "--dthr-nmi")
+    if args.output:
+        check_writable(args.output, "--output")
+    return model
 
 
 def _only_with_daa(args: argparse.Namespace) -> None:
