@@ -15,9 +15,9 @@ from aamverify.errors import InputError
 from aamverify.exchange.sources import (
     REPLAY_FORMAT,
     Source,
-    _read_json,
     fly_source,
     load_source,
+    read_json,
     title_of,
 )
 from aamverify.flight.kinds import Flight
@@ -64,7 +64,7 @@ def replay_record(source: Source, flight: Flight) -> dict:
 def replay(path: str, model_file: str | None = None) -> tuple[dict, Flight]:
     """Fly a replay file's source again: InputError if the model file's hash no longer matches
     (checked first) or the trajectory's digest differs; the record and the flight otherwise."""
-    data = _read_json(path)
+    data = read_json(path)
     if not (isinstance(data, dict) and data.get("format") == REPLAY_FORMAT):
         raise InputError(f"{path}: not a replay file: allowed a file written by aamverify "
                          f'export --format json ("format": "{REPLAY_FORMAT}")')

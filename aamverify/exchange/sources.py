@@ -42,6 +42,7 @@ __all__ = [
     "Source",
     "fly_source",
     "load_source",
+    "read_json",
     "scenario_source",
     "title_of",
 ]
@@ -88,7 +89,8 @@ def _case_source_kind(case: dict) -> str:
     return next(k.source_kind for k in KINDS.values() if k.aircraft_key is None)
 
 
-def _read_json(path: str) -> object:
+def read_json(path: str) -> object:
+    """A source file's JSON; one InputError naming the files export reads otherwise."""
     try:
         return json.loads(Path(path).read_text(encoding="utf-8"))
     except FileNotFoundError:
@@ -101,7 +103,7 @@ def _read_json(path: str) -> object:
 def load_source(path: str) -> Source:
     """The source a file describes; one InputError for a file that is none of
     :data:`ALLOWED_FILES`."""
-    data = _read_json(path)
+    data = read_json(path)
     if isinstance(data, dict) and data.get("format") == REPLAY_FORMAT:
         src = data.get("source")
         if not (isinstance(src, dict) and src.get("kind") in KINDS_OF_SOURCE
