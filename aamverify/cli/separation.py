@@ -26,6 +26,9 @@ def register(groups: dict) -> None:
                    help="seconds Z3 may spend on each lemma's pairs (default 120: the "
                         "same-phase lemma takes about 20 s CPU, up to a minute on a loaded "
                         "machine); pairs it does not reach stay UNKNOWN")
+    p.add_argument("--tube-width", type=float, default=None, metavar="M",
+                   help="a tracking-tube width to check, m (the falsifier refutes one the "
+                        "tracker exceeds; no width is proved yet)")
     p.add_argument("--limit", type=int, default=None, metavar="N",
                    help="only the first N pairs (a small instance; the coverage line says so)")
     p.set_defaults(func=_prove)
@@ -41,6 +44,7 @@ def _horizon() -> int:
 def _prove(args: argparse.Namespace) -> int:
     from aamverify.separation.prove import prove_separation
     from aamverify.separation.shapes import geometry_of
+    from aamverify.separation.tube_model import Tracker
 
     if args.d_ref <= 0:
         raise InputError("--d-ref must be > 0 m")
@@ -49,7 +53,12 @@ def _prove(args: argparse.Namespace) -> int:
                     m.aircraft.turn_rate_rad_s, m.simulation.decision_period_s)
     intruder = (m.cell_time_s, m.aircraft.ground_speed_mps, m.intruder.appear_time_s,
                 m.intruder.retry_wait_s, _horizon())
-    r = prove_separation(args.set, g, args.d_ref, args.z3_budget, args.limit, intruder)
+    if args.tube_width is not None and args.tube_width <= 0:
+        raise InputError("--tube-width must be > 0 m")
+    tr = Tracker(m.aircraft.ground_speed_mps, m.aircraft.turn_rate_rad_s,
+                 m.simulation.decision_period_s)
+    r = prove_separation(args.set, g, args.d_ref, args.z3_budget, args.limit, intruder,
+                         args.tube_width, tr)
     print(f"separation {r.set_name}: {r.verdict.value}")
     for lem in r.lemmas:
         cov = ", ".join(f"{k} {v}/{lem.pairs} ({lem.seconds[k]:.1f} s)"
@@ -63,6 +72,9 @@ def _prove(args: argparse.Namespace) -> int:
     t = r.tube
     width = "—" if t.width is None else f"{t.width:.2f} m"
     print(f"  tube: {t.verdict.value} (width {width}; engines {', '.join(t.engines) or 'none'})")
+    if t.found_m is not None:
+        print(f"    largest distance the falsifier flew: {t.found_m:.3f} m ({t.where}); "
+              f"{t.seconds:.1f} s")
     if r.verdict.value == "PROVED":
         assert t.width is not None
         print(f"  D = D_ref - 2 w = {r.d_ref - 2 * t.width:.1f} m")

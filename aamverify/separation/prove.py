@@ -21,7 +21,8 @@ from aamverify.separation import lemma_arb, lemma_z3
 from aamverify.separation.relations import Relation, intruder_offsets, same_phase_pairs
 from aamverify.separation.shapes import Geometry, all_shapes
 from aamverify.separation.tube import TubeResult, prove_tube
-from aamverify.verdict import Verdict
+from aamverify.separation.tube_model import Tracker
+from aamverify.verdict import MIN_ENGINES, Verdict
 
 __all__ = ["FACTS", "LemmaResult", "SeparationResult", "prove_lemma", "prove_separation"]
 
@@ -152,20 +153,25 @@ def relations_of(set_name: str, intruder: tuple[float, float, float, float, int]
 
 def prove_separation(set_name: str, g: Geometry, d_ref: float, z3_budget_s: float = 60.0,
                      limit: int | None = None,
-                     intruder: tuple[float, float, float, float, int] | None = None
+                     intruder: tuple[float, float, float, float, int] | None = None,
+                     tube_width: float | None = None, tracker: Tracker | None = None
                      ) -> SeparationResult:
-    """The composed proof for a set: lemma per relation, tube, and what is left UNKNOWN."""
+    """The composed proof for a set: lemma per relation, tube (``tube_width``: a width to
+    check; None: none claimed), and what is left UNKNOWN. A tube counts only when PROVED by
+    two engines; a refuted tube width leaves the bound UNKNOWN (it refutes the width, not the
+    separation)."""
     lemmas = [prove_lemma(g, d_ref, rels, z3_budget_s, limit, label=label)
               for label, rels in relations_of(set_name, intruder)]
-    tube = prove_tube()
+    tube = prove_tube(tube_width, tracker, spacing=g.spacing)
+    tube_ok = tube.verdict is Verdict.PROVED and len(tube.engines) >= MIN_ENGINES
     unknown = []
     for lem in lemmas:
         if lem.verdict is Verdict.UNKNOWN:
             short = [f"{k} {v}/{lem.pairs}" for k, v in lem.decided.items() if v < lem.pairs]
             unknown.append(f"lemma ({lem.relation}): pairs decided " + ", ".join(short))
-    if tube.verdict is not Verdict.PROVED:
-        unknown.append(f"tube: {tube.reason}")
-    parts = [lem.verdict for lem in lemmas] + [tube.verdict]
+    if not tube_ok:
+        unknown.append(f"tube ({tube.verdict.value}): {tube.reason}")
+    parts = [lem.verdict for lem in lemmas] + [Verdict.PROVED if tube_ok else Verdict.UNKNOWN]
     if limit is not None:  # a small instance never answers for the set
         unknown.append(f"small instance: only the first {limit} pairs of each lemma")
         parts.append(Verdict.UNKNOWN)

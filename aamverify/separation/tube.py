@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import random
+import time
 from dataclasses import dataclass, field
 
 from aamverify.flight.cells import corner
@@ -60,6 +61,7 @@ class TubeResult:
     found_m: float | None = None
     where: str = ""
     witness: tuple = field(default=())
+    seconds: float = 0.0
 
 
 def route_profile(turns: tuple[int, ...], phase: float, spacing: float, tr: Tracker) -> Profile:
@@ -149,18 +151,21 @@ def box_witness(tr: Tracker, box: tuple[float, float, float], samples: int = 200
 
 
 def prove_tube(width: float | None = None, tracker: Tracker | None = None, phases: int = 20,
-               routes: int = 40, samples: int = 2000) -> TubeResult:
-    """The tube claim for ``width`` (None: no width claimed, the falsifier's figure reported).
+               routes: int = 40, samples: int = 2000, spacing: float = 4000.0) -> TubeResult:
+    """The tube claim for ``width`` (None: no width claimed, the falsifier's figure reported)
+    of ``tracker`` (default: the paper's constants) on a lattice of ``spacing`` m.
     COUNTEREXAMPLE when the falsifier flies farther than ``width``; otherwise UNKNOWN with the
     reason: no invariant is proved, and where the candidate box's induction fails. Never
     PROVED (the falsifier's figure is a measurement)."""
+    t0 = time.perf_counter()
     tr = tracker or Tracker(44.4, math.radians(6.5), 1.0)
-    worst, where, seen = falsify(tr, phases, routes)
+    worst, where, seen = falsify(tr, phases, routes, spacing)
     found = worst.worst_m
     if width is not None and found > width:
         return TubeResult(Verdict.COUNTEREXAMPLE, width, ("falsifier",),
                           f"flown {found:.3f} m from the reference > w = {width} m: {where}, "
-                          f"at t = {worst.at_s:.1f} s", found, where)
+                          f"at t = {worst.at_s:.1f} s", found, where,
+                          seconds=time.perf_counter() - t0)
     box = (seen[0] * 1.05, seen[1] * 1.05, seen[2] * 1.05)
     wit = box_witness(tr, box, samples)
     if wit is None:
@@ -178,4 +183,5 @@ def prove_tube(width: float | None = None, tracker: Tracker | None = None, phase
                f"{float(balls[2].mid()):.4f} rad (arb)")
     reason = (f"no invariant of the tracker is proved; {why}. Largest distance flown "
               f"{found:.3f} m ({where}): any valid w is at least that")
-    return TubeResult(Verdict.UNKNOWN, width, (), reason, found, where, wit or ())
+    return TubeResult(Verdict.UNKNOWN, width, (), reason, found, where, wit or (),
+                      time.perf_counter() - t0)
