@@ -48,7 +48,12 @@ def main() -> None:
             cov = ", ".join(f"{k} {v}/{lem.pairs} in {lem.seconds[k]:.1f} s"
                             for k, v in lem.decided.items())
             print(f"  lemma {lem.relation}: D_ref >= {lem.d} m {lem.verdict.value} ({cov})")
-        print(f"  tube: {r.tube.verdict.value}: {r.tube.reason}")
+        print(f"  tube: {r.tube.verdict.value} in {r.tube.seconds:.1f} s: {r.tube.reason}")
+        if r.tube.found_m is not None:
+            floor = r.d_ref - 2 * r.tube.found_m
+            print(f"  best D this composition can prove (one width, w >= the falsifier's "
+                  f"{r.tube.found_m:.3f} m): {floor:.1f} m, <= every committed HMD: "
+                  f"{floor <= least}")
         print(f"  committed rows: {n:,}, least HMD {least:.3f} m (simulated minimum of the "
               f"three sets {SIMULATED_MIN_M} m)")
         if r.verdict.value == "PROVED" and r.tube.width is not None:

@@ -97,3 +97,16 @@ def test_full_tube_check() -> None:
     r = prove_tube()
     assert r.verdict is Verdict.UNKNOWN and r.found_m is not None and r.found_m > 3.8
     assert "not inductive" in r.reason
+
+
+def test_cli_refuted_width_leaves_the_bound_unknown(capsys) -> None:
+    """``--tube-width 1``: the tube is refuted, the separation is UNKNOWN (exit 3), not a
+    counterexample to separation."""
+    from aamverify.cli import main
+
+    code = main(["prove", "separation", "--set", "strategic_u", "--limit", "2",
+                 "--z3-budget", "20", "--tube-width", "1"])
+    out = capsys.readouterr().out
+    assert code == 3
+    assert "tube: COUNTEREXAMPLE (width 1.00 m" in out and "UNKNOWN: tube (COUNTEREXAMPLE)" in out
+    assert main(["prove", "separation", "--set", "strategic_u", "--tube-width", "0"]) == 2
