@@ -108,5 +108,6 @@ def test_cli_refuted_width_leaves_the_bound_unknown(capsys) -> None:
                  "--z3-budget", "20", "--tube-width", "1"])
     out = capsys.readouterr().out
     assert code == 3
-    assert "tube: COUNTEREXAMPLE (width 1.00 m" in out and "UNKNOWN: tube (COUNTEREXAMPLE)" in out
+    assert "tube: COUNTEREXAMPLE (claimed width 1.00 m" in out
+    assert "UNKNOWN: tube (COUNTEREXAMPLE)" in out
     assert main(["prove", "separation", "--set", "strategic_u", "--tube-width", "0"]) == 2

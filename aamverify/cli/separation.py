@@ -71,7 +71,8 @@ def _prove(args: argparse.Namespace) -> int:
             print(f"    counterexample: shapes {a} / {b} at phase {s:.3f} m: {dist:.3f} m")
     t = r.tube
     width = "—" if t.width is None else f"{t.width:.2f} m"
-    print(f"  tube: {t.verdict.value} (width {width}; engines {', '.join(t.engines) or 'none'})")
+    label = "width" if t.verdict.value == "PROVED" else "claimed width"
+    print(f"  tube: {t.verdict.value} ({label} {width}; engines {', '.join(t.engines) or 'none'})")
     if t.found_m is not None:
         print(f"    largest distance the falsifier flew: {t.found_m:.3f} m ({t.where}); "
               f"{t.seconds:.1f} s")
