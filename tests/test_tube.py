@@ -12,9 +12,8 @@ import pytest
 from aamverify.airspace import HexLattice
 from aamverify.flight.cells import CellSchedule, _track_command, fly_schedules
 from aamverify.flight.kinematics import FlightParams
-from aamverify.separation import tube_arb
 from aamverify.separation.tube import box_witness, falsify, prove_tube, route_profile
-from aamverify.separation.tube_model import Tracker, command, fly_profile
+from aamverify.separation.tube_model import Tracker, command, fly, fly_profile, ref_state
 from aamverify.verdict import Verdict
 
 V, W = 44.4, math.radians(6.5)
@@ -85,9 +84,15 @@ def test_candidate_box_is_not_inductive() -> None:
     state, ctx, cmd, balls = wit
     assert all(abs(s) <= b for s, b in zip(state, box, strict=True))
     assert any(abs(bl).lower() > b for bl, b in zip(balls, box, strict=True))
-    # the arb step agrees with the float tracker's flight
-    again = tube_arb.next_error(V, W, 1.0, state, ctx, cmd)
-    assert all(a.overlaps(b) for a, b in zip(again, balls, strict=True))
+    # the arb step is the float flight's (tube_model.fly against the profile's reference)
+    r0, r1, tau = ctx
+    prof = ((r0, tau), (r1, 10.0))
+    x, y, p = fly(state[1], state[0], state[2] % (2 * math.pi), cmd[0], cmd[1], V, W, 1.0)
+    xr, yr, pr = ref_state(prof, 1.0, V, W)
+    along = (x - xr) * math.sin(pr) + (y - yr) * math.cos(pr)
+    cross = (x - xr) * math.cos(pr) - (y - yr) * math.sin(pr)
+    assert abs(float(balls[0].mid()) - along) < 1e-9 and abs(float(balls[1].mid()) - cross) < 1e-9
+    assert max(b.rad() for b in balls) < 1e-9
 
 
 @pytest.mark.slow
