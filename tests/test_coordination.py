@@ -176,7 +176,7 @@ def test_a_sequenced_log_maps_onto_a_run() -> None:
     ((Event(260, 1, "clear"),), "C3"),  # into an occupied destination
     ((Event(310, 2, "reorder", rank=0),), "C1"),
     ((Event(320, 2, "arrive"), Event(330, 1, "hold")), "C4"),  # the leader holds for nothing
-    ((Event(310, 1, "forced"), Event(311, 1, "forced"), Event(312, 1, "forced")), "C4"),
+    (tuple(Event(310 + k, 1, "forced") for k in range(SEQ.stalls + 1)), "C4"),  # one too many
     ((Event(320, 0, "forced"),), "C6"),
 ])
 def test_a_log_that_breaks_a_rule_names_it(extra: tuple[Event, ...], rule_id: str) -> None:

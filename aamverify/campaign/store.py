@@ -51,10 +51,11 @@ INFORMATIONAL = ("model_file", "protocol_file", "libraries")
 #: Committed rows a ``--resume`` flies again and compares, bit for bit, before it goes on.
 SPOT_CHECKS = 3
 
-_BOOL = {"hmd_violation", "hmd_violation_sampled", "excursion", "timeout", "arrived"}
+_BOOL = {"hmd_violation", "hmd_violation_sampled", "excursion", "timeout", "arrived",
+         "coord_mapped"}
 _INT = {"scenario", "pairs_under_2000ft", "pairs_under_500ft", "n_arrived", "origin",
-        "destination", "cpa_other"}
-_STR = {"status", "chain"}
+        "destination", "cpa_other", "coord_holds", "coord_forced", "coord_reorders"}
+_STR = {"status", "chain", "coord_violation"}
 
 
 def column_kind(name: str) -> str:

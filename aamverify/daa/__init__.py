@@ -8,10 +8,10 @@ files), ``conf`` (``.conf`` configurations and the shipped presets), ``alerting_
 (DaidalusAlerting's CSV: 3-D alerting, write, compare).
 
 numba's on-disk cache (``cache=True``) tracks each function's own source file but not the
-functions it calls, so a cached caller could keep running old DAA code after this package
+functions it calls, so a cached caller could keep running old code after a callee's file
 changes. Unless ``NUMBA_CACHE_DIR`` is set, the cache therefore lives in a folder named after a
-hash of this package's sources (set here, before any kernel is compiled), which also keeps the
-caches of jitted callers that import this package apart per DAA version.
+hash of the sources of every package with jitted code — this one and ``aamverify/flight/``,
+whose loops call each other's kernels across files (set here, before any kernel is compiled).
 """
 
 from __future__ import annotations
@@ -30,8 +30,8 @@ def _use_versioned_numba_cache() -> None:
 
     here = Path(__file__).parent
     digest = hashlib.sha1()
-    for path in sorted(here.glob("*.py")):
-        digest.update(path.name.encode())
+    for path in sorted([*here.glob("*.py"), *(here.parent / "flight").glob("*.py")]):
+        digest.update(f"{path.parent.name}/{path.name}".encode())
         digest.update(path.read_bytes())
     name = f"numba-{digest.hexdigest()[:12]}"
     for base in (here / "__pycache__", Path(tempfile.gettempdir()) / "aamverify-numba"):

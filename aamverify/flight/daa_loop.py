@@ -40,6 +40,16 @@ from aamverify.daa.kernels import (
     resolutions,
     stateful_step,
 )
+from aamverify.flight.coordination import (
+    C_RES,
+    C_SEQ,
+    coord_array,
+    coordinated_command,
+    coordination_arrivals,
+    coordination_step,
+    disabled,
+    priority_keys,
+)
 from aamverify.flight.kinematics import (
     FlightParams,
     Guidance,
@@ -55,8 +65,9 @@ from aamverify.flight.kinematics import (
     _turn_toward,
     fly,
 )
+from aamverify.model import Coordination
 
-__all__ = ["sensed_rows", "simulate", "simulate_daa_kernel"]
+__all__ = ["sensed_rows", "simulate", "simulate_daa_kernel", "simulate_logged"]
 
 
 @njit(cache=True)
@@ -82,14 +93,34 @@ def sensed_rows(state: np.ndarray, k: int, v: float, pert: np.ndarray, wx: float
 
 @njit(cache=True)
 def simulate_daa_kernel(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray, p: np.ndarray,
-                        pert: np.ndarray, wind: np.ndarray, noise: np.ndarray):
+                        pert: np.ndarray, wind: np.ndarray, noise: np.ndarray,
+                        coord: np.ndarray, rank0: np.ndarray):
     """Fly one scenario with DAA guidance; returns the
     :class:`aamverify.flight.kinematics.Trajectory` arrays
-    ``(state, turn, turn_time, end_step, arrived, alert)``."""
+    ``(state, turn, turn_time, end_step, arrived, alert)`` and the coordination log
+    ``(events, events lost)``. ``coord`` (:func:`aamverify.flight.coordination.coord_array`)
+    and ``rank0`` (each aircraft's priority rank) select the coordination rules; all zero, the
+    paper's loop is flown exactly and nothing is logged."""
     v, w, dt, capture = fp[0], fp[1], fp[2], fp[4]
     k_max, state, turn, turn_time, alert, end_step, arrived = _start(origins, dests, fp)
     n = origins.shape[0]
     start, first = _perturb_start(state, pert, dt, arrived)
+    seq = coord[C_SEQ] > 0.0
+    coordinated = seq or coord[C_RES] > 0.0
+    rank = rank0.copy()
+    cleared = np.zeros(n, dtype=np.bool_)
+    held = np.zeros(n, dtype=np.bool_)
+    logged = np.zeros(n, dtype=np.int64)  # 0 not departed, 1 departed, 2 arrived (logged)
+    manoeuvre = np.zeros(n, dtype=np.bool_)  # the leader in a forced manoeuvre
+    present = np.zeros(n, dtype=np.bool_)
+    events = np.empty(((8 * n + 2 * n * k_max) if coordinated else 0, 4))
+    count = np.zeros(2, dtype=np.int64)
+    swaps = np.empty((n, 2), dtype=np.int64)
+    leader, last_leader = -1, -1
+    lo = np.empty(0)
+    hi = np.empty(0)
+    rg = np.empty(0, dtype=np.int64)
+    no_levels = np.zeros(0, dtype=np.int64)
     last_start = start.max()
     windy = wind[0] != 0.0 or wind[1] != 0.0
     hyst = np.empty((n, n, K))
@@ -105,6 +136,10 @@ def simulate_daa_kernel(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray, 
     for k in range(k_max):
         t = k * dt
         _departures(state, k, start, first, arrived)
+        nswap = 0
+        if coordinated:
+            leader = coordination_step(state, k, t, dests, arrived, rank, cleared, held, logged,
+                                       present, coord, events, count)
         sensed_rows(state, k, v, pert, wind[0], wind[1], windy, noise, rows)
         for i in range(n):
             x, y, psi = state[k, i, 0], state[k, i, 1], state[k, i, 2]
@@ -115,6 +150,7 @@ def simulate_daa_kernel(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray, 
             traffic, ids = _traffic_of(rows, arrived, i)
             m = traffic.shape[0]
             s, tt = 0, 0.0
+            levels = no_levels
             top = 0
             if m > 0:
                 for c in range(4):
@@ -122,6 +158,7 @@ def simulate_daa_kernel(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray, 
                 if stateful:
                     out = stateful_step(hyst[i], ids, scal[i], edges[i], own, traffic, t, p)
                     levels, right, left = out[0], out[4], out[5]
+                    lo, hi, rg = out[1], out[2], out[3]
                     for q in range(m):
                         top = max(top, levels[q])
                 else:
@@ -142,17 +179,29 @@ def simulate_daa_kernel(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray, 
                     elif math.isfinite(left):
                         s, tt = _turn_toward(psi, left, -1, w, dt)
             alert[k, i] = top
-            if top < 2:
+            if coordinated:
+                s, tt, nswap = coordinated_command(
+                    i, t, x, y, psi, dests, s, tt, top, levels, ids, lo, hi, rg,
+                    rank, cleared, present, coord, leader, last_leader, manoeuvre, swaps, nswap,
+                    events, count, v, w, dt)
+            elif top < 2:
                 s, tt = _resume_command(x, y, psi, dests[i, 0], dests[i, 1], v, w, dt)
             turn[k, i] = s
             turn_time[k, i] = tt
             x1, y1, p1 = fly(x, y, psi, s, tt, v + pert[i, 1], w, wind[0], wind[1], dt)
             state[k + 1, i, 0], state[k + 1, i, 1], state[k + 1, i, 2] = x1, y1, p1
-        if _arrivals(state, k + 1, dests, capture, arrived, end_step) and k + 1 > last_start:
+        if coordinated:
+            last_leader = leader
+            done = coordination_arrivals(state, k + 1, (k + 1) * dt, dests, capture, arrived,
+                                         end_step, cleared, seq, logged, rank, swaps, nswap,
+                                         events, count)
+        else:
+            done = _arrivals(state, k + 1, dests, capture, arrived, end_step)
+        if done and k + 1 > last_start:
             k_end = k + 1
             break
     return (state[: k_end + 1].copy(), turn[:k_end].copy(), turn_time[:k_end].copy(), end_step,
-            arrived, alert[: k_end + 1].copy())
+            arrived, alert[: k_end + 1].copy(), events[: count[0]].copy(), count[1])
 
 
 def simulate(origins: np.ndarray, destinations: np.ndarray, params: FlightParams,
@@ -160,19 +209,44 @@ def simulate(origins: np.ndarray, destinations: np.ndarray, params: FlightParams
              perturbation: Perturbation | None = None) -> Trajectory:
     """Fly one scenario from its origin centroids (``(n, 2)`` m) to its destinations;
     ``perturbation`` (DAA guidance only) departs from the paper's scenario."""
+    return simulate_logged(origins, destinations, params, guidance, daa_params,
+                           perturbation)[0]
+
+
+def simulate_logged(origins: np.ndarray, destinations: np.ndarray, params: FlightParams,
+                    guidance: Guidance = Guidance.DAA, daa_params: np.ndarray | None = None,
+                    perturbation: Perturbation | None = None,
+                    coordination: Coordination | None = None, spacing_m: float = 0.0,
+                    scenario: int = 0) -> tuple[Trajectory, np.ndarray]:
+    """:func:`simulate` under the rules of a ``[coordination]`` table (cell spacing
+    ``spacing_m``; ``scenario`` seeds a random order), and the flight's coordination log (rows
+    ``[t, aircraft, event code, argument]``, :mod:`aamverify.flight.coordination`; empty
+    without coordination)."""
     o = np.ascontiguousarray(origins, dtype=np.float64)
     d = np.ascontiguousarray(destinations, dtype=np.float64)
     fp = params.as_array()
     n = o.shape[0]
     pert, wind, noise = (perturbation or Perturbation()).kernel_arrays(n, params)
+    coord, rank = disabled(), np.arange(n, dtype=np.int64)
+    if coordination is not None and coordination.enabled:
+        coord = coord_array(coordination, spacing_m)
+        rank = priority_keys(coordination, o, d, pert[:, 0], params.speed_mps + pert[:, 1],
+                             params.decision_period_s, scenario)
+    events = np.zeros((0, 4))
     if guidance == Guidance.DIRECT:
         if perturbation is not None and perturbation != Perturbation():
             raise ValueError("Guidance.DIRECT flies unperturbed scenarios only")
+        if coord.any():
+            raise ValueError("Guidance.DIRECT flies no coordination")
         out = _simulate_direct(o, d, fp)
     else:
         if daa_params is None:
             raise ValueError("Guidance.DAA needs daa_params (aamverify.daa.kernels.params_array)")
-        out = simulate_daa_kernel(o, d, fp, daa_params, pert, wind, noise)
+        *out, events, lost = simulate_daa_kernel(o, d, fp, daa_params, pert, wind, noise, coord,
+                                                 rank)
+        if lost:
+            raise RuntimeError(f"coordination log overflow: {lost} events lost")
     state, turn, turn_time, end_step, arrived, alert = out
-    return Trajectory(params, o, d, state, turn, turn_time, end_step, arrived, alert,
+    traj = Trajectory(params, o, d, state, turn, turn_time, end_step, arrived, alert,
                       params.speed_mps + pert[:, 1], (float(wind[0]), float(wind[1])))
+    return traj, events

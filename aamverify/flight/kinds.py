@@ -32,6 +32,8 @@ from typing import Any
 import numpy as np
 
 from aamverify.collaborative.protocol import Protocol, load_protocol
+from aamverify.coordination.abstraction import Abstraction, abstraction_of
+from aamverify.coordination.mapping import Event
 from aamverify.daa.kernels import params_array
 from aamverify.daa.params import P_DTHR
 from aamverify.errors import InputError
@@ -45,7 +47,8 @@ from aamverify.flight.cells import (
     measure_flight,
 )
 from aamverify.flight.chains import classify_chain
-from aamverify.flight.daa_loop import simulate
+from aamverify.flight.coordination import FlightMap, decode_events, map_flight
+from aamverify.flight.daa_loop import simulate_logged
 from aamverify.flight.kinematics import FlightParams, Guidance, Trajectory, flight_params
 from aamverify.flight.metrics import MetricParams, ScenarioMetrics, measure, metric_params
 from aamverify.flight.perturbations import (
@@ -63,6 +66,7 @@ from aamverify.model import Model, ScenarioSet, default_models_dir
 from aamverify.scenarios import RecoveryFamily, Scenario, UniformFamily, family_of
 
 __all__ = [
+    "COORDINATION_COLUMNS",
     "DEFAULT_PROTOCOL",
     "KINDS",
     "Case",
@@ -92,6 +96,11 @@ DEFAULT_PROTOCOL = "collaborative-safe.toml"
 #: resolution (the falsifier must find what that costs).
 NO_RESOLUTIONS = "no-resolutions"
 _DAA_PROPERTIES = ("hmd", "nmac", "timeout", "excursion")
+#: The row's columns of a coordinated flight (docs/coordination.md): whether it is a run of the
+#: abstraction (1/0) and the first assumption it breaks, its holds, the leader's forced
+#: manoeuvres, the priority changes (the seeded fault's).
+COORDINATION_COLUMNS = ("coord_mapped", "coord_violation", "coord_holds", "coord_forced",
+                        "coord_reorders")
 
 
 @dataclass(frozen=True)
@@ -110,6 +119,7 @@ class FlightSetup:
     method: str  # the model file's method of the set: daa, strategic, collaborative
     protocol: Protocol | None = None  # the Collaborative protocol file (collaborative sets)
     rules: RecoveryRules | None = None  # the recovery loop's choices (daa-recovery sets)
+    abstraction: Abstraction | None = None  # its coordination's (DAA sets of such a model)
 
     @property
     def flight_kind(self) -> FlightKind:
@@ -117,8 +127,12 @@ class FlightSetup:
 
     @property
     def columns(self) -> tuple[str, ...]:
-        """The campaign row's columns: the metrics, the kind's extra columns, the chain."""
-        return columns_of(self.family.n_aircraft, self.flight_kind)
+        """The campaign row's columns: the metrics, the kind's extra columns, the
+        coordination's (when it flies), the chain."""
+        cols = columns_of(self.family.n_aircraft, self.flight_kind)
+        if self.abstraction is None:
+            return cols
+        return cols[:-1] + COORDINATION_COLUMNS + cols[-1:]
 
     @property
     def cell_time_s(self) -> float:
@@ -178,6 +192,8 @@ class Flight:
     cells: CellFlight | None = None
     recovery: RecoveryFlight | None = None
     contract_excess: np.ndarray | None = None
+    events: tuple[Event, ...] | None = None  # the coordination log (coordinated flights)
+    mapping: FlightMap | None = None  # the log and distances mapped onto the abstraction
 
     @property
     def schedules(self) -> tuple[CellSchedule, ...] | None:
@@ -264,7 +280,19 @@ def _daa_setup(model: Model, set_name: str, family: Any, dthr_nmi: float | None 
     dthr = _dthr_of(model, spec.dthr_nmi, dthr_nmi, set_name)
     daa_p = _daa_params(model, dthr) if guidance == Guidance.DAA else None
     return FlightSetup(model, set_name, "daa", float(dthr), family, flight_params(model),
-                       metric_params(model, family.lattice), daa_p, guidance, "daa")
+                       metric_params(model, family.lattice), daa_p, guidance, "daa",
+                       abstraction=_abstraction(model, guidance))
+
+
+def _abstraction(model: Model, guidance: Guidance = Guidance.DAA) -> Abstraction | None:
+    """The coordination abstraction a DAA set's flights are mapped onto (None: the paper's
+    DAA); one InputError when the coordination cannot fly."""
+    if not model.coordination.enabled:
+        return None
+    if guidance != Guidance.DAA or not model.daa.bands_hysteresis:
+        raise InputError(f"{model.source}: [coordination] reads DAIDALUS's stateful bands: "
+                         "allowed with DAA guidance and [daa] bands_hysteresis = true")
+    return abstraction_of(model)
 
 
 def _recovery_setup(model: Model, set_name: str, family: Any, dthr_nmi: float | None = None,
@@ -468,13 +496,20 @@ def _fly_daa(setup: FlightSetup, case: Case) -> Flight:
     ac = _chosen(setup, case)
     _check(setup, case, len(ac), len(ac))
     c = fam.lattice.centroids
-    traj = simulate(c[[full.origins[i] for i in ac]], c[[full.destinations[i] for i in ac]],
-                    setup.flight, setup.guidance, setup.daa_params,
-                    _perturbation(setup, case, len(ac)))
+    spacing = setup.model.airspace.cell_spacing_m
+    traj, log = simulate_logged(
+        c[[full.origins[i] for i in ac]], c[[full.destinations[i] for i in ac]], setup.flight,
+        setup.guidance, setup.daa_params, _perturbation(setup, case, len(ac)),
+        setup.model.coordination, spacing, case.scenario)
     scenario = full if len(ac) == full.n_aircraft else Scenario(
         tuple(full.missions[i] for i in ac))
+    events = mapping = None
+    if setup.abstraction is not None:
+        events = decode_events(log, scenario.destinations)
+        mapping = map_flight(setup.abstraction, traj, events, spacing,
+                             setup.model.coordination.hold_radius_cells * spacing)
     return Flight(setup, case, scenario, traj, measure(traj, setup.metrics),
-                  tuple(f"V{i}" for i in ac))
+                  tuple(f"V{i}" for i in ac), events=events, mapping=mapping)
 
 
 @functools.lru_cache(maxsize=4096)
@@ -615,8 +650,16 @@ def row_of(flight: Flight) -> tuple:
     """A flight's campaign row (in ``flight.setup.columns`` order)."""
     mp = flight.setup.metrics
     return (metrics_row(flight.case.scenario, flight.scenario, flight.metrics)
-            + flight.setup.flight_kind.extra_row(flight)
+            + flight.setup.flight_kind.extra_row(flight) + _coordination_row(flight)
             + (classify_chain(flight.trajectory, mp.excursion_radius_m, mp.centre),))
+
+
+def _coordination_row(f: Flight) -> tuple:
+    if f.mapping is None or f.events is None:
+        return ()
+    kinds = [e.kind for e in f.events]
+    return (int(f.mapping.ok), f.mapping.violation or "", kinds.count("hold"),
+            kinds.count("forced"), kinds.count("reorder"))
 
 
 def scenario_row(setup: FlightSetup, scenario_id: int) -> tuple:

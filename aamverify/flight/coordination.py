@@ -1,0 +1,414 @@
+"""Coordination on top of DAA as the flight loops fly it (docs/coordination.md): the rules'
+kernel helpers, the coordination log a flight writes, and its mapping onto the abstraction.
+
+The rules read only what an aircraft can know: its own state, the broadcast states its DAA
+already sees, its DAA's alert levels and bands, and the departure and arrival messages (each
+aircraft's destination and priority key). The loops call these helpers only when the model
+file's ``[coordination]`` table enables a rule; without it they fly the paper's Fig. 4 loop
+unchanged, bit for bit.
+
+- **Order** (C1): one strict order by the priority key, fixed at departure
+  (:func:`priority_keys`); the seeded fault ``reorder = "on-conflict"`` swaps a yielding aircraft
+  with the aircraft it yields to.
+- **Sequencing** (C3): an aircraft reaching the orbit radius of its destination is *cleared*
+  when nothing of higher priority bound there is unarrived (nor already cleared there), else it
+  *holds*: its resume target becomes a clockwise orbit about the centroid; only a cleared
+  aircraft arrives.
+- **Priority resolutions** (C4): an alerted aircraft that outranks every aircraft alerting it
+  keeps its resume path when that track is outside its DAIDALUS conflict bands (MID, NEAR);
+  else it flies the paper's resolution, a *forced manoeuvre* when it is the leader.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from aamverify.coordination.abstraction import Abstraction
+from aamverify.coordination.mapping import Event, Mapped, map_events
+from aamverify.coordination.vocabulary import EVENTS
+from aamverify.daa.bands import MID, NEAR
+from aamverify.flight.kinematics import (
+    FlightParams,
+    Trajectory,
+    _resume_command,
+    _wrap_2pi,
+    _wrap_pi,
+)
+from aamverify.model import Coordination
+
+__all__ = [
+    "C_ADMIT_FAULT",
+    "C_HOLD_R",
+    "C_ORBIT_C",
+    "C_ORBIT_R",
+    "C_REORDER_FAULT",
+    "C_RES",
+    "C_SEQ",
+    "EVENT_CODES",
+    "NC",
+    "FlightMap",
+    "coord_array",
+    "decode_events",
+    "disabled",
+    "map_flight",
+    "priority_keys",
+]
+
+C_SEQ, C_RES, C_REORDER_FAULT, C_ADMIT_FAULT, C_HOLD_R, C_ORBIT_R, C_ORBIT_C = range(7)
+C_FORCING = 7
+NC = 8
+#: The log's event codes (index = code), the vocabulary's names.
+#: ``resumed`` (the leader back on its resume track after a forced manoeuvre) is the flight's
+#: own: the abstraction has no such event, the distance check reads it.
+EVENT_CODES = ("depart", "hold", "clear", "arrive", "forced", "reorder", "resumed")
+E_DEPART, E_HOLD, E_CLEAR, E_ARRIVE, E_FORCED, E_REORDER, E_RESUMED = range(7)
+#: The orbit flies this fraction of a cell spacing outside the hold boundary, so that an
+#: orbiting aircraft is never inside the boundary the abstraction's C5 keeps it out of.
+ORBIT_MARGIN = 0.3
+#: Length scale of the spiral onto the orbit (fraction of a cell spacing): 45 degrees inward at
+#: this distance outside the orbit.
+SPIRAL = 0.25
+#: The bands that force an aircraft that outranks its intruders off its resume track: MID
+#: (corrective) or NEAR (warning), i.e. every conflict band — where DAIDALUS's bands allow it,
+#: literally. (NEAR alone, holding the path through corrective bands, measured on 300
+#: scenarios of ``daa_u1.00nmi``: fewer forced manoeuvres but more extra distance, more
+#: excursions and a lower HMD.)
+FORCING = MID
+
+
+def disabled() -> np.ndarray:
+    """The coordination parameters of the paper's DAA (no rule)."""
+    return np.zeros(NC)
+
+
+def coord_array(c: Coordination, spacing_m: float) -> np.ndarray:
+    """The kernel's coordination parameters (indices ``C_*``) of a ``[coordination]`` table."""
+    out = disabled()
+    out[C_SEQ] = float(c.sequencing == "priority")
+    out[C_RES] = float(c.resolutions == "priority")
+    out[C_REORDER_FAULT] = float(c.reorder == "on-conflict")
+    out[C_ADMIT_FAULT] = float(c.admission == "on-reaching")
+    out[C_HOLD_R] = c.hold_radius_cells * spacing_m
+    out[C_ORBIT_R] = (c.hold_radius_cells + ORBIT_MARGIN) * spacing_m
+    out[C_ORBIT_C] = SPIRAL * spacing_m
+    out[C_FORCING] = FORCING
+    return out
+
+
+def priority_keys(c: Coordination, origins: np.ndarray, dests: np.ndarray, delays: np.ndarray,
+                  speeds: np.ndarray, dt: float, scenario: int) -> np.ndarray:
+    """Each aircraft's rank (0 highest, distinct) in the one order fixed at departure:
+    ``eta-at-departure`` orders by departure instant plus straight-line time to the
+    destination, ``id`` by id, ``random-at-departure`` by a permutation drawn once from
+    ``(seed, scenario)``; ties by id."""
+    n = origins.shape[0]
+    if c.priority == "id":
+        key = np.arange(n, dtype=np.float64)
+    elif c.priority == "random-at-departure":
+        key = np.random.default_rng([c.seed, scenario]).permutation(n).astype(np.float64)
+    else:
+        start = np.ceil(delays / dt - 1e-9) * dt
+        key = start + np.hypot(*(dests - origins).T) / speeds
+    order = np.lexsort((np.arange(n), key))
+    rank = np.empty(n, dtype=np.int64)
+    rank[order] = np.arange(n)
+    return rank
+
+
+# --- kernel helpers ----------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def log_event(events: np.ndarray, count: np.ndarray, t: float, i: int, code: int,
+              arg: float) -> None:
+    """Append ``(t, aircraft, code, arg)`` to the log (``count[1]`` counts what did not fit)."""
+    j = count[0]
+    if j < events.shape[0]:
+        events[j, 0], events[j, 1], events[j, 2], events[j, 3] = t, i, code, arg
+        count[0] = j + 1
+    else:
+        count[1] += 1
+
+
+@njit(cache=True)
+def waiting(i: int, rank: np.ndarray, dests: np.ndarray, present: np.ndarray,
+            cleared: np.ndarray, admit_fault: bool) -> bool:
+    """Whether aircraft ``i`` must hold (C3): a present unarrived aircraft bound for its
+    destination outranks it or is cleared there. Never, under the ``on-reaching`` fault."""
+    if admit_fault:
+        return False
+    for j in range(rank.shape[0]):
+        if (j != i and present[j] and dests[j, 0] == dests[i, 0] and dests[j, 1] == dests[i, 1]
+                and (rank[j] < rank[i] or cleared[j])):
+            return True
+    return False
+
+
+@njit(cache=True)
+def orbit_command(x: float, y: float, psi: float, cx: float, cy: float, r: float, c: float,
+                  w: float, dt: float) -> tuple[int, float, float]:
+    """Turn toward the track of a clockwise spiral onto the circle of radius ``r`` about
+    ``(cx, cy)``: the tangent plus ``atan((d - r) / c)`` inward. ``(s, turn time, track)``."""
+    d = math.hypot(x - cx, y - cy)
+    theta = math.atan2(x - cx, y - cy)  # bearing of the aircraft from the centre
+    target = _wrap_2pi(theta + 0.5 * math.pi + math.atan((d - r) / c))
+    delta = _wrap_pi(target - psi)
+    if abs(delta) <= 1e-12:
+        return 0, 0.0, target
+    return (1 if delta > 0.0 else -1), min(dt, abs(delta) / w), target
+
+
+@njit(cache=True)
+def track_in_conflict(lo: np.ndarray, hi: np.ndarray, region: np.ndarray, track: float,
+                      forcing: float) -> bool:
+    """Whether ``track`` lies in a band of region ``forcing`` or worse (up to NEAR) of the
+    bands ``(lo, hi, region)``."""
+    t = _wrap_2pi(track)
+    for j in range(lo.shape[0]):  # noqa: SIM110 (numba compiles no generator expression)
+        if lo[j] <= t <= hi[j] and forcing <= region[j] <= NEAR:
+            return True
+    return False
+
+
+@njit(cache=True)
+def outranks_alerting(i: int, rank: np.ndarray, ids: np.ndarray, levels: np.ndarray) -> int:
+    """-1 when ``i`` outranks every intruder alerting it at level >= 2, else the id of the
+    highest-priority one that outranks it."""
+    best = -1
+    for q in range(ids.shape[0]):
+        j = ids[q]
+        if levels[q] >= 2 and rank[j] < rank[i] and (best < 0 or rank[j] < rank[best]):
+            best = j
+    return best
+
+
+# --- the log and its mapping --------------------------------------------------------------------
+
+
+def decode_events(events: np.ndarray, dest_cells: tuple[int, ...]) -> tuple[Event, ...]:
+    """A kernel's log as the abstraction's events (``dest_cells``: each aircraft's cell)."""
+    out = []
+    for t, a, code, arg in events:
+        i, kind = int(a), EVENT_CODES[int(code)]
+        if kind == "depart":
+            out.append(Event(float(t), i, kind, rank=int(arg), dest=dest_cells[i]))
+        elif kind == "reorder":
+            out.append(Event(float(t), i, kind, rank=int(arg)))
+        else:
+            out.append(Event(float(t), i, kind))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class FlightMap:
+    """A coordinated flight mapped onto the abstraction: the log's mapping (C1, C3, C4, C6),
+    then the distances (A2: the leader closes a cell spacing per cell time outside its forced
+    manoeuvres; A3: within ``reach_cells`` of its destination, an uncleared aircraft outside the
+    hold boundary). ``violation`` is the first assumption broken (None: the flight is a run of
+    the abstraction)."""
+
+    mapped: Mapped
+    violation: str | None
+
+    @property
+    def ok(self) -> bool:
+        return self.violation is None
+
+
+def _leader_spans(events: tuple[Event, ...], n: int, t_end: float
+                  ) -> list[tuple[int, float, float]]:
+    """``(aircraft, from, until)``: who leads (the highest-priority departed unarrived) when."""
+    rank: dict[int, int] = {}
+    done: set[int] = set()
+    spans: list[tuple[int, float, float]] = []
+    cur, since = -1, 0.0
+    for e in sorted(events, key=lambda e: e.t):
+        if e.kind == "depart" and e.rank is not None or e.kind == "reorder" and e.rank is not None:
+            rank[e.aircraft] = e.rank
+        elif e.kind == "arrive":
+            done.add(e.aircraft)
+        live = [a for a in rank if a not in done]
+        new = min(live, key=lambda a: rank[a]) if live else -1
+        if new != cur:
+            if cur >= 0:
+                spans.append((cur, since, e.t))
+            cur, since = new, e.t
+    if cur >= 0:
+        spans.append((cur, since, t_end))
+    return spans
+
+
+def map_flight(ab: Abstraction, traj: Trajectory, events: tuple[Event, ...],
+               spacing_m: float, hold_radius_m: float) -> FlightMap:
+    """Check that a coordinated flight is a run of the abstraction ``ab`` (see
+    :class:`FlightMap`). Distances are read at the decision instants; a cell time is
+    ``spacing / v``."""
+    mapped = map_events(ab, [e for e in events if e.kind in EVENTS])
+    if not mapped.ok:
+        return FlightMap(mapped, mapped.violation)
+    fp: FlightParams = traj.params
+    dt, v = fp.decision_period_s, fp.speed_mps
+    st = traj.state
+    d = np.hypot(st[:, :, 0] - traj.destinations[None, :, 0],
+                 st[:, :, 1] - traj.destinations[None, :, 1])  # (K+1, n), NaN when absent
+    n = traj.n_aircraft
+    ends = traj.end_step
+    cleared_at = np.full(n, np.inf)
+    for e in events:
+        if e.kind == "clear":
+            cleared_at[e.aircraft] = min(cleared_at[e.aircraft], e.t)
+    reach = ab.reach * spacing_m
+    for i in range(n):
+        live = d[: ends[i], i]
+        times = np.arange(live.shape[0]) * dt
+        if np.nanmax(live, initial=0.0) >= reach + spacing_m:
+            return FlightMap(mapped, f"A3: V{i} is more than reach_cells = {ab.reach} cells "
+                                     "from its destination")
+        if ab.sequencing:
+            inside = (live < hold_radius_m) & (times < cleared_at[i])
+            if inside.any():
+                t = float(times[np.argmax(inside)])
+                return FlightMap(mapped, f"A3: V{i} is inside the hold boundary uncleared at "
+                                         f"t = {t:g} s")
+    if not ab.priority_resolutions:
+        return FlightMap(mapped, None)
+    steps = max(1, int(math.ceil(spacing_m / v / dt - 1e-9)))
+    windows: dict[int, list[list[int]]] = {}  # the leader's forced manoeuvres, in instants
+    for e in sorted(events, key=lambda e: e.t):
+        if e.kind == "forced":
+            windows.setdefault(e.aircraft, []).append([int(round(e.t / dt)), st.shape[0]])
+        elif e.kind == "resumed" and windows.get(e.aircraft):
+            windows[e.aircraft][-1][1] = int(round(e.t / dt))
+    for a, spans in windows.items():
+        rounds = sum(max(1, math.ceil((min(kb, int(ends[a])) - kf) / steps)) for kf, kb in spans)
+        if rounds > ab.stalls:
+            return FlightMap(mapped, f"A2: V{a}'s forced manoeuvres as leader last {rounds} "
+                                     f"cell times, more than the {ab.stalls} the proof allows")
+    for a, t0, t1 in _leader_spans(events, n, float(st.shape[0] - 1) * dt):
+        k0, k1 = int(round(t0 / dt)), min(int(round(t1 / dt)), int(ends[a]))
+        free = np.ones(st.shape[0], dtype=bool)  # instants outside a forced manoeuvre
+        for kf, kb in windows.get(a, []):
+            free[kf:kb + 1] = False
+        for k in range(k0, k1 - steps + 1):
+            if free[k:k + steps + 1].all() and d[k, a] - d[k + steps, a] < v * steps * dt - 1e-3:
+                return FlightMap(mapped, f"A2: leader V{a} closes {d[k, a] - d[k + steps, a]:.1f}"
+                                         f" m in the cell time from t = {k * dt:g} s, less than "
+                                         "a cell spacing, outside a forced manoeuvre")
+    return FlightMap(mapped, None)
+
+
+# --- the loop's three calls -------------------------------------------------------------------
+
+
+@njit(cache=True)
+def coordination_step(state: np.ndarray, k: int, t: float, dests: np.ndarray,
+                      arrived: np.ndarray, rank: np.ndarray, cleared: np.ndarray,
+                      held: np.ndarray, logged: np.ndarray, present: np.ndarray,
+                      coord: np.ndarray, events: np.ndarray, count: np.ndarray) -> int:
+    """At decision instant ``k``, before any command: the departure messages, the clearances
+    and holds at the orbit radius (C3), and the leader (the highest-priority present
+    aircraft), which this returns."""
+    n = rank.shape[0]
+    seq, admit_fault = coord[C_SEQ] > 0.0, coord[C_ADMIT_FAULT] > 0.0
+    for i in range(n):
+        present[i] = not arrived[i]  # a delayed aircraft is flagged arrived until it departs
+        if present[i] and logged[i] == 0:
+            log_event(events, count, t, i, E_DEPART, rank[i])
+            logged[i] = 1
+    for i in range(n):
+        if present[i] and not cleared[i]:
+            d = math.hypot(state[k, i, 0] - dests[i, 0], state[k, i, 1] - dests[i, 1])
+            if d <= coord[C_ORBIT_R]:
+                if seq and waiting(i, rank, dests, present, cleared, admit_fault):
+                    if not held[i]:
+                        held[i] = True
+                        log_event(events, count, t, i, E_HOLD, 0.0)
+                else:
+                    cleared[i] = True
+                    log_event(events, count, t, i, E_CLEAR, 0.0)
+    leader = -1
+    for i in range(n):
+        if present[i] and (leader < 0 or rank[i] < rank[leader]):
+            leader = i
+    return leader
+
+
+@njit(cache=True)
+def coordinated_command(i: int, t: float, x: float, y: float, psi: float, dests: np.ndarray,
+                        s: int, tt: float, top: int, levels: np.ndarray, ids: np.ndarray,
+                        lo: np.ndarray, hi: np.ndarray, rg: np.ndarray, rank: np.ndarray,
+                        cleared: np.ndarray, present: np.ndarray, coord: np.ndarray,
+                        leader: int, last_leader: int, manoeuvre: np.ndarray,
+                        swaps: np.ndarray, nswap: int, events: np.ndarray, count: np.ndarray,
+                        v: float, w: float, dt: float) -> tuple[int, float, int]:
+    """Ownship ``i``'s command under the coordination rules, given the paper's command for an
+    alert (``s, tt``, used when ``top >= 2`` and the rules do not keep the resume path):
+    ``(s, turn time, pending swaps)``."""
+    seq, pri = coord[C_SEQ] > 0.0, coord[C_RES] > 0.0
+    dx, dy = dests[i, 0], dests[i, 1]
+    d = math.hypot(x - dx, y - dy)
+    hold = (seq and not cleared[i] and d <= coord[C_ORBIT_R] + 4.0 * coord[C_ORBIT_C]
+            and waiting(i, rank, dests, present, cleared, coord[C_ADMIT_FAULT] > 0.0))
+    if hold:
+        sr, ttr, target = orbit_command(x, y, psi, dx, dy, coord[C_ORBIT_R], coord[C_ORBIT_C],
+                                        w, dt)
+    else:
+        sr, ttr = _resume_command(x, y, psi, dx, dy, v, w, dt)
+        target = math.atan2(dx - x, dy - y)
+    keep = top < 2
+    if top >= 2 and pri:
+        j = outranks_alerting(i, rank, ids, levels)
+        if j < 0 and not track_in_conflict(lo, hi, rg, target, coord[C_FORCING]):
+            keep = True
+        if j >= 0 and coord[C_REORDER_FAULT] > 0.0 and nswap < swaps.shape[0]:
+            swaps[nswap, 0], swaps[nswap, 1] = i, j
+            nswap += 1
+    if keep:
+        s, tt = sr, ttr
+    if pri and i == leader:
+        became = leader != last_leader
+        if became:
+            manoeuvre[i] = False
+        forced = (top >= 2 and not keep) or (became and sr != 0)
+        if forced and not manoeuvre[i]:
+            manoeuvre[i] = True
+            log_event(events, count, t, i, E_FORCED, 1.0 if top >= 2 else 2.0)
+        elif (manoeuvre[i] and not forced and keep and sr == 0
+              and abs(_wrap_pi(target - psi)) < 1e-9):
+            manoeuvre[i] = False
+            log_event(events, count, t, i, E_RESUMED, 0.0)
+    return s, tt, nswap
+
+
+@njit(cache=True)
+def coordination_arrivals(state: np.ndarray, k: int, t: float, dests: np.ndarray,
+                          capture: float, arrived: np.ndarray, end_step: np.ndarray,
+                          cleared: np.ndarray, seq: bool, logged: np.ndarray,
+                          rank: np.ndarray, swaps: np.ndarray, nswap: int,
+                          events: np.ndarray, count: np.ndarray) -> bool:
+    """After the flight step to instant ``k``: the seeded reorder fault's swaps, then the
+    arrivals (with sequencing only a cleared aircraft arrives, C6) and their messages. True
+    when every departed aircraft is done."""
+    for q in range(nswap):
+        a, b = swaps[q, 0], swaps[q, 1]
+        rank[a], rank[b] = rank[b], rank[a]
+        log_event(events, count, t, a, E_REORDER, rank[a])
+        log_event(events, count, t, b, E_REORDER, rank[b])
+    done = True
+    for i in range(dests.shape[0]):
+        if not arrived[i]:
+            ex, ey = state[k, i, 0] - dests[i, 0], state[k, i, 1] - dests[i, 1]
+            if (cleared[i] or not seq) and ex * ex + ey * ey <= capture * capture:
+                arrived[i] = True
+                end_step[i] = k
+            else:
+                done = False
+    for i in range(dests.shape[0]):
+        if arrived[i] and logged[i] == 1:
+            log_event(events, count, t, i, E_ARRIVE, 0.0)
+            logged[i] = 2
+    return done
