@@ -1,0 +1,153 @@
+"""The coordination variants flown (aamverify.flight.coordination, docs/coordination.md "Flown"):
+the paper's loop unchanged without the table, the rules' effect on the flights the paper's
+DAA times out, the log mapped onto the abstraction, and the seeded faults seen in flight."""
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from aamverify.errors import InputError
+from aamverify.flight import kinds
+from aamverify.flight.coordination import FlightMap, map_flight, priority_keys
+from aamverify.model import Coordination, load_model
+
+ROOT = Path(__file__).resolve().parents[1]
+MODELS = ROOT / "models"
+SET = "daa_u1.00nmi"
+#: Scenarios the paper's DAA times out in (the committed study's rows say so, checked below).
+PAPER_TIMEOUTS = (2205, 3144, 4004, 4682)
+
+
+def _setup(name: str) -> kinds.FlightSetup:
+    return kinds.setup_of(load_model(MODELS / name), SET)
+
+
+def _committed(ids: tuple[int, ...]):
+    t = pq.read_table(ROOT / "reports" / "study" / SET / "chunks" / "part-000000.parquet")
+    df = t.to_pandas().set_index("scenario")
+    return df.loc[list(ids)]
+
+
+def test_without_the_table_the_rows_are_the_committed_study_bit_for_bit() -> None:
+    setup = _setup("paper.toml")
+    assert setup.abstraction is None
+    ids = (5721, *PAPER_TIMEOUTS)
+    want = _committed(ids)
+    for sid in ids:
+        row = dict(zip(setup.columns, kinds.scenario_row(setup, sid), strict=True))
+        assert not any(c.startswith("coord_") for c in row)
+        for col, value in row.items():
+            if col != "scenario":
+                assert repr(value) == repr(type(value)(want.loc[sid, col])), (sid, col)
+
+
+def test_both_rules_end_the_paper_timeouts_and_the_flights_map() -> None:
+    setup = _setup("coordination.toml")
+    assert _committed(PAPER_TIMEOUTS)["timeout"].all()
+    for sid in PAPER_TIMEOUTS:
+        f = kinds.fly_scenario(setup, sid)
+        assert not f.metrics.timeout and f.trajectory.arrived.all(), sid
+        assert f.mapping is not None and f.mapping.ok, (sid, f.mapping)
+        assert f.mapping.mapped.complete
+        kinds_seen = [e.kind for e in f.events]
+        assert kinds_seen.count("depart") == kinds_seen.count("arrive") == 4
+        row = dict(zip(setup.columns, kinds.scenario_row(setup, sid), strict=True))
+        assert row["coord_mapped"] == 1 and row["coord_violation"] == ""
+
+
+def test_sequencing_holds_the_later_aircraft_of_a_shared_destination() -> None:
+    f = kinds.fly_scenario(_setup("coordination.toml"), 3144)
+    dests = f.scenario.destinations
+    holds = [e for e in f.events if e.kind == "hold"]
+    assert holds, "scenario 3144 has two aircraft bound for one cell"
+    rank = {e.aircraft: e.rank for e in f.events if e.kind == "depart"}
+    arrive = {e.aircraft: e.t for e in f.events if e.kind == "arrive"}
+    clear = {e.aircraft: e.t for e in f.events if e.kind == "clear"}
+    for h in holds:
+        ahead = [j for j in rank if j != h.aircraft and dests[j] == dests[h.aircraft]
+                 and rank[j] < rank[h.aircraft]]
+        assert ahead
+        # cleared only once every aircraft ahead of it there has arrived
+        assert all(clear[h.aircraft] >= arrive[j] for j in ahead)
+
+
+def test_the_mapping_finds_a_flight_that_breaks_an_assumption() -> None:
+    setup = _setup("coordination.toml")
+    f = kinds.fly_scenario(setup, 3144)
+    assert f.mapping.ok
+    assert {"hold", "forced"} <= {e.kind for e in f.events}
+    spacing = setup.model.airspace.cell_spacing_m
+    # the log without its first clearance: an arrival that was never cleared in (C6)
+    first_clear = next(k for k, e in enumerate(f.events) if e.kind == "clear")
+    cut = f.events[:first_clear] + f.events[first_clear + 1:]
+    got = map_flight(setup.abstraction, f.trajectory, cut, spacing, spacing)
+    assert not got.ok and got.violation.startswith("C6")
+    # a hold boundary wider than the orbit: every holder is inside it uncleared (A3)
+    got = map_flight(setup.abstraction, f.trajectory, f.events, spacing, 2 * spacing)
+    assert not got.ok and got.violation.startswith("A3")
+    # no forced manoeuvre allowed at all: the leader's are too many (A2 or C4)
+    strict = replace(setup.abstraction, stalls=0)
+    got = map_flight(strict, f.trajectory, f.events, spacing, spacing)
+    assert not got.ok and got.violation[:2] in ("A2", "C4")
+
+
+def test_a_leader_that_stops_closing_breaks_a2() -> None:
+    setup = _setup("coordination.toml")
+    f = kinds.fly_scenario(setup, 29)
+    spacing = setup.model.airspace.cell_spacing_m
+    tr = f.trajectory
+    leader = min((e for e in f.events if e.kind == "depart"), key=lambda e: e.rank).aircraft
+    state = tr.state.copy()
+    k = 20  # freeze the leader for a cell time early on, outside any forced manoeuvre
+    forced = [e.t for e in f.events if e.kind == "forced" and e.aircraft == leader]
+    assert not forced or min(forced) > 200
+    state[k:k + 200, leader] = state[k, leader]
+    frozen = replace(tr, state=state)
+    events = tuple(e for e in f.events if not (e.aircraft == leader and e.kind == "forced"))
+    got: FlightMap = map_flight(setup.abstraction, frozen, events, spacing, spacing)
+    assert not got.ok and got.violation.startswith("A2"), got.violation
+
+
+@pytest.mark.parametrize("mutant, expect", [
+    ("occupied.toml", "timeout"),  # a later aircraft admitted into an occupied destination
+    ("reorder.toml", "C1"),  # the order changed at a conflict: flights leave the proof
+])
+def test_the_seeded_faults_show_in_the_flights(mutant: str, expect: str) -> None:
+    setup = kinds.setup_of(load_model(MODELS / "mutants" / "coordination" / mutant), SET)
+    flights = [kinds.fly_scenario(setup, sid) for sid in (22, 29, 31, 58)]
+    if expect == "timeout":
+        assert any(f.metrics.timeout for f in flights)
+        # the fault is in the rule, not the log: every admission was into an occupied cell
+        # or free, and the proof of exclusivity fails for this file (test_coordination.py)
+    else:
+        assert all(not f.mapping.ok and f.mapping.violation.startswith(expect)
+                   for f in flights)
+        assert all(any(e.kind == "reorder" for e in f.events) for f in flights)
+
+
+def test_priority_keys_are_one_strict_order() -> None:
+    o = np.array([[0.0, 0.0], [0.0, 0.0], [1000.0, 0.0]])
+    d = np.array([[0.0, 8000.0], [0.0, 4000.0], [1000.0, 4000.0]])
+    eta = priority_keys(Coordination(), o, d, np.zeros(3), np.full(3, 40.0), 1.0, 7)
+    assert list(eta) == [2, 0, 1]  # nearest first, ties by id
+    late = priority_keys(Coordination(), o, d, np.array([0.0, 300.0, 0.0]), np.full(3, 40.0),
+                         1.0, 7)
+    assert list(late) == [1, 2, 0]  # a departure 300 s late counts in its key
+    ids = priority_keys(Coordination(priority="id"), o, d, np.zeros(3), np.full(3, 40.0), 1.0, 7)
+    assert list(ids) == [0, 1, 2]
+    rnd = [tuple(priority_keys(Coordination(priority="random-at-departure"), o, d,
+                               np.zeros(3), np.full(3, 40.0), 1.0, s)) for s in range(20)]
+    assert all(sorted(r) == [0, 1, 2] for r in rnd) and len(set(rnd)) > 1
+
+
+def test_coordination_needs_the_stateful_bands(tmp_path: Path) -> None:
+    base = (MODELS / "paper.toml").read_text()
+    model = tmp_path / "m.toml"
+    model.write_text(base.replace("bands_hysteresis = true", "bands_hysteresis = false")
+                     + '\n[coordination]\nresolutions = "priority"\n')
+    assert "bands_hysteresis = false" in model.read_text()
+    with pytest.raises(InputError, match="bands_hysteresis = true"):
+        kinds.setup_of(load_model(model), SET)
