@@ -19,6 +19,13 @@
   (:func:`aamverify.falsify.threshold.threshold`). The crossing's delay for ``strategic_u`` is
   goal 6's "smallest departure delay at which Strategic plans lose 0.66 nmi". ``--cell-sets``
   and ``--cell-perturbations`` narrow it.
+* ``coordination``: the falsification track's figures (ARCH-COMP style) for the coordination
+  variants against the paper's DAA (``--models``, on ``--coord-set``): for each property
+  (``timeout``, ``hmd``) and seed, a search over every documented DAA perturbation range, from
+  an empty database, stopping at its first counterexample or after ``--coord-examples``
+  examples; falsified runs out of the seeds, mean and median simulations to the first
+  counterexample (counted to the end of the Hypothesis round of ``--round-size`` examples that
+  found it).
 """
 
 from __future__ import annotations
@@ -60,7 +67,13 @@ def _one(model, set_name: str, ranges, seed: int, workers: int, budget_s: float)
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--goal", choices=("g066", "g100", "cells", "all"), default="g066")
+    ap.add_argument("--goal", choices=("g066", "g100", "cells", "coordination", "all"),
+                    default="g066")
+    ap.add_argument("--models", default="models/paper.toml,models/coordination.toml",
+                    help="coordination: the model files to search")
+    ap.add_argument("--coord-set", default="daa_u1.00nmi")
+    ap.add_argument("--coord-examples", type=int, default=400)
+    ap.add_argument("--round-size", type=int, default=20)
     ap.add_argument("--cell-examples", type=int, default=1000, help="examples per search")
     ap.add_argument("--cell-sets", help="default: the model's cell sets")
     ap.add_argument("--cell-perturbations", default=",".join(SIZED))
@@ -74,6 +87,8 @@ def main() -> int:
     seeds = [int(s) for s in args.seeds.split(",")]
     if args.goal == "cells":
         return _cells(model, args, seeds)
+    if args.goal == "coordination":
+        return _coordination(args, seeds)
     # compile
     search(model, "daa_u0.66nmi", "hmd", parse_ranges([], DAA), examples=1, db_dir=None)
     if args.goal in ("g066", "all"):
@@ -117,6 +132,31 @@ def _cells(model, args, seeds: list[int]) -> int:
             print(f"cells {set_name} {name}: smallest crossing "
                   f"{'none' if best is None else f'{best.size:.3f}'} over seeds {seeds}",
                   flush=True)
+    return 0
+
+
+def _coordination(args, seeds: list[int]) -> int:
+    for path in args.models.split(","):
+        model = load_model(ROOT / path)
+        for prop in ("timeout", "hmd"):
+            runs = []
+            for seed in seeds:
+                t0 = time.perf_counter()
+                res = search(model, args.coord_set, prop, parse_ranges([], DAA),
+                             examples=args.coord_examples, seed=seed, workers=1, db_dir=None,
+                             round_size=args.round_size)
+                found = bool(res.counterexamples)
+                runs.append((found, res.examples))
+                first = res.counterexamples[0].case.to_json() if found else None
+                print(f"coordination {path} {prop} seed {seed}: "
+                      f"{'falsified' if found else 'not falsified'} after {res.examples} "
+                      f"examples, {time.perf_counter() - t0:.1f} s; {first}", flush=True)
+            hits = [e for f, e in runs if f]
+            stats = (f"mean {statistics.mean(hits):.1f}, median {statistics.median(hits):.1f}"
+                     if hits else "none")
+            print(f"coordination {path} {prop}: falsified {len(hits)}/{len(runs)} seeds; "
+                  f"simulations to the first counterexample {stats} (budget "
+                  f"{args.coord_examples} per seed)", flush=True)
     return 0
 
 
