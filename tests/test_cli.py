@@ -112,6 +112,32 @@ def test_module_entry_point_and_help():
     assert done.returncode == 2 and "Traceback" not in done.stderr
 
 
+def test_fuzz_and_export_arguments_are_added_when_used(capsys):
+    from aamverify.cli.export import FORMATS_HELP
+    from aamverify.exchange.export import EXPORT_FORMATS
+
+    assert ", ".join(EXPORT_FORMATS) == FORMATS_HELP
+    with pytest.raises(SystemExit):
+        main(["fuzz", "--help"])
+    out = capsys.readouterr().out
+    assert "--property" in out and "hmd|nmac" in out and "documented ranges" in out
+    with pytest.raises(SystemExit):
+        main(["export", "--help"])
+    out = capsys.readouterr().out
+    assert "--daa-frame" in out and f"one of {FORMATS_HELP}" in out
+
+
+def test_daa_alerting_starts_without_the_flight_layer_and_solvers():
+    # the command's own imports only: not the flight kinds, OR-Tools, Z3 or pandas
+    code = ("import sys\nfrom aamverify.cli import build_parser\n"
+            "build_parser().parse_args(['daa', 'alerting', 'x.daa'])\n"
+            "print(sorted(m for m in ('aamverify.flight.kinds', 'ortools', 'z3', 'pandas', "
+            "'numba') if m in sys.modules))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True)
+    assert done.stdout.strip() == "[]"
+
+
 def test_unknown_and_counterexample_have_distinct_exit_codes(capsys, monkeypatch):
     import aamverify.strategic.prove as prove_mod
     from aamverify.strategic.plan import Plan

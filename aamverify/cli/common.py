@@ -7,7 +7,8 @@ import argparse
 import json
 import os
 import sys
-from typing import NoReturn
+from collections.abc import Callable, Sequence
+from typing import Any, NoReturn
 
 from aamverify.errors import InputError
 from aamverify.verdict import Verdict
@@ -28,7 +29,25 @@ traceback)."""
 
 
 class Parser(argparse.ArgumentParser):
-    """argparse that reports a usage error as one line and exit code 2."""
+    """argparse that reports a usage error as one line and exit code 2.
+
+    A command whose arguments or help need a slow import (``fuzz``: the flight kinds'
+    properties; ``export``: the sources it flies) adds them with :meth:`fill_when_used`: only
+    when its own command line is parsed (run, or its ``--help``), so that every other command
+    starts without that import."""
+
+    _fill: Callable[[], None] | None = None
+
+    def fill_when_used(self, fill: Callable[[], None]) -> None:
+        """Call ``fill`` (which adds this parser's arguments) before this parser first parses."""
+        self._fill = fill
+
+    def parse_known_args(self, args: Sequence[str] | None = None,  # type: ignore[override]
+                         namespace: Any = None) -> tuple[argparse.Namespace, list[str]]:
+        fill, self._fill = self._fill, None
+        if fill is not None:
+            fill()
+        return super().parse_known_args(args, namespace)
 
     def error(self, message: str) -> NoReturn:
         if message.startswith("argument ") and message.endswith("expected one argument"):

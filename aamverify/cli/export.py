@@ -25,13 +25,24 @@ def _lat_lon(text: str) -> tuple[float, float]:
     return lat, lon
 
 
+FORMATS_HELP = "json, csv, kml, daa, geojson, scn, png, gif"
+"""``aamverify.exchange.export.EXPORT_FORMATS`` for ``aamverify --help``, written out: that
+module flies flights and is too slow to import for every command (tests/test_cli.py checks
+they agree)."""
+
+
 def register(groups: dict) -> None:
-    """Add ``export``."""
+    """Add ``export`` (its arguments when it is the command: their help imports the sources
+    it flies)."""
+    p = groups["root"].add_parser("export", epilog=EPILOG,
+                                  help=f"a flight's trajectories as {FORMATS_HELP}")
+    p.fill_when_used(lambda: _add_arguments(p))
+
+
+def _add_arguments(p: argparse.ArgumentParser) -> None:
     from aamverify.exchange.export import EXPORT_FORMATS
     from aamverify.exchange.sources import ALLOWED_FILES
 
-    p = groups["root"].add_parser("export", epilog=EPILOG,
-                                  help="a flight's trajectories as " + ", ".join(EXPORT_FORMATS))
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("source", nargs="?", metavar="SOURCE",
                      help=f"a file: {ALLOWED_FILES}")

@@ -21,7 +21,15 @@ from aamverify.errors import InputError
 
 
 def register(groups: dict) -> None:
-    """Add ``fuzz``."""
+    """Add ``fuzz`` (its arguments when it is the command: their help imports the flight
+    kinds)."""
+    p = groups["root"].add_parser(
+        "fuzz", epilog=EPILOG,
+        help="search perturbed scenarios of a set for a violation (Hypothesis)")
+    p.fill_when_used(lambda: _add_arguments(p))
+
+
+def _add_arguments(p: argparse.ArgumentParser) -> None:
     from aamverify.flight.kinds import KINDS
     from aamverify.flight.perturbations import CELLS, CELLS_WITH_INTRUDER, DAA, RECOVERY
 
@@ -29,14 +37,12 @@ def register(groups: dict) -> None:
         return "; ".join(f"{s.name} {s.lo:g}:{s.hi:g} {s.unit} (paper {s.zero:g})"
                          for s in vocab.values())
 
-    p = groups["root"].add_parser(
-        "fuzz", epilog=(f"perturbations and their documented ranges: daa_u* sets: "
-                        f"{ranges(DAA)}. daa_rec* sets: {ranges(RECOVERY)}. "
-                        f"Cell sets (strategic_u, collab_u, collab_rec): "
-                        f"{ranges(CELLS)}; collab_rec also "
-                        f"{ranges({k: CELLS_WITH_INTRUDER[k] for k in ['appear_time_s']})}"
-                        f". {EPILOG}"),
-        help="search perturbed scenarios of a set for a violation (Hypothesis)")
+    p.epilog = (f"perturbations and their documented ranges: daa_u* sets: "
+                f"{ranges(DAA)}. daa_rec* sets: {ranges(RECOVERY)}. "
+                f"Cell sets (strategic_u, collab_u, collab_rec): "
+                f"{ranges(CELLS)}; collab_rec also "
+                f"{ranges({k: CELLS_WITH_INTRUDER[k] for k in ['appear_time_s']})}"
+                f". {EPILOG}")
     p.add_argument("--property", default="hmd", metavar="P",
                    help=f"property to falsify (default hmd): {'|'.join(KINDS['daa'].properties)}"
                         f", and for the cell sets also {KINDS['cells'].properties[-1]} (the "
