@@ -15,7 +15,6 @@ than the hysteresis time passes between calls.
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -216,22 +215,24 @@ def _pairs(tf: TrafficFile, fr: Sequence[Frame], conf: DaaConf):
     table: dict[str, int] = {}
     nslots = 0
     hyst = conf.hysteresis_time_s
+    names = tf.names
     for f in fr:
-        name = tf.names[f.own]
+        name = names[f.own]
         # Daidalus.setOwnshipState: a full reset (all hysteresis) for another ownship, a time
         # in the past, or a gap of more than the hysteresis time.
         if name != own_name or f.time < last_t or f.time - last_t > hyst:
             table = {}
         own_name = name
         last_t = f.time
+        rows_own.extend([f.own] * len(f.traffic))
+        rows_tr.extend(f.traffic)
         for r in f.traffic:
-            key = tf.names[r]
-            if key not in table:
-                table[key] = nslots
+            key = names[r]
+            slot = table.get(key)
+            if slot is None:
+                slot = table[key] = nslots
                 nslots += 1
-            rows_own.append(f.own)
-            rows_tr.append(r)
-            slots.append(table[key])
+            slots.append(slot)
     io = np.asarray(rows_own, dtype=np.int64)
     it = np.asarray(rows_tr, dtype=np.int64)
     if tf.latlon:
@@ -290,15 +291,42 @@ def header_lines(conf: DaaConf) -> tuple[str, str]:
     return names, units
 
 
-# Trailing zeros of "%.6f" numbers, keeping one decimal (FmPrecision): applied to a text of
-# numbers only (no aircraft names), so a zero run ending a field always ends a decimal part.
-_ZEROS_AFTER_POINT = re.compile(r"(?<=\.0)0+(?=,|\n|$)")
-_ZEROS_AFTER_DIGIT = re.compile(r"(?<=[1-9])0+(?=,|\n|$)")
+_EXACT_BELOW = 2.0 ** 52
+"""|x * 1e6| below this: its rounding to an integer is exact arithmetic (see _decimals)."""
 
 
-def _numbers_text(text: str) -> str:
-    text = _ZEROS_AFTER_POINT.sub("", text)
-    text = _ZEROS_AFTER_DIGIT.sub("", text)
+def _decimals(x: np.ndarray) -> np.ndarray:
+    """The digits :func:`fm_precision` keeps after the point (1 to 6) for each value of ``x``:
+    ``"%.*f" % (k, v)`` is then its text, without formatting ``"%.6f"`` and dropping zeros.
+
+    ``"%.6f"`` writes ``N / 1e6``, N the exact ``v * 1e6`` rounded half to even. The IEEE
+    product ``y = v * 1e6`` (1e6 is exact) is within half an ulp of the exact one, so when y
+    is more than an ulp away from a half-integer and below 2**52, rint(y) is N; k is 6 less
+    N's trailing zeros (at most 5). The rare values this does not settle are formatted;
+    infinities and NaN get 6 (their text has no digits)."""
+    with np.errstate(invalid="ignore"):
+        y = x * 1e6
+        ok = np.abs(y) < _EXACT_BELOW  # False for inf and NaN
+    y = np.where(ok, y, 0.0)
+    ok &= np.abs(y - np.floor(y) - 0.5) > np.abs(np.spacing(y))
+    n = np.abs(np.rint(y)).astype(np.int64)
+    k = np.full(x.shape, 6, dtype=np.int64)
+    for j in range(1, 6):
+        k -= n % 10 ** j == 0
+    for idx in zip(*np.nonzero(~ok & np.isfinite(x)), strict=True):
+        text = f"{x[idx]:.6f}".rstrip("0")
+        k[idx] = max(1, len(text) - text.index(".") - 1)
+    return k
+
+
+def _fm_texts(values: np.ndarray) -> list[str]:
+    """:func:`fm_precision` of each value of a 1-D array, non-finite ones as Python writes
+    them (``inf``, ``nan``: :func:`_infty` makes them DAIDALUS's)."""
+    return [f"{v:.{k}f}" for k, v in zip(_decimals(values).tolist(), values.tolist(),
+                                          strict=True)]
+
+
+def _infty(text: str) -> str:
     return text.replace("inf", "infty").replace("nan", "NaN")
 
 
@@ -312,24 +340,34 @@ def csv_lines(result: Alerting) -> list[str]:
     for j, u in enumerate(units):
         if u != "s":
             met[:, j] = to_units(1.0, u) * met[:, j]
+    count = len(result.levels)
+    if not count:
+        return [*header_lines(conf)]
     nlev = len(conf.levels)
     pad = ", " * (conf.max_alert_levels - nlev)
-    fmt = ("%d, " + ", ".join(["%.6f"] * nlev) + pad + ", " + ", ".join(["%.6f"] * 8)
-           + ", %s, %s")
-    # An absent (negative) TCOA or modified tau prints nothing.
-    tcoa_s = [f"{x:.6f}" if x >= 0 else "" for x in met[:, M_TCOA].tolist()]
-    tau_s = [f"{x:.6f}" if x >= 0 else "" for x in met[:, M_TAUMOD].tolist()]
-    levels = result.levels.tolist()
-    tin = result.tin.tolist()
-    rows = met[:, :8].tolist()
-    count = len(levels)
-    times = _numbers_text("\n".join(f"{t:.6f}" for t in result.time.tolist())).split("\n")
-    nums = _numbers_text("\n".join(
-        fmt % (levels[r], *tin[r], *rows[r], tcoa_s[r], tau_s[r]) for r in range(count)))
-    own, tr = result.ownship, result.traffic
-    body = [f"{times[r]}, {own[r]}, {tr[r]}, 1, {line}"
-            for r, line in enumerate(nums.split("\n"))] if count else []
-    return [*header_lines(conf), *body]
+    head = ("%d, " + ", ".join(["%.*f"] * nlev) + pad + ", " + ", ".join(["%.*f"] * 8)
+            + ", ")
+    # An absent (negative) TCOA or modified tau prints nothing: "%.0s" takes its two items.
+    fmts = [head + ", ".join(f) for f in (("%.0s%.0s", "%.0s%.0s"), ("%.0s%.0s", "%.*f"),
+                                          ("%.*f", "%.0s%.0s"), ("%.*f", "%.*f"))]
+    which = (2 * (met[:, M_TCOA] >= 0) + (met[:, M_TAUMOD] >= 0)).tolist()
+    # each number as (digits kept, value): "%.*f"
+    vals = np.concatenate([result.tin, met[:, :8], met[:, [M_TCOA, M_TAUMOD]]], axis=1)
+    cols = vals.shape[1]
+    row = np.empty((count, 1 + 2 * cols), dtype=object)
+    row[:, 0] = result.levels
+    row[:, 1::2] = _decimals(vals)
+    row[:, 2::2] = vals
+    nums = _infty("\n".join([fmts[w] % tuple(r) for w, r in zip(which, row.tolist(),
+                                                                strict=True)])).split("\n")
+    # one text per time (a time has a row per traffic aircraft), told apart by its bits
+    bits = np.ascontiguousarray(result.time, dtype=np.float64).view(np.int64).tolist()
+    distinct = list(dict.fromkeys(bits))
+    texts = _fm_texts(np.array(distinct, dtype=np.int64).view(np.float64))
+    text_of = dict(zip(distinct, _infty("\n".join(texts)).split("\n"), strict=True))
+    return [*header_lines(conf),
+            *(f"{text_of[b]}, {o}, {tr}, 1, {line}" for b, o, tr, line in
+              zip(bits, result.ownship, result.traffic, nums, strict=True))]
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,6 @@ from pathlib import Path
 import numpy as np
 
 from aamverify.daa.conf import units_factor
-from aamverify.daa.conformance import Series, Step
 from aamverify.errors import InputError
 
 __all__ = [
@@ -106,20 +105,18 @@ def _open_text(path: str) -> str:
             from None
 
 
-def _split(line: str) -> list[str]:
-    return [f for f in line.replace(",", " ").split() if f]
-
-
 def read_daa(path: str, first_alerter: str = "1") -> TrafficFile:
     """Read a ``.daa`` traffic file; one InputError naming the file, line and what is allowed
     on anything malformed or not modelled. ``first_alerter`` is the name of the configuration's
     first alerter (an ``alerter`` column may give it by name or as 1)."""
     text = _open_text(path)
     rows: list[tuple[int, list[str]]] = []
+    comments = "#" in text
     for n, raw in enumerate(text.splitlines(), start=1):
-        line = raw.split("#", 1)[0].strip()
-        if line:
-            rows.append((n, _split(line)))
+        line = raw.split("#", 1)[0] if comments else raw
+        fields = line.replace(",", " ").split()
+        if fields or line.strip():  # a line of commas only is a row without fields
+            rows.append((n, fields))
     if not rows:
         raise InputError(f"{path}: is empty: allowed a header row ({_ALLOWED_COLUMNS})")
     header = [h.lower() for h in rows[0][1]]
@@ -219,22 +216,25 @@ def frames(tf: TrafficFile, ownship: str | None = None) -> list[Frame]:
         raise InputError(f"--ownship {ownship!r} is not in {tf.path}: allowed one of its "
                          f"aircraft: {some}")
     out: list[Frame] = []
-    n = len(tf.names)
+    names = tf.names
+    times = tf.time.tolist()
+    n = len(names)
     start = 0
     while start < n:
-        end = start
-        while end < n and tf.time[end] == tf.time[start]:
+        t = times[start]
+        end = start + 1
+        while end < n and times[end] == t:
             end += 1
         rows = range(start, end)
-        own = next((r for r in rows if tf.names[r] == ownship), None) if ownship else start
+        own = next((r for r in rows if names[r] == ownship), None) if ownship else start
         if own is not None:
+            own_name = names[own]
             order: dict[str, int] = {}
             for r in rows:
-                name = tf.names[r]
-                if r == own or name == tf.names[own]:
-                    continue
-                order[name] = r
-            out.append(Frame(float(tf.time[start]), own, tuple(order.values())))
+                name = names[r]
+                if name != own_name:
+                    order[name] = r
+            out.append(Frame(t, own, tuple(order.values())))
         start = end
     return out
 
@@ -302,6 +302,10 @@ def to_series(tf: TrafficFile, ownship: str | None = None):
     """The file as one stateful series of :mod:`aamverify.daa.conformance` (one step per time;
     ``daa bands --daa``). The bands of this DAA are horizontal: traffic at another altitude
     or with a vertical speed is one InputError (``daa alerting`` takes it)."""
+    # only ``daa bands --daa`` plays a file as a series: ``daa alerting`` starts without the
+    # conformance module and the bands it imports
+    from aamverify.daa.conformance import Series, Step
+
     steps = []
     for f in frames(tf, ownship):
         pos, vel = euclidean_frame(tf, f)
