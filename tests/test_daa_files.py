@@ -104,6 +104,26 @@ def test_the_number_format_is_daidalus_fmprecision():
     assert seen > 10_000
 
 
+def test_the_bulk_number_format_is_fmprecision_on_hard_values():
+    """The CSV's numbers are written as "%.*f" with the digits FmPrecision keeps, found from
+    the values: the same text as fm_precision, on halves of the 6th decimal, values just
+    beside them, large, tiny, negative and non-finite ones."""
+    from aamverify.daa.alerting_csv import _fm_texts
+
+    rng = np.random.default_rng(7)
+    halves = (rng.integers(-10**9, 10**9, 2000) + 0.5) / 1e6
+    values = np.concatenate([
+        halves, np.nextafter(halves, np.inf), np.nextafter(halves, -np.inf),
+        rng.uniform(-1e4, 1e4, 4000), np.round(rng.uniform(-100, 100, 2000), 3),
+        rng.integers(-1000, 1000, 500).astype(float), 10.0 ** rng.uniform(-12, 22, 2000),
+        -(10.0 ** rng.uniform(-12, 22, 2000)),
+        [0.0, -0.0, 0.5e-6, -0.5e-6, 1.5e-6, 2.5e-6, 0.9999995, 4503599627.3705, 2.0 ** 52,
+         np.inf, -np.inf, np.nan, 1e-320, 123456.0000004, 0.1, 0.7]])
+    expected_texts = [fm_precision(float(v)) for v in values]
+    got = [t.replace("inf", "infty").replace("nan", "NaN") for t in _fm_texts(values)]
+    assert got == expected_texts
+
+
 @pytest.mark.parametrize("name", PRESETS)
 def test_presets_are_the_shared_configurations(name):
     assert preset_path(name).read_text() == (FILES / "conf" / f"{name}.conf").read_text()
