@@ -247,6 +247,29 @@ def test_cli_several_files_in_one_call_write_daidalus_csvs(tmp_path, capsys):
     assert single.read_text() == (out / f"{names[0]}.csv").read_text()
 
 
+def test_cli_alerting_loads_its_kernel_without_numbas_blas_probe(tmp_path):
+    """In a fresh process ``daa alerting`` does not import scipy.linalg (numba's BLAS probe);
+    afterwards the import works and numba's probe answers as its own check."""
+    import subprocess
+    import sys
+
+    src = str(FILES / "traffic" / "u100-17-level.daa.gz")
+    code = ("import sys\n"
+            "from aamverify.cli import main\n"
+            f"assert main(['daa', 'alerting', {src!r}, '--config', 'paper-1.00nmi', "
+            f"'--output', {str(tmp_path / 'out.csv')!r}]) == 0\n"
+            "print('scipy.linalg' in sys.modules)\n"
+            "import numba.np.arraymath as am\n"
+            "print(bool(am._HAVE_BLAS), bool(am._HAVE_BLAS) == am._check_blas())\n"
+            "import scipy.linalg.cython_blas\n"
+            "print('ok')\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True)
+    assert done.stdout.split()[-4:] == ["False", "True", "True", "ok"]
+    assert (tmp_path / "out.csv").read_text().splitlines() == list(
+        expected("u100-17-level", "paper-1.00nmi"))
+
+
 def test_cli_bands_takes_a_daa_file(tmp_path, capsys):
     out = tmp_path / "bands.jsonl"
     code = main(["daa", "bands", "--daa", str(FILES / "traffic" / "u066-9-level.daa.gz"),

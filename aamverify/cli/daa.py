@@ -4,6 +4,7 @@ answers."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import time
 
 from aamverify.cli.common import (
@@ -121,7 +122,65 @@ def _stem(path: str) -> str:
 
 def cmd_alerting(args: argparse.Namespace) -> int:
     """``daa alerting``: DaidalusAlerting's CSV for each traffic file, scored with
-    ``--expected``."""
+    ``--expected``.
+
+    Python's cycle collector is off meanwhile: the files' rows are lists of strings, which
+    made it walk numba's several hundred thousand objects again and again (about a tenth of
+    the call); the command makes no cycles worth collecting. And numba loads the kernel
+    without its BLAS probe (:func:`_without_blas_probe`)."""
+    import gc
+
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        with _without_blas_probe():
+            return _alerting(args)
+    finally:
+        if collecting:
+            gc.enable()
+
+
+class _BlasProbe:
+    """numba's ``_HAVE_BLAS`` after :func:`_without_blas_probe`: numba's own check, made the
+    first time a kernel being compiled asks (``np.convolve``, ``np.correlate``; no kernel of
+    aamverify does)."""
+
+    def __init__(self, check) -> None:
+        self._check = check
+        self._value: bool | None = None
+
+    def __bool__(self) -> bool:
+        if self._value is None:
+            self._value = bool(self._check())
+        return self._value
+
+
+@contextlib.contextmanager
+def _without_blas_probe():
+    """numba's first kernel of a process, even loaded from its cache, imports
+    ``numba.np.arraymath``, whose import probes for BLAS by importing ``scipy.linalg`` (0.15 to
+    0.2 s, a sixth of the 21 files' goal) to choose how a jitted ``np.convolve`` or
+    ``np.correlate`` is compiled. The alerting kernel calls no BLAS: while it loads, the
+    probe's import fails at once; afterwards the import is allowed again and the probe's
+    answer is numba's own check, made only if a kernel compiled later asks for it."""
+    import sys
+
+    probe = "scipy.linalg.cython_blas"
+    if "numba.np.arraymath" in sys.modules or probe in sys.modules:
+        yield
+        return
+    sys.modules[probe] = None  # type: ignore[assignment]  # import fails: ImportError
+    try:
+        yield
+    finally:
+        if probe in sys.modules and sys.modules[probe] is None:
+            del sys.modules[probe]
+        arraymath = sys.modules.get("numba.np.arraymath")
+        if arraymath is not None and getattr(arraymath, "_HAVE_BLAS", None) is False:
+            arraymath._HAVE_BLAS = _BlasProbe(arraymath._check_blas)  # type: ignore[attr-defined]
+
+
+def _alerting(args: argparse.Namespace) -> int:
     import os
     import sys
     from pathlib import Path
