@@ -5,14 +5,18 @@ DaidalusAlerting (DAIDALUS v2.0.4, C++) takes 3.3 s for those 21 runs (one proce
 on this kind of machine; the goal is <= 1.1 s for the one call with numba's compiled-code cache
 warm. Printed: the cold first run (an empty numba cache: everything compiled), then the median
 of 3 warm runs, each as wall time and CPU time (user + system) of the whole call, process start
-included, and the call's own time with the kernels loaded (its ``--json`` ``seconds``). The
+included, and the call's own time after its imports (its ``--json`` ``seconds``: the files
+read, the kernel loaded from numba's cache and run, the CSVs written). The
 CSVs of every run are checked against DAIDALUS's afterwards (not timed). Last, the CPU time of
 the same call repeated inside one process, kernels loaded: the work without the start-up
 (importing numba and loading the compiled kernels from its cache).
 
     PYTHONPATH=$PWD python benchmarks/daa_alerting.py [--runs 3]
 
-On a machine shared with other work the wall times are slower than the CPU times.
+On a machine shared with other work the wall times are slower than the CPU times. The runs
+may write Python's bytecode cache (``__pycache__``, as an installed package has it): an
+environment with ``PYTHONDONTWRITEBYTECODE`` set would otherwise compile aamverify's own
+modules from source on every run (about 0.05 s).
 """
 
 from __future__ import annotations
@@ -98,6 +102,7 @@ def main() -> None:
     args = ap.parse_args()
     env = dict(os.environ)
     env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
     with tempfile.TemporaryDirectory() as tmp:
         cold_env = dict(env, NUMBA_CACHE_DIR=str(Path(tmp) / "numba-cold"))
         cold = run_once(cold_env, str(Path(tmp) / "out"))
@@ -106,16 +111,15 @@ def main() -> None:
     med = {k: statistics.median(w[k] for w in warm) for k in ("wall_s", "cpu_s", "in_call_s")}
     print(f"daa alerting: {cold['files']} DAIDALUS traffic files, {cold['rows']} rows, their "
           f"paper-* configurations, one call; every answer checked against DAIDALUS's")
+    verdict = "met" if med["wall_s"] <= GOAL_S else (
+        "met in CPU time only" if med["cpu_s"] <= GOAL_S else "NOT met")
     print(f"  cold first run (empty numba cache): wall {cold['wall_s']:.2f} s, "
           f"CPU {cold['cpu_s']:.2f} s")
-    print(f"  warm, median of {args.runs}:              wall {med['wall_s']:.2f} s, "
-          f"CPU {med['cpu_s']:.2f} s, in the call with kernels loaded "
+    print(f"  warm, median of {args.runs}:              wall {med['wall_s']:.2f} s "
+          f"(goal <= {GOAL_S} s: {verdict}), CPU {med['cpu_s']:.2f} s, in the call "
           f"{med['in_call_s']:.2f} s")
+    print(f"  DaidalusAlerting (C++), one process per file: {DAIDALUS_S} s")
     print(f"  the same call again in one process (kernels loaded), median CPU: {again:.2f} s")
-    verdict = "met" if med["wall_s"] <= GOAL_S else (
-        "met in CPU time" if med["cpu_s"] <= GOAL_S else "NOT met")
-    print(f"  goal: <= {GOAL_S} s warm for the 21 files (DaidalusAlerting C++: {DAIDALUS_S} s, "
-          f"one process per file): {verdict}")
     print(f"  load average now: {', '.join(f'{x:.1f}' for x in os.getloadavg())} on "
           f"{os.cpu_count()} cores")
 
