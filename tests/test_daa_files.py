@@ -104,6 +104,26 @@ def test_the_number_format_is_daidalus_fmprecision():
     assert seen > 10_000
 
 
+def test_the_bulk_number_format_is_fmprecision_on_hard_values():
+    """The CSV's numbers are written as "%.*f" with the digits FmPrecision keeps, found from
+    the values: the same text as fm_precision, on halves of the 6th decimal, values just
+    beside them, large, tiny, negative and non-finite ones."""
+    from aamverify.daa.alerting_csv import _fm_texts
+
+    rng = np.random.default_rng(7)
+    halves = (rng.integers(-10**9, 10**9, 2000) + 0.5) / 1e6
+    values = np.concatenate([
+        halves, np.nextafter(halves, np.inf), np.nextafter(halves, -np.inf),
+        rng.uniform(-1e4, 1e4, 4000), np.round(rng.uniform(-100, 100, 2000), 3),
+        rng.integers(-1000, 1000, 500).astype(float), 10.0 ** rng.uniform(-12, 22, 2000),
+        -(10.0 ** rng.uniform(-12, 22, 2000)),
+        [0.0, -0.0, 0.5e-6, -0.5e-6, 1.5e-6, 2.5e-6, 0.9999995, 4503599627.3705, 2.0 ** 52,
+         np.inf, -np.inf, np.nan, 1e-320, 123456.0000004, 0.1, 0.7]])
+    expected_texts = [fm_precision(float(v)) for v in values]
+    got = [t.replace("inf", "infty").replace("nan", "NaN") for t in _fm_texts(values)]
+    assert got == expected_texts
+
+
 @pytest.mark.parametrize("name", PRESETS)
 def test_presets_are_the_shared_configurations(name):
     assert preset_path(name).read_text() == (FILES / "conf" / f"{name}.conf").read_text()
@@ -225,6 +245,29 @@ def test_cli_several_files_in_one_call_write_daidalus_csvs(tmp_path, capsys):
                                                                "paper-1.00nmi.conf"),
                  "--output", str(single)]) == 0
     assert single.read_text() == (out / f"{names[0]}.csv").read_text()
+
+
+def test_cli_alerting_loads_its_kernel_without_numbas_blas_probe(tmp_path):
+    """In a fresh process ``daa alerting`` does not import scipy.linalg (numba's BLAS probe);
+    afterwards the import works and numba's probe answers as its own check."""
+    import subprocess
+    import sys
+
+    src = str(FILES / "traffic" / "u100-17-level.daa.gz")
+    code = ("import sys\n"
+            "from aamverify.cli import main\n"
+            f"assert main(['daa', 'alerting', {src!r}, '--config', 'paper-1.00nmi', "
+            f"'--output', {str(tmp_path / 'out.csv')!r}]) == 0\n"
+            "print('scipy.linalg' in sys.modules)\n"
+            "import numba.np.arraymath as am\n"
+            "print(bool(am._HAVE_BLAS), bool(am._HAVE_BLAS) == am._check_blas())\n"
+            "import scipy.linalg.cython_blas\n"
+            "print('ok')\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True)
+    assert done.stdout.split()[-4:] == ["False", "True", "True", "ok"]
+    assert (tmp_path / "out.csv").read_text().splitlines() == list(
+        expected("u100-17-level", "paper-1.00nmi"))
 
 
 def test_cli_bands_takes_a_daa_file(tmp_path, capsys):
