@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from aamverify.campaign.store import column_kind
 from aamverify.flight.cells import CONTRACT_TOLERANCE_M
 from aamverify.flight.chains import CHAIN_KINDS
 from aamverify.flight.kinds import FlightSetup
@@ -40,7 +41,7 @@ def summarise(setup: FlightSetup, rows: list[tuple], wall_time_s: float | None =
     """The paper's Fig. 8–10 quantities over the rows (exact and sampled HMD side by side)."""
     cols = setup.columns
     columns = {name: (np.array([r[k] for r in rows], dtype=object)
-                      if name in ("status", "chain") else _col(rows, cols, name))
+                      if column_kind(name) == "str" else _col(rows, cols, name))
                for k, name in enumerate(cols)}
     return summarise_columns(setup, columns, wall_time_s, workers, coverage, cpu_time_s)
 
@@ -120,6 +121,21 @@ def summarise_columns(setup: FlightSetup, columns: dict[str, np.ndarray],
         }
         if setup.protocol is not None:
             out["cells"]["protocol_file"] = setup.protocol.source
+    if "coord_mapped" in columns:
+        mapped = col("coord_mapped").astype(bool)
+        rules = [str(v).split(":", 1)[0] for v in col("coord_violation") if v]
+        names, counts = np.unique(np.array(rules, dtype=str), return_counts=True)
+        out["coordination"] = {
+            "mapped": int(mapped.sum()),
+            "not_mapped": int((~mapped).sum()),
+            "mapped_rate": float(mapped.mean()) if n else math.nan,
+            "first_assumption_broken": {str(k): int(v) for k, v in
+                                        zip(names, counts, strict=True)},
+            "holds_mean": float(col("coord_holds").mean()),
+            "forced_mean": float(col("coord_forced").mean()),
+            "reorders": int(col("coord_reorders").sum()),
+            "definitions": "docs/coordination.md, The mapping",
+        }
     if wall_time_s is not None:
         out["wall_time_s"] = round(wall_time_s, 2)
         out["scenarios_per_s"] = round(n / wall_time_s, 1) if wall_time_s > 0 else None

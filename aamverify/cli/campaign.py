@@ -45,7 +45,7 @@ def _ids_file(text: str) -> str:
 
 
 def register(groups: dict) -> None:
-    """Add ``campaign run``."""
+    """Add ``campaign run`` and ``campaign compare``."""
     p = groups["campaign"].add_parser(
         "run", epilog=EPILOG,
         help="simulate a whole set (any method); per-scenario Parquet table and summary")
@@ -74,6 +74,32 @@ def register(groups: dict) -> None:
                    help="the campaign folder (created if missing)")
     add_common(p, "daa_u1.00nmi")
     p.set_defaults(func=cmd_run)
+    c = groups["campaign"].add_parser(
+        "compare", epilog=EPILOG,
+        help="campaign folders beside a study's sets: the beyond-the-paper table")
+    c.add_argument("campaigns", nargs="+", metavar="DIR", help="finished campaign folders")
+    c.add_argument("--study", default="reports/study", metavar="DIR",
+                   help="the committed study folder (default reports/study)")
+    c.add_argument("--out", metavar="FILE",
+                   help="write the table (Markdown) and FILE.json beside it; default: print")
+    c.set_defaults(func=cmd_compare)
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    import json
+
+    from aamverify.study.beyond import beyond_rows, beyond_table
+
+    rows = beyond_rows(args.study, args.campaigns)
+    table = beyond_table(rows)
+    if args.out is None:
+        print(table, end="")
+        return EXIT_OK
+    out = Path(args.out)
+    out.write_text(table, encoding="utf-8")
+    out.with_suffix(".json").write_text(json.dumps(rows, indent=2) + "\n", encoding="utf-8")
+    print(f"wrote {out}, {out.with_suffix('.json')}")
+    return EXIT_OK
 
 
 def prepare_out_dir(path: str) -> list[Path]:
