@@ -287,6 +287,7 @@ class Model:
     sets: Mapping[str, ScenarioSet]
     source: str = field(default="", compare=False)
     coordination: Coordination = field(default_factory=Coordination)
+    base_source: str = field(default="", compare=False)  # the file it builds on, if any
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "sets", types.MappingProxyType(dict(self.sets)))
@@ -317,6 +318,7 @@ class Model:
                 dict(self.sets),
                 self.source,
                 self.coordination,
+                self.base_source,
             ),
         )
 
@@ -486,7 +488,8 @@ def _derived_model(data: dict[str, Any], src: str) -> Model:
                    f"file without one")
     base_model = _model_from_data(base_data, str(file), derived=False)
     coordination = _build(Coordination, data.get("coordination", {}), ("coordination",), src)
-    return dataclasses.replace(base_model, source=src, coordination=coordination)
+    return dataclasses.replace(base_model, source=src, coordination=coordination,
+                               base_source=str(file))
 
 
 def _build(cls: type[_T], data: Any, path: tuple[str, ...], src: str, **given: Any) -> _T:

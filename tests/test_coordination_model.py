@@ -88,3 +88,20 @@ def test_every_coordination_field_states_its_rule_and_default() -> None:
         assert f.default is not dataclasses.MISSING, f.name
         if "choices" in f.metadata:
             assert f.default == f.metadata["choices"][0], f.name  # the paper's is listed first
+
+
+def test_a_derived_files_hash_covers_its_base(tmp_path) -> None:
+    from aamverify.execution.provenance import file_sha256, model_sha256
+    from aamverify.model import load_model as _load
+
+    root = Path(__file__).resolve().parents[1] / "models"
+    base = tmp_path / "paper.toml"
+    base.write_text((root / "paper.toml").read_text())
+    derived = tmp_path / "c.toml"
+    derived.write_text('model = "paper.toml"\n\n[coordination]\nresolutions = "priority"\n')
+    m = _load(derived)
+    assert Path(m.base_source) == base
+    before = model_sha256(m.source, m.base_source)
+    assert model_sha256(base) == file_sha256(base)  # a complete file's hash as it always was
+    base.write_text(base.read_text() + "\n# a comment changes the base's bytes\n")
+    assert model_sha256(m.source, m.base_source) != before

@@ -24,7 +24,13 @@ from aamverify.campaign.summary import summarise_columns, table_columns
 from aamverify.errors import InputError
 from aamverify.execution.dask import dask_map
 from aamverify.execution.pool import pool_map
-from aamverify.execution.provenance import code_version, file_sha256, ids_sha256, libraries
+from aamverify.execution.provenance import (
+    code_version,
+    file_sha256,
+    ids_sha256,
+    libraries,
+    model_sha256,
+)
 from aamverify.flight.kinds import FlightSetup, scenario_row
 from aamverify.model import Model
 
@@ -134,7 +140,8 @@ def campaign_manifest(model: Model, setup: FlightSetup, ids: Sequence[int],
         "guidance": setup.flight_kind.describe(setup),
         "dthr_nmi": setup.dthr_nmi,
         "model_file": model.source,
-        "model_sha256": file_sha256(model.source) if model.source else None,
+        "model_sha256": (model_sha256(model.source, model.base_source) if model.source
+                         else None),
         "protocol_file": proto.source if proto else None,
         "protocol_sha256": file_sha256(proto.source) if proto else None,
         "code_version": code_version(),

@@ -20,6 +20,7 @@ from aamverify.exchange.sources import (
     read_json,
     title_of,
 )
+from aamverify.execution.provenance import model_sha256
 from aamverify.flight.kinds import Flight
 from aamverify.flight.kinematics import Trajectory
 from aamverify.model import load_model
@@ -39,7 +40,9 @@ def trajectory_digest(traj: Trajectory) -> str:
 
 
 def _file_sha256(path: str) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    """The model file's hash, with the file it builds on (:func:`model_sha256`)."""
+    model = load_model(path)
+    return model_sha256(path, model.base_source)
 
 
 def _code_version() -> str:

@@ -16,11 +16,21 @@ import numpy as np
 
 import aamverify
 
-__all__ = ["code_version", "file_sha256", "ids_sha256", "libraries"]
+__all__ = ["code_version", "file_sha256", "ids_sha256", "libraries", "model_sha256"]
 
 
 def file_sha256(path: str | os.PathLike) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def model_sha256(source: str | os.PathLike, base: str | os.PathLike = "") -> str:
+    """A model file's hash: its bytes', and for a file that builds on another (``model =
+    "paper.toml"``) of both, so that it changes when the base does. A complete file's hash is
+    :func:`file_sha256` of it, as it always was."""
+    own = file_sha256(source)
+    if not base:
+        return own
+    return hashlib.sha256(f"{own}:{file_sha256(base)}".encode()).hexdigest()
 
 
 def ids_sha256(ids: Sequence[int]) -> str:

@@ -25,7 +25,7 @@ from aamverify.campaign.engine import campaign_manifest, run_stored, select_ids
 from aamverify.campaign.store import MANIFEST, Store
 from aamverify.campaign.summary import summarise_columns, table_columns
 from aamverify.errors import InputError
-from aamverify.execution.provenance import code_version, file_sha256
+from aamverify.execution.provenance import code_version, model_sha256
 from aamverify.flight.kinds import FlightSetup, setup_of
 from aamverify.model import FT_M, Model
 from aamverify.scenarios import family_of
@@ -174,7 +174,7 @@ def run_study(model: Model, plan: StudyPlan, out_dir: str | os.PathLike, workers
         run_stored(setup, ids, out / name, manifest, resume=resume, workers=workers,
                    progress=bar)
         results[name] = collect_set(model, name, out / name)
-    model_sha = file_sha256(model.source) if model.source else ""
+    model_sha = model_sha256(model.source, model.base_source) if model.source else ""
     study = Study(plan, tuple(results[n] for n in plan.sets), str(model.source or ""),
                   model_sha, code_version(), round(time.perf_counter() - start, 2),
                   tuple(round(x, 2) for x in os.getloadavg()))  # type: ignore[arg-type]
