@@ -1,0 +1,55 @@
+"""Safety and timeout properties of the coordination variant with both rules
+(``models/coordination.toml``, docs/coordination.md) on ``daa_u1.00nmi`` under the DAA
+perturbations (documented ranges), as ``test_daa.py`` states them for the paper's DAA.
+
+Its freedom from timeout *chains* is proved over the abstraction (``prove coordination``), but a
+flight can still be late by the paper's 1,000 s clock (the proof's bound is 395 cell times) or
+break an assumption of the abstraction: the timeout property has known counterexamples, kept
+as a strict xfail with their ``@example``, as for the paper's DAA.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from hypothesis import example, given, target
+
+from aamverify.falsify.margins import evaluate
+from aamverify.falsify.strategies import case_strategy
+from aamverify.flight.kinds import Case, setup_of
+from aamverify.flight.perturbations import DAA
+from aamverify.model import load_model
+
+MODEL = load_model(Path(__file__).resolve().parents[1] / "models" / "coordination.toml")
+RANGES = {n: (s.lo, s.hi) for n, s in DAA.items()}
+CASES = case_strategy(setup_of(MODEL, "daa_u1.00nmi", kinds=("daa",)), RANGES)
+
+
+def check(prop: str, case: Case) -> None:
+    """Fly the case; target its margin so the search climbs; fail on a violation."""
+    out = evaluate(MODEL, case)
+    target(-out.margins[prop], label=f"{prop} margin")
+    assert not out.violated(prop), (f"{prop} violated: margin {out.margins[prop]:.3f}, HMD "
+                                    f"{out.hmd_m:.3f} m at {out.hmd_time_s:.1f} s: {case}")
+
+
+# Found by `python benchmarks/fuzz.py --goal coordination --seeds 1` (137 examples): two of
+# scenario 0's aircraft, departing 48 s and 81 s late, with 6 m / 1.5 m/s sensor noise.
+NOISY_PAIR = Case("daa", "daa_u1.00nmi", 0, (0, 1), {
+    "delay_s": (48.0, 81.0), "speed_error_mps": (0.0, 0.0), "heading_error_deg": (0.0, 0.0),
+    "position_noise_m": 6.0, "velocity_noise_mps": 1.5, "wind_speed_mps": 1.0,
+    "wind_from_deg": 117.0, "decision_period_s": 1.0}, 19)
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="known: late arrivals remain")
+@example(case=Case("daa", "daa_u1.00nmi", 26))  # unperturbed: a leader locked beside another
+@example(case=NOISY_PAIR)
+@given(case=CASES)
+def test_timeout_coordination_u100(case: Case) -> None:
+    check("timeout", case)
+
+
+@given(case=CASES)
+def test_nmac_coordination_u100(case: Case) -> None:
+    check("nmac", case)
