@@ -50,6 +50,23 @@ def test_timeout_coordination_u100(case: Case) -> None:
     check("timeout", case)
 
 
+# Found by `python benchmarks/fuzz.py --goal coordination --seeds 4` (105 examples): one
+# departure 67 s late, nothing else (HMD 1,059 m; exported: reports/coordination/).
+LATE_DEPARTURE = Case("daa", "daa_u1.00nmi", 2177, (0, 1, 2, 3), {
+    "delay_s": (0.0, 0.0, 67.0, 0.0), "speed_error_mps": (0.0, 0.0, 0.0, 0.0),
+    "heading_error_deg": (0.0, 0.0, 0.0, 0.0), "position_noise_m": 0.0,
+    "velocity_noise_mps": 0.0, "wind_speed_mps": 0.0, "wind_from_deg": 0.0,
+    "decision_period_s": 1.0})
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="known under perturbation: an aircraft departing late into traffic")
+@example(case=LATE_DEPARTURE)
+@given(case=CASES)
+def test_hmd_coordination_u100(case: Case) -> None:
+    check("hmd", case)
+
+
 @given(case=CASES)
 def test_nmac_coordination_u100(case: Case) -> None:
     check("nmac", case)
