@@ -32,6 +32,9 @@ def test_the_table_puts_the_campaign_beside_the_paper_and_the_cell_methods(
     mine = by[("daa_u1.00nmi", "DAA + coordination.toml")]
     assert mine["scenarios"] == 6 and mine["mapped"][1] == 6
     assert 0 <= mine["mapped"][0] <= 6
+    own = json.loads((campaign / "summary.json").read_text())["coordination"]
+    assert own["mapped"] + own["not_mapped"] == 6 == mine["mapped"][1]
+    assert own["mapped"] == mine["mapped"][0]
     assert ("strategic_u", "strategic plans flown cell to cell") in by
     assert [r["set"] for r in rows].count("daa_rec1.00nmi") == 1  # not flown with coordination
     out = tmp_path / "beyond.md"

@@ -249,4 +249,11 @@ def _print_summary(s: dict, written) -> None:
         print(f"  recovery     {r['scenarios_with_a_deviation']} scenarios with a regular off "
               f"its plan ({r['regulars_deviated']} regulars); resumes by criterion 1/2/3: "
               f"{res['criterion1']}/{res['criterion2']}/{res['criterion3']}")
+    if "coordination" in s:
+        c = s["coordination"]
+        broken = ", ".join(f"{k} {v}" for k, v in c["first_assumption_broken"].items())
+        print(f"  coordination {c['mapped']} of {s['scenarios']} flights map onto the "
+              f"abstraction ({100 * c['mapped_rate']:.1f} %; first assumption broken: "
+              f"{broken or 'none'}); holds {c['holds_mean']:.2f}, leader's forced manoeuvres "
+              f"{c['forced_mean']:.2f} per flight (docs/coordination.md)")
     print(f"  wrote        {', '.join(str(p) for p in written)}")
