@@ -234,11 +234,9 @@ def cpsat_engine(ab: Abstraction, time_limit: float = 60.0, depth: int | None = 
         def clash(enc: _Enc, s: dict, t: dict) -> None:
             enc.m.add_bool_and([enc.excl(s).negated()])
 
-        v, w, note = settle(seq_ok and _claim(ab, clash, time_limit, seq=True) == Verdict.PROVED,
-                            lambda: _search(ab, depth, False, time_limit),
-                            "exclusivity by an inductive invariant",
-                            "exclusivity: invariant not inductive", "a reachable clash",
-                            f"none within {depth} rounds")
+        holds = seq_ok and _claim(ab, clash, time_limit, seq=True) == Verdict.PROVED
+        v, w, note = settle("exclusivity", holds, lambda: _search(ab, depth, False, time_limit),
+                            ab.bound, depth)
         verdicts["exclusivity"], witnesses["exclusivity"] = v, w
         notes.append(note)
 
@@ -256,11 +254,8 @@ def cpsat_engine(ab: Abstraction, time_limit: float = 60.0, depth: int | None = 
         enc.m.add(enc.rho(s) >= (ab.n + 1) * ab.tenure)
 
     got = [_claim(ab, f, time_limit, seq=seq_ok) for f in (falls, floor, start)]
-    v, w, note = settle(all(v == Verdict.PROVED for v in got),
-                        lambda: _search(ab, depth, True, time_limit),
-                        f"arrival: rho falls every round, bound {ab.bound} rounds",
-                        "arrival: rho does not always fall", "a reachable cycle",
-                        f"no cycle within {depth} rounds")
+    v, w, note = settle("arrival", all(v == Verdict.PROVED for v in got),
+                        lambda: _search(ab, depth, True, time_limit), ab.bound, depth)
     verdicts["arrival"], witnesses["arrival"] = v, w
     notes.append(note)
     return EngineResult("cpsat", verdicts, witnesses, round(time.perf_counter() - t0, 3),

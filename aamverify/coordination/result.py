@@ -38,12 +38,22 @@ class EngineResult:
         return Verdict.combine(self.verdicts.values())
 
 
-def settle(proved: bool, search: Callable[[], Witness | None], proved_note: str,
-           failed_note: str, found: str, none: str) -> tuple[Verdict, Witness | None, str]:
-    """A claim's ``(verdict, witness, note)`` in a symbolic engine: PROVED by its certificate,
-    else a search from the initial states for a real counterexample (none found: UNKNOWN)."""
+def settle(claim: str, proved: bool, search: Callable[[], Witness | None], bound: int,
+           depth: int) -> tuple[Verdict, Witness | None, str]:
+    """A claim's (``exclusivity`` or ``arrival``) ``(verdict, witness, note)`` in a symbolic
+    engine: PROVED by its certificate, else a search from the initial states for a real
+    counterexample, up to ``depth`` rounds (none found: UNKNOWN). ``bound``: the arrival bound
+    the certificate gives, in rounds."""
+    if claim == "exclusivity":
+        proved_note, failed, found, none = ("exclusivity by an inductive invariant",
+                                            "exclusivity: invariant not inductive",
+                                            "a reachable clash", f"none within {depth} rounds")
+    else:
+        proved_note, failed, found, none = (f"arrival: rho falls every round, bound {bound} "
+                                            "rounds", "arrival: rho does not always fall",
+                                            "a reachable cycle", f"no cycle within {depth} rounds")
     if proved:
         return Verdict.PROVED, None, proved_note
     w = search()
     return (Verdict.UNKNOWN if w is None else Verdict.COUNTEREXAMPLE, w,
-            f"{failed_note}; {found if w else none}")
+            f"{failed}; {found if w else none}")

@@ -176,11 +176,8 @@ def z3_engine(ab: Abstraction, time_limit: float = 60.0, depth: int | None = Non
     inv_s = z3.And(_dom(ab, s), _seq(ab, s)) if seq_ok else _dom(ab, s)
     if "exclusivity" in ab.claims:
         holds = seq_ok and _valid(z3.Implies(inv_s, _excl(ab, s)), time_limit) == Verdict.PROVED
-        v, w, note = settle(holds,
-                            lambda: _search(ab, depth, False, time_limit),
-                            "exclusivity by an inductive invariant",
-                            "exclusivity: invariant not inductive", "a reachable clash",
-                            f"none within {depth} rounds")
+        v, w, note = settle("exclusivity", holds, lambda: _search(ab, depth, False, time_limit),
+                            ab.bound, depth)
         verdicts["exclusivity"], witnesses["exclusivity"] = v, w
         notes.append(note)
     rho_s, rho_t = _rho(ab, s), _rho(ab, t)
@@ -189,11 +186,8 @@ def z3_engine(ab: Abstraction, time_limit: float = 60.0, depth: int | None = Non
               z3.Implies(z3.And(inv_s, live), rho_s >= ab.tenure + 1),
               z3.Implies(_init(ab, s), rho_s <= (ab.n + 1) * ab.tenure - 1)]
     got = [_valid(c, time_limit) for c in checks]
-    v, w, note = settle(all(v == Verdict.PROVED for v in got),
-                        lambda: _search(ab, depth, True, time_limit),
-                        f"arrival: rho falls every round, bound {ab.bound} rounds",
-                        "arrival: rho does not always fall", "a reachable cycle",
-                        f"no cycle within {depth} rounds")
+    v, w, note = settle("arrival", all(v == Verdict.PROVED for v in got),
+                        lambda: _search(ab, depth, True, time_limit), ab.bound, depth)
     verdicts["arrival"], witnesses["arrival"] = v, w
     notes.append(note)
     return EngineResult("z3", verdicts, witnesses, round(time.perf_counter() - t0, 3),
