@@ -23,7 +23,7 @@ from aamverify.exchange.sources import (
 from aamverify.execution.provenance import model_sha256
 from aamverify.flight.kinds import Flight
 from aamverify.flight.kinematics import Trajectory
-from aamverify.model import load_model
+from aamverify.model import Model, load_model
 
 __all__ = ["replay", "replay_record", "trajectory_digest"]
 
@@ -39,10 +39,9 @@ def trajectory_digest(traj: Trajectory) -> str:
     return h.hexdigest()
 
 
-def _file_sha256(path: str) -> str:
-    """The model file's hash, with the file it builds on (:func:`model_sha256`)."""
-    model = load_model(path)
-    return model_sha256(path, model.base_source)
+def _model_sha256(model: Model) -> str:
+    """A loaded model's file hash, with the file it builds on (:func:`model_sha256`)."""
+    return model_sha256(model.source, model.base_source)
 
 
 def _code_version() -> str:
@@ -51,11 +50,11 @@ def _code_version() -> str:
 
 def replay_record(source: Source, flight: Flight) -> dict:
     """The replay file of a flown source."""
-    model_file = flight.setup.model.source
+    model = flight.setup.model
     m = flight.metrics
     return {"format": REPLAY_FORMAT, "code_version": _code_version(),
-            "model": {"file": str(Path(model_file).resolve()),
-                      "sha256": _file_sha256(model_file)},
+            "model": {"file": str(Path(model.source).resolve()),
+                      "sha256": _model_sha256(model)},
             "source": {"kind": source.kind, "spec": source.spec},
             "title": title_of(source, flight),
             "trajectory_sha256": trajectory_digest(flight.trajectory),
@@ -77,16 +76,16 @@ def replay(path: str, model_file: str | None = None) -> tuple[dict, Flight]:
     if not isinstance(mfile, str) or not Path(mfile).is_file():
         raise InputError(f"{path}: its model file {mfile!r} is not there: allowed --model FILE "
                          "naming the model file it was written with")
-    got = _file_sha256(mfile)
+    model = load_model(mfile)
+    got = _model_sha256(model)
     if got != recorded.get("sha256"):
         raise InputError(f"{path}: model file {mfile} has sha256 {got[:12]}…, the replay file "
                          f"was written with {str(recorded.get('sha256'))[:12]}…: the model has "
                          "changed; allowed the model file the replay was written with")
-    model = load_model(mfile)
     flight = fly_source(model, source)
     if source.kind == "collaborative-trace":  # flown with its protocol's model: check it too
         pm = flight.setup.model.source
-        if _file_sha256(pm) != recorded.get("sha256"):
+        if _model_sha256(flight.setup.model) != recorded.get("sha256"):
             raise InputError(f"{path}: the trace's protocol builds on {pm}, whose sha256 is not "
                              "the replay file's: allowed the model file it was written with")
     digest = trajectory_digest(flight.trajectory)
