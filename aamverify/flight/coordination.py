@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+from numpy.lib.stride_tricks import sliding_window_view
 
 from aamverify.coordination.abstraction import Abstraction
 from aamverify.coordination.mapping import Event, Mapped, map_events
@@ -42,7 +43,6 @@ from aamverify.model import Coordination
 
 __all__ = [
     "C_ADMIT_FAULT",
-    "C_HOLD_R",
     "C_ORBIT_C",
     "C_ORBIT_R",
     "C_REORDER_FAULT",
@@ -58,9 +58,8 @@ __all__ = [
     "priority_keys",
 ]
 
-C_SEQ, C_RES, C_REORDER_FAULT, C_ADMIT_FAULT, C_HOLD_R, C_ORBIT_R, C_ORBIT_C = range(7)
-C_FORCING = 7
-NC = 8
+C_SEQ, C_RES, C_REORDER_FAULT, C_ADMIT_FAULT, C_ORBIT_R, C_ORBIT_C = range(6)
+NC = 6
 #: The log's event codes (index = code), the vocabulary's names.
 #: ``resumed`` (the leader back on its resume track after a forced manoeuvre) is the flight's
 #: own: the abstraction has no such event, the distance check reads it.
@@ -92,10 +91,8 @@ def coord_array(c: Coordination, spacing_m: float) -> np.ndarray:
     out[C_RES] = float(c.resolutions == "priority")
     out[C_REORDER_FAULT] = float(c.reorder == "on-conflict")
     out[C_ADMIT_FAULT] = float(c.admission == "on-reaching")
-    out[C_HOLD_R] = c.hold_radius_cells * spacing_m
     out[C_ORBIT_R] = (c.hold_radius_cells + ORBIT_MARGIN) * spacing_m
     out[C_ORBIT_C] = SPIRAL * spacing_m
-    out[C_FORCING] = FORCING
     return out
 
 
@@ -163,13 +160,13 @@ def orbit_command(x: float, y: float, psi: float, cx: float, cy: float, r: float
 
 
 @njit(cache=True)
-def track_in_conflict(lo: np.ndarray, hi: np.ndarray, region: np.ndarray, track: float,
-                      forcing: float) -> bool:
-    """Whether ``track`` lies in a band of region ``forcing`` or worse (up to NEAR) of the
+def track_in_conflict(lo: np.ndarray, hi: np.ndarray, region: np.ndarray,
+                      track: float) -> bool:
+    """Whether ``track`` lies in a band of region :data:`FORCING` or worse (up to NEAR) of the
     bands ``(lo, hi, region)``."""
     t = _wrap_2pi(track)
     for j in range(lo.shape[0]):  # noqa: SIM110 (numba compiles no generator expression)
-        if lo[j] <= t <= hi[j] and forcing <= region[j] <= NEAR:
+        if lo[j] <= t <= hi[j] and FORCING <= region[j] <= NEAR:
             return True
     return False
 
@@ -219,15 +216,14 @@ class FlightMap:
         return self.violation is None
 
 
-def _leader_spans(events: tuple[Event, ...], n: int, t_end: float
-                  ) -> list[tuple[int, float, float]]:
+def _leader_spans(events: tuple[Event, ...], t_end: float) -> list[tuple[int, float, float]]:
     """``(aircraft, from, until)``: who leads (the highest-priority departed unarrived) when."""
     rank: dict[int, int] = {}
     done: set[int] = set()
     spans: list[tuple[int, float, float]] = []
     cur, since = -1, 0.0
     for e in sorted(events, key=lambda e: e.t):
-        if e.kind == "depart" and e.rank is not None or e.kind == "reorder" and e.rank is not None:
+        if e.kind in ("depart", "reorder") and e.rank is not None:
             rank[e.aircraft] = e.rank
         elif e.kind == "arrive":
             done.add(e.aircraft)
@@ -288,16 +284,21 @@ def map_flight(ab: Abstraction, traj: Trajectory, events: tuple[Event, ...],
         if rounds > ab.stalls:
             return FlightMap(mapped, f"A2: V{a}'s forced manoeuvres as leader last {rounds} "
                                      f"cell times, more than the {ab.stalls} the proof allows")
-    for a, t0, t1 in _leader_spans(events, n, float(st.shape[0] - 1) * dt):
-        k0, k1 = int(round(t0 / dt)), min(int(round(t1 / dt)), int(ends[a]))
+    short = v * steps * dt - 1e-3  # closing less than this over a cell time is no progress
+    for a, t0, t1 in _leader_spans(events, float(st.shape[0] - 1) * dt):
+        ks = np.arange(int(round(t0 / dt)), min(int(round(t1 / dt)), int(ends[a])) - steps + 1)
+        if ks.size == 0:
+            continue
         free = np.ones(st.shape[0], dtype=bool)  # instants outside a forced manoeuvre
         for kf, kb in windows.get(a, []):
             free[kf:kb + 1] = False
-        for k in range(k0, k1 - steps + 1):
-            if free[k:k + steps + 1].all() and d[k, a] - d[k + steps, a] < v * steps * dt - 1e-3:
-                return FlightMap(mapped, f"A2: leader V{a} closes {d[k, a] - d[k + steps, a]:.1f}"
-                                         f" m in the cell time from t = {k * dt:g} s, less than "
-                                         "a cell spacing, outside a forced manoeuvre")
+        closed = d[ks, a] - d[ks + steps, a]
+        bad = ks[sliding_window_view(free, steps + 1)[ks].all(axis=1) & (closed < short)]
+        if bad.size:
+            k = int(bad[0])
+            return FlightMap(mapped, f"A2: leader V{a} closes {d[k, a] - d[k + steps, a]:.1f} m"
+                                     f" in the cell time from t = {k * dt:g} s, less than a "
+                                     "cell spacing, outside a forced manoeuvre")
     return FlightMap(mapped, None)
 
 
@@ -362,7 +363,7 @@ def coordinated_command(i: int, t: float, x: float, y: float, psi: float, dests:
     keep = top < 2
     if top >= 2 and pri:
         j = outranks_alerting(i, rank, ids, levels)
-        if j < 0 and not track_in_conflict(lo, hi, rg, target, coord[C_FORCING]):
+        if j < 0 and not track_in_conflict(lo, hi, rg, target):
             keep = True
         if j >= 0 and coord[C_REORDER_FAULT] > 0.0 and nswap < swaps.shape[0]:
             swaps[nswap, 0], swaps[nswap, 1] = i, j
@@ -376,7 +377,7 @@ def coordinated_command(i: int, t: float, x: float, y: float, psi: float, dests:
         forced = (top >= 2 and not keep) or (became and sr != 0)
         if forced and not manoeuvre[i]:
             manoeuvre[i] = True
-            log_event(events, count, t, i, E_FORCED, 1.0 if top >= 2 else 2.0)
+            log_event(events, count, t, i, E_FORCED, 0.0)
         elif (manoeuvre[i] and not forced and keep and sr == 0
               and abs(_wrap_pi(target - psi)) < 1e-9):
             manoeuvre[i] = False
