@@ -1,7 +1,5 @@
 """``python -m aamverify`` runs the command line."""
 
-import sys
+from aamverify.cli import run
 
-from aamverify.cli import main
-
-sys.exit(main())
+run()

@@ -4,12 +4,14 @@ with its set's ``paper-*`` configuration, in ONE ``aamverify daa alerting`` call
 DaidalusAlerting (DAIDALUS v2.0.4, C++) takes 3.3 s for those 21 runs (one process per file)
 on this kind of machine; the goal is <= 1.1 s for the one call with numba's compiled-code cache
 warm. Printed: the cold first run (an empty numba cache: everything compiled), then the median
-of 3 warm runs, each as wall time and CPU time (user + system) of the whole call, process start
-included, and the call's own time after its imports (its ``--json`` ``seconds``: the files
-read, the kernel loaded from numba's cache and run, the CSVs written). The
-CSVs of every run are checked against DAIDALUS's afterwards (not timed). Last, the CPU time of
-the same call repeated inside one process, kernels loaded: the work without the start-up
-(importing numba and loading the compiled kernels from its cache).
+of 3 warm runs, each as wall time and CPU time (user + system, the forked workers' included)
+of the whole call, process start included, and the call's own time after its imports (its
+``--json`` ``seconds``: the files read, the kernel loaded from numba's cache and run, the CSVs
+written). The call uses every core (the command's default ``--workers``); the same median with
+``--workers 1`` is printed beside it. The CSVs of every run are checked against DAIDALUS's
+afterwards (not timed). Last, the CPU time of the same call (one worker) repeated inside one
+process, kernels loaded: the work without the start-up (importing numba and loading the
+compiled kernels from its cache).
 
     PYTHONPATH=$PWD python benchmarks/daa_alerting.py [--runs 3]
 
@@ -48,7 +50,7 @@ def _job() -> tuple[list[str], list[str], list[str]]:
     return [str(p) for p in traffic], confs, answers
 
 
-def run_once(env: dict[str, str], out: str) -> dict[str, float]:
+def run_once(env: dict[str, str], out: str, workers: int | None = None) -> dict[str, float]:
     """One ``daa alerting`` call on the 21 files (CSVs written to ``out``, as DaidalusAlerting
     writes them): wall, CPU and the call's own seconds; then, untimed, the CSVs checked
     against DAIDALUS's."""
@@ -56,7 +58,7 @@ def run_once(env: dict[str, str], out: str) -> dict[str, float]:
 
     files, confs, answers = _job()
     cmd = [sys.executable, "-m", "aamverify", "daa", "alerting", *files, "--config", *confs,
-           "--output", out, "--json"]
+           "--output", out, "--json", *(["--workers", str(workers)] if workers else [])]
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
@@ -86,7 +88,8 @@ def in_process(out: str, runs: int) -> float:
     from aamverify.cli import main as cli
 
     files, confs, _ = _job()
-    argv = ["daa", "alerting", *files, "--config", *confs, "--output", out, "--json"]
+    argv = ["daa", "alerting", *files, "--config", *confs, "--output", out, "--json",
+            "--workers", "1"]
     times = []
     for _ in range(runs + 1):
         start = time.process_time()
@@ -107,8 +110,10 @@ def main() -> None:
         cold_env = dict(env, NUMBA_CACHE_DIR=str(Path(tmp) / "numba-cold"))
         cold = run_once(cold_env, str(Path(tmp) / "out"))
         warm = [run_once(cold_env, str(Path(tmp) / "out")) for _ in range(args.runs)]
+        single = [run_once(cold_env, str(Path(tmp) / "out"), 1) for _ in range(args.runs)]
         again = in_process(str(Path(tmp) / "out"), args.runs)
     med = {k: statistics.median(w[k] for w in warm) for k in ("wall_s", "cpu_s", "in_call_s")}
+    one = {k: statistics.median(w[k] for w in single) for k in ("wall_s", "cpu_s")}
     print(f"daa alerting: {cold['files']} DAIDALUS traffic files, {cold['rows']} rows, their "
           f"paper-* configurations, one call; every answer checked against DAIDALUS's")
     verdict = "met" if med["wall_s"] <= GOAL_S else (
@@ -117,7 +122,9 @@ def main() -> None:
           f"CPU {cold['cpu_s']:.2f} s")
     print(f"  warm, median of {args.runs}:              wall {med['wall_s']:.2f} s "
           f"(goal <= {GOAL_S} s: {verdict}), CPU {med['cpu_s']:.2f} s, in the call "
-          f"{med['in_call_s']:.2f} s")
+          f"{med['in_call_s']:.2f} s ({os.cpu_count()} cores)")
+    print(f"  warm, median of {args.runs}, --workers 1:  wall {one['wall_s']:.2f} s, "
+          f"CPU {one['cpu_s']:.2f} s")
     print(f"  DaidalusAlerting (C++), one process per file: {DAIDALUS_S} s")
     print(f"  the same call again in one process (kernels loaded), median CPU: {again:.2f} s")
     print(f"  load average now: {', '.join(f'{x:.1f}' for x in os.getloadavg())} on "

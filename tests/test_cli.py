@@ -112,6 +112,29 @@ def test_module_entry_point_and_help():
     assert done.returncode == 2 and "Traceback" not in done.stderr
 
 
+
+def test_fast_exit_delivers_all_output_and_the_exit_code(tmp_path):
+    # run() ends the process with os._exit: every line must still reach a pipe and a file
+    # written by the command must be whole; the codes of bad input and of a closed pipe hold
+    done = subprocess.run([sys.executable, "-m", "aamverify", "scenarios", "list", "--limit",
+                           "200000"], capture_output=True, text=True, check=False)
+    lines = done.stdout.splitlines()
+    assert done.returncode == 0 and len(lines) == 122_415
+    assert lines[-1].split()[0] == "122414"
+    out = tmp_path / "plans.jsonl"
+    done = subprocess.run([sys.executable, "-m", "aamverify", "prove", "strategic", "--sample",
+                           "3", "--workers", "1", "--out", str(out)], capture_output=True,
+                          text=True, check=False)
+    assert done.returncode == 0 and len(out.read_text().splitlines()) == 3
+    done = subprocess.run([sys.executable, "-m", "aamverify", "scenarios", "list", "--set",
+                           "nope"], capture_output=True, text=True, check=False)
+    assert done.returncode == 2 and done.stderr.startswith("aamverify: error:")
+    head = subprocess.Popen([sys.executable, "-m", "aamverify", "scenarios", "list", "--limit",
+                             "200000"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert head.stdout is not None and head.stdout.readline()
+    head.stdout.close()
+    assert head.wait(timeout=60) == 141 and b"Traceback" not in head.stderr.read()
+
 def test_fuzz_and_export_arguments_are_added_when_used(capsys):
     from aamverify.cli.export import FORMATS_HELP
     from aamverify.exchange.export import EXPORT_FORMATS

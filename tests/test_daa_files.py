@@ -247,6 +247,29 @@ def test_cli_several_files_in_one_call_write_daidalus_csvs(tmp_path, capsys):
     assert single.read_text() == (out / f"{names[0]}.csv").read_text()
 
 
+def test_cli_files_on_forked_workers_are_the_single_process_answers(tmp_path, capsys):
+    names = TRAFFIC[:4]
+    files = [str(FILES / "traffic" / f"{n}.daa.gz") for n in names]
+    confs = [paper_conf_of(n) for n in names]
+    for k in (1, 2):
+        assert main(["daa", "alerting", *files, "--config", *confs, "--workers", str(k),
+                     "--output", str(tmp_path / f"w{k}")]) == 0
+    for n, c in zip(names, confs, strict=True):
+        two = (tmp_path / "w2" / f"{n}.csv").read_text().splitlines()
+        assert two == (tmp_path / "w1" / f"{n}.csv").read_text().splitlines()
+        assert compare_csv(two, expected(n, c), n).all_ok
+    # a bad file met by a worker: one clear error, and no CSV written for any file
+    bad = tmp_path / "bad.daa"
+    bad.write_text("NAME sx sy sz trk gs vs time\nown 0 0 0 0 100 0 zero\n")
+    capsys.readouterr()
+    out = tmp_path / "none"
+    assert main(["daa", "alerting", *files[:2], str(bad), files[3], "--config", *confs,
+                 "--workers", "2", "--output", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "bad.daa line 2" in err[0] and "allowed numbers" in err[0]
+    assert not list(out.glob("*.csv"))
+
+
 def test_cli_alerting_loads_its_kernel_without_numbas_blas_probe(tmp_path):
     """In a fresh process ``daa alerting`` does not import scipy.linalg (numba's BLAS probe);
     afterwards the import works and numba's probe answers as its own check."""

@@ -13,8 +13,10 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import threading
 import traceback
 from collections.abc import Sequence
+from typing import NoReturn
 
 from aamverify.cli import (
     campaign,
@@ -120,5 +122,24 @@ def _internal_error(err: BaseException, debug: bool) -> int:
     return EXIT_INTERNAL
 
 
+def run() -> NoReturn:
+    """The console script: :func:`main`, then a fast exit once the output is flushed.
+
+    Tearing down an interpreter that holds numba's compiled kernels takes about 0.2 s, a
+    fifth of a ``daa alerting`` call; with nothing left to finish (no other thread, no child
+    process, the streams flushed; files are closed by the commands) the process ends at once,
+    as mypy's does. Anything still running gets the ordinary exit."""
+    code = main()
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except (BrokenPipeError, ValueError):
+        sys.exit(code)
+    children = sys.modules.get("multiprocessing")  # none were started if it was never imported
+    if threading.active_count() > 1 or (children is not None and children.active_children()):
+        sys.exit(code)
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    run()

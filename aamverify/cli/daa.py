@@ -13,6 +13,7 @@ from aamverify.cli.common import (
     add_common,
     check_writable,
     load_model_arg,
+    positive_int,
     print_json,
     write_lines,
 )
@@ -92,6 +93,8 @@ def _register_alerting(groups: dict) -> None:
     p.add_argument("--expected", nargs="+", metavar="ANSWER.csv",
                    help="DaidalusAlerting's CSV for each file (plain or gzipped, same order): "
                         "score the answers column by column (alert levels exact)")
+    p.add_argument("--workers", type=positive_int, default=None, metavar="K",
+                   help="worker processes for several files (default: every core)")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
     p.set_defaults(func=cmd_alerting)
 
@@ -185,9 +188,8 @@ def _alerting(args: argparse.Namespace) -> int:
     import sys
     from pathlib import Path
 
-    from aamverify.daa.alerting_csv import compare_csv, compute_alerting, csv_lines
+    from aamverify.daa.alerting_csv import alerting_files, compare_csv
     from aamverify.daa.conf import DaaConf, load_conf
-    from aamverify.daa.daafile import read_daa
 
     chosen = args.conf if args.conf is not None else args.config
     flag = "--conf" if args.conf is not None else "--config"
@@ -246,15 +248,13 @@ def _alerting(args: argparse.Namespace) -> int:
         check_writable(args.output, "--output")
         outputs = [args.output]
     start = time.perf_counter()
-    results = []
-    for path, out, conf in zip(args.files, outputs, confs, strict=True):
-        tf = read_daa(path, conf.alerters[0])
-        lines = csv_lines(compute_alerting(tf, conf, args.ownship))
+    workers = args.workers if args.workers is not None else os.cpu_count() or 1
+    results = alerting_files(args.files, confs, args.ownship, workers)
+    for out, lines in zip(outputs, results, strict=True):
         if out is not None:
             write_lines(out, lines)
         elif args.expected is None:
             sys.stdout.write("\n".join(lines) + "\n")
-        results.append(lines)
     seconds = time.perf_counter() - start
     names = sorted({c.name for c in confs})
     summary: dict = {"files": len(args.files), "config": ", ".join(names),

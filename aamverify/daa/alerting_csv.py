@@ -14,6 +14,7 @@ than the hysteresis time passes between calls.
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -23,7 +24,7 @@ from numba import njit
 
 from aamverify.daa.alerting import S_LAST_TIME, S_LAST_VALUE, K, _mofn, _mofn_reset
 from aamverify.daa.conf import DaaConf, to_units
-from aamverify.daa.daafile import Frame, TrafficFile, enu_project, frames
+from aamverify.daa.daafile import Frame, TrafficFile, enu_project, frames, read_daa
 from aamverify.daa.wellclear import almost_equals, conflict, conflict_before, wcv_interval
 from aamverify.errors import InputError
 
@@ -33,6 +34,7 @@ __all__ = [
     "REL_TOLERANCE",
     "Alerting",
     "CsvScore",
+    "alerting_files",
     "alerting_kernel",
     "compare_csv",
     "compute_alerting",
@@ -263,6 +265,43 @@ def compute_alerting(tf: TrafficFile, conf: DaaConf, ownship: str | None = None)
     names = tf.names
     return Alerting(conf=conf, time=tf.time[io], ownship=tuple(names[i] for i in io),
                     traffic=tuple(names[i] for i in it), levels=levels, tin=tin, metrics=met)
+
+
+_JOB: tuple[Sequence[str], Sequence[DaaConf], str | None] = ((), (), None)
+"""The files of :func:`alerting_files` while it runs: its forked workers inherit it."""
+
+
+def _set_job(paths: Sequence[str], confs: Sequence[DaaConf], ownship: str | None) -> None:
+    global _JOB
+    _JOB = (paths, confs, ownship)
+
+
+def _file_lines(k: int) -> list[str]:
+    paths, confs, ownship = _JOB
+    conf = confs[k]
+    return csv_lines(compute_alerting(read_daa(paths[k], conf.alerters[0]), conf, ownship))
+
+
+def alerting_files(paths: Sequence[str], confs: Sequence[DaaConf], ownship: str | None = None,
+                   workers: int = 1) -> list[list[str]]:
+    """DaidalusAlerting's CSV lines of each traffic file with its configuration, in order.
+
+    With ``workers`` > 1 the first file is done here, which loads the compiled kernel, and
+    the others by forked workers that inherit it (a worker would otherwise load it again);
+    a bad file's InputError is raised here either way, before any answer is returned."""
+    _set_job(paths, confs, ownship)
+    try:
+        if workers <= 1 or len(paths) < 3:
+            return [_file_lines(k) for k in range(len(paths))]
+        from aamverify.execution.pool import pool_map
+
+        first = _file_lines(0)
+        rest = pool_map(_file_lines, range(1, len(paths)), min(workers, len(paths) - 1),
+                        _set_job, (paths, confs, ownship), chunksize=1)
+        with contextlib.closing(rest):
+            return [first, *rest]
+    finally:
+        _set_job((), (), None)
 
 
 def fm_precision(v: float) -> str:
