@@ -1,6 +1,7 @@
 """The command line: outputs a script can parse, exit codes, and one-line errors for bad input."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -134,6 +135,24 @@ def test_fast_exit_delivers_all_output_and_the_exit_code(tmp_path):
     assert head.stdout is not None and head.stdout.readline()
     head.stdout.close()
     assert head.wait(timeout=60) == 141 and b"Traceback" not in head.stderr.read()
+
+def test_the_first_compilation_is_announced_once_and_a_cached_load_is_not(tmp_path):
+    # a fresh numba cache: the first kernel compiled logs one line; the same kernel loaded
+    # from that cache by the next process logs nothing
+    code = ("import logging\n"
+            "records = []\n"
+            "h = logging.Handler(); h.emit = records.append\n"
+            "logging.getLogger('aamverify').addHandler(h)\n"
+            "logging.getLogger('aamverify').setLevel(logging.INFO)\n"
+            "from aamverify.daa.wellclear import taumod_interval, wcv_violation\n"
+            "wcv_violation(1000.0, 0.0, -10.0, 0.0, 500.0, 30.0)\n"
+            "taumod_interval(1000.0, 0.0, -10.0, 0.0, 500.0, 30.0, 60.0)\n"
+            "print(len(records), 'compiling' in (records[0].getMessage() if records else ''))\n")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
+    said = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           check=True, env=env).stdout.split() for _ in range(2)]
+    assert said == [["1", "True"], ["0", "False"]]
+
 
 def test_fuzz_and_export_arguments_are_added_when_used(capsys):
     from aamverify.cli.export import FORMATS_HELP

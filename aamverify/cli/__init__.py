@@ -86,6 +86,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args_in = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in args_in
     args_in = [a for a in args_in if a != "--debug"]
+    _show_library_notes()
     try:
         args = build_parser().parse_args(args_in)
         replay.check_group_flags(args)
@@ -111,6 +112,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 141
     except Exception as err:  # noqa: BLE001 - the one place that turns a bug into exit 70
         return _internal_error(err, debug)
+
+
+def _show_library_notes() -> None:
+    """The library's INFO notes (the first kernel compilation) as one line each on stderr, on
+    a terminal only, like the progress bars."""
+    if not sys.stderr.isatty():
+        return
+    import logging
+
+    logger = logging.getLogger("aamverify")
+    if logger.handlers:
+        return
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("aamverify: %(message)s"))
+    logger.addHandler(handler)
+    logger.setLevel(logging.INFO)
+    logger.propagate = False
 
 
 def _internal_error(err: BaseException, debug: bool) -> int:

@@ -12,16 +12,22 @@ functions it calls, so a cached caller could keep running old code after a calle
 changes. Unless ``NUMBA_CACHE_DIR`` is set, the cache therefore lives in a folder named after a
 hash of the sources of every package with jitted code — this one and ``aamverify/flight/``,
 whose loops call each other's kernels across files (set here, before any kernel is compiled).
+
+Compiling is minutes of silence the first time (after an install, or an edit of those files):
+the first kernel numba compiles rather than loads is logged once per process, at INFO on the
+``aamverify`` logger, which the command line shows on a terminal.
 """
 
 from __future__ import annotations
 
 import hashlib
+import logging
 import os
 import tempfile
 from pathlib import Path
 
 import numba
+from numba.core import event
 
 
 def _use_versioned_numba_cache() -> None:
@@ -48,3 +54,26 @@ def _use_versioned_numba_cache() -> None:
 
 
 _use_versioned_numba_cache()
+
+
+class _FirstCompile(event.Listener):
+    """Logs the first compilation of a process (numba's ``numba:compile`` event fires only when
+    a kernel is not found in the cache)."""
+
+    def __init__(self) -> None:
+        self.said = False
+
+    def on_start(self, ev: event.Event) -> None:
+        if not self.said:
+            self.said = True
+            logging.getLogger("aamverify").info(
+                "compiling the DAA and flight kernels for this machine (once after an install "
+                "or a change of aamverify/daa or aamverify/flight; some minutes on "
+                "2 cores); later runs load them from %s",
+                numba.config.CACHE_DIR)  # type: ignore[attr-defined]
+
+    def on_end(self, ev: event.Event) -> None:
+        pass
+
+
+event.register("numba:compile", _FirstCompile())
