@@ -35,7 +35,11 @@ about 5 significant digits: 0.056 deg just below 360 deg."""
 _TWO52 = 4503599627370496
 
 
-@njit(cache=True, inline="always")
+# _lex and almost_equals_ulps are calls, not numba-inlined as the comparisons below are: inlined
+# at every nested call site of the band kernels (some 60 copies in _any_free_gap alone), numba's
+# IR inliner took 41 s to compile that one kernel and 211 s the closed loop's; 96 s now, and
+# the loop runs as fast (benchmarks/campaign.py; the rare near-equal case pays one call).
+@njit(cache=True)
 def _lex(x: float) -> int:
     """The double's bit pattern as an ordered integer (negative numbers mirrored)."""
     if x == 0.0:
@@ -45,7 +49,7 @@ def _lex(x: float) -> int:
     return bits if x > 0.0 else -bits
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def almost_equals_ulps(a: float, b: float, ulps: int) -> bool:
     """a and b at most ``ulps`` representable doubles apart (Util.almost_equals)."""
     if a == b:
