@@ -32,6 +32,7 @@ from aamverify.cli import (
     simulate_daa,
     strategic,
     study,
+    warmup,
 )
 from aamverify.cli.common import (
     DESCRIPTION,
@@ -52,7 +53,7 @@ GROUPS = {
     "daa": "DAIDALUS-compatible DAA computations on encounter files",
 }
 MODULES = (scenarios, strategic, collaborative, coordination, daa, simulate_daa, simulate_cells,
-           campaign, fuzz, export, study, separation)
+           campaign, fuzz, export, study, separation, warmup)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -56,6 +56,11 @@ def _use_versioned_numba_cache() -> None:
 _use_versioned_numba_cache()
 
 
+def cache_folder() -> str:
+    """Where numba keeps the compiled kernels of this process."""
+    return str(numba.config.CACHE_DIR)  # type: ignore[attr-defined]
+
+
 class _FirstCompile(event.Listener):
     """Logs the first compilation of a process (numba's ``numba:compile`` event fires only when
     a kernel is not found in the cache)."""

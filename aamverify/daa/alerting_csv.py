@@ -293,7 +293,7 @@ def alerting_files(paths: Sequence[str], confs: Sequence[DaaConf], ownship: str 
     try:
         if workers <= 1 or len(paths) < 3:
             return [_file_lines(k) for k in range(len(paths))]
-        from aamverify.execution.pool import pool_map
+        from aamverify.execution.pool import pool_map  # multiprocessing only when it is used
 
         first = _file_lines(0)
         rest = pool_map(_file_lines, range(1, len(paths)), min(workers, len(paths) - 1),
