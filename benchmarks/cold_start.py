@@ -9,7 +9,8 @@ of a ``daa_u1.00nmi`` scenario) it runs the command with an empty numba cache
 ``aamverify/flight`` meets), then again with that cache warm, and prints the medians of wall
 and CPU time (the command's worker processes included) of ``--repeats`` such pairs, with the
 goal of issue 27: the first run at most 30 s more than a warm one. Each repeat starts from its
-own empty cache. The commands' outputs go to a temporary folder.
+own empty cache. The commands' outputs go to a temporary folder. Last, the set-up route of the
+README: ``aamverify compile`` on an empty cache, then each command's first run after it.
 """
 
 from __future__ import annotations
@@ -83,6 +84,15 @@ def main() -> None:
             print(f"  {name:24s} first run wall {cw:6.1f} s (CPU {cc:6.1f} s), warm wall "
                   f"{ww:5.1f} s (CPU {wc:5.1f} s): {extra:+.1f} s (goal <= +{GOAL_EXTRA_S:.0f} "
                   f"s: {verdict})")
+        env_c = dict(env, NUMBA_CACHE_DIR=str(Path(tmp) / "numba-compile"))
+        wall, cpu = timed(["compile"], env_c)
+        print(f"  aamverify compile (empty cache) wall {wall:6.1f} s (CPU {cpu:6.1f} s); then the "
+              f"first run of each command:")
+        out = Path(tmp) / "out-compiled"
+        out.mkdir()
+        for name, argv in commands(out).items():
+            w, c = timed(argv, env_c)
+            print(f"    {name:24s} wall {w:5.1f} s (CPU {c:5.1f} s)")
     load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
     print(f"  load average now: {load}")
 
