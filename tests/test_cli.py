@@ -154,6 +154,37 @@ def test_the_first_compilation_is_announced_once_and_a_cached_load_is_not(tmp_pa
     assert said == [["1", "True"], ["0", "False"]]
 
 
+def test_on_a_terminal_the_cli_says_it_is_compiling(tmp_path):
+    # stderr a terminal and an empty numba cache: one line says the kernels are being compiled
+    import pty
+
+    traffic = tmp_path / "two.daa"
+    traffic.write_text("NAME sx sy sz trk gs vs time\nown 0 0 0 90 50 0 0\n"
+                       "other 3000 0 0 270 50 0 0\n")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
+    master, slave = pty.openpty()
+    try:
+        done = subprocess.run([sys.executable, "-m", "aamverify", "daa", "alerting",
+                               str(traffic), "--config", "paper-1.00nmi", "--output",
+                               str(tmp_path / "out.csv")], env=env, stdout=subprocess.DEVNULL,
+                              stderr=slave, check=False, timeout=600)
+        os.close(slave)
+        said = b""
+        while True:
+            try:
+                chunk = os.read(master, 4096)
+            except OSError:  # the terminal's other end is closed: all read
+                break
+            if not chunk:
+                break
+            said += chunk
+    finally:
+        os.close(master)
+    lines = said.decode().splitlines()
+    assert done.returncode == 0 and (tmp_path / "out.csv").exists()
+    assert len(lines) == 1 and lines[0].startswith("aamverify: compiling the DAA and flight")
+
+
 def test_fuzz_and_export_arguments_are_added_when_used(capsys):
     from aamverify.cli.export import FORMATS_HELP
     from aamverify.exchange.export import EXPORT_FORMATS
