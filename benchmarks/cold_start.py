@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import os
 import resource
+import shutil
 import statistics
 import subprocess
 import sys
@@ -73,9 +74,7 @@ def main() -> None:
                 out.mkdir(exist_ok=True)
                 argv = commands(out)[name]
                 cold.append(timed(argv, run_env))
-                for stale in (out / "campaign",):
-                    if stale.exists():
-                        subprocess.run(["rm", "-rf", str(stale)], check=True)
+                shutil.rmtree(out / "campaign", ignore_errors=True)
                 warm.append(timed(argv, run_env))
             cw, cc = (statistics.median(c[i] for c in cold) for i in (0, 1))
             ww, wc = (statistics.median(w[i] for w in warm) for i in (0, 1))

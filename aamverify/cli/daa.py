@@ -15,6 +15,7 @@ from aamverify.cli.common import (
     load_model_arg,
     positive_int,
     print_json,
+    workers_of,
     write_lines,
 )
 from aamverify.errors import InputError
@@ -248,8 +249,7 @@ def _alerting(args: argparse.Namespace) -> int:
         check_writable(args.output, "--output")
         outputs = [args.output]
     start = time.perf_counter()
-    workers = args.workers if args.workers is not None else os.cpu_count() or 1
-    results = alerting_files(args.files, confs, args.ownship, workers)
+    results = alerting_files(args.files, confs, args.ownship, workers_of(args))
     for out, lines in zip(outputs, results, strict=True):
         if out is not None:
             write_lines(out, lines)
