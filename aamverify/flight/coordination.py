@@ -55,6 +55,9 @@ __all__ = [
     "decode_events",
     "disabled",
     "map_flight",
+    "must_hold",
+    "orbit_command",
+    "priority_command",
     "priority_keys",
 ]
 
@@ -97,11 +100,14 @@ def coord_array(c: Coordination, spacing_m: float) -> np.ndarray:
 
 
 def priority_keys(c: Coordination, origins: np.ndarray, dests: np.ndarray, delays: np.ndarray,
-                  speeds: np.ndarray, dt: float, scenario: int) -> np.ndarray:
+                  speeds: np.ndarray, dt: float, scenario: int,
+                  plan_eta: np.ndarray | None = None) -> np.ndarray:
     """Each aircraft's rank (0 highest, distinct) in the one order fixed at departure:
     ``eta-at-departure`` orders by departure instant plus straight-line time to the
-    destination, ``id`` by id, ``random-at-departure`` by a permutation drawn once from
-    ``(seed, scenario)``; ties by id."""
+    destination (or, where ``plan_eta`` is finite, that arrival time: a recovery set's
+    regular departs with its strategic plan, which says when it arrives), ``id`` by id,
+    ``random-at-departure`` by a permutation drawn once from ``(seed, scenario)``; ties by
+    id."""
     n = origins.shape[0]
     if c.priority == "id":
         key = np.arange(n, dtype=np.float64)
@@ -110,6 +116,8 @@ def priority_keys(c: Coordination, origins: np.ndarray, dests: np.ndarray, delay
     else:
         start = np.ceil(delays / dt - 1e-9) * dt
         key = start + np.hypot(*(dests - origins).T) / speeds
+        if plan_eta is not None:
+            key = np.where(np.isfinite(plan_eta), plan_eta, key)
     order = np.lexsort((np.arange(n), key))
     rank = np.empty(n, dtype=np.int64)
     rank[order] = np.arange(n)
@@ -339,27 +347,28 @@ def coordination_step(state: np.ndarray, k: int, t: float, dests: np.ndarray,
 
 
 @njit(cache=True)
-def coordinated_command(i: int, t: float, x: float, y: float, psi: float, dests: np.ndarray,
-                        s: int, tt: float, top: int, levels: np.ndarray, ids: np.ndarray,
-                        lo: np.ndarray, hi: np.ndarray, rg: np.ndarray, rank: np.ndarray,
-                        cleared: np.ndarray, present: np.ndarray, coord: np.ndarray,
-                        leader: int, last_leader: int, manoeuvre: np.ndarray,
-                        swaps: np.ndarray, nswap: int, events: np.ndarray, count: np.ndarray,
-                        v: float, w: float, dt: float) -> tuple[int, float, int]:
-    """Ownship ``i``'s command under the coordination rules, given the paper's command for an
-    alert (``s, tt``, used when ``top >= 2`` and the rules do not keep the resume path):
-    ``(s, turn time, pending swaps)``."""
-    seq, pri = coord[C_SEQ] > 0.0, coord[C_RES] > 0.0
-    dx, dy = dests[i, 0], dests[i, 1]
-    d = math.hypot(x - dx, y - dy)
-    hold = (seq and not cleared[i] and d <= coord[C_ORBIT_R] + 4.0 * coord[C_ORBIT_C]
+def must_hold(i: int, x: float, y: float, dests: np.ndarray, rank: np.ndarray,
+              cleared: np.ndarray, present: np.ndarray, coord: np.ndarray) -> bool:
+    """Whether ownship ``i`` at ``(x, y)`` flies the hold orbit now (C3): sequencing, not
+    cleared, near its destination's orbit and :func:`waiting`."""
+    d = math.hypot(x - dests[i, 0], y - dests[i, 1])
+    return (coord[C_SEQ] > 0.0 and not cleared[i]
+            and d <= coord[C_ORBIT_R] + 4.0 * coord[C_ORBIT_C]
             and waiting(i, rank, dests, present, cleared, coord[C_ADMIT_FAULT] > 0.0))
-    if hold:
-        sr, ttr, target = orbit_command(x, y, psi, dx, dy, coord[C_ORBIT_R], coord[C_ORBIT_C],
-                                        w, dt)
-    else:
-        sr, ttr = _resume_command(x, y, psi, dx, dy, v, w, dt)
-        target = math.atan2(dx - x, dy - y)
+
+
+@njit(cache=True)
+def priority_command(i: int, t: float, psi: float, s: int, tt: float, sr: int, ttr: float,
+                     target: float, top: int, levels: np.ndarray, ids: np.ndarray,
+                     lo: np.ndarray, hi: np.ndarray, rg: np.ndarray, rank: np.ndarray,
+                     coord: np.ndarray, leader: int, last_leader: int, manoeuvre: np.ndarray,
+                     swaps: np.ndarray, nswap: int, events: np.ndarray,
+                     count: np.ndarray) -> tuple[int, float, int, bool]:
+    """Ownship ``i``'s command under the priority rule (C4), given the paper's command for an
+    alert (``s, tt``, used when ``top >= 2`` and the rule does not keep the resume command)
+    and its resume command ``(sr, ttr)`` toward the track ``target``: ``(s, turn time, pending
+    swaps, whether the resume command is flown)``. Logs the leader's forced manoeuvres."""
+    pri = coord[C_RES] > 0.0
     keep = top < 2
     if top >= 2 and pri:
         j = outranks_alerting(i, rank, ids, levels)
@@ -382,6 +391,29 @@ def coordinated_command(i: int, t: float, x: float, y: float, psi: float, dests:
               and abs(_wrap_pi(target - psi)) < 1e-9):
             manoeuvre[i] = False
             log_event(events, count, t, i, E_RESUMED, 0.0)
+    return s, tt, nswap, keep
+
+
+@njit(cache=True)
+def coordinated_command(i: int, t: float, x: float, y: float, psi: float, dests: np.ndarray,
+                        s: int, tt: float, top: int, levels: np.ndarray, ids: np.ndarray,
+                        lo: np.ndarray, hi: np.ndarray, rg: np.ndarray, rank: np.ndarray,
+                        cleared: np.ndarray, present: np.ndarray, coord: np.ndarray,
+                        leader: int, last_leader: int, manoeuvre: np.ndarray,
+                        swaps: np.ndarray, nswap: int, events: np.ndarray, count: np.ndarray,
+                        v: float, w: float, dt: float) -> tuple[int, float, int]:
+    """The ``daa_u`` loop's command under the coordination rules: the hold orbit or the resume
+    toward the destination, then :func:`priority_command`. ``(s, turn time, pending swaps)``."""
+    dx, dy = dests[i, 0], dests[i, 1]
+    if must_hold(i, x, y, dests, rank, cleared, present, coord):
+        sr, ttr, target = orbit_command(x, y, psi, dx, dy, coord[C_ORBIT_R], coord[C_ORBIT_C],
+                                        w, dt)
+    else:
+        sr, ttr = _resume_command(x, y, psi, dx, dy, v, w, dt)
+        target = math.atan2(dx - x, dy - y)
+    s, tt, nswap, _ = priority_command(i, t, psi, s, tt, sr, ttr, target, top, levels, ids, lo,
+                                       hi, rg, rank, coord, leader, last_leader, manoeuvre,
+                                       swaps, nswap, events, count)
     return s, tt, nswap
 
 

@@ -309,7 +309,7 @@ def _recovery_setup(model: Model, set_name: str, family: Any, dthr_nmi: float | 
     rules.check(fp)
     return FlightSetup(model, set_name, "daa-recovery", float(dthr), family, fp,
                        metric_params(model, family.lattice), _daa_params(model, dthr),
-                       Guidance.DAA, "daa", rules=rules)
+                       Guidance.DAA, "daa", rules=rules, abstraction=_abstraction(model))
 
 
 def _cells_setup(model: Model, set_name: str, family: Any, dthr_nmi: float | None = None,
@@ -503,13 +503,21 @@ def _fly_daa(setup: FlightSetup, case: Case) -> Flight:
         setup.model.coordination, spacing, case.scenario)
     scenario = full if len(ac) == full.n_aircraft else Scenario(
         tuple(full.missions[i] for i in ac))
-    events = mapping = None
-    if setup.abstraction is not None:
-        events = decode_events(log, scenario.destinations)
-        mapping = map_flight(setup.abstraction, traj, events, spacing,
-                             setup.model.coordination.hold_radius_cells * spacing)
+    events, mapping = _mapped(setup, traj, log, scenario)
     return Flight(setup, case, scenario, traj, measure(traj, setup.metrics),
                   tuple(f"V{i}" for i in ac), events=events, mapping=mapping)
+
+
+def _mapped(setup: FlightSetup, traj: Trajectory, log: np.ndarray, scenario: Scenario
+            ) -> tuple[tuple[Event, ...] | None, FlightMap | None]:
+    """A coordinated flight's log as events, and its mapping onto the abstraction (None, None
+    without coordination)."""
+    if setup.abstraction is None:
+        return None, None
+    spacing = setup.model.airspace.cell_spacing_m
+    events = decode_events(log, scenario.destinations)
+    return events, map_flight(setup.abstraction, traj, events, spacing,
+                              setup.model.coordination.hold_radius_cells * spacing)
 
 
 @functools.lru_cache(maxsize=4096)
@@ -534,13 +542,16 @@ def _fly_recovery(setup: FlightSetup, case: Case) -> Flight:
     assert setup.daa_params is not None
     flight = fly_recovery(fam.lattice, tuple(schedules[i] for i in regs),
                           (c[intruder.origin], c[intruder.destination]), setup.flight,
-                          setup.daa_params, rules, _perturbation(setup, case, len(regs) + 1))
+                          setup.daa_params, rules, _perturbation(setup, case, len(regs) + 1),
+                          setup.model.coordination, case.scenario)
     n = full.n_aircraft
     scenario = full if len(regs) == n - 1 else Scenario(
         tuple(full.missions[i] for i in regs) + (intruder,), True)
+    events, mapping = _mapped(setup, flight.trajectory, flight.events, scenario)
     return Flight(setup, case, scenario, flight.trajectory,
                   measure_recovery(flight, setup.metrics),
-                  tuple(f"V{i}" for i in regs) + (f"V{n - 1}",), recovery=flight)
+                  tuple(f"V{i}" for i in regs) + (f"V{n - 1}",), recovery=flight,
+                  events=events, mapping=mapping)
 
 
 def cell_schedules(setup: FlightSetup, scenario: int, appear_s: float | None = None

@@ -39,7 +39,7 @@ reached within the capture radius ``v·Δt``, as destinations are.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numba import njit
@@ -63,6 +63,20 @@ from aamverify.flight.cells import (
     plan_command,
     reference_segments,
 )
+from aamverify.flight.coordination import (
+    C_ORBIT_C,
+    C_ORBIT_R,
+    C_RES,
+    C_SEQ,
+    coord_array,
+    coordination_arrivals,
+    coordination_step,
+    disabled,
+    must_hold,
+    orbit_command,
+    priority_command,
+    priority_keys,
+)
 from aamverify.flight.daa_loop import sensed_rows
 from aamverify.flight.kinematics import (
     FlightParams,
@@ -77,6 +91,7 @@ from aamverify.flight.kinematics import (
     fly,
 )
 from aamverify.flight.metrics import MetricParams, ScenarioMetrics, measure
+from aamverify.model import Coordination
 
 __all__ = [
     "MODE_ABSENT",
@@ -156,6 +171,7 @@ class RecoveryFlight:
     resumes: np.ndarray
     appear_s: float
     track_error_m: float
+    events: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))  # coordination log
 
     @property
     def start_s(self) -> np.ndarray:
@@ -207,10 +223,71 @@ def _choose_resume(x, y, psi, prog, path, npath, centroids, neigh, half):
 
 
 @njit(cache=True)
+def _coordinated(i, ni, t, x, y, psi, obeyed, levels, ids, lo, hi, rg, right, left, md, tgt,
+                 prog, deviated, resumes, segs, nseg, paths, npath, centroids, neigh, half,
+                 cell_time, dests, rank, cleared, present, coord, leader, last_leader,
+                 manoeuvre, swaps, nswap, events, count, v, vi, w, dt, wx, wy, ratio, t0, ref):
+    """One aircraft's command under the coordination rules (docs/coordination.md, "The
+    recovery sets"): the command it flies without an alert — the hold orbit when it must hold,
+    else its mode's (a regular on plan tracks the plan, a deviated one seeks the resume path it
+    has or would now choose, the intruder its destination) — then the priority rule over an
+    obeyed alert. Updates the mode; ``(s, turn time, pending swaps)``."""
+    s, tt = 0, 0.0
+    if obeyed >= 2:  # the paper's Fig. 4 command
+        if math.isfinite(right):
+            s, tt = _turn_toward(psi, right, 1, w, dt)
+        elif math.isfinite(left):
+            s, tt = _turn_toward(psi, left, -1, w, dt)
+    mnew, tg, pg = (MODE_DESTINATION if i == ni else md[i]), tgt[i], prog[i]
+    if mnew == MODE_DAA:  # the resume path it would take now (committed only if flown)
+        mnew, tg, pg = _choose_resume(x, y, psi, prog[i], paths[i], npath[i], centroids, neigh,
+                                      half)
+    hold = must_hold(i, x, y, dests, rank, cleared, present, coord)
+    if hold:
+        sr, ttr, target = orbit_command(x, y, psi, dests[i, 0], dests[i, 1], coord[C_ORBIT_R],
+                                        coord[C_ORBIT_C], w, dt)
+    elif mnew == MODE_PLAN:
+        sr, ttr = plan_command(x, y, psi, segs[i], nseg[i], t, t0, ratio, v, vi, w, dt,
+                               dests[i, 0], dests[i, 1], wx, wy, ref)
+        target = _wrap_2pi(psi + sr * w * ttr)
+    else:
+        cx, cy = dests[i, 0], dests[i, 1]
+        if mnew != MODE_DESTINATION:
+            cx, cy = centroids[paths[i, tg], 0], centroids[paths[i, tg], 1]
+        sr, ttr = _resume_command(x, y, psi, cx, cy, vi, w, dt)
+        target = math.atan2(cx - x, cy - y)
+    s, tt, nswap, keep = priority_command(i, t, psi, s, tt, sr, ttr, target, obeyed, levels,
+                                          ids, lo, hi, rg, rank, coord, leader, last_leader,
+                                          manoeuvre, swaps, nswap, events, count)
+    if keep:
+        if md[i] == MODE_DAA:
+            resumes[i, mnew - MODE_PATH] += 1
+        if hold and mnew == MODE_PLAN:  # a held regular has left its plan
+            mnew = MODE_DESTINATION
+            deviated[i] = True
+        md[i], tgt[i], prog[i] = mnew, tg, pg
+    else:
+        if i != ni and md[i] == MODE_PLAN:
+            held_at = int(math.floor((_ref_time(t, t0, ratio) - t0) / cell_time + 0.5))
+            prog[i] = min(max(held_at, 0), npath[i] - 1)
+        md[i] = MODE_DAA
+        if i != ni:
+            deviated[i] = True
+    return s, tt, nswap
+
+
+@njit(cache=True)
 def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, neigh, half,
-                        cell_time, fp, p, rules, pert, wind, noise):
+                        cell_time, fp, p, rules, pert, wind, noise, coord, rank0):
     """Fly one recovery scenario (module docstring). Returns ``(state, turn, turn_time,
-    end_step, arrived, alert, mode, obey, deviated, resumes, track error)``.
+    end_step, arrived, alert, mode, obey, deviated, resumes, track error, coordination log,
+    events lost)``.
+
+    ``coord`` and ``rank0`` select the coordination rules (as in
+    :func:`aamverify.flight.daa_loop.simulate_daa_kernel`; all zero, the paper's loop, bit for
+    bit, nothing logged). Under them the resume command of an obeying aircraft is its mode's
+    (a regular on plan: its plan's tracking command), a regular that holds or flies a
+    resolution has deviated, and one that keeps its command under the priority rule has not.
 
     The perturbation inputs are those of
     :meth:`aamverify.flight.kinematics.Perturbation.kernel_arrays`:
@@ -275,9 +352,27 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
     ref = np.empty(6)
     dev_snap = np.zeros(n, dtype=np.bool_)
     err = 0.0
+    seq = coord[C_SEQ] > 0.0
+    coordinated = seq or coord[C_RES] > 0.0
+    rank = rank0.copy()
+    cleared = np.zeros(n, dtype=np.bool_)
+    holding = np.zeros(n, dtype=np.bool_)
+    logged = np.zeros(n, dtype=np.int64)
+    manoeuvre = np.zeros(n, dtype=np.bool_)
+    present = np.zeros(n, dtype=np.bool_)
+    events = np.empty(((8 * n + 2 * n * k_max) if coordinated else 0, 4))
+    count = np.zeros(2, dtype=np.int64)
+    swaps = np.empty((n, 2), dtype=np.int64)
+    leader, last_leader = -1, -1
+    lo = np.empty(0)
+    hi = np.empty(0)
+    rg = np.empty(0, dtype=np.int64)
+    levels = np.zeros(0, dtype=np.int64)
+    no_levels = levels
     k_end = k_max
     for k in range(k_max):
         t = k * dt
+        nswap = 0
         if k == appear and appear > 0:
             state[k, ni] = first
             arrived[ni] = False
@@ -288,6 +383,9 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
                     pr = _wrap_2pi(pr + pert[i, 2])
                 state[k, i, 0], state[k, i, 1], state[k, i, 2] = xr, yr, pr
                 arrived[i] = False
+        if coordinated:
+            leader = coordination_step(state, k, t, dests, arrived, rank, cleared, holding,
+                                       logged, present, coord, events, count)
         sensed_rows(state, k, v, pert, wx, wy, windy, noise, rows)
         # one snapshot of who deviates, for every decision of this instant
         failed = t >= failure
@@ -309,6 +407,7 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
             top = 0
             obeyed = 0
             right, left = math.nan, math.nan
+            levels = no_levels
             if pairwise:
                 obey[k, i] = failed or i == ni or dev_snap[i]
             else:
@@ -318,6 +417,7 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
                     own[c] = rows[i, c]
                 out = stateful_step(hyst[i], ids, scal[i], edges[i], own, traffic, t, p)
                 levels, right, left = out[0], out[4], out[5]
+                lo, hi, rg = out[1], out[2], out[3]
                 for q in range(m):
                     top = max(top, levels[q])
                     if pairwise:
@@ -329,7 +429,15 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
                     obeyed = top
             alert[k, i] = top
             s, tt = 0, 0.0
-            if obeyed >= 2:
+            if coordinated:
+                s, tt, nswap = _coordinated(i, ni, t, x, y, psi, obeyed, levels, ids, lo, hi,
+                                            rg, right, left, md, tgt, prog, deviated, resumes,
+                                            segs, nseg, paths, npath, centroids, neigh, half,
+                                            cell_time, dests, rank, cleared, present, coord,
+                                            leader, last_leader, manoeuvre, swaps, nswap,
+                                            events, count, v, vi, w, dt, wx, wy, ratio, t0,
+                                            ref)
+            elif obeyed >= 2:
                 if math.isfinite(right):
                     s, tt = _turn_toward(psi, right, 1, w, dt)
                 elif math.isfinite(left):
@@ -375,21 +483,32 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
                     prog[i] = tgt[i]
                     tgt[i] += 1
                     md[i] = MODE_PATH
-        if _arrivals(state, k + 1, dests, capture, arrived, end_step) and k + 1 > last_start:
+        if coordinated:
+            last_leader = leader
+            done = coordination_arrivals(state, k + 1, (k + 1) * dt, dests, capture, arrived,
+                                         end_step, cleared, seq, logged, rank, swaps, nswap,
+                                         events, count)
+        else:
+            done = _arrivals(state, k + 1, dests, capture, arrived, end_step)
+        if done and k + 1 > last_start:
             k_end = k + 1
             break
     return (state[: k_end + 1].copy(), turn[:k_end].copy(), turn_time[:k_end].copy(), end_step,
             arrived, alert[: k_end + 1].copy(), mode[: k_end + 1].copy(),
-            obey[: k_end + 1].copy(), deviated, resumes, err)
+            obey[: k_end + 1].copy(), deviated, resumes, err, events[: count[0]].copy(),
+            count[1])
 
 
 def fly_recovery(lattice: HexLattice, schedules: tuple[CellSchedule, ...],
                  intruder_xy: tuple[tuple[float, float], tuple[float, float]],
                  fp: FlightParams, daa_params: np.ndarray,
                  rules: RecoveryRules = RecoveryRules(),
-                 perturbation: Perturbation | None = None) -> RecoveryFlight:
+                 perturbation: Perturbation | None = None,
+                 coordination: Coordination | None = None, scenario: int = 0) -> RecoveryFlight:
     """Fly the regulars' ``schedules`` (each from t = 0) and the intruder from
-    ``intruder_xy = (origin, destination)`` (m; any points, inside the lattice or not).
+    ``intruder_xy = (origin, destination)`` (m; any points, inside the lattice or not), under
+    the rules of a ``[coordination]`` table if it enables any (``scenario`` seeds a random
+    order; a regular's priority key is its plan's arrival time at its destination centroid).
 
     ``perturbation`` (per aircraft: the regulars in order, then the intruder; all zero flies
     bit for bit as without it): ``delay_s`` flies a regular's whole plan that much later
@@ -443,18 +562,29 @@ def fly_recovery(lattice: HexLattice, schedules: tuple[CellSchedule, ...],
     if not np.isfinite(origins).all() or not np.isfinite(dests).all():
         raise InputError("intruder origin and destination must be finite points (m)")
     cell_time = cell_time_s(lattice, fp)
+    coord, rank = disabled(), np.arange(nr + 1, dtype=np.int64)
+    if coordination is not None and coordination.enabled:
+        coord = coord_array(coordination, lattice.spacing)
+        # a reference's last row starts at its destination centroid
+        plan_eta = np.array([r[-1, 0] for r in refs] + [math.nan])
+        delays = np.append(pert[:nr, 0], rules.appear_time_s)
+        rank = priority_keys(coordination, origins, dests, delays, fp.speed_mps + pert[:, 1],
+                             fp.decision_period_s, scenario, plan_eta)
     out = simulate_rec_kernel(origins, dests, segs, nseg, paths, npath,
                               np.ascontiguousarray(c, dtype=np.float64),
                               np.ascontiguousarray(lattice.neighbour_table, dtype=np.int64),
                               lattice.spacing / 2.0, cell_time, fp.as_array(), daa_params,
-                              rules.as_array(), pert, wind, noise)
-    state, turn, turn_time, end_step, arrived, alert, mode, obey, deviated, resumes, err = out
+                              rules.as_array(), pert, wind, noise, coord, rank)
+    (state, turn, turn_time, end_step, arrived, alert, mode, obey, deviated, resumes, err,
+     events, lost) = out
+    if lost:
+        raise RuntimeError(f"coordination log overflow: {lost} events lost")
     traj = Trajectory(fp, origins, dests, state, turn, turn_time, end_step, arrived, alert,
                       fp.speed_mps + pert[:, 1], (float(wind[0]), float(wind[1])))
-    for a in (mode, obey, deviated, resumes):
+    for a in (mode, obey, deviated, resumes, events):
         a.setflags(write=False)
     return RecoveryFlight(traj, tuple(schedules), refs, mode, obey, deviated, resumes,
-                          float(rules.appear_time_s), float(err))
+                          float(rules.appear_time_s), float(err), events)
 
 
 def measure_recovery(flight: RecoveryFlight, mp: MetricParams) -> ScenarioMetrics:
