@@ -247,10 +247,17 @@ def _leader_spans(events: tuple[Event, ...], t_end: float) -> list[tuple[int, fl
 
 
 def map_flight(ab: Abstraction, traj: Trajectory, events: tuple[Event, ...],
-               spacing_m: float, hold_radius_m: float) -> FlightMap:
+               spacing_m: float, hold_radius_m: float, on_plan: np.ndarray | None = None,
+               plan_eta: np.ndarray | None = None) -> FlightMap:
     """Check that a coordinated flight is a run of the abstraction ``ab`` (see
     :class:`FlightMap`). Distances are read at the decision instants; a cell time is
-    ``spacing / v``."""
+    ``spacing / v``.
+
+    A recovery set's regular tracking its strategic plan (``on_plan[k, i]``; its plan reaches
+    the destination centroid at ``plan_eta[i]``) is measured by its plan instead of its
+    distance: ``k`` is the cell times of plan it has left, which fall by one per cell time
+    while it stays on plan, so such a leader needs no distance check; A3 then asks that
+    measure to be at most ``reach_cells``, and at least ``hold_cells`` while uncleared."""
     mapped = map_events(ab, [e for e in events if e.kind in EVENTS])
     if not mapped.ok:
         return FlightMap(mapped, mapped.violation)
@@ -266,8 +273,22 @@ def map_flight(ab: Abstraction, traj: Trajectory, events: tuple[Event, ...],
         if e.kind == "clear":
             cleared_at[e.aircraft] = min(cleared_at[e.aircraft], e.t)
     reach = ab.reach * spacing_m
+    cell_time = spacing_m / v
+    plan = np.zeros(d.shape, dtype=bool) if on_plan is None else on_plan[: d.shape[0]]
+    if on_plan is not None and plan_eta is not None:
+        for i in range(n):
+            ks = np.flatnonzero(plan[: ends[i], i])
+            left = np.ceil((plan_eta[i] - ks * dt) / cell_time - 1e-9)
+            over = left > ab.reach
+            under = (left < ab.hold) & (ks * dt < cleared_at[i]) & ab.sequencing
+            for bad, what in ((over, f"more than reach_cells = {ab.reach}"),
+                              (under, f"uncleared, fewer than hold_cells = {ab.hold}")):
+                if bad.any():
+                    j = int(np.argmax(bad))
+                    return FlightMap(mapped, f"A3: V{i} on plan at t = {ks[j] * dt:g} s has "
+                                             f"{left[j]:g} cell times of plan left, {what}")
     for i in range(n):
-        live = d[: ends[i], i]
+        live = np.where(plan[: ends[i], i], np.nan, d[: ends[i], i])
         times = np.arange(live.shape[0]) * dt
         if np.nanmax(live, initial=0.0) >= reach + spacing_m:
             return FlightMap(mapped, f"A3: V{i} is more than reach_cells = {ab.reach} cells "
@@ -301,7 +322,10 @@ def map_flight(ab: Abstraction, traj: Trajectory, events: tuple[Event, ...],
         for kf, kb in windows.get(a, []):
             free[kf:kb + 1] = False
         closed = d[ks, a] - d[ks + steps, a]
-        bad = ks[sliding_window_view(free, steps + 1)[ks].all(axis=1) & (closed < short)]
+        # the commands of instants k .. k + steps - 1 fly the cell time from k
+        planned = sliding_window_view(plan[:, a], steps)[ks].all(axis=1)
+        bad = ks[sliding_window_view(free, steps + 1)[ks].all(axis=1) & ~planned
+                 & (closed < short)]
         if bad.size:
             k = int(bad[0])
             return FlightMap(mapped, f"A2: leader V{a} closes {d[k, a] - d[k + steps, a]:.1f} m"

@@ -61,7 +61,13 @@ from aamverify.flight.perturbations import (
     to_perturbation,
     values_from_json,
 )
-from aamverify.flight.recovery import RecoveryFlight, RecoveryRules, fly_recovery, measure_recovery
+from aamverify.flight.recovery import (
+    MODE_PLAN,
+    RecoveryFlight,
+    RecoveryRules,
+    fly_recovery,
+    measure_recovery,
+)
 from aamverify.model import Model, ScenarioSet, default_models_dir
 from aamverify.scenarios import RecoveryFamily, Scenario, UniformFamily, family_of
 
@@ -508,16 +514,22 @@ def _fly_daa(setup: FlightSetup, case: Case) -> Flight:
                   tuple(f"V{i}" for i in ac), events=events, mapping=mapping)
 
 
-def _mapped(setup: FlightSetup, traj: Trajectory, log: np.ndarray, scenario: Scenario
+def _mapped(setup: FlightSetup, traj: Trajectory, log: np.ndarray, scenario: Scenario,
+            recovery: RecoveryFlight | None = None
             ) -> tuple[tuple[Event, ...] | None, FlightMap | None]:
     """A coordinated flight's log as events, and its mapping onto the abstraction (None, None
-    without coordination)."""
+    without coordination); a recovery flight's regulars on plan are measured by their plans."""
     if setup.abstraction is None:
         return None, None
     spacing = setup.model.airspace.cell_spacing_m
     events = decode_events(log, scenario.destinations)
+    on_plan = plan_eta = None
+    if recovery is not None:
+        on_plan = recovery.mode == MODE_PLAN
+        plan_eta = np.array([r[-1, 0] for r in recovery.references] + [np.nan])
     return events, map_flight(setup.abstraction, traj, events, spacing,
-                              setup.model.coordination.hold_radius_cells * spacing)
+                              setup.model.coordination.hold_radius_cells * spacing,
+                              on_plan, plan_eta)
 
 
 @functools.lru_cache(maxsize=4096)
@@ -547,7 +559,7 @@ def _fly_recovery(setup: FlightSetup, case: Case) -> Flight:
     n = full.n_aircraft
     scenario = full if len(regs) == n - 1 else Scenario(
         tuple(full.missions[i] for i in regs) + (intruder,), True)
-    events, mapping = _mapped(setup, flight.trajectory, flight.events, scenario)
+    events, mapping = _mapped(setup, flight.trajectory, flight.events, scenario, flight)
     return Flight(setup, case, scenario, flight.trajectory,
                   measure_recovery(flight, setup.metrics),
                   tuple(f"V{i}" for i in regs) + (f"V{n - 1}",), recovery=flight,

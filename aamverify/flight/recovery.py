@@ -230,8 +230,10 @@ def _coordinated(i, ni, t, x, y, psi, obeyed, levels, ids, lo, hi, rg, right, le
     """One aircraft's command under the coordination rules (docs/coordination.md, "The
     recovery sets"): the command it flies without an alert — the hold orbit when it must hold,
     else its mode's (a regular on plan tracks the plan, a deviated one seeks the resume path it
-    has or would now choose, the intruder its destination) — then the priority rule over an
-    obeyed alert. Updates the mode; ``(s, turn time, pending swaps)``."""
+    has or would now choose, the intruder its destination; a deviated leader under the
+    priority rule flies straight to its destination, as the abstraction's leader closes a cell
+    per round) — then the priority rule over an obeyed alert. Updates the mode; ``(s, turn
+    time, pending swaps)``."""
     s, tt = 0, 0.0
     if obeyed >= 2:  # the paper's Fig. 4 command
         if math.isfinite(right):
@@ -242,6 +244,8 @@ def _coordinated(i, ni, t, x, y, psi, obeyed, levels, ids, lo, hi, rg, right, le
     if mnew == MODE_DAA:  # the resume path it would take now (committed only if flown)
         mnew, tg, pg = _choose_resume(x, y, psi, prog[i], paths[i], npath[i], centroids, neigh,
                                       half)
+    if i == leader and coord[C_RES] > 0.0 and MODE_PATH <= mnew <= MODE_NEIGHBOUR:
+        mnew = MODE_DESTINATION  # the leader yields to no one: straight to its destination
     hold = must_hold(i, x, y, dests, rank, cleared, present, coord)
     if hold:
         sr, ttr, target = orbit_command(x, y, psi, dests[i, 0], dests[i, 1], coord[C_ORBIT_R],
