@@ -104,8 +104,9 @@ def priority_keys(c: Coordination, origins: np.ndarray, dests: np.ndarray, delay
                   plan_eta: np.ndarray | None = None) -> np.ndarray:
     """Each aircraft's rank (0 highest, distinct) in the one order fixed at departure:
     ``eta-at-departure`` orders by departure instant plus straight-line time to the
-    destination (or, where ``plan_eta`` is finite, that arrival time: a recovery set's
-    regular departs with its strategic plan, which says when it arrives), ``id`` by id,
+    destination (or, where ``plan_eta`` is not NaN, that value: a recovery set's regular
+    departs with its strategic plan, which says when it arrives, and its intruder, which has
+    none, is given inf, after them), ``id`` by id,
     ``random-at-departure`` by a permutation drawn once from ``(seed, scenario)``; ties by
     id."""
     n = origins.shape[0]
@@ -117,7 +118,7 @@ def priority_keys(c: Coordination, origins: np.ndarray, dests: np.ndarray, delay
         start = np.ceil(delays / dt - 1e-9) * dt
         key = start + np.hypot(*(dests - origins).T) / speeds
         if plan_eta is not None:
-            key = np.where(np.isfinite(plan_eta), plan_eta, key)
+            key = np.where(np.isnan(plan_eta), key, plan_eta)
     order = np.lexsort((np.arange(n), key))
     rank = np.empty(n, dtype=np.int64)
     rank[order] = np.arange(n)

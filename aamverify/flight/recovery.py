@@ -512,7 +512,8 @@ def fly_recovery(lattice: HexLattice, schedules: tuple[CellSchedule, ...],
     """Fly the regulars' ``schedules`` (each from t = 0) and the intruder from
     ``intruder_xy = (origin, destination)`` (m; any points, inside the lattice or not), under
     the rules of a ``[coordination]`` table if it enables any (``scenario`` seeds a random
-    order; a regular's priority key is its plan's arrival time at its destination centroid).
+    order; with ``eta-at-departure`` a regular's key is its plan's arrival time at its
+    destination centroid, and the intruder ranks last).
 
     ``perturbation`` (per aircraft: the regulars in order, then the intruder; all zero flies
     bit for bit as without it): ``delay_s`` flies a regular's whole plan that much later
@@ -569,8 +570,9 @@ def fly_recovery(lattice: HexLattice, schedules: tuple[CellSchedule, ...],
     coord, rank = disabled(), np.arange(nr + 1, dtype=np.int64)
     if coordination is not None and coordination.enabled:
         coord = coord_array(coordination, lattice.spacing)
-        # a reference's last row starts at its destination centroid
-        plan_eta = np.array([r[-1, 0] for r in refs] + [math.nan])
+        # a reference's last row starts at its destination centroid; the intruder, with no
+        # plan, gives way to the aircraft that have one
+        plan_eta = np.array([r[-1, 0] for r in refs] + [math.inf])
         delays = np.append(pert[:nr, 0], rules.appear_time_s)
         rank = priority_keys(coordination, origins, dests, delays, fp.speed_mps + pert[:, 1],
                              fp.decision_period_s, scenario, plan_eta)
