@@ -4,6 +4,7 @@ campaigns beside the committed study's sets."""
 import json
 from pathlib import Path
 
+import pyarrow.parquet as pq
 import pytest
 
 from aamverify.cli import main
@@ -36,7 +37,15 @@ def test_the_table_puts_the_campaign_beside_the_paper_and_the_cell_methods(
     assert own["mapped"] + own["not_mapped"] == 6 == mine["mapped"][1]
     assert own["mapped"] == mine["mapped"][0]
     assert ("strategic_u", "strategic plans flown cell to cell") in by
-    assert [r["set"] for r in rows].count("daa_rec1.00nmi") == 1  # not flown with coordination
+    assert [r["set"] for r in rows].count("daa_rec1.00nmi") == 1  # no campaign of it here
+    # a part of the set: the study's rows of the same six scenarios beside it, re-summarised
+    same = by[("daa_u1.00nmi", "DAA (paper), the same scenarios")]
+    assert same["scenarios"] == 6 and same["coverage"] == mine["coverage"]
+    committed = pq.read_table(STUDY / "daa_u1.00nmi" / "chunks" / "part-000000.parquet",
+                              columns=["scenario", "timeout", "hmd_m"]).to_pandas()
+    first = committed.set_index("scenario").sort_index().iloc[:6]
+    assert same["timeouts"] == int(first["timeout"].sum())
+    assert same["hmd_min_m"] == pytest.approx(float(first["hmd_m"].min()))
     out = tmp_path / "beyond.md"
     assert main(["campaign", "compare", str(campaign), "--study", str(STUDY),
                  "--out", str(out)]) == 0

@@ -5,7 +5,9 @@ the committed study, and each coordination campaign folder (``aamverify campaign
 models/coordination*.toml``) re-summarised from its rows: timeouts and their chains by kind,
 excursions, HMD violations and minimum, NMAC, extra distance (mean, and equity: the mean across
 scenarios of the spread across aircraft), CPU time, and for a coordinated campaign how many of
-its flights map onto the abstraction.
+its flights map onto the abstraction. A campaign of a sample of a set (``--sample``, ``--ids``)
+gets the study's rows of the same scenarios beside it, so that the two are compared scenario for
+scenario, not against the whole set.
 """
 
 from __future__ import annotations
@@ -15,6 +17,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import pyarrow.compute as pc
+import pyarrow.dataset as ds
 import pyarrow.parquet as pq
 
 from aamverify.campaign.store import MANIFEST, PARQUET_NAME
@@ -54,7 +58,7 @@ def beyond_rows(study_dir: str | Path, campaigns: Sequence[str | Path]) -> list[
     finished campaign."""
     study = Path(study_dir)
     plan = json.loads((study / "study.json").read_text(encoding="utf-8"))
-    runs: dict[str, list[tuple[str, dict]]] = {}
+    runs: dict[str, list[tuple[str, dict, Any]]] = {}
     for folder in map(Path, campaigns):
         table = folder / PARQUET_NAME
         if not table.is_file():
@@ -65,14 +69,21 @@ def beyond_rows(study_dir: str | Path, campaigns: Sequence[str | Path]) -> list[
         cols = table_columns(pq.read_table(table))
         s = summarise_columns(setup, cols, coverage=manifest["coverage"],
                               cpu_time_s=_cpu(folder))
-        runs.setdefault(manifest["set"], []).append((Path(manifest["model_file"]).name, s))
+        runs.setdefault(manifest["set"], []).append((Path(manifest["model_file"]).name, s,
+                                                     cols["scenario"]))
     rows = []
     sets = [s["name"] for s in plan["sets"] if s.get("ran")]
     for name in sets:
         summary = _study_summary(study, name)
         if summary["guidance"].startswith("daa"):
             rows.append(_row(name, "DAA (paper)", summary))
-            rows += [_row(name, f"DAA + {model}", s) for model, s in runs.pop(name, [])]
+            shown: set[bytes] = set()
+            for model, s, ids in runs.pop(name, []):
+                if s["scenarios"] < summary["scenarios"] and ids.tobytes() not in shown:
+                    shown.add(ids.tobytes())
+                    rows.append(_row(name, "DAA (paper), the same scenarios",
+                                     _study_subset(study, name, ids, s["coverage"])))
+                rows.append(_row(name, f"DAA + {model}", s))
     if runs:
         raise InputError(f"campaigns of {', '.join(runs)}: allowed campaigns of the study's "
                          f"DAA sets ({', '.join(sets)})")
@@ -81,6 +92,18 @@ def beyond_rows(study_dir: str | Path, campaigns: Sequence[str | Path]) -> list[
         if "cells" in summary:
             rows.append(_row(name, summary["guidance"], summary))
     return rows
+
+
+def _study_subset(study: Path, name: str, ids: Any, coverage: str) -> dict:
+    """The study's summary of set ``name`` over the scenarios ``ids`` only (its committed
+    rows)."""
+    table = ds.dataset(study / name / "chunks", format="parquet").to_table(
+        filter=pc.field("scenario").isin(ids.tolist()))
+    if table.num_rows != len(ids):
+        raise InputError(f"{study / name}: {table.num_rows} of the campaign's {len(ids)} "
+                         "scenarios in the study's rows: allowed a study of the whole set")
+    return summarise_columns(setup_of(load_model(None), name), table_columns(table),
+                             coverage=coverage)
 
 
 def _study_summary(study: Path, name: str) -> dict:
