@@ -21,7 +21,8 @@
   and ``--cell-perturbations`` narrow it.
 * ``coordination``: the falsification track's figures (ARCH-COMP style) for the coordination
   variants against the paper's DAA (``--models``, on ``--coord-set``): for each property
-  (``timeout``, ``hmd``) and seed, a search over every documented DAA perturbation range, from
+  (``timeout``, ``hmd``) and seed, a search over every documented DAA perturbation range (a
+  recovery set's: its own vocabulary, the intruder's appearance and fewer regulars too), from
   an empty database, stopping at its first counterexample or after ``--coord-examples``
   examples; falsified runs out of the seeds, mean and median simulations to the first
   counterexample (counted to the end of the Hypothesis round of ``--round-size`` examples that
@@ -43,8 +44,8 @@ sys.path.insert(0, str(ROOT))
 from aamverify.falsify.search import search  # noqa: E402
 from aamverify.falsify.strategies import parse_ranges  # noqa: E402
 from aamverify.falsify.threshold import SIZED, sized_perturbations, threshold  # noqa: E402
-from aamverify.flight.kinds import sets_of, setup_of  # noqa: E402
-from aamverify.flight.perturbations import DAA  # noqa: E402
+from aamverify.flight.kinds import kind_of, sets_of, setup_of  # noqa: E402
+from aamverify.flight.perturbations import DAA, RECOVERY  # noqa: E402
 from aamverify.model import load_model  # noqa: E402
 
 SMALL = ["delay_s=0:30", "speed_error_mps=-2:2", "heading_error_deg=-5:5",
@@ -138,11 +139,12 @@ def _cells(model, args, seeds: list[int]) -> int:
 def _coordination(args, seeds: list[int]) -> int:
     for path in args.models.split(","):
         model = load_model(ROOT / path)
+        vocab = RECOVERY if kind_of(model, args.coord_set) == "daa-recovery" else DAA
         for prop in ("timeout", "hmd"):
             runs = []
             for seed in seeds:
                 t0 = time.perf_counter()
-                res = search(model, args.coord_set, prop, parse_ranges([], DAA),
+                res = search(model, args.coord_set, prop, parse_ranges([], vocab),
                              examples=args.coord_examples, seed=seed, workers=1, db_dir=None,
                              round_size=args.round_size)
                 found = bool(res.counterexamples)
