@@ -63,7 +63,13 @@ def almost_equals_ulps(a: float, b: float, ulps: int) -> bool:
 
 @njit(cache=True, inline="always")
 def almost_equals(a: float, b: float) -> bool:
-    """a and b equal up to DAIDALUS' default tolerance (16348 ulps, about 4e-12 relative)."""
+    """a and b equal up to DAIDALUS' default tolerance (16348 ulps, about 4e-12 relative).
+    The two common answers are decided here, inline, exactly as :func:`almost_equals_ulps`
+    decides them (equal; farther apart than 1e-3 relative); NaN and inf fall through to it."""
+    if a == b:
+        return True
+    if abs(a - b) > 1e-3 * max(abs(a), abs(b)):
+        return False
     return almost_equals_ulps(a, b, PRECISION13)
 
 
