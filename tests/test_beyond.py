@@ -60,3 +60,16 @@ def test_a_folder_that_is_no_campaign_is_one_clear_error(tmp_path: Path,
         beyond_rows(STUDY, [tmp_path])
     assert main(["campaign", "compare", str(tmp_path), "--study", str(STUDY)]) == 2
     assert "allowed a finished campaign folder" in capsys.readouterr().err
+
+
+def test_the_committed_table_is_made_again_from_the_committed_rows(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """reports/study/beyond_the_paper.json is what ``campaign compare`` gives today from the
+    committed coordination campaigns' rows and the committed study (nothing typed in)."""
+    monkeypatch.chdir(ROOT)  # the campaigns name their model files relative to the tree
+    folders = sorted(p for p in (ROOT / "reports" / "coordination").iterdir()
+                     if (p / "scenarios.parquet").is_file())
+    assert {json.loads((p / "campaign.json").read_text())["set"] for p in folders} == {
+        "daa_u1.00nmi", "daa_u0.66nmi", "daa_rec1.00nmi", "daa_rec0.66nmi"}
+    rows = json.loads(json.dumps(beyond_rows(STUDY, folders)))
+    assert rows == json.loads((STUDY / "beyond_the_paper.json").read_text())
