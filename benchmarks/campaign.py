@@ -9,7 +9,8 @@ every revision) is flown through the campaign engine's row function (simulation,
 chain class, as a campaign does) in one process after a warm-up that compiles the kernels. The
 figure is the median over ``--repeats`` of scenarios per CPU second; the projection is the
 set's size over that rate times ``--workers`` (linear scaling: a campaign's own summary gives
-the measured wall time).
+the measured wall time), printed beside issue 27's goals: the full ``daa_u1.00nmi`` set within
+10 minutes, and (when all seven study sets are measured) the study within 2 hours, on 2 cores.
 
 ``--baseline REV`` checks REV out into a temporary git worktree and measures it in a
 subprocess, alternating with the working tree's code repeat by repeat, so that both see the
@@ -37,6 +38,11 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SETS = ("daa_u1.00nmi", "daa_u0.66nmi", "strategic_u", "collab_u", "collab_rec")
+STUDY_SETS = ("daa_u1.00nmi", "daa_u0.66nmi", "daa_rec1.00nmi", "daa_rec0.66nmi", "strategic_u",
+              "collab_u", "collab_rec")
+#: Issue 27's goals on 2 cores: the full daa_u1.00nmi set, and the seven-set study (minutes).
+GOAL_MIN = {"daa_u1.00nmi": 10.0}
+STUDY_GOAL_MIN = 120.0
 
 
 def _row_function(set_name: str):
@@ -148,6 +154,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"campaign benchmark: sample {args.sample} (seed {args.seed}), median of "
                   f"{args.repeats}, projection on {args.workers} workers, {os.cpu_count()} "
                   f"cores, load {os.getloadavg()[0]:.1f}")
+            projected: dict[str, float] = {}
             for s in args.sets:
                 runs: dict[str, list[dict]] = {"this tree": []}
                 if base_tree is not None:
@@ -165,9 +172,19 @@ def main(argv: list[str] | None = None) -> int:
                     cpu = ", ".join(f"{r['cpu_s']:.1f}" for r in rs)
                     rate = statistics.median(r["n"] / r["cpu_s"] for r in rs)
                     full = rs[0]["count"] / (rate * args.workers)
+                    goal = GOAL_MIN.get(s)
+                    met = "" if goal is None else (
+                        f"   goal <= {goal:.0f} min: {'met' if full / 60 <= goal else 'NOT met'}")
                     print(f"  {s:15s} {label:22s} {rate:8.1f} scenarios/CPU s   full set "
                           f"({rs[0]['count']:,}) ≈ {full / 60:6.1f} min on {args.workers} "
-                          f"workers   (runs: {cpu} CPU s)")
+                          f"workers   (runs: {cpu} CPU s){met}")
+                    if label == "this tree":
+                        projected[s] = full / 60
+            if set(STUDY_SETS) <= set(projected):
+                total = sum(projected[s] for s in STUDY_SETS)
+                print(f"  the seven-set study ≈ {total:.1f} min on {args.workers} workers   goal "
+                      f"<= {STUDY_GOAL_MIN:.0f} min: "
+                      f"{'met' if total <= STUDY_GOAL_MIN else 'NOT met'}")
         finally:
             if base_tree is not None:
                 subprocess.run(["git", "worktree", "remove", "--force", str(base_tree)],
