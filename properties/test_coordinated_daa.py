@@ -1,6 +1,7 @@
 """Safety and timeout properties of the coordination variant with both rules
 (``models/coordination.toml``, docs/coordination.md) on ``daa_u1.00nmi`` under the DAA
-perturbations (documented ranges), as ``test_daa.py`` states them for the paper's DAA.
+perturbations (documented ranges), as ``test_daa.py`` states them for the paper's DAA, and on
+``daa_rec1.00nmi`` under the recovery sets' perturbations, as ``test_daa_rec.py`` does.
 
 Its freedom from timeout *chains* is proved over the abstraction (``prove coordination``), but a
 flight can still be late by the paper's 1,000 s clock (the proof's bound is 395 cell times) or
@@ -13,12 +14,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from hypothesis import example, given, target
+from hypothesis import example, given, settings, target
 
 from aamverify.falsify.margins import evaluate
 from aamverify.falsify.strategies import case_strategy
 from aamverify.flight.kinds import Case, setup_of
-from aamverify.flight.perturbations import DAA
+from aamverify.flight.perturbations import DAA, RECOVERY
 from aamverify.model import load_model
 
 MODEL = load_model(Path(__file__).resolve().parents[1] / "models" / "coordination.toml")
@@ -69,4 +70,29 @@ def test_hmd_coordination_u100(case: Case) -> None:
 
 @given(case=CASES)
 def test_nmac_coordination_u100(case: Case) -> None:
+    check("nmac", case)
+
+
+# --- the recovery sets (docs/coordination.md "The recovery sets") ---------------------------
+# The rules flown in the daa_rec loop, over the recovery sets' own perturbations (the intruder's
+# appearance, fewer regulars, and the daa_u ones); a recovery flight costs more, so a fifth of
+# the profile's examples, as in test_daa_rec.py.
+
+REC_RANGES = {n: (s.lo, s.hi) for n, s in RECOVERY.items()}
+REC_CASES = case_strategy(setup_of(MODEL, "daa_rec1.00nmi", kinds=("daa-recovery",)),
+                          REC_RANGES)
+REC_EXAMPLES = max(10, settings.default.max_examples // 5)
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="known: late arrivals remain")
+@settings(max_examples=REC_EXAMPLES)
+@example(case=Case("daa-recovery", "daa_rec1.00nmi", 861, (0, 1, 2)))  # unperturbed; it maps
+@given(case=REC_CASES)
+def test_timeout_coordination_rec100(case: Case) -> None:
+    check("timeout", case)
+
+
+@settings(max_examples=REC_EXAMPLES)
+@given(case=REC_CASES)
+def test_nmac_coordination_rec100(case: Case) -> None:
     check("nmac", case)
