@@ -92,6 +92,25 @@ def test_timeout_coordination_rec100(case: Case) -> None:
     check("timeout", case)
 
 
+# Found by `python benchmarks/fuzz.py --goal coordination --coord-set daa_rec1.00nmi --seeds 9`
+# (165 examples): V1 departing 51 s late, V0 4 m/s fast; HMD 1,220.3 m at 58.8 s, 8 s after V1
+# appears, the same flight as the paper's DAA's (no rule acts that early).
+LATE_REGULAR = Case("daa-recovery", "daa_rec1.00nmi", 0, (0, 1, 2), {
+    "decision_period_s": 1.0, "delay_s": (0.0, 51.0, 0.0),
+    "speed_error_mps": (4.0, 0.0, 0.0, 0.0), "heading_error_deg": (0.0, 0.0, 0.0, 0.0),
+    "position_noise_m": 0.0, "velocity_noise_mps": 0.0, "wind_speed_mps": 0.0,
+    "wind_from_deg": 0.0})
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="known under perturbation: a regular departing late into traffic")
+@settings(max_examples=REC_EXAMPLES)
+@example(case=LATE_REGULAR)
+@given(case=REC_CASES)
+def test_hmd_coordination_rec100(case: Case) -> None:
+    check("hmd", case)
+
+
 @settings(max_examples=REC_EXAMPLES)
 @given(case=REC_CASES)
 def test_nmac_coordination_rec100(case: Case) -> None:
