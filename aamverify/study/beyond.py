@@ -78,12 +78,12 @@ def beyond_rows(study_dir: str | Path, campaigns: Sequence[str | Path]) -> list[
         if summary["guidance"].startswith("daa"):
             rows.append(_row(name, "DAA (paper)", summary))
             shown: set[bytes] = set()
-            for model, s, ids in runs.pop(name, []):
+            for model_name, s, ids in runs.pop(name, []):
                 if s["scenarios"] < summary["scenarios"] and ids.tobytes() not in shown:
                     shown.add(ids.tobytes())
                     rows.append(_row(name, "DAA (paper), the same scenarios",
                                      _study_subset(study, name, ids, s["coverage"])))
-                rows.append(_row(name, f"DAA + {model}", s))
+                rows.append(_row(name, f"DAA + {model_name}", s))
     if runs:
         raise InputError(f"campaigns of {', '.join(runs)}: allowed campaigns of the study's "
                          f"DAA sets ({', '.join(sets)})")
