@@ -339,6 +339,20 @@ def map_flight(ab: Abstraction, traj: Trajectory, events: tuple[Event, ...],
 
 
 @njit(cache=True)
+def coordination_state(n: int, k_max: int, coordinated: bool):
+    """A flight's state of the rules, for ``n`` aircraft and ``k_max`` decision instants:
+    ``(cleared, held, logged, manoeuvre, present, events, count, swaps)`` — ``logged`` 0 not
+    departed, 1 departed, 2 arrived (logged); ``manoeuvre`` the leader in a forced manoeuvre;
+    the log (``events``, room for every event only when ``coordinated``) and its ``count``
+    (written, lost); the reorder fault's pending ``swaps``."""
+    return (np.zeros(n, dtype=np.bool_), np.zeros(n, dtype=np.bool_),
+            np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.bool_),
+            np.zeros(n, dtype=np.bool_),
+            np.empty(((8 * n + 2 * n * k_max) if coordinated else 0, 4)),
+            np.zeros(2, dtype=np.int64), np.empty((n, 2), dtype=np.int64))
+
+
+@njit(cache=True)
 def coordination_step(state: np.ndarray, k: int, t: float, dests: np.ndarray,
                       arrived: np.ndarray, rank: np.ndarray, cleared: np.ndarray,
                       held: np.ndarray, logged: np.ndarray, present: np.ndarray,

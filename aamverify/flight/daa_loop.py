@@ -46,6 +46,7 @@ from aamverify.flight.coordination import (
     coord_array,
     coordinated_command,
     coordination_arrivals,
+    coordination_state,
     coordination_step,
     disabled,
     priority_keys,
@@ -62,8 +63,8 @@ from aamverify.flight.kinematics import (
     _simulate_direct,
     _start,
     _traffic_of,
-    _turn_toward,
     fly,
+    resolution_command,
 )
 from aamverify.model import Coordination
 
@@ -108,14 +109,8 @@ def simulate_daa_kernel(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray, 
     seq = coord[C_SEQ] > 0.0
     coordinated = seq or coord[C_RES] > 0.0
     rank = rank0.copy()
-    cleared = np.zeros(n, dtype=np.bool_)
-    held = np.zeros(n, dtype=np.bool_)
-    logged = np.zeros(n, dtype=np.int64)  # 0 not departed, 1 departed, 2 arrived (logged)
-    manoeuvre = np.zeros(n, dtype=np.bool_)  # the leader in a forced manoeuvre
-    present = np.zeros(n, dtype=np.bool_)
-    events = np.empty(((8 * n + 2 * n * k_max) if coordinated else 0, 4))
-    count = np.zeros(2, dtype=np.int64)
-    swaps = np.empty((n, 2), dtype=np.int64)
+    cleared, held, logged, manoeuvre, present, events, count, swaps = coordination_state(
+        n, k_max, coordinated)
     leader, last_leader = -1, -1
     lo = np.empty(0)
     hi = np.empty(0)
@@ -174,10 +169,7 @@ def simulate_daa_kernel(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray, 
                     if top >= 2:
                         right, left = resolutions(own, traffic, levels, p)
                 if top >= 2:
-                    if math.isfinite(right):
-                        s, tt = _turn_toward(psi, right, 1, w, dt)
-                    elif math.isfinite(left):
-                        s, tt = _turn_toward(psi, left, -1, w, dt)
+                    s, tt = resolution_command(psi, right, left, w, dt)
             alert[k, i] = top
             if coordinated:
                 s, tt, nswap = coordinated_command(

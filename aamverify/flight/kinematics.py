@@ -281,6 +281,19 @@ def _turn_toward(psi: float, target: float, s: int, w: float, dt: float) -> tupl
 
 
 @njit(cache=True)
+def resolution_command(psi: float, right: float, left: float, w: float,
+                       dt: float) -> tuple[int, float]:
+    """The paper's Fig. 4 command at an alert of level >= 2: clockwise toward the right-hand
+    resolution if it is finite, else counter-clockwise toward the left-hand one, else hold the
+    track."""
+    if math.isfinite(right):
+        return _turn_toward(psi, right, 1, w, dt)
+    if math.isfinite(left):
+        return _turn_toward(psi, left, -1, w, dt)
+    return 0, 0.0
+
+
+@njit(cache=True)
 def _resume_command(x: float, y: float, psi: float, dx: float, dy: float, v: float, w: float,
                     dt: float) -> tuple[int, float]:
     """Turn the shortest way toward the destination at the rate limit, then straight.

@@ -70,6 +70,7 @@ from aamverify.flight.coordination import (
     C_SEQ,
     coord_array,
     coordination_arrivals,
+    coordination_state,
     coordination_step,
     disabled,
     must_hold,
@@ -85,10 +86,10 @@ from aamverify.flight.kinematics import (
     _arrivals,
     _resume_command,
     _traffic_of,
-    _turn_toward,
     _wrap_2pi,
     _wrap_pi,
     fly,
+    resolution_command,
 )
 from aamverify.flight.metrics import MetricParams, ScenarioMetrics, measure
 from aamverify.model import Coordination
@@ -236,10 +237,7 @@ def _coordinated(i, ni, t, x, y, psi, obeyed, levels, ids, lo, hi, rg, right, le
     time, pending swaps)``."""
     s, tt = 0, 0.0
     if obeyed >= 2:  # the paper's Fig. 4 command
-        if math.isfinite(right):
-            s, tt = _turn_toward(psi, right, 1, w, dt)
-        elif math.isfinite(left):
-            s, tt = _turn_toward(psi, left, -1, w, dt)
+        s, tt = resolution_command(psi, right, left, w, dt)
     mnew, tg, pg = (MODE_DESTINATION if i == ni else md[i]), tgt[i], prog[i]
     if mnew == MODE_DAA:  # the resume path it would take now (committed only if flown)
         mnew, tg, pg = _choose_resume(x, y, psi, prog[i], paths[i], npath[i], centroids, neigh,
@@ -271,13 +269,20 @@ def _coordinated(i, ni, t, x, y, psi, obeyed, levels, ids, lo, hi, rg, right, le
             deviated[i] = True
         md[i], tgt[i], prog[i] = mnew, tg, pg
     else:
-        if i != ni and md[i] == MODE_PLAN:
-            held_at = int(math.floor((_ref_time(t, t0, ratio) - t0) / cell_time + 0.5))
-            prog[i] = min(max(held_at, 0), npath[i] - 1)
-        md[i] = MODE_DAA
-        if i != ni:
-            deviated[i] = True
+        _obeys(i, ni, t, t0, ratio, cell_time, md, prog, npath, deviated)
     return s, tt, nswap
+
+
+@njit(cache=True)
+def _obeys(i, ni, t, t0, ratio, cell_time, md, prog, npath, deviated):
+    """Aircraft ``i`` flies a resolution: a regular on plan leaves it (its progress held at the
+    path cell its plan had reached) and has deviated for the rest of its flight."""
+    if i != ni and md[i] == MODE_PLAN:
+        held = int(math.floor((_ref_time(t, t0, ratio) - t0) / cell_time + 0.5))
+        prog[i] = min(max(held, 0), npath[i] - 1)
+    md[i] = MODE_DAA
+    if i != ni:
+        deviated[i] = True
 
 
 @njit(cache=True)
@@ -359,14 +364,8 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
     seq = coord[C_SEQ] > 0.0
     coordinated = seq or coord[C_RES] > 0.0
     rank = rank0.copy()
-    cleared = np.zeros(n, dtype=np.bool_)
-    holding = np.zeros(n, dtype=np.bool_)
-    logged = np.zeros(n, dtype=np.int64)
-    manoeuvre = np.zeros(n, dtype=np.bool_)
-    present = np.zeros(n, dtype=np.bool_)
-    events = np.empty(((8 * n + 2 * n * k_max) if coordinated else 0, 4))
-    count = np.zeros(2, dtype=np.int64)
-    swaps = np.empty((n, 2), dtype=np.int64)
+    cleared, holding, logged, manoeuvre, present, events, count, swaps = coordination_state(
+        n, k_max, coordinated)
     leader, last_leader = -1, -1
     lo = np.empty(0)
     hi = np.empty(0)
@@ -442,16 +441,8 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
                                             events, count, v, vi, w, dt, wx, wy, ratio, t0,
                                             ref)
             elif obeyed >= 2:
-                if math.isfinite(right):
-                    s, tt = _turn_toward(psi, right, 1, w, dt)
-                elif math.isfinite(left):
-                    s, tt = _turn_toward(psi, left, -1, w, dt)
-                if i != ni and md[i] == MODE_PLAN:
-                    held = int(math.floor((_ref_time(t, t0, ratio) - t0) / cell_time + 0.5))
-                    prog[i] = min(max(held, 0), npath[i] - 1)
-                md[i] = MODE_DAA
-                if i != ni:
-                    deviated[i] = True
+                s, tt = resolution_command(psi, right, left, w, dt)
+                _obeys(i, ni, t, t0, ratio, cell_time, md, prog, npath, deviated)
             elif i == ni:
                 md[i] = MODE_DESTINATION
                 s, tt = _resume_command(x, y, psi, dests[i, 0], dests[i, 1], vi, w, dt)
