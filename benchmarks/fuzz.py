@@ -44,8 +44,8 @@ sys.path.insert(0, str(ROOT))
 from aamverify.falsify.search import search  # noqa: E402
 from aamverify.falsify.strategies import parse_ranges  # noqa: E402
 from aamverify.falsify.threshold import SIZED, sized_perturbations, threshold  # noqa: E402
-from aamverify.flight.kinds import kind_of, sets_of, setup_of  # noqa: E402
-from aamverify.flight.perturbations import DAA, RECOVERY  # noqa: E402
+from aamverify.flight.kinds import sets_of, setup_of  # noqa: E402
+from aamverify.flight.perturbations import DAA  # noqa: E402
 from aamverify.model import load_model  # noqa: E402
 
 SMALL = ["delay_s=0:30", "speed_error_mps=-2:2", "heading_error_deg=-5:5",
@@ -139,7 +139,7 @@ def _cells(model, args, seeds: list[int]) -> int:
 def _coordination(args, seeds: list[int]) -> int:
     for path in args.models.split(","):
         model = load_model(ROOT / path)
-        vocab = RECOVERY if kind_of(model, args.coord_set) == "daa-recovery" else DAA
+        vocab = setup_of(model, args.coord_set).vocabulary  # as `aamverify fuzz` reads it
         for prop in ("timeout", "hmd"):
             runs = []
             for seed in seeds:

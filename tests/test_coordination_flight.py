@@ -6,8 +6,8 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-import pyarrow.parquet as pq
 import pytest
+from committed_rows import assert_flies_the_committed_rows, committed
 
 from aamverify.errors import InputError
 from aamverify.flight import kinds
@@ -25,28 +25,16 @@ def _setup(name: str) -> kinds.FlightSetup:
     return kinds.setup_of(load_model(MODELS / name), SET)
 
 
-def _committed(ids: tuple[int, ...]):
-    t = pq.read_table(ROOT / "reports" / "study" / SET / "chunks" / "part-000000.parquet")
-    df = t.to_pandas().set_index("scenario")
-    return df.loc[list(ids)]
-
-
 def test_without_the_table_the_rows_are_the_committed_study_bit_for_bit() -> None:
     setup = _setup("paper.toml")
     assert setup.abstraction is None
     ids = (5721, *PAPER_TIMEOUTS)
-    want = _committed(ids)
-    for sid in ids:
-        row = dict(zip(setup.columns, kinds.scenario_row(setup, sid), strict=True))
-        assert not any(c.startswith("coord_") for c in row)
-        for col, value in row.items():
-            if col != "scenario":
-                assert repr(value) == repr(type(value)(want.loc[sid, col])), (sid, col)
+    assert_flies_the_committed_rows(setup, ids)
 
 
 def test_both_rules_end_the_paper_timeouts_and_the_flights_map() -> None:
     setup = _setup("coordination.toml")
-    assert _committed(PAPER_TIMEOUTS)["timeout"].all()
+    assert committed(SET, PAPER_TIMEOUTS)["timeout"].all()
     for sid in PAPER_TIMEOUTS:
         f = kinds.fly_scenario(setup, sid)
         assert not f.metrics.timeout and f.trajectory.arrived.all(), sid

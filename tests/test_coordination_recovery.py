@@ -8,9 +8,8 @@ test_without_the_table_the_recovery_rows_are_the_committed_study)."""
 from pathlib import Path
 
 import numpy as np
-import pyarrow.compute as pc
-import pyarrow.dataset as ds
 import pytest
+from committed_rows import assert_flies_the_committed_rows, committed
 
 from aamverify.flight import kinds
 from aamverify.flight.coordination import map_flight
@@ -29,28 +28,16 @@ def _setup(path: Path) -> kinds.FlightSetup:
     return kinds.setup_of(load_model(path), SET)
 
 
-def _committed(ids: tuple[int, ...]):
-    table = ds.dataset(ROOT / "reports" / "study" / SET / "chunks").to_table(
-        filter=pc.field("scenario").isin(list(ids)))
-    return table.to_pandas().set_index("scenario").loc[list(ids)]
-
-
 def test_without_the_table_the_recovery_rows_are_the_committed_study() -> None:
     setup = _setup(MODELS / "paper.toml")
     assert setup.abstraction is None
-    want = _committed(PAPER_TIMEOUTS)
-    for sid in PAPER_TIMEOUTS:
-        row = dict(zip(setup.columns, kinds.scenario_row(setup, sid), strict=True))
-        assert not any(c.startswith("coord_") for c in row)
-        for col, value in row.items():
-            if col != "scenario":
-                assert repr(value) == repr(type(value)(want.loc[sid, col])), (sid, col)
+    assert_flies_the_committed_rows(setup, PAPER_TIMEOUTS)
 
 
 def test_both_rules_end_the_paper_timeouts_and_the_flights_map() -> None:
     setup = _setup(MODELS / "coordination.toml")
     assert setup.abstraction is not None
-    assert _committed(PAPER_TIMEOUTS)["timeout"].all()
+    assert committed(SET, PAPER_TIMEOUTS)["timeout"].all()
     for sid in PAPER_TIMEOUTS:
         f = kinds.fly_scenario(setup, sid)
         assert not f.metrics.timeout and f.trajectory.arrived.all(), sid

@@ -106,9 +106,8 @@ def priority_keys(c: Coordination, origins: np.ndarray, dests: np.ndarray, delay
     ``eta-at-departure`` orders by departure instant plus straight-line time to the
     destination (or, where ``plan_eta`` is not NaN, that value: a recovery set's regular
     departs with its strategic plan, which says when it arrives, and its intruder, which has
-    none, is given inf, after them), ``id`` by id,
-    ``random-at-departure`` by a permutation drawn once from ``(seed, scenario)``; ties by
-    id."""
+    none, is given inf, after them), ``id`` by id, ``random-at-departure`` by a permutation
+    drawn once from ``(seed, scenario)``; ties by id."""
     n = origins.shape[0]
     if c.priority == "id":
         key = np.arange(n, dtype=np.float64)

@@ -526,7 +526,7 @@ def _mapped(setup: FlightSetup, traj: Trajectory, log: np.ndarray, scenario: Sce
     on_plan = plan_eta = None
     if recovery is not None:
         on_plan = recovery.mode == MODE_PLAN
-        plan_eta = np.array([r[-1, 0] for r in recovery.references] + [np.nan])
+        plan_eta = np.append(recovery.plan_arrival_s, np.nan)  # the intruder has no plan
     return events, map_flight(setup.abstraction, traj, events, spacing,
                               setup.model.coordination.hold_radius_cells * spacing,
                               on_plan, plan_eta)

@@ -39,7 +39,7 @@ reached within the capture radius ``v·Δt``, as destinations are.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numba import njit
@@ -172,7 +172,12 @@ class RecoveryFlight:
     resumes: np.ndarray
     appear_s: float
     track_error_m: float
-    events: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))  # coordination log
+    events: np.ndarray  # the coordination log (aamverify.flight.coordination; empty without)
+
+    @property
+    def plan_arrival_s(self) -> np.ndarray:
+        """Each regular's plan at its destination centroid (s): :func:`plan_arrivals`."""
+        return plan_arrivals(self.references)
 
     @property
     def start_s(self) -> np.ndarray:
@@ -370,8 +375,7 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
     lo = np.empty(0)
     hi = np.empty(0)
     rg = np.empty(0, dtype=np.int64)
-    levels = np.zeros(0, dtype=np.int64)
-    no_levels = levels
+    no_levels = np.zeros(0, dtype=np.int64)
     k_end = k_max
     for k in range(k_max):
         t = k * dt
@@ -494,6 +498,12 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
             count[1])
 
 
+def plan_arrivals(references: tuple[np.ndarray, ...]) -> np.ndarray:
+    """When each regular's plan reaches its destination centroid (s): a reference's last row
+    (:func:`aamverify.flight.cells.reference_segments`) starts there."""
+    return np.array([r[-1, 0] for r in references], dtype=np.float64)
+
+
 def fly_recovery(lattice: HexLattice, schedules: tuple[CellSchedule, ...],
                  intruder_xy: tuple[tuple[float, float], tuple[float, float]],
                  fp: FlightParams, daa_params: np.ndarray,
@@ -561,9 +571,8 @@ def fly_recovery(lattice: HexLattice, schedules: tuple[CellSchedule, ...],
     coord, rank = disabled(), np.arange(nr + 1, dtype=np.int64)
     if coordination is not None and coordination.enabled:
         coord = coord_array(coordination, lattice.spacing)
-        # a reference's last row starts at its destination centroid; the intruder, with no
-        # plan, gives way to the aircraft that have one
-        plan_eta = np.array([r[-1, 0] for r in refs] + [math.inf])
+        # the intruder, with no plan, gives way to the aircraft that have one
+        plan_eta = np.append(plan_arrivals(refs), math.inf)
         delays = np.append(pert[:nr, 0], rules.appear_time_s)
         rank = priority_keys(coordination, origins, dests, delays, fp.speed_mps + pert[:, 1],
                              fp.decision_period_s, scenario, plan_eta)
