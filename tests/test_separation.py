@@ -149,16 +149,18 @@ def test_seeded_spacing_leaves_the_cell(eng) -> None:
 
 
 def test_cli_prints_the_parts_and_exits_unknown(capsys) -> None:
-    """The tube is not proved, so the set's answer is UNKNOWN (exit 3) whatever the lemma."""
+    """A small instance proves its parts but never answers for the set: UNKNOWN (exit 3),
+    with no D."""
     from aamverify.cli import main
 
     code = main(["prove", "separation", "--set", "strategic_u", "--limit", "4",
-                 "--z3-budget", "20"])
+                 "--z3-budget", "20", "--workers", "1"])
     out = capsys.readouterr().out
     assert code == 3
     assert "lemma same-phase: D_ref >= 1999.9 m PROVED" in out  # 4 pairs, both engines
-    assert "tube: UNKNOWN" in out and "UNKNOWN: tube" in out
+    assert "tube: PROVED (width" in out and "engine arb: bound" in out and "engine iv: bound" in out
     assert "UNKNOWN: small instance: only the first 4 pairs" in out
+    assert "D = D_ref" not in out
 
 
 def test_cli_rejects_a_non_positive_bound(capsys) -> None:

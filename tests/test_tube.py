@@ -110,9 +110,9 @@ def test_cli_refuted_width_leaves_the_bound_unknown(capsys) -> None:
     from aamverify.cli import main
 
     code = main(["prove", "separation", "--set", "strategic_u", "--limit", "2",
-                 "--z3-budget", "20", "--tube-width", "1"])
+                 "--z3-budget", "20", "--tube-width", "1", "--workers", "1"])
     out = capsys.readouterr().out
     assert code == 3
-    assert "tube: COUNTEREXAMPLE (claimed width 1.00 m" in out
+    assert "tube: COUNTEREXAMPLE (claimed width 1.000 m" in out
     assert "UNKNOWN: tube (COUNTEREXAMPLE)" in out
     assert main(["prove", "separation", "--set", "strategic_u", "--tube-width", "0"]) == 2

@@ -5,7 +5,14 @@ from __future__ import annotations
 
 import argparse
 
-from aamverify.cli.common import EPILOG, VERDICT_EXIT, load_model_arg
+from aamverify.cli.common import (
+    EPILOG,
+    VERDICT_EXIT,
+    load_model_arg,
+    positive_int,
+    progress_bar,
+    workers_of,
+)
 from aamverify.errors import InputError
 
 SETS = ("strategic_u", "collab_u", "collab_rec")
@@ -27,10 +34,16 @@ def register(groups: dict) -> None:
                         "same-phase lemma takes about 20 s CPU, up to a minute on a loaded "
                         "machine); pairs it does not reach stay UNKNOWN")
     p.add_argument("--tube-width", type=float, default=None, metavar="M",
-                   help="a tracking-tube width to check, m (the falsifier refutes one the "
-                        "tracker exceeds; no width is proved yet)")
-    p.add_argument("--limit", type=int, default=None, metavar="N",
-                   help="only the first N pairs (a small instance; the coverage line says so)")
+                   help="a tracking-tube width to check, m (default: the engines' own bound; "
+                        "a route flown farther refutes it)")
+    p.add_argument("--tube-engines", default="arb,iv", metavar="E,E",
+                   help="the tube's engines, comma-separated, of arb and iv (default both: "
+                        "a tube one engine decides is UNKNOWN)")
+    p.add_argument("--limit", type=positive_int, default=None, metavar="N",
+                   help="only the first N pairs and the routes of the first N scenarios (a "
+                        "small instance; the coverage line says so)")
+    p.add_argument("--workers", type=positive_int, default=None, metavar="K",
+                   help="worker processes for the routes and the tube (default: every core)")
     p.set_defaults(func=_prove)
 
 
@@ -42,23 +55,36 @@ def _horizon() -> int:
 
 
 def _prove(args: argparse.Namespace) -> int:
+    from aamverify.flight.kinds import setup_of
     from aamverify.separation.prove import prove_separation
+    from aamverify.separation.routes import set_routes
     from aamverify.separation.shapes import geometry_of
     from aamverify.separation.tube_model import Tracker
+    from aamverify.separation.tube_routes import ENGINES
 
     if args.d_ref <= 0:
         raise InputError("--d-ref must be > 0 m")
+    if args.tube_width is not None and args.tube_width <= 0:
+        raise InputError("--tube-width must be > 0 m")
+    engines = tuple(e.strip() for e in args.tube_engines.split(",") if e.strip())
+    bad = [e for e in engines if e not in ENGINES]
+    if bad or not engines or len(set(engines)) != len(engines):
+        raise InputError(f"--tube-engines {args.tube_engines!r}: allowed distinct names of "
+                         f"{', '.join(ENGINES)}")
     m = load_model_arg(args)
     g = geometry_of(m.airspace.cell_spacing_m, m.aircraft.ground_speed_mps,
                     m.aircraft.turn_rate_rad_s, m.simulation.decision_period_s)
     intruder = (m.cell_time_s, m.aircraft.ground_speed_mps, m.intruder.appear_time_s,
                 m.intruder.retry_wait_s, _horizon())
-    if args.tube_width is not None and args.tube_width <= 0:
-        raise InputError("--tube-width must be > 0 m")
     tr = Tracker(m.aircraft.ground_speed_mps, m.aircraft.turn_rate_rad_s,
                  m.simulation.decision_period_s)
-    r = prove_separation(args.set, g, args.d_ref, args.z3_budget, args.limit, intruder,
-                         args.tube_width, tr)
+    setup = setup_of(m, args.set)
+    ids = range(min(args.limit, setup.family.count)) if args.limit else None
+    count = setup.family.count if ids is None else len(ids)
+    with progress_bar(count, "scenario", f"routes of {args.set}") as bar:
+        routes = set_routes(setup, ids, workers_of(args), lambda n: bar.update(n))
+    r = prove_separation(args.set, g, args.d_ref, routes, tr, args.z3_budget, args.limit,
+                         intruder, args.tube_width, engines, workers_of(args))
     print(f"separation {r.set_name}: {r.verdict.value}")
     for lem in r.lemmas:
         cov = ", ".join(f"{k} {v}/{lem.pairs} ({lem.seconds[k]:.1f} s)"
@@ -70,15 +96,20 @@ def _prove(args: argparse.Namespace) -> int:
             a, b, s, dist = lem.counterexample
             print(f"    counterexample: shapes {a} / {b} at phase {s:.3f} m: {dist:.3f} m")
     t = r.tube
-    width = "—" if t.width is None else f"{t.width:.2f} m"
+    width = "—" if t.width is None else f"{t.width:.3f} m"
     label = "width" if t.verdict.value == "PROVED" else "claimed width"
-    print(f"  tube: {t.verdict.value} ({label} {width}; engines {', '.join(t.engines) or 'none'})")
-    if t.found_m is not None:
-        print(f"    largest distance the falsifier flew: {t.found_m:.3f} m ({t.where}); "
-              f"{t.seconds:.1f} s")
-    if r.verdict.value == "PROVED":
-        assert t.width is not None
-        print(f"  D = D_ref - 2 w = {r.d_ref - 2 * t.width:.1f} m")
+    print(f"  tube: {t.verdict.value} ({label} {width}; {len(routes.routes)} routes of "
+          f"{routes.flights:,} flights in {routes.scenarios:,} scenarios)")
+    for name, e in t.engines.items():
+        got = "undecided" if e.width is None else f"bound {e.width:.3f} m"
+        print(f"    engine {name}: {got}; routes bounded {len(e.bounds)}/{len(routes.routes)}, "
+              f"{e.nodes} route cells flown, {e.seconds:.1f} s CPU")
+    if t.worst is not None and t.flown_m is not None:
+        print(f"    worst route: turns {list(t.worst[1])} (x60 deg), appearing "
+              f"{t.worst[0]:.3f} s into its period; the float tracker flies it "
+              f"{t.flown_m:.3f} m from its reference")
+    if r.d is not None:
+        print(f"  D = D_ref - 2 w = {r.d:.3f} m")
     for f in r.facts:
         print(f"  fact used: {f}")
     for u in r.unknown:

@@ -4,8 +4,9 @@ composed into a separation bound D (docs/separation.md).
 The bound is ``D = D_ref − 2·w``: ``D_ref`` the least distance of two *reference* paths in the
 relations exclusive schedules allow (the lemma: every neighbour pair decided by Z3 and by arb
 branch-and-bound, cells two or more apart by containment in the cell's inscribed disc, decided
-by both as well), ``w`` the tube width. A part only one engine decides is UNKNOWN, and so is the
-bound while the tube is.
+by both as well), ``w`` the tube width over the set's own routes (every route's flight bounded
+by validated flights in arb and in mpmath intervals). A part only one engine decides is
+UNKNOWN, and so is the bound.
 """
 
 from __future__ import annotations
@@ -19,12 +20,14 @@ import pyarrow.parquet as pq
 
 from aamverify.separation import lemma_arb, lemma_z3
 from aamverify.separation.relations import Relation, intruder_offsets, same_phase_pairs
+from aamverify.separation.routes import SetRoutes
 from aamverify.separation.shapes import Geometry, all_shapes
-from aamverify.separation.tube import TubeResult, prove_tube
 from aamverify.separation.tube_model import Tracker
-from aamverify.verdict import MIN_ENGINES, Verdict
+from aamverify.separation.tube_routes import SetTube, prove_set_tube
+from aamverify.verdict import Verdict
 
-__all__ = ["FACTS", "LemmaResult", "SeparationResult", "prove_lemma", "prove_separation"]
+__all__ = ["FACTS", "TUBE_FACTS", "LemmaResult", "SeparationResult", "prove_lemma",
+           "prove_separation"]
 
 #: The facts each step uses and where each is proved.
 FACTS: dict[str, tuple[str, ...]] = {
@@ -41,6 +44,16 @@ FACTS: dict[str, tuple[str, ...]] = {
         "played ticks, carried to the real attempt times by collaborative/timing.py's case "
         "analysis (the offset relation, one lemma per offset)",),
 }
+
+
+#: The facts the tube over a set's routes uses (every set).
+TUBE_FACTS: tuple[str, ...] = (
+    "routes: every scenario's schedules (plans, plays) turned into (phase, turns) "
+    "(separation/routes.py); calm air and nominal speed, so a flight's error against its "
+    "reference depends on nothing else (the tracker's cost is invariant under rotation and "
+    "translation of the state and its reference)",
+    "tube: each route's real-arithmetic closed loop from error 0 bounded at every instant by "
+    "validated flights in arb balls and in mpmath intervals (separation/tube_flight_*.py)",)
 
 
 @dataclass
@@ -131,9 +144,16 @@ class SeparationResult:
     verdict: Verdict
     d_ref: float
     lemmas: list[LemmaResult]
-    tube: TubeResult
+    tube: SetTube
     facts: tuple[str, ...]
     unknown: list[str]
+
+    @property
+    def d(self) -> float | None:
+        """The proved bound D = D_ref − 2·w (m), None unless PROVED."""
+        if self.verdict is not Verdict.PROVED or self.tube.width is None:
+            return None
+        return self.d_ref - 2.0 * self.tube.width
 
 
 def relations_of(set_name: str, intruder: tuple[float, float, float, float, int] | None = None
@@ -151,43 +171,48 @@ def relations_of(set_name: str, intruder: tuple[float, float, float, float, int]
     raise ValueError(f"no separation relation for set {set_name!r}")
 
 
-def prove_separation(set_name: str, g: Geometry, d_ref: float, z3_budget_s: float = 60.0,
-                     limit: int | None = None,
+def prove_separation(set_name: str, g: Geometry, d_ref: float, routes: SetRoutes,
+                     tracker: Tracker, z3_budget_s: float = 60.0, limit: int | None = None,
                      intruder: tuple[float, float, float, float, int] | None = None,
-                     tube_width: float | None = None, tracker: Tracker | None = None
+                     tube_width: float | None = None,
+                     tube_engines: tuple[str, ...] = ("arb", "iv"), workers: int = 1
                      ) -> SeparationResult:
-    """The composed proof for a set: lemma per relation, tube (``tube_width``: a width to
-    check; None: none claimed), and what is left UNKNOWN. A tube counts only when PROVED by
-    two engines; a refuted tube width leaves the bound UNKNOWN (it refutes the width, not the
-    separation)."""
+    """The composed proof for a set: lemma per relation, the tube over the set's ``routes``
+    (``tube_width``: a width to check; None: the engines' bound), and what is left UNKNOWN.
+    The tube counts only when PROVED (two engines); a refuted tube width leaves the bound
+    UNKNOWN (it refutes the width, not the separation)."""
     lemmas = [prove_lemma(g, d_ref, rels, z3_budget_s, limit, label=label)
               for label, rels in relations_of(set_name, intruder)]
-    tube = prove_tube(tube_width, tracker, spacing=g.spacing)
-    tube_ok = tube.verdict is Verdict.PROVED and len(tube.engines) >= MIN_ENGINES
+    tube = prove_set_tube(routes, tracker, g.spacing, tube_engines, tube_width, workers)
     unknown = []
     for lem in lemmas:
         if lem.verdict is Verdict.UNKNOWN:
             short = [f"{k} {v}/{lem.pairs}" for k, v in lem.decided.items() if v < lem.pairs]
             unknown.append(f"lemma ({lem.relation}): pairs decided " + ", ".join(short))
-    if not tube_ok:
+    if tube.verdict is not Verdict.PROVED:
         unknown.append(f"tube ({tube.verdict.value}): {tube.reason}")
-    parts = [lem.verdict for lem in lemmas] + [Verdict.PROVED if tube_ok else Verdict.UNKNOWN]
+    parts = [lem.verdict for lem in lemmas]
+    parts.append(Verdict.PROVED if tube.verdict is Verdict.PROVED else Verdict.UNKNOWN)
     if limit is not None:  # a small instance never answers for the set
-        unknown.append(f"small instance: only the first {limit} pairs of each lemma")
+        unknown.append(f"small instance: only the first {limit} pairs of each lemma and the "
+                       f"routes of the first {routes.scenarios} scenarios")
         parts.append(Verdict.UNKNOWN)
     return SeparationResult(set_name, Verdict.combine(parts), d_ref, lemmas, tube,
-                            FACTS[set_name], unknown)
+                            FACTS[set_name] + TUBE_FACTS, unknown)
 
 
-def committed_hmd(root: str, set_name: str) -> tuple[int, float]:
-    """Rows and least HMD (m) of a set's committed study rows
-    (``reports/study/<set>/chunks/*.parquet``): the figures a proved D must not exceed."""
+def committed_hmd(root: str, set_name: str) -> tuple[int, float, float]:
+    """Rows, least HMD (m) and largest tracking error (m) of a set's committed study rows
+    (``reports/study/<set>/chunks/*.parquet``): a proved D must not exceed the HMD, a proved
+    tube width must cover the tracking error."""
     files = sorted(glob.glob(f"{root}/reports/study/{set_name}/chunks/*.parquet"))
     if not files:
         raise FileNotFoundError(f"no committed rows for {set_name}")
-    n, least = 0, float("inf")
+    n, least, track = 0, float("inf"), 0.0
     for f in files:
-        col = pq.read_table(f, columns=["hmd_m"])["hmd_m"].to_numpy()
+        tab = pq.read_table(f, columns=["hmd_m", "track_error_m"])
+        col = tab["hmd_m"].to_numpy()
         n += len(col)
         least = min(least, float(col.min()))
-    return n, least
+        track = max(track, float(tab["track_error_m"].to_numpy().max()))
+    return n, least, track

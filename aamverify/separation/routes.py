@@ -1,0 +1,101 @@
+"""The routes a cell set flies, as the tube needs them (docs/separation.md, "The tube over a
+set's routes").
+
+Calm air, nominal speed: the tracker's error depends on its reference only up to a rotation
+and a translation, so a flight's error is fixed by its turn sequence (60° units at the inner
+centroids, +3 the clockwise reversal) and its appearance's phase against the decision instants.
+The set's routes are taken from the discrete schedules themselves (Strategic plans,
+Collaborative plays: :func:`aamverify.flight.kinds.cell_schedules`), every scenario of the set.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from aamverify.errors import InputError
+from aamverify.execution.pool import pool_map
+from aamverify.flight.cells import CellSchedule, _track
+from aamverify.flight.kinds import FlightSetup, cell_schedules
+from aamverify.flight.kinematics import _wrap_pi
+
+__all__ = ["Route", "SetRoutes", "route_of", "set_routes"]
+
+Route = tuple[float, tuple[int, ...]]
+
+
+@dataclass(frozen=True)
+class SetRoutes:
+    """A set's distinct routes ``(phase, turns)``, the flights they stand for, and the plays
+    that did not end ``ok`` (their schedules stop short: no separation is claimed for them)."""
+
+    set_name: str
+    routes: frozenset[Route]
+    flights: int
+    scenarios: int
+    failed: tuple[int, ...]
+
+
+def route_of(centroids: np.ndarray, sched: CellSchedule, dt: float) -> Route:
+    """A schedule's ``(phase, turns)``: the time from its origin's centroid time to its first
+    decision instant, and the turns at the inner centroids (as
+    ``flight.cells.reference_segments`` turns them)."""
+    pts = centroids[list(sched.cells)]
+    tracks = [_track(*(pts[k + 1] - pts[k])) for k in range(len(pts) - 1)]
+    turns = []
+    for k in range(1, len(tracks)):
+        q = math.degrees(_wrap_pi(tracks[k] - tracks[k - 1])) / 60.0
+        n = round(q)
+        if abs(q - n) > 1e-6:
+            raise ValueError(f"turn of {60 * q:.3f} degrees: not a lattice turn")
+        turns.append(3 if abs(n) == 3 else n)
+    phase = -sched.times[0] % dt  # from its origin's centroid time to its first instant
+    return (0.0 if phase < 1e-9 or dt - phase < 1e-9 else phase, tuple(turns))
+
+
+_SETUP: list[FlightSetup] = []
+
+
+def _init(setup: FlightSetup) -> None:
+    _SETUP[:] = [setup]
+
+
+def _chunk(ids: list[int]) -> tuple[set[Route], int, list[int]]:
+    setup = _SETUP[0]
+    cent = setup.family.lattice.centroids
+    dt = setup.flight.decision_period_s
+    seen: set[Route] = set()
+    failed: list[int] = []
+    flights = 0
+    for sid in ids:
+        status, scheds = cell_schedules(setup, int(sid))
+        if status != "ok":
+            failed.append(int(sid))
+        for sc in scheds:
+            if sc.appears and len(sc.cells) > 1:
+                seen.add(route_of(cent, sc, dt))
+                flights += 1
+    return seen, flights, failed
+
+
+def set_routes(setup: FlightSetup, ids: Iterable[int] | None = None, workers: int = 1,
+               progress: Callable[[int], None] | None = None) -> SetRoutes:
+    """The routes of every scenario of ``setup``'s set (or of ``ids``)."""
+    if setup.kind != "cells":
+        raise InputError(f"set {setup.set_name!r} is not a cell set: allowed strategic_u, "
+                         "collab_u, collab_rec")
+    todo = list(range(setup.family.count) if ids is None else ids)
+    chunks = [todo[i:i + 2000] for i in range(0, len(todo), 2000)]
+    seen: set[Route] = set()
+    failed: list[int] = []
+    flights = 0
+    for part, n, bad in pool_map(_chunk, chunks, workers, _init, (setup,), chunksize=1):
+        seen |= part
+        flights += n
+        failed += bad
+        if progress is not None:
+            progress(2000)
+    return SetRoutes(setup.set_name, frozenset(seen), flights, len(todo), tuple(sorted(failed)))
