@@ -39,33 +39,61 @@ def _up(a) -> float:
 
 
 class _Model:
+    """Headings are carried as ``(h, cos h, sin h)``: a turn by a known angle rotates the pair
+    (the addition formulas), so the sines and cosines of the tracker's candidate turn times,
+    float constants, are computed once (``self._cs``) and a cost needs one new sine and cosine,
+    the preview's."""
+
     def __init__(self, tr: Tracker, profile: Profile) -> None:
         self.tr = tr
         self.V = iv.mpf(tr.v)
         self.W = iv.mpf(tr.w)
+        self.R2 = 2 * self.V / self.W
         self.DT = iv.mpf(tr.dt)
         self.LAM = iv.mpf(tr.lam_scale * (tr.v * tr.dt) ** 2)
         self.PI = iv.pi
-        # the reference's pieces: (start time, rate, start x, y, track)
-        self.pieces: list[tuple[float, int, object, object, object]] = []
-        t, x, y, h = 0.0, iv.mpf(0), iv.mpf(0), iv.mpf(0)
+        self.HALF = iv.mpf(0.5)
+        self.TINY = iv.mpf(1e-12)
+        self.ZERO = iv.mpf(0)
+        self._cs: dict[float, tuple] = {}
+        # the reference's pieces: (start time, rate, start x, y, heading)
+        self.pieces: list[tuple] = []
+        t, x, y = 0.0, iv.mpf(0), iv.mpf(0)
+        h = (iv.mpf(0), iv.mpf(1), iv.mpf(0))
         for rate, dur in profile:
             self.pieces.append((t, rate, x, y, h))
-            x, y, h = self.move(x, y, h, rate, iv.mpf(dur))
+            x, y, h = self.move(x, y, h, rate, dur)
             t += dur
         self.pieces.append((t, 0, x, y, h))
         self.end = t
 
-    def move(self, x, y, h, rate: int, t):
-        """Fly ``t`` s at turn rate ``rate``·ω from ``(x, y)`` on track ``h`` (the chord)."""
+    def half_cs(self, t) -> tuple:
+        """``ω·t/2``, its cosine and sine (cached for a float ``t``)."""
+        if isinstance(t, float):
+            got = self._cs.get(t)
+            if got is None:
+                half = self.W * iv.mpf(t) * self.HALF
+                got = self._cs[t] = (half, *iv.cos_sin(half))
+            return got
+        half = self.W * t * self.HALF
+        return (half, *iv.cos_sin(half))
+
+    @staticmethod
+    def rotate(h: tuple, c, s, angle) -> tuple:
+        return h[0] + angle, h[1] * c - h[2] * s, h[2] * c + h[1] * s
+
+    def move(self, x, y, h: tuple, rate: int, t):
+        """Fly ``t`` s at turn rate ``rate``·ω from ``(x, y)`` on heading ``h``: the chord
+        ``2r·sin(ωt/2)`` along the mean heading ``h + rate·ωt/2``."""
         if rate == 0:
-            d = self.V * t
-            c, s = iv.cos_sin(h)
-            return x + d * s, y + d * c, h
-        half = self.W * t / 2
-        chord = 2 * (self.V / self.W) * iv.sin(half)
-        c, s = iv.cos_sin(h + rate * half)
-        return x + chord * s, y + chord * c, h + 2 * rate * half
+            d = self.V * (iv.mpf(t) if isinstance(t, float) else t)
+            return x + d * h[2], y + d * h[1], h
+        half, c, s = self.half_cs(t)
+        if rate < 0:
+            half, s = -half, -s
+        mean = self.rotate(h, c, s, half)
+        chord = self.R2 * (s if rate > 0 else -s)
+        return x + chord * mean[2], y + chord * mean[1], self.rotate(mean, c, s, half)
 
     def reference(self, t: float):
         i = 0
@@ -83,14 +111,14 @@ class _Model:
                 out = max(out, abs(rate))
         return out
 
-    def period(self, x, y, h, s: int, tt, tau):
+    def period(self, x, y, h: tuple, s: int, tt, tau):
         """``tau`` into a period commanded ``(s, tt)``."""
         if s == 0:
             return self.move(x, y, h, 0, tau)
-        if not _less(iv.mpf(tt), tau):
+        if not _less(iv.mpf(tt), iv.mpf(tau)):
             return self.move(x, y, h, s, tau)
-        x, y, h = self.move(x, y, h, s, iv.mpf(tt))
-        return self.move(x, y, h, 0, tau - tt)
+        x, y, h = self.move(x, y, h, s, tt)
+        return self.move(x, y, h, 0, iv.mpf(tau) - tt)
 
     def angle(self, a):
         """``a`` in (−π, π], the multiple of 2π certain."""
@@ -100,31 +128,31 @@ class _Model:
             raise Undecided(f"angle {a} too near ±π")
         return r
 
-    def cost(self, x, y, h, s: int, tt: float, r) -> object:
-        DT = self.DT
-        x1, y1, h1 = self.period(x, y, h, s, tt, DT)
-        d = self.angle(r[5] - h1)
+    def cost(self, x, y, h: tuple, s: int, tt: float, r) -> object:
+        dt = self.tr.dt
+        x1, y1, h1 = self.period(x, y, h, s, tt, dt)
+        d = self.angle(r[5][0] - h1[0])
         mag = abs(d)
-        if _less(mag, iv.mpf(1e-12)):
-            x2, y2, h2 = self.move(x1, y1, h1, 0, DT)
+        if _less(mag, self.TINY):
+            x2, y2, h2 = self.move(x1, y1, h1, 0, dt)
         else:
             turn = mag / self.W
-            if not _less(turn, DT):
-                turn = DT
-            x2, y2, h2 = self.period(x1, y1, h1, 1 if _less(iv.mpf(0), d) else -1, turn, DT)
-        e = self.angle(h2 - r[5])
+            if not _less(turn, self.DT):
+                turn = dt
+            x2, y2, h2 = self.period(x1, y1, h1, 1 if _less(self.ZERO, d) else -1, turn, dt)
+        e = self.angle(h2[0] - r[5][0])
         g = self.tr.gain  # 1 flown; another value a seeded bug aiming g times as far
         ax, ay = (r[0], r[1]) if g == 1.0 else (x + g * (r[0] - x), y + g * (r[1] - y))
         bx, by = (r[3], r[4]) if g == 1.0 else (x + g * (r[3] - x), y + g * (r[4] - y))
-        return (x1 - ax) ** 2 + (y1 - ay) ** 2 + (x2 - bx) ** 2 + (y2 - by) ** 2 + self.LAM * e * e
+        p, q, u, w = x1 - ax, y1 - ay, x2 - bx, y2 - by
+        return p * p + q * q + u * u + w * w + self.LAM * e * e
 
-    def choose(self, x, y, h, r) -> tuple[int, float]:
+    def choose(self, x, y, h: tuple, r) -> tuple[int, float]:
         tr = self.tr
         dt, grid = tr.dt, tr.grid
-        c, s_ = iv.cos_sin(r[2])
-        off = (x - r[0]) * c - (y - r[1]) * s_
-        if (_less(abs(self.angle(h - r[2])), iv.mpf(1e-5))
-                and _less(abs(self.angle(r[5] - r[2])), iv.mpf(1e-12))
+        off = (x - r[0]) * r[2][1] - (y - r[1]) * r[2][2]
+        if (_less(abs(self.angle(h[0] - r[2][0])), iv.mpf(1e-5))
+                and _less(abs(self.angle(r[5][0] - r[2][0])), iv.mpf(1e-12))
                 and _less(abs(off), iv.mpf(0.05))):
             return 0, 0.0
         cmd = (0, 0.0)
@@ -166,7 +194,7 @@ def fly_route(tr: Tracker, profile: Profile, checkpoints: tuple[float, ...] = ()
         m = _Model(tr, profile)
         dt = tr.dt
         if start is None:
-            k, (x, y, h) = 0, m.reference(0.0)
+            k, (x, y, h) = 0, m.reference(0.0)  # h: (heading, cos, sin)
         else:
             k, x, y, h = start
         want = {round(c / dt) for c in checkpoints}
@@ -183,7 +211,7 @@ def fly_route(tr: Tracker, profile: Profile, checkpoints: tuple[float, ...] = ()
             sub = dt / n
             ends = []
             for j in range(n + 1):
-                xf, yf, _ = m.period(x, y, h, s, tt, iv.mpf(sub * j))
+                xf, yf, _ = m.period(x, y, h, s, tt, sub * j)
                 xr, yr, _ = m.reference(t + sub * j)
                 ends.append(_up(iv.sqrt((xf - xr) ** 2 + (yf - yr) ** 2)))
             for j in range(n):
@@ -191,7 +219,7 @@ def fly_route(tr: Tracker, profile: Profile, checkpoints: tuple[float, ...] = ()
                 own = 0 if s == 0 or tt <= a0 else 1
                 curv = tr.v * tr.w * (own + m.rate_at(t + a0, t + a1))
                 bound = max(bound, max(ends[j], ends[j + 1]) + curv * sub * sub / 8.0)
-            x, y, h = m.period(x, y, h, s, tt, m.DT)
+            x, y, h = m.period(x, y, h, s, tt, dt)
             k += 1
         if k in want:
             out.append(((k, x, y, h), bound + _JOIN_M))
