@@ -35,7 +35,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--sets", nargs="+", default=["strategic_u", "collab_u", "collab_rec"])
     ap.add_argument("--d-ref", type=float, default=1999.9)
-    ap.add_argument("--z3-budget", type=float, default=120.0)
+    ap.add_argument("--z3-budget", type=float, default=900.0)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--tube-engines", default="arb,iv")
     args = ap.parse_args()
@@ -67,7 +67,8 @@ def main() -> None:
         print(f"  tube: {t.verdict.value}, w = {t.width} m, {len(routes.routes)} routes of "
               f"{routes.flights:,} flights, {t.seconds:.1f} s wall: {t.reason}")
         for en, e in t.engines.items():
-            print(f"    {en}: bound {e.width} m, {e.nodes} route cells, {e.seconds:.1f} s CPU")
+            print(f"    {en}: bound {e.width} m, {e.nodes} route cells, {e.seconds:.1f} "
+                  "worker-seconds")
         if t.worst is not None:
             print(f"    worst route {list(t.worst[1])}: the float tracker flies it "
                   f"{t.flown_m:.3f} m from its reference")

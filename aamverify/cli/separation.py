@@ -29,10 +29,10 @@ def register(groups: dict) -> None:
     p.add_argument("--d-ref", type=float, default=1999.9, metavar="M",
                    help="the reference-path distance to prove, m (default 1999.9: 0.1 m "
                         "under the 2,000 m the lattice attains)")
-    p.add_argument("--z3-budget", type=float, default=120.0, metavar="S",
-                   help="seconds Z3 may spend on each lemma's pairs (default 120: the "
-                        "same-phase lemma takes about 20 s CPU, up to a minute on a loaded "
-                        "machine); pairs it does not reach stay UNKNOWN")
+    p.add_argument("--z3-budget", type=float, default=900.0, metavar="S",
+                   help="seconds Z3 may spend on each lemma's pairs (default 900: the "
+                        "same-phase lemma takes about 20 s, collab_rec's offset lemma 4 to 8 "
+                        "minutes); pairs it does not reach stay UNKNOWN")
     p.add_argument("--tube-width", type=float, default=None, metavar="M",
                    help="a tracking-tube width to check, m (default: the engines' own bound; "
                         "a route flown farther refutes it)")
@@ -103,7 +103,7 @@ def _prove(args: argparse.Namespace) -> int:
     for name, e in t.engines.items():
         got = "undecided" if e.width is None else f"bound {e.width:.3f} m"
         print(f"    engine {name}: {got}; routes bounded {len(e.bounds)}/{len(routes.routes)}, "
-              f"{e.nodes} route cells flown, {e.seconds:.1f} s CPU")
+              f"{e.nodes} route cells flown, {e.seconds:.1f} worker-seconds")
     if t.worst is not None and t.flown_m is not None:
         print(f"    worst route: turns {list(t.worst[1])} (x60 deg), appearing "
               f"{t.worst[0]:.3f} s into its period; the float tracker flies it "

@@ -21,6 +21,7 @@ from aamverify.execution.pool import pool_map
 from aamverify.flight.cells import CellSchedule, _track
 from aamverify.flight.kinds import FlightSetup, cell_schedules
 from aamverify.flight.kinematics import _wrap_pi
+from aamverify.scenarios import UniformFamily
 
 __all__ = ["Route", "SetRoutes", "route_of", "set_routes"]
 
@@ -88,6 +89,11 @@ def set_routes(setup: FlightSetup, ids: Iterable[int] | None = None, workers: in
         raise InputError(f"set {setup.set_name!r} is not a cell set: allowed strategic_u, "
                          "collab_u, collab_rec")
     todo = list(range(setup.family.count) if ids is None else ids)
+    fam = setup.family
+    if setup.method == "strategic" and isinstance(fam, UniformFamily) and len(todo) > 2000:
+        # a plan is solved once per symmetry orbit and process: keep an orbit in one chunk
+        rep, _ = fam.orbit_table(fam.lattice.symmetry_table, np.array(todo, dtype=np.int64))
+        todo = [todo[k] for k in np.argsort(rep, kind="stable")]
     chunks = [todo[i:i + 2000] for i in range(0, len(todo), 2000)]
     seen: set[Route] = set()
     failed: list[int] = []
