@@ -209,3 +209,10 @@ def test_full_offset_lemma_both_engines() -> None:
     assert len(offs) == 112
     r = prove_lemma(G, 1999.9, [Relation(f"o{o}", o) for o in offs], z3_budget_s=1e9)
     assert r.pairs == 144136 and r.verdict.value == "PROVED"
+
+
+def test_a_relation_ruled_at_another_offset_is_refused() -> None:
+    """Plans exclusive at one phase flown at another (a delay) may share a cell at one
+    instant; the lemma's pairs never put two aircraft in one cell, so it must not prove one."""
+    with pytest.raises(ValueError, match="same-cell pairs"):
+        prove_lemma(G, 1999.9, Relation("delay", 444.0, ruled_at=0.0), names=("0>0",))

@@ -85,6 +85,12 @@ def prove_lemma(g: Geometry, d: float, rel: Relation | list[Relation],
     pairs / the pairs of these shapes (a small instance). Z3 stops at ``z3_budget_s``; the pairs
     it did not reach stay undecided by it."""
     rels = rel if isinstance(rel, list) else [rel]
+    for r in rels:
+        if r.ruled_at is not None and r.ruled_at != r.offset:
+            # schedules exclusive at one phase flown at another can share a cell at one
+            # instant, and the pairs put B in the cell North of A's, never in A's own
+            raise ValueError(f"relation {r.name!r}: ruled at {r.ruled_at} m, flown at "
+                             f"{r.offset} m: same-cell pairs are not enumerated, so no proof")
     shapes = all_shapes(g)
     if names is not None:
         shapes = tuple(s for s in shapes if s.name in names)
