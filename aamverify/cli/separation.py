@@ -83,8 +83,11 @@ def _prove(args: argparse.Namespace) -> int:
     count = setup.family.count if ids is None else len(ids)
     with progress_bar(count, "scenario", f"routes of {args.set}") as bar:
         routes = set_routes(setup, ids, workers_of(args), lambda n: bar.update(n))
-    r = prove_separation(args.set, g, args.d_ref, routes, tr, args.z3_budget, args.limit,
-                         intruder, args.tube_width, engines, workers_of(args))
+    total = len(routes.routes) * len(engines)
+    with progress_bar(total, "route", f"lemma, then tube of {args.set}") as bar:
+        r = prove_separation(args.set, g, args.d_ref, routes, tr, args.z3_budget, args.limit,
+                             intruder, args.tube_width, engines, workers_of(args),
+                             lambda n: bar.update(n))
     print(f"separation {r.set_name}: {r.verdict.value}")
     for lem in r.lemmas:
         cov = ", ".join(f"{k} {v}/{lem.pairs} ({lem.seconds[k]:.1f} s)"

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import glob
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from fractions import Fraction
 
@@ -181,15 +182,16 @@ def prove_separation(set_name: str, g: Geometry, d_ref: float, routes: SetRoutes
                      tracker: Tracker, z3_budget_s: float = 60.0, limit: int | None = None,
                      intruder: tuple[float, float, float, float, int] | None = None,
                      tube_width: float | None = None,
-                     tube_engines: tuple[str, ...] = ("arb", "iv"), workers: int = 1
-                     ) -> SeparationResult:
+                     tube_engines: tuple[str, ...] = ("arb", "iv"), workers: int = 1,
+                     progress: Callable[[int], None] | None = None) -> SeparationResult:
     """The composed proof for a set: lemma per relation, the tube over the set's ``routes``
     (``tube_width``: a width to check; None: the engines' bound), and what is left UNKNOWN.
     The tube counts only when PROVED (two engines); a refuted tube width leaves the bound
-    UNKNOWN (it refutes the width, not the separation)."""
+    UNKNOWN (it refutes the width, not the separation). ``progress``: the tube's routes done."""
     lemmas = [prove_lemma(g, d_ref, rels, z3_budget_s, limit, label=label)
               for label, rels in relations_of(set_name, intruder)]
-    tube = prove_set_tube(routes, tracker, g.spacing, tube_engines, tube_width, workers)
+    tube = prove_set_tube(routes, tracker, g.spacing, tube_engines, tube_width, workers,
+                          progress)
     unknown = []
     for lem in lemmas:
         if lem.verdict is Verdict.UNKNOWN:

@@ -138,13 +138,14 @@ def _merge(name: str, parts: Iterable[EngineTube]) -> EngineTube:
 
 def prove_set_tube(routes: SetRoutes, tr: Tracker, spacing: float,
                    engines: tuple[str, ...] = ("arb", "iv"), width: float | None = None,
-                   workers: int = 1) -> SetTube:
+                   workers: int = 1, progress: Callable[[int], None] | None = None) -> SetTube:
     """"Every flight of the set stays within ``w`` of its reference at every instant":
     PROVED when at least two engines bound every route (``w`` the larger bound, or the
     claimed ``width`` if it covers it); COUNTEREXAMPLE when a claimed width is below the
     float flight of a route; UNKNOWN otherwise (a route undecided, one engine only, a play
     that stopped short). Routes are shared out among ``workers`` in groups of their first
-    two turns (a group shares its prefixes' flights)."""
+    two turns (a group shares its prefixes' flights); ``progress`` gets each finished group's
+    route count (each route counts once per engine)."""
     t0 = time.perf_counter()
     groups: dict[tuple, list[Route]] = {}
     for r in routes.routes:
@@ -154,6 +155,8 @@ def prove_set_tube(routes: SetRoutes, tr: Tracker, spacing: float,
     done: dict[str, list[EngineTube]] = {name: [] for name in engines}
     for res in pool_map(_fly_group, items, workers, _init, chunksize=1, ordered=False):
         done[res.engine].append(res)
+        if progress is not None:
+            progress(len(res.bounds) + len(res.undecided))
     answers = {name: _merge(name, done[name]) for name in engines}
     bounds = [e.width for e in answers.values() if e.width is not None]
     worst = answers[engines[0]].worst
