@@ -15,7 +15,7 @@ from aamverify.separation import tube_flight_arb, tube_flight_iv
 from aamverify.separation.routes import SetRoutes, route_of, set_routes
 from aamverify.separation.tube import route_profile
 from aamverify.separation.tube_model import Tracker, fly_profile
-from aamverify.separation.tube_routes import prove_set_tube, tube_of_routes
+from aamverify.separation.tube_routes import prove_set_tube, shares_prefixes, tube_of_routes
 from aamverify.verdict import Verdict
 
 V, W = 44.4, math.radians(6.5)
@@ -70,6 +70,17 @@ def test_shared_prefixes_give_each_route_its_own_bound() -> None:
         alone, _ = tube_flight_arb.fly_route(TR, route_profile(r[1], r[0], S, TR))
         assert abs(shared.bounds[r] - alone) < 1e-9, r
     assert shared.nodes < sum(len(r[1]) + 1 for r in routes)
+
+
+def test_no_sharing_where_a_corner_reaches_the_border() -> None:
+    """A turn rate so low (4.8 deg/s: the reversal spans 1,944 m of each leg) that the next
+    corner starts within three periods of a border: it shows in the tracker's look-ahead
+    there, so no prefix is shared."""
+    slow = Tracker(V, math.radians(4.8), 1.0)
+    assert shares_prefixes(TR, S) and not shares_prefixes(slow, S)
+    routes = [(0.0, (1,)), (0.0, (1, 0))]
+    res = tube_of_routes(routes, tube_flight_arb, "arb", slow, S)
+    assert res.nodes == sum(len(r[1]) + 2 for r in routes)
 
 
 def test_seeded_overshooting_gain_is_caught() -> None:

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from types import ModuleType
 
 from aamverify.execution.pool import pool_map
+from aamverify.flight.cells import corner
 from aamverify.separation import tube_flight_arb, tube_flight_iv
 from aamverify.separation.routes import Route, SetRoutes
 from aamverify.separation.tube import route_profile
@@ -25,7 +26,7 @@ from aamverify.separation.tube_model import Tracker, fly_profile
 from aamverify.verdict import MIN_ENGINES, Verdict
 
 __all__ = ["ENGINES", "EngineTube", "SetTube", "border_instants", "prove_set_tube",
-           "tube_of_routes"]
+           "shares_prefixes", "tube_of_routes"]
 
 #: The tube's engines, sharing no encoding (docs/separation.md).
 ENGINES: dict[str, ModuleType] = {"arb": tube_flight_arb, "iv": tube_flight_iv}
@@ -62,19 +63,29 @@ def border_instants(route: Route, spacing: float, tr: Tracker) -> list[int]:
     return [math.floor(((j + 0.5) * cell_s - phase) / tr.dt) for j in range(len(turns) + 1)]
 
 
+def shares_prefixes(tr: Tracker, spacing: float) -> bool:
+    """Whether a border's state is its prefix's: the tracker looks two periods ahead from the
+    instant before a border, and the next corner's arcs begin ``a`` before the next centroid,
+    so sharing is sound when the widest corner (the reversal) starts more than three periods'
+    flight past the border (the paper's constants: 566 m)."""
+    widest = corner(math.pi, tr.v / tr.w).a
+    return spacing / 2 - widest > 3 * tr.v * tr.dt
+
+
 def tube_of_routes(routes: Iterable[Route], engine: ModuleType, name: str,
                    tr: Tracker, spacing: float,
                    progress: Callable[[int], None] | None = None) -> EngineTube:
     """Fly every route with ``engine`` (a module with ``fly_route`` and ``Undecided``),
-    sharing flights of common prefixes."""
+    sharing flights of common prefixes where :func:`shares_prefixes` says it is sound."""
     t0 = time.perf_counter()
     out = EngineTube(name)
     saved: dict[Route, tuple[tuple, float]] = {}  # prefix -> (state at its border, bound so far)
+    share = shares_prefixes(tr, spacing)
     for route in sorted(routes):
         phase, turns = route
         marks = border_instants(route, spacing, tr)
         start, so_far, first = None, 0.0, 0
-        for j in range(len(turns), -1, -1):
+        for j in range(len(turns), -1, -1) if share else ():
             hit = saved.get((phase, turns[:j]))
             if hit is not None:
                 start, so_far = hit
