@@ -64,7 +64,7 @@ def _init(setup: FlightSetup) -> None:
     _SETUP[:] = [setup]
 
 
-def _chunk(ids: list[int]) -> tuple[set[Route], int, list[int]]:
+def _chunk(ids: list[int]) -> tuple[set[Route], int, list[int], int]:
     setup = _SETUP[0]
     cent = setup.family.lattice.centroids
     dt = setup.flight.decision_period_s
@@ -79,7 +79,7 @@ def _chunk(ids: list[int]) -> tuple[set[Route], int, list[int]]:
             if sc.appears and len(sc.cells) > 1:
                 seen.add(route_of(cent, sc, dt))
                 flights += 1
-    return seen, flights, failed
+    return seen, flights, failed, len(ids)
 
 
 def set_routes(setup: FlightSetup, ids: Iterable[int] | None = None, workers: int = 1,
@@ -98,10 +98,10 @@ def set_routes(setup: FlightSetup, ids: Iterable[int] | None = None, workers: in
     seen: set[Route] = set()
     failed: list[int] = []
     flights = 0
-    for part, n, bad in pool_map(_chunk, chunks, workers, _init, (setup,), chunksize=1):
+    for part, n, bad, done in pool_map(_chunk, chunks, workers, _init, (setup,), chunksize=1):
         seen |= part
         flights += n
         failed += bad
         if progress is not None:
-            progress(2000)
+            progress(done)
     return SetRoutes(setup.set_name, frozenset(seen), flights, len(todo), tuple(sorted(failed)))

@@ -169,16 +169,14 @@ class _Loop:
         return best_s, best_t
 
 
-def fly_route(tr: Tracker, profile: Profile, checkpoints: tuple[float, ...] = (),
-              start: tuple | None = None, until: float | None = None
-              ) -> tuple[float, list[tuple]]:
+def fly_route(tr: Tracker, profile: Profile, checkpoints: tuple[int, ...] = (),
+              start: tuple | None = None) -> tuple[float, list[tuple]]:
     """Fly ``profile`` from ``start`` (a state saved at a checkpoint: ``(k, x, y, p)`` balls
-    at decision instant ``k·Δt``; default on the reference at 0, error 0) to the profile's end
-    (or decision instant ``until``). Returns an upper bound (m) on the distance between the
-    flown aircraft and its reference at every instant flown, and ``(state, bound so far)`` at
-    the decision instants of ``checkpoints`` (s), to resume a longer route sharing a prefix.
-    Raises
-    :class:`Undecided` where a comparison cannot be decided."""
+    at decision instant ``k·Δt``; default on the reference at 0, error 0) to the profile's end.
+    Returns an upper bound (m) on the distance between the flown aircraft and its reference at
+    every instant flown, and ``(state, bound so far)`` at the decision instants (indices)
+    ``checkpoints``, to resume a longer route sharing a prefix. Raises :class:`Undecided`
+    where a comparison cannot be decided."""
     with _precision():
         loop = _Loop(tr, profile)
         dt = tr.dt
@@ -187,9 +185,9 @@ def fly_route(tr: Tracker, profile: Profile, checkpoints: tuple[float, ...] = ()
             x, y, p = loop.ref(0.0)
         else:
             k, x, y, p = start
-        marks = {round(c / dt) for c in checkpoints}
+        marks = set(checkpoints)
         saved: list[tuple] = []
-        end = loop.total if until is None else until
+        end = loop.total
         h = dt / SUBSTEPS
         slack = 2.0 * tr.v * tr.w * h * h / 8.0 + JOIN_M
         worst = 0.0

@@ -183,10 +183,10 @@ class _Model:
         return cmd
 
 
-def fly_route(tr: Tracker, profile: Profile, checkpoints: tuple[float, ...] = (),
+def fly_route(tr: Tracker, profile: Profile, checkpoints: tuple[int, ...] = (),
               start: tuple | None = None) -> tuple[float, list[tuple]]:
     """As :func:`tube_flight_arb.fly_route`: the bound (m) on the distance to the reference
-    at every instant, and ``(state, bound so far)`` at the decision instants of
+    at every instant, and ``(state, bound so far)`` at the decision instants (indices)
     ``checkpoints``."""
     old = iv.prec
     iv.prec = _PREC
@@ -197,7 +197,7 @@ def fly_route(tr: Tracker, profile: Profile, checkpoints: tuple[float, ...] = ()
             k, (x, y, h) = 0, m.reference(0.0)  # h: (heading, cos, sin)
         else:
             k, x, y, h = start
-        want = {round(c / dt) for c in checkpoints}
+        want = set(checkpoints)
         out: list[tuple] = []
         bound = 0.0
         while (k + 2) * dt <= m.end + 1e-9:

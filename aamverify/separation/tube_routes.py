@@ -73,8 +73,7 @@ def shares_prefixes(tr: Tracker, spacing: float) -> bool:
 
 
 def tube_of_routes(routes: Iterable[Route], engine: ModuleType, name: str,
-                   tr: Tracker, spacing: float,
-                   progress: Callable[[int], None] | None = None) -> EngineTube:
+                   tr: Tracker, spacing: float) -> EngineTube:
     """Fly every route with ``engine`` (a module with ``fly_route`` and ``Undecided``),
     sharing flights of common prefixes where :func:`shares_prefixes` says it is sound."""
     t0 = time.perf_counter()
@@ -93,8 +92,7 @@ def tube_of_routes(routes: Iterable[Route], engine: ModuleType, name: str,
                 break
         profile = route_profile(turns, phase, spacing, tr)
         try:
-            bound, states = engine.fly_route(tr, profile,
-                                             tuple(k * tr.dt for k in marks[first:]), start)
+            bound, states = engine.fly_route(tr, profile, tuple(marks[first:]), start)
         except engine.Undecided as exc:
             out.undecided[route] = str(exc)
             continue
@@ -102,8 +100,6 @@ def tube_of_routes(routes: Iterable[Route], engine: ModuleType, name: str,
             saved.setdefault((phase, turns[:j]), (st, max(so_far, b)))
         out.bounds[route] = max(so_far, bound)
         out.nodes += len(turns) + 1 - first + (1 if first == 0 else 0)
-        if progress is not None:
-            progress(1)
     out.seconds = time.perf_counter() - t0
     return out
 
@@ -122,10 +118,6 @@ class SetTube:
     flown_m: float | None = None
     worst: Route | None = None
     seconds: float = 0.0
-
-    @property
-    def deciding(self) -> tuple[str, ...]:
-        return tuple(n for n, e in self.engines.items() if e.width is not None)
 
 
 def _fly_group(item: tuple[str, list[Route], Tracker, float]) -> EngineTube:
