@@ -37,7 +37,7 @@ def main() -> None:
     ap.add_argument("--d-ref", type=float, default=1999.9)
     ap.add_argument("--z3-budget", type=float, default=900.0)
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--tube-engines", default="arb,iv")
+    ap.add_argument("--tube-engines", default="arb,acb")
     args = ap.parse_args()
     m = load_model(None)
     g = geometry_of(m.airspace.cell_spacing_m, m.aircraft.ground_speed_mps,

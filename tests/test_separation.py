@@ -99,6 +99,19 @@ def test_prover_small_instance_needs_both_engines() -> None:
     assert r.verdict.value == "UNKNOWN"  # Z3 decided nothing: one engine is not enough
 
 
+def test_prover_shares_pairs_among_workers() -> None:
+    """Two workers decide what one does, and a seeded bug (the no-swap rule off) is still a
+    COUNTEREXAMPLE when its pair is decided in a worker."""
+    one = prove_lemma(G, 1999.9, Relation("same-phase"), names=("0>0", "0>4", "1>3"))
+    two = prove_lemma(G, 1999.9, Relation("same-phase"), names=("0>0", "0>4", "1>3"),
+                      workers=2)
+    assert one.pairs == two.pairs > 2 and one.decided == two.decided
+    assert two.verdict.value == "PROVED"
+    bad = prove_lemma(G, 1.0, Relation("no-rules", 0.0, rules=False), names=("0>0", "3>3"),
+                      workers=2)
+    assert bad.verdict.value == "COUNTEREXAMPLE" and bad.counterexample is not None
+
+
 @pytest.mark.parametrize("eng", [lemma_arb, lemma_z3])
 def test_seeded_edge_rule_off_is_found(eng) -> None:
     """Without the no-swap rule two aircraft cross one edge in opposite directions at once:
@@ -158,7 +171,8 @@ def test_cli_prints_the_parts_and_exits_unknown(capsys) -> None:
     out = capsys.readouterr().out
     assert code == 3
     assert "lemma same-phase: D_ref >= 1999.9 m PROVED" in out  # 4 pairs, both engines
-    assert "tube: PROVED (width" in out and "engine arb: bound" in out and "engine iv: bound" in out
+    assert "tube: PROVED (width" in out
+    assert "engine arb: bound" in out and "engine acb: bound" in out
     assert "UNKNOWN: small instance: only the first 4 pairs" in out
     assert "D = D_ref" not in out
 

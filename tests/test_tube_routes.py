@@ -11,7 +11,7 @@ import pytest
 from aamverify.flight.cells import fly_schedules
 from aamverify.flight.kinds import cell_schedules, setup_of
 from aamverify.model import load_model
-from aamverify.separation import tube_flight_arb, tube_flight_iv
+from aamverify.separation import tube_flight_acb, tube_flight_arb, tube_flight_iv
 from aamverify.separation.routes import SetRoutes, route_of, set_routes
 from aamverify.separation.tube import route_profile
 from aamverify.separation.tube_model import Tracker, fly_profile
@@ -46,7 +46,7 @@ def test_a_route_stands_for_its_flights() -> None:
     assert seen > 100
 
 
-@pytest.mark.parametrize("eng", [tube_flight_arb, tube_flight_iv])
+@pytest.mark.parametrize("eng", [tube_flight_arb, tube_flight_acb, tube_flight_iv])
 def test_engines_bound_the_float_flight_tightly(eng) -> None:
     for turns in ((1,), (2, -1), (0, 3)):
         prof = route_profile(turns, 0.0, S, TR)
@@ -58,8 +58,20 @@ def test_engines_bound_the_float_flight_tightly(eng) -> None:
 def test_engines_agree() -> None:
     prof = route_profile((-2, 1), 0.0, S, TR)
     a, _ = tube_flight_arb.fly_route(TR, prof)
-    b, _ = tube_flight_iv.fly_route(TR, prof)
-    assert abs(a - b) < 1e-6
+    for eng in (tube_flight_acb, tube_flight_iv):
+        b, _ = eng.fly_route(TR, prof)
+        assert abs(a - b) < 1e-6, eng.__name__
+
+
+@pytest.mark.parametrize("eng", [tube_flight_acb, tube_flight_iv])
+def test_shared_prefixes_resume_in_each_engine(eng) -> None:
+    """A route resumed from its prefix's saved border state gets the bound it gets alone
+    (each engine saves its own state)."""
+    routes = [(0.0, (1,)), (0.0, (1, -2))]
+    shared = tube_of_routes(routes, eng, eng.__name__, TR, S)
+    alone, _ = eng.fly_route(TR, route_profile((1, -2), 0.0, S, TR))
+    assert abs(shared.bounds[(0.0, (1, -2))] - alone) < 1e-9
+    assert shared.nodes < sum(len(r[1]) + 2 for r in routes)  # each alone: len + 2
 
 
 def test_shared_prefixes_give_each_route_its_own_bound() -> None:
@@ -89,7 +101,7 @@ def test_seeded_overshooting_gain_is_caught() -> None:
     bad = Tracker(V, W, 1.0, gain=3.0)
     prof = route_profile((1,), 0.0, S, bad)
     nominal, _ = tube_flight_arb.fly_route(TR, prof)
-    for eng in (tube_flight_arb, tube_flight_iv):
+    for eng in (tube_flight_arb, tube_flight_acb, tube_flight_iv):
         bound, _ = eng.fly_route(bad, prof)
         assert bound > nominal + 1.0
         assert fly_profile(bad, prof, substeps=50).worst_m > bound - 0.03
@@ -101,7 +113,11 @@ def test_undecided_comparison_is_unknown_not_proved(monkeypatch) -> None:
     monkeypatch.setattr(tube_flight_arb, "_PREC", 12)
     r = prove_set_tube(_routes((0.0, (1,))), TR, S)
     assert r.verdict is Verdict.UNKNOWN and r.engines["arb"].undecided
-    assert r.engines["iv"].width is not None and "1 routes undecided" in r.reason
+    assert r.engines["acb"].width is not None and "1 routes undecided" in r.reason
+    monkeypatch.setattr(tube_flight_arb, "_PREC", 128)
+    monkeypatch.setattr(tube_flight_acb, "_PREC", 12)
+    r = prove_set_tube(_routes((0.0, (1,))), TR, S)
+    assert r.verdict is Verdict.UNKNOWN and r.engines["acb"].undecided
 
 
 def test_one_engine_is_unknown_and_a_low_width_is_refuted() -> None:

@@ -36,9 +36,10 @@ def register(groups: dict) -> None:
     p.add_argument("--tube-width", type=float, default=None, metavar="M",
                    help="a tracking-tube width to check, m (default: the engines' own bound; "
                         "a route flown farther refutes it)")
-    p.add_argument("--tube-engines", default="arb,iv", metavar="E,E",
-                   help="the tube's engines, comma-separated, of arb and iv (default both: "
-                        "a tube one engine decides is UNKNOWN)")
+    p.add_argument("--tube-engines", default="arb,acb", metavar="E,E",
+                   help="the tube's engines, comma-separated, of arb, acb and iv (default "
+                        "arb,acb; iv is mpmath, about 15 times slower; a tube one engine "
+                        "decides is UNKNOWN)")
     p.add_argument("--limit", type=positive_int, default=None, metavar="N",
                    help="only the first N pairs and the routes of the first N scenarios (a "
                         "small instance; the coverage line says so)")

@@ -19,12 +19,13 @@ from fractions import Fraction
 
 import pyarrow.parquet as pq
 
+from aamverify.execution.pool import pool_map
 from aamverify.separation import lemma_arb, lemma_z3
 from aamverify.separation.relations import Relation, intruder_offsets, same_phase_pairs
 from aamverify.separation.routes import SetRoutes
 from aamverify.separation.shapes import Geometry, all_shapes
 from aamverify.separation.tube_model import Tracker
-from aamverify.separation.tube_routes import SetTube, prove_set_tube
+from aamverify.separation.tube_routes import DEFAULT_ENGINES, SetTube, prove_set_tube
 from aamverify.verdict import Verdict
 
 __all__ = ["FACTS", "TUBE_FACTS", "LemmaResult", "SeparationResult", "prove_lemma",
@@ -54,7 +55,8 @@ TUBE_FACTS: tuple[str, ...] = (
     "reference depends on nothing else (the tracker's cost is invariant under rotation and "
     "translation of the state and its reference)",
     "tube: each route's real-arithmetic closed loop from error 0 bounded at every instant by "
-    "validated flights in arb balls and in mpmath intervals (separation/tube_flight_*.py)",)
+    "validated flights in two encodings: real arb balls and complex acb balls (or mpmath "
+    "intervals) (separation/tube_flight_*.py)",)
 
 
 @dataclass
@@ -80,11 +82,12 @@ class LemmaResult:
 
 def prove_lemma(g: Geometry, d: float, rel: Relation | list[Relation],
                 z3_budget_s: float = 60.0, limit: int | None = None,
-                names: tuple[str, ...] | None = None, label: str | None = None) -> LemmaResult:
+                names: tuple[str, ...] | None = None, label: str | None = None,
+                workers: int = 1) -> LemmaResult:
     """Decide "two reference paths in ``rel`` are at least ``d`` apart" with both engines;
     a list of relations (one per offset) is one lemma. ``limit``/``names``: only the first
     pairs / the pairs of these shapes (a small instance). Z3 stops at ``z3_budget_s``; the pairs
-    it did not reach stay undecided by it."""
+    it did not reach stay undecided by it. The pairs are shared out among ``workers``."""
     rels = rel if isinstance(rel, list) else [rel]
     for r in rels:
         if r.ruled_at is not None and r.ruled_at != r.offset:
@@ -105,43 +108,50 @@ def prove_lemma(g: Geometry, d: float, rel: Relation | list[Relation],
     for name, eng, budget in (("arb", lemma_arb, None), ("z3", lemma_z3, z3_budget_s)):
         t0 = time.perf_counter()
         res.contained[name] = far_ok and all(eng.contained(s, g, rho) for s in shapes)
-        n = 0
         if name == "z3" and len(rels) > 1:
-            n = _z3_offsets(cases, g, d, res, t0, budget)
-        for p, offset in cases if not (name == "z3" and len(rels) > 1) else []:
-            if budget is not None and time.perf_counter() - t0 > budget:
-                break
-            a = eng.decide_pair(p, g, d, offset)
-            if a.verdict == "COUNTEREXAMPLE" and res.counterexample is None:
-                res.counterexample = (p.a.name, p.b.name, float(a.s or 0.0),
-                                      float(a.found or 0.0))
-            if a.verdict == "PROVED":
-                n += 1
+            # one Z3 call per pair of shapes with every offset the rules allow it
+            groups: dict[tuple[str, str], list] = {}
+            for p, offset in cases:
+                groups.setdefault((p.a.name, p.b.name), []).append((p, offset))
+            jobs = list(groups.values())
+        else:
+            jobs = [[c] for c in cases]
+        deadline = None if budget is None else time.time() + budget
+        step = max(1, len(jobs) // (8 * max(1, workers)))
+        items = [(name, jobs[i:i + step], g, d, deadline) for i in range(0, len(jobs), step)]
+        n = 0
+        for got, cex in pool_map(_decide, items, workers, _no_init, chunksize=1):
+            n += got
+            if cex is not None and res.counterexample is None:
+                res.counterexample = cex
         res.decided[name] = n
         res.seconds[name] = time.perf_counter() - t0
     return res
 
 
-def _z3_offsets(cases: list, g: Geometry, d: float, res: LemmaResult, t0: float,
-                budget: float | None) -> int:
-    """Z3 on a family of offsets: one call per pair of shapes with every offset the rules
-    allow it (:func:`lemma_z3.decide_offsets`); returns the (pair, offset) cases proved."""
-    groups: dict[tuple[str, str], tuple] = {}
-    for p, offset in cases:
-        key = (p.a.name, p.b.name)
-        a, b, offs = groups.get(key, (p.a, p.b, []))
-        offs.append(offset)
-        groups[key] = (a, b, offs)
-    n = 0
-    for a, b, offs in groups.values():
-        if budget is not None and time.perf_counter() - t0 > budget:
+def _no_init() -> None:
+    pass
+
+
+def _decide(item: tuple) -> tuple[int, tuple[str, str, float, float] | None]:
+    """One engine on a chunk of jobs (each: the (pair, offset) cases of one pair of shapes,
+    decided in one call when there are several): the cases proved and the first
+    counterexample, stopping at the wall-clock ``deadline``."""
+    name, jobs, g, d, deadline = item
+    n, cex = 0, None
+    for job in jobs:
+        if deadline is not None and time.time() > deadline:
             break
-        ans = lemma_z3.decide_offsets(a, b, g, d, offs)
-        if ans.verdict == "COUNTEREXAMPLE" and res.counterexample is None:
-            res.counterexample = (a.name, b.name, float(ans.s or 0.0), float(ans.found or 0.0))
-        if ans.verdict == "PROVED":
-            n += len(offs)
-    return n
+        p = job[0][0]
+        if len(job) > 1:
+            a = lemma_z3.decide_offsets(p.a, p.b, g, d, [o for _, o in job])
+        else:
+            a = (lemma_arb if name == "arb" else lemma_z3).decide_pair(p, g, d, job[0][1])
+        if a.verdict == "COUNTEREXAMPLE" and cex is None:
+            cex = (p.a.name, p.b.name, float(a.s or 0.0), float(a.found or 0.0))
+        if a.verdict == "PROVED":
+            n += len(job)
+    return n, cex
 
 
 @dataclass
@@ -182,13 +192,13 @@ def prove_separation(set_name: str, g: Geometry, d_ref: float, routes: SetRoutes
                      tracker: Tracker, z3_budget_s: float = 60.0, limit: int | None = None,
                      intruder: tuple[float, float, float, float, int] | None = None,
                      tube_width: float | None = None,
-                     tube_engines: tuple[str, ...] = ("arb", "iv"), workers: int = 1,
+                     tube_engines: tuple[str, ...] = DEFAULT_ENGINES, workers: int = 1,
                      progress: Callable[[int], None] | None = None) -> SeparationResult:
     """The composed proof for a set: lemma per relation, the tube over the set's ``routes``
     (``tube_width``: a width to check; None: the engines' bound), and what is left UNKNOWN.
     The tube counts only when PROVED (two engines); a refuted tube width leaves the bound
     UNKNOWN (it refutes the width, not the separation). ``progress``: the tube's routes done."""
-    lemmas = [prove_lemma(g, d_ref, rels, z3_budget_s, limit, label=label)
+    lemmas = [prove_lemma(g, d_ref, rels, z3_budget_s, limit, label=label, workers=workers)
               for label, rels in relations_of(set_name, intruder)]
     tube = prove_set_tube(routes, tracker, g.spacing, tube_engines, tube_width, workers,
                           progress)

@@ -2,7 +2,8 @@
 "The tube over a set's routes").
 
 Every route of the set (:mod:`routes`) is flown by an engine that bounds the real-arithmetic
-closed loop rigorously (:mod:`tube_flight_arb`, :mod:`tube_flight_iv`); routes sharing their
+closed loop rigorously (:mod:`tube_flight_arb`, :mod:`tube_flight_acb`,
+:mod:`tube_flight_iv`); routes sharing their
 first turns share the flight up to the border after the last shared turn (the state there is
 saved and resumed: the reference up to two periods past a border does not depend on the next
 turn). The width of a set is the largest route's bound; a route an engine cannot decide leaves
@@ -19,17 +20,19 @@ from types import ModuleType
 
 from aamverify.execution.pool import pool_map
 from aamverify.flight.cells import corner
-from aamverify.separation import tube_flight_arb, tube_flight_iv
+from aamverify.separation import tube_flight_acb, tube_flight_arb, tube_flight_iv
 from aamverify.separation.routes import Route, SetRoutes
 from aamverify.separation.tube import route_profile
 from aamverify.separation.tube_model import Tracker, fly_profile
 from aamverify.verdict import MIN_ENGINES, Verdict
 
-__all__ = ["ENGINES", "EngineTube", "SetTube", "border_instants", "prove_set_tube",
-           "shares_prefixes", "tube_of_routes"]
+__all__ = ["DEFAULT_ENGINES", "ENGINES", "EngineTube", "SetTube", "border_instants",
+           "prove_set_tube", "shares_prefixes", "tube_of_routes"]
 
-#: The tube's engines, sharing no encoding (docs/separation.md).
-ENGINES: dict[str, ModuleType] = {"arb": tube_flight_arb, "iv": tube_flight_iv}
+#: The tube's engines, sharing no encoding (docs/separation.md); the first two are the default.
+ENGINES: dict[str, ModuleType] = {"arb": tube_flight_arb, "acb": tube_flight_acb,
+                                  "iv": tube_flight_iv}
+DEFAULT_ENGINES = ("arb", "acb")
 
 
 @dataclass
@@ -140,7 +143,7 @@ def _merge(name: str, parts: Iterable[EngineTube]) -> EngineTube:
 
 
 def prove_set_tube(routes: SetRoutes, tr: Tracker, spacing: float,
-                   engines: tuple[str, ...] = ("arb", "iv"), width: float | None = None,
+                   engines: tuple[str, ...] = DEFAULT_ENGINES, width: float | None = None,
                    workers: int = 1, progress: Callable[[int], None] | None = None) -> SetTube:
     """"Every flight of the set stays within ``w`` of its reference at every instant":
     PROVED when at least two engines bound every route (``w`` the larger bound, or the
