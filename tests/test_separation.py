@@ -9,20 +9,25 @@ import numpy as np
 import pytest
 
 from aamverify.airspace import HexLattice
+from aamverify.errors import InputError
 from aamverify.flight.cells import CellSchedule, reference_segments
 from aamverify.flight.kinematics import FlightParams, arc_end
 from aamverify.separation import lemma_arb, lemma_z3
+from aamverify.separation.delay import delay_relations, least_distance, prove_delay
 from aamverify.separation.prove import prove_lemma
-from aamverify.separation.relations import Relation, same_phase_pairs
+from aamverify.separation.relations import Relation, allowed, same_phase_pairs
+from aamverify.separation.routes import SetRoutes
 from aamverify.separation.shapes import all_shapes, geometry_of, point
+from aamverify.separation.tube_model import Tracker
 
 V, W = 44.4, math.radians(6.5)
 G = geometry_of(4000.0, V, W, 1.0)
 
 
-def _pairs(names: tuple[str, ...], rel: Relation, g=G):
+def _pairs(names: tuple[str, ...], rel: Relation, g=G, north: int = 1):
+    """The pairs of these shapes with B in the cell North of A's (``north`` 0: A's own)."""
     shapes = tuple(s for s in all_shapes(g) if s.name in names)
-    return same_phase_pairs(shapes, rel)
+    return [p for p in same_phase_pairs(shapes, rel) if p.north == north]
 
 
 def test_shapes_are_the_simulators_reference() -> None:
@@ -225,8 +230,64 @@ def test_full_offset_lemma_both_engines() -> None:
     assert r.pairs == 144136 and r.verdict.value == "PROVED"
 
 
-def test_a_relation_ruled_at_another_offset_is_refused() -> None:
-    """Plans exclusive at one phase flown at another (a delay) may share a cell at one
-    instant; the lemma's pairs never put two aircraft in one cell, so it must not prove one."""
-    with pytest.raises(ValueError, match="same-cell pairs"):
-        prove_lemma(G, 1999.9, Relation("delay", 444.0, ruled_at=0.0), names=("0>0",))
+def test_same_cell_pairs_only_where_a_delay_allows_them() -> None:
+    """Flown at the ruled phase (same phase, the intruder's offsets), the rules leave no pair
+    in one cell; flown 10 s late with B's window a slot on, B can still be in A's cell."""
+    shapes = all_shapes(G)
+    for rel in (Relation("same-phase"), Relation("o", 1000.0), Relation("o", -2500.0)):
+        assert not [p for p in same_phase_pairs(shapes, rel) if p.north == 0]
+    late = [p for p in same_phase_pairs(shapes, delay_relations(G, V, 10.0)[1])
+            if p.north == 0]
+    assert len(late) > 100
+
+
+@pytest.mark.parametrize("eng", [lemma_arb, lemma_z3])
+def test_seeded_late_swap_is_found_and_the_shifted_edge_rule_excludes_it(eng) -> None:
+    """B, a slot ahead and 1 s late, leaves A's cell by the edge A enters by (a reversal
+    against a straight pass): they meet head-on. Ruled a slot apart, the two slot changes are
+    one instant, so W-edge excludes it; without the rules both engines find it."""
+    rel = delay_relations(G, V, 1.0)[1]
+    assert rel.ruled_at == G.spacing
+    a, b = (next(s for s in all_shapes(G) if s.name == n) for n in ("0>0", "0>3"))
+    assert not allowed(a, b, rel, north=0)
+    off = [p for p in _pairs(("0>0", "0>3"), Relation("mutant", rel.offset, rules=False),
+                             north=0) if p.a.name == "0>0" and p.b.name == "0>3"]
+    assert [eng.decide_pair(p, G, 10.0, rel.offset).verdict for p in off] == ["COUNTEREXAMPLE"]
+
+
+def test_least_distance_under_a_delay_is_bracketed_and_z3_agrees() -> None:
+    """arb's bisection brackets the least distance at a 10 s delay (proved below, met
+    above); Z3, sharing no encoding, proves the lower end and refutes past the upper."""
+    names = ("0>0", "0>2", "2>0")
+    row = least_distance(G, delay_relations(G, V, 10.0), 10.0, names=names)
+    assert row.refuted_m is not None and row.proved_m <= row.refuted_m <= row.proved_m + 0.25
+    assert row.proved_m < 1999.0  # the lag shows
+    rels = delay_relations(G, V, 10.0)
+    assert prove_lemma(G, row.proved_m - 1.0, rels, names=names).verdict.value == "PROVED"
+    assert (prove_lemma(G, row.refuted_m + 0.5, rels, names=names).verdict.value
+            == "COUNTEREXAMPLE")
+
+
+def test_prove_delay_small_instance() -> None:
+    """Delays up to 3 s on three shapes: both engines prove the range at 1 m under arb's
+    least distance, D = D_ref − 2w, and 0.66 nmi survives all of it."""
+    routes = SetRoutes("t", frozenset({(0.0, (1,)), (0.0, ())}), 2, 2, ())
+    tr = Tracker(V, W, 1.0)
+    r = prove_delay("strategic_u", G, V, 1.0, 3.0, routes, tr, names=("0>0", "0>2", "2>0"))
+    assert [row.delay_s for row in r.rows] == [0.0, 1.0, 2.0, 3.0]
+    assert r.verdict.value == "PROVED" and r.d is not None and r.tube.width is not None
+    assert r.d == pytest.approx(r.lemma.d - 2 * r.tube.width)
+    assert r.lemma.d <= min(row.proved_m for row in r.rows) - 1.0 + 0.1
+    assert r.survives_s == 3.0 and r.survive_lemma is not None
+    with pytest.raises(InputError, match="collab_rec"):
+        prove_delay("collab_rec", G, V, 1.0, 3.0, routes, tr)
+
+
+@pytest.mark.parametrize("spec", ["speed_error_mps=0:1", "delay_s=0:1.5", "delay_s=3:1",
+                                  "delay_s=a:b"])
+def test_cli_rejects_a_perturbation_it_cannot_prove(capsys, spec) -> None:
+    from aamverify.cli import main
+
+    assert main(["prove", "separation", "--set", "strategic_u", "--perturb", spec]) == 2
+    err = capsys.readouterr().err
+    assert "--perturb" in err and "Traceback" not in err

@@ -43,6 +43,11 @@ def register(groups: dict) -> None:
     p.add_argument("--limit", type=positive_int, default=None, metavar="N",
                    help="only the first N pairs and the routes of the first N scenarios (a "
                         "small instance; the coverage line says so)")
+    p.add_argument("--perturb", action="append", default=[], metavar="NAME=LO:HI",
+                   help="prove under a perturbation: delay_s=LO:HI, every aircraft departing "
+                        "late by a whole number of decision periods in [LO, HI] s (the "
+                        "falsifier's delay_s; strategic_u and collab_u). The others of the "
+                        "falsifier's vocabulary are not proved yet")
     p.add_argument("--workers", type=positive_int, default=None, metavar="K",
                    help="worker processes for the routes and the tube (default: every core)")
     p.set_defaults(func=_prove)
@@ -57,6 +62,7 @@ def _horizon() -> int:
 
 def _prove(args: argparse.Namespace) -> int:
     from aamverify.flight.kinds import setup_of
+    from aamverify.separation.delay import prove_delay
     from aamverify.separation.prove import prove_separation
     from aamverify.separation.routes import set_routes
     from aamverify.separation.shapes import geometry_of
@@ -79,12 +85,23 @@ def _prove(args: argparse.Namespace) -> int:
                 m.intruder.retry_wait_s, _horizon())
     tr = Tracker(m.aircraft.ground_speed_mps, m.aircraft.turn_rate_rad_s,
                  m.simulation.decision_period_s)
+    delay = _delay_range(args.perturb, m.simulation.decision_period_s)
+    if delay is not None and args.set == "collab_rec":
+        raise InputError("--perturb delay_s is proved for strategic_u and collab_u; "
+                         "collab_rec's intruder offsets under a delay are not built")
     setup = setup_of(m, args.set)
     ids = range(min(args.limit, setup.family.count)) if args.limit else None
     count = setup.family.count if ids is None else len(ids)
     with progress_bar(count, "scenario", f"routes of {args.set}") as bar:
         routes = set_routes(setup, ids, workers_of(args), lambda n: bar.update(n))
     total = len(routes.routes) * len(engines)
+    if delay is not None:
+        with progress_bar(total, "route", f"tube of {args.set}, then the delays") as bar:
+            res = prove_delay(args.set, g, m.aircraft.ground_speed_mps,
+                              m.simulation.decision_period_s, delay, routes, tr,
+                              args.z3_budget, engines, workers_of(args),
+                              progress=lambda n: bar.update(n))
+        return _print_delay(res, routes)
     with progress_bar(total, "route", f"lemma, then tube of {args.set}") as bar:
         r = prove_separation(args.set, g, args.d_ref, routes, tr, args.z3_budget, args.limit,
                              intruder, args.tube_width, engines, workers_of(args),
@@ -118,4 +135,69 @@ def _prove(args: argparse.Namespace) -> int:
         print(f"  fact used: {f}")
     for u in r.unknown:
         print(f"  UNKNOWN: {u}")
+    return VERDICT_EXIT[r.verdict]
+
+
+def _delay_range(specs: list[str], period_s: float) -> float | None:
+    """The largest relative delay (s) of ``--perturb delay_s=LO:HI``; None without one."""
+    if not specs:
+        return None
+    out = None
+    for spec in specs:
+        name, _, rng = spec.partition("=")
+        lo_s, _, hi_s = rng.partition(":")
+        if name.strip() != "delay_s":
+            raise InputError(f"--perturb {spec!r}: allowed delay_s=LO:HI (whole decision "
+                             "periods); speed, heading, wind and decision-period "
+                             "perturbations are not proved yet")
+        try:
+            lo, hi = float(lo_s), float(hi_s)
+        except ValueError:
+            raise InputError(f"--perturb {spec!r}: LO and HI must be numbers of seconds, "
+                             "as delay_s=0:30") from None
+        whole = all(abs(x / period_s - round(x / period_s)) < 1e-9 for x in (lo, hi))
+        if not (0 <= lo <= hi) or not whole or out is not None:
+            raise InputError(f"--perturb {spec!r}: allowed once, 0 <= LO <= HI, both whole "
+                             f"multiples of the decision period ({period_s:g} s): a "
+                             "fraction of a period changes the routes, not proved yet")
+        out = hi - lo
+    return out
+
+
+def _print_delay(r, routes) -> int:
+    t = r.tube
+    width = "—" if t.width is None else f"{t.width:.3f} m"
+    print(f"separation {r.set_name} under departure delays of whole decision periods, "
+          f"relative delays up to {r.max_delay_s:g} s: {r.verdict.value}")
+    print(f"  tube: {t.verdict.value} (width {width}; {len(routes.routes)} routes: a whole-"
+          f"period delay keeps every route)")
+    for name, e in t.engines.items():
+        got = "undecided" if e.width is None else f"bound {e.width:.3f} m"
+        print(f"    engine {name}: {got}; {e.seconds:.1f} worker-seconds")
+    print("  delay (s)  least reference distance (arb; met at)   D = that - 2w")
+    for row in r.rows:
+        met = "—" if row.refuted_m is None else f"{row.refuted_m:.3f} m"
+        d_at = r.d_at(row)
+        print(f"  {row.delay_s:9g}  {row.proved_m:10.3f} m ({met:>12})   "
+              f"{'—' if d_at is None else f'{d_at:.3f} m'}")
+    lem = r.lemma
+    cov = ", ".join(f"{k} {v}/{lem.pairs} ({lem.seconds[k]:.1f} s)"
+                    for k, v in lem.decided.items())
+    print(f"  lemma {lem.relation}: D_ref >= {lem.d:.1f} m {lem.verdict.value}; pairs "
+          f"decided: {cov}")
+    if lem.counterexample:
+        a, b, s, dist = lem.counterexample
+        print(f"    counterexample: shapes {a} / {b} at phase {s:.3f} m: {dist:.3f} m")
+    if r.d is not None:
+        print(f"  D = D_ref - 2 w = {r.d:.3f} m for every delay up to {r.max_delay_s:g} s")
+    target = f"{r.target_m:.1f} m (0.66 nmi)"
+    if r.survives_s is None or r.survive_lemma is None:
+        print(f"  D >= {target}: not proved at any delay")
+    else:
+        sl = r.survive_lemma
+        print(f"  D >= {target}: {sl.verdict.value} for relative delays up to "
+              f"{r.survives_s:g} s (lemma at {sl.d:.1f} m: "
+              + ", ".join(f"{k} {v}/{sl.pairs}" for k, v in sl.decided.items()) + ")")
+    print("  not covered: delays of a fraction of a period (another phase: other routes), "
+          "and the other perturbations")
     return VERDICT_EXIT[r.verdict]

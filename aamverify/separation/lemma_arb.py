@@ -47,10 +47,10 @@ def _at(shape: Shape, radius: arb, s: float) -> tuple[arb, arb]:
 
 def decide_pair(pair: Pair, g: Geometry, d: float, offset: float = 0.0,
                 min_width: float = 1e-4, max_boxes: int = 200000) -> PairAnswer:
-    """Whether A (cell at the origin) and B (the cell North of it, phase ``s + offset``) are at
-    least ``d`` apart at every phase of ``pair``."""
+    """Whether A (cell at the origin) and B (the cell North of it, or A's own: ``pair.north``;
+    phase ``s + offset``) are at least ``d`` apart at every phase of ``pair``."""
     radius = arb(g.radius)
-    sy = arb(g.spacing)
+    sy = arb(g.spacing) * pair.north
     dd = arb(d)
     todo = [(pair.lo, pair.hi)]
     boxes = 0

@@ -108,6 +108,7 @@ def _cases(pair: Pair, g: Geometry, offset: float, d: float, h: float,
     ρ_A, ρ_B about points c_A, c_B hold points closer than d iff ``|c_A − c_B| < d + ρ_A + ρ_B``
     (so no variable but ``s`` is needed: a univariate polynomial, or a ground formula)."""
     cases = []
+    by = _q(g.spacing * pair.north)
     for pa in pair.a.pieces:
         for pb in pair.b.pieces:
             lo = max(pa.s0, pb.s0 - offset, pair.lo)
@@ -125,15 +126,15 @@ def _cases(pair: Pair, g: Geometry, offset: float, d: float, h: float,
                     cases.append((z3.And(  # the slab rounded outward to 1/1024 m
                         s >= _q(Fraction(math.floor(lo2 * 1024), 1024)),
                         s <= _q(Fraction(math.ceil(hi2 * 1024), 1024)),
-                        3 * (x1 - x2) ** 2 + (y1 - y2 - _q(g.spacing)) ** 2 < reach * reach),
+                        3 * (x1 - x2) ** 2 + (y1 - y2 - by) ** 2 < reach * reach),
                         lo2, hi2))
     return cases
 
 
 def decide_pair(pair: Pair, g: Geometry, d: float, offset: float = 0.0, h: float = 400.0,
                 h_min: float = 6.25, timeout_ms: int = 20000) -> PairAnswer:
-    """Whether A (cell at the origin) and B (the cell North of it, phase ``s + offset``) are at
-    least ``d`` apart at every phase of ``pair``."""
+    """Whether A (cell at the origin) and B (the cell North of it, or A's own: ``pair.north``;
+    phase ``s + offset``) are at least ``d`` apart at every phase of ``pair``."""
     s = z3.Real("s")
     solver = z3.SolverFor("QF_NRA")
     solver.set("timeout", timeout_ms)
@@ -157,7 +158,7 @@ def decide_pair(pair: Pair, g: Geometry, d: float, offset: float = 0.0, h: float
             return PairAnswer("COUNTEREXAMPLE", sf, dist)
         if hc / 2 < h_min:
             return PairAnswer("UNKNOWN", sf, dist)
-        sub = Pair(pair.a, pair.b, lo, hi)
+        sub = Pair(pair.a, pair.b, lo, hi, pair.north)
         todo += [(c, hc / 2) for c in _cases(sub, g, offset, d, hc / 2, s)]
     return PairAnswer("PROVED")
 
@@ -172,7 +173,7 @@ def exact_distance(pair: Pair, g: Geometry, s: float, offset: float = 0.0) -> fl
         raise ValueError(f"phase {t} outside {shape.name}")
     xa, ya = at(pair.a, s)
     xb, yb = at(pair.b, s + offset)
-    return float(mpmath.sqrt((xa - xb) ** 2 + (ya - yb - g.spacing) ** 2))
+    return float(mpmath.sqrt((xa - xb) ** 2 + (ya - yb - g.spacing * pair.north) ** 2))
 
 
 def contained(shape: Shape, g: Geometry, rho: float, h: float = 100.0) -> bool:
@@ -193,13 +194,15 @@ def contained(shape: Shape, g: Geometry, rho: float, h: float = 100.0) -> bool:
 
 
 def decide_offsets(a: Shape, b: Shape, g: Geometry, d: float, offsets: list[float],
-                   h: float = 400.0, h_min: float = 6.25, timeout_ms: int = 20000
-                   ) -> PairAnswer:
-    """Whether A (cell at the origin) and B (the cell North of it, phase ``s + δ``) are at
+                   h: float = 400.0, h_min: float = 6.25, timeout_ms: int = 20000,
+                   north: int = 1) -> PairAnswer:
+    """Whether A (cell at the origin) and B (the cell North of it, or A's own with ``north``
+    0; phase ``s + δ``) are at
     least ``d`` apart at every phase both are present, for every offset δ of ``offsets`` (the
     ones the rules allow for this pair): one formula per pair of slabs, δ a variable equal to
     one of the offsets that reach the slabs (the case split is Z3's)."""
     s, delta = z3.Real("s"), z3.Real("delta")
+    by = _q(g.spacing * north)
     solver = z3.SolverFor("QF_NRA")
     solver.set("timeout", timeout_ms)
     todo: list[tuple[Piece, float, float, Piece, float, float, float]] = []
@@ -225,7 +228,7 @@ def decide_offsets(a: Shape, b: Shape, g: Geometry, d: float, offsets: list[floa
                            s + delta >= _q(Fraction(math.floor(e0 * 1024), 1024)),
                            s + delta <= _q(Fraction(math.ceil(e1 * 1024), 1024)),
                            z3.Or([delta == _q(o) for o in near]),
-                           3 * (x1 - x2) ** 2 + (y1 - y2 - _q(g.spacing)) ** 2 < reach * reach)
+                           3 * (x1 - x2) ** 2 + (y1 - y2 - by) ** 2 < reach * reach)
                 res = solver.check()
                 model = solver.model() if res == z3.sat else None
                 solver.pop()
@@ -238,7 +241,7 @@ def decide_offsets(a: Shape, b: Shape, g: Geometry, d: float, offsets: list[floa
                 sf = float(sv.as_fraction()) if z3.is_rational_value(sv) else float(
                     sv.approx(20).as_fraction())
                 df = float(dv.as_fraction())
-                dist = exact_distance(Pair(a, b, a.lo, a.hi), g, sf, df)
+                dist = exact_distance(Pair(a, b, a.lo, a.hi, north), g, sf, df)
                 if dist < d:
                     return PairAnswer("COUNTEREXAMPLE", sf, dist)
                 if hc / 2 < h_min or (pa.kind == "line" and pb.kind == "line"):

@@ -89,12 +89,6 @@ def prove_lemma(g: Geometry, d: float, rel: Relation | list[Relation],
     pairs / the pairs of these shapes (a small instance). Z3 stops at ``z3_budget_s``; the pairs
     it did not reach stay undecided by it. The pairs are shared out among ``workers``."""
     rels = rel if isinstance(rel, list) else [rel]
-    for r in rels:
-        if r.ruled_at is not None and r.ruled_at != r.offset:
-            # schedules exclusive at one phase flown at another can share a cell at one
-            # instant, and the pairs put B in the cell North of A's, never in A's own
-            raise ValueError(f"relation {r.name!r}: ruled at {r.ruled_at} m, flown at "
-                             f"{r.offset} m: same-cell pairs are not enumerated, so no proof")
     shapes = all_shapes(g)
     if names is not None:
         shapes = tuple(s for s in shapes if s.name in names)
@@ -110,9 +104,9 @@ def prove_lemma(g: Geometry, d: float, rel: Relation | list[Relation],
         res.contained[name] = far_ok and all(eng.contained(s, g, rho) for s in shapes)
         if name == "z3" and len(rels) > 1:
             # one Z3 call per pair of shapes with every offset the rules allow it
-            groups: dict[tuple[str, str], list] = {}
+            groups: dict[tuple[str, str, int], list] = {}
             for p, offset in cases:
-                groups.setdefault((p.a.name, p.b.name), []).append((p, offset))
+                groups.setdefault((p.a.name, p.b.name, p.north), []).append((p, offset))
             jobs = list(groups.values())
         else:
             jobs = [[c] for c in cases]
@@ -144,7 +138,7 @@ def _decide(item: tuple) -> tuple[int, tuple[str, str, float, float] | None]:
             break
         p = job[0][0]
         if len(job) > 1:
-            a = lemma_z3.decide_offsets(p.a, p.b, g, d, [o for _, o in job])
+            a = lemma_z3.decide_offsets(p.a, p.b, g, d, [o for _, o in job], north=p.north)
         else:
             a = (lemma_arb if name == "arb" else lemma_z3).decide_pair(p, g, d, job[0][1])
         if a.verdict == "COUNTEREXAMPLE" and cex is None:

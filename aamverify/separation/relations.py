@@ -13,6 +13,9 @@ and ``collab_rec``'s regulars):
 So a pair is: A in cell X (the origin) with shape (in, out), B in a cell at hex distance ≥ 1,
 the same phase, and the cells of their previous, current and next slots satisfying the two
 rules. By the lattice's rotations a neighbour pair is, without loss, B's cell North of A's.
+Schedules exclusive at one phase and flown at another (a departure delay) can also put B in
+A's own cell (A entering the cell a late B has not left): those pairs are enumerated too, and
+the rules exclude them wherever the flown phase is the ruled one.
 """
 
 from __future__ import annotations
@@ -53,17 +56,20 @@ def slot_cells(shape: Shape, cell: tuple[int, int]) -> tuple[tuple[int, int] | N
     return prev, cell, nxt
 
 
-def allowed(a: Shape, b: Shape, rel: Relation, spacing: float = 4000.0) -> bool:
-    """Whether A (at the origin cell) and B (in the cell North of it, its phase ``rel.offset``
-    metres after A's) can be in these shapes at once under the cell and edge rules.
+def allowed(a: Shape, b: Shape, rel: Relation, spacing: float = 4000.0, north: int = 1) -> bool:
+    """Whether A (at the origin cell) and B (in the cell North of it, or with ``north`` 0 in
+    A's own cell; its phase ``rel.offset`` metres after A's) can be in these shapes at once
+    under the cell and edge rules, applied at the ruled phase ``rel.ruled_at``.
 
     With B's phase ``δ`` after A's, A's slot-k window and B's slot-l window (each ``S`` long)
     share an interior iff ``δ ∈ (2(l−k−1)·S/2, 2(l−k+1)·S/2)``: a shared cell there is
-    excluded. Opposite crossings of one edge happen at one instant only at ``δ = 0``."""
+    excluded. Ruled a whole number ``m`` of slots apart, A's slot k and B's slot ``k + m``
+    are one slot, so two of their slot changes are one instant: opposite crossings of one edge
+    there are excluded (W-edge, ``swap``)."""
     if not rel.rules:
         return True
     ca = slot_cells(a, (0, 0))
-    cb = slot_cells(b, NEIGHBOUR)
+    cb = slot_cells(b, NEIGHBOUR if north else (0, 0))
     h = spacing / 2
     delta = rel.offset if rel.ruled_at is None else rel.ruled_at
     for k in range(3):
@@ -72,12 +78,18 @@ def allowed(a: Shape, b: Shape, rel: Relation, spacing: float = 4000.0) -> bool:
                 lo, hi = 2 * (j - k - 1) * h, 2 * (j - k + 1) * h
                 if lo < delta < hi:
                     return False
-    if delta != 0.0:
+    m = round(delta / spacing)
+    if abs(delta - m * spacing) > 1e-9 * spacing:
         return True
-    # opposite crossings of one edge at one instant: leaving (slot 0 -> 1) or entering (-1 -> 0)
-    if ca[2] == cb[1] and cb[2] == ca[1]:
-        return False
-    return not (ca[0] == cb[1] and cb[0] == ca[1])
+    # ruled m whole slots apart (A's slot k with B's k + m): no opposite crossings of one edge
+    # at one slot change (A from ca[k] to ca[k+1] while B goes the other way)
+    for k in range(2):
+        j = k + m
+        if 0 <= j <= 1:
+            p, q, u, w = ca[k], ca[k + 1], cb[j], cb[j + 1]
+            if None not in (p, q, u, w) and p == w and q == u:
+                return False
+    return True
 
 
 def intruder_offsets(cell_time_s: float, speed_mps: float, appear_s: float, wait_s: float,
@@ -99,23 +111,26 @@ def intruder_offsets(cell_time_s: float, speed_mps: float, appear_s: float, wait
 
 @dataclass(frozen=True)
 class Pair:
-    """One case of the lemma: A's and B's shapes and the phases ``[lo, hi]`` (of A) at which
-    both are present."""
+    """One case of the lemma: A's and B's shapes, the phases ``[lo, hi]`` (of A) at which
+    both are present, and B's cell: ``north`` 1 the cell North of A's, 0 A's own."""
 
     a: Shape
     b: Shape
     lo: float
     hi: float
+    north: int = 1
 
 
 def same_phase_pairs(shapes: tuple[Shape, ...], rel: Relation,
                      spacing: float = 4000.0) -> list[Pair]:
-    """Every allowed neighbour pair of ``rel``: B's phase is A's plus ``rel.offset``."""
+    """Every allowed pair of ``rel`` with B in the cell North of A's or in A's own: B's phase
+    is A's plus ``rel.offset``."""
     out = []
-    for a in shapes:
-        for b in shapes:
-            lo = max(a.lo, b.lo - rel.offset)
-            hi = min(a.hi, b.hi - rel.offset)
-            if lo <= hi and allowed(a, b, rel, spacing):
-                out.append(Pair(a, b, lo, hi))
+    for north in (1, 0):
+        for a in shapes:
+            for b in shapes:
+                lo = max(a.lo, b.lo - rel.offset)
+                hi = min(a.hi, b.hi - rel.offset)
+                if lo <= hi and allowed(a, b, rel, spacing, north):
+                    out.append(Pair(a, b, lo, hi, north))
     return out
