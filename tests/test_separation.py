@@ -13,7 +13,7 @@ from aamverify.errors import InputError
 from aamverify.flight.cells import CellSchedule, reference_segments
 from aamverify.flight.kinematics import FlightParams, arc_end
 from aamverify.separation import lemma_arb, lemma_z3
-from aamverify.separation.delay import delay_relations, least_distance, prove_delay
+from aamverify.separation.delay import SLACK_M, delay_relations, least_distance, prove_delay
 from aamverify.separation.prove import prove_lemma
 from aamverify.separation.relations import Relation, allowed, same_phase_pairs
 from aamverify.separation.routes import SetRoutes
@@ -269,7 +269,7 @@ def test_least_distance_under_a_delay_is_bracketed_and_z3_agrees() -> None:
 
 
 def test_prove_delay_small_instance() -> None:
-    """Delays up to 3 s on three shapes: both engines prove the range at 1 m under arb's
+    """Delays up to 3 s on three shapes: both engines prove the range at 2 m under arb's
     least distance, D = D_ref − 2w, and 0.66 nmi survives all of it."""
     routes = SetRoutes("t", frozenset({(0.0, (1,)), (0.0, ())}), 2, 2, ())
     tr = Tracker(V, W, 1.0)
@@ -277,7 +277,7 @@ def test_prove_delay_small_instance() -> None:
     assert [row.delay_s for row in r.rows] == [0.0, 1.0, 2.0, 3.0]
     assert r.verdict.value == "PROVED" and r.d is not None and r.tube.width is not None
     assert r.d == pytest.approx(r.lemma.d - 2 * r.tube.width)
-    assert r.lemma.d <= min(row.proved_m for row in r.rows) - 1.0 + 0.1
+    assert r.lemma.d <= min(row.proved_m for row in r.rows) - SLACK_M
     assert r.survives_s == 3.0 and r.survive_lemma is not None
     with pytest.raises(InputError, match="collab_rec"):
         prove_delay("collab_rec", G, V, 1.0, 3.0, routes, tr)

@@ -27,7 +27,7 @@ from aamverify.separation.tube_model import Tracker
 from aamverify.separation.tube_routes import DEFAULT_ENGINES, SetTube, prove_set_tube
 from aamverify.verdict import Verdict
 
-__all__ = ["TARGET_M", "DelayResult", "DelayRow", "delay_relations", "delays_of",
+__all__ = ["SLACK_M", "TARGET_M", "DelayResult", "DelayRow", "delay_relations", "delays_of",
            "least_distance", "prove_delay"]
 
 
@@ -44,10 +44,17 @@ def delay_relations(g: Geometry, speed_mps: float, delay_s: float) -> list[Relat
     if delay_s == 0.0:
         return [Relation("same-phase")]
     lag, s = speed_mps * delay_s, g.spacing
-    return [Relation(f"B {delay_s:g} s late", -lag, ruled_at=0.0),
-            Relation(f"B {delay_s:g} s late, a slot on", s - lag, ruled_at=s),
-            Relation(f"A {delay_s:g} s late", lag, ruled_at=0.0),
-            Relation(f"A {delay_s:g} s late, a slot back", lag - s, ruled_at=-s)]
+    out = []
+    # B's current window m slots on from A's (ruled at m·S) and B late by the lag, or A late:
+    # every m whose flown offset lets two windows of length S overlap
+    for sign, who in ((1, "B"), (-1, "A")):
+        top = math.ceil(lag / s) + 1
+        for m in range(-top, top + 1):
+            off = m * s - sign * lag
+            if -s < off < s:
+                out.append(Relation(f"{who} {delay_s:g} s late, {m:+d} slots", off,
+                                    ruled_at=float(m * s)))
+    return out
 
 
 @dataclass(frozen=True)
@@ -103,8 +110,9 @@ def least_distance(g: Geometry, rels: list[Relation], delay_s: float, top: float
 
 #: 0.66 nmi (m): the separation the paper's DAA sets keep, the target a delay must not break.
 TARGET_M = 0.66 * 1852.0
-#: The two-engine lemma is asked this far under arb's least distance (Z3's slabs settle there).
-SLACK_M = 1.0
+#: The two-engine lemma is asked this far under arb's least distance (Z3's slabs settle there;
+#: at 1 m some of the 40 s delay's pairs stayed undecided).
+SLACK_M = 2.0
 
 
 @dataclass

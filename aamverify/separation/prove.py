@@ -139,6 +139,11 @@ def _decide(item: tuple) -> tuple[int, tuple[str, str, float, float] | None]:
         p = job[0][0]
         if len(job) > 1:
             a = lemma_z3.decide_offsets(p.a, p.b, g, d, [o for _, o in job], north=p.north)
+            if a.verdict == "UNKNOWN":  # one offset unsettled: each on its own, finer slabs
+                got, sub = _decide((name, [[c] for c in job], g, d, deadline))
+                n += got
+                cex = cex or sub
+                continue
         else:
             a = (lemma_arb if name == "arb" else lemma_z3).decide_pair(p, g, d, job[0][1])
         if a.verdict == "COUNTEREXAMPLE" and cex is None:
