@@ -269,7 +269,7 @@ def test_least_distance_under_a_delay_is_bracketed_and_z3_agrees() -> None:
 
 
 def test_prove_delay_small_instance() -> None:
-    """Delays up to 3 s on three shapes: both engines prove the range at 2 m under arb's
+    """Delays up to 3 s on three shapes: both engines prove the range at 5 m under arb's
     least distance, D = D_ref − 2w, and 0.66 nmi survives all of it."""
     routes = SetRoutes("t", frozenset({(0.0, (1,)), (0.0, ())}), 2, 2, ())
     tr = Tracker(V, W, 1.0)

@@ -2,11 +2,11 @@
 composed into a separation bound D (docs/separation.md).
 
 The bound is ``D = D_ref − 2·w``: ``D_ref`` the least distance of two *reference* paths in the
-relations exclusive schedules allow (the lemma: every neighbour pair decided by Z3 and by arb
-branch-and-bound, cells two or more apart by containment in the cell's inscribed disc, decided
-by both as well), ``w`` the tube width over the set's own routes (every route's flight bounded
-by validated flights in arb and in mpmath intervals). A part only one engine decides is
-UNKNOWN, and so is the bound.
+relations exclusive schedules allow (the lemma: every neighbour and same-cell pair decided by
+Z3 and by arb branch-and-bound, cells two or more apart by containment in the cell's inscribed
+disc, decided by both as well), ``w`` the tube width over the set's own routes (every route's
+flight bounded by validated flights in two encodings: real arb balls and complex acb balls, or
+mpmath intervals). A part only one engine decides is UNKNOWN, and so is the bound.
 """
 
 from __future__ import annotations
