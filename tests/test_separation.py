@@ -255,6 +255,19 @@ def test_seeded_late_swap_is_found_and_the_shifted_edge_rule_excludes_it(eng) ->
     assert [eng.decide_pair(p, G, 10.0, rel.offset).verdict for p in off] == ["COUNTEREXAMPLE"]
 
 
+def test_an_unsettled_offset_group_is_decided_offset_by_offset(monkeypatch) -> None:
+    """Z3 leaving a pair's whole offset family UNKNOWN does not leave its offsets undecided:
+    each is decided on its own (and a refuted one is still refuted)."""
+    from aamverify.separation.lemma_z3 import PairAnswer
+
+    monkeypatch.setattr(lemma_z3, "decide_offsets", lambda *a, **k: PairAnswer("UNKNOWN"))
+    rels = delay_relations(G, V, 5.0)
+    names = ("0>0", "0>2")
+    r = prove_lemma(G, 1800.0, rels, names=names)
+    assert r.verdict.value == "PROVED" and r.decided["z3"] == r.pairs > 4
+    assert prove_lemma(G, 1950.0, rels, names=names).verdict.value == "COUNTEREXAMPLE"
+
+
 def test_least_distance_under_a_delay_is_bracketed_and_z3_agrees() -> None:
     """arb's bisection brackets the least distance at a 10 s delay (proved below, met
     above); Z3, sharing no encoding, proves the lower end and refutes past the upper."""
