@@ -14,11 +14,11 @@ sub-interval actually has (``v·ω`` per point that turns in it).
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import AbstractContextManager
 
-from flint import acb, arb, ctx
+from flint import acb, arb
 
+from aamverify.separation import balls
 from aamverify.separation.tube_model import Profile, Tracker
 
 __all__ = ["SUBSTEPS", "Undecided", "fly_route"]
@@ -33,22 +33,13 @@ class Undecided(Exception):
     """A comparison the balls cannot decide."""
 
 
-@contextmanager
-def _precision() -> Iterator[None]:
-    old = ctx.prec
-    ctx.prec = _PREC
-    try:
-        yield
-    finally:
-        ctx.prec = old
+def _precision() -> AbstractContextManager[None]:
+    return balls.precision(_PREC)  # read at call time: a test narrows it
 
 
 def _lt(a: arb, b: arb | float) -> bool:
-    if a < b:
-        return True
-    if a >= b:
-        return False
-    raise Undecided(f"cannot decide {a} < {b}")
+    """``a < b``, decided on the balls."""
+    return balls.less(a, b, Undecided)
 
 
 class _Flight:

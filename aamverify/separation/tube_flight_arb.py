@@ -14,11 +14,11 @@ instants the distance to the reference is bounded by the sub-interval ends plus
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import AbstractContextManager
 
-from flint import arb, ctx
+from flint import arb
 
+from aamverify.separation import balls
 from aamverify.separation.tube_model import Profile, Tracker
 
 __all__ = ["SUBSTEPS", "Undecided", "fly_route"]
@@ -34,23 +34,13 @@ class Undecided(Exception):
     """A comparison the balls cannot decide (the real tracker's branch is not known)."""
 
 
-@contextmanager
-def _precision() -> Iterator[None]:
-    old = ctx.prec
-    ctx.prec = _PREC
-    try:
-        yield
-    finally:
-        ctx.prec = old
+def _precision() -> AbstractContextManager[None]:
+    return balls.precision(_PREC)  # read at call time: a test narrows it
 
 
 def _lt(a: arb, b: arb | float) -> bool:
     """``a < b``, decided on the balls."""
-    if a < b:
-        return True
-    if a >= b:
-        return False
-    raise Undecided(f"cannot decide {a} < {b}")
+    return balls.less(a, b, Undecided)
 
 
 class _Loop:
