@@ -62,7 +62,7 @@ def _horizon() -> int:
 
 def _prove(args: argparse.Namespace) -> int:
     from aamverify.flight.kinds import setup_of
-    from aamverify.separation.delay import prove_delay
+    from aamverify.separation.delay import prove_delay, require_delay_set
     from aamverify.separation.prove import prove_separation
     from aamverify.separation.routes import set_routes
     from aamverify.separation.shapes import geometry_of
@@ -86,9 +86,8 @@ def _prove(args: argparse.Namespace) -> int:
     tr = Tracker(m.aircraft.ground_speed_mps, m.aircraft.turn_rate_rad_s,
                  m.simulation.decision_period_s)
     delay = _delay_range(args.perturb, m.simulation.decision_period_s)
-    if delay is not None and args.set == "collab_rec":
-        raise InputError("--perturb delay_s is proved for strategic_u and collab_u; "
-                         "collab_rec's intruder offsets under a delay are not built")
+    if delay is not None:
+        require_delay_set(args.set)  # before the routes, which take minutes
     setup = setup_of(m, args.set)
     ids = range(min(args.limit, setup.family.count)) if args.limit else None
     count = setup.family.count if ids is None else len(ids)

@@ -38,16 +38,18 @@ class WorkerError(RuntimeError):
 
 
 def pool_map(fn: Callable[[_T], _R], items: Iterable[_T], workers: int,
-             initializer: Callable[..., None], initargs: tuple[Any, ...] = (),
+             initializer: Callable[..., None] | None = None, initargs: tuple[Any, ...] = (),
              chunksize: int = 16, ordered: bool = True) -> Generator[_R, None, None]:
-    """Yield ``fn(item)`` for each item: in input order, or as they finish if not ``ordered``.
+    """Yield ``fn(item)`` for each item: in input order, or as they finish if not ``ordered``
+    (``initializer``, if any, run once per process first).
 
     An exception raised by ``fn`` in a worker is raised here (with the worker's traceback as a
     note); the other workers are then stopped. Consume it under ``contextlib.closing`` so that
     an exception in the consuming loop stops the workers there and then, not when the
     generator is collected."""
     if workers <= 1:
-        initializer(*initargs)
+        if initializer is not None:
+            initializer(*initargs)
         yield from map(fn, items)
         return
     chunks = enumerate(_chunked(items, max(1, chunksize)))
@@ -152,7 +154,7 @@ def _stop(procs: list[Any], conns: list[Connection]) -> None:
 
 
 def _worker(conn: Connection, parent_ends: list[Connection], fn: Callable,
-            initializer: Callable[..., None], initargs: tuple[Any, ...]) -> None:
+            initializer: Callable[..., None] | None, initargs: tuple[Any, ...]) -> None:
     """A worker's loop: chunks in, results out, until told to finish or the parent is gone.
 
     The fork copied the parent's ends of the pipes made so far, this worker's own among them;
@@ -164,7 +166,8 @@ def _worker(conn: Connection, parent_ends: list[Connection], fn: Callable,
     for end in parent_ends:
         end.close()
     try:
-        initializer(*initargs)
+        if initializer is not None:
+            initializer(*initargs)
         while (task := conn.recv()) is not None:
             index, chunk = task
             reply: tuple[int, list | None, BaseException | None]

@@ -27,8 +27,19 @@ from aamverify.separation.tube_model import Tracker
 from aamverify.separation.tube_routes import DEFAULT_ENGINES, SetTube, prove_set_tube
 from aamverify.verdict import Verdict
 
-__all__ = ["SLACK_M", "TARGET_M", "DelayResult", "DelayRow", "delay_relations", "delays_of",
-           "least_distance", "prove_delay"]
+__all__ = ["DELAY_SETS", "SLACK_M", "TARGET_M", "DelayResult", "DelayRow", "delay_relations",
+           "delays_of", "least_distance", "prove_delay", "require_delay_set"]
+
+#: The sets whose pairs are all same-phase, so that a delay's relations are known.
+DELAY_SETS = ("strategic_u", "collab_u")
+
+
+def require_delay_set(set_name: str) -> None:
+    """Refuse a set whose delays are not proved (one error naming the allowed sets)."""
+    if set_name not in DELAY_SETS:
+        raise InputError(f"departure delays are proved for {' and '.join(DELAY_SETS)} (the "
+                         f"same-phase relation); {set_name}'s intruder offsets under a "
+                         "delay are not built")
 
 
 def delays_of(max_delay_s: float, period_s: float) -> list[float]:
@@ -67,15 +78,10 @@ class DelayRow:
     proved_m: float
     refuted_m: float | None
     witness: tuple[str, str, int, float] | None
-    pairs: int
 
 
 def _least(item: tuple) -> DelayRow:
     return least_distance(*item)
-
-
-def _no_init() -> None:
-    pass
 
 
 def least_distance(g: Geometry, rels: list[Relation], delay_s: float, top: float = 2100.0,
@@ -102,10 +108,10 @@ def least_distance(g: Geometry, rels: list[Relation], delay_s: float, top: float
                     refuted = found
                     witness = (p.a.name, p.b.name, p.north, found)
         if bad:
-            hi, todo = min(mid, (refuted or mid) + tol / 2), bad
+            hi, todo = min(mid, mid if refuted is None else refuted + tol / 2), bad
         else:
             lo = mid
-    return DelayRow(delay_s, lo, refuted, witness, len(cases))
+    return DelayRow(delay_s, lo, refuted, witness)
 
 
 #: 0.66 nmi (m): the separation the paper's DAA sets keep, the target a delay must not break.
@@ -160,17 +166,15 @@ def prove_delay(set_name: str, g: Geometry, speed_mps: float, period_s: float,
     relative delay, both engines on every delay's pairs at once; then the largest delay whose
     D (arb's least distances up to it) reaches ``target_m``, proved by both. ``names``: the
     lemma over these shapes only (a small instance, never the set's answer)."""
-    if set_name not in ("strategic_u", "collab_u"):
-        raise InputError(f"departure delays are proved for strategic_u and collab_u (the "
-                         f"same-phase relation); {set_name!r}'s intruder offsets under a "
-                         "delay are not built")
+    require_delay_set(set_name)
     tube = prove_set_tube(routes, tracker, g.spacing, tube_engines, None, workers, progress)
     delays = delays_of(max_delay_s, period_s)
-    items = [(g, delay_relations(g, speed_mps, d), d, 2100.0, 0.25, names) for d in delays]
-    rows = list(pool_map(_least, items, workers, _no_init, chunksize=1))
+    per_delay = [delay_relations(g, speed_mps, d) for d in delays]
+    items = [(g, r, d, 2100.0, 0.25, names) for r, d in zip(per_delay, delays, strict=True)]
+    rows = list(pool_map(_least, items, workers, chunksize=1))
 
     def rels(upto: int) -> list[Relation]:
-        return [r for d in delays[:upto + 1] for r in delay_relations(g, speed_mps, d)]
+        return [r for rs in per_delay[:upto + 1] for r in rs]
 
     least = min(r.proved_m for r in rows)
     d_ref = math.floor((least - SLACK_M) * 10.0) / 10.0

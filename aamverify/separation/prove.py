@@ -114,17 +114,13 @@ def prove_lemma(g: Geometry, d: float, rel: Relation | list[Relation],
         step = max(1, len(jobs) // (8 * max(1, workers)))
         items = [(name, jobs[i:i + step], g, d, deadline) for i in range(0, len(jobs), step)]
         n = 0
-        for got, cex in pool_map(_decide, items, workers, _no_init, chunksize=1):
+        for got, cex in pool_map(_decide, items, workers, chunksize=1):
             n += got
             if cex is not None and res.counterexample is None:
                 res.counterexample = cex
         res.decided[name] = n
         res.seconds[name] = time.perf_counter() - t0
     return res
-
-
-def _no_init() -> None:
-    pass
 
 
 def _decide(item: tuple) -> tuple[int, tuple[str, str, float, float] | None]:

@@ -49,7 +49,6 @@ class _Flight:
         self.tr = tr
         self.v, self.w = arb(tr.v), arb(tr.w)
         self.lam2 = arb(tr.lam_scale * (tr.v * tr.dt) ** 2)
-        self.pi = arb.pi()
         self.pieces: list[tuple[float, int, acb, acb]] = []
         z, u = acb(0), acb(0, 1)  # at the origin, heading North
         t = 0.0

@@ -128,10 +128,6 @@ def _fly_group(item: tuple[str, list[Route], Tracker, float]) -> EngineTube:
     return tube_of_routes(group, ENGINES[name], name, tr, spacing)
 
 
-def _init() -> None:
-    pass
-
-
 def _merge(name: str, parts: Iterable[EngineTube]) -> EngineTube:
     out = EngineTube(name)
     for p in parts:
@@ -159,7 +155,7 @@ def prove_set_tube(routes: SetRoutes, tr: Tracker, spacing: float,
     items = [(name, g, tr, spacing) for name in engines for g in groups.values()]
     items.sort(key=lambda it: -sum(len(r[1]) + 1 for r in it[1]))
     done: dict[str, list[EngineTube]] = {name: [] for name in engines}
-    for res in pool_map(_fly_group, items, workers, _init, chunksize=1, ordered=False):
+    for res in pool_map(_fly_group, items, workers, chunksize=1, ordered=False):
         done[res.engine].append(res)
         if progress is not None:
             progress(len(res.bounds) + len(res.undecided))
