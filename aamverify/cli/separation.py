@@ -4,6 +4,8 @@
 from __future__ import annotations
 
 import argparse
+import json
+from pathlib import Path
 
 from aamverify.cli.common import (
     EPILOG,
@@ -48,6 +50,10 @@ def register(groups: dict) -> None:
                         "late by a whole number of decision periods in [LO, HI] s (the "
                         "falsifier's delay_s; strategic_u and collab_u). The others of the "
                         "falsifier's vocabulary are not proved yet")
+    p.add_argument("--out", metavar="DIR", default=None,
+                   help="with --perturb delay_s: write the flown crossing (the case past the "
+                        "proved delay that loses 0.66 nmi) as DIR/delay-crossing.json, "
+                        "replayable by 'aamverify export --case'")
     p.add_argument("--workers", type=positive_int, default=None, metavar="K",
                    help="worker processes for the routes and the tube (default: every core)")
     p.set_defaults(func=_prove)
@@ -68,6 +74,7 @@ def _prove(args: argparse.Namespace) -> int:
     from aamverify.separation.shapes import geometry_of
     from aamverify.separation.tube_model import Tracker
     from aamverify.separation.tube_routes import ENGINES
+    from aamverify.separation.witness import delay_crossing
 
     if args.d_ref <= 0:
         raise InputError("--d-ref must be > 0 m")
@@ -88,11 +95,15 @@ def _prove(args: argparse.Namespace) -> int:
     delay = _delay_range(args.perturb, m.simulation.decision_period_s)
     if delay is not None:
         require_delay_set(args.set)  # before the routes, which take minutes
+    elif args.out is not None:
+        raise InputError("--out writes the flown crossing of a delay proof: allowed only "
+                         "with --perturb delay_s=LO:HI")
     setup = setup_of(m, args.set)
     ids = range(min(args.limit, setup.family.count)) if args.limit else None
     count = setup.family.count if ids is None else len(ids)
     with progress_bar(count, "scenario", f"routes of {args.set}") as bar:
-        routes = set_routes(setup, ids, workers_of(args), lambda n: bar.update(n))
+        routes = set_routes(setup, ids, workers_of(args), lambda n: bar.update(n),
+                            pairs=delay is not None)
     total = len(routes.routes) * len(engines)
     if delay is not None:
         with progress_bar(total, "route", f"tube of {args.set}, then the delays") as bar:
@@ -100,7 +111,10 @@ def _prove(args: argparse.Namespace) -> int:
                               m.simulation.decision_period_s, delay, routes, tr,
                               args.z3_budget, engines, workers_of(args),
                               progress=lambda n: bar.update(n))
-        return _print_delay(res, routes)
+        code = _print_delay(res, routes)
+        _print_crossing(res, delay_crossing(m, setup, res, g, m.aircraft.ground_speed_mps,
+                                            routes.pairs or {}), args.out)
+        return code
     with progress_bar(total, "route", f"lemma, then tube of {args.set}") as bar:
         r = prove_separation(args.set, g, args.d_ref, routes, tr, args.z3_budget, args.limit,
                              intruder, args.tube_width, engines, workers_of(args),
@@ -161,6 +175,33 @@ def _delay_range(specs: list[str], period_s: float) -> float | None:
                              "fraction of a period changes the routes, not proved yet")
         out = hi - lo
     return out
+
+
+def _print_crossing(r, c, out: str | None) -> None:
+    """The flown crossing past the proved delay (separation.witness), and the ratio."""
+    if c is None:
+        print("  the proof's witness flown: no flown pair past the proved delay loses "
+              f"{r.target_m:.1f} m in the delays tried")
+        return
+    print(f"  the proof's witness flown: scenario {c.scenario}, V{c.late} late (with "
+          f"V{c.other}): at {c.delay_s:g} s reference {c.reference_m:.1f} m, HMD "
+          f"{c.hmd_m:.1f} m; bisected, HMD >= {r.target_m:.1f} m at {c.below_s:.3f} s, "
+          f"{c.hmd_above_m:.1f} m at {c.above_s:.3f} s")
+    if r.survives_s is not None and r.survive_lemma is not None:
+        print(f"  proved (whole periods) {r.survives_s:g} s / falsified {c.above_s:.3f} s = "
+              f"{r.survives_s / c.above_s:.3f} (goal >= 0.9)")
+    if out is not None:
+        path = Path(out)
+        path.mkdir(parents=True, exist_ok=True)
+        data = {"case": c.case.to_json(), "property": "hmd", "hmd_m": c.hmd_above_m,
+                "target_m": r.target_m, "holds_at_delay_s": c.below_s,
+                "fails_at_delay_s": c.above_s, "whole_delay_s": c.delay_s,
+                "reference_m_at_whole_delay": c.reference_m, "late": c.late,
+                "other": c.other}
+        (path / "delay-crossing.json").write_text(json.dumps(data, indent=2) + "\n",
+                                                  encoding="utf-8")
+        print(f"  written: {path / 'delay-crossing.json'} (aamverify export --case FILE "
+              "--format F replays it)")
 
 
 def _print_delay(r, routes) -> int:

@@ -13,12 +13,13 @@ mirror images for ``δ < 0``). The second puts B in A's own cell when B is late 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import dataclass
 
 from aamverify.errors import InputError
 from aamverify.execution.pool import pool_map
 from aamverify.separation import lemma_arb
+from aamverify.separation.flown import FlownPair
 from aamverify.separation.prove import LemmaResult, prove_lemma
 from aamverify.separation.relations import Relation, same_phase_pairs
 from aamverify.separation.routes import SetRoutes
@@ -28,7 +29,7 @@ from aamverify.separation.tube_routes import DEFAULT_ENGINES, SetTube, prove_set
 from aamverify.verdict import Verdict
 
 __all__ = ["DELAY_SETS", "SLACK_M", "TARGET_M", "DelayResult", "DelayRow", "delay_relations",
-           "delays_of", "least_distance", "prove_delay", "require_delay_set"]
+           "delays_of", "flown_key", "least_distance", "prove_delay", "require_delay_set"]
 
 #: The sets whose pairs are all same-phase, so that a delay's relations are known.
 DELAY_SETS = ("strategic_u", "collab_u")
@@ -72,12 +73,21 @@ def delay_relations(g: Geometry, speed_mps: float, delay_s: float) -> list[Relat
 class DelayRow:
     """arb's least reference distance at one relative delay: proved at ``proved_m`` (every
     pair), met at ``refuted_m`` (the least distance a pair was found at: ``witness`` its
-    shapes, B's cell and that distance), None if none was found within the search range."""
+    shapes, B's cell and that distance, ``witness_relation`` its relation), None if none was
+    found within the search range."""
 
     delay_s: float
     proved_m: float
     refuted_m: float | None
     witness: tuple[str, str, int, float] | None
+    witness_relation: Relation | None = None
+
+
+def flown_key(a: str, b: str, north: int, rel: Relation, spacing: float) -> FlownPair:
+    """The flown pair (:mod:`flown`) a lemma case (A's and B's shape names, B's cell) of
+    ``rel`` stands for."""
+    ruled = rel.offset if rel.ruled_at is None else rel.ruled_at
+    return a, b, north, round(ruled / spacing)
 
 
 def _least(item: tuple) -> DelayRow:
@@ -85,33 +95,37 @@ def _least(item: tuple) -> DelayRow:
 
 
 def least_distance(g: Geometry, rels: list[Relation], delay_s: float, top: float = 2100.0,
-                   tol: float = 0.25, names: tuple[str, ...] | None = None) -> DelayRow:
+                   tol: float = 0.25, names: tuple[str, ...] | None = None,
+                   flown: Collection[FlownPair] | None = None) -> DelayRow:
     """Bisect the threshold arb proves for every pair of ``rels``: a pair proved at a
     threshold is proved at every lower one, so after a refutation only the refuted pairs are
-    searched further. ``names``: only these shapes (a small instance)."""
+    searched further. ``names``: only these shapes (a small instance); ``flown``: only the
+    pairs a set's schedules fly (the falsifier's side: a witness some scenario flies)."""
     shapes = tuple(s for s in all_shapes(g) if names is None or s.name in names)
-    cases = [(p, r.offset) for r in rels for p in same_phase_pairs(shapes, r, g.spacing)]
+    cases = [(p, r) for r in rels for p in same_phase_pairs(shapes, r, g.spacing)
+             if flown is None or flown_key(p.a.name, p.b.name, p.north, r, g.spacing) in flown]
     lo, hi = 0.0, top
     todo = cases
     witness = None
+    wrel = None
     refuted = None
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
         bad = []
-        for p, off in todo:
-            a = lemma_arb.decide_pair(p, g, mid, off)
+        for p, r in todo:
+            a = lemma_arb.decide_pair(p, g, mid, r.offset)
             if a.verdict != "PROVED":
-                bad.append((p, off))
+                bad.append((p, r))
                 found = float(a.found or 0.0)
                 if a.verdict == "COUNTEREXAMPLE" and (refuted is None or found < refuted):
                     # a distance met (to float rounding): no threshold above it holds
                     refuted = found
-                    witness = (p.a.name, p.b.name, p.north, found)
+                    witness, wrel = (p.a.name, p.b.name, p.north, found), r
         if bad:
             hi, todo = min(mid, mid if refuted is None else refuted + tol / 2), bad
         else:
             lo = mid
-    return DelayRow(delay_s, lo, refuted, witness)
+    return DelayRow(delay_s, lo, refuted, witness, wrel)
 
 
 #: 0.66 nmi (m): the separation the paper's DAA sets keep, the target a delay must not break.

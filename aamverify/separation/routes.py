@@ -22,22 +22,30 @@ from aamverify.flight.cells import CellSchedule, _track
 from aamverify.flight.kinds import FlightSetup, cell_schedules
 from aamverify.flight.kinematics import _wrap_pi
 from aamverify.scenarios import UniformFamily
+from aamverify.separation.flown import FlownPair, window_pairs
 
-__all__ = ["Route", "SetRoutes", "route_of", "set_routes"]
+__all__ = ["FLOWN_SLOTS", "Route", "SetRoutes", "route_of", "set_routes"]
 
 Route = tuple[float, tuple[int, ...]]
+
+#: The flown pairs are kept for windows up to this many slots apart: a delay up to the
+#: vocabulary's 120 s (5.3 km of path) puts B's window at most 3 slots from A's.
+FLOWN_SLOTS = 3
 
 
 @dataclass(frozen=True)
 class SetRoutes:
     """A set's distinct routes ``(phase, turns)``, the flights they stand for, and the plays
-    that did not end ``ok`` (their schedules stop short: no separation is claimed for them)."""
+    that did not end ``ok`` (their schedules stop short: no separation is claimed for them).
+    ``pairs``, when asked for: every flown pair (:mod:`flown`) with the first scenario that
+    flies it and its aircraft A and B."""
 
     set_name: str
     routes: frozenset[Route]
     flights: int
     scenarios: int
     failed: tuple[int, ...]
+    pairs: dict[FlownPair, tuple[int, int, int]] | None = None
 
 
 def route_of(centroids: np.ndarray, sched: CellSchedule, dt: float) -> Route:
@@ -57,19 +65,23 @@ def route_of(centroids: np.ndarray, sched: CellSchedule, dt: float) -> Route:
     return (0.0 if phase < 1e-9 or dt - phase < 1e-9 else phase, tuple(turns))
 
 
-_SETUP: list[FlightSetup] = []
+_SETUP: list[tuple[FlightSetup, bool]] = []
 
 
-def _init(setup: FlightSetup) -> None:
-    _SETUP[:] = [setup]
+def _init(setup: FlightSetup, pairs: bool) -> None:
+    _SETUP[:] = [(setup, pairs)]
 
 
-def _chunk(ids: list[int]) -> tuple[set[Route], int, list[int], int]:
-    setup = _SETUP[0]
-    cent = setup.family.lattice.centroids
+def _chunk(ids: list[int]) -> tuple[set[Route], int, list[int], int,
+                                    dict[FlownPair, tuple[int, int, int]]]:
+    setup, want_pairs = _SETUP[0]
+    lat = setup.family.lattice
+    cent = lat.centroids
     dt = setup.flight.decision_period_s
+    cell_s = lat.spacing / setup.flight.speed_mps
     seen: set[Route] = set()
     failed: list[int] = []
+    pairs: dict[FlownPair, tuple[int, int, int]] = {}
     flights = 0
     for sid in ids:
         status, scheds = cell_schedules(setup, int(sid))
@@ -79,12 +91,18 @@ def _chunk(ids: list[int]) -> tuple[set[Route], int, list[int], int]:
             if sc.appears and len(sc.cells) > 1:
                 seen.add(route_of(cent, sc, dt))
                 flights += 1
-    return seen, flights, failed, len(ids)
+        if want_pairs:
+            for p, i, j in window_pairs(cent, scheds, lat.spacing, cell_s, FLOWN_SLOTS):
+                if p not in pairs or int(sid) < pairs[p][0]:
+                    pairs[p] = (int(sid), i, j)
+    return seen, flights, failed, len(ids), pairs
 
 
 def set_routes(setup: FlightSetup, ids: Iterable[int] | None = None, workers: int = 1,
-               progress: Callable[[int], None] | None = None) -> SetRoutes:
-    """The routes of every scenario of ``setup``'s set (or of ``ids``)."""
+               progress: Callable[[int], None] | None = None, pairs: bool = False
+               ) -> SetRoutes:
+    """The routes of every scenario of ``setup``'s set (or of ``ids``); with ``pairs``, its
+    flown pairs too (they take longer: about 40 s more on ``collab_u``)."""
     if setup.kind != "cells":
         raise InputError(f"set {setup.set_name!r} is not a cell set: allowed strategic_u, "
                          "collab_u, collab_rec")
@@ -98,10 +116,16 @@ def set_routes(setup: FlightSetup, ids: Iterable[int] | None = None, workers: in
     seen: set[Route] = set()
     failed: list[int] = []
     flights = 0
-    for part, n, bad, done in pool_map(_chunk, chunks, workers, _init, (setup,), chunksize=1):
+    flown: dict[FlownPair, tuple[int, int, int]] = {}
+    for part, n, bad, done, fp in pool_map(_chunk, chunks, workers, _init, (setup, pairs),
+                                           chunksize=1):
         seen |= part
         flights += n
         failed += bad
+        for p, where in fp.items():
+            if p not in flown or where[0] < flown[p][0]:
+                flown[p] = where
         if progress is not None:
             progress(done)
-    return SetRoutes(setup.set_name, frozenset(seen), flights, len(todo), tuple(sorted(failed)))
+    return SetRoutes(setup.set_name, frozenset(seen), flights, len(todo), tuple(sorted(failed)),
+                     flown if pairs else None)

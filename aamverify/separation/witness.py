@@ -1,0 +1,88 @@
+"""Where the proof meets the falsifier (docs/separation.md): the lemma's least-distance witness
+among the pairs a set's schedules fly, flown at the first delay the proof does not reach.
+
+Above the largest delay it proves, the delay proof only says "not proved". Its witness says
+more: among the flown pairs (:mod:`flown`) the one of least reference distance names a
+scenario and the aircraft to delay. Flying that case (the simulator, not the proof's
+geometry) and bisecting its delay gives a crossing: a flight that keeps 0.66 nmi just below
+it and one that loses it just above, which the falsifier's own search may never meet (a pair
+flown by a handful of the set's scenarios).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from aamverify.flight.kinds import Case, FlightSetup, cell_schedules, fly_case
+from aamverify.model import Model
+from aamverify.separation.delay import DelayResult, delay_relations, flown_key, least_distance
+from aamverify.separation.flown import FlownPair
+from aamverify.separation.shapes import Geometry
+
+__all__ = ["DelayCrossing", "delay_case", "delay_crossing"]
+
+
+@dataclass(frozen=True)
+class DelayCrossing:
+    """A flown crossing of the target: scenario ``scenario`` with aircraft ``late`` delayed
+    (``other`` the witness's other aircraft). At the whole delay ``delay_s`` the witness's least
+    reference distance is ``reference_m`` and the flight's HMD ``hmd_m``; bisected, the flight
+    keeps the target at ``below_s`` and loses it at ``above_s`` (HMD ``hmd_above_m``, the
+    replayable ``case``)."""
+
+    delay_s: float
+    scenario: int
+    late: int
+    other: int
+    reference_m: float
+    hmd_m: float
+    below_s: float
+    above_s: float
+    hmd_above_m: float
+    case: Case
+
+
+def delay_case(setup: FlightSetup, scenario: int, late: int, delay_s: float) -> Case:
+    """The case of one scenario with one aircraft departing ``delay_s`` late."""
+    n = len(cell_schedules(setup, scenario)[1])
+    return Case(setup.kind, setup.set_name, scenario, None,
+                {"delay_s": tuple(delay_s if k == late else 0.0 for k in range(n))})
+
+
+def _hmd(model: Model, case: Case) -> float:
+    return float(fly_case(model, case).metrics.hmd_m)
+
+
+def delay_crossing(model: Model, setup: FlightSetup, result: DelayResult, g: Geometry,
+                   speed_mps: float, pairs: dict[FlownPair, tuple[int, int, int]],
+                   tol_s: float = 0.01, tries: int = 5) -> DelayCrossing | None:
+    """Fly the flown witness of each whole delay past the proved one (at most ``tries``) until
+    one loses ``result.target_m``, then bisect that case's delay to ``tol_s``; None if none
+    of them does."""
+    start = 0 if result.survives_s is None else next(
+        k + 1 for k, r in enumerate(result.rows) if r.delay_s == result.survives_s)
+    for row in result.rows[start:start + tries]:
+        d = row.delay_s
+        w = least_distance(g, delay_relations(g, speed_mps, d), d, flown=pairs.keys())
+        if w.witness is None or w.witness_relation is None:
+            continue
+        rel = w.witness_relation
+        sid, i, j = pairs[flown_key(*w.witness[:3], rel, g.spacing)]
+        ruled = rel.offset if rel.ruled_at is None else rel.ruled_at
+        late, other = (j, i) if rel.offset < ruled else (i, j)  # B's phase behind: B late
+        hmd = _hmd(model, delay_case(setup, sid, late, d))
+        if hmd >= result.target_m:
+            continue
+        if _hmd(model, delay_case(setup, sid, late, 0.0)) < result.target_m:
+            raise ValueError(f"scenario {sid} loses the target undelayed")
+        lo, hi, hmd_hi = 0.0, d, hmd
+        while hi - lo > tol_s:
+            mid = 0.5 * (lo + hi)
+            h = _hmd(model, delay_case(setup, sid, late, mid))
+            if h < result.target_m:
+                hi, hmd_hi = mid, h
+            else:
+                lo = mid
+        return DelayCrossing(d, sid, late, other, w.witness[3], hmd, lo, hi, hmd_hi,
+                             delay_case(setup, sid, late, hi))
+    return None
