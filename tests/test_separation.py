@@ -304,3 +304,28 @@ def test_cli_rejects_a_perturbation_it_cannot_prove(capsys, spec) -> None:
     assert main(["prove", "separation", "--set", "strategic_u", "--perturb", spec]) == 2
     err = capsys.readouterr().err
     assert "--perturb" in err and "Traceback" not in err
+
+
+def test_cli_out_needs_a_delay_and_protocol_a_collaborative_set(capsys, tmp_path) -> None:
+    """--out writes a delay proof's crossing: refused without one; --protocol must be a
+    Collaborative set's and built on the model file: each refused with one error."""
+    from pathlib import Path
+
+    from aamverify.cli import main
+
+    assert main(["prove", "separation", "--set", "collab_u", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and "--perturb delay_s" in err and "Traceback" not in err
+    models = Path(__file__).resolve().parents[1] / "models"
+    assert main(["prove", "separation", "--set", "strategic_u", "--protocol",
+                 str(models / "collaborative-safe.toml")]) == 2
+    err = capsys.readouterr().err
+    assert "--protocol" in err and "collaborative sets" in err
+    other = tmp_path / "dt2.toml"
+    other.write_text((models / "paper.toml").read_text(encoding="utf-8").replace(
+        "decision_period_s = 1.0", "decision_period_s = 2.0"), encoding="utf-8")
+    assert main(["prove", "separation", "--set", "collab_u", "--model", str(other),
+                 "--protocol", str(models / "collaborative-safe.toml")]) == 2
+    err = capsys.readouterr().err
+    assert "builds on" in err and "Traceback" not in err
+    assert not list(tmp_path.glob("*.json"))

@@ -28,6 +28,9 @@ def register(groups: dict) -> None:
     p.add_argument("--set", required=True, choices=SETS, metavar="NAME",
                    help="strategic_u, collab_u or collab_rec")
     p.add_argument("--model", metavar="FILE", help="model file (default: models/paper.toml)")
+    p.add_argument("--protocol", metavar="FILE",
+                   help="Collaborative protocol file built on the model file (default "
+                        "models/collaborative-safe.toml; collab_u and collab_rec only)")
     p.add_argument("--d-ref", type=float, default=1999.9, metavar="M",
                    help="the reference-path distance to prove, m (default 1999.9: 0.1 m "
                         "under the 2,000 m the lattice attains)")
@@ -59,13 +62,6 @@ def register(groups: dict) -> None:
     p.set_defaults(func=_prove)
 
 
-def _horizon() -> int:
-    """H of the Collaborative protocol files (R9; 12 cells in both)."""
-    from aamverify.collaborative.protocol import load_protocol
-
-    return int(load_protocol(None).rules.horizon_cells)
-
-
 def _prove(args: argparse.Namespace) -> int:
     from aamverify.flight.kinds import setup_of
     from aamverify.separation.delay import prove_delay, require_delay_set
@@ -88,8 +84,6 @@ def _prove(args: argparse.Namespace) -> int:
     m = load_model_arg(args)
     g = geometry_of(m.airspace.cell_spacing_m, m.aircraft.ground_speed_mps,
                     m.aircraft.turn_rate_rad_s, m.simulation.decision_period_s)
-    intruder = (m.cell_time_s, m.aircraft.ground_speed_mps, m.intruder.appear_time_s,
-                m.intruder.retry_wait_s, _horizon())
     tr = Tracker(m.aircraft.ground_speed_mps, m.aircraft.turn_rate_rad_s,
                  m.simulation.decision_period_s)
     delay = _delay_range(args.perturb, m.simulation.decision_period_s)
@@ -98,7 +92,10 @@ def _prove(args: argparse.Namespace) -> int:
     elif args.out is not None:
         raise InputError("--out writes the flown crossing of a delay proof: allowed only "
                          "with --perturb delay_s=LO:HI")
-    setup = setup_of(m, args.set)
+    setup = setup_of(m, args.set, protocol_file=args.protocol)
+    horizon = 0 if setup.protocol is None else int(setup.protocol.rules.horizon_cells)
+    intruder = (m.cell_time_s, m.aircraft.ground_speed_mps, m.intruder.appear_time_s,
+                m.intruder.retry_wait_s, horizon)  # R9: the intruder's attempts stop at H
     ids = range(min(args.limit, setup.family.count)) if args.limit else None
     count = setup.family.count if ids is None else len(ids)
     with progress_bar(count, "scenario", f"routes of {args.set}") as bar:
