@@ -180,8 +180,11 @@ def _print_crossing(r, c, out: str | None) -> None:
         print("  the proof's witness flown: no flown pair past the proved delay loses "
               f"{r.target_m:.1f} m in the delays tried")
         return
+    a, b, north, slots = c.pair
+    where = "in A's cell" if north == 0 else "in the next cell"
     print(f"  the proof's witness flown: scenario {c.scenario}, V{c.late} late (with "
-          f"V{c.other}): at {c.delay_s:g} s reference {c.reference_m:.1f} m, HMD "
+          f"V{c.other}; shapes A {a}, B {b} {where}, B's window {-slots:+d} slots from A's): "
+          f"at {c.delay_s:g} s reference {c.reference_m:.1f} m, HMD "
           f"{c.hmd_m:.1f} m; bisected, HMD >= {r.target_m:.1f} m at {c.below_s:.3f} s, "
           f"{c.hmd_above_m:.1f} m at {c.above_s:.3f} s")
     if r.survives_s is not None and r.survive_lemma is not None:
@@ -194,7 +197,8 @@ def _print_crossing(r, c, out: str | None) -> None:
                 "target_m": r.target_m, "holds_at_delay_s": c.below_s,
                 "fails_at_delay_s": c.above_s, "whole_delay_s": c.delay_s,
                 "reference_m_at_whole_delay": c.reference_m, "late": c.late,
-                "other": c.other}
+                "other": c.other, "pair": {"a": a, "b": b, "same_cell": north == 0,
+                                           "b_window_slots_after_a": -slots}}
         (path / "delay-crossing.json").write_text(json.dumps(data, indent=2) + "\n",
                                                   encoding="utf-8")
         print(f"  written: {path / 'delay-crossing.json'} (aamverify export --case FILE "

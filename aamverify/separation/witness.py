@@ -28,7 +28,7 @@ class DelayCrossing:
     (``other`` the witness's other aircraft). At the whole delay ``delay_s`` the witness's least
     reference distance is ``reference_m`` and the flight's HMD ``hmd_m``; bisected, the flight
     keeps the target at ``below_s`` and loses it at ``above_s`` (HMD ``hmd_above_m``, the
-    replayable ``case``)."""
+    replayable ``case``). ``pair``: the flown pair (:mod:`flown`) the witness is."""
 
     delay_s: float
     scenario: int
@@ -40,6 +40,7 @@ class DelayCrossing:
     above_s: float
     hmd_above_m: float
     case: Case
+    pair: FlownPair
 
 
 def delay_case(setup: FlightSetup, scenario: int, late: int, delay_s: float) -> Case:
@@ -67,7 +68,8 @@ def delay_crossing(model: Model, setup: FlightSetup, result: DelayResult, g: Geo
         if w.witness is None or w.witness_relation is None:
             continue
         rel = w.witness_relation
-        sid, i, j = pairs[flown_key(*w.witness[:3], rel, g.spacing)]
+        key = flown_key(*w.witness[:3], rel, g.spacing)
+        sid, i, j = pairs[key]
         ruled = rel.offset if rel.ruled_at is None else rel.ruled_at
         late, other = (j, i) if rel.offset < ruled else (i, j)  # B's phase behind: B late
         hmd = _hmd(model, delay_case(setup, sid, late, d))
@@ -84,5 +86,5 @@ def delay_crossing(model: Model, setup: FlightSetup, result: DelayResult, g: Geo
             else:
                 lo = mid
         return DelayCrossing(d, sid, late, other, w.witness[3], hmd, lo, hi, hmd_hi,
-                             delay_case(setup, sid, late, hi))
+                             delay_case(setup, sid, late, hi), key)
     return None
