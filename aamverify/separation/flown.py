@@ -56,9 +56,13 @@ def _name(din: int | None, dout: int | None, turn: int) -> str:
 def pair_of(a: tuple, b: tuple, centroids: np.ndarray, spacing: float, cell_time_s: float
             ) -> FlownPair | None:
     """The flown pair of A's window ``a`` and B's window ``b`` (:func:`_windows` rows), None
-    when their cells are neither one nor neighbours."""
+    when their cells are neither one nor neighbours, or their centroid times are not a whole
+    number of slots apart (not the same-phase relation: ``collab_rec``'s intruder)."""
     (ca, ta, ai, ao), (cb, tb, bi, bo) = a, b
-    m = round((ta - tb) / cell_time_s)
+    q = (ta - tb) / cell_time_s
+    m = round(q)
+    if abs(q - m) > 1e-6:
+        return None
     dx, dy = centroids[cb] - centroids[ca]
     dist = math.hypot(dx, dy)
     if dist < 1e-6 * spacing:
