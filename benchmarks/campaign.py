@@ -80,11 +80,36 @@ def measure(set_name: str, sample: int, seed: int) -> dict:
     except Exception as exc:  # noqa: BLE001 - a revision that cannot fly the set says why
         return {"set": set_name, "error": f"{type(exc).__name__}: {exc}"}
     ids = np.random.default_rng(seed).choice(count, min(sample, count), replace=False)
+    if set_name.startswith("strategic"):
+        ids = _whole_orbits(set_name, ids, sample)
     row(int(ids[0]))
     cpu = time.process_time()
     for i in ids:
         row(int(i))
     return {"set": set_name, "count": count, "n": len(ids), "cpu_s": time.process_time() - cpu}
+
+
+def _whole_orbits(set_name: str, ids, sample: int):
+    """Whole symmetry orbits of the sampled ids, in their order, until ``sample`` scenarios: a
+    Strategic plan is solved once per orbit and process (``flight.schedules``), so a sample of
+    single scenarios (296 orbits in 300 ids) pays a CP-SAT solve nearly every time, where a
+    campaign pays one per 11.9 scenarios (10,310 orbits in 122,415)."""
+    import numpy as np
+
+    from aamverify.flight.kinds import setup_of
+    from aamverify.model import load_model
+
+    fam = setup_of(load_model(None), set_name).family
+    out: list[int] = []
+    seen: set[int] = set()
+    for sid in ids:
+        if len(out) >= sample:
+            break
+        orbit = sorted(set(fam.orbit(int(sid))))
+        if orbit[0] not in seen:
+            seen.add(orbit[0])
+            out += orbit
+    return np.array(out[:max(sample, 1)], dtype=np.int64)
 
 
 def _measure_in(tree: Path, set_name: str, sample: int, seed: int) -> dict:
