@@ -134,3 +134,32 @@ def test_no_crossing_where_no_flown_pair_loses_the_target() -> None:
                           survives_s=survives)
         assert delay_crossing(MODEL, setup, res, G, MODEL.aircraft.ground_speed_mps,
                               routes.pairs or {}) is None
+
+
+def test_the_written_crossing_is_replayed_by_export_and_simulate(tmp_path, capsys) -> None:
+    """The CLI's delay-crossing.json read by its consumers: ``export --case`` flies it to a
+    replay file, ``simulate --replay`` reproduces that bit for bit, and the replayed HMD is
+    under 0.66 nmi."""
+    import json
+
+    from aamverify.cli import main
+    from aamverify.cli.separation import _print_crossing
+
+    setup = setup_of(MODEL, "collab_u")
+    routes = set_routes(setup, [91510], pairs=True)
+    rows = [DelayRow(float(d), 2000.0, None, None) for d in range(41)]
+    res = DelayResult("collab_u", 40.0, rows, None, None, TARGET_M,  # type: ignore[arg-type]
+                      survives_s=30.0)
+    c = delay_crossing(MODEL, setup, res, G, MODEL.aircraft.ground_speed_mps,
+                       routes.pairs or {})
+    assert c is not None
+    _print_crossing(res, c, str(tmp_path))
+    out = capsys.readouterr().out
+    assert "scenario 91510" in out and "delay-crossing.json" in out
+    replay = tmp_path / "replay.json"
+    assert main(["export", "--case", str(tmp_path / "delay-crossing.json"), "--format",
+                 "json", "--out", str(replay)]) == 0
+    capsys.readouterr()
+    assert main(["simulate", "--replay", str(replay), "--json"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    assert got["identical"] is True and got["hmd_m"] == c.hmd_above_m < TARGET_M
