@@ -296,7 +296,8 @@ def test_prove_delay_small_instance() -> None:
         prove_delay("collab_rec", G, V, 1.0, 3.0, routes, tr)
 
 
-@pytest.mark.parametrize("spec", ["speed_error_mps=0:1", "delay_s=0:1.5", "delay_s=3:1",
+@pytest.mark.parametrize("spec", ["speed_error_mps=0:1", "decision_period_s=0.5:2",
+                                  "delay_s=0:1.5", "delay_s=3:1",
                                   "delay_s=a:b"])
 def test_cli_rejects_a_perturbation_it_cannot_prove(capsys, spec) -> None:
     from aamverify.cli import main

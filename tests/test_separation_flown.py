@@ -39,8 +39,10 @@ def _reference_pairs(cent: np.ndarray, scheds, max_slots: int) -> set:
         return [(c[k], s.times[k], None if k == 0 else dirn(c[k - 1], c[k]),
                  None if k + 1 == len(c) else dirn(c[k], c[k + 1])) for k in range(len(c))]
 
-    def nm(a, b, r):
-        return "-" if a is None else str((a - r) % 6), "-" if b is None else str((b - r) % 6)
+    def nm(a, b, r) -> str:
+        def f(d):
+            return "-" if d is None else str((d - r) % 6)
+        return f"{f(a)}>{f(b)}"
 
     out = set()
     fl = [(i, wins(s)) for i, s in enumerate(scheds) if s.appears and len(s.cells) > 1]
@@ -52,12 +54,11 @@ def _reference_pairs(cent: np.ndarray, scheds, max_slots: int) -> set:
                     if abs(m) > max_slots:
                         continue
                     if ca == cb:
-                        out.add(("%s>%s" % nm(ai, ao, 0), "%s>%s" % nm(bi, bo, 0), 0, m, i, j))
+                        out.add((nm(ai, ao, 0), nm(bi, bo, 0), 0, m, i, j))
                         continue
                     for r in range(6):
                         if math.dist(cent[cb], cent[ca]) < S * 1.01 and dirn(ca, cb) == r:
-                            out.add(("%s>%s" % nm(ai, ao, r), "%s>%s" % nm(bi, bo, r), 1, m,
-                                     i, j))
+                            out.add((nm(ai, ao, r), nm(bi, bo, r), 1, m, i, j))
     return out
 
 

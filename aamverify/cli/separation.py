@@ -51,8 +51,9 @@ def register(groups: dict) -> None:
     p.add_argument("--perturb", action="append", default=[], metavar="NAME=LO:HI",
                    help="prove under a perturbation: delay_s=LO:HI, every aircraft departing "
                         "late by a whole number of decision periods in [LO, HI] s (the "
-                        "falsifier's delay_s; strategic_u and collab_u). The others of the "
-                        "falsifier's vocabulary are not proved yet")
+                        "falsifier's delay_s; strategic_u and collab_u). A decision period "
+                        "is proved one value at a time, by --model; the other perturbations "
+                        "of the falsifier's vocabulary are not proved yet")
     p.add_argument("--out", metavar="DIR", default=None,
                    help="with --perturb delay_s: write the flown crossing (the case past the "
                         "proved delay that loses 0.66 nmi) as DIR/delay-crossing.json, "
@@ -156,10 +157,15 @@ def _delay_range(specs: list[str], period_s: float) -> float | None:
     for spec in specs:
         name, _, rng = spec.partition("=")
         lo_s, _, hi_s = rng.partition(":")
+        if name.strip() == "decision_period_s":
+            raise InputError(f"--perturb {spec!r}: an interval of decision periods is not "
+                             "proved; prove each value with --model FILE, a model file with "
+                             "that decision_period_s (and --protocol FILE built on it for "
+                             "the Collaborative sets); allowed --perturb delay_s=LO:HI")
         if name.strip() != "delay_s":
             raise InputError(f"--perturb {spec!r}: allowed delay_s=LO:HI (whole decision "
-                             "periods); speed, heading, wind and decision-period "
-                             "perturbations are not proved yet")
+                             "periods); speed, heading and wind perturbations are not "
+                             "proved yet")
         try:
             lo, hi = float(lo_s), float(hi_s)
         except ValueError:
