@@ -5,6 +5,7 @@ falsifier")."""
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -25,6 +26,14 @@ T = MODEL.cell_time_s
 G = geometry_of(S, MODEL.aircraft.ground_speed_mps, MODEL.aircraft.turn_rate_rad_s,
                 MODEL.simulation.decision_period_s)
 SHAPES = {s.name: s for s in all_shapes(G)}
+
+
+def _result(rows: list[DelayRow], survives_s: float, width: float | None = None
+            ) -> DelayResult:
+    """A delay proof's result as the witness reads it: its rows, the largest proved delay and
+    the tube's width (the lemmas are not read)."""
+    return DelayResult("collab_u", 40.0, rows, None, SimpleNamespace(width=width),  # type: ignore[arg-type]
+                       TARGET_M, survives_s=survives_s)
 
 
 def _reference_pairs(cent: np.ndarray, scheds, max_slots: int) -> set:
@@ -109,8 +118,7 @@ def test_the_witness_flown_past_the_proved_delay_loses_the_target() -> None:
     routes = set_routes(setup, [91510, 91558], pairs=True)
     assert routes.pairs
     rows = [DelayRow(float(d), 2000.0, None, None) for d in range(41)]
-    res = DelayResult("collab_u", 40.0, rows, None, None, TARGET_M,  # type: ignore[arg-type]
-                      survives_s=30.0)
+    res = _result(rows, 30.0)
     c = delay_crossing(MODEL, setup, res, G, MODEL.aircraft.ground_speed_mps, routes.pairs)
     assert c is not None and c.delay_s == 31.0 and c.scenario in (91510, 91558)
     assert c.hmd_m < TARGET_M <= c.reference_m + 20.0
@@ -124,6 +132,23 @@ def test_the_witness_flown_past_the_proved_delay_loses_the_target() -> None:
     assert fly_case(MODEL, below).metrics.hmd_m >= TARGET_M
 
 
+def test_the_flown_witness_at_the_proved_delay_is_checked_against_the_proof() -> None:
+    """At the largest proved delay the flown witness must keep the proof's D there: it does
+    with the real bound (arb's 1,245.485 m at 30 s, w 3.806 m), and a proof claiming 200 m
+    more than that (a seeded tube of width −100 m) is contradicted by the flight."""
+    setup = setup_of(MODEL, "collab_u")
+    routes = set_routes(setup, [91510], pairs=True)
+    rows = [DelayRow(float(d), 2000.0 if d != 30 else 1245.485, None, None)
+            for d in range(41)]
+    ok = _result(rows, 30.0, 3.806)
+    c = delay_crossing(MODEL, setup, ok, G, MODEL.aircraft.ground_speed_mps, routes.pairs or {})
+    assert c is not None and c.proved_hmd_m is not None
+    assert c.proved_hmd_m >= 1245.485 - 2 * 3.806
+    bad = _result(rows, 30.0, -100.0)
+    with pytest.raises(ValueError, match="under the proved D"):
+        delay_crossing(MODEL, setup, bad, G, MODEL.aircraft.ground_speed_mps, routes.pairs or {})
+
+
 def test_no_crossing_where_no_flown_pair_loses_the_target() -> None:
     """A proof said to hold to 40 s leaves no delay to try; one said to hold to 5 s finds no
     flown witness losing 0.66 nmi in the next five delays (they are far from it)."""
@@ -131,8 +156,7 @@ def test_no_crossing_where_no_flown_pair_loses_the_target() -> None:
     routes = set_routes(setup, [91510], pairs=True)
     rows = [DelayRow(float(d), 2000.0, None, None) for d in range(41)]
     for survives in (40.0, 5.0):
-        res = DelayResult("collab_u", 40.0, rows, None, None, TARGET_M,  # type: ignore[arg-type]
-                          survives_s=survives)
+        res = _result(rows, survives)
         assert delay_crossing(MODEL, setup, res, G, MODEL.aircraft.ground_speed_mps,
                               routes.pairs or {}) is None
 
@@ -149,8 +173,7 @@ def test_the_written_crossing_is_replayed_by_export_and_simulate(tmp_path, capsy
     setup = setup_of(MODEL, "collab_u")
     routes = set_routes(setup, [91510], pairs=True)
     rows = [DelayRow(float(d), 2000.0, None, None) for d in range(41)]
-    res = DelayResult("collab_u", 40.0, rows, None, None, TARGET_M,  # type: ignore[arg-type]
-                      survives_s=30.0)
+    res = _result(rows, 30.0)
     c = delay_crossing(MODEL, setup, res, G, MODEL.aircraft.ground_speed_mps,
                        routes.pairs or {})
     assert c is not None

@@ -193,6 +193,9 @@ def _print_crossing(r, c, out: str | None) -> None:
           f"at {c.delay_s:g} s reference {c.reference_m:.1f} m, HMD "
           f"{c.hmd_m:.1f} m; bisected, HMD >= {r.target_m:.1f} m at {c.below_s:.3f} s, "
           f"{c.hmd_above_m:.1f} m at {c.above_s:.3f} s")
+    if c.proved_hmd_m is not None:
+        print(f"  the flown witness at the proved {r.survives_s:g} s keeps {c.proved_hmd_m:.1f} m "
+              "(not under the proof's D there: checked)")
     if r.survives_s is not None and r.survive_lemma is not None:
         print(f"  proved (whole periods) {r.survives_s:g} s / falsified {c.above_s:.3f} s = "
               f"{r.survives_s / c.above_s:.3f} (goal >= 0.9)")

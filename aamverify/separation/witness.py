@@ -28,7 +28,9 @@ class DelayCrossing:
     (``other`` the witness's other aircraft). At the whole delay ``delay_s`` the witness's least
     reference distance is ``reference_m`` and the flight's HMD ``hmd_m``; bisected, the flight
     keeps the target at ``below_s`` and loses it at ``above_s`` (HMD ``hmd_above_m``, the
-    replayable ``case``). ``pair``: the flown pair (:mod:`flown`) the witness is."""
+    replayable ``case``). ``pair``: the flown pair (:mod:`flown`) the witness is.
+    ``proved_hmd_m``: the HMD of the flown witness at the largest proved delay (a check of the
+    proof against the simulator: it must not be under that delay's D)."""
 
     delay_s: float
     scenario: int
@@ -41,6 +43,7 @@ class DelayCrossing:
     hmd_above_m: float
     case: Case
     pair: FlownPair
+    proved_hmd_m: float | None = None
 
 
 def delay_case(setup: FlightSetup, scenario: int, late: int, delay_s: float) -> Case:
@@ -60,18 +63,25 @@ def delay_crossing(model: Model, setup: FlightSetup, result: DelayResult, g: Geo
     """Fly the flown witness of each whole delay past the proved one (at most ``tries``) until
     one loses ``result.target_m``, then bisect that case's delay to ``tol_s``; None if none
     of them does."""
-    start = 0 if result.survives_s is None else next(
-        k + 1 for k, r in enumerate(result.rows) if r.delay_s == result.survives_s)
+    start = 0
+    proved_hmd = None
+    if result.survives_s is not None:
+        start = 1 + next(k for k, r in enumerate(result.rows)
+                         if r.delay_s == result.survives_s)
+        found = _flown_witness(setup, g, speed_mps, pairs, result.survives_s)
+        if found is not None:
+            proved_hmd = _hmd(model, delay_case(setup, found[1], found[2],
+                                                result.survives_s))
+            d_at = result.d_at(result.rows[start - 1])
+            if d_at is not None and proved_hmd < d_at:
+                raise ValueError(f"scenario {found[1]} flown {result.survives_s:g} s late "
+                                 f"keeps {proved_hmd:.3f} m, under the proved D {d_at:.3f} m")
     for row in result.rows[start:start + tries]:
         d = row.delay_s
-        w = least_distance(g, delay_relations(g, speed_mps, d), d, flown=pairs.keys())
-        if w.witness is None or w.witness_relation is None:
+        found = _flown_witness(setup, g, speed_mps, pairs, d)
+        if found is None:
             continue
-        rel = w.witness_relation
-        key = flown_key(*w.witness[:3], rel, g.spacing)
-        sid, i, j = pairs[key]
-        ruled = rel.offset if rel.ruled_at is None else rel.ruled_at
-        late, other = (j, i) if rel.offset < ruled else (i, j)  # B's phase behind: B late
+        w, sid, late, other, key = found
         hmd = _hmd(model, delay_case(setup, sid, late, d))
         if hmd >= result.target_m:
             continue
@@ -85,6 +95,22 @@ def delay_crossing(model: Model, setup: FlightSetup, result: DelayResult, g: Geo
                 hi, hmd_hi = mid, h
             else:
                 lo = mid
-        return DelayCrossing(d, sid, late, other, w.witness[3], hmd, lo, hi, hmd_hi,
-                             delay_case(setup, sid, late, hi), key)
+        return DelayCrossing(d, sid, late, other, w, hmd, lo, hi, hmd_hi,
+                             delay_case(setup, sid, late, hi), key, proved_hmd)
     return None
+
+
+def _flown_witness(setup: FlightSetup, g: Geometry, speed_mps: float,
+                   pairs: dict[FlownPair, tuple[int, int, int]], delay_s: float
+                   ) -> tuple[float, int, int, int, FlownPair] | None:
+    """arb's least-distance flown pair at one delay: ``(its distance, scenario, the late
+    aircraft, the other, the pair)``, None if none was met."""
+    w = least_distance(g, delay_relations(g, speed_mps, delay_s), delay_s, flown=pairs.keys())
+    if w.witness is None or w.witness_relation is None:
+        return None
+    rel = w.witness_relation
+    key = flown_key(*w.witness[:3], rel, g.spacing)
+    sid, i, j = pairs[key]
+    ruled = rel.offset if rel.ruled_at is None else rel.ruled_at
+    late, other = (j, i) if rel.offset < ruled else (i, j)  # B's phase behind: B late
+    return w.witness[3], sid, late, other, key
