@@ -188,8 +188,11 @@ def _print_crossing(r, c, out: str | None) -> None:
         return
     a, b, north, slots = c.pair
     where = "in A's cell" if north == 0 else "in the next cell"
+    when = ("the same slot as A's" if slots == 0 else
+            f"{abs(slots)} slot{'s' if abs(slots) > 1 else ''} "
+            f"{'before' if slots > 0 else 'after'} A's")
     print(f"  the proof's witness flown: scenario {c.scenario}, V{c.late} late (with "
-          f"V{c.other}; shapes A {a}, B {b} {where}, B's window {-slots:+d} slots from A's): "
+          f"V{c.other}; shapes A {a}, B {b} {where}, B's window planned {when}): "
           f"at {c.delay_s:g} s reference {c.reference_m:.1f} m, HMD "
           f"{c.hmd_m:.1f} m; bisected, HMD >= {r.target_m:.1f} m at {c.below_s:.3f} s, "
           f"{c.hmd_above_m:.1f} m at {c.above_s:.3f} s")
