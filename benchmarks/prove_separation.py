@@ -16,10 +16,9 @@ import argparse
 import time
 from pathlib import Path
 
-from aamverify.collaborative.protocol import load_protocol
 from aamverify.flight.kinds import setup_of
 from aamverify.model import load_model
-from aamverify.separation.prove import committed_hmd, prove_separation
+from aamverify.separation.prove import committed_hmd, intruder_timing, prove_separation
 from aamverify.separation.routes import set_routes
 from aamverify.separation.shapes import geometry_of
 from aamverify.separation.tube_model import Tracker
@@ -47,12 +46,12 @@ def main() -> None:
     engines = tuple(args.tube_engines.split(","))
     for name in args.sets:
         w0, c0 = time.perf_counter(), _cpu()
-        routes = set_routes(setup_of(m, name), workers=args.workers)
+        setup = setup_of(m, name)
+        routes = set_routes(setup, workers=args.workers)
         w1, c1 = time.perf_counter(), _cpu()
-        intruder = (m.cell_time_s, m.aircraft.ground_speed_mps, m.intruder.appear_time_s,
-                    m.intruder.retry_wait_s, load_protocol(None).rules.horizon_cells)
         r = prove_separation(name, g, args.d_ref, routes, tr, args.z3_budget,
-                             intruder=intruder, tube_engines=engines, workers=args.workers)
+                             intruder=intruder_timing(setup), tube_engines=engines,
+                             workers=args.workers)
         wall, cpu = time.perf_counter() - w0, _cpu() - c0
         n, least, track = committed_hmd(str(ROOT), name)
         print(f"{name}: {r.verdict.value}; time {wall:.1f} s wall, {cpu:.1f} s CPU on "

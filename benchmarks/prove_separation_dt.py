@@ -20,7 +20,7 @@ from pathlib import Path
 from aamverify.flight.kinds import setup_of
 from aamverify.model import load_model
 from aamverify.separation.delay import TARGET_M
-from aamverify.separation.prove import prove_separation
+from aamverify.separation.prove import intruder_timing, prove_separation
 from aamverify.separation.routes import set_routes
 from aamverify.separation.shapes import geometry_of
 from aamverify.separation.tube_model import Tracker
@@ -63,12 +63,8 @@ def main() -> None:
                 setup = setup_of(m, name, protocol_file=None if name == "strategic_u"
                                  else str(proto))
                 routes = set_routes(setup, workers=args.workers)
-                horizon = (0 if setup.protocol is None
-                           else setup.protocol.rules.horizon_cells)
-                intruder = (m.cell_time_s, m.aircraft.ground_speed_mps,
-                            m.intruder.appear_time_s, m.intruder.retry_wait_s, horizon)
-                r = prove_separation(name, g, 1999.9, routes, tr, 900.0, intruder=intruder,
-                                     workers=args.workers)
+                r = prove_separation(name, g, 1999.9, routes, tr, 900.0,
+                                     intruder=intruder_timing(setup), workers=args.workers)
                 wall = time.perf_counter() - t0
                 d_ref = min(lem.d for lem in r.lemmas)
                 w = "—" if r.tube.width is None else f"{r.tube.width:.3f}"

@@ -66,7 +66,7 @@ def register(groups: dict) -> None:
 def _prove(args: argparse.Namespace) -> int:
     from aamverify.flight.kinds import setup_of
     from aamverify.separation.delay import prove_delay, require_delay_set
-    from aamverify.separation.prove import prove_separation
+    from aamverify.separation.prove import intruder_timing, prove_separation
     from aamverify.separation.routes import set_routes
     from aamverify.separation.shapes import geometry_of
     from aamverify.separation.tube_model import Tracker
@@ -94,9 +94,6 @@ def _prove(args: argparse.Namespace) -> int:
         raise InputError("--out writes the flown crossing of a delay proof: allowed only "
                          "with --perturb delay_s=LO:HI")
     setup = setup_of(m, args.set, protocol_file=args.protocol)
-    horizon = 0 if setup.protocol is None else int(setup.protocol.rules.horizon_cells)
-    intruder = (m.cell_time_s, m.aircraft.ground_speed_mps, m.intruder.appear_time_s,
-                m.intruder.retry_wait_s, horizon)  # R9: the intruder's attempts stop at H
     ids = range(min(args.limit, setup.family.count)) if args.limit else None
     count = setup.family.count if ids is None else len(ids)
     with progress_bar(count, "scenario", f"routes of {args.set}") as bar:
@@ -115,8 +112,8 @@ def _prove(args: argparse.Namespace) -> int:
         return code
     with progress_bar(total, "route", f"lemma, then tube of {args.set}") as bar:
         r = prove_separation(args.set, g, args.d_ref, routes, tr, args.z3_budget, args.limit,
-                             intruder, args.tube_width, engines, workers_of(args),
-                             lambda n: bar.update(n))
+                             intruder_timing(setup), args.tube_width, engines,
+                             workers_of(args), lambda n: bar.update(n))
     print(f"separation {r.set_name}: {r.verdict.value}")
     for lem in r.lemmas:
         cov = ", ".join(f"{k} {v}/{lem.pairs} ({lem.seconds[k]:.1f} s)"
@@ -205,14 +202,8 @@ def _print_crossing(r, c, out: str | None) -> None:
     if out is not None:
         path = Path(out)
         path.mkdir(parents=True, exist_ok=True)
-        data = {"case": c.case.to_json(), "property": "hmd", "hmd_m": c.hmd_above_m,
-                "target_m": r.target_m, "holds_at_delay_s": c.below_s,
-                "fails_at_delay_s": c.above_s, "whole_delay_s": c.delay_s,
-                "reference_m_at_whole_delay": c.reference_m, "late": c.late,
-                "other": c.other, "pair": {"a": a, "b": b, "same_cell": north == 0,
-                                           "b_window_slots_after_a": -slots}}
-        (path / "delay-crossing.json").write_text(json.dumps(data, indent=2) + "\n",
-                                                  encoding="utf-8")
+        (path / "delay-crossing.json").write_text(
+            json.dumps(c.to_json(r.target_m), indent=2) + "\n", encoding="utf-8")
         print(f"  written: {path / 'delay-crossing.json'} (aamverify export --case FILE "
               "--format F replays it)")
 

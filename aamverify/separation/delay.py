@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from aamverify.errors import InputError
 from aamverify.execution.pool import pool_map
 from aamverify.separation import lemma_arb
-from aamverify.separation.flown import FlownPair
+from aamverify.separation.flown import FlownPair, flown_key
 from aamverify.separation.prove import LemmaResult, prove_lemma
 from aamverify.separation.relations import Relation, same_phase_pairs
 from aamverify.separation.routes import SetRoutes
@@ -29,7 +29,7 @@ from aamverify.separation.tube_routes import DEFAULT_ENGINES, SetTube, prove_set
 from aamverify.verdict import Verdict
 
 __all__ = ["DELAY_SETS", "SLACK_M", "TARGET_M", "DelayResult", "DelayRow", "delay_relations",
-           "delays_of", "flown_key", "least_distance", "prove_delay", "require_delay_set"]
+           "delays_of", "least_distance", "prove_delay", "require_delay_set"]
 
 #: The sets whose pairs are all same-phase, so that a delay's relations are known.
 DELAY_SETS = ("strategic_u", "collab_u")
@@ -81,13 +81,6 @@ class DelayRow:
     refuted_m: float | None
     witness: tuple[str, str, int, float] | None
     witness_relation: Relation | None = None
-
-
-def flown_key(a: str, b: str, north: int, rel: Relation, spacing: float) -> FlownPair:
-    """The flown pair (:mod:`flown`) a lemma case (A's and B's shape names, B's cell) of
-    ``rel`` stands for."""
-    ruled = rel.offset if rel.ruled_at is None else rel.ruled_at
-    return a, b, north, round(ruled / spacing)
 
 
 def _least(item: tuple) -> DelayRow:

@@ -18,8 +18,10 @@ from collections.abc import Iterator, Sequence
 import numpy as np
 
 from aamverify.flight.cells import CellSchedule, _track
+from aamverify.separation.relations import Relation
+from aamverify.separation.shapes import shape_name
 
-__all__ = ["FlownPair", "pair_of", "window_pairs"]
+__all__ = ["FlownPair", "flown_key", "keep_first", "pair_of", "window_pairs"]
 
 #: ``(A's shape, B's shape, north, m)``: shapes by name (``din>dout``), ``north`` 1 for B's
 #: cell North of A's, 0 for A's own, ``m`` B's window planned ``m`` slots before A's.
@@ -48,9 +50,17 @@ def _windows(centroids: np.ndarray, s: CellSchedule) -> list[tuple[int, float, i
 
 
 def _name(din: int | None, dout: int | None, turn: int) -> str:
-    def f(d: int | None) -> str:
-        return "-" if d is None else str((d - turn) % 6)
-    return f"{f(din)}>{f(dout)}"
+    """The shape's name with the lattice turned back by ``turn`` directions."""
+    def back(d: int | None) -> int | None:
+        return None if d is None else (d - turn) % 6
+    return shape_name(back(din), back(dout))
+
+
+def flown_key(a: str, b: str, north: int, rel: Relation, spacing: float) -> FlownPair:
+    """The flown pair a lemma case (A's and B's shape names, B's cell) of ``rel`` stands
+    for: its ruled offset in whole slots."""
+    ruled = rel.offset if rel.ruled_at is None else rel.ruled_at
+    return a, b, north, round(ruled / spacing)
 
 
 def pair_of(a: tuple, b: tuple, centroids: np.ndarray, spacing: float, cell_time_s: float
@@ -91,3 +101,10 @@ def window_pairs(centroids: np.ndarray, schedules: Sequence[CellSchedule], spaci
         p = pair_of(rows[ka][1], rows[kb][1], centroids, spacing, cell_time_s)
         if p is not None:
             yield p, int(who[ka]), int(who[kb])
+
+
+def keep_first(into: dict[FlownPair, tuple[int, int, int]], pair: FlownPair,
+               where: tuple[int, int, int]) -> None:
+    """Record ``where`` (scenario, A, B) for ``pair`` unless a lower scenario flies it."""
+    if pair not in into or where[0] < into[pair][0]:
+        into[pair] = where

@@ -20,6 +20,7 @@ from fractions import Fraction
 import pyarrow.parquet as pq
 
 from aamverify.execution.pool import pool_map
+from aamverify.flight.kinds import FlightSetup
 from aamverify.separation import lemma_arb, lemma_z3
 from aamverify.separation.relations import Relation, intruder_offsets, same_phase_pairs
 from aamverify.separation.routes import SetRoutes
@@ -28,7 +29,8 @@ from aamverify.separation.tube_model import Tracker
 from aamverify.separation.tube_routes import DEFAULT_ENGINES, SetTube, prove_set_tube
 from aamverify.verdict import Verdict
 
-__all__ = ["FACTS", "TUBE_FACTS", "LemmaResult", "SeparationResult", "prove_lemma",
+__all__ = ["FACTS", "TUBE_FACTS", "LemmaResult", "SeparationResult", "intruder_timing",
+           "prove_lemma",
            "prove_separation"]
 
 #: The facts each step uses and where each is proved.
@@ -166,6 +168,16 @@ class SeparationResult:
         if self.verdict is not Verdict.PROVED or self.tube.width is None:
             return None
         return self.d_ref - 2.0 * self.tube.width
+
+
+def intruder_timing(setup: FlightSetup) -> tuple[float, float, float, float, int]:
+    """``collab_rec``'s intruder timing the offset relation needs, ``(T, v, appearance, wait,
+    H)``: the model file's, with the horizon H of the protocol the set flies (R9: its attempts
+    stop there; 0 for a set with no protocol)."""
+    m = setup.model
+    horizon = 0 if setup.protocol is None else int(setup.protocol.rules.horizon_cells)
+    return (m.cell_time_s, m.aircraft.ground_speed_mps, m.intruder.appear_time_s,
+            m.intruder.retry_wait_s, horizon)
 
 
 def relations_of(set_name: str, intruder: tuple[float, float, float, float, int] | None = None

@@ -22,7 +22,7 @@ from aamverify.flight.cells import CellSchedule, _track
 from aamverify.flight.kinds import FlightSetup, cell_schedules
 from aamverify.flight.kinematics import _wrap_pi
 from aamverify.scenarios import UniformFamily
-from aamverify.separation.flown import FlownPair, window_pairs
+from aamverify.separation.flown import FlownPair, keep_first, window_pairs
 
 __all__ = ["FLOWN_SLOTS", "Route", "SetRoutes", "route_of", "set_routes"]
 
@@ -93,8 +93,7 @@ def _chunk(ids: list[int]) -> tuple[set[Route], int, list[int], int,
                 flights += 1
         if want_pairs:
             for p, i, j in window_pairs(cent, scheds, lat.spacing, cell_s, FLOWN_SLOTS):
-                if p not in pairs or int(sid) < pairs[p][0]:
-                    pairs[p] = (int(sid), i, j)
+                keep_first(pairs, p, (int(sid), i, j))
     return seen, flights, failed, len(ids), pairs
 
 
@@ -123,8 +122,7 @@ def set_routes(setup: FlightSetup, ids: Iterable[int] | None = None, workers: in
         flights += n
         failed += bad
         for p, where in fp.items():
-            if p not in flown or where[0] < flown[p][0]:
-                flown[p] = where
+            keep_first(flown, p, where)
         if progress is not None:
             progress(done)
     return SetRoutes(setup.set_name, frozenset(seen), flights, len(todo), tuple(sorted(failed)),

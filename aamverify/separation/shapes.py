@@ -17,7 +17,8 @@ from fractions import Fraction
 
 from aamverify.flight.cells import corner
 
-__all__ = ["DIRS", "Geometry", "Piece", "Shape", "all_shapes", "geometry_of", "point"]
+__all__ = ["DIRS", "Geometry", "Piece", "Shape", "all_shapes", "geometry_of", "point",
+           "shape_name"]
 
 #: Lattice directions, clockwise from North: index k is track 60°·k. Exact unit vectors are
 #: ``(a + b·√3, c + d·√3)`` with the rational pairs below (x East, y North).
@@ -80,9 +81,14 @@ class Shape:
 
     @property
     def name(self) -> str:
-        def f(d: int | None) -> str:
-            return "-" if d is None else str(d)
-        return f"{f(self.din)}>{f(self.dout)}"
+        return shape_name(self.din, self.dout)
+
+
+def shape_name(din: int | None, dout: int | None) -> str:
+    """A shape's name, ``din>dout`` (``-`` for none): how pairs name their shapes."""
+    def f(d: int | None) -> str:
+        return "-" if d is None else str(d)
+    return f"{f(din)}>{f(dout)}"
 
 
 def _arc_end(x: float, y: float, psi: float, turn: int, radius: float,

@@ -11,12 +11,13 @@ flown by a handful of the set's scenarios).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from aamverify.flight.kinds import Case, FlightSetup, cell_schedules, fly_case
 from aamverify.model import Model
-from aamverify.separation.delay import DelayResult, delay_relations, flown_key, least_distance
-from aamverify.separation.flown import FlownPair
+from aamverify.separation.delay import DelayResult, delay_relations, least_distance
+from aamverify.separation.flown import FlownPair, flown_key
 from aamverify.separation.shapes import Geometry
 
 __all__ = ["DelayCrossing", "delay_case", "delay_crossing"]
@@ -45,12 +46,30 @@ class DelayCrossing:
     pair: FlownPair
     proved_hmd_m: float | None = None
 
+    def to_json(self, target_m: float) -> dict:
+        """The crossing as ``delay-crossing.json`` holds it: the case above the crossing
+        (``aamverify export --case`` replays it) and what the bisection found."""
+        a, b, north, slots = self.pair
+        return {"case": self.case.to_json(), "property": "hmd", "hmd_m": self.hmd_above_m,
+                "target_m": target_m, "holds_at_delay_s": self.below_s,
+                "fails_at_delay_s": self.above_s, "whole_delay_s": self.delay_s,
+                "reference_m_at_whole_delay": self.reference_m, "late": self.late,
+                "other": self.other, "pair": {"a": a, "b": b, "same_cell": north == 0,
+                                              "b_window_slots_after_a": -slots}}
 
-def delay_case(setup: FlightSetup, scenario: int, late: int, delay_s: float) -> Case:
-    """The case of one scenario with one aircraft departing ``delay_s`` late."""
-    n = len(cell_schedules(setup, scenario)[1])
+
+def delay_case(setup: FlightSetup, scenario: int, late: int, delay_s: float,
+               n_aircraft: int) -> Case:
+    """The case of one scenario of ``n_aircraft`` with one aircraft ``delay_s`` late."""
     return Case(setup.kind, setup.set_name, scenario, None,
-                {"delay_s": tuple(delay_s if k == late else 0.0 for k in range(n))})
+                {"delay_s": tuple(delay_s if k == late else 0.0 for k in range(n_aircraft))})
+
+
+def _case_at(setup: FlightSetup, scenario: int, late: int) -> Callable[[float], Case]:
+    """The scenario's case as a function of aircraft ``late``'s delay (its aircraft counted
+    once)."""
+    n = len(cell_schedules(setup, scenario)[1])
+    return lambda delay_s: delay_case(setup, scenario, late, delay_s, n)
 
 
 def _hmd(model: Model, case: Case) -> float:
@@ -70,8 +89,7 @@ def delay_crossing(model: Model, setup: FlightSetup, result: DelayResult, g: Geo
                          if r.delay_s == result.survives_s)
         found = _flown_witness(setup, g, speed_mps, pairs, result.survives_s)
         if found is not None:
-            proved_hmd = _hmd(model, delay_case(setup, found[1], found[2],
-                                                result.survives_s))
+            proved_hmd = _hmd(model, _case_at(setup, found[1], found[2])(result.survives_s))
             d_at = result.d_at(result.rows[start - 1])
             if d_at is not None and proved_hmd < d_at:
                 raise ValueError(f"scenario {found[1]} flown {result.survives_s:g} s late "
@@ -82,21 +100,22 @@ def delay_crossing(model: Model, setup: FlightSetup, result: DelayResult, g: Geo
         if found is None:
             continue
         w, sid, late, other, key = found
-        hmd = _hmd(model, delay_case(setup, sid, late, d))
+        case_at = _case_at(setup, sid, late)
+        hmd = _hmd(model, case_at(d))
         if hmd >= result.target_m:
             continue
-        if _hmd(model, delay_case(setup, sid, late, 0.0)) < result.target_m:
+        if _hmd(model, case_at(0.0)) < result.target_m:
             raise ValueError(f"scenario {sid} loses the target undelayed")
         lo, hi, hmd_hi = 0.0, d, hmd
         while hi - lo > tol_s:
             mid = 0.5 * (lo + hi)
-            h = _hmd(model, delay_case(setup, sid, late, mid))
+            h = _hmd(model, case_at(mid))
             if h < result.target_m:
                 hi, hmd_hi = mid, h
             else:
                 lo = mid
-        return DelayCrossing(d, sid, late, other, w, hmd, lo, hi, hmd_hi,
-                             delay_case(setup, sid, late, hi), key, proved_hmd)
+        return DelayCrossing(d, sid, late, other, w, hmd, lo, hi, hmd_hi, case_at(hi), key,
+                             proved_hmd)
     return None
 
 
