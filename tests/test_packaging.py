@@ -45,4 +45,5 @@ def test_the_wheel_holds_every_module_and_the_data_files(tmp_path):
     assert modules - names == set()
     assert {"aamverify/_models/paper.toml", "aamverify/_models/coordination.toml",
             "aamverify/daa/configs/paper-1.00nmi.conf",
-            "aamverify/study/paper_figures.toml"} <= names
+            "aamverify/study/paper_figures.toml", "aamverify/strategic/plans/r2-n4-d4.npz",
+            "aamverify/strategic/plans/r2-n3-d4.npz"} <= names

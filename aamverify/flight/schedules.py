@@ -4,7 +4,9 @@
   ``aamverify prove strategic`` obtains it — the plan of the scenario's orbit representative
   (lower-bound plan, or CP-SAT optimum cross-checked by Z3), mapped through the symmetry and
   re-checked by the plain-Python checker. Aircraft ``i`` passes the centroid of ``path[k]`` at
-  ``k·T``. Representatives' plans are kept for the process (10,310 orbits for the full set).
+  ``k·T``. A representative's plan is read from the plan store (:mod:`aamverify.strategic.store`:
+  the paper's families, planned once) or planned, and kept for the process (10,310 orbits for
+  the full set).
 - **Collaborative** (``collab_u``, ``collab_rec``): one play of the protocol file's kernel
   (:func:`aamverify.collaborative.explicit.engine.play`) — the paper's timing: every aircraft
   departs at t = 0 (``collab_u``), the regulars at t = 0 on their proved strategic plans and the
@@ -32,6 +34,7 @@ from aamverify.flight.cells import CellSchedule
 from aamverify.scenarios import Mission, RecoveryFamily, Scenario, UniformFamily
 from aamverify.strategic.plan import Plan, check_plan
 from aamverify.strategic.prove import candidate_plan, map_plan
+from aamverify.strategic.store import stored_plan
 
 __all__ = [
     "CellPlay",
@@ -53,6 +56,10 @@ def strategic_plan(family: UniformFamily, scenario_id: int) -> Plan:
     lattice = family.lattice
     rep, g = _orbit(family, scenario_id)
     key = (lattice.radius, family.n_aircraft, family.min_distance, rep)
+    if key not in _REP_PLANS:
+        stored = stored_plan(family, rep)
+        if stored is not None:
+            _REP_PLANS[key] = stored
     if key not in _REP_PLANS:
         c = candidate_plan(lattice, family.unrank(rep))
         if c.status not in ("SHORTEST", "OPTIMAL") or c.plan is None:

@@ -21,7 +21,7 @@ import time
 from collections import Counter
 from collections.abc import Callable, Iterable
 from contextlib import closing
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib.metadata import version
 
 import numpy as np
@@ -38,6 +38,7 @@ from aamverify.strategic.encodings import (
 )
 from aamverify.strategic.plan import Plan, check_plan, lower_bound
 from aamverify.strategic.shortest import ShortestPathTable
+from aamverify.strategic.store import stored_plan
 from aamverify.verdict import Verdict
 
 __all__ = [
@@ -51,6 +52,7 @@ __all__ = [
     "UNKNOWN",
     "candidate_plan",
     "map_plan",
+    "plan_representatives",
     "plan_scenario",
     "prove_set",
 ]
@@ -255,12 +257,52 @@ def _init_worker(family: UniformFamily, time_limit_s: float) -> None:
                    inverse=np.argsort(lattice.symmetry_table, axis=1))
 
 
+def _with_store(lattice: HexLattice, family: UniformFamily, rep_id: int,
+                outcome: ScenarioProof) -> ScenarioProof:
+    """The outcome with the plan store's plan, the one the flights fly, checked against it: a
+    stored plan equal to the proved one, or accepted by the checker and Z3 with the proved
+    optimum, keeps the verdict; any other is a COUNTEREXAMPLE naming the store."""
+    stored = stored_plan(family, rep_id)
+    if stored is None or outcome.verdict != PROVED or stored == outcome.plan:
+        return outcome
+    problem = (f"objective {stored.objective}, not the proved optimum {outcome.objective}"
+               if stored.objective != outcome.objective
+               else _rejection(lattice, family.unrank(rep_id), stored))
+    if problem is None:
+        return replace(outcome, plan=stored,
+                       detail=outcome.detail + "; the stored plan, another optimum, accepted")
+    return replace(outcome, verdict=COUNTEREXAMPLE,
+                   detail=f"the plan store's plan (the one flown) fails: {problem}")
+
+
+def plan_representatives(family: UniformFamily, reps: Iterable[int], workers: int = 1,
+                         progress: Callable[[int], None] | None = None
+                         ) -> dict[int, Candidate]:
+    """The planner's answer (:func:`candidate_plan`) for each orbit representative, planned
+    afresh: what the plan store holds (:mod:`aamverify.strategic.store`)."""
+    out: dict[int, Candidate] = {}
+    with closing(pool_map(_plan_rep, list(reps), workers, _init_worker, (family, 30.0),
+                          chunksize=16, ordered=False)) as results:
+        for rep, cand in results:
+            out[rep] = cand
+            if progress is not None:
+                progress(1)
+    return out
+
+
+def _plan_rep(rep: int) -> tuple[int, Candidate]:
+    family = _WORKER["family"]
+    return rep, candidate_plan(family.lattice, family.unrank(rep), _WORKER["table"],
+                               _WORKER["time_limit_s"])
+
+
 def _solve_orbit(job: tuple[int, list[tuple[int, int]]]) -> tuple[list[ScenarioRecord], bool]:
     """Solve a representative, then map and re-check the plan of each covered member."""
     rep_id, members = job
     lattice, family = _WORKER["lattice"], _WORKER["family"]
     outcome = plan_scenario(lattice, family.unrank(rep_id), _WORKER["table"],
                             _WORKER["time_limit_s"])
+    outcome = _with_store(lattice, family, rep_id, outcome)
     records = []
     for sid, g in members:
         verdict, detail = outcome.verdict, outcome.detail
