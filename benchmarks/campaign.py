@@ -91,9 +91,10 @@ def measure(set_name: str, sample: int, seed: int) -> dict:
 
 def _whole_orbits(set_name: str, ids, sample: int):
     """Whole symmetry orbits of the sampled ids, in their order, until ``sample`` scenarios: a
-    Strategic plan is solved once per orbit and process (``flight.schedules``), so a sample of
-    single scenarios (296 orbits in 300 ids) pays a CP-SAT solve nearly every time, where a
-    campaign pays one per 11.9 scenarios (10,310 orbits in 122,415)."""
+    Strategic plan is read (the plan store) or solved once per orbit and process
+    (``flight.schedules``), so a sample of single scenarios (296 orbits in 300 ids) would pay
+    that nearly every time, where a campaign pays it once per 11.9 scenarios (10,310 orbits in
+    122,415)."""
     import numpy as np
 
     from aamverify.flight.kinds import setup_of

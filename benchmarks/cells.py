@@ -4,11 +4,12 @@
 
 For each set, ``--n`` scenario ids spread evenly over the set (the same every run) are run twice
 through the campaign's per-scenario row (schedule, flight, metrics, contract check, chain) in
-one process: the first pass includes planning (a strategic orbit representative's CP-SAT + Z3,
-a Collaborative play), the second reuses the cached strategic plans, as a full campaign does
-after its first 10,310 representatives. CPU time (``time.process_time``) is printed, so the
-figures do not depend on what else the machine runs; the projection is the cached rate over
-the whole set on one core (a campaign's own summary gives the measured figure).
+one process: the first pass includes planning (a strategic orbit representative's plan, read
+from the plan store or planned; a Collaborative play), the second reuses the cached strategic
+plans, as a full campaign does after its first 10,310 representatives. CPU time
+(``time.process_time``) is printed, so the figures do not depend on what else the machine
+runs; the projection is the cached rate over the whole set on one core (a campaign's own
+summary gives the measured figure).
 """
 
 from __future__ import annotations
