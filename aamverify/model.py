@@ -241,7 +241,7 @@ class ScenarioSet:
 
 
 SEQUENCING = ("off", "priority")
-RESOLUTIONS = ("daidalus", "priority")
+RESOLUTIONS = ("daidalus", "priority", "yield")
 PRIORITY_KEYS = ("eta-at-departure", "id", "random-at-departure")
 REORDER = ("on-arrival", "on-conflict")
 ADMISSION = ("after-arrival", "on-reaching")

@@ -108,7 +108,7 @@ def abstraction_of(model: Model, aircraft: int | None = None, reach: int | None 
         raise InputError(f"{where} hold_radius_cells = {c.hold_radius_cells:g} is out of range:"
                          f" allowed < [airspace] min_mission_distance = {near} (cell spacings)")
     return Abstraction(n, reach, hold, stalls, (near, far), c.sequencing != "off",
-                       c.resolutions == "priority", c.reorder == "on-conflict",
+                       c.resolutions in ("priority", "yield"), c.reorder == "on-conflict",
                        c.admission == "on-reaching")
 
 

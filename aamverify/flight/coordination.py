@@ -48,6 +48,7 @@ __all__ = [
     "C_REORDER_FAULT",
     "C_RES",
     "C_SEQ",
+    "C_YIELD",
     "EVENT_CODES",
     "NC",
     "FlightMap",
@@ -61,8 +62,8 @@ __all__ = [
     "priority_keys",
 ]
 
-C_SEQ, C_RES, C_REORDER_FAULT, C_ADMIT_FAULT, C_ORBIT_R, C_ORBIT_C = range(6)
-NC = 6
+C_SEQ, C_RES, C_REORDER_FAULT, C_ADMIT_FAULT, C_ORBIT_R, C_ORBIT_C, C_YIELD = range(7)
+NC = 7
 #: The log's event codes (index = code), the vocabulary's names.
 #: ``resumed`` (the leader back on its resume track after a forced manoeuvre) is the flight's
 #: own: the abstraction has no such event, the distance check reads it.
@@ -91,7 +92,8 @@ def coord_array(c: Coordination, spacing_m: float) -> np.ndarray:
     """The kernel's coordination parameters (indices ``C_*``) of a ``[coordination]`` table."""
     out = disabled()
     out[C_SEQ] = float(c.sequencing == "priority")
-    out[C_RES] = float(c.resolutions == "priority")
+    out[C_RES] = float(c.resolutions in ("priority", "yield"))
+    out[C_YIELD] = float(c.resolutions == "yield")
     out[C_REORDER_FAULT] = float(c.reorder == "on-conflict")
     out[C_ADMIT_FAULT] = float(c.admission == "on-reaching")
     out[C_ORBIT_R] = (c.hold_radius_cells + ORBIT_MARGIN) * spacing_m
@@ -177,6 +179,34 @@ def track_in_conflict(lo: np.ndarray, hi: np.ndarray, region: np.ndarray,
         if lo[j] <= t <= hi[j] and FORCING <= region[j] <= NEAR:
             return True
     return False
+
+
+@njit(cache=True)
+def _counts_for(rows: np.ndarray, i: int, j: int, rank: np.ndarray, zone: float) -> bool:
+    dx, dy = rows[j, 0] - rows[i, 0], rows[j, 1] - rows[i, 1]
+    return rank[j] < rank[i] or math.hypot(dx, dy) < zone
+
+
+@njit(cache=True)
+def traffic_above(rows: np.ndarray, arrived: np.ndarray, i: int, rank: np.ndarray,
+                  zone: float) -> tuple[np.ndarray, np.ndarray]:
+    """The traffic ``i`` resolves against under the yield rule (their DAA rows, in id order,
+    and their ids): the unarrived aircraft that outrank it, and any other closer than
+    ``zone`` (m; the last resort, where the lower-priority one has failed to keep clear)."""
+    n = rows.shape[0]
+    m = 0
+    for j in range(n):
+        if j != i and not arrived[j] and _counts_for(rows, i, j, rank, zone):
+            m += 1
+    traffic = np.empty((m, 4))
+    ids = np.empty(m, dtype=np.int64)
+    q = 0
+    for j in range(n):
+        if j != i and not arrived[j] and _counts_for(rows, i, j, rank, zone):
+            traffic[q] = rows[j]
+            ids[q] = j
+            q += 1
+    return traffic, ids
 
 
 @njit(cache=True)

@@ -32,6 +32,7 @@ from aamverify.daa.kernels import (
     MAX_EDGES,
     NB,
     P_BANDS_HYSTERESIS,
+    P_DTHR,
     K,
     band_state_reset,
     conflict_intervals,
@@ -43,6 +44,7 @@ from aamverify.daa.kernels import (
 from aamverify.flight.coordination import (
     C_RES,
     C_SEQ,
+    C_YIELD,
     coord_array,
     coordinated_command,
     coordination_arrivals,
@@ -50,6 +52,7 @@ from aamverify.flight.coordination import (
     coordination_step,
     disabled,
     priority_keys,
+    traffic_above,
 )
 from aamverify.flight.kinematics import (
     FlightParams,
@@ -108,6 +111,7 @@ def simulate_daa_kernel(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray, 
     start, first = _perturb_start(state, pert, dt, arrived)
     seq = coord[C_SEQ] > 0.0
     coordinated = seq or coord[C_RES] > 0.0
+    yielding = coord[C_YIELD] > 0.0
     rank = rank0.copy()
     cleared, held, logged, manoeuvre, present, events, count, swaps = coordination_state(
         n, k_max, coordinated)
@@ -142,7 +146,10 @@ def simulate_daa_kernel(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray, 
                 state[k + 1, i, 0], state[k + 1, i, 1], state[k + 1, i, 2] = x, y, psi
                 continue
             # the other active aircraft, in id order, and this ownship's hysteresis rows for them
-            traffic, ids = _traffic_of(rows, arrived, i)
+            if yielding:
+                traffic, ids = traffic_above(rows, arrived, i, rank, p[P_DTHR])
+            else:
+                traffic, ids = _traffic_of(rows, arrived, i)
             m = traffic.shape[0]
             s, tt = 0, 0.0
             levels = no_levels

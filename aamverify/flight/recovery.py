@@ -49,6 +49,7 @@ from aamverify.daa.kernels import (
     EDGE_WIDTH,
     MAX_EDGES,
     NB,
+    P_DTHR,
     K,
     band_state_reset,
     hysteresis_init,
@@ -68,6 +69,7 @@ from aamverify.flight.coordination import (
     C_ORBIT_R,
     C_RES,
     C_SEQ,
+    C_YIELD,
     coord_array,
     coordination_arrivals,
     coordination_state,
@@ -77,6 +79,7 @@ from aamverify.flight.coordination import (
     orbit_command,
     priority_command,
     priority_keys,
+    traffic_above,
 )
 from aamverify.flight.daa_loop import sensed_rows
 from aamverify.flight.kinematics import (
@@ -368,6 +371,7 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
     err = 0.0
     seq = coord[C_SEQ] > 0.0
     coordinated = seq or coord[C_RES] > 0.0
+    yielding = coord[C_YIELD] > 0.0
     rank = rank0.copy()
     cleared, holding, logged, manoeuvre, present, events, count, swaps = coordination_state(
         n, k_max, coordinated)
@@ -409,7 +413,10 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
             vi = v + pert[i, 1]
             ratio = vi / v  # a regular's reference time runs at its airspeed (sim_cells)
             t0 = segs[i, 0, 0] if i != ni else 0.0
-            traffic, ids = _traffic_of(rows, arrived, i)
+            if yielding:
+                traffic, ids = traffic_above(rows, arrived, i, rank, p[P_DTHR])
+            else:
+                traffic, ids = _traffic_of(rows, arrived, i)
             m = traffic.shape[0]
             top = 0
             obeyed = 0
