@@ -31,10 +31,12 @@ EXPECTED = {
     "coordination.toml": {"exclusivity": P, "arrival": P},
     "coordination-random.toml": {"exclusivity": P, "arrival": P},
     "coordination-priority.toml": {"arrival": P},
+    "coordination-yield.toml": {"exclusivity": P, "arrival": P},
     "coordination-sequencing.toml": {"exclusivity": P, "arrival": X},
     "paper.toml": {"arrival": X},
     "mutants/coordination/occupied.toml": {"exclusivity": X, "arrival": P},
     "mutants/coordination/reorder.toml": {"exclusivity": X, "arrival": X},
+    "mutants/coordination/yield-reorder.toml": {"exclusivity": X, "arrival": X},
 }
 
 

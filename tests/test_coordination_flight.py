@@ -11,7 +11,7 @@ from committed_rows import assert_flies_the_committed_rows, committed
 
 from aamverify.errors import InputError
 from aamverify.flight import kinds
-from aamverify.flight.coordination import FlightMap, map_flight, priority_keys
+from aamverify.flight.coordination import FlightMap, map_flight, priority_keys, traffic_above
 from aamverify.model import Coordination, load_model
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -102,6 +102,7 @@ def test_a_leader_that_stops_closing_breaks_a2() -> None:
 @pytest.mark.parametrize("mutant, expect", [
     ("occupied.toml", "timeout"),  # a later aircraft admitted into an occupied destination
     ("reorder.toml", "C1"),  # the order changed at a conflict: flights leave the proof
+    ("yield-reorder.toml", "C1"),  # the same fault under the yield rule
 ])
 def test_the_seeded_faults_show_in_the_flights(mutant: str, expect: str) -> None:
     setup = kinds.setup_of(load_model(MODELS / "mutants" / "coordination" / mutant), SET)
@@ -114,6 +115,58 @@ def test_the_seeded_faults_show_in_the_flights(mutant: str, expect: str) -> None
         assert all(not f.mapping.ok and f.mapping.violation.startswith(expect)
                    for f in flights)
         assert all(any(e.kind == "reorder" for e in f.events) for f in flights)
+
+
+def test_yield_ends_the_paper_timeouts_and_the_flights_map() -> None:
+    setup = _setup("coordination-yield.toml")
+    for sid in PAPER_TIMEOUTS:
+        f = kinds.fly_scenario(setup, sid)
+        assert not f.metrics.timeout and f.trajectory.arrived.all(), sid
+        assert not f.metrics.hmd_violation, sid
+        # 4004's holder is pushed inside the hold boundary (A3): counted, not covered
+        assert f.mapping is not None
+        assert (f.mapping.violation or "")[:2] == ("A3" if sid == 4004 else ""), sid
+
+
+def test_under_yield_an_aircraft_resolves_against_those_above_it_and_the_last_resort() -> None:
+    rows = np.array([[0.0, 0.0, 0, 40], [0.0, 3000.0, 0, -40], [1000.0, 0.0, 40, 0],
+                     [0.0, -9000.0, 0, 40]])
+    rank = np.array([2, 0, 3, 1])
+    arrived = np.array([False, False, False, True])
+    traffic, ids = traffic_above(rows, arrived, 0, rank, 1852.0)
+    # 1 outranks 0; 2 is below it but within DTHR; 3 outranks it but has arrived
+    assert list(ids) == [1, 2] and (traffic == rows[[1, 2]]).all()
+    assert list(traffic_above(rows, arrived, 1, rank, 1852.0)[1]) == []  # the leader: none
+    assert list(traffic_above(rows, arrived, 0, rank, 500.0)[1]) == [1]
+
+
+def test_under_yield_the_leader_keeps_its_path_where_the_others_give_way() -> None:
+    """Scenario 4004 (a paper timeout): the leader's DAA sees no traffic beyond DTHR, so it
+    is never alerted there; in the paper's loop the same aircraft is."""
+    setup = _setup("coordination-yield.toml")
+    f = kinds.fly_scenario(setup, 4004)
+    leader = min((e for e in f.events if e.kind == "depart"), key=lambda e: e.rank).aircraft
+    paper = kinds.fly_scenario(_setup("paper.toml"), 4004)
+    for flight, alerted in ((f, False), (paper, True)):
+        tr = flight.trajectory
+        alone = _alone(tr, leader, 1852.0)
+        assert alone.sum() > 100
+        assert (tr.alert[:len(alone)][alone, leader] > 0).any() == alerted
+
+
+def _alone(tr, i: int, dthr: float) -> np.ndarray:
+    """The instants at which every other present aircraft is farther than ``dthr`` from
+    ``i``."""
+    end = int(tr.end_step[i])
+    out = np.ones(end, dtype=bool)
+    for j in range(tr.state.shape[1]):
+        if j == i:
+            continue
+        k = np.arange(end)
+        d = np.hypot(*(tr.state[:end, j, :2] - tr.state[:end, i, :2]).T)
+        present = (k < tr.end_step[j]) & ~np.isnan(d)
+        out &= ~present | (d >= dthr)
+    return out
 
 
 def test_priority_keys_are_one_strict_order() -> None:
