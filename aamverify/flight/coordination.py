@@ -17,6 +17,9 @@ unchanged, bit for bit.
 - **Priority resolutions** (C4): an alerted aircraft that outranks every aircraft alerting it
   keeps its resume path when that track is outside its DAIDALUS conflict bands (MID, NEAR);
   else it flies the paper's resolution, a *forced manoeuvre* when it is the leader.
+- **Yield** (``resolutions = "yield"``, variant (d)): each aircraft's DAA runs on the traffic
+  that outranks it and any other within DTHR (:func:`traffic_above`), the priority command
+  rule on top.
 """
 
 from __future__ import annotations

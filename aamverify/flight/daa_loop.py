@@ -145,7 +145,8 @@ def simulate_daa_kernel(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray, 
             if arrived[i]:
                 state[k + 1, i, 0], state[k + 1, i, 1], state[k + 1, i, 2] = x, y, psi
                 continue
-            # the other active aircraft, in id order, and this ownship's hysteresis rows for them
+            # the other active aircraft (under yield: those that outrank it or are within
+            # DTHR), in id order, and this ownship's hysteresis rows for them
             if yielding:
                 traffic, ids = traffic_above(rows, arrived, i, rank, p[P_DTHR])
             else:
