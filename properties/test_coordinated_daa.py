@@ -1,5 +1,6 @@
 """Safety and timeout properties of the coordination variant with both rules
-(``models/coordination.toml``, docs/coordination.md) on ``daa_u1.00nmi`` under the DAA
+(``models/coordination.toml``, docs/coordination.md; and variant (d), yield,
+``models/coordination-yield.toml``, on the same cases) on ``daa_u1.00nmi`` under the DAA
 perturbations (documented ranges), as ``test_daa.py`` states them for the paper's DAA, and on
 ``daa_rec1.00nmi`` under the recovery sets' perturbations, as ``test_daa_rec.py`` does.
 
@@ -11,6 +12,7 @@ as a strict xfail with their ``@example``, as for the paper's DAA.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -22,14 +24,16 @@ from aamverify.flight.kinds import Case, setup_of
 from aamverify.flight.perturbations import DAA, RECOVERY
 from aamverify.model import load_model
 
-MODEL = load_model(Path(__file__).resolve().parents[1] / "models" / "coordination.toml")
+MODELS = Path(__file__).resolve().parents[1] / "models"
+MODEL = load_model(MODELS / "coordination.toml")
+YIELD = load_model(MODELS / "coordination-yield.toml")  # variant (d), the same cases
 RANGES = {n: (s.lo, s.hi) for n, s in DAA.items()}
 CASES = case_strategy(setup_of(MODEL, "daa_u1.00nmi", kinds=("daa",)), RANGES)
 
 
-def check(prop: str, case: Case) -> None:
+def check(prop: str, case: Case, model=MODEL) -> None:
     """Fly the case; target its margin so the search climbs; fail on a violation."""
-    out = evaluate(MODEL, case)
+    out = evaluate(model, case)
     target(-out.margins[prop], label=f"{prop} margin")
     assert not out.violated(prop), (f"{prop} violated: margin {out.margins[prop]:.3f}, HMD "
                                     f"{out.hmd_m:.3f} m at {out.hmd_time_s:.1f} s: {case}")
@@ -71,6 +75,34 @@ def test_hmd_coordination_u100(case: Case) -> None:
 @given(case=CASES)
 def test_nmac_coordination_u100(case: Case) -> None:
     check("nmac", case)
+
+
+# --- variant (d), yield (models/coordination-yield.toml): outside the proof a flight can time
+# out (a leader forced more than leader_stalls times, an aircraft beyond reach_cells), and an
+# aircraft departing late into traffic loses 0.66 nmi -------------------------------------------
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="known: flights outside the proof")
+@example(case=Case("daa", "daa_u1.00nmi", 6449))  # unperturbed (the full set: linear, A3)
+@given(case=CASES)
+def test_timeout_yield_u100(case: Case) -> None:
+    check("timeout", case, YIELD)
+
+
+# Found by `python benchmarks/fuzz.py --goal coordination --models
+# models/coordination-yield.toml --seeds 4` (105 examples): the same departure, 60 s late.
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="known under perturbation: an aircraft departing late into traffic")
+@example(case=replace(LATE_DEPARTURE, values={**LATE_DEPARTURE.values,
+                                              "delay_s": (0.0, 0.0, 60.0, 0.0)}))
+@given(case=CASES)
+def test_hmd_yield_u100(case: Case) -> None:
+    check("hmd", case, YIELD)
+
+
+@given(case=CASES)
+def test_nmac_yield_u100(case: Case) -> None:
+    check("nmac", case, YIELD)
 
 
 # --- the recovery sets (docs/coordination.md "The recovery sets") ---------------------------
