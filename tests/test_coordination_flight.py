@@ -11,7 +11,13 @@ from committed_rows import assert_flies_the_committed_rows, committed
 
 from aamverify.errors import InputError
 from aamverify.flight import kinds
-from aamverify.flight.coordination import FlightMap, map_flight, priority_keys, traffic_above
+from aamverify.flight.coordination import (
+    FlightMap,
+    coord_array,
+    map_flight,
+    priority_keys,
+    traffic_for,
+)
 from aamverify.model import Coordination, load_model
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -133,11 +139,15 @@ def test_under_yield_an_aircraft_resolves_against_those_above_it_and_the_last_re
                      [0.0, -9000.0, 0, 40]])
     rank = np.array([2, 0, 3, 1])
     arrived = np.array([False, False, False, True])
-    traffic, ids = traffic_above(rows, arrived, 0, rank, 1852.0)
+    yld = coord_array(Coordination(resolutions="yield"), 4000.0)
+    traffic, ids = traffic_for(rows, arrived, 0, rank, yld, 1852.0)
     # 1 outranks 0; 2 is below it but within DTHR; 3 outranks it but has arrived
     assert list(ids) == [1, 2] and (traffic == rows[[1, 2]]).all()
-    assert list(traffic_above(rows, arrived, 1, rank, 1852.0)[1]) == []  # the leader: none
-    assert list(traffic_above(rows, arrived, 0, rank, 500.0)[1]) == [1]
+    assert list(traffic_for(rows, arrived, 1, rank, yld, 1852.0)[1]) == []  # the leader: none
+    assert list(traffic_for(rows, arrived, 0, rank, yld, 500.0)[1]) == [1]
+    # without the rule: every other unarrived aircraft, as the paper's loop sees them
+    both = coord_array(Coordination(resolutions="priority"), 4000.0)
+    assert list(traffic_for(rows, arrived, 1, rank, both, 1852.0)[1]) == [0, 2]
 
 
 def test_under_yield_the_leader_keeps_its_path_where_the_others_give_way() -> None:

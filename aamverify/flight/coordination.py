@@ -18,7 +18,7 @@ unchanged, bit for bit.
   keeps its resume path when that track is outside its DAIDALUS conflict bands (MID, NEAR);
   else it flies the paper's resolution, a *forced manoeuvre* when it is the leader.
 - **Yield** (``resolutions = "yield"``, variant (d)): each aircraft's DAA runs on the traffic
-  that outranks it and any other within DTHR (:func:`traffic_above`), the priority command
+  that outranks it and any other within DTHR (:func:`traffic_for`), the priority command
   rule on top.
 """
 
@@ -39,6 +39,7 @@ from aamverify.flight.kinematics import (
     FlightParams,
     Trajectory,
     _resume_command,
+    _traffic_of,
     _wrap_2pi,
     _wrap_pi,
 )
@@ -63,6 +64,7 @@ __all__ = [
     "orbit_command",
     "priority_command",
     "priority_keys",
+    "traffic_for",
 ]
 
 C_SEQ, C_RES, C_REORDER_FAULT, C_ADMIT_FAULT, C_ORBIT_R, C_ORBIT_C, C_YIELD = range(7)
@@ -185,31 +187,23 @@ def track_in_conflict(lo: np.ndarray, hi: np.ndarray, region: np.ndarray,
 
 
 @njit(cache=True)
-def _counts_for(rows: np.ndarray, i: int, j: int, rank: np.ndarray, zone: float) -> bool:
-    dx, dy = rows[j, 0] - rows[i, 0], rows[j, 1] - rows[i, 1]
-    return rank[j] < rank[i] or math.hypot(dx, dy) < zone
-
-
-@njit(cache=True)
-def traffic_above(rows: np.ndarray, arrived: np.ndarray, i: int, rank: np.ndarray,
-                  zone: float) -> tuple[np.ndarray, np.ndarray]:
-    """The traffic ``i`` resolves against under the yield rule (their DAA rows, in id order,
-    and their ids): the unarrived aircraft that outrank it, and any other closer than
+def traffic_for(rows: np.ndarray, arrived: np.ndarray, i: int, rank: np.ndarray,
+                coord: np.ndarray, zone: float) -> tuple[np.ndarray, np.ndarray]:
+    """Aircraft ``i``'s traffic (DAA rows in id order, and their ids): every other unarrived
+    aircraft, or under the yield rule only those that outrank it and any other closer than
     ``zone`` (m; the last resort, where the lower-priority one has failed to keep clear)."""
-    n = rows.shape[0]
+    traffic, ids = _traffic_of(rows, arrived, i)
+    if coord[C_YIELD] <= 0.0:
+        return traffic, ids
+    keep = np.empty(ids.shape[0], dtype=np.int64)
     m = 0
-    for j in range(n):
-        if j != i and not arrived[j] and _counts_for(rows, i, j, rank, zone):
+    for q in range(ids.shape[0]):
+        j = ids[q]
+        if (rank[j] < rank[i]
+                or math.hypot(rows[j, 0] - rows[i, 0], rows[j, 1] - rows[i, 1]) < zone):
+            keep[m] = q
             m += 1
-    traffic = np.empty((m, 4))
-    ids = np.empty(m, dtype=np.int64)
-    q = 0
-    for j in range(n):
-        if j != i and not arrived[j] and _counts_for(rows, i, j, rank, zone):
-            traffic[q] = rows[j]
-            ids[q] = j
-            q += 1
-    return traffic, ids
+    return traffic[keep[:m]], ids[keep[:m]]
 
 
 @njit(cache=True)

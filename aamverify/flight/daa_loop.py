@@ -44,7 +44,6 @@ from aamverify.daa.kernels import (
 from aamverify.flight.coordination import (
     C_RES,
     C_SEQ,
-    C_YIELD,
     coord_array,
     coordinated_command,
     coordination_arrivals,
@@ -52,7 +51,7 @@ from aamverify.flight.coordination import (
     coordination_step,
     disabled,
     priority_keys,
-    traffic_above,
+    traffic_for,
 )
 from aamverify.flight.kinematics import (
     FlightParams,
@@ -65,7 +64,6 @@ from aamverify.flight.kinematics import (
     _resume_command,
     _simulate_direct,
     _start,
-    _traffic_of,
     fly,
     resolution_command,
 )
@@ -111,7 +109,6 @@ def simulate_daa_kernel(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray, 
     start, first = _perturb_start(state, pert, dt, arrived)
     seq = coord[C_SEQ] > 0.0
     coordinated = seq or coord[C_RES] > 0.0
-    yielding = coord[C_YIELD] > 0.0
     rank = rank0.copy()
     cleared, held, logged, manoeuvre, present, events, count, swaps = coordination_state(
         n, k_max, coordinated)
@@ -147,10 +144,7 @@ def simulate_daa_kernel(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray, 
                 continue
             # the other active aircraft (under yield: those that outrank it or are within
             # DTHR), in id order, and this ownship's hysteresis rows for them
-            if yielding:
-                traffic, ids = traffic_above(rows, arrived, i, rank, p[P_DTHR])
-            else:
-                traffic, ids = _traffic_of(rows, arrived, i)
+            traffic, ids = traffic_for(rows, arrived, i, rank, coord, p[P_DTHR])
             m = traffic.shape[0]
             s, tt = 0, 0.0
             levels = no_levels

@@ -69,7 +69,6 @@ from aamverify.flight.coordination import (
     C_ORBIT_R,
     C_RES,
     C_SEQ,
-    C_YIELD,
     coord_array,
     coordination_arrivals,
     coordination_state,
@@ -79,7 +78,7 @@ from aamverify.flight.coordination import (
     orbit_command,
     priority_command,
     priority_keys,
-    traffic_above,
+    traffic_for,
 )
 from aamverify.flight.daa_loop import sensed_rows
 from aamverify.flight.kinematics import (
@@ -88,7 +87,6 @@ from aamverify.flight.kinematics import (
     Trajectory,
     _arrivals,
     _resume_command,
-    _traffic_of,
     _wrap_2pi,
     _wrap_pi,
     fly,
@@ -371,7 +369,6 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
     err = 0.0
     seq = coord[C_SEQ] > 0.0
     coordinated = seq or coord[C_RES] > 0.0
-    yielding = coord[C_YIELD] > 0.0
     rank = rank0.copy()
     cleared, holding, logged, manoeuvre, present, events, count, swaps = coordination_state(
         n, k_max, coordinated)
@@ -413,10 +410,7 @@ def simulate_rec_kernel(origins, dests, segs, nseg, paths, npath, centroids, nei
             vi = v + pert[i, 1]
             ratio = vi / v  # a regular's reference time runs at its airspeed (sim_cells)
             t0 = segs[i, 0, 0] if i != ni else 0.0
-            if yielding:
-                traffic, ids = traffic_above(rows, arrived, i, rank, p[P_DTHR])
-            else:
-                traffic, ids = _traffic_of(rows, arrived, i)
+            traffic, ids = traffic_for(rows, arrived, i, rank, coord, p[P_DTHR])
             m = traffic.shape[0]
             top = 0
             obeyed = 0

@@ -57,15 +57,7 @@ def strategic_plan(family: UniformFamily, scenario_id: int) -> Plan:
     rep, g = _orbit(family, scenario_id)
     key = (lattice.radius, family.n_aircraft, family.min_distance, rep)
     if key not in _REP_PLANS:
-        stored = stored_plan(family, rep)
-        if stored is not None:
-            _REP_PLANS[key] = stored
-    if key not in _REP_PLANS:
-        c = candidate_plan(lattice, family.unrank(rep))
-        if c.status not in ("SHORTEST", "OPTIMAL") or c.plan is None:
-            raise InputError(f"scenario {scenario_id}: no optimal strategic plan (CP-SAT "
-                             f"{c.status})")
-        _REP_PLANS[key] = c.plan
+        _REP_PLANS[key] = stored_plan(family, rep) or _planned(family, rep, scenario_id)
     inv = _INVERSE.get(lattice.radius)
     if inv is None:
         inv = _INVERSE[lattice.radius] = np.argsort(lattice.symmetry_table, axis=1)
@@ -76,6 +68,15 @@ def strategic_plan(family: UniformFamily, scenario_id: int) -> Plan:
         raise InputError(f"scenario {scenario_id}: mapped plan fails the checker: "
                          f"{bad[0].detail}")
     return plan
+
+
+def _planned(family: UniformFamily, rep: int, scenario_id: int) -> Plan:
+    """The planner's plan of a representative the plan store does not hold."""
+    c = candidate_plan(family.lattice, family.unrank(rep))
+    if c.status not in ("SHORTEST", "OPTIMAL") or c.plan is None:
+        raise InputError(f"scenario {scenario_id}: no optimal strategic plan (CP-SAT "
+                         f"{c.status})")
+    return c.plan
 
 
 def _orbit(family: UniformFamily, scenario_id: int) -> tuple[int, int]:

@@ -30,8 +30,7 @@ from aamverify.separation.tube_routes import DEFAULT_ENGINES, SetTube, prove_set
 from aamverify.verdict import Verdict
 
 __all__ = ["FACTS", "TUBE_FACTS", "LemmaResult", "SeparationResult", "intruder_timing",
-           "prove_lemma",
-           "prove_separation"]
+           "prove_lemma", "prove_separation"]
 
 #: The facts each step uses and where each is proved.
 FACTS: dict[str, tuple[str, ...]] = {
