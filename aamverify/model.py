@@ -242,6 +242,7 @@ class ScenarioSet:
 
 SEQUENCING = ("off", "priority")
 RESOLUTIONS = ("daidalus", "priority", "yield")
+SATURATED = ("hold", "free-band")
 PRIORITY_KEYS = ("eta-at-departure", "id", "random-at-departure")
 REORDER = ("on-arrival", "on-conflict")
 ADMISSION = ("after-arrival", "on-reaching")
@@ -264,6 +265,7 @@ class Coordination:
     reorder: str = field(default="on-arrival", metadata={"unit": "rule", "choices": REORDER})
     admission: str = field(default="after-arrival", metadata={"unit": "rule",
                                                               "choices": ADMISSION})
+    saturated: str = field(default="hold", metadata={"unit": "rule", "choices": SATURATED})
     hold_radius_cells: float = _rule("cell spacings", gt=0, le=3, default=1.0)
     leader_stalls: int = _rule("forced manoeuvres", ge=0, le=20, default=2)
     reach_cells: int = _rule("cells", ge=1, le=20, default=6)
@@ -461,6 +463,7 @@ def _model_from_data(data: dict[str, Any], src: str, derived: bool = True) -> Mo
 
     model = Model(sets=sets, source=src, coordination=coordination, **tables)
     _check_cross_fields(model, src)
+    _check_coordination(model, src)
     return model
 
 
@@ -488,8 +491,10 @@ def _derived_model(data: dict[str, Any], src: str) -> Model:
                    f"file without one")
     base_model = _model_from_data(base_data, str(file), derived=False)
     coordination = _build(Coordination, data.get("coordination", {}), ("coordination",), src)
-    return dataclasses.replace(base_model, source=src, coordination=coordination,
-                               base_source=str(file))
+    model = dataclasses.replace(base_model, source=src, coordination=coordination,
+                                base_source=str(file))
+    _check_coordination(model, src)
+    return model
 
 
 def _build(cls: type[_T], data: Any, path: tuple[str, ...], src: str, **given: Any) -> _T:
@@ -697,6 +702,19 @@ def _check_cross_fields(m: Model, src: str) -> None:
             f'>= 2 (aircraft) because set {_show(name)} has family = "recovery" '
             f"(regular aircraft plus the intruder)",
         )
+
+
+def _check_coordination(m: Model, src: str) -> None:
+    """The ``[coordination]`` rules between keys: ``saturated = "free-band"`` reads the
+    stateful bands of a priority or yield rule."""
+    c = m.coordination
+    if c.saturated != "hold" and (c.resolutions not in ("priority", "yield")
+                                  or not m.daa.bands_hysteresis):
+        _fail(src, f"[coordination] saturated = {_show(c.saturated)} is not allowed here: "
+                   'allowed only with resolutions = "priority" or "yield" and [daa] '
+                   f"bands_hysteresis = true (this file has resolutions = "
+                   f"{_show(c.resolutions)}, bands_hysteresis = "
+                   f"{_show(m.daa.bands_hysteresis)})")
 
 
 # --------------------------------------------------------------------------------------------

@@ -20,6 +20,9 @@ unchanged, bit for bit.
 - **Yield** (``resolutions = "yield"``, variant (d)): each aircraft's DAA runs on the traffic
   that outranks it and any other within DTHR (:func:`traffic_for`), the priority command
   rule on top.
+- **Saturated** (``saturated = "free-band"``): an alerted aircraft to which DAIDALUS offers
+  no resolution either way turns toward the nearest range of its bands that is not a conflict
+  band (:func:`alert_command`) instead of holding its track.
 """
 
 from __future__ import annotations
@@ -40,8 +43,10 @@ from aamverify.flight.kinematics import (
     Trajectory,
     _resume_command,
     _traffic_of,
+    _turn_toward,
     _wrap_2pi,
     _wrap_pi,
+    resolution_command,
 )
 from aamverify.model import Coordination
 
@@ -52,10 +57,12 @@ __all__ = [
     "C_REORDER_FAULT",
     "C_RES",
     "C_SEQ",
+    "C_FREE",
     "C_YIELD",
     "EVENT_CODES",
     "NC",
     "FlightMap",
+    "alert_command",
     "coord_array",
     "decode_events",
     "disabled",
@@ -67,8 +74,8 @@ __all__ = [
     "traffic_for",
 ]
 
-C_SEQ, C_RES, C_REORDER_FAULT, C_ADMIT_FAULT, C_ORBIT_R, C_ORBIT_C, C_YIELD = range(7)
-NC = 7
+C_SEQ, C_RES, C_REORDER_FAULT, C_ADMIT_FAULT, C_ORBIT_R, C_ORBIT_C, C_YIELD, C_FREE = range(8)
+NC = 8
 #: The log's event codes (index = code), the vocabulary's names.
 #: ``resumed`` (the leader back on its resume track after a forced manoeuvre) is the flight's
 #: own: the abstraction has no such event, the distance check reads it.
@@ -99,6 +106,7 @@ def coord_array(c: Coordination, spacing_m: float) -> np.ndarray:
     out[C_SEQ] = float(c.sequencing == "priority")
     out[C_RES] = float(c.resolutions in ("priority", "yield"))
     out[C_YIELD] = float(c.resolutions == "yield")
+    out[C_FREE] = float(c.saturated == "free-band")
     out[C_REORDER_FAULT] = float(c.reorder == "on-conflict")
     out[C_ADMIT_FAULT] = float(c.admission == "on-reaching")
     out[C_ORBIT_R] = (c.hold_radius_cells + ORBIT_MARGIN) * spacing_m
@@ -184,6 +192,32 @@ def track_in_conflict(lo: np.ndarray, hi: np.ndarray, region: np.ndarray,
         if lo[j] <= t <= hi[j] and FORCING <= region[j] <= NEAR:
             return True
     return False
+
+
+@njit(cache=True)
+def alert_command(psi: float, right: float, left: float, lo: np.ndarray, hi: np.ndarray,
+                  rg: np.ndarray, coord: np.ndarray, w: float, dt: float) -> tuple[int, float]:
+    """The command at an alert of level >= 2: the paper's (:func:`resolution_command`), or,
+    under ``saturated = "free-band"`` when DAIDALUS gives no resolution either way (both
+    infinite: its search stops half a turn away, and at a track a hair left of North it
+    stops at once), a turn toward the nearest edge of a range of the bands ``(lo, hi, rg)``
+    that is not a conflict band (MID, NEAR), clockwise on a tie; none: hold the track."""
+    if (coord[C_FREE] <= 0.0 or math.isfinite(right) or math.isfinite(left)
+            or math.isnan(right) or math.isnan(left)):
+        return resolution_command(psi, right, left, w, dt)
+    best, target, side = math.inf, 0.0, 0
+    for j in range(lo.shape[0]):
+        if MID <= rg[j] <= NEAR or rg[j] < 0:
+            continue
+        cw = _wrap_2pi(lo[j] - psi)
+        ccw = _wrap_2pi(psi - hi[j])
+        if cw <= ccw and cw < best:
+            best, target, side = cw, lo[j], 1
+        elif ccw < cw and ccw < best:
+            best, target, side = ccw, hi[j], -1
+    if side == 0:
+        return 0, 0.0
+    return _turn_toward(psi, target, side, w, dt)
 
 
 @njit(cache=True)

@@ -44,6 +44,7 @@ from aamverify.daa.kernels import (
 from aamverify.flight.coordination import (
     C_RES,
     C_SEQ,
+    alert_command,
     coord_array,
     coordinated_command,
     coordination_arrivals,
@@ -65,7 +66,6 @@ from aamverify.flight.kinematics import (
     _simulate_direct,
     _start,
     fly,
-    resolution_command,
 )
 from aamverify.model import Coordination
 
@@ -171,7 +171,7 @@ def simulate_daa_kernel(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray, 
                     if top >= 2:
                         right, left = resolutions(own, traffic, levels, p)
                 if top >= 2:
-                    s, tt = resolution_command(psi, right, left, w, dt)
+                    s, tt = alert_command(psi, right, left, lo, hi, rg, coord, w, dt)
             alert[k, i] = top
             if coordinated:
                 s, tt, nswap = coordinated_command(

@@ -69,6 +69,7 @@ from aamverify.flight.coordination import (
     C_ORBIT_R,
     C_RES,
     C_SEQ,
+    alert_command,
     coord_array,
     coordination_arrivals,
     coordination_state,
@@ -242,8 +243,8 @@ def _coordinated(i, ni, t, x, y, psi, obeyed, levels, ids, lo, hi, rg, right, le
     per round) — then the priority rule over an obeyed alert. Updates the mode; ``(s, turn
     time, pending swaps)``."""
     s, tt = 0, 0.0
-    if obeyed >= 2:  # the paper's Fig. 4 command
-        s, tt = resolution_command(psi, right, left, w, dt)
+    if obeyed >= 2:  # the paper's Fig. 4 command (or the free band, saturated)
+        s, tt = alert_command(psi, right, left, lo, hi, rg, coord, w, dt)
     mnew, tg, pg = (MODE_DESTINATION if i == ni else md[i]), tgt[i], prog[i]
     if mnew == MODE_DAA:  # the resume path it would take now (committed only if flown)
         mnew, tg, pg = _choose_resume(x, y, psi, prog[i], paths[i], npath[i], centroids, neigh,
