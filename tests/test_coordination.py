@@ -32,6 +32,7 @@ EXPECTED = {
     "coordination-random.toml": {"exclusivity": P, "arrival": P},
     "coordination-priority.toml": {"arrival": P},
     "coordination-yield.toml": {"exclusivity": P, "arrival": P},
+    "coordination-yield-free.toml": {"exclusivity": P, "arrival": P},
     "coordination-sequencing.toml": {"exclusivity": P, "arrival": X},
     "paper.toml": {"arrival": X},
     "mutants/coordination/occupied.toml": {"exclusivity": X, "arrival": P},

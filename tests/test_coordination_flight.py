@@ -13,12 +13,14 @@ from aamverify.errors import InputError
 from aamverify.flight import kinds
 from aamverify.flight.coordination import (
     FlightMap,
+    alert_command,
     coord_array,
     map_flight,
     priority_keys,
     traffic_for,
 )
-from aamverify.model import Coordination, load_model
+from aamverify.flight.kinematics import resolution_command
+from aamverify.model import Coordination, load_model, parse_model
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ROOT / "models"
@@ -177,6 +179,52 @@ def _alone(tr, i: int, dthr: float) -> np.ndarray:
         present = (k < tr.end_step[j]) & ~np.isnan(d)
         out &= ~present | (d >= dthr)
     return out
+
+
+def test_free_band_turns_to_the_nearest_non_conflict_range_where_daidalus_offers_none() -> None:
+    """Scenario 4705's lower aircraft: its track a hair left of North, DAIDALUS's ranges MID
+    across North and NEAR on the right, no resolution either way (indexOf picks the range
+    right of North; the left search stops there, the right one half a turn away)."""
+    deg = np.radians
+    psi = 2 * np.pi - 5e-14
+    lo = deg(np.array([0.0, 13.0, 193.0, 338.0]))
+    hi = deg(np.array([13.0, 193.0, 338.0, 360.0]))
+    rg = np.array([2, 3, 0, 2])  # MID, NEAR, NONE, MID
+    w, dt = deg(6.5), 1.0
+    free = coord_array(Coordination(resolutions="yield", saturated="free-band"), 4000.0)
+    held = coord_array(Coordination(resolutions="yield"), 4000.0)
+    assert alert_command(psi, np.inf, -np.inf, lo, hi, rg, held, w, dt) == (0, 0.0)
+    assert alert_command(psi, np.inf, -np.inf, lo, hi, rg, free, w, dt) == (-1, 1.0)
+    # the nearest edge either way, clockwise on a tie; no free range: hold
+    assert alert_command(deg(100.0), np.inf, -np.inf, lo, hi, rg, free, w, dt)[0] == 1
+    assert alert_command(deg(265.5), np.inf, -np.inf, lo[[1, 3]], hi[[1, 3]],
+                         np.array([3, 3]), free, w, dt) == (0, 0.0)
+    tie = (deg(np.array([0.0, 90.0, 270.0])), deg(np.array([90.0, 270.0, 360.0])),
+           np.array([0, 3, 0]))
+    assert alert_command(deg(180.0), np.inf, -np.inf, *tie, free, w, dt)[0] == 1
+    # a resolution DAIDALUS gives, or none needed (NaN): the paper's command, either file
+    for right, left in ((deg(20.0), -np.inf), (np.inf, deg(300.0)), (np.nan, np.nan)):
+        for c in (free, held):
+            assert (alert_command(psi, right, left, lo, hi, rg, c, w, dt)
+                    == resolution_command(psi, right, left, w, dt))
+
+
+def test_free_band_keeps_the_yield_losses_and_timeout_clear() -> None:
+    """(d)'s two HMD losses at 1.0 nmi (4705: 1,109.5 m; 29852: 984.6 m) and its full-set
+    timeout 6449 (a strict xfail of properties/test_coordinated_daa.py), flown under (e)."""
+    yld, free = _setup("coordination-yield.toml"), _setup("coordination-yield-free.toml")
+    for sid in (4705, 29852, 6449):
+        before, after = kinds.fly_scenario(yld, sid), kinds.fly_scenario(free, sid)
+        assert before.metrics.hmd_violation or before.metrics.timeout, sid
+        assert not after.metrics.hmd_violation and not after.metrics.timeout, sid
+        assert after.metrics.hmd_m > 1800.0, sid
+
+
+@pytest.mark.parametrize("table", ['resolutions = "daidalus"\nsequencing = "priority"', ""])
+def test_free_band_needs_a_priority_or_yield_rule(table: str) -> None:
+    text = f'model = "paper.toml"\n[coordination]\n{table}\nsaturated = "free-band"\n'
+    with pytest.raises(InputError, match='saturated = "free-band" is not allowed here'):
+        parse_model(text, str(MODELS / "x.toml"))
 
 
 def test_priority_keys_are_one_strict_order() -> None:

@@ -210,10 +210,10 @@ def alert_command(psi: float, right: float, left: float, lo: np.ndarray, hi: np.
         if MID <= rg[j] <= NEAR or rg[j] < 0:
             continue
         cw = _wrap_2pi(lo[j] - psi)
-        ccw = _wrap_2pi(psi - hi[j])
-        if cw <= ccw and cw < best:
+        if cw < best or (cw == best and side < 0):
             best, target, side = cw, lo[j], 1
-        elif ccw < cw and ccw < best:
+        ccw = _wrap_2pi(psi - hi[j])
+        if ccw < best:
             best, target, side = ccw, hi[j], -1
     if side == 0:
         return 0, 0.0
