@@ -269,6 +269,7 @@ class Coordination:
     hold_radius_cells: float = _rule("cell spacings", gt=0, le=3, default=1.0)
     leader_stalls: int = _rule("forced manoeuvres", ge=0, le=20, default=2)
     reach_cells: int = _rule("cells", ge=1, le=20, default=6)
+    last_resort_dthr: float = _rule("fraction of DTHR", gt=0, le=1, default=1.0)
     seed: int = _rule("seed", ge=0, default=0)
 
     @property
@@ -706,7 +707,7 @@ def _check_cross_fields(m: Model, src: str) -> None:
 
 def _check_coordination(m: Model, src: str) -> None:
     """The ``[coordination]`` rules between keys: ``saturated = "free-band"`` reads the
-    stateful bands of a priority or yield rule."""
+    stateful bands of a priority or yield rule; ``last_resort_dthr`` is the yield rule's."""
     c = m.coordination
     if c.saturated != "hold" and (c.resolutions not in ("priority", "yield")
                                   or not m.daa.bands_hysteresis):
@@ -715,6 +716,10 @@ def _check_coordination(m: Model, src: str) -> None:
                    f"bands_hysteresis = true (this file has resolutions = "
                    f"{_show(c.resolutions)}, bands_hysteresis = "
                    f"{_show(m.daa.bands_hysteresis)})")
+    if c.last_resort_dthr != 1.0 and c.resolutions != "yield":
+        _fail(src, f"[coordination] last_resort_dthr = {_show(c.last_resort_dthr)} is not "
+                   'allowed here: allowed only with resolutions = "yield" (this file has '
+                   f"resolutions = {_show(c.resolutions)})")
 
 
 # --------------------------------------------------------------------------------------------

@@ -59,6 +59,7 @@ __all__ = [
     "C_SEQ",
     "C_FREE",
     "C_YIELD",
+    "C_ZONE",
     "EVENT_CODES",
     "NC",
     "FlightMap",
@@ -74,8 +75,9 @@ __all__ = [
     "traffic_for",
 ]
 
-C_SEQ, C_RES, C_REORDER_FAULT, C_ADMIT_FAULT, C_ORBIT_R, C_ORBIT_C, C_YIELD, C_FREE = range(8)
-NC = 8
+(C_SEQ, C_RES, C_REORDER_FAULT, C_ADMIT_FAULT, C_ORBIT_R, C_ORBIT_C, C_YIELD, C_FREE,
+ C_ZONE) = range(9)
+NC = 9
 #: The log's event codes (index = code), the vocabulary's names.
 #: ``resumed`` (the leader back on its resume track after a forced manoeuvre) is the flight's
 #: own: the abstraction has no such event, the distance check reads it.
@@ -107,6 +109,7 @@ def coord_array(c: Coordination, spacing_m: float) -> np.ndarray:
     out[C_RES] = float(c.resolutions in ("priority", "yield"))
     out[C_YIELD] = float(c.resolutions == "yield")
     out[C_FREE] = float(c.saturated == "free-band")
+    out[C_ZONE] = c.last_resort_dthr
     out[C_REORDER_FAULT] = float(c.reorder == "on-conflict")
     out[C_ADMIT_FAULT] = float(c.admission == "on-reaching")
     out[C_ORBIT_R] = (c.hold_radius_cells + ORBIT_MARGIN) * spacing_m
@@ -225,10 +228,12 @@ def traffic_for(rows: np.ndarray, arrived: np.ndarray, i: int, rank: np.ndarray,
                 coord: np.ndarray, zone: float) -> tuple[np.ndarray, np.ndarray]:
     """Aircraft ``i``'s traffic (DAA rows in id order, and their ids): every other unarrived
     aircraft, or under the yield rule only those that outrank it and any other closer than
-    ``zone`` (m; the last resort, where the lower-priority one has failed to keep clear)."""
+    ``zone`` (m, DTHR) times ``last_resort_dthr`` (the last resort, where the lower-priority
+    one has failed to keep clear)."""
     traffic, ids = _traffic_of(rows, arrived, i)
     if coord[C_YIELD] <= 0.0:
         return traffic, ids
+    zone = zone * coord[C_ZONE]
     keep = np.empty(ids.shape[0], dtype=np.int64)
     m = 0
     for q in range(ids.shape[0]):
