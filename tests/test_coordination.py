@@ -33,6 +33,7 @@ EXPECTED = {
     "coordination-priority.toml": {"arrival": P},
     "coordination-yield.toml": {"exclusivity": P, "arrival": P},
     "coordination-yield-free.toml": {"exclusivity": P, "arrival": P},
+    "coordination-yield-free-near.toml": {"exclusivity": P, "arrival": P},
     "coordination-sequencing.toml": {"exclusivity": P, "arrival": X},
     "paper.toml": {"arrival": X},
     "mutants/coordination/occupied.toml": {"exclusivity": X, "arrival": P},

@@ -147,6 +147,11 @@ def test_under_yield_an_aircraft_resolves_against_those_above_it_and_the_last_re
     assert list(ids) == [1, 2] and (traffic == rows[[1, 2]]).all()
     assert list(traffic_for(rows, arrived, 1, rank, yld, 1852.0)[1]) == []  # the leader: none
     assert list(traffic_for(rows, arrived, 0, rank, yld, 500.0)[1]) == [1]
+    # a nearer last resort (variant (f)): 2 at 1,000 m is kept at 0.9 DTHR, not at 0.5 DTHR
+    near = coord_array(Coordination(resolutions="yield", last_resort_dthr=0.5), 4000.0)
+    assert list(traffic_for(rows, arrived, 0, rank, near, 1852.0)[1]) == [1]
+    near = coord_array(Coordination(resolutions="yield", last_resort_dthr=0.9), 4000.0)
+    assert list(traffic_for(rows, arrived, 0, rank, near, 1852.0)[1]) == [1, 2]
     # without the rule: every other unarrived aircraft, as the paper's loop sees them
     both = coord_array(Coordination(resolutions="priority"), 4000.0)
     assert list(traffic_for(rows, arrived, 1, rank, both, 1852.0)[1]) == [0, 2]
@@ -224,6 +229,13 @@ def test_free_band_keeps_the_yield_losses_and_timeout_clear() -> None:
 def test_free_band_needs_a_priority_or_yield_rule(table: str) -> None:
     text = f'model = "paper.toml"\n[coordination]\n{table}\nsaturated = "free-band"\n'
     with pytest.raises(InputError, match='saturated = "free-band" is not allowed here'):
+        parse_model(text, str(MODELS / "x.toml"))
+
+
+def test_a_last_resort_radius_needs_the_yield_rule() -> None:
+    text = ('model = "paper.toml"\n[coordination]\nresolutions = "priority"\n'
+            "last_resort_dthr = 0.9\n")
+    with pytest.raises(InputError, match="last_resort_dthr = 0.9 is not allowed here"):
         parse_model(text, str(MODELS / "x.toml"))
 
 
