@@ -246,6 +246,7 @@ SATURATED = ("hold", "free-band")
 PRIORITY_KEYS = ("eta-at-departure", "id", "random-at-departure")
 REORDER = ("on-arrival", "on-conflict")
 ADMISSION = ("after-arrival", "on-reaching")
+UNCLEARED_AT = ("outside", "anywhere")
 
 
 @dataclass(frozen=True)
@@ -266,6 +267,8 @@ class Coordination:
     admission: str = field(default="after-arrival", metadata={"unit": "rule",
                                                               "choices": ADMISSION})
     saturated: str = field(default="hold", metadata={"unit": "rule", "choices": SATURATED})
+    uncleared: str = field(default="outside", metadata={"unit": "rule",
+                                                        "choices": UNCLEARED_AT})
     hold_radius_cells: float = _rule("cell spacings", gt=0, le=3, default=1.0)
     leader_stalls: int = _rule("forced manoeuvres", ge=0, le=20, default=2)
     reach_cells: int = _rule("cells", ge=1, le=20, default=6)
@@ -707,8 +710,13 @@ def _check_cross_fields(m: Model, src: str) -> None:
 
 def _check_coordination(m: Model, src: str) -> None:
     """The ``[coordination]`` rules between keys: ``saturated = "free-band"`` reads the
-    stateful bands of a priority or yield rule; ``last_resort_dthr`` is the yield rule's."""
+    stateful bands of a priority or yield rule; ``last_resort_dthr`` is the yield rule's;
+    ``uncleared = "anywhere"`` is about holders, which only sequencing has."""
     c = m.coordination
+    if c.uncleared != "outside" and c.sequencing == "off":
+        _fail(src, f"[coordination] uncleared = {_show(c.uncleared)} is not allowed here: "
+                   'allowed only with sequencing = "priority" (without it no aircraft holds; '
+                   'this file has sequencing = "off")')
     if c.saturated != "hold" and (c.resolutions not in ("priority", "yield")
                                   or not m.daa.bands_hysteresis):
         _fail(src, f"[coordination] saturated = {_show(c.saturated)} is not allowed here: "

@@ -19,7 +19,7 @@ from aamverify.coordination.mapping import Event, map_events
 from aamverify.coordination.prove import prove, replays
 from aamverify.coordination.result import EngineResult, Witness
 from aamverify.coordination.rule import rule
-from aamverify.coordination.vocabulary import RULES
+from aamverify.coordination.vocabulary import CLEARED, RULES
 from aamverify.coordination.z3_engine import z3_engine
 from aamverify.model import default_models_dir, load_model
 from aamverify.verdict import Verdict
@@ -34,6 +34,7 @@ EXPECTED = {
     "coordination-yield.toml": {"exclusivity": P, "arrival": P},
     "coordination-yield-free.toml": {"exclusivity": P, "arrival": P},
     "coordination-yield-free-near.toml": {"exclusivity": P, "arrival": P},
+    "coordination-yield-free-near-anywhere.toml": {"exclusivity": P, "arrival": P},
     "coordination-sequencing.toml": {"exclusivity": P, "arrival": X},
     "paper.toml": {"arrival": X},
     "mutants/coordination/occupied.toml": {"exclusivity": X, "arrival": P},
@@ -56,6 +57,36 @@ def test_the_three_engines_agree_on_every_file_and_their_runs_replay(name: str) 
             assert (verdict == X) == (w is not None), (engine.engine, prop)
             if w is not None:
                 assert replays(ab, prop, w), (engine.engine, prop, w)
+
+
+@pytest.mark.parametrize("name", EXPECTED)
+def test_holders_anywhere_keep_every_verdict_and_every_fault_caught(name: str) -> None:
+    """C5 letting the DAA push an uncleared aircraft inside the hold boundary (``uncleared =
+    "anywhere"``) is a weaker assumption: the variants stay PROVED, the faults COUNTEREXAMPLE,
+    and the explicit engine explores more states than under the kept boundary."""
+    kept = dataclasses.replace(small(name), inside=False)
+    ab = dataclasses.replace(kept, inside=True)
+    assert ab.floor == 0 < kept.floor == kept.hold
+    wide = explicit_engine(ab)
+    for engine in (wide, z3_engine(ab, depth=8), cpsat_engine(ab, depth=8)):
+        assert engine.verdicts == EXPECTED[name], engine
+        for prop, w in engine.witnesses.items():
+            assert w is None or replays(ab, prop, w), (engine.engine, prop, w)
+    if wide.figures["complete"]:
+        assert wide.figures["states"] > explicit_engine(kept).figures["states"]
+
+
+def test_the_anywhere_file_is_the_near_file_with_holders_anywhere() -> None:
+    near = abstraction_of(load_model(MODELS / "coordination-yield-free-near.toml"))
+    anywhere = abstraction_of(load_model(MODELS / "coordination-yield-free-near-anywhere.toml"))
+    assert dataclasses.replace(near, inside=True) == anywhere and anywhere.bound == 395
+    s = next(s for s in absn.initial_states(anywhere) if s[0].dest == s[1].dest)
+    at = (dataclasses.replace(s[0], k=1), dataclasses.replace(s[1], k=1), *s[2:])
+    # the leader is cleared; the second of its queue, holding, is pushed inside the boundary
+    t = (dataclasses.replace(at[0], phase=CLEARED), dataclasses.replace(at[1], k=0),
+         *at[2:])
+    assert absn.is_step(anywhere, at, t) and not absn.is_step(near, at, t)
+    assert t in set(successors(anywhere, at)) and absn.excluded(t)
 
 
 @pytest.mark.parametrize("n", [3])

@@ -6,6 +6,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 from committed_rows import assert_flies_the_committed_rows, committed
 
@@ -236,6 +237,29 @@ def test_a_last_resort_radius_needs_the_yield_rule() -> None:
     text = ('model = "paper.toml"\n[coordination]\nresolutions = "priority"\n'
             "last_resort_dthr = 0.9\n")
     with pytest.raises(InputError, match="last_resort_dthr = 0.9 is not allowed here"):
+        parse_model(text, str(MODELS / "x.toml"))
+
+
+def test_holders_anywhere_fly_the_near_rows_and_map_their_pushed_holders() -> None:
+    """``uncleared = "anywhere"`` changes the abstraction, not the flight: (f)'s committed
+    rows in which a holder was pushed inside the hold boundary (A3) fly again to the same
+    values in every column but the mapping's, and now map."""
+    folder = ROOT / "reports" / "coordination" / "yield-free-near-daa_u1.00nmi"
+    rows = pq.read_table(folder / "scenarios.parquet").to_pandas().set_index("scenario")
+    pushed = rows.index[rows["coord_violation"].str.contains("inside the hold boundary")]
+    setup = _setup("coordination-yield-free-near-anywhere.toml")
+    assert setup.abstraction is not None and setup.abstraction.inside
+    for sid in pushed[:3]:
+        row = dict(zip(setup.columns, kinds.scenario_row(setup, int(sid)), strict=True))
+        assert row["coord_mapped"] == 1 and row["coord_violation"] == "", sid
+        for col, value in row.items():
+            if col not in ("scenario", "coord_mapped", "coord_violation"):
+                assert repr(value) == repr(type(value)(rows.loc[sid, col])), (sid, col)
+
+
+def test_holders_anywhere_needs_sequencing() -> None:
+    text = 'model = "paper.toml"\n[coordination]\nresolutions = "yield"\nuncleared = "anywhere"\n'
+    with pytest.raises(InputError, match='uncleared = "anywhere" is not allowed here'):
         parse_model(text, str(MODELS / "x.toml"))
 
 

@@ -68,9 +68,12 @@ def _print(s: dict) -> None:
     print(f"  variant     sequencing {rules['sequencing']}, resolutions {rules['resolutions']}, "
           f"priority {rules['priority']}, reorder {rules['reorder']}, admission "
           f"{rules['admission']}")
+    holders = ("uncleared aircraft anywhere within reach, inside it too"
+               if c["uncleared_inside"] else "uncleared aircraft outside it")
     print(f"  covers      {c['aircraft']} aircraft, {c['priority_orders']}, "
           f"{c['destinations']}, mission distances {c['start_cells'][0]}..{c['start_cells'][1]}"
-          f" cells, reach {c['reach_cells']} cells, hold boundary {c['hold_cells']} cell(s), "
+          f" cells, reach {c['reach_cells']} cells, hold boundary {c['hold_cells']} cell(s) "
+          f"({holders}), "
           f"{c['leader_stalls']} forced manoeuvre(s) of the leader")
     print(f"  bound       every aircraft arrives within {c['bound_rounds']} rounds (cell times) "
           f"= n * L - 1, L = {c['tenure_rounds']}")

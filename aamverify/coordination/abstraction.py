@@ -50,6 +50,7 @@ class Abstraction:
     priority_resolutions: bool
     reorder: bool
     admit_occupied: bool
+    inside: bool = False
 
     @property
     def work_max(self) -> int:
@@ -71,9 +72,15 @@ class Abstraction:
         """The properties the variant claims: exclusivity only with sequencing."""
         return ("exclusivity", "arrival") if self.sequencing else ("arrival",)
 
+    @property
+    def floor(self) -> int:
+        """The nearest an uncleared aircraft may be to its destination (C5): the hold
+        boundary, or 0 where the DAA may push it inside (``uncleared = "anywhere"``)."""
+        return 0 if self.inside else self.hold
+
     def lo(self, phase: int) -> int:
         """The nearest an aircraft in ``phase`` may be to its destination (C5)."""
-        return self.hold if phase == UNCLEARED else 0
+        return self.floor if phase == UNCLEARED else 0
 
     def to_json(self) -> dict:
         return {"aircraft": self.n, "reach_cells": self.reach, "hold_cells": self.hold,
@@ -81,6 +88,7 @@ class Abstraction:
                 "sequencing": self.sequencing,
                 "priority_resolutions": self.priority_resolutions,
                 "reorder_on_conflict": self.reorder, "admit_occupied": self.admit_occupied,
+                "uncleared_inside": self.inside,
                 "bound_rounds": self.bound}
 
 
@@ -109,7 +117,7 @@ def abstraction_of(model: Model, aircraft: int | None = None, reach: int | None 
                          f" allowed < [airspace] min_mission_distance = {near} (cell spacings)")
     return Abstraction(n, reach, hold, stalls, (near, far), c.sequencing != "off",
                        c.resolutions in ("priority", "yield"), c.reorder == "on-conflict",
-                       c.admission == "on-reaching")
+                       c.admission == "on-reaching", c.uncleared == "anywhere")
 
 
 def _dest_patterns(n: int) -> Iterator[tuple[int, ...]]:

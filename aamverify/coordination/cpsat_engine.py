@@ -65,7 +65,7 @@ class _Enc:
         for i in range(n):
             m.add_exactly_one([s["U"][i], s["C"][i], s["A"][i]])
             m.add(s["ph"][i] == s["C"][i] + 2 * s["A"][i])
-            m.add(s["k"][i] >= ab.hold).only_enforce_if(s["U"][i])
+            m.add(s["k"][i] >= ab.floor).only_enforce_if(s["U"][i])
             m.add(s["k"][i] == 0).only_enforce_if(s["A"][i])
         m.add_all_different(s["r"])
         return s

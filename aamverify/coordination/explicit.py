@@ -33,7 +33,7 @@ MAX_DOMAIN = 1_000_000
 def domain_size(ab: Abstraction) -> int:
     """An upper bound on the reachable states: per aircraft phase, distance and stalls, to the
     power n, times the destination partitions (at most n^n)."""
-    per = ((ab.reach - ab.hold + 1) + (ab.reach + 1) + 1) * (ab.stalls + 1)
+    per = ((ab.reach - ab.floor + 1) + (ab.reach + 1) + 1) * (ab.stalls + 1)
     return per ** ab.n * ab.n ** ab.n
 
 

@@ -18,12 +18,14 @@ RULES = {
           "only by arrivals (an arrived aircraft leaves it)",
     "C2": "rounds: in each round every aircraft not arrived takes one step, all deciding from "
           "the same snapshot; a step moves it at most one cell closer",
-    "C3": "admission: an uncleared aircraft at the hold boundary is cleared only when no "
-          "aircraft of higher priority bound for its destination is unarrived; else it holds",
+    "C3": "admission: an uncleared aircraft at the hold boundary (or inside it) is cleared "
+          "only when no aircraft of higher priority bound for its destination is unarrived; "
+          "else it holds",
     "C4": "leader: the highest-priority unarrived aircraft progresses (one cell closer, "
           "cleared, or arrives) unless it spends one of its forced manoeuvres",
-    "C5": "others: any other aircraft may progress, stay or be pushed back (never closer than "
-          "the hold boundary while uncleared, never beyond reach_cells)",
+    "C5": "others: any other aircraft may progress, stay or be pushed back (never beyond "
+          "reach_cells; while uncleared never closer than the hold boundary, unless the file "
+          "has uncleared = \"anywhere\")",
     "C6": "arrival: a cleared aircraft at distance 0 arrives at its next step and leaves "
           "(destinations are sinks)",
 }

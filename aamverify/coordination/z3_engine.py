@@ -47,7 +47,7 @@ def _dom(ab: Abstraction, s: _S) -> Any:
     for i in range(n):
         out += [s.d[i] >= 0, s.d[i] < n, s.r[i] >= 0, s.r[i] < n, s.ph[i] >= U, s.ph[i] <= A,
                 s.b[i] >= 0, s.b[i] <= ab.stalls, s.k[i] <= ab.reach,
-                z3.Implies(s.ph[i] == U, s.k[i] >= ab.hold),
+                z3.Implies(s.ph[i] == U, s.k[i] >= ab.floor),
                 z3.Implies(s.ph[i] == C, s.k[i] >= 0), z3.Implies(s.ph[i] == A, s.k[i] == 0)]
     return z3.And(*out, z3.Distinct(*s.r) if n > 1 else True)
 
@@ -88,7 +88,7 @@ def _step(ab: Abstraction, s: _S, t: _S) -> Any:
     out = []
     for i in range(ab.n):  # C2: every aircraft steps, each deciding from the one snapshot s
         ph, k, b, ph2, k2, b2 = s.ph[i], s.k[i], s.b[i], t.ph[i], t.k[i], t.b[i]
-        lo = z3.If(ph == U, ab.hold, 0)
+        lo = z3.If(ph == U, ab.floor, 0)
         near = z3.And(ph2 == ph, k2 >= k - 1, k2 >= lo, k2 <= ab.reach)
         progress = z3.And(b2 == b, z3.If(
             ph == U,

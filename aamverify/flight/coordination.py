@@ -279,8 +279,9 @@ class FlightMap:
     """A coordinated flight mapped onto the abstraction: the log's mapping (C1, C3, C4, C6),
     then the distances (A2: the leader closes a cell spacing per cell time outside its forced
     manoeuvres; A3: within ``reach_cells`` of its destination, an uncleared aircraft outside the
-    hold boundary). ``violation`` is the first assumption broken (None: the flight is a run of
-    the abstraction)."""
+    hold boundary unless the abstraction lets it in, ``uncleared = "anywhere"``).
+    ``violation`` is the first assumption broken (None: the flight is a run of the
+    abstraction)."""
 
     mapped: Mapped
     violation: str | None
@@ -323,7 +324,8 @@ def map_flight(ab: Abstraction, traj: Trajectory, events: tuple[Event, ...],
     the destination centroid at ``plan_eta[i]``) is measured by its plan instead of its
     distance: ``k`` is the cell times of plan it has left, which fall by one per cell time
     while it stays on plan, so such a leader needs no distance check; A3 then asks that
-    measure to be at most ``reach_cells``, and at least ``hold_cells`` while uncleared."""
+    measure to be at most ``reach_cells``, and at least ``hold_cells`` while uncleared (unless
+    ``uncleared = "anywhere"``)."""
     mapped = map_events(ab, [e for e in events if e.kind in EVENTS])
     if not mapped.ok:
         return FlightMap(mapped, mapped.violation)
@@ -346,7 +348,8 @@ def map_flight(ab: Abstraction, traj: Trajectory, events: tuple[Event, ...],
             ks = np.flatnonzero(plan[: ends[i], i])
             left = np.ceil((plan_eta[i] - ks * dt) / cell_time - 1e-9)
             over = left > ab.reach
-            under = (left < ab.hold) & (ks * dt < cleared_at[i]) & ab.sequencing
+            under = ((left < ab.hold) & (ks * dt < cleared_at[i]) & ab.sequencing
+                     & (not ab.inside))
             for bad, what in ((over, f"more than reach_cells = {ab.reach}"),
                               (under, f"uncleared, fewer than hold_cells = {ab.hold}")):
                 if bad.any():
@@ -359,7 +362,7 @@ def map_flight(ab: Abstraction, traj: Trajectory, events: tuple[Event, ...],
         if np.nanmax(live, initial=0.0) >= reach + spacing_m:
             return FlightMap(mapped, f"A3: V{i} is more than reach_cells = {ab.reach} cells "
                                      "from its destination")
-        if ab.sequencing:
+        if ab.sequencing and not ab.inside:
             inside = (live < hold_radius_m) & (times < cleared_at[i])
             if inside.any():
                 t = float(times[np.argmax(inside)])
