@@ -273,6 +273,7 @@ class Coordination:
     leader_stalls: int = _rule("forced manoeuvres", ge=0, le=20, default=2)
     reach_cells: int = _rule("cells", ge=1, le=20, default=6)
     last_resort_dthr: float = _rule("fraction of DTHR", gt=0, le=1, default=1.0)
+    last_resort_alongside_deg: float = _rule("deg", gt=0, le=180, default=180.0)
     seed: int = _rule("seed", ge=0, default=0)
 
     @property
@@ -728,6 +729,10 @@ def _check_coordination(m: Model, src: str) -> None:
         _fail(src, f"[coordination] last_resort_dthr = {_show(c.last_resort_dthr)} is not "
                    'allowed here: allowed only with resolutions = "yield" (this file has '
                    f"resolutions = {_show(c.resolutions)})")
+    if c.last_resort_alongside_deg != 180.0 and c.last_resort_dthr == 1.0:
+        _fail(src, "[coordination] last_resort_alongside_deg = "
+                   f"{_show(c.last_resort_alongside_deg)} is not allowed here: allowed only with "
+                   "last_resort_dthr < 1 (it says which aircraft the nearer last resort is for)")
 
 
 # --------------------------------------------------------------------------------------------

@@ -158,6 +158,47 @@ def test_under_yield_an_aircraft_resolves_against_those_above_it_and_the_last_re
     assert list(traffic_for(rows, arrived, 1, rank, both, 1852.0)[1]) == [0, 2]
 
 
+def test_the_nearer_last_resort_alongside_only() -> None:
+    """Variant (g): 0.9 DTHR for an aircraft flying within 15 degrees of one's track, DTHR
+    for the rest; at the default 180 degrees every aircraft gets the nearer radius, as in (f)."""
+    rank = np.array([0, 1])
+    arrived = np.zeros(2, dtype=bool)
+
+    def seen(deg: float, along: float, dist: float = 1750.0) -> bool:
+        psi = np.radians(deg)
+        rows = np.array([[0.0, 0.0, 0.0, 44.4],
+                         [dist, 0.0, 44.4 * np.sin(psi), 44.4 * np.cos(psi)]])
+        c = coord_array(Coordination(resolutions="yield", last_resort_dthr=0.9,
+                                     last_resort_alongside_deg=along), 4000.0)
+        return list(traffic_for(rows, arrived, 0, rank, c, 1852.0)[1]) == [1]
+
+    assert not seen(0.0, 180.0) and not seen(90.0, 180.0)  # (f): 1,750 m > 0.9 DTHR
+    assert not seen(10.0, 15.0) and not seen(-14.9, 15.0)  # alongside: 0.9 DTHR
+    assert seen(15.1, 15.0) and seen(60.0, 15.0) and seen(180.0, 15.0)  # the rest: DTHR
+    assert not seen(60.0, 15.0, 1853.0)  # beyond DTHR nobody is seen
+    assert seen(0.0, 15.0, 1600.0)  # within 0.9 DTHR everybody is
+
+
+def test_alongside_clears_the_near_rules_recovery_losses() -> None:
+    """(f)'s HMD losses at 1.0 nmi in 30,000 ``daa_rec1.00nmi`` flights (a regular that saw the
+    crossing intruder only at 0.9 DTHR; 73175 and 222588 are images of 57701 and 201411)."""
+    near = kinds.setup_of(load_model(MODELS / "coordination-yield-free-near.toml"),
+                          "daa_rec1.00nmi")
+    along = kinds.setup_of(load_model(MODELS / "coordination-yield-free-alongside.toml"),
+                           "daa_rec1.00nmi")
+    for sid in (57701, 170707, 201411):
+        before, after = kinds.fly_scenario(near, sid), kinds.fly_scenario(along, sid)
+        assert before.metrics.hmd_violation and before.metrics.hmd_m < 1222.32, sid
+        assert not after.metrics.hmd_violation and after.metrics.hmd_m > 1222.32, sid
+
+
+def test_a_last_resort_angle_needs_a_nearer_last_resort() -> None:
+    text = ('model = "paper.toml"\n[coordination]\nresolutions = "yield"\n'
+            "last_resort_alongside_deg = 15\n")
+    with pytest.raises(InputError, match="last_resort_alongside_deg = 15.0 is not allowed here"):
+        parse_model(text, str(MODELS / "x.toml"))
+
+
 def test_under_yield_the_leader_keeps_its_path_where_the_others_give_way() -> None:
     """Scenario 4004 (a paper timeout): the leader's DAA sees no traffic beyond DTHR, so it
     is never alerted there; in the paper's loop the same aircraft is."""

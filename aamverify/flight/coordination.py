@@ -76,8 +76,8 @@ __all__ = [
 ]
 
 (C_SEQ, C_RES, C_REORDER_FAULT, C_ADMIT_FAULT, C_ORBIT_R, C_ORBIT_C, C_YIELD, C_FREE,
- C_ZONE) = range(9)
-NC = 9
+ C_ZONE, C_ALONG) = range(10)
+NC = 10
 #: The log's event codes (index = code), the vocabulary's names.
 #: ``resumed`` (the leader back on its resume track after a forced manoeuvre) is the flight's
 #: own: the abstraction has no such event, the distance check reads it.
@@ -110,6 +110,7 @@ def coord_array(c: Coordination, spacing_m: float) -> np.ndarray:
     out[C_YIELD] = float(c.resolutions == "yield")
     out[C_FREE] = float(c.saturated == "free-band")
     out[C_ZONE] = c.last_resort_dthr
+    out[C_ALONG] = math.cos(math.radians(c.last_resort_alongside_deg))
     out[C_REORDER_FAULT] = float(c.reorder == "on-conflict")
     out[C_ADMIT_FAULT] = float(c.admission == "on-reaching")
     out[C_ORBIT_R] = (c.hold_radius_cells + ORBIT_MARGIN) * spacing_m
@@ -229,17 +230,24 @@ def traffic_for(rows: np.ndarray, arrived: np.ndarray, i: int, rank: np.ndarray,
     """Aircraft ``i``'s traffic (DAA rows in id order, and their ids): every other unarrived
     aircraft, or under the yield rule only those that outrank it and any other closer than
     ``zone`` (m, DTHR) times ``last_resort_dthr`` (the last resort, where the lower-priority
-    one has failed to keep clear)."""
+    one has failed to keep clear); with ``last_resort_alongside_deg``, that nearer radius only
+    for one whose track is within that angle of ``i``'s, DTHR for the rest."""
     traffic, ids = _traffic_of(rows, arrived, i)
     if coord[C_YIELD] <= 0.0:
         return traffic, ids
-    zone = zone * coord[C_ZONE]
+    near = zone * coord[C_ZONE]
     keep = np.empty(ids.shape[0], dtype=np.int64)
     m = 0
     for q in range(ids.shape[0]):
         j = ids[q]
+        r = zone
+        if near < zone:  # the nearer last resort: for every aircraft, or one flying alongside
+            dot = rows[i, 2] * rows[j, 2] + rows[i, 3] * rows[j, 3]
+            norm = math.hypot(rows[i, 2], rows[i, 3]) * math.hypot(rows[j, 2], rows[j, 3])
+            if coord[C_ALONG] <= -1.0 or dot >= coord[C_ALONG] * norm:
+                r = near
         if (rank[j] < rank[i]
-                or math.hypot(rows[j, 0] - rows[i, 0], rows[j, 1] - rows[i, 1]) < zone):
+                or math.hypot(rows[j, 0] - rows[i, 0], rows[j, 1] - rows[i, 1]) < r):
             keep[m] = q
             m += 1
     return traffic[keep[:m]], ids[keep[:m]]
