@@ -247,6 +247,7 @@ PRIORITY_KEYS = ("eta-at-departure", "id", "random-at-departure")
 REORDER = ("on-arrival", "on-conflict")
 ADMISSION = ("after-arrival", "on-reaching")
 UNCLEARED_AT = ("outside", "anywhere")
+RESOLUTION_SIDE = ("right", "toward-destination")
 
 
 @dataclass(frozen=True)
@@ -269,6 +270,8 @@ class Coordination:
     saturated: str = field(default="hold", metadata={"unit": "rule", "choices": SATURATED})
     uncleared: str = field(default="outside", metadata={"unit": "rule",
                                                         "choices": UNCLEARED_AT})
+    resolution_side: str = field(default="right", metadata={"unit": "rule",
+                                                            "choices": RESOLUTION_SIDE})
     hold_radius_cells: float = _rule("cell spacings", gt=0, le=3, default=1.0)
     leader_stalls: int = _rule("forced manoeuvres", ge=0, le=20, default=2)
     reach_cells: int = _rule("cells", ge=1, le=20, default=6)
@@ -728,6 +731,10 @@ def _check_coordination(m: Model, src: str) -> None:
     if c.last_resort_dthr != 1.0 and c.resolutions != "yield":
         _fail(src, f"[coordination] last_resort_dthr = {_show(c.last_resort_dthr)} is not "
                    'allowed here: allowed only with resolutions = "yield" (this file has '
+                   f"resolutions = {_show(c.resolutions)})")
+    if c.resolution_side != "right" and c.resolutions not in ("priority", "yield"):
+        _fail(src, f"[coordination] resolution_side = {_show(c.resolution_side)} is not allowed "
+                   'here: allowed only with resolutions = "priority" or "yield" (this file has '
                    f"resolutions = {_show(c.resolutions)})")
     if c.last_resort_alongside_deg != 180.0 and c.last_resort_dthr == 1.0:
         _fail(src, "[coordination] last_resort_alongside_deg = "

@@ -36,6 +36,7 @@ EXPECTED = {
     "coordination-yield-free-near.toml": {"exclusivity": P, "arrival": P},
     "coordination-yield-free-near-anywhere.toml": {"exclusivity": P, "arrival": P},
     "coordination-yield-free-alongside.toml": {"exclusivity": P, "arrival": P},
+    "coordination-yield-toward.toml": {"exclusivity": P, "arrival": P},
     "coordination-sequencing.toml": {"exclusivity": P, "arrival": X},
     "paper.toml": {"arrival": X},
     "mutants/coordination/occupied.toml": {"exclusivity": X, "arrival": P},

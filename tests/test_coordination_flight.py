@@ -240,20 +240,46 @@ def test_free_band_turns_to_the_nearest_non_conflict_range_where_daidalus_offers
     w, dt = deg(6.5), 1.0
     free = coord_array(Coordination(resolutions="yield", saturated="free-band"), 4000.0)
     held = coord_array(Coordination(resolutions="yield"), 4000.0)
-    assert alert_command(psi, np.inf, -np.inf, lo, hi, rg, held, w, dt) == (0, 0.0)
-    assert alert_command(psi, np.inf, -np.inf, lo, hi, rg, free, w, dt) == (-1, 1.0)
+    assert alert_command(psi, np.inf, -np.inf, lo, hi, rg, held, w, dt, 0.0) == (0, 0.0)
+    assert alert_command(psi, np.inf, -np.inf, lo, hi, rg, free, w, dt, 0.0) == (-1, 1.0)
     # the nearest edge either way, clockwise on a tie; no free range: hold
-    assert alert_command(deg(100.0), np.inf, -np.inf, lo, hi, rg, free, w, dt)[0] == 1
+    assert alert_command(deg(100.0), np.inf, -np.inf, lo, hi, rg, free, w, dt, 0.0)[0] == 1
     assert alert_command(deg(265.5), np.inf, -np.inf, lo[[1, 3]], hi[[1, 3]],
-                         np.array([3, 3]), free, w, dt) == (0, 0.0)
+                         np.array([3, 3]), free, w, dt, 0.0) == (0, 0.0)
     tie = (deg(np.array([0.0, 90.0, 270.0])), deg(np.array([90.0, 270.0, 360.0])),
            np.array([0, 3, 0]))
-    assert alert_command(deg(180.0), np.inf, -np.inf, *tie, free, w, dt)[0] == 1
+    assert alert_command(deg(180.0), np.inf, -np.inf, *tie, free, w, dt, 0.0)[0] == 1
     # a resolution DAIDALUS gives, or none needed (NaN): the paper's command, either file
     for right, left in ((deg(20.0), -np.inf), (np.inf, deg(300.0)), (np.nan, np.nan)):
         for c in (free, held):
-            assert (alert_command(psi, right, left, lo, hi, rg, c, w, dt)
+            assert (alert_command(psi, right, left, lo, hi, rg, c, w, dt, 0.0)
                     == resolution_command(psi, right, left, w, dt))
+
+
+def test_toward_destination_takes_the_resolution_nearer_the_destination() -> None:
+    """Variant (h): of DAIDALUS's two resolutions, the one nearer the bearing to the ownship's
+    destination (right on a tie); one resolution or none: the paper's command."""
+    deg = np.radians
+    w, dt = deg(6.5), 1.0
+    lo, hi, rg = deg(np.array([0.0])), deg(np.array([360.0])), np.array([0])
+    side = coord_array(Coordination(resolutions="yield", resolution_side="toward-destination"),
+                       4000.0)
+    paper = coord_array(Coordination(resolutions="yield"), 4000.0)
+    psi, right, left = deg(90.0), deg(130.0), deg(40.0)
+    for bearing, want in ((deg(0.0), -1), (deg(60.0), -1), (deg(100.0), 1), (deg(180.0), 1),
+                          (deg(265.0), 1), (deg(85.0), 1)):  # 85: 45 either way, a tie
+        assert alert_command(psi, right, left, lo, hi, rg, side, w, dt, bearing)[0] == want
+        assert (alert_command(psi, right, left, lo, hi, rg, paper, w, dt, bearing)
+                == resolution_command(psi, right, left, w, dt))
+    for r, lf in ((right, -np.inf), (np.inf, left), (np.nan, np.nan)):
+        assert (alert_command(psi, r, lf, lo, hi, rg, side, w, dt, deg(0.0))
+                == resolution_command(psi, r, lf, w, dt))
+
+
+def test_toward_destination_needs_a_priority_or_yield_rule() -> None:
+    text = 'model = "paper.toml"\n[coordination]\nresolution_side = "toward-destination"\n'
+    with pytest.raises(InputError, match='resolution_side = "toward-destination" is not'):
+        parse_model(text, str(MODELS / "x.toml"))
 
 
 def test_free_band_keeps_the_yield_losses_and_timeout_clear() -> None:

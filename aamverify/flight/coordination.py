@@ -76,8 +76,8 @@ __all__ = [
 ]
 
 (C_SEQ, C_RES, C_REORDER_FAULT, C_ADMIT_FAULT, C_ORBIT_R, C_ORBIT_C, C_YIELD, C_FREE,
- C_ZONE, C_ALONG) = range(10)
-NC = 10
+ C_ZONE, C_ALONG, C_SIDE) = range(11)
+NC = 11
 #: The log's event codes (index = code), the vocabulary's names.
 #: ``resumed`` (the leader back on its resume track after a forced manoeuvre) is the flight's
 #: own: the abstraction has no such event, the distance check reads it.
@@ -111,6 +111,7 @@ def coord_array(c: Coordination, spacing_m: float) -> np.ndarray:
     out[C_FREE] = float(c.saturated == "free-band")
     out[C_ZONE] = c.last_resort_dthr
     out[C_ALONG] = math.cos(math.radians(c.last_resort_alongside_deg))
+    out[C_SIDE] = float(c.resolution_side == "toward-destination")
     out[C_REORDER_FAULT] = float(c.reorder == "on-conflict")
     out[C_ADMIT_FAULT] = float(c.admission == "on-reaching")
     out[C_ORBIT_R] = (c.hold_radius_cells + ORBIT_MARGIN) * spacing_m
@@ -200,12 +201,19 @@ def track_in_conflict(lo: np.ndarray, hi: np.ndarray, region: np.ndarray,
 
 @njit(cache=True)
 def alert_command(psi: float, right: float, left: float, lo: np.ndarray, hi: np.ndarray,
-                  rg: np.ndarray, coord: np.ndarray, w: float, dt: float) -> tuple[int, float]:
-    """The command at an alert of level >= 2: the paper's (:func:`resolution_command`), or,
-    under ``saturated = "free-band"`` when DAIDALUS gives no resolution either way (both
-    infinite: its search stops half a turn away, and at a track a hair left of North it
-    stops at once), a turn toward the nearest edge of a range of the bands ``(lo, hi, rg)``
-    that is not a conflict band (MID, NEAR), clockwise on a tie; none: hold the track."""
+                  rg: np.ndarray, coord: np.ndarray, w: float, dt: float,
+                  bearing: float) -> tuple[int, float]:
+    """The command at an alert of level >= 2: the paper's (:func:`resolution_command`: the
+    right-hand resolution when there is one), or, under ``resolution_side =
+    "toward-destination"`` with both resolutions finite, the one nearer ``bearing`` (the
+    track to the ownship's destination; right on a tie); and under ``saturated =
+    "free-band"`` when DAIDALUS gives no resolution either way (both infinite: its search
+    stops half a turn away, and at a track a hair left of North it stops at once), a turn
+    toward the nearest edge of a range of the bands ``(lo, hi, rg)`` that is not a conflict
+    band (MID, NEAR), clockwise on a tie; none: hold the track."""
+    if (coord[C_SIDE] > 0.0 and math.isfinite(right) and math.isfinite(left)
+            and abs(_wrap_pi(left - bearing)) < abs(_wrap_pi(right - bearing))):
+        return resolution_command(psi, math.inf, left, w, dt)
     if (coord[C_FREE] <= 0.0 or math.isfinite(right) or math.isfinite(left)
             or math.isnan(right) or math.isnan(left)):
         return resolution_command(psi, right, left, w, dt)

@@ -171,7 +171,8 @@ def simulate_daa_kernel(origins: np.ndarray, dests: np.ndarray, fp: np.ndarray, 
                     if top >= 2:
                         right, left = resolutions(own, traffic, levels, p)
                 if top >= 2:
-                    s, tt = alert_command(psi, right, left, lo, hi, rg, coord, w, dt)
+                    s, tt = alert_command(psi, right, left, lo, hi, rg, coord, w, dt,
+                                          math.atan2(dests[i, 0] - x, dests[i, 1] - y))
             alert[k, i] = top
             if coordinated:
                 s, tt, nswap = coordinated_command(

@@ -244,7 +244,8 @@ def _coordinated(i, ni, t, x, y, psi, obeyed, levels, ids, lo, hi, rg, right, le
     time, pending swaps)``."""
     s, tt = 0, 0.0
     if obeyed >= 2:  # the paper's Fig. 4 command (or the free band, saturated)
-        s, tt = alert_command(psi, right, left, lo, hi, rg, coord, w, dt)
+        s, tt = alert_command(psi, right, left, lo, hi, rg, coord, w, dt,
+                              math.atan2(dests[i, 0] - x, dests[i, 1] - y))
     mnew, tg, pg = (MODE_DESTINATION if i == ni else md[i]), tgt[i], prog[i]
     if mnew == MODE_DAA:  # the resume path it would take now (committed only if flown)
         mnew, tg, pg = _choose_resume(x, y, psi, prog[i], paths[i], npath[i], centroids, neigh,
