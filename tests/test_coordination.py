@@ -42,6 +42,8 @@ EXPECTED = {
     "mutants/coordination/occupied.toml": {"exclusivity": X, "arrival": P},
     "mutants/coordination/reorder.toml": {"exclusivity": X, "arrival": X},
     "mutants/coordination/yield-reorder.toml": {"exclusivity": X, "arrival": X},
+    "mutants/coordination/toward-occupied.toml": {"exclusivity": X, "arrival": P},
+    "mutants/coordination/toward-reorder.toml": {"exclusivity": X, "arrival": X},
 }
 
 

@@ -10,6 +10,8 @@ import pyarrow.parquet as pq
 import pytest
 from committed_rows import assert_flies_the_committed_rows, committed
 
+from aamverify.coordination.mapping import map_events
+from aamverify.coordination.vocabulary import EVENTS
 from aamverify.errors import InputError
 from aamverify.flight import kinds
 from aamverify.flight.coordination import (
@@ -112,6 +114,7 @@ def test_a_leader_that_stops_closing_breaks_a2() -> None:
     ("occupied.toml", "timeout"),  # a later aircraft admitted into an occupied destination
     ("reorder.toml", "C1"),  # the order changed at a conflict: flights leave the proof
     ("yield-reorder.toml", "C1"),  # the same fault under the yield rule
+    ("toward-reorder.toml", "C1"),  # and under (h)
 ])
 def test_the_seeded_faults_show_in_the_flights(mutant: str, expect: str) -> None:
     setup = kinds.setup_of(load_model(MODELS / "mutants" / "coordination" / mutant), SET)
@@ -124,6 +127,23 @@ def test_the_seeded_faults_show_in_the_flights(mutant: str, expect: str) -> None
         assert all(not f.mapping.ok and f.mapping.violation.startswith(expect)
                    for f in flights)
         assert all(any(e.kind == "reorder" for e in f.events) for f in flights)
+
+
+def test_the_occupied_fault_of_h_shows_as_c3_in_every_flight() -> None:
+    """(h) with ``admission = "on-reaching"``: no timeout in these flights (the DAA keeps the
+    two aircraft of a destination apart), but each clears a later aircraft into a destination
+    an earlier one has not left: against (h)'s abstraction every log breaks C3, where (h)'s
+    own flights map."""
+    good = _setup("coordination-yield-toward.toml")
+    bad = kinds.setup_of(load_model(MODELS / "mutants" / "coordination" /
+                                    "toward-occupied.toml"), SET)
+    assert good.abstraction is not None
+    for sid in (22, 29, 31, 58):
+        f = kinds.fly_scenario(bad, sid)
+        got = map_events(good.abstraction, [e for e in f.events if e.kind in EVENTS])
+        assert got.violation is not None and got.violation.startswith("C3"), (sid, got)
+        own = kinds.fly_scenario(good, sid)
+        assert own.mapping is not None and own.mapping.ok, (sid, own.mapping)
 
 
 def test_yield_ends_the_paper_timeouts_and_the_flights_map() -> None:
