@@ -1,6 +1,7 @@
 """Safety and timeout properties of the coordination variant with both rules
 (``models/coordination.toml``, docs/coordination.md; and variant (d), yield,
-``models/coordination-yield.toml``, on the same cases) on ``daa_u1.00nmi`` under the DAA
+``models/coordination-yield.toml``, and variant (h), ``models/coordination-yield-toward.toml``,
+on the same cases) on ``daa_u1.00nmi`` under the DAA
 perturbations (documented ranges), as ``test_daa.py`` states them for the paper's DAA, and on
 ``daa_rec1.00nmi`` under the recovery sets' perturbations, as ``test_daa_rec.py`` does.
 
@@ -27,6 +28,7 @@ from aamverify.model import load_model
 MODELS = Path(__file__).resolve().parents[1] / "models"
 MODEL = load_model(MODELS / "coordination.toml")
 YIELD = load_model(MODELS / "coordination-yield.toml")  # variant (d), the same cases
+TOWARD = load_model(MODELS / "coordination-yield-toward.toml")  # variant (h), the same cases
 RANGES = {n: (s.lo, s.hi) for n, s in DAA.items()}
 CASES = case_strategy(setup_of(MODEL, "daa_u1.00nmi", kinds=("daa",)), RANGES)
 
@@ -103,6 +105,47 @@ def test_hmd_yield_u100(case: Case) -> None:
 @given(case=CASES)
 def test_nmac_yield_u100(case: Case) -> None:
     check("nmac", case, YIELD)
+
+
+# --- variant (h), yield toward the destination (models/coordination-yield-toward.toml): no
+# timeout and no HMD loss at 1.0 nmi on the flown sets, but under perturbation both remain ---
+
+# Found by `python benchmarks/fuzz.py --goal coordination --models
+# models/coordination-yield-toward.toml --seeds 0` (87 examples; (f)'s seed 0 found it too):
+# two aircraft, one 1.6 m/s slow, in a 14.75 m/s wind; the second, cleared, circles 90-790 m
+# from its centroid without being captured (the paper's DAA and every variant time out alike).
+WINDY_PAIR = Case("daa", "daa_u1.00nmi", 122412, (1, 2), {
+    "delay_s": (0.0, 0.0), "speed_error_mps": (0.0, -1.625), "heading_error_deg": (0.0, 0.0),
+    "position_noise_m": 0.0, "velocity_noise_mps": 0.0, "wind_speed_mps": 14.75,
+    "wind_from_deg": 303.5, "decision_period_s": 1.0}, 0)
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="known: strong wind")
+@example(case=WINDY_PAIR)
+@given(case=CASES)
+def test_timeout_toward_u100(case: Case) -> None:
+    check("timeout", case, TOWARD)
+
+
+# Found by the same benchmark, seed 8 (191 examples): scenario 140, V1 departing 56 s late,
+# nothing else: it appears beside traffic that does not look at it (the yield rule).
+LATE_V1 = Case("daa", "daa_u1.00nmi", 140, (0, 1, 2), {
+    "delay_s": (0.0, 56.0, 0.0), "speed_error_mps": (0.0, 0.0, 0.0),
+    "heading_error_deg": (0.0, 0.0, 0.0), "position_noise_m": 0.0, "velocity_noise_mps": 0.0,
+    "wind_speed_mps": 0.0, "wind_from_deg": 0.0, "decision_period_s": 1.0})
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="known under perturbation: an aircraft departing late into traffic")
+@example(case=LATE_V1)
+@given(case=CASES)
+def test_hmd_toward_u100(case: Case) -> None:
+    check("hmd", case, TOWARD)
+
+
+@given(case=CASES)
+def test_nmac_toward_u100(case: Case) -> None:
+    check("nmac", case, TOWARD)
 
 
 # --- the recovery sets (docs/coordination.md "The recovery sets") ---------------------------

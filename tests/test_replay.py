@@ -20,6 +20,7 @@ import sys
 import textwrap
 import xml.etree.ElementTree as ET
 from datetime import datetime
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -380,3 +381,54 @@ def test_a_path_relative_to_the_current_folder_loads_nothing_in_bluesky(sources,
     assert rc == 0 and f"IC {out.resolve()}" in said
     res = _bluesky("t.scn", [30.0], tmp_path)
     assert res["seen"] == []
+
+
+def _is_replay(p: Path) -> bool:
+    data = json.loads(p.read_text())
+    return isinstance(data, dict) and data.get("format") == "aamverify-replay/1"
+
+
+COMMITTED_REPLAYS = [p for p in sorted((Path(__file__).resolve().parents[1] / "reports")
+                                       .rglob("*.json")) if _is_replay(p)]
+
+
+@pytest.mark.parametrize("path", COMMITTED_REPLAYS, ids=[p.name for p in COMMITTED_REPLAYS])
+def test_the_committed_replay_files_replay_from_a_moved_tree(path, tmp_path, capsys):
+    """Written in a checkout elsewhere (an absolute model path of another machine), a replay
+    file finds its model file by its path below ``models/`` here, and its hash holds it."""
+    rec = json.loads(path.read_text())
+    below = rec["model"]["file"].split("/models/", 1)[1]
+    rec["model"]["file"] = f"/nowhere/else/models/{below}"
+    moved = tmp_path / path.name
+    moved.write_text(json.dumps(rec))
+    rc, out, err = _run(["simulate", "--replay", str(moved)], capsys)
+    assert rc == 0, err
+    assert "the same trajectory bit for bit" in out
+
+
+def test_a_replay_file_exports_with_its_own_model(tmp_path, capsys):
+    """A replay file written with a coordination model exports (here to ``.daa``) the flight
+    it records, not the default model's: the same files as with ``--model`` named."""
+    toward = load_model(Path(__file__).resolve().parents[1] / "models" /
+                        "coordination-yield-toward.toml")
+    case = Case("daa", "daa_u1.00nmi", 140, (0, 1, 2), {"delay_s": (0.0, 56.0, 0.0)})
+    src = tmp_path / "case.json"
+    src.write_text(json.dumps({"case": case.to_json(), "property": "hmd", "mutant": None}))
+    rec = tmp_path / "r.json"
+    assert _run(["export", str(src), "--model", toward.source, "--format", "json", "--out",
+                 str(rec)], capsys)[0] == 0
+    plain, named = tmp_path / "plain-{ownship}.daa", tmp_path / "named-{ownship}.daa"
+    assert _run(["export", str(rec), "--format", "daa", "--out", str(plain)], capsys)[0] == 0
+    assert _run(["export", str(rec), "--model", toward.source, "--format", "daa", "--out",
+                 str(named)], capsys)[0] == 0
+    paper = tmp_path / "paper-{ownship}.daa"
+    assert _run(["export", str(src), "--format", "daa", "--out", str(paper)], capsys)[0] == 0
+    for own in ("V0", "V1", "V2"):
+        a, b = (Path(str(p).replace("{ownship}", own)).read_text() for p in (plain, named))
+        assert a == b
+    assert any(Path(str(plain).replace("{ownship}", o)).read_text()
+               != Path(str(paper).replace("{ownship}", o)).read_text() for o in ("V0", "V1"))
+    # a model file that is not the replay's is one clear error
+    rc, _, err = _run(["export", str(rec), "--format", "daa", "--model", MODEL.source,
+                       "--out", str(plain)], capsys)
+    assert rc == 2 and "sha256" in err and len(err.strip().splitlines()) == 1

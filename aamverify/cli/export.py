@@ -72,6 +72,7 @@ def _add_arguments(p: argparse.ArgumentParser) -> None:
 
 def cmd_export(args: argparse.Namespace) -> int:
     from aamverify.exchange.export import EXPORT_FORMATS, export_source
+    from aamverify.exchange.replay import is_replay_file, replay
     from aamverify.exchange.sources import load_source, scenario_source, title_of
 
     if args.format not in EXPORT_FORMATS:
@@ -79,11 +80,16 @@ def cmd_export(args: argparse.Namespace) -> int:
     if args.format != "daa" and (args.ownship is not None or args.daa_frame != "euclidean"):
         raise InputError("--ownship, --daa-frame: allowed only with --format daa")
     check_writable(args.out.replace("{ownship}", "V0"))
-    model = load_model_arg(args)
+    path = args.case if args.case is not None else args.source
+    if args.scenario is None and path is not None and is_replay_file(path):
+        # a replay file is flown with the model it was written with, checked bit for bit
+        model = replay(path, args.model)[1].setup.model
+    else:
+        model = load_model_arg(args)
     if args.scenario is not None:
         source = scenario_source(model, args.set, args.scenario)
     else:
-        source = load_source(args.case if args.case is not None else args.source)
+        source = load_source(path)
     flight, paths = export_source(model, source, args.format, args.out, args.reference,
                                   args.ownship, args.daa_frame)
     m = flight.metrics

@@ -23,7 +23,7 @@ from aamverify.exchange.sources import (
 from aamverify.execution.provenance import model_sha256
 from aamverify.flight.kinds import Flight
 from aamverify.flight.kinematics import Trajectory
-from aamverify.model import Model, load_model
+from aamverify.model import Model, default_models_dir, load_model
 
 __all__ = ["replay", "replay_record", "trajectory_digest"]
 
@@ -63,16 +63,32 @@ def replay_record(source: Source, flight: Flight) -> dict:
                        "n_arrived": int(m.arrived.sum())}}
 
 
-def replay(path: str, model_file: str | None = None) -> tuple[dict, Flight]:
-    """Fly a replay file's source again: InputError if the model file's hash no longer matches
-    (checked first) or the trajectory's digest differs; the record and the flight otherwise."""
+def _read_replay(path: str) -> dict:
     data = read_json(path)
     if not (isinstance(data, dict) and data.get("format") == REPLAY_FORMAT):
         raise InputError(f"{path}: not a replay file: allowed a file written by aamverify "
                          f'export --format json ("format": "{REPLAY_FORMAT}")')
-    source = load_source(path)
-    recorded = data.get("model") or {}
+    return data
+
+
+def is_replay_file(path: str) -> bool:
+    """Whether ``path`` is a replay file (a JSON object of :data:`REPLAY_FORMAT`)."""
+    try:
+        data = read_json(path)
+    except InputError:
+        return False
+    return isinstance(data, dict) and data.get("format") == REPLAY_FORMAT
+
+
+def replay_model(path: str, model_file: str | None = None) -> Model:
+    """The model a replay file was written with: ``model_file``, else its recorded file, else
+    (a tree moved or cloned elsewhere) the file of that name among the package's models;
+    InputError unless its hash is the recorded one."""
+    recorded = _read_replay(path).get("model") or {}
     mfile = model_file or recorded.get("file")
+    if model_file is None and isinstance(mfile, str) and not Path(mfile).is_file():
+        here = _moved(mfile)
+        mfile = here if here is not None else mfile
     if not isinstance(mfile, str) or not Path(mfile).is_file():
         raise InputError(f"{path}: its model file {mfile!r} is not there: allowed --model FILE "
                          "naming the model file it was written with")
@@ -82,6 +98,27 @@ def replay(path: str, model_file: str | None = None) -> tuple[dict, Flight]:
         raise InputError(f"{path}: model file {mfile} has sha256 {got[:12]}…, the replay file "
                          f"was written with {str(recorded.get('sha256'))[:12]}…: the model has "
                          "changed; allowed the model file the replay was written with")
+    return model
+
+
+def _moved(recorded: str) -> str | None:
+    """The recorded model file's place in this tree: its path below a ``models`` folder,
+    under the package's models folder (the hash is checked by the caller)."""
+    parts = Path(recorded).parts
+    if "models" not in parts:
+        return None
+    below = parts[len(parts) - 1 - parts[::-1].index("models") + 1:]
+    candidate = default_models_dir().joinpath(*below)
+    return str(candidate) if candidate.is_file() else None
+
+
+def replay(path: str, model_file: str | None = None) -> tuple[dict, Flight]:
+    """Fly a replay file's source again: InputError if the model file's hash no longer matches
+    (checked first) or the trajectory's digest differs; the record and the flight otherwise."""
+    data = _read_replay(path)
+    source = load_source(path)
+    recorded = data.get("model") or {}
+    model = replay_model(path, model_file)
     flight = fly_source(model, source)
     if source.kind == "collaborative-trace":  # flown with its protocol's model: check it too
         pm = flight.setup.model.source
