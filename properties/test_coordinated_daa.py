@@ -190,3 +190,48 @@ def test_hmd_coordination_rec100(case: Case) -> None:
 @given(case=REC_CASES)
 def test_nmac_coordination_rec100(case: Case) -> None:
     check("nmac", case)
+
+
+# --- variant (h) on the recovery sets: the same kinds of counterexample ---------------------
+
+# Found by `python benchmarks/fuzz.py --goal coordination --models
+# models/coordination-yield-toward.toml --coord-set daa_rec1.00nmi --seeds 1` (57 examples):
+# the regulars 1 m/s fast, V2 departing 8 s late, in a 15 m/s wind.
+WINDY_REC = Case("daa-recovery", "daa_rec1.00nmi", 280525, (0, 1, 2), {
+    "appear_time_s": 30.0, "decision_period_s": 1.0, "delay_s": (0.0, 0.0, 8.0),
+    "speed_error_mps": (1.0, 1.0, 1.0, 0.0), "heading_error_deg": (0.0, 0.0, 0.0, 0.0),
+    "position_noise_m": 0.0, "velocity_noise_mps": 0.0, "wind_speed_mps": 15.0,
+    "wind_from_deg": 95.0})
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="known: strong wind")
+@settings(max_examples=REC_EXAMPLES)
+@example(case=WINDY_REC)
+@given(case=REC_CASES)
+def test_timeout_toward_rec100(case: Case) -> None:
+    check("timeout", case, TOWARD)
+
+
+# The same benchmark's seeds 7 and 9 (27 and 6 examples): LATE_REGULAR's kind, two regulars,
+# V1 52 s late, V0 4 m/s fast (LATE_REGULAR itself, 51 s late with three regulars, keeps
+# 0.66 nmi under (h)).
+LATE_PAIR_REC = Case("daa-recovery", "daa_rec1.00nmi", 0, (0, 1), {
+    "appear_time_s": 30.0, "decision_period_s": 1.0, "delay_s": (0.0, 52.0),
+    "speed_error_mps": (4.0, 0.0, 0.0), "heading_error_deg": (0.0, 0.0, 0.0),
+    "position_noise_m": 0.0, "velocity_noise_mps": 0.0, "wind_speed_mps": 0.0,
+    "wind_from_deg": 0.0})
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="known under perturbation: a regular departing late into traffic")
+@settings(max_examples=REC_EXAMPLES)
+@example(case=LATE_PAIR_REC)
+@given(case=REC_CASES)
+def test_hmd_toward_rec100(case: Case) -> None:
+    check("hmd", case, TOWARD)
+
+
+@settings(max_examples=REC_EXAMPLES)
+@given(case=REC_CASES)
+def test_nmac_toward_rec100(case: Case) -> None:
+    check("nmac", case, TOWARD)
