@@ -248,6 +248,7 @@ REORDER = ("on-arrival", "on-conflict")
 ADMISSION = ("after-arrival", "on-reaching")
 UNCLEARED_AT = ("outside", "anywhere")
 RESOLUTION_SIDE = ("right", "toward-destination")
+FREE_TRACK = ("hold", "toward-destination")
 
 
 @dataclass(frozen=True)
@@ -272,6 +273,7 @@ class Coordination:
                                                         "choices": UNCLEARED_AT})
     resolution_side: str = field(default="right", metadata={"unit": "rule",
                                                             "choices": RESOLUTION_SIDE})
+    free_track: str = field(default="hold", metadata={"unit": "rule", "choices": FREE_TRACK})
     hold_radius_cells: float = _rule("cell spacings", gt=0, le=3, default=1.0)
     leader_stalls: int = _rule("forced manoeuvres", ge=0, le=20, default=2)
     reach_cells: int = _rule("cells", ge=1, le=20, default=6)
@@ -732,6 +734,13 @@ def _check_coordination(m: Model, src: str) -> None:
         _fail(src, f"[coordination] last_resort_dthr = {_show(c.last_resort_dthr)} is not "
                    'allowed here: allowed only with resolutions = "yield" (this file has '
                    f"resolutions = {_show(c.resolutions)})")
+    if c.free_track != "hold" and (c.resolutions not in ("priority", "yield")
+                                   or not m.daa.bands_hysteresis):
+        _fail(src, f"[coordination] free_track = {_show(c.free_track)} is not allowed here: "
+                   'allowed only with resolutions = "priority" or "yield" and [daa] '
+                   f"bands_hysteresis = true (this file has resolutions = "
+                   f"{_show(c.resolutions)}, bands_hysteresis = "
+                   f"{_show(m.daa.bands_hysteresis)})")
     if c.resolution_side != "right" and c.resolutions not in ("priority", "yield"):
         _fail(src, f"[coordination] resolution_side = {_show(c.resolution_side)} is not allowed "
                    'here: allowed only with resolutions = "priority" or "yield" (this file has '

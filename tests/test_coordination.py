@@ -37,6 +37,7 @@ EXPECTED = {
     "coordination-yield-free-near-anywhere.toml": {"exclusivity": P, "arrival": P},
     "coordination-yield-free-alongside.toml": {"exclusivity": P, "arrival": P},
     "coordination-yield-toward.toml": {"exclusivity": P, "arrival": P},
+    "coordination-yield-home.toml": {"exclusivity": P, "arrival": P},
     "coordination-sequencing.toml": {"exclusivity": P, "arrival": X},
     "paper.toml": {"arrival": X},
     "mutants/coordination/occupied.toml": {"exclusivity": X, "arrival": P},

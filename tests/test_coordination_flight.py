@@ -296,6 +296,43 @@ def test_toward_destination_takes_the_resolution_nearer_the_destination() -> Non
                 == resolution_command(psi, r, lf, w, dt))
 
 
+def test_free_track_turns_home_inside_its_free_range() -> None:
+    """Variant (i): alerted with no resolution needed (NaN), turn toward the destination the
+    way that stays in the free range the track is in (merged across North), or to its edge
+    nearest the destination; the paper's and (h)'s command holds the track."""
+    deg = np.radians
+    w, dt = deg(6.5), 1.0
+    home = coord_array(Coordination(resolutions="yield", free_track="toward-destination"),
+                       4000.0)
+    paper = coord_array(Coordination(resolutions="yield"), 4000.0)
+    # a conflict band 20..100 deg (MID); free from 100 round to 20 across North (two ranges)
+    lo, hi = deg(np.array([0.0, 20.0, 100.0])), deg(np.array([20.0, 100.0, 360.0]))
+    rg = np.array([0, 2, 0])
+    psi = deg(110.0)
+
+    def cmd(bearing: float, c=home, track: float = psi) -> tuple[int, float]:
+        return alert_command(track, np.nan, np.nan, lo, hi, rg, c, w, dt, deg(bearing))
+
+    assert cmd(0.0) == (1, 1.0)  # home at North: clockwise, the long way, never the band
+    assert cmd(10.0)[0] == 1  # across North, in the merged range
+    assert cmd(80.0)[0] == -1  # inside the band: to the nearer edge (100, counter-clockwise)
+    assert cmd(60.0)[0] == 1  # both edges 40 deg away: clockwise
+    assert cmd(30.0)[0] == 1  # nearer the band's other edge (20): clockwise round
+    assert cmd(110.0) == (0, 0.0)  # already there
+    s, tt = cmd(112.0)
+    assert s == 1 and tt == pytest.approx(deg(2.0) / w)  # nearly there: a part step
+    assert cmd(0.0, paper) == (0, 0.0)  # the paper: hold
+    assert cmd(0.0, home, deg(50.0)) == (0, 0.0)  # a track in the band: hold (no free range)
+    free = (deg(np.array([0.0])), deg(np.array([360.0])), np.array([0]))
+    assert alert_command(psi, np.nan, np.nan, *free, home, w, dt, deg(60.0))[0] == -1
+
+
+def test_free_track_needs_a_priority_or_yield_rule() -> None:
+    text = 'model = "paper.toml"\n[coordination]\nfree_track = "toward-destination"\n'
+    with pytest.raises(InputError, match='free_track = "toward-destination" is not allowed'):
+        parse_model(text, str(MODELS / "x.toml"))
+
+
 def test_toward_destination_needs_a_priority_or_yield_rule() -> None:
     text = 'model = "paper.toml"\n[coordination]\nresolution_side = "toward-destination"\n'
     with pytest.raises(InputError, match='resolution_side = "toward-destination" is not'):

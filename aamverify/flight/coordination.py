@@ -37,7 +37,7 @@ from numpy.lib.stride_tricks import sliding_window_view
 from aamverify.coordination.abstraction import Abstraction
 from aamverify.coordination.mapping import Event, Mapped, map_events
 from aamverify.coordination.vocabulary import EVENTS
-from aamverify.daa.bands import MID, NEAR
+from aamverify.daa.bands import MID, NEAR, TWO_PI
 from aamverify.flight.kinematics import (
     FlightParams,
     Trajectory,
@@ -76,8 +76,8 @@ __all__ = [
 ]
 
 (C_SEQ, C_RES, C_REORDER_FAULT, C_ADMIT_FAULT, C_ORBIT_R, C_ORBIT_C, C_YIELD, C_FREE,
- C_ZONE, C_ALONG, C_SIDE) = range(11)
-NC = 11
+ C_ZONE, C_ALONG, C_SIDE, C_HOME) = range(12)
+NC = 12
 #: The log's event codes (index = code), the vocabulary's names.
 #: ``resumed`` (the leader back on its resume track after a forced manoeuvre) is the flight's
 #: own: the abstraction has no such event, the distance check reads it.
@@ -112,6 +112,7 @@ def coord_array(c: Coordination, spacing_m: float) -> np.ndarray:
     out[C_ZONE] = c.last_resort_dthr
     out[C_ALONG] = math.cos(math.radians(c.last_resort_alongside_deg))
     out[C_SIDE] = float(c.resolution_side == "toward-destination")
+    out[C_HOME] = float(c.free_track == "toward-destination")
     out[C_REORDER_FAULT] = float(c.reorder == "on-conflict")
     out[C_ADMIT_FAULT] = float(c.admission == "on-reaching")
     out[C_ORBIT_R] = (c.hold_radius_cells + ORBIT_MARGIN) * spacing_m
@@ -214,6 +215,8 @@ def alert_command(psi: float, right: float, left: float, lo: np.ndarray, hi: np.
     if (coord[C_SIDE] > 0.0 and math.isfinite(right) and math.isfinite(left)
             and abs(_wrap_pi(left - bearing)) < abs(_wrap_pi(right - bearing))):
         return resolution_command(psi, math.inf, left, w, dt)
+    if coord[C_HOME] > 0.0 and math.isnan(right) and math.isnan(left):
+        return free_home_command(psi, bearing, lo, hi, rg, w, dt)
     if (coord[C_FREE] <= 0.0 or math.isfinite(right) or math.isfinite(left)
             or math.isnan(right) or math.isnan(left)):
         return resolution_command(psi, right, left, w, dt)
@@ -230,6 +233,52 @@ def alert_command(psi: float, right: float, left: float, lo: np.ndarray, hi: np.
     if side == 0:
         return 0, 0.0
     return _turn_toward(psi, target, side, w, dt)
+
+
+@njit(cache=True)
+def _free(r: int) -> bool:
+    return r >= 0 and not MID <= r <= NEAR
+
+
+@njit(cache=True)
+def free_home_command(psi: float, bearing: float, lo: np.ndarray, hi: np.ndarray,
+                      rg: np.ndarray, w: float, dt: float) -> tuple[int, float]:
+    """Variant (i): alerted on a track that needs no resolution (DAIDALUS's NaN, where the
+    paper holds the track), turn toward ``bearing`` (the destination) without leaving the
+    non-conflict range of the bands ``(lo, hi, rg)`` the track is in: the way round inside it
+    to the bearing when it lies in that range, else to the range's edge nearer it. The range
+    is merged across North; a track in no free range holds."""
+    n = lo.shape[0]
+    t = _wrap_2pi(psi)
+    j = -1
+    for q in range(n):
+        if lo[q] <= t < hi[q] or (q == n - 1 and t == hi[q]):
+            j = q
+    if j < 0 or not _free(rg[j]):
+        return 0, 0.0
+    start, span = lo[j], hi[j] - lo[j]
+    q = j
+    for _ in range(n - 1):  # extend clockwise across range boundaries (and North)
+        q = (q + 1) % n
+        if not _free(rg[q]) or q == j:
+            break
+        span += hi[q] - lo[q]
+    q = j
+    for _ in range(n - 1):  # and counter-clockwise
+        q = (q - 1) % n
+        if not _free(rg[q]) or span >= TWO_PI - 1e-12:
+            break
+        start -= hi[q] - lo[q]
+        span += hi[q] - lo[q]
+    if span >= TWO_PI - 1e-12:  # free all round: the shortest way
+        d = _wrap_pi(bearing - psi)
+        return _turn_toward(psi, bearing, 1 if d > 0.0 else -1, w, dt)
+    at, to = _wrap_2pi(t - start), _wrap_2pi(bearing - start)
+    if to <= span:
+        return _turn_toward(psi, bearing, 1 if to > at else -1, w, dt)
+    if _wrap_2pi(bearing - (start + span)) <= _wrap_2pi(start - bearing):
+        return _turn_toward(psi, start + span, 1, w, dt)
+    return _turn_toward(psi, start, -1, w, dt)
 
 
 @njit(cache=True)
