@@ -251,6 +251,11 @@ RESOLUTION_SIDE = ("right", "toward-destination")
 FREE_TRACK = ("hold", "toward-destination")
 
 
+def _choice(choices: tuple[str, ...]) -> Any:
+    """A ``[coordination]`` rule: one of ``choices``, the first by default (the paper's)."""
+    return field(default=choices[0], metadata={"unit": "rule", "choices": choices})
+
+
 @dataclass(frozen=True)
 class Coordination:
     """The optional ``[coordination]`` table: coordination on top of DAA (docs/coordination.md).
@@ -260,20 +265,15 @@ class Coordination:
     ``admission = "on-reaching"`` are seeded faults (``models/mutants/coordination-*.toml``).
     """
 
-    sequencing: str = field(default="off", metadata={"unit": "rule", "choices": SEQUENCING})
-    resolutions: str = field(default="daidalus", metadata={"unit": "rule",
-                                                           "choices": RESOLUTIONS})
-    priority: str = field(default="eta-at-departure", metadata={"unit": "rule",
-                                                                "choices": PRIORITY_KEYS})
-    reorder: str = field(default="on-arrival", metadata={"unit": "rule", "choices": REORDER})
-    admission: str = field(default="after-arrival", metadata={"unit": "rule",
-                                                              "choices": ADMISSION})
-    saturated: str = field(default="hold", metadata={"unit": "rule", "choices": SATURATED})
-    uncleared: str = field(default="outside", metadata={"unit": "rule",
-                                                        "choices": UNCLEARED_AT})
-    resolution_side: str = field(default="right", metadata={"unit": "rule",
-                                                            "choices": RESOLUTION_SIDE})
-    free_track: str = field(default="hold", metadata={"unit": "rule", "choices": FREE_TRACK})
+    sequencing: str = _choice(SEQUENCING)
+    resolutions: str = _choice(RESOLUTIONS)
+    priority: str = _choice(PRIORITY_KEYS)
+    reorder: str = _choice(REORDER)
+    admission: str = _choice(ADMISSION)
+    saturated: str = _choice(SATURATED)
+    uncleared: str = _choice(UNCLEARED_AT)
+    resolution_side: str = _choice(RESOLUTION_SIDE)
+    free_track: str = _choice(FREE_TRACK)
     hold_radius_cells: float = _rule("cell spacings", gt=0, le=3, default=1.0)
     leader_stalls: int = _rule("forced manoeuvres", ge=0, le=20, default=2)
     reach_cells: int = _rule("cells", ge=1, le=20, default=6)
@@ -723,24 +723,19 @@ def _check_coordination(m: Model, src: str) -> None:
         _fail(src, f"[coordination] uncleared = {_show(c.uncleared)} is not allowed here: "
                    'allowed only with sequencing = "priority" (without it no aircraft holds; '
                    'this file has sequencing = "off")')
-    if c.saturated != "hold" and (c.resolutions not in ("priority", "yield")
-                                  or not m.daa.bands_hysteresis):
-        _fail(src, f"[coordination] saturated = {_show(c.saturated)} is not allowed here: "
-                   'allowed only with resolutions = "priority" or "yield" and [daa] '
-                   f"bands_hysteresis = true (this file has resolutions = "
-                   f"{_show(c.resolutions)}, bands_hysteresis = "
-                   f"{_show(m.daa.bands_hysteresis)})")
+    for key, paper in (("saturated", "hold"), ("free_track", "hold")):
+        value = getattr(c, key)
+        if value != paper and (c.resolutions not in ("priority", "yield")
+                               or not m.daa.bands_hysteresis):
+            _fail(src, f"[coordination] {key} = {_show(value)} is not allowed here: allowed "
+                       'only with resolutions = "priority" or "yield" and [daa] '
+                       f"bands_hysteresis = true (this file has resolutions = "
+                       f"{_show(c.resolutions)}, bands_hysteresis = "
+                       f"{_show(m.daa.bands_hysteresis)})")
     if c.last_resort_dthr != 1.0 and c.resolutions != "yield":
         _fail(src, f"[coordination] last_resort_dthr = {_show(c.last_resort_dthr)} is not "
                    'allowed here: allowed only with resolutions = "yield" (this file has '
                    f"resolutions = {_show(c.resolutions)})")
-    if c.free_track != "hold" and (c.resolutions not in ("priority", "yield")
-                                   or not m.daa.bands_hysteresis):
-        _fail(src, f"[coordination] free_track = {_show(c.free_track)} is not allowed here: "
-                   'allowed only with resolutions = "priority" or "yield" and [daa] '
-                   f"bands_hysteresis = true (this file has resolutions = "
-                   f"{_show(c.resolutions)}, bands_hysteresis = "
-                   f"{_show(m.daa.bands_hysteresis)})")
     if c.resolution_side != "right" and c.resolutions not in ("priority", "yield"):
         _fail(src, f"[coordination] resolution_side = {_show(c.resolution_side)} is not allowed "
                    'here: allowed only with resolutions = "priority" or "yield" (this file has '

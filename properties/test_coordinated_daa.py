@@ -74,9 +74,11 @@ def test_hmd_coordination_u100(case: Case) -> None:
     check("hmd", case)
 
 
+@pytest.mark.parametrize("model", ["coordination", "yield", "toward"])
 @given(case=CASES)
-def test_nmac_coordination_u100(case: Case) -> None:
-    check("nmac", case)
+def test_nmac_u100(model: str, case: Case) -> None:
+    """No NMAC under both rules, (d) and (h)."""
+    check("nmac", case, {"coordination": MODEL, "yield": YIELD, "toward": TOWARD}[model])
 
 
 # --- variant (d), yield (models/coordination-yield.toml): outside the proof a flight can time
@@ -100,11 +102,6 @@ def test_timeout_yield_u100(case: Case) -> None:
 @given(case=CASES)
 def test_hmd_yield_u100(case: Case) -> None:
     check("hmd", case, YIELD)
-
-
-@given(case=CASES)
-def test_nmac_yield_u100(case: Case) -> None:
-    check("nmac", case, YIELD)
 
 
 # --- variant (h), yield toward the destination (models/coordination-yield-toward.toml): no
@@ -141,11 +138,6 @@ LATE_V1 = Case("daa", "daa_u1.00nmi", 140, (0, 1, 2), {
 @given(case=CASES)
 def test_hmd_toward_u100(case: Case) -> None:
     check("hmd", case, TOWARD)
-
-
-@given(case=CASES)
-def test_nmac_toward_u100(case: Case) -> None:
-    check("nmac", case, TOWARD)
 
 
 # --- the recovery sets (docs/coordination.md "The recovery sets") ---------------------------
@@ -186,10 +178,12 @@ def test_hmd_coordination_rec100(case: Case) -> None:
     check("hmd", case)
 
 
+@pytest.mark.parametrize("model", ["coordination", "toward"])
 @settings(max_examples=REC_EXAMPLES)
 @given(case=REC_CASES)
-def test_nmac_coordination_rec100(case: Case) -> None:
-    check("nmac", case)
+def test_nmac_rec100(model: str, case: Case) -> None:
+    """No NMAC under both rules and (h)."""
+    check("nmac", case, {"coordination": MODEL, "toward": TOWARD}[model])
 
 
 # --- variant (h) on the recovery sets: the same kinds of counterexample ---------------------
@@ -229,9 +223,3 @@ LATE_PAIR_REC = Case("daa-recovery", "daa_rec1.00nmi", 0, (0, 1), {
 @given(case=REC_CASES)
 def test_hmd_toward_rec100(case: Case) -> None:
     check("hmd", case, TOWARD)
-
-
-@settings(max_examples=REC_EXAMPLES)
-@given(case=REC_CASES)
-def test_nmac_toward_rec100(case: Case) -> None:
-    check("nmac", case, TOWARD)
