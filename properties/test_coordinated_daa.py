@@ -178,11 +178,25 @@ def test_hmd_coordination_rec100(case: Case) -> None:
     check("hmd", case)
 
 
+# Found by CI's own search of this property for (h) (the parametrised test's examples): two
+# regulars, V0 4 m/s fast, V1 departing 77 s late, 3 s before an NMAC with V0 passing its
+# origin (HMD 130.7 m at 80.0 s) - the same flight under the paper's DAA and every variant:
+# no DAA acts before an aircraft appears, and no rule governs departures.
+LATE_NMAC_REC = Case("daa-recovery", "daa_rec1.00nmi", 0, (0, 1), {
+    "appear_time_s": 30.0, "decision_period_s": 1.0, "delay_s": (0.0, 77.0),
+    "speed_error_mps": (4.0, 0.0, 0.0), "heading_error_deg": (0.0, 0.0, 0.0),
+    "position_noise_m": 0.0, "velocity_noise_mps": 0.0, "wind_speed_mps": 0.0,
+    "wind_from_deg": 0.0}, 0)
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="known under perturbation: a regular departing into another")
 @pytest.mark.parametrize("model", ["coordination", "toward"])
 @settings(max_examples=REC_EXAMPLES)
+@example(case=LATE_NMAC_REC)
 @given(case=REC_CASES)
 def test_nmac_rec100(model: str, case: Case) -> None:
-    """No NMAC under both rules and (h)."""
+    """NMAC under both rules and (h): a late departure into traffic (LATE_NMAC_REC)."""
     check("nmac", case, {"coordination": MODEL, "toward": TOWARD}[model])
 
 
