@@ -107,8 +107,8 @@ def _moved(recorded: str) -> str | None:
     parts = Path(recorded).parts
     if "models" not in parts:
         return None
-    below = parts[len(parts) - 1 - parts[::-1].index("models") + 1:]
-    candidate = default_models_dir().joinpath(*below)
+    last = len(parts) - 1 - parts[::-1].index("models")
+    candidate = default_models_dir().joinpath(*parts[last + 1:])
     return str(candidate) if candidate.is_file() else None
 
 

@@ -201,6 +201,12 @@ def track_in_conflict(lo: np.ndarray, hi: np.ndarray, region: np.ndarray,
 
 
 @njit(cache=True)
+def _free(r: int) -> bool:
+    """A range of the bands that is not a conflict band (NONE, FAR, RECOVERY)."""
+    return r >= 0 and not MID <= r <= NEAR
+
+
+@njit(cache=True)
 def alert_command(psi: float, right: float, left: float, lo: np.ndarray, hi: np.ndarray,
                   rg: np.ndarray, coord: np.ndarray, w: float, dt: float,
                   bearing: float) -> tuple[int, float]:
@@ -214,7 +220,7 @@ def alert_command(psi: float, right: float, left: float, lo: np.ndarray, hi: np.
     band (MID, NEAR), clockwise on a tie; none: hold the track."""
     if (coord[C_SIDE] > 0.0 and math.isfinite(right) and math.isfinite(left)
             and abs(_wrap_pi(left - bearing)) < abs(_wrap_pi(right - bearing))):
-        return resolution_command(psi, math.inf, left, w, dt)
+        return _turn_toward(psi, left, -1, w, dt)
     if coord[C_HOME] > 0.0 and math.isnan(right) and math.isnan(left):
         return free_home_command(psi, bearing, lo, hi, rg, w, dt)
     if (coord[C_FREE] <= 0.0 or math.isfinite(right) or math.isfinite(left)
@@ -222,7 +228,7 @@ def alert_command(psi: float, right: float, left: float, lo: np.ndarray, hi: np.
         return resolution_command(psi, right, left, w, dt)
     best, target, side = math.inf, 0.0, 0
     for j in range(lo.shape[0]):
-        if MID <= rg[j] <= NEAR or rg[j] < 0:
+        if not _free(rg[j]):
             continue
         cw = _wrap_2pi(lo[j] - psi)
         if cw < best or (cw == best and side < 0):
@@ -233,11 +239,6 @@ def alert_command(psi: float, right: float, left: float, lo: np.ndarray, hi: np.
     if side == 0:
         return 0, 0.0
     return _turn_toward(psi, target, side, w, dt)
-
-
-@njit(cache=True)
-def _free(r: int) -> bool:
-    return r >= 0 and not MID <= r <= NEAR
 
 
 @njit(cache=True)
@@ -252,7 +253,7 @@ def free_home_command(psi: float, bearing: float, lo: np.ndarray, hi: np.ndarray
     t = _wrap_2pi(psi)
     j = -1
     for q in range(n):
-        if lo[q] <= t < hi[q] or (q == n - 1 and t == hi[q]):
+        if lo[q] <= t < hi[q]:
             j = q
     if j < 0 or not _free(rg[j]):
         return 0, 0.0
