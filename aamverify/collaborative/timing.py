@@ -16,6 +16,7 @@ this on random real offsets.
 
 from __future__ import annotations
 
+import functools
 import math
 from functools import cache
 
@@ -79,6 +80,14 @@ def intruder_attempts(appear_s: float, wait_s: float, cell_time_s: float, ticks:
     plays each attempt in its own class (:func:`attempt_tick`). Repeated attempts between the
     same two boundaries are identical and kept once.
     """
+    return np.array(_attempts(appear_s, wait_s, cell_time_s, ticks, phase, horizon_cells),
+                    dtype=np.int64)
+
+
+@functools.lru_cache(maxsize=64)
+def _attempts(appear_s: float, wait_s: float, cell_time_s: float, ticks: int, phase: str,
+              horizon_cells: int) -> tuple[int, ...]:
+    """:func:`intruder_attempts` as a tuple, kept per timing (every play of a set asks)."""
     ticks_out: list[int] = []
     s = appear_s
     limit = horizon_cells * cell_time_s
@@ -89,7 +98,7 @@ def intruder_attempts(appear_s: float, wait_s: float, cell_time_s: float, ticks:
         if wait_s <= 0:
             break
         s += wait_s
-    return np.array(ticks_out, dtype=np.int64)
+    return tuple(ticks_out)
 
 
 def describe_uniform(family: str, n: int) -> str:

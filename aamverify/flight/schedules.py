@@ -47,6 +47,7 @@ __all__ = [
 _REP_PLANS: dict = {}
 _INVERSE: dict = {}
 _IMAGES: dict = {}
+_LAST_TRIPLE: dict = {}
 
 
 def strategic_plan(family: UniformFamily, scenario_id: int) -> Plan:
@@ -157,11 +158,17 @@ def _regular_plans(family: RecoveryFamily, scenario_id: int,
     if family.rule != "opposite":
         raise InputError("the recovery sets support the 'opposite' recovery rule only")
     per = family.count // family.regular.count
-    plan = strategic_plan(family.regular, scenario_id // per)
-    regular = Scenario(scenario.missions[:-1])
-    if plan.paths[0][0] != regular.missions[0].origin:  # the triple's id order is the plan's
+    triple = scenario_id // per
+    last = _LAST_TRIPLE.get(id(family.regular))
+    if last is not None and last[0] is family.regular and last[1] == triple:
+        paths = last[2]  # a triple's scenarios come in a row: its plan mapped and checked once
+    else:
+        paths = strategic_plan(family.regular, triple).paths
+        _LAST_TRIPLE.clear()
+        _LAST_TRIPLE[id(family.regular)] = (family.regular, triple, paths)
+    if paths[0][0] != scenario.missions[0].origin:  # the triple's id order is the plan's
         raise InputError(f"scenario {scenario_id}: regular plan does not match its triple")
-    return plan.paths
+    return paths
 
 
 def schedules_of_play(events: np.ndarray, inst: Instance, scenario: Scenario,
@@ -174,10 +181,10 @@ def schedules_of_play(events: np.ndarray, inst: Instance, scenario: Scenario,
     tick_s = cell_time_s / ticks_per_cell
     cells: list[list[int]] = [[] for _ in range(n)]
     ticks: list[list[int]] = [[] for _ in range(n)]
-    for e in events:
-        if e[2] == sem.ENTER:
-            cells[int(e[1])].append(int(e[3]))
-            ticks[int(e[1])].append(int(e[0]))
+    for tick, who, kind, cell, *_ in events.tolist():
+        if kind == sem.ENTER:
+            cells[who].append(cell)
+            ticks[who].append(tick)
     out = []
     for i in range(n):
         if not cells[i]:  # never entered (a play stopped before the intruder appeared)

@@ -80,6 +80,7 @@ def _chunk(ids: list[int]) -> tuple[set[Route], int, list[int], int,
     dt = setup.flight.decision_period_s
     cell_s = lat.spacing / setup.flight.speed_mps
     seen: set[Route] = set()
+    known: dict[tuple[tuple[int, ...], float], Route] = {}
     failed: list[int] = []
     pairs: dict[FlownPair, tuple[int, int, int]] = {}
     flights = 0
@@ -89,7 +90,11 @@ def _chunk(ids: list[int]) -> tuple[set[Route], int, list[int], int,
             failed.append(int(sid))
         for sc in scheds:
             if sc.appears and len(sc.cells) > 1:
-                seen.add(route_of(cent, sc, dt))
+                key = (sc.cells, -sc.times[0] % dt)  # route_of reads only these
+                route = known.get(key)
+                if route is None:
+                    route = known[key] = route_of(cent, sc, dt)
+                seen.add(route)
                 flights += 1
         if want_pairs:
             for p, i, j in window_pairs(cent, scheds, lat.spacing, cell_s, FLOWN_SLOTS):
