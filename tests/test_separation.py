@@ -330,3 +330,66 @@ def test_cli_out_needs_a_delay_and_protocol_a_collaborative_set(capsys, tmp_path
     err = capsys.readouterr().err
     assert "builds on" in err and "Traceback" not in err
     assert not list(tmp_path.glob("*.json"))
+
+
+def test_mirror_is_a_symmetry_of_every_case() -> None:
+    """Z3 decides one case of each mirror image pair (prove._mirrored): seen from B, a case
+    is the case (rot b, rot a, −δ), and both have one distance at every phase (to the
+    rotation slack), for neighbour and same-cell pairs, same-phase and offset relations. Its
+    image's image is itself, and the rules allow a case iff they allow its image."""
+    from aamverify.separation.relations import mirror
+    from aamverify.separation.shapes import rotation_slack
+
+    shapes = all_shapes(G)
+    by_ends = {(s.din, s.dout): s for s in shapes}
+    slack = rotation_slack(shapes, G)
+    assert 0 < slack < 1e-9
+    rels = [Relation("same-phase"), Relation("o", 1337.5), delay_relations(G, V, 7.0)[1]]
+    rng = np.random.default_rng(3)
+    seen = 0
+    for rel in rels:
+        pairs = same_phase_pairs(shapes, rel)
+        for k in rng.choice(len(pairs), size=min(60, len(pairs)), replace=False):
+            p = pairs[int(k)]
+            q, back = mirror(p, rel.offset, by_ends)
+            r, again = mirror(q, back, by_ends)
+            assert (r.a, r.b, r.north, again) == (p.a, p.b, p.north, rel.offset)
+            assert (q.lo, q.hi) == pytest.approx((p.lo + rel.offset, p.hi + rel.offset))
+            image = Relation("image", back, ruled_at=None if rel.ruled_at is None
+                             else -rel.ruled_at)
+            assert allowed(q.a, q.b, image, north=q.north)
+            for s in np.linspace(p.lo, p.hi, 7):
+                here = lemma_z3.exact_distance(p, G, float(s), rel.offset)
+                there = lemma_z3.exact_distance(q, G, float(s) + rel.offset, back)
+                assert abs(here - there) <= 2 * slack + 1e-9
+            seen += 1
+    assert seen == 180
+
+
+def test_a_wrong_symmetry_is_refused(monkeypatch) -> None:
+    """A rotation by a third of a turn is no symmetry of the pairs (B's cell would not be
+    North of A's): the slack check refuses it instead of bounding it."""
+    from aamverify.separation import shapes as sh
+
+    monkeypatch.setattr(sh, "rotated", lambda i, o: tuple(
+        None if d is None else (d + 2) % 6 for d in (i, o)))
+    with pytest.raises(ValueError, match="image"):
+        sh.rotation_slack(all_shapes(G), G)
+
+
+@pytest.mark.parametrize("rel", [Relation("half", 2000.0, ruled_at=0.0),
+                                 Relation("no-rules", 0.0, rules=False)])
+def test_z3_through_mirror_images_still_finds_the_seeded_bugs(rel) -> None:
+    """The half-slot shift and the edge rule off, decided by Z3 alone one case per mirror
+    image pair: counterexamples, named as the lemma's own cases, at the lemma's own bound."""
+    from aamverify.separation.prove import _decide, _mirrored
+
+    shapes = tuple(s for s in all_shapes(G) if s.name in ("2>5", "0>3", "0>0", "3>3"))
+    cases = [(p, rel.offset) for p in same_phase_pairs(shapes, rel)]
+    todo, slack = _mirrored(cases, all_shapes(G), G)
+    assert len(cases) == sum(len(c.stands_for) for c in todo)
+    assert len(todo) < len(cases) or rel.offset != 0.0  # at 0 a case's image is a case
+    d = 1999.9 if rel.rules else 1.0
+    n, cex = _decide(("z3", [[c] for c in todo], G, d, d + 2 * slack + 1e-9, None))
+    assert cex is not None and n < len(cases)
+    assert cex[3] < d and any((p.a.name, p.b.name) == cex[:2] for p, _ in cases)

@@ -12,6 +12,7 @@ mpmath intervals). A part only one engine decides is UNKNOWN, and so is the boun
 from __future__ import annotations
 
 import glob
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -22,9 +23,15 @@ import pyarrow.parquet as pq
 from aamverify.execution.pool import pool_map
 from aamverify.flight.kinds import FlightSetup
 from aamverify.separation import lemma_arb, lemma_z3
-from aamverify.separation.relations import Relation, intruder_offsets, same_phase_pairs
+from aamverify.separation.relations import (
+    Pair,
+    Relation,
+    intruder_offsets,
+    mirror,
+    same_phase_pairs,
+)
 from aamverify.separation.routes import SetRoutes
-from aamverify.separation.shapes import Geometry, all_shapes
+from aamverify.separation.shapes import Geometry, Shape, all_shapes, rotation_slack
 from aamverify.separation.tube_model import Tracker
 from aamverify.separation.tube_routes import DEFAULT_ENGINES, SetTube, prove_set_tube
 from aamverify.verdict import Verdict
@@ -103,17 +110,24 @@ def prove_lemma(g: Geometry, d: float, rel: Relation | list[Relation],
     for name, eng, budget in (("arb", lemma_arb, None), ("z3", lemma_z3, z3_budget_s)):
         t0 = time.perf_counter()
         res.contained[name] = far_ok and all(eng.contained(s, g, rho) for s in shapes)
+        d_case = d
+        if name == "z3":  # one case per mirror image pair, decided a hair further apart
+            todo, slack = _mirrored(cases, all_shapes(g), g)
+            d_case = math.nextafter(d + 2 * slack, math.inf)
+        else:
+            todo = [_Case(p, o, ((p, o),)) for p, o in cases]
         if name == "z3" and len(rels) > 1:
             # one Z3 call per pair of shapes with every offset the rules allow it
-            groups: dict[tuple[str, str, int], list] = {}
-            for p, offset in cases:
-                groups.setdefault((p.a.name, p.b.name, p.north), []).append((p, offset))
+            groups: dict[tuple[str, str, int], list[_Case]] = {}
+            for c in todo:
+                groups.setdefault((c.pair.a.name, c.pair.b.name, c.pair.north), []).append(c)
             jobs = list(groups.values())
         else:
-            jobs = [[c] for c in cases]
+            jobs = [[c] for c in todo]
         deadline = None if budget is None else time.time() + budget
         step = max(1, len(jobs) // (8 * max(1, workers)))
-        items = [(name, jobs[i:i + step], g, d, deadline) for i in range(0, len(jobs), step)]
+        items = [(name, jobs[i:i + step], g, d, d_case, deadline)
+                 for i in range(0, len(jobs), step)]
         n = 0
         for got, cex in pool_map(_decide, items, workers, chunksize=1):
             n += got
@@ -124,29 +138,64 @@ def prove_lemma(g: Geometry, d: float, rel: Relation | list[Relation],
     return res
 
 
+@dataclass(frozen=True)
+class _Case:
+    """One case Z3 or arb decides and the cases of the lemma it stands for (itself, and for
+    Z3 its mirror image too)."""
+    pair: Pair
+    offset: float
+    stands_for: tuple[tuple[Pair, float], ...]
+
+
+def _mirrored(cases: list[tuple[Pair, float]], shapes: tuple[Shape, ...], g: Geometry
+              ) -> tuple[list[_Case], float]:
+    """The cases with each mirror image pair (:func:`~aamverify.separation.relations.mirror`)
+    kept once, and the slack a kept case must be decided with to stand for its image."""
+    slack = rotation_slack(shapes, g)
+    by_ends = {(s.din, s.dout): s for s in shapes}
+
+    def key(p: Pair, o: float) -> tuple:
+        return p.a.name, p.b.name, p.north, o
+
+    kept: dict[tuple, tuple[Pair, float, list[tuple[Pair, float]]]] = {}
+    for p, o in cases:
+        q, back = mirror(p, o, by_ends)
+        rep = (p, o) if key(p, o) <= key(q, back) else (q, back)
+        kept.setdefault(key(*rep), (rep[0], rep[1], []))[2].append((p, o))
+    return [_Case(p, o, tuple(of)) for p, o, of in kept.values()], slack
+
+
 def _decide(item: tuple) -> tuple[int, tuple[str, str, float, float] | None]:
-    """One engine on a chunk of jobs (each: the (pair, offset) cases of one pair of shapes,
-    decided in one call when there are several): the cases proved and the first
-    counterexample, stopping at the wall-clock ``deadline``."""
-    name, jobs, g, d, deadline = item
+    """One engine on a chunk of jobs (each: the cases of one pair of shapes, decided in one
+    call when there are several, at ``d_case``): the lemma's cases proved and the first
+    counterexample, stopping at the wall-clock ``deadline``. A job not proved whose cases stand
+    for others, or were decided further apart than ``d``, is decided again case by case at
+    ``d`` (so a counterexample is always one of the lemma's own cases, at its own bound)."""
+    name, jobs, g, d, d_case, deadline = item
     n, cex = 0, None
     for job in jobs:
         if deadline is not None and time.time() > deadline:
             break
-        p = job[0][0]
+        p = job[0].pair
         if len(job) > 1:
-            a = lemma_z3.decide_offsets(p.a, p.b, g, d, [o for _, o in job], north=p.north)
-            if a.verdict == "UNKNOWN":  # one offset unsettled: each on its own, finer slabs
-                got, sub = _decide((name, [[c] for c in job], g, d, deadline))
-                n += got
-                cex = cex or sub
-                continue
+            a = lemma_z3.decide_offsets(p.a, p.b, g, d_case, [c.offset for c in job],
+                                        north=p.north)
         else:
-            a = (lemma_arb if name == "arb" else lemma_z3).decide_pair(p, g, d, job[0][1])
-        if a.verdict == "COUNTEREXAMPLE" and cex is None:
-            cex = (p.a.name, p.b.name, float(a.s or 0.0), float(a.found or 0.0))
+            a = (lemma_arb if name == "arb" else lemma_z3).decide_pair(p, g, d_case,
+                                                                      job[0].offset)
         if a.verdict == "PROVED":
-            n += len(job)
+            n += sum(len(c.stands_for) for c in job)
+            continue
+        own = d_case == d and all(c.stands_for == ((c.pair, c.offset),) for c in job)
+        if own and (len(job) == 1 or a.verdict == "COUNTEREXAMPLE"):
+            if a.verdict == "COUNTEREXAMPLE" and cex is None:
+                cex = (p.a.name, p.b.name, float(a.s or 0.0), float(a.found or 0.0))
+            continue
+        # one offset unsettled, or a mirror image not proved: each case on its own, at d
+        alone = [[_Case(q, o, ((q, o),))] for c in job for q, o in c.stands_for]
+        got, sub = _decide((name, alone, g, d, d, deadline))
+        n += got
+        cex = cex or sub
     return n, cex
 
 

@@ -24,9 +24,9 @@ import math
 from dataclasses import dataclass
 
 from aamverify.airspace import DIRECTIONS
-from aamverify.separation.shapes import Shape
+from aamverify.separation.shapes import Shape, rotated
 
-__all__ = ["NEIGHBOUR", "Pair", "Relation", "intruder_offsets", "same_phase_pairs"]
+__all__ = ["NEIGHBOUR", "Pair", "Relation", "intruder_offsets", "mirror", "same_phase_pairs"]
 
 #: B's cell relative to A's (axial): one step North.
 NEIGHBOUR = DIRECTIONS[0]
@@ -134,3 +134,18 @@ def same_phase_pairs(shapes: tuple[Shape, ...], rel: Relation,
                 if lo <= hi and allowed(a, b, rel, spacing, north):
                     out.append(Pair(a, b, lo, hi, north))
     return out
+
+
+def mirror(pair: Pair, offset: float, by_ends: dict[tuple[int | None, int | None], Shape]
+           ) -> tuple[Pair, float]:
+    """The same case seen from B: B at the origin and A a phase ``offset`` before it. With B
+    North of A, A is South of B, so the half-turn about B's centroid puts A North again:
+    ``(rot b, rot a, −δ)``; in one cell, ``(b, a, −δ)``. The distance at A's phase ``s`` is the
+    new pair's at ``s + δ`` (up to :func:`~aamverify.separation.shapes.rotation_slack`), and its
+    phases are the old ones shifted by δ."""
+    if pair.north:
+        a, b = by_ends[rotated(pair.b.din, pair.b.dout)], by_ends[rotated(pair.a.din, pair.a.dout)]
+    else:
+        a, b = pair.b, pair.a
+    back = -offset
+    return Pair(a, b, max(a.lo, b.lo - back), min(a.hi, b.hi - back), pair.north), back

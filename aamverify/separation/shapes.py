@@ -18,7 +18,7 @@ from fractions import Fraction
 from aamverify.flight.cells import corner
 
 __all__ = ["DIRS", "Geometry", "Piece", "Shape", "all_shapes", "geometry_of", "point",
-           "shape_name"]
+           "rotated", "rotation_slack", "shape_name"]
 
 #: Lattice directions, clockwise from North: index k is track 60°·k. Exact unit vectors are
 #: ``(a + b·√3, c + d·√3)`` with the rational pairs below (x East, y North).
@@ -146,3 +146,46 @@ def point(shape: Shape, s: float, g: Geometry) -> tuple[float, float]:
             x, y, _ = _arc_end(p.x0, p.y0, p.psi0, p.turn, g.radius, s - p.s0)
             return x, y
     raise ValueError(f"phase {s} outside shape {shape.name}")
+
+
+def rotated(din: int | None, dout: int | None) -> tuple[int | None, int | None]:
+    """The ends of a shape turned half a turn about its centroid (a reversal still loops
+    clockwise: a rotation keeps the sense of every turn, which is why it, and not a mirror,
+    is a symmetry of the shapes)."""
+    def turn(d: int | None) -> int | None:
+        return None if d is None else (d + 3) % 6
+    return turn(din), turn(dout)
+
+
+def rotation_slack(shapes: tuple[Shape, ...], g: Geometry) -> float:
+    """An upper bound (m) on how far any point of a shape's half-turn image lies from the same
+    phase of the shape built for the rotated ends (:func:`make_shape` works in floats in each
+    frame, so the two agree to rounding). Lines are exact (``DIRS[k + 3] = −DIRS[k]``, the
+    same phases); on an arc from ``(x0, y0)`` at track ``ψ0`` each coordinate moves by at most
+    the start's offset plus ``2R·|e|`` for a start-track error ``e``, so the distance by at most
+    ``|Δx0| + |Δy0| + 4R·|e|`` (50-digit mpmath, rounded up). Raises ValueError when a shape's
+    rotated ends build pieces of another kind or phase: then it is no symmetry."""
+    import mpmath
+
+    by_ends = {(sh.din, sh.dout): sh for sh in shapes}
+    worst = mpmath.mpf(0)
+    with mpmath.workdps(50):
+        for sh in shapes:
+            img = by_ends.get(rotated(sh.din, sh.dout))
+            if img is None or len(img.pieces) != len(sh.pieces) or (img.lo, img.hi) != (
+                    sh.lo, sh.hi):
+                raise ValueError(f"shape {sh.name}: no half-turn image among the shapes")
+            for p, q in zip(sh.pieces, img.pieces, strict=True):
+                if (p.kind, p.s0, p.s1, p.turn) != (q.kind, q.s0, q.s1, q.turn):
+                    raise ValueError(f"shape {sh.name}: its image's pieces differ")
+                if p.kind == "line":
+                    if q.dir != (p.dir + 3) % 6:
+                        raise ValueError(f"shape {sh.name}: its image's line differs")
+                    continue
+                e = mpmath.mpf(q.psi0) - mpmath.mpf(p.psi0) - mpmath.pi
+                e -= 2 * mpmath.pi * mpmath.nint(e / (2 * mpmath.pi))
+                bound = (abs(mpmath.mpf(q.x0) + mpmath.mpf(p.x0))
+                         + abs(mpmath.mpf(q.y0) + mpmath.mpf(p.y0))
+                         + 4 * mpmath.mpf(g.radius) * abs(e))
+                worst = max(worst, bound)
+        return float(worst * (1 + mpmath.mpf("1e-6")) + mpmath.mpf("1e-15"))
