@@ -49,6 +49,7 @@ class _Loop:
 
     def __init__(self, tr: Tracker, profile: Profile) -> None:
         self.tr = tr
+        self._trig: dict[int, tuple[arb, arb, arb]] = {}
         self.v, self.w, self.dt = arb(tr.v), arb(tr.w), arb(tr.dt)
         self.lam2 = arb(tr.lam_scale * (tr.v * tr.dt) ** 2)
         self.pi = arb.pi()
@@ -64,13 +65,28 @@ class _Loop:
         self.starts = starts
         self.total = t
 
+    def trig(self, p: arb) -> tuple[arb, arb]:
+        """``(cos p, sin p)``, kept for the headings in use: a state's heading starts every
+        candidate command's flight, and an arc's end heading starts the leg after it. The
+        cache holds the ball itself, so an entry is only ever that ball's."""
+        hit = self._trig.get(id(p))
+        if hit is not None and hit[0] is p:
+            return hit[1], hit[2]
+        if len(self._trig) > 256:
+            self._trig.clear()
+        c, sn = p.cos(), p.sin()
+        self._trig[id(p)] = (p, c, sn)
+        return c, sn
+
     def arc(self, x: arb, y: arb, p: arb, s: int, t: arb) -> tuple[arb, arb, arb]:
+        c, sn = self.trig(p)
         if s == 0:
             vt = self.v * t
-            return x + vt * p.sin(), y + vt * p.cos(), p
+            return x + vt * sn, y + vt * c, p
         p1 = p + s * self.w * t
         r = self.v / (s * self.w)
-        return x + r * (p.cos() - p1.cos()), y + r * (p1.sin() - p.sin()), p1
+        c1, s1 = self.trig(p1)
+        return x + r * (c - c1), y + r * (s1 - sn), p1
 
     def ref(self, t: float) -> tuple[arb, arb, arb]:
         """The reference at time ``t`` (straight on past the profile's end)."""
