@@ -13,6 +13,7 @@ scenario, not against the whole set.
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -125,7 +126,7 @@ def beyond_table(rows: list[dict]) -> str:
     lines = ["| " + " | ".join(_HEAD) + " |", "|" + " --- |" * len(_HEAD)]
     for r in rows:
         m = r["mapped"]
-        mapped = "—" if m is None else f"{m[0]:,} of {m[1]:,} ({100 * m[0] / m[1]:.1f} %)"
+        mapped = "—" if m is None else f"{m[0]:,} of {m[1]:,} ({_share(m[0], m[1])})"
         cells = [r["set"], r["method"], f"{r['scenarios']:,}",
                  pct(r["timeouts"], r["timeout_rate"]),
                  " / ".join(f"{c:,}" for c in r["chains"]),
@@ -135,3 +136,13 @@ def beyond_table(rows: list[dict]) -> str:
                  "—" if r["cpu_s"] is None else f"{r['cpu_s']:,.0f}", mapped]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def _share(k: int, n: int) -> str:
+    """``k`` of ``n`` as a percentage that reads 100 only when it is (4 flights unmapped of
+    373,680 are 99.998 %, not 100.0 %)."""
+    if k == n:
+        return "100 %"
+    p = 100 * k / n
+    text = f"{p:.1f}"
+    return (f"{math.floor(p * 1000) / 1000:.3f}" if text == "100.0" else text) + " %"
