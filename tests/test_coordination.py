@@ -38,6 +38,7 @@ EXPECTED = {
     "coordination-yield-free-alongside.toml": {"exclusivity": P, "arrival": P},
     "coordination-yield-toward.toml": {"exclusivity": P, "arrival": P},
     "coordination-yield-home.toml": {"exclusivity": P, "arrival": P},
+    "coordination-yield-home-stalls13.toml": {"exclusivity": P, "arrival": P},
     "coordination-sequencing.toml": {"exclusivity": P, "arrival": X},
     "paper.toml": {"arrival": X},
     "mutants/coordination/occupied.toml": {"exclusivity": X, "arrival": P},
@@ -236,3 +237,15 @@ def test_without_sequencing_a_shared_destination_is_no_violation() -> None:
 def test_craft_states_are_hashable_values() -> None:
     assert Craft(0, 0, 0, 4, 1) == Craft(0, 0, 0, 4, 1)
     assert len({Craft(0, 0, 0, 4, 1), Craft(0, 0, 0, 4, 1)}) == 1
+
+
+def test_the_stalls13_file_is_variant_i_with_more_stalls_proved_in_full() -> None:
+    """The file under which every flight of (i) maps (tests/test_coordination_rows.py): (i)'s
+    rules with ``leader_stalls`` 13, PROVED at full size by Z3 and CP-SAT with the bound that
+    grows with it (395 to 503 rounds)."""
+    home, more = (load_model(MODELS / n) for n in ("coordination-yield-home.toml",
+                                                     "coordination-yield-home-stalls13.toml"))
+    assert dataclasses.replace(home.coordination, leader_stalls=13) == more.coordination
+    a, b = abstraction_of(home), abstraction_of(more)
+    assert dataclasses.replace(a, stalls=13) == b and (a.bound, b.bound) == (395, 503)
+    assert z3_engine(b).verdicts == cpsat_engine(b).verdicts == {"exclusivity": P, "arrival": P}

@@ -33,3 +33,29 @@ def test_the_committed_rows_fly_again(folder: Path, monkeypatch: pytest.MonkeyPa
         for col, value in row.items():
             if col != "scenario":
                 assert repr(value) == repr(type(value)(rows.loc[sid, col])), (sid, col)
+
+
+def test_variant_i_maps_everywhere_with_more_leader_stalls(monkeypatch: pytest.MonkeyPatch
+                                                              ) -> None:
+    """(i)'s flights that break C4 in the whole daa_rec1.00nmi set (a leader forced more than
+    10 times: 13) fly bit for bit the same under coordination-yield-home-stalls13.toml, where
+    ``leader_stalls`` is 13 (PROVED, bound 503 rounds: test_coordination.py), and map there;
+    ``leader_stalls`` is only an upper bound of the mapping, so a flight mapped under 10 stays
+    mapped under 13 (drawn rows)."""
+    monkeypatch.chdir(ROOT)
+    folder = ROOT / "reports" / "coordination" / "yield-home-full-daa_rec1.00nmi"
+    meta = json.loads((folder / "campaign.json").read_text())
+    assert meta["model_file"] == "models/coordination-yield-home.toml"
+    setup = kinds.setup_of(load_model("models/coordination-yield-home-stalls13.toml"),
+                           meta["set"])
+    rows = pq.read_table(folder / "scenarios.parquet").to_pandas().set_index("scenario")
+    broken = rows.index[rows["coord_mapped"] == 0]
+    assert len(broken) == 4 and rows.loc[broken, "coord_violation"].str.startswith("C4").all()
+    drawn = np.random.default_rng(11).choice(rows.index[rows["coord_mapped"] == 1], 3,
+                                             replace=False)
+    for sid in [*broken, *drawn]:
+        row = dict(zip(setup.columns, kinds.scenario_row(setup, int(sid)), strict=True))
+        assert row["coord_mapped"] == 1, (sid, row["coord_violation"])
+        for col, value in row.items():
+            if col not in ("scenario", "coord_mapped", "coord_violation"):
+                assert repr(value) == repr(type(value)(rows.loc[sid, col])), (sid, col)
