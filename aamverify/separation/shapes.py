@@ -15,6 +15,8 @@ import math
 from dataclasses import dataclass
 from fractions import Fraction
 
+import mpmath
+
 from aamverify.flight.cells import corner
 
 __all__ = ["DIRS", "Geometry", "Piece", "Shape", "all_shapes", "geometry_of", "point",
@@ -165,8 +167,6 @@ def rotation_slack(shapes: tuple[Shape, ...], g: Geometry) -> float:
     the start's offset plus ``2R·|e|`` for a start-track error ``e``, so the distance by at most
     ``|Δx0| + |Δy0| + 4R·|e|`` (50-digit mpmath, rounded up). Raises ValueError when a shape's
     rotated ends build pieces of another kind or phase: then it is no symmetry."""
-    import mpmath
-
     by_ends = {(sh.din, sh.dout): sh for sh in shapes}
     worst = mpmath.mpf(0)
     with mpmath.workdps(50):
