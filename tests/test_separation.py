@@ -338,10 +338,10 @@ def test_mirror_is_a_symmetry_of_every_case() -> None:
     rotation slack), for neighbour and same-cell pairs, same-phase and offset relations. Its
     image's image is itself, and the rules allow a case iff they allow its image."""
     from aamverify.separation.relations import mirror
-    from aamverify.separation.shapes import rotation_slack
+    from aamverify.separation.shapes import by_ends, rotation_slack
 
     shapes = all_shapes(G)
-    by_ends = {(s.din, s.dout): s for s in shapes}
+    ends = by_ends(shapes)
     slack = rotation_slack(shapes, G)
     assert 0 < slack < 1e-9
     rels = [Relation("same-phase"), Relation("o", 1337.5), delay_relations(G, V, 7.0)[1]]
@@ -351,8 +351,8 @@ def test_mirror_is_a_symmetry_of_every_case() -> None:
         pairs = same_phase_pairs(shapes, rel)
         for k in rng.choice(len(pairs), size=min(60, len(pairs)), replace=False):
             p = pairs[int(k)]
-            q, back = mirror(p, rel.offset, by_ends)
-            r, again = mirror(q, back, by_ends)
+            q, back = mirror(p, rel.offset, ends)
+            r, again = mirror(q, back, ends)
             assert (r.a, r.b, r.north, again) == (p.a, p.b, p.north, rel.offset)
             assert (q.lo, q.hi) == pytest.approx((p.lo + rel.offset, p.hi + rel.offset))
             image = Relation("image", back, ruled_at=None if rel.ruled_at is None

@@ -16,7 +16,6 @@ this on random real offsets.
 
 from __future__ import annotations
 
-import functools
 import math
 from functools import cache
 
@@ -84,7 +83,7 @@ def intruder_attempts(appear_s: float, wait_s: float, cell_time_s: float, ticks:
                     dtype=np.int64)
 
 
-@functools.lru_cache(maxsize=64)
+@cache
 def _attempts(appear_s: float, wait_s: float, cell_time_s: float, ticks: int, phase: str,
               horizon_cells: int) -> tuple[int, ...]:
     """:func:`intruder_attempts` as a tuple, kept per timing (every play of a set asks)."""

@@ -47,7 +47,7 @@ __all__ = [
 _REP_PLANS: dict = {}
 _INVERSE: dict = {}
 _IMAGES: dict = {}
-_LAST_TRIPLE: dict = {}
+_LAST_TRIPLE: list = [None]  # (regular family, triple, its paths): the last one asked for
 
 
 def strategic_plan(family: UniformFamily, scenario_id: int) -> Plan:
@@ -159,13 +159,12 @@ def _regular_plans(family: RecoveryFamily, scenario_id: int,
         raise InputError("the recovery sets support the 'opposite' recovery rule only")
     per = family.count // family.regular.count
     triple = scenario_id // per
-    last = _LAST_TRIPLE.get(id(family.regular))
+    last = _LAST_TRIPLE[0]
     if last is not None and last[0] is family.regular and last[1] == triple:
         paths = last[2]  # a triple's scenarios come in a row: its plan mapped and checked once
     else:
         paths = strategic_plan(family.regular, triple).paths
-        _LAST_TRIPLE.clear()
-        _LAST_TRIPLE[id(family.regular)] = (family.regular, triple, paths)
+        _LAST_TRIPLE[0] = (family.regular, triple, paths)
     if paths[0][0] != scenario.missions[0].origin:  # the triple's id order is the plan's
         raise InputError(f"scenario {scenario_id}: regular plan does not match its triple")
     return paths

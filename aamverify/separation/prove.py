@@ -31,7 +31,7 @@ from aamverify.separation.relations import (
     same_phase_pairs,
 )
 from aamverify.separation.routes import SetRoutes
-from aamverify.separation.shapes import Geometry, Shape, all_shapes, rotation_slack
+from aamverify.separation.shapes import Geometry, Shape, all_shapes, by_ends, rotation_slack
 from aamverify.separation.tube_model import Tracker
 from aamverify.separation.tube_routes import DEFAULT_ENGINES, SetTube, prove_set_tube
 from aamverify.verdict import Verdict
@@ -152,14 +152,14 @@ def _mirrored(cases: list[tuple[Pair, float]], shapes: tuple[Shape, ...], g: Geo
     """The cases with each mirror image pair (:func:`~aamverify.separation.relations.mirror`)
     kept once, and the slack a kept case must be decided with to stand for its image."""
     slack = rotation_slack(shapes, g)
-    by_ends = {(s.din, s.dout): s for s in shapes}
+    ends = by_ends(shapes)
 
     def key(p: Pair, o: float) -> tuple:
         return p.a.name, p.b.name, p.north, o
 
     kept: dict[tuple, tuple[Pair, float, list[tuple[Pair, float]]]] = {}
     for p, o in cases:
-        q, back = mirror(p, o, by_ends)
+        q, back = mirror(p, o, ends)
         rep = (p, o) if key(p, o) <= key(q, back) else (q, back)
         kept.setdefault(key(*rep), (rep[0], rep[1], []))[2].append((p, o))
     return [_Case(p, o, tuple(of)) for p, o, of in kept.values()], slack

@@ -129,14 +129,13 @@ def same_phase_pairs(shapes: tuple[Shape, ...], rel: Relation,
     for north in (1, 0):
         for a in shapes:
             for b in shapes:
-                lo = max(a.lo, b.lo - rel.offset)
-                hi = min(a.hi, b.hi - rel.offset)
+                lo, hi = _present(a, b, rel.offset)
                 if lo <= hi and allowed(a, b, rel, spacing, north):
                     out.append(Pair(a, b, lo, hi, north))
     return out
 
 
-def mirror(pair: Pair, offset: float, by_ends: dict[tuple[int | None, int | None], Shape]
+def mirror(pair: Pair, offset: float, ends: dict[tuple[int | None, int | None], Shape]
            ) -> tuple[Pair, float]:
     """The same case seen from B: B at the origin and A a phase ``offset`` before it. With B
     North of A, A is South of B, so the half-turn about B's centroid puts A North again:
@@ -144,8 +143,14 @@ def mirror(pair: Pair, offset: float, by_ends: dict[tuple[int | None, int | None
     new pair's at ``s + δ`` (up to :func:`~aamverify.separation.shapes.rotation_slack`), and its
     phases are the old ones shifted by δ."""
     if pair.north:
-        a, b = by_ends[rotated(pair.b.din, pair.b.dout)], by_ends[rotated(pair.a.din, pair.a.dout)]
+        a, b = ends[rotated(pair.b.din, pair.b.dout)], ends[rotated(pair.a.din, pair.a.dout)]
     else:
         a, b = pair.b, pair.a
     back = -offset
-    return Pair(a, b, max(a.lo, b.lo - back), min(a.hi, b.hi - back), pair.north), back
+    return Pair(a, b, *_present(a, b, back), pair.north), back
+
+
+def _present(a: Shape, b: Shape, offset: float) -> tuple[float, float]:
+    """A's phases ``[lo, hi]`` at which both are present, B ``offset`` metres after A
+    (``lo > hi``: never)."""
+    return max(a.lo, b.lo - offset), min(a.hi, b.hi - offset)

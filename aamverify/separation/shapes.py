@@ -20,7 +20,7 @@ import mpmath
 from aamverify.flight.cells import corner
 
 __all__ = ["DIRS", "Geometry", "Piece", "Shape", "all_shapes", "geometry_of", "point",
-           "rotated", "rotation_slack", "shape_name"]
+           "by_ends", "rotated", "rotation_slack", "shape_name"]
 
 #: Lattice directions, clockwise from North: index k is track 60°·k. Exact unit vectors are
 #: ``(a + b·√3, c + d·√3)`` with the rational pairs below (x East, y North).
@@ -150,6 +150,11 @@ def point(shape: Shape, s: float, g: Geometry) -> tuple[float, float]:
     raise ValueError(f"phase {s} outside shape {shape.name}")
 
 
+def by_ends(shapes: tuple[Shape, ...]) -> dict[tuple[int | None, int | None], Shape]:
+    """The shapes by their ends ``(din, dout)``."""
+    return {(sh.din, sh.dout): sh for sh in shapes}
+
+
 def rotated(din: int | None, dout: int | None) -> tuple[int | None, int | None]:
     """The ends of a shape turned half a turn about its centroid (a reversal still loops
     clockwise: a rotation keeps the sense of every turn, which is why it, and not a mirror,
@@ -167,11 +172,11 @@ def rotation_slack(shapes: tuple[Shape, ...], g: Geometry) -> float:
     the start's offset plus ``2R·|e|`` for a start-track error ``e``, so the distance by at most
     ``|Δx0| + |Δy0| + 4R·|e|`` (50-digit mpmath, rounded up). Raises ValueError when a shape's
     rotated ends build pieces of another kind or phase: then it is no symmetry."""
-    by_ends = {(sh.din, sh.dout): sh for sh in shapes}
+    ends = by_ends(shapes)
     worst = mpmath.mpf(0)
     with mpmath.workdps(50):
         for sh in shapes:
-            img = by_ends.get(rotated(sh.din, sh.dout))
+            img = ends.get(rotated(sh.din, sh.dout))
             if img is None or len(img.pieces) != len(sh.pieces) or (img.lo, img.hi) != (
                     sh.lo, sh.hi):
                 raise ValueError(f"shape {sh.name}: no half-turn image among the shapes")
